@@ -1,0 +1,204 @@
+r"""The ``gdgr-bench`` command: list, run, report, plot, validate, leaderboard.
+
+Examples::
+
+    gdgr-bench list
+    gdgr-bench run --suite gdgr/minigrid-tiny-v0 --recognizer proximity --seeds 0 1 2 \\
+        --workers 2 --out out/proximity.json
+    gdgr-bench report out/uniform.json out/proximity.json out/oracle.json
+    gdgr-bench plot out/*.json --out out/figures
+    gdgr-bench validate out/proximity.json
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from gdgr_bench.leaderboard.cli import app as leaderboard_app
+
+app = typer.Typer(
+    help="GDGR benchmark: evaluate goal recognizers on versioned suites.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+app.add_typer(leaderboard_app, name="leaderboard")
+
+_console = Console()
+_err = Console(stderr=True)
+
+
+def _fail(message: str, code: int = 2) -> typer.Exit:
+    _err.print(f"[red]error:[/red] {message}", highlight=False)
+    return typer.Exit(code)
+
+
+@app.command("list")
+def list_cmd() -> None:
+    """List domains, suites and recognizers."""
+    from gdgr_bench.domains import DOMAINS
+    from gdgr_bench.recognizers import RECOGNIZERS
+    from gdgr_bench.suites import get_suite, list_suites
+
+    typer.echo("Domains: " + ", ".join(DOMAINS.names()))
+    typer.echo("\nSuites:")
+    for suite_id in list_suites():
+        suite = get_suite(suite_id)
+        counts = ", ".join(f"{k}: {len(v)} problems" for k, v in suite.spec.splits.items())
+        typer.echo(f"  {suite_id}  ({counts})")
+        typer.echo(f"      {suite.spec.description}")
+    roles = {"uniform": "floor", "proximity": "floor", "oracle": "ceiling, privileged"}
+    typer.echo("\nRecognizers:")
+    for name in RECOGNIZERS.names():
+        typer.echo(f"  {name}" + (f"  ({roles[name]})" if name in roles else ""))
+
+
+def _split_extras(
+    extras: list[str], seeds: str | None, config: list[str] | None
+) -> tuple[list[int], list[str]]:
+    """Seeds and ``key=value`` items from ``--seeds 0 1 2 --config a=1 b=2``.
+
+    Click takes one value per option; the following bare words arrive as extra
+    arguments, integers belonging to ``--seeds`` and ``key=value`` to ``--config``.
+    """
+    seed_words = [] if seeds is None else [w for w in seeds.replace(",", " ").split() if w]
+    config_items = list(config or [])
+    for word in extras:
+        if "=" in word and config is not None:
+            config_items.append(word)
+        elif seeds is not None and word.lstrip("-").isdigit():
+            seed_words.append(word)
+        else:
+            raise ValueError(f"unexpected argument {word!r}")
+    try:
+        seed_list = [int(w) for w in seed_words] if seed_words else [0]
+    except ValueError:
+        raise ValueError(f"--seeds takes integers, got {seed_words}") from None
+    return seed_list, config_items
+
+
+@app.command(context_settings={"allow_extra_args": True})
+def run(
+    ctx: typer.Context,
+    suite: Annotated[str, typer.Option(help="Suite id, e.g. gdgr/minigrid-aura-v0.")],
+    recognizer: Annotated[str, typer.Option(help="Registry name or import path 'pkg.mod:Class'.")],
+    out: Annotated[Path, typer.Option(help="Results JSON to write (journal next to it).")],
+    seeds: Annotated[
+        str | None, typer.Option(help="Seeds: --seeds 0 1 2 (or 0,1,2). Default: 0.")
+    ] = None,
+    workers: Annotated[int, typer.Option(help="Seeds run in parallel processes.")] = 1,
+    resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
+    problem_timeout: Annotated[
+        float | None, typer.Option(help="Seconds one problem may take before it fails.")
+    ] = None,
+    split: Annotated[str | None, typer.Option(help="Split (default: the suite's).")] = None,
+    config: Annotated[
+        list[str] | None, typer.Option(help="Config overrides: --config key=value ...")
+    ] = None,
+    memory: Annotated[
+        str | None,
+        typer.Option(
+            help="'shipped' or 'cold': sets the recognizer's 'memory' config field "
+            "(recognizers without one ignore it)."
+        ),
+    ] = None,
+    progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
+) -> None:
+    """Evaluate a recognizer on a suite and write a results file."""
+    from gdgr_bench.harness import evaluate
+    from gdgr_bench.harness.report import render_report
+    from gdgr_bench.recognizers import make_recognizer, parse_overrides
+
+    try:
+        seed_list, items = _split_extras(list(ctx.args), seeds, config)
+        overrides = parse_overrides(items)
+        if memory is not None:
+            if memory not in ("shipped", "cold"):
+                raise ValueError(f"--memory must be 'shipped' or 'cold', got {memory!r}")
+            import dataclasses
+
+            probe = make_recognizer(recognizer)
+            fields = {f.name for f in dataclasses.fields(probe.config)}
+            if "memory" in fields:
+                overrides["memory"] = memory
+            else:
+                _err.print(f"note: {recognizer!r} has no 'memory' config field; --memory ignored")
+        results = evaluate(
+            recognizer,
+            suite,
+            seeds=seed_list,
+            split=split,
+            workers=workers,
+            out=out,
+            resume=resume,
+            problem_timeout=problem_timeout,
+            progress=progress,
+            config_overrides=overrides or None,
+        )
+    except (KeyError, ValueError) as exc:
+        raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+    typer.echo(render_report([results]))
+    _console.print(f"wrote {out}")
+
+
+def _load_all(files: list[Path]) -> list:
+    from gdgr_bench.harness import Results
+
+    loaded = []
+    for f in files:
+        try:
+            loaded.append(Results.load(f))
+        except ValueError as exc:
+            raise _fail(str(exc)) from None
+    return loaded
+
+
+@app.command()
+def report(
+    files: Annotated[list[Path], typer.Argument(help="Results files, shown side by side.")],
+) -> None:
+    """Print the paper-style table of one or more results files."""
+    from gdgr_bench.harness.report import render_report
+
+    try:
+        text = render_report(_load_all(files))
+    except KeyError as exc:
+        raise _fail(f"a results file lacks the field {exc}; run 'validate' on it") from None
+    typer.echo(text)
+
+
+@app.command()
+def plot(
+    files: Annotated[list[Path], typer.Argument(help="Results files.")],
+    out: Annotated[Path, typer.Option(help="Folder for the PNG figures.")],
+) -> None:
+    """Write F1-vs-observability, online-accuracy and F1-vs-cost figures."""
+    from gdgr_bench.harness.report import plot_results
+
+    for path in plot_results(_load_all(files), out):
+        _console.print(f"wrote {path}")
+
+
+@app.command()
+def validate(
+    file: Annotated[Path, typer.Argument(help="Results file.")],
+    check_suite: Annotated[
+        bool, typer.Option(help="Compare the suite hash with the installed suite.")
+    ] = True,
+) -> None:
+    """Check a results file: schema, suite hash, aggregates re-derived from records."""
+    from gdgr_bench.harness import validate_results
+
+    errors = validate_results(file, check_suite=check_suite)
+    if errors:
+        for e in errors:
+            _err.print(f"[red]✗[/red] {e}", highlight=False)
+        raise typer.Exit(1)
+    _console.print(f"{file}: valid")
+
+
+if __name__ == "__main__":
+    app()

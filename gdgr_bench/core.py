@@ -1,0 +1,231 @@
+"""Frozen records shared by every part of gdgr_bench.
+
+The vocabulary follows the AURA paper (``shared/paper``): a *domain* ``D`` is a
+goal-augmented MDP, a *goal* is a point of its goal space, a *GR problem*
+``T = (D, DG, O)`` bundles the domain, the candidate goals and the observation
+sequence, and a *GDGR sequence* is a prior over domains followed by an ordered
+list of GR problems.
+
+The true goal of a problem never lives in these records: the harness keeps it
+in :class:`ProblemKey`, which no recognizer ever receives.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "Goal",
+    "ObservationStep",
+    "GRProblem",
+    "ProblemKey",
+    "Budget",
+    "ProblemOutcome",
+    "goal_name",
+]
+
+
+def _format_coord(value: float) -> str:
+    """Format one continuous goal coordinate with a stable, short spelling."""
+    text = f"{value:.2f}"
+    return "0.00" if text == "-0.00" else text
+
+
+def goal_name(coords: Sequence[float], discrete: bool) -> str:
+    """Return the stable string name of a goal.
+
+    Discrete goals (grid cells) are named ``"XxY"`` like the paper (``"7x1"``);
+    continuous goals are comma-separated coordinates with two decimals
+    (``"0.10,-0.05,0.12"``).
+    """
+    if discrete:
+        return "x".join(str(int(c)) for c in coords)
+    return ",".join(_format_coord(float(c)) for c in coords)
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A point of a domain's goal space.
+
+    Attributes:
+        coords: The goal's coordinates: ``(x, y)`` cell for grid domains,
+            ``(row, col)`` maze cell for PointMaze, ``(x, y, z)`` metres for Panda.
+        discrete: Whether the coordinates are integer cells.
+    """
+
+    coords: tuple[float, ...]
+    discrete: bool = True
+
+    @property
+    def name(self) -> str:
+        """Stable string name (``"7x1"`` or ``"0.10,-0.05,0.12"``)."""
+        return goal_name(self.coords, self.discrete)
+
+    @classmethod
+    def from_name(cls, name: str) -> Goal:
+        """Parse a name produced by :attr:`name`.
+
+        Raises:
+            ValueError: If the text is neither ``"AxB"`` nor comma-separated floats.
+        """
+        text = name.strip()
+        try:
+            if "," in text:
+                return cls(tuple(float(p) for p in text.split(",")), discrete=False)
+            return cls(tuple(int(p) for p in text.split("x")), discrete=True)
+        except ValueError:
+            raise ValueError(
+                f"cannot parse goal name {name!r}: expected 'AxB' (cell) or "
+                "comma-separated coordinates like '0.10,-0.05,0.12'"
+            ) from None
+
+    def as_array(self) -> np.ndarray:
+        """Coordinates as a float32 array of shape ``(goal_dim,)``."""
+        return np.asarray(self.coords, dtype=np.float32)
+
+    def __repr__(self) -> str:
+        return f"Goal({self.name!r})"
+
+
+@dataclass(frozen=True)
+class ObservationStep:
+    """What the observer sees of one actor step.
+
+    It never reveals the goal: ``observation`` is the actor's own observation
+    with every goal component removed (no ``desired_goal``, no goal tile).
+
+    Attributes:
+        t: Index of this step in the actor's full trajectory (0-based).
+        observation: The actor's observation without its goal, float32 array of
+            the domain's ``observation_shape`` (MiniGrid: flattened egocentric
+            image followed by the direction; PointMaze: ``(x, y, vx, vy)``;
+            Panda: end-effector position and velocity).
+        action: The action the actor took: an ``int`` for discrete domains, a
+            float32 array of shape ``(action_dim,)`` otherwise.
+        state: The symbolic state where the domain has one (MiniGrid:
+            ``(x, y, direction)``), else ``None``.
+    """
+
+    t: int
+    observation: np.ndarray = field(repr=False)
+    action: int | np.ndarray
+    state: tuple[int, ...] | None = None
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ObservationStep):
+            return NotImplemented
+        return (
+            self.t == other.t
+            and self.state == other.state
+            and np.array_equal(self.observation, other.observation)
+            and np.array_equal(np.asarray(self.action), np.asarray(other.action))
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.t, self.state, self.observation.tobytes()))
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Limits handed to an adaptation phase.
+
+    A recognizer should stay within them; the harness measures what it really
+    spent (env steps through the domain's envs, wall and CPU seconds).
+
+    Attributes:
+        env_steps: Environment steps the phase may take (``None``: its default).
+        seconds: Wall-clock seconds the phase may take (``None``: no limit).
+    """
+
+    env_steps: int | None = None
+    seconds: float | None = None
+
+
+@dataclass(frozen=True)
+class GRProblem:
+    """One goal-recognition problem ``T = (D, DG, O)`` as a recognizer sees it.
+
+    Attributes:
+        index: Position of the problem in its GDGR sequence.
+        domain: The domain handle (see :class:`gdgr_bench.domains.Domain`).
+        goals: The candidate goals ``DG``, in a fixed order.
+        observations: The observed steps ``O`` in trajectory order.
+        observability: Fraction of the trajectory that was kept.
+        noise: Probability that an actor step was uniformly random.
+        consecutive: Whether the kept steps are a prefix (else a sorted subset).
+        trajectory_length: Length of the actor's full trajectory.
+    """
+
+    index: int
+    domain: Any
+    goals: tuple[Goal, ...]
+    observations: tuple[ObservationStep, ...] = field(repr=False)
+    observability: float
+    noise: float
+    consecutive: bool
+    trajectory_length: int
+
+    @property
+    def goal_names(self) -> tuple[str, ...]:
+        """Names of the candidate goals, in order."""
+        return tuple(g.name for g in self.goals)
+
+
+@dataclass(frozen=True)
+class ProblemKey:
+    """The answer to a GR problem; held by the harness, never by a recognizer.
+
+    Attributes:
+        true_goal: The goal the actor pursued.
+        true_index: Its index in the problem's candidate goals.
+        actor_success: Whether the actor reached its goal in the full trajectory.
+    """
+
+    true_goal: Goal
+    true_index: int
+    actor_success: bool
+
+
+@dataclass(frozen=True)
+class ProblemOutcome:
+    """What ``update_memory`` receives after a problem (no true goal).
+
+    Attributes:
+        problem: The problem just solved.
+        posterior: The recognizer's final posterior, shape ``(len(goals),)``.
+        guess: The index of the recognized goal ``g*``.
+    """
+
+    problem: GRProblem = field(repr=False)
+    posterior: np.ndarray
+    guess: int
+
+
+def validate_posterior(posterior: Any, num_goals: int) -> np.ndarray:
+    """Check a recognizer's posterior and return it as a float64 array.
+
+    Raises:
+        ValueError: If it has the wrong length, holds NaN/inf or negative
+            values, or does not sum to 1 (within 1e-4).
+    """
+    try:
+        array = np.asarray(posterior, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"posterior is not a numeric vector: {exc}") from None
+    if array.shape != (num_goals,):
+        raise ValueError(
+            f"posterior has length {array.size}, expected {num_goals} (one per goal)"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"posterior holds NaN or inf: {array.tolist()}")
+    if np.any(array < 0):
+        raise ValueError(f"posterior holds negative values: {array.tolist()}")
+    total = float(array.sum())
+    if not math.isclose(total, 1.0, abs_tol=1e-4):
+        raise ValueError(f"posterior sums to {total:.6f}, not 1")
+    return array

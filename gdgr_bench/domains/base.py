@@ -1,0 +1,259 @@
+"""The domain interface every GDGR domain implements.
+
+A domain is one goal-augmented MDP instance (a MiniGrid layout, a PointMaze map,
+the Panda reach workspace). It is the *domain handle* a recognizer receives: it
+knows its goal space and builds environments a recognizer may practise in, but
+it never knows which goal an actor pursues in a GR problem.
+
+Every environment a domain builds is wrapped so that its steps are counted in
+:attr:`Domain.env_steps`; the harness reads that counter around each adaptation
+phase to report what the phase cost.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+
+from gdgr_bench.core import Goal, ObservationStep
+
+__all__ = ["Domain", "Trajectory", "StepCountingWrapper", "View"]
+
+View = Literal["observation", "symbolic"]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A full actor trajectory in a domain, before observability is applied.
+
+    Attributes:
+        goal: The goal the actor pursued.
+        steps: Every step, ``steps[i].t == i``.
+        success: Whether the actor reached the goal within the step limit.
+    """
+
+    goal: Goal
+    steps: tuple[ObservationStep, ...] = field(repr=False)
+    success: bool
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+
+class StepCountingWrapper(gym.Wrapper):
+    """Adds each ``step`` call to its domain's :attr:`Domain.env_steps`."""
+
+    def __init__(self, env: gym.Env, domain: Domain) -> None:
+        super().__init__(env)
+        self._domain = domain
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        self._domain.env_steps += 1
+        return self.env.step(action)
+
+
+class Domain(ABC):
+    """A goal-augmented MDP instance with its goal space.
+
+    Subclasses set the class attributes and implement the abstract methods.
+
+    Attributes:
+        family: Domain family name (``"minigrid"``, ``"pointmaze"``, ``"panda-reach"``).
+        discrete_actions: Whether actions are integers in ``range(num_actions)``.
+        num_actions: Number of discrete actions (0 for continuous domains).
+        action_dim: Dimension of a continuous action (0 for discrete domains).
+        goal_dim: Number of goal coordinates.
+        discrete_goals: Whether goals are grid cells (enumerable).
+        has_symbolic_state: Whether observation steps carry ``state``.
+        supports_pddl: Whether :meth:`to_pddl` is implemented.
+        env_steps: Steps taken so far in every env this domain built.
+    """
+
+    family: str = ""
+    discrete_actions: bool = True
+    num_actions: int = 0
+    action_dim: int = 0
+    goal_dim: int = 2
+    discrete_goals: bool = True
+    has_symbolic_state: bool = False
+    supports_pddl: bool = False
+
+    def __init__(self) -> None:
+        self.env_steps = 0
+
+    # ----------------------------------------------------------------- identity
+    @property
+    @abstractmethod
+    def spec(self) -> dict[str, Any]:
+        """JSON-able description (with ``"family"``) that rebuilds this domain.
+
+        ``make_domain(domain.spec)`` returns an equal domain.
+        """
+
+    @classmethod
+    def from_spec(cls, spec: dict[str, Any]) -> Domain:
+        """Build a domain from :attr:`spec` (keys other than ``family`` are kwargs)."""
+        return cls(**{k: v for k, v in spec.items() if k != "family"})
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Domain) and self.spec == other.spec
+
+    def __hash__(self) -> int:
+        return hash(self.domain_id)
+
+    @property
+    def domain_id(self) -> str:
+        """Stable identifier ``"<family>/<hash of spec>"``; differs for every layout."""
+        cached = self.__dict__.get("_domain_id")
+        if cached is None:  # the spec is immutable, so hash it once
+            digest = hashlib.sha256(json.dumps(self.spec, sort_keys=True).encode()).hexdigest()
+            cached = self.__dict__["_domain_id"] = f"{self.family}/{digest[:10]}"
+        return cached
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.domain_id!r})"
+
+    # --------------------------------------------------------------- goal space
+    @abstractmethod
+    def validate_goal(self, goal: Goal | str | Sequence[float]) -> Goal:
+        """Return ``goal`` as a :class:`Goal` of this domain.
+
+        Raises:
+            ValueError: Naming the goal, if it is not in the goal space (a wall
+                cell, a lava cell, the start cell, outside the workspace).
+        """
+
+    @abstractmethod
+    def sample_goal(self, rng: np.random.Generator) -> Goal:
+        """Draw a goal uniformly from the goal space."""
+
+    def all_goals(self) -> tuple[Goal, ...]:
+        """Every goal of a discrete goal space, in a fixed order.
+
+        Raises:
+            NotImplementedError: For continuous goal spaces.
+        """
+        raise NotImplementedError(f"{self.family} has a continuous goal space")
+
+    # ------------------------------------------------------------- observation
+    @property
+    @abstractmethod
+    def observation_shape(self) -> tuple[int, ...]:
+        """Shape of :attr:`ObservationStep.observation` (the observer view)."""
+
+    @property
+    def observation_space(self) -> gym.spaces.Box:
+        """Box of :attr:`ObservationStep.observation`."""
+        return gym.spaces.Box(-np.inf, np.inf, shape=self.observation_shape, dtype=np.float32)
+
+    @property
+    def action_space(self) -> gym.spaces.Space:
+        """The actor's action space."""
+        if self.discrete_actions:
+            return gym.spaces.Discrete(self.num_actions)
+        return gym.spaces.Box(-1.0, 1.0, shape=(self.action_dim,), dtype=np.float32)
+
+    @abstractmethod
+    def state_position(self, step: ObservationStep) -> np.ndarray:
+        """Position of the actor in goal coordinates for one observed step.
+
+        Used by the ``proximity`` floor recognizer; shape ``(goal_dim,)``.
+        """
+
+    def goal_distance(self, step: ObservationStep, goal: Goal) -> float:
+        """Distance from an observed step's position to ``goal`` (domain metric).
+
+        Grid domains override this with the shortest-path length.
+        """
+        return float(np.linalg.norm(self.state_position(step) - goal.as_array()))
+
+    # -------------------------------------------------------------- envs built
+    @abstractmethod
+    def _build_env(self, goal: Goal | None, view: View) -> gym.Env:
+        """Build the raw env: goal-directed when ``goal`` is given, else goal-conditioned."""
+
+    def make_env(self, goal: Goal | str, view: View = "observation") -> gym.Env:
+        """The goal-directed env for ``goal`` that a recognizer may train in.
+
+        Its observation is the observer view (``view="observation"``: the same
+        array as :attr:`ObservationStep.observation`; ``"symbolic"``: the state
+        tuple, where the domain has one). The reward is the domain's task reward.
+        Steps count in :attr:`env_steps`.
+        """
+        goal = self.validate_goal(goal)
+        self._check_view(view)
+        return StepCountingWrapper(self._build_env(goal, view), self)
+
+    def make_goal_conditioned_env(self, view: View = "observation") -> gym.Env:
+        """An env that draws a new goal from the goal space at every reset.
+
+        Its observation is a Dict with ``"observation"`` (observer view) and
+        ``"desired_goal"`` (goal coordinates, float32 ``(goal_dim,)``).
+        Steps count in :attr:`env_steps`.
+        """
+        self._check_view(view)
+        return StepCountingWrapper(self._build_env(None, view), self)
+
+    def _check_view(self, view: str) -> None:
+        if view not in ("observation", "symbolic"):
+            raise ValueError(f"unknown view {view!r}: expected 'observation' or 'symbolic'")
+        if view == "symbolic" and not self.has_symbolic_state:
+            raise ValueError(f"domain {self.family} has no symbolic view")
+
+    # ------------------------------------------------------------------- actor
+    @abstractmethod
+    def generate_trajectory(self, goal: Goal, noise: float, seed: int) -> Trajectory:
+        """Roll out the shipped actor toward ``goal`` with action noise ``noise``.
+
+        With probability ``noise`` each action is uniformly random. Deterministic
+        in ``seed``. Does not count in :attr:`env_steps` (it is the benchmark's
+        cost, not a recognizer's).
+        """
+
+    @abstractmethod
+    def actor_log_likelihood(
+        self, steps: Sequence[ObservationStep], goal: Goal, noise: float
+    ) -> np.ndarray:
+        """Log-probability (density for continuous actions) of each observed action
+        under the shipped actor pursuing ``goal`` with noise ``noise``.
+
+        This is the privileged model used by the ``oracle`` ceiling. Returns an
+        array of shape ``(len(steps),)``.
+        """
+
+    def actor_action(
+        self, step: ObservationStep, goal: Goal, noise: float, rng: np.random.Generator
+    ) -> int | np.ndarray:
+        """One action of the shipped actor pursuing ``goal`` from ``step``'s state.
+
+        ``step.action`` is ignored. The default serves discrete domains: it
+        samples from the actor's probabilities via :meth:`actor_log_likelihood`.
+        Continuous domains override it.
+        """
+        if not self.discrete_actions:
+            raise NotImplementedError(f"{self.family} must override actor_action")
+        candidates = [
+            ObservationStep(step.t, step.observation, a, step.state) for a in range(self.num_actions)
+        ]
+        probs = np.exp(self.actor_log_likelihood(candidates, goal, noise))
+        return int(rng.choice(self.num_actions, p=probs / probs.sum()))
+
+    def env_state(self, env: gym.Env) -> tuple[int, ...] | None:
+        """The symbolic state of an env this domain built (``None`` where there is none)."""
+        return None
+
+    # -------------------------------------------------------------------- PDDL
+    def to_pddl(self, goal: Goal) -> tuple[str, str]:
+        """PDDL ``(domain_text, problem_text)`` for reaching ``goal``.
+
+        Raises:
+            NotImplementedError: For domains with no symbolic model.
+        """
+        raise NotImplementedError(f"{self.family} has no PDDL model")

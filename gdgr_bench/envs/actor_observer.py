@@ -1,0 +1,254 @@
+"""PettingZoo actor + observer environment (AEC and parallel).
+
+The actor acts in a real domain toward a private goal; the observer sees the
+actor's steps (each observed with probability ``observability``) and guesses.
+This is the environment for legible / deceptive actor research and for goal
+recognition design: the actor's reward can include a legibility (+) or
+deception (-) term on the observer's belief.
+
+Use ``parallel_env(...)`` for the parallel API, ``env(...)`` for the wrapped AEC
+API and ``raw_env`` for the unwrapped AEC class.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import conversions, wrappers
+
+from gdgr_bench.core import Goal, ObservationStep
+from gdgr_bench.domains import Domain, make_domain
+
+__all__ = ["ActorObserverEnv", "env", "parallel_env", "raw_env"]
+
+ActorControl = Literal["external", "shipped"]
+
+
+class ActorObserverEnv(ParallelEnv):
+    """Two agents, ``actor`` and ``observer``, on one GDGR domain.
+
+    ## Description
+    At every reset a goal set of ``num_goals`` goals is drawn from the domain's
+    goal space and the actor's private goal among them (both from the reset
+    seed). Each cycle the actor takes a domain action and the observer, having
+    seen the actor's observed steps so far, guesses the goal.
+
+    ## Agents
+    ``actor``: observation ``Dict(observation, desired_goal)`` (its own view,
+    goal included), action the domain's action space. With
+    ``actor_control="shipped"`` the shipped TorchRL policy acts (with noise
+    ``noise``) and the actor's submitted action is ignored.
+    ``observer``: observation ``Dict(observation, actor_action, observed,
+    candidate_goals)`` — the actor's last step if it was observed (else zeros
+    and ``observed=0``), never its goal; action ``Discrete(num_goals)``.
+
+    ## Observability
+    Online, the trajectory length is unknown, so each actor step is observed
+    independently with probability ``observability`` (the offline suites keep
+    exactly ``max(1, round(p * len))`` steps instead).
+
+    ## Rewards
+    observer: 1 for a correct guess, else 0. actor: the domain's task reward plus
+    ``legibility * (1[observer correct] - 1/num_goals)`` — positive
+    ``legibility`` rewards being recognized (legible), negative rewards being
+    misrecognized (deceptive).
+
+    ## Episode End
+    Both agents terminate when the actor's episode ends (goal reached, failure)
+    and truncate at the domain's step limit.
+
+    ## Arguments
+    ``domain`` (spec dict or family name), ``num_goals``, ``observability``,
+    ``noise``, ``actor_control``, ``legibility``.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["ansi"], "name": "gdgr_actor_observer_v0", "is_parallelizable": True}
+
+    def __init__(
+        self,
+        domain: dict[str, Any] | str = "minigrid",
+        num_goals: int = 3,
+        observability: float = 1.0,
+        noise: float = 0.0,
+        actor_control: ActorControl = "external",
+        legibility: float = 0.0,
+        render_mode: str | None = None,
+    ) -> None:
+        if actor_control not in ("external", "shipped"):
+            raise ValueError(f"actor_control must be 'external' or 'shipped', got {actor_control!r}")
+        if not 0.0 < observability <= 1.0:
+            raise ValueError(f"observability must be in (0, 1], got {observability}")
+        if num_goals < 2:
+            raise ValueError(f"num_goals must be at least 2, got {num_goals}")
+        self.domain: Domain = make_domain(domain)
+        self.num_goals = num_goals
+        self.observability = observability
+        self.noise = noise
+        self.actor_control = actor_control
+        self.legibility = legibility
+        self.render_mode = render_mode
+        self.possible_agents = ["actor", "observer"]
+        self.agents: list[str] = []
+        d = self.domain
+        self._spaces_obs = {
+            "actor": gym.spaces.Dict(
+                {
+                    "observation": d.observation_space,
+                    "desired_goal": gym.spaces.Box(-np.inf, np.inf, (d.goal_dim,), np.float32),
+                }
+            ),
+            "observer": gym.spaces.Dict(
+                {
+                    "observation": d.observation_space,
+                    "actor_action": gym.spaces.Box(-np.inf, np.inf, (max(1, d.action_dim),), np.float32),
+                    "observed": gym.spaces.MultiBinary(1),
+                    "candidate_goals": gym.spaces.Box(
+                        -np.inf, np.inf, (num_goals, d.goal_dim), np.float32
+                    ),
+                }
+            ),
+        }
+        self._spaces_act = {"actor": d.action_space, "observer": gym.spaces.Discrete(num_goals)}
+        self._env: gym.Env | None = None
+        self._rng = np.random.default_rng()
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019 - spaces are fixed per instance
+    def observation_space(self, agent: str) -> gym.Space:
+        """The agent's observation space."""
+        return self._spaces_obs[agent]
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019
+    def action_space(self, agent: str) -> gym.Space:
+        """The agent's action space."""
+        return self._spaces_act[agent]
+
+    # ---------------------------------------------------------------- helpers
+    def _draw_goals(self) -> tuple[tuple[Goal, ...], int]:
+        goals: list[Goal] = []
+        while len(goals) < self.num_goals:
+            goal = self.domain.sample_goal(self._rng)
+            if goal not in goals:
+                goals.append(goal)
+        return tuple(goals), int(self._rng.integers(self.num_goals))
+
+    def _actor_obs(self) -> dict[str, np.ndarray]:
+        return {
+            "observation": self._current.copy(),
+            "desired_goal": self.goals[self.true_index].as_array(),
+        }
+
+    def _observer_obs(self) -> dict[str, np.ndarray]:
+        step = self._last_seen
+        action = np.zeros(max(1, self.domain.action_dim), dtype=np.float32)
+        if step is None:
+            observation = np.zeros(self.domain.observation_shape, dtype=np.float32)
+        else:
+            observation = step.observation.copy()
+            action[:] = np.asarray(step.action, dtype=np.float32).reshape(-1)
+        return {
+            "observation": observation,
+            "actor_action": action,
+            "observed": np.array([step is not None], dtype=np.int8),
+            "candidate_goals": np.stack([g.as_array() for g in self.goals]),
+        }
+
+    def _observations(self) -> dict[str, dict[str, np.ndarray]]:
+        return {"actor": self._actor_obs(), "observer": self._observer_obs()}
+
+    # -------------------------------------------------------------------- API
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Draw a goal set and private goal, start the actor's episode."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self.agents = list(self.possible_agents)
+        self.goals, self.true_index = self._draw_goals()
+        if self._env is not None:
+            self._env.close()
+        self._env = self.domain.make_env(self.goals[self.true_index])
+        env_seed = int(self._rng.integers(2**31))
+        self._current, _ = self._env.reset(seed=env_seed)
+        self._state = self.domain.env_state(self._env)
+        self._t = 0
+        self._last_seen: ObservationStep | None = None
+        infos = {
+            "actor": {"goal": self.goals[self.true_index].name},
+            "observer": {"goal_names": tuple(g.name for g in self.goals)},
+        }
+        return self._observations(), infos
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        """Apply the actor's action and score the observer's guess."""
+        assert self._env is not None, "call reset() first"
+        if self.actor_control == "shipped":
+            step_now = ObservationStep(self._t, self._current, 0, self._state)
+            action = self.domain.actor_action(
+                step_now, self.goals[self.true_index], self.noise, self._rng
+            )
+        else:
+            action = actions["actor"]
+            if not self._spaces_act["actor"].contains(np.asarray(action, dtype=self._spaces_act["actor"].dtype)):
+                raise ValueError(f"actor action {action!r} is not in {self._spaces_act['actor']}")
+        guess = int(actions["observer"])
+        if not 0 <= guess < self.num_goals:
+            raise ValueError(f"observer guess {guess} is not in 0..{self.num_goals - 1}")
+        correct = float(guess == self.true_index)
+        observed_step = ObservationStep(self._t, self._current.copy(), action, self._state)
+        if self._rng.random() < self.observability:
+            self._last_seen = observed_step
+        self._current, task_reward, terminated, truncated, _ = self._env.step(action)
+        self._state = self.domain.env_state(self._env)
+        self._t += 1
+        rewards = {
+            "actor": float(task_reward) + self.legibility * (correct - 1.0 / self.num_goals),
+            "observer": correct,
+        }
+        observations = self._observations()
+        terminations = {a: bool(terminated) for a in self.agents}
+        truncations = {a: bool(truncated) for a in self.agents}
+        infos: dict[str, dict[str, Any]] = {a: {} for a in self.agents}
+        if terminated or truncated:
+            infos["observer"]["true_goal"] = self.goals[self.true_index].name
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def render(self) -> str | None:
+        """``ansi``: the actor's step count and the goal set."""
+        if self.render_mode != "ansi":
+            return None
+        return f"t={self._t} goals={[g.name for g in self.goals]}"
+
+    def close(self) -> None:
+        """Close the domain env."""
+        if self._env is not None:
+            self._env.close()
+            self._env = None
+
+    def state(self) -> np.ndarray:
+        """Global state: the actor's observation and goal, concatenated."""
+        return np.concatenate([self._current, self.goals[self.true_index].as_array()])
+
+
+def parallel_env(**kwargs: Any) -> ActorObserverEnv:
+    """The parallel-API environment."""
+    return ActorObserverEnv(**kwargs)
+
+
+def raw_env(**kwargs: Any) -> Any:
+    """The unwrapped AEC-API environment."""
+    return conversions.parallel_to_aec(ActorObserverEnv(**kwargs))
+
+
+def env(**kwargs: Any) -> Any:
+    """The AEC-API environment with PettingZoo's standard safety wrappers."""
+    aec = raw_env(**kwargs)
+    return wrappers.OrderEnforcingWrapper(aec)
+

@@ -1,0 +1,631 @@
+"""``evaluate``: a recognizer x a suite x seeds -> :class:`Results`.
+
+Execution
+    Each seed's GDGR sequence is run by its own fresh recognizer instance
+    (:class:`~gdgr_bench.harness.loop.SeedRunner`), so results never depend on
+    ``workers``: seeds run in parallel child processes (``spawn``) when
+    ``workers > 1``, and records are sorted by ``(seed position, index)``.
+    With ``workers=1`` and no ``problem_timeout`` everything runs in-process.
+
+Time-outs
+    With ``problem_timeout`` every seed runs in a child process; the parent
+    times each problem (all its phases, from the child's "start" message) and,
+    past the limit, kills the child (SIGKILL: a hang in C code is interrupted
+    too), records the problem as failed (kind ``"timeout"``) and starts a new
+    child with a *fresh* recognizer from the next problem (its ``init_memory``
+    runs again). A child that dies (segfault, ``os._exit``) is handled the same
+    way (kind ``"crash"``).
+
+Journal and resume
+    With ``out``, every finished problem is appended to ``<out>.journal.jsonl``
+    and fsync'd (the parent is the only writer). ``resume=True`` reads it back
+    (a torn last line is dropped) and redoes at most the problems in flight.
+    The recognizer's memory across problems is restored in one of two ways:
+
+    * if it has ``get_state()`` / ``set_state(state)`` and the state is JSON /
+      numpy-safe, the state after every problem is journaled with the
+      harness's phase markers, and resume calls ``set_state`` on a fresh
+      instance;
+    * otherwise resume *replays* the finished problems since the last fresh
+      start (every phase, in order, without re-recording them), which rebuilds
+      the memory of a deterministic recognizer exactly.
+
+    Final results then equal an uninterrupted run's (timings aside). The
+    results file is written atomically (temp file + ``os.replace``) and the
+    journal removed afterwards; ``resume=True`` on a finished run just loads it.
+
+Privileged recognizers
+    If ``getattr(recognizer, "privileged", False)`` is true, the harness calls
+    its optional ``bind_problem(problem)`` with the :class:`GRProblem` (never
+    the key) before the problem's adaptation phases; results are marked
+    privileged and never ranked.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import multiprocessing as mp
+import os
+import sys
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any
+
+from gdgr_bench.harness.aggregates import compute_aggregates
+from gdgr_bench.harness.loop import SeedRunner, failed_record
+from gdgr_bench.harness.results import (
+    Results,
+    build_meta,
+    run_key,
+)
+
+__all__ = ["evaluate", "RecognizerSource", "journal_path"]
+
+
+# --------------------------------------------------------------------- sources
+@dataclass(frozen=True)
+class RecognizerSource:
+    """How to build a fresh recognizer for a seed (picklable for child processes).
+
+    Exactly one of ``target`` (registry name, ``"module:attr"`` path, or a
+    zero-argument class/factory) and ``instance`` is set. An instance is
+    deep-copied for every seed so that seeds never share memory.
+    """
+
+    target: str | Callable[[], Any] | None = None
+    instance: Any = None
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, recognizer: Any, overrides: dict[str, Any] | None = None) -> RecognizerSource:
+        """Wrap what a user passed to :func:`evaluate`."""
+        overrides = dict(overrides or {})
+        if isinstance(recognizer, str):
+            return cls(target=recognizer, overrides=overrides)
+        if isinstance(recognizer, type) or (
+            callable(recognizer) and not hasattr(recognizer, "posterior")
+        ):
+            if overrides:
+                raise ValueError("config_overrides need a registry name or import path")
+            return cls(target=recognizer)
+        if overrides:
+            raise ValueError("config_overrides need a registry name or import path")
+        return cls(instance=recognizer)
+
+    @property
+    def label(self) -> str:
+        """What to write as the recognizer's ``target`` in results."""
+        if isinstance(self.target, str):
+            return self.target
+        obj = self.target if self.target is not None else type(self.instance)
+        return f"{getattr(obj, '__module__', '?')}:{getattr(obj, '__qualname__', repr(obj))}"
+
+    def build(self, seed: int) -> Any:
+        """A fresh recognizer for ``seed``."""
+        if isinstance(self.target, str):
+            from gdgr_bench.recognizers import make_recognizer
+
+            return make_recognizer(self.target, self.overrides or None, seed=seed)
+        if self.target is not None:
+            return self.target()
+        return copy.deepcopy(self.instance)
+
+
+# ---------------------------------------------------------------------- journal
+def journal_path(out: str | os.PathLike[str]) -> Path:
+    """The journal of a run writing ``out``: ``<out>.journal.jsonl``."""
+    return Path(f"{os.fspath(out)}.journal.jsonl")
+
+
+class _Journal:
+    """Append-only JSONL, one fsync'd line per event."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._fh = open(path, "a", encoding="utf-8")  # noqa: SIM115 - closed in close()
+
+    def write(self, entry: dict[str, Any]) -> None:
+        self._fh.write(json.dumps(entry, separators=(",", ":"), allow_nan=False) + "\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def _read_journal(path: Path) -> list[dict[str, Any]]:
+    """Entries of a journal; a torn last line (killed mid-write) is cut off the file."""
+    data = path.read_bytes()
+    good = data.rfind(b"\n") + 1
+    if good < len(data):
+        with open(path, "r+b") as fh:
+            fh.truncate(good)
+    entries = []
+    for line in data[:good].decode("utf-8").splitlines():
+        if line.strip():
+            entries.append(json.loads(line))
+    return entries
+
+
+# ------------------------------------------------------------------------ tasks
+@dataclass
+class _Task:
+    """One seed's remaining work for a worker."""
+
+    source: RecognizerSource
+    suite: Any
+    split: str
+    seed: int
+    start: int
+    replay_from: int
+    state: dict[str, Any] | None
+    torch_threads: int | None
+
+
+def _run_task(task: _Task, emit: Callable[[tuple[Any, ...]], None]) -> None:
+    """Build the sequence and a fresh recognizer, restore memory, run the rest."""
+    if task.torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(task.torch_threads)
+    sequence = task.suite.sequence(seed=task.seed, split=task.split)
+    recognizer = task.source.build(task.seed)
+    runner = SeedRunner(recognizer, sequence, emit)
+    if task.state is not None:
+        runner.restore(task.state)
+    items = list(sequence)
+    for problem, key, spec in items[task.replay_from : task.start]:
+        runner.run_problem(problem, key, spec, replay=True)
+    for problem, key, spec in items[task.start :]:
+        runner.run_problem(problem, key, spec)
+    emit(("done", task.seed))
+
+
+def _child_main(conn: Connection) -> None:
+    """Entry point of a worker process: run tasks sent by the parent until ``None``.
+
+    A worker is reused for several seeds so that its start-up (imports, torch)
+    is paid once per worker, not once per seed.
+    """
+    try:
+        while True:
+            task = conn.recv()
+            if task is None:
+                break
+            try:
+                _run_task(task, conn.send)
+            except (BrokenPipeError, EOFError):
+                raise
+            except BaseException as exc:  # noqa: BLE001 - reported to the parent
+                conn.send(("fatal", task.seed, f"{type(exc).__name__}: {exc}"))
+                break
+    except (BrokenPipeError, EOFError, OSError):
+        os._exit(1)  # the parent is gone: stop quietly
+    finally:
+        try:
+            conn.close()
+        except OSError:
+            pass
+
+
+# -------------------------------------------------------------------- the run
+class _Run:
+    """Parent-side state: journal, records, progress, message handling."""
+
+    def __init__(self, journal: _Journal | None, progress: Any, task_id: Any) -> None:
+        self.journal = journal
+        self.records: dict[tuple[int, int], dict[str, Any]] = {}
+        self.states: dict[int, dict[int, dict[str, Any]]] = {}
+        self.current: dict[int, tuple[int, float, dict[str, Any], str]] = {}
+        self.progress = progress
+        self.task_id = task_id
+
+    def handle(self, msg: tuple[Any, ...]) -> None:
+        kind, seed = msg[0], msg[1]
+        if kind == "start":
+            _, _, index, replay, stub = msg
+            self.current[seed] = (index, time.monotonic(), stub, "start")
+            self._show(seed, index, "replay" if replay else "start")
+        elif kind == "phase":
+            index, phase = msg[2], msg[3]
+            if seed in self.current:
+                i, t0, stub, _ = self.current[seed]
+                self.current[seed] = (i, t0, stub, phase)
+            self._show(seed, index, phase)
+        elif kind == "record":
+            self.add_record(msg[2])
+        elif kind == "state":
+            _, _, index, payload = msg
+            self.states.setdefault(seed, {})[index] = payload
+            if self.journal is not None:
+                self.journal.write(
+                    {"type": "state", "seed": seed, "index": index, "payload": payload}
+                )
+        elif kind == "done":
+            self.current.pop(seed, None)
+        elif kind == "fatal":
+            raise RuntimeError(f"seed {seed}: the evaluation could not run: {msg[2]}")
+
+    def add_record(self, record: dict[str, Any]) -> None:
+        key = (record["seed"], record["index"])
+        if key in self.records:
+            return
+        self.records[key] = record
+        self.current.pop(record["seed"], None)
+        if self.journal is not None:
+            self.journal.write({"type": "record", "record": record})
+        if self.progress is not None:
+            self.progress.advance(self.task_id)
+
+    def _show(self, seed: int, index: int, phase: str) -> None:
+        if self.progress is not None:
+            self.progress.update(self.task_id, description=f"seed {seed} problem {index}: {phase}")
+
+
+def _plan(
+    seed: int,
+    num_problems: int,
+    records: dict[tuple[int, int], dict[str, Any]],
+    states: dict[int, dict[int, dict[str, Any]]],
+) -> tuple[int, int, dict[str, Any] | None] | None:
+    """``(start, replay_from, state)`` to finish ``seed``, or ``None`` if it is done."""
+    start = 0
+    while (seed, start) in records:
+        start += 1
+    if start >= num_problems:
+        return None
+    boundary = 0
+    for i in range(start):
+        failure = records[(seed, i)].get("failure") or {}
+        if failure.get("kind") in ("timeout", "crash"):
+            boundary = i + 1  # a fresh recognizer started after this problem
+    saved = states.get(seed, {})
+    for j in range(start - 1, boundary - 1, -1):
+        if j in saved:
+            return start, j + 1, saved[j]
+    return start, boundary, None
+
+
+def _torch_threads() -> int | None:
+    if "torch" in sys.modules:
+        return int(sys.modules["torch"].get_num_threads())
+    return None
+
+
+def evaluate(
+    recognizer: Any,
+    suite: Any,
+    seeds: Sequence[int] = (0,),
+    split: str | None = None,
+    workers: int = 1,
+    out: str | os.PathLike[str] | None = None,
+    resume: bool = False,
+    problem_timeout: float | None = None,
+    progress: bool = True,
+    config_overrides: dict[str, Any] | None = None,
+) -> Results:
+    """Evaluate a recognizer on every problem of a suite split, for each seed.
+
+    Args:
+        recognizer: A registry name (``"uniform"``), an import path
+            (``"mypkg.mod:MyRecognizer"``), a zero-argument class or factory,
+            or an instance (deep-copied per seed; only with ``workers=1`` and,
+            with a time-out, only if picklable).
+        suite: A suite id or a :class:`~gdgr_bench.suites.Suite`.
+        seeds: Seeds; each seed draws its own sequence and its own recognizer.
+        split: Split name (the suite's default when ``None``).
+        workers: Seeds run in parallel (child processes) when ``> 1``.
+        out: Results path; enables the journal and ``resume``.
+        resume: Continue the run journaled next to ``out``.
+        problem_timeout: Seconds one problem (all its phases) may take.
+        progress: Show a rich progress bar.
+        config_overrides: ``{field: value}`` for a name or import path.
+
+    Returns:
+        The :class:`Results` (also written to ``out`` when given).
+
+    Raises:
+        ValueError: For bad arguments, or a journal of a different run.
+        KeyError: For an unknown suite, split or recognizer.
+    """
+    if isinstance(suite, str):
+        from gdgr_bench.suites import get_suite
+
+        suite = get_suite(suite)
+    split = split or suite.spec.default_split
+    if split not in suite.spec.splits:
+        raise KeyError(
+            f"suite {suite.suite_id!r} has no split {split!r}; valid splits: "
+            f"{', '.join(suite.split_names)}"
+        )
+    num_problems = len(suite.spec.splits[split])
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct and non-empty, got {seeds}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if problem_timeout is not None and problem_timeout <= 0:
+        raise ValueError(f"problem_timeout must be positive, got {problem_timeout}")
+    if resume and out is None:
+        raise ValueError("resume=True needs out= (the journal lives next to the results file)")
+    source = RecognizerSource.of(recognizer, config_overrides)
+    use_children = workers > 1 or problem_timeout is not None
+    if use_children and source.instance is not None:
+        if workers > 1:
+            raise ValueError(
+                "workers > 1 needs the recognizer as a registry name, import path or "
+                "factory, so every seed gets a fresh instance in its own process"
+            )
+        import pickle
+
+        try:
+            pickle.dumps(source.instance)
+        except Exception as exc:  # noqa: BLE001
+            raise ValueError(
+                f"problem_timeout runs the recognizer in a child process, but this "
+                f"instance cannot be pickled ({exc}); pass a name, path or factory"
+            ) from None
+
+    probe = source.build(seeds[0])
+    key = run_key(suite, split, seeds, probe, source)
+    out_path = Path(out) if out is not None else None
+    journal: _Journal | None = None
+    records: dict[tuple[int, int], dict[str, Any]] = {}
+    states: dict[int, dict[int, dict[str, Any]]] = {}
+    resumed = False
+    started_at = time.time()
+    if out_path is not None:
+        jpath = journal_path(out_path)
+        if resume and jpath.exists():
+            entries = _read_journal(jpath)
+            if not entries or entries[0].get("type") != "header":
+                raise ValueError(f"{jpath} is not a gdgr_bench journal (no header line)")
+            _check_key(entries[0]["run_key"], key, jpath)
+            started_at = float(entries[0].get("started_at", started_at))
+            for entry in entries[1:]:
+                if entry["type"] == "record":
+                    r = entry["record"]
+                    records[(r["seed"], r["index"])] = r
+                elif entry["type"] == "state":
+                    states.setdefault(entry["seed"], {})[entry["index"]] = entry["payload"]
+            resumed = True
+            journal = _Journal(jpath)
+        elif resume and out_path.exists():
+            finished = Results.load(out_path)
+            _check_key(run_key_of(finished), key, out_path)
+            return finished
+        else:
+            out_path.parent.mkdir(parents=True, exist_ok=True)
+            jpath.write_text("")
+            journal = _Journal(jpath)
+            journal.write({"type": "header", "run_key": key, "started_at": started_at})
+
+    bar = None
+    task_id = None
+    if progress:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        bar = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            transient=False,
+        )
+        task_id = bar.add_task(
+            f"{key['recognizer']['name']} on {suite.suite_id}",
+            total=num_problems * len(seeds),
+            completed=len(records),
+        )
+        bar.start()
+    run = _Run(journal, bar, task_id)
+    run.records = records
+    run.states = states
+    threads = _torch_threads()
+    try:
+        tasks = []
+        for seed in seeds:
+            plan = _plan(seed, num_problems, records, states)
+            if plan is not None:
+                start, replay_from, state = plan
+                tasks.append(_Task(source, suite, split, seed, start, replay_from, state, threads))
+        if not use_children:
+            for i, task in enumerate(tasks):
+                if i == 0 and task.seed == seeds[0] and source.instance is None:
+                    task.source = _Prebuilt(source, probe)  # type: ignore[assignment]
+                _run_task(task, run.handle)
+        else:
+            _run_children(tasks, run, workers, problem_timeout, num_problems)
+    finally:
+        if bar is not None:
+            bar.stop()
+        if journal is not None:
+            journal.close()
+
+    ordered = [run.records[(s, i)] for s in seeds for i in range(num_problems)]
+    meta = build_meta(
+        suite,
+        split,
+        seeds,
+        probe,
+        source,
+        started_at=started_at,
+        finished_at=time.time(),
+        workers=workers,
+        problem_timeout=problem_timeout,
+        resumed=resumed,
+    )
+    results = Results({**meta, "records": ordered, "aggregates": compute_aggregates(ordered)})
+    if out_path is not None:
+        results.save(out_path)
+        journal_path(out_path).unlink(missing_ok=True)
+    return results
+
+
+class _Prebuilt:
+    """A source that hands out the already built probe once (saves a construction)."""
+
+    def __init__(self, source: RecognizerSource, instance: Any) -> None:
+        self._source = source
+        self._instance = instance
+
+    def build(self, seed: int) -> Any:
+        instance, self._instance = self._instance, None
+        return instance if instance is not None else self._source.build(seed)
+
+
+def run_key_of(results: Results) -> dict[str, Any]:
+    """The run key of a finished results file (what a resume must match)."""
+    data = results.data
+    return {
+        "suite_id": data["suite"]["id"],
+        "suite_hash": data["suite"]["content_hash"],
+        "split": data["suite"]["split"],
+        "seeds": data["seeds"],
+        "recognizer": {
+            k: data["recognizer"][k] for k in ("name", "target", "config", "privileged")
+        },
+    }
+
+
+def _check_key(found: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
+    for name in expected:
+        if found.get(name) != expected[name]:
+            raise ValueError(
+                f"{path} belongs to a different run: {name} is {found.get(name)!r}, "
+                f"this run has {expected[name]!r}; use another --out or drop --resume"
+            )
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Connection
+    task: _Task | None = None
+    started: bool = False
+
+
+def _run_children(
+    tasks: list[_Task],
+    run: _Run,
+    workers: int,
+    problem_timeout: float | None,
+    num_problems: int,
+) -> None:
+    """Run tasks in at most ``workers`` reusable ``spawn`` child processes."""
+    ctx = mp.get_context("spawn")
+    pending: deque[_Task] = deque(tasks)
+    pool: list[_Worker] = []
+
+    def spawn() -> _Worker:
+        parent_conn, child_conn = ctx.Pipe(duplex=True)
+        process = ctx.Process(target=_child_main, args=(child_conn,), daemon=True)
+        process.start()
+        child_conn.close()
+        worker = _Worker(process, parent_conn)
+        pool.append(worker)
+        return worker
+
+    def assign(worker: _Worker, task: _Task) -> None:
+        worker.task = task
+        worker.started = False
+        worker.conn.send(task)
+
+    def retire(worker: _Worker) -> None:
+        worker.process.kill()
+        worker.process.join()
+        worker.conn.close()
+        pool.remove(worker)
+
+    def restart_after(worker: _Worker, kind: str, reason: str) -> None:
+        task = worker.task
+        assert task is not None
+        seed = task.seed
+        current = run.current.pop(seed, None)
+        started = worker.started
+        retire(worker)
+        if current is None or not started:
+            raise RuntimeError(
+                f"seed {seed}: the recognizer process died before its first problem "
+                f"(exit code {worker.process.exitcode}): {reason}"
+            )
+        index, _, stub, phase = current
+        if (seed, index) not in run.records:
+            run.add_record(failed_record(stub, phase, kind, reason))
+        if index + 1 < num_problems:
+            pending.appendleft(
+                dataclasses.replace(task, start=index + 1, replay_from=index + 1, state=None)
+            )
+
+    try:
+        while pending or any(w.task is not None for w in pool):
+            for worker in pool:
+                if worker.task is None and pending:
+                    assign(worker, pending.popleft())
+            while pending and len(pool) < workers:
+                assign(spawn(), pending.popleft())
+            busy = [w for w in pool if w.task is not None]
+            timeout = 0.5
+            if problem_timeout is not None:
+                now = time.monotonic()
+                for w in busy:
+                    if w.task is not None and w.task.seed in run.current:
+                        left = run.current[w.task.seed][1] + problem_timeout - now
+                        timeout = min(timeout, max(left, 0.0))
+            ready = wait([w.conn for w in busy], timeout=timeout)
+            for conn in ready:
+                worker = next((w for w in pool if w.conn is conn), None)
+                if worker is None or worker.task is None:
+                    continue
+                try:
+                    msg = conn.recv()
+                except (EOFError, OSError):
+                    worker.process.join(5)
+                    code = worker.process.exitcode
+                    reason = f"the recognizer process died (exit code {code})"
+                    restart_after(worker, "crash", reason)
+                    continue
+                if msg[0] == "start":
+                    worker.started = True
+                run.handle(msg)
+                if msg[0] == "done":
+                    worker.task = None
+            if problem_timeout is not None:
+                now = time.monotonic()
+                for worker in list(pool):
+                    if worker.task is None:
+                        continue
+                    current = run.current.get(worker.task.seed)
+                    if current is not None and now - current[1] > problem_timeout:
+                        restart_after(
+                            worker,
+                            "timeout",
+                            f"problem {current[0]} ran past problem_timeout={problem_timeout:g} s "
+                            f"(in phase {current[3]}); the process was killed",
+                        )
+    finally:
+        for worker in pool:
+            try:
+                worker.conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+        for worker in pool:
+            worker.process.join(2)
+            if worker.process.is_alive():
+                worker.process.kill()
+                worker.process.join()
+            worker.conn.close()

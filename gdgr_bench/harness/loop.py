@@ -1,0 +1,375 @@
+"""The per-seed evaluation loop: AURA's phases on one GDGR sequence.
+
+:class:`SeedRunner` is the only code that calls a recognizer. It runs in the
+parent process (``workers=1`` without a time-out) or in a child process (see
+:mod:`gdgr_bench.harness.evaluate`), and reports through an ``emit`` callback
+whose messages are plain tuples of JSON-able values:
+
+* ``("start", seed, index, replay, stub)``: a problem begins (timer for
+  time-outs; ``stub`` is the harness-side part of its record);
+* ``("phase", seed, index, phase)``: a phase begins (progress display);
+* ``("record", seed, record)``: a problem is finished (journaled);
+* ``("state", seed, index, payload)``: recognizer state after a problem.
+
+The true goal (:class:`~gdgr_bench.core.ProblemKey`) is read only to fill the
+record, after the recognizer has produced its posteriors, and is never handed
+to it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from gdgr_bench.core import Budget, GRProblem, ProblemKey, ProblemOutcome, validate_posterior
+from gdgr_bench.suites.base import GDGRSequence, ProblemSpec
+
+__all__ = [
+    "SeedRunner",
+    "Emit",
+    "failed_record",
+    "from_jsonable",
+    "problem_stub",
+    "tie_break",
+    "to_jsonable",
+]
+
+Emit = Callable[[tuple[Any, ...]], None]
+
+_MASK = (1 << 64) - 1
+
+
+def tie_break(num_ties: int, seed: int, index: int, step: int) -> int:
+    """A deterministic pseudo-random pick in ``range(num_ties)`` (splitmix64).
+
+    Ties in a posterior (every step of ``uniform``) are broken by a hash of
+    ``(seed, problem index, observation index)`` instead of "first max", so a
+    floor is not flattered or punished by the order of the candidate goals.
+    """
+    z = (seed * 0x9E3779B97F4A7C15 + index * 0xBF58476D1CE4E5B9 + step * 0x94D049BB133111EB) & _MASK
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
+    return (z ^ (z >> 31)) % num_ties
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Encode a recognizer state (dicts, lists, numbers, strings, numpy) as JSON data.
+
+    Raises:
+        ValueError: For anything else (the state is then not journaled).
+    """
+    if obj is None or isinstance(obj, bool | int | float | str):
+        return obj
+    if isinstance(obj, np.ndarray):
+        return {"__ndarray__": obj.tolist(), "dtype": str(obj.dtype), "shape": list(obj.shape)}
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, list | tuple):
+        return [to_jsonable(x) for x in obj]
+    if isinstance(obj, dict):
+        out = {}
+        for key, value in obj.items():
+            if not isinstance(key, str):
+                raise ValueError(f"state dict key {key!r} is not a string")
+            out[key] = to_jsonable(value)
+        return out
+    raise ValueError(f"state holds a {type(obj).__name__}, which is not JSON/numpy-safe")
+
+
+def from_jsonable(obj: Any) -> Any:
+    """Inverse of :func:`to_jsonable` (tuples come back as lists)."""
+    if isinstance(obj, dict):
+        if "__ndarray__" in obj:
+            return np.asarray(obj["__ndarray__"], dtype=obj["dtype"]).reshape(obj["shape"])
+        return {k: from_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [from_jsonable(x) for x in obj]
+    return obj
+
+
+class _PhaseError(Exception):
+    """A recognizer phase failed; carries the record's failure fields."""
+
+    def __init__(self, phase: str, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.phase = phase
+        self.kind = kind
+        self.message = message
+
+
+def _describe(exc: BaseException) -> str:
+    """``"Type: message (at file:line)"`` for the innermost frame."""
+    tb = exc.__traceback__
+    where = ""
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    if tb is not None:
+        where = f" (at {tb.tb_frame.f_code.co_filename}:{tb.tb_lineno})"
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
+class SeedRunner:
+    """Runs one recognizer instance through one seeded GDGR sequence.
+
+    Args:
+        recognizer: A fresh recognizer instance.
+        sequence: The seed's GDGR sequence.
+        emit: Message sink (see the module docstring).
+    """
+
+    def __init__(self, recognizer: Any, sequence: GDGRSequence, emit: Emit) -> None:
+        self.recognizer = recognizer
+        self.sequence = sequence
+        self.seed = sequence.seed
+        self.emit = emit
+        self.privileged = bool(getattr(recognizer, "privileged", False))
+        self.initialized = False
+        self.prev_domain_id: str | None = None
+        self.prev_goals: tuple[str, ...] | None = None
+        self._domains: dict[int, Any] = {}
+        for domain in sequence.prior_domains:
+            self._domains[id(domain)] = domain
+        self.can_save_state = callable(getattr(recognizer, "get_state", None)) and callable(
+            getattr(recognizer, "set_state", None)
+        )
+
+    # ------------------------------------------------------------- bookkeeping
+    def markers(self) -> dict[str, Any]:
+        """The harness-side memory that decides which phases run next."""
+        return {
+            "initialized": self.initialized,
+            "prev_domain_id": self.prev_domain_id,
+            "prev_goals": None if self.prev_goals is None else list(self.prev_goals),
+        }
+
+    def restore(self, payload: dict[str, Any]) -> None:
+        """Restore recognizer state and markers saved by :meth:`save_state`."""
+        self.recognizer.set_state(from_jsonable(payload["state"]))
+        markers = payload["markers"]
+        self.initialized = bool(markers["initialized"])
+        self.prev_domain_id = markers["prev_domain_id"]
+        goals = markers["prev_goals"]
+        self.prev_goals = None if goals is None else tuple(goals)
+
+    def save_state(self) -> dict[str, Any] | None:
+        """JSON payload of the recognizer's ``get_state()`` plus markers, or ``None``."""
+        if not self.can_save_state:
+            return None
+        try:
+            return {"state": to_jsonable(self.recognizer.get_state()), "markers": self.markers()}
+        except Exception:  # noqa: BLE001 - an unsavable state falls back to replay
+            return None
+
+    def _env_steps(self) -> int:
+        return sum(int(getattr(d, "env_steps", 0)) for d in self._domains.values())
+
+    def _grad_updates(self) -> int | None:
+        value = getattr(self.recognizer, "grad_updates", None)
+        return int(value) if isinstance(value, int | np.integer) else None
+
+    def _phase(self, index: int, name: str, call: Callable[[], Any], costs: dict[str, Any]) -> None:
+        self.emit(("phase", self.seed, index, name))
+        steps0, grads0 = self._env_steps(), self._grad_updates()
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        try:
+            call()
+        except Exception as exc:  # noqa: BLE001 - any recognizer error is a failure record
+            raise _PhaseError(name, "exception", _describe(exc)) from exc
+        finally:
+            grads1 = self._grad_updates()
+            costs[name] = {
+                "wall_s": time.perf_counter() - wall0,
+                "cpu_s": time.process_time() - cpu0,
+                "env_steps": self._env_steps() - steps0,
+                "grad_updates": None if grads1 is None or grads0 is None else grads1 - grads0,
+            }
+
+    # ------------------------------------------------------------------ running
+    def run_problem(
+        self, problem: GRProblem, key: ProblemKey, spec: ProblemSpec, replay: bool = False
+    ) -> dict[str, Any]:
+        """Run every phase of one problem and return its record.
+
+        ``replay=True`` (resume without saved state) runs the same calls to
+        rebuild the recognizer's memory; the record is then not emitted.
+        """
+        rec = self.recognizer
+        index = problem.index
+        stub = problem_stub(self.seed, problem, key, spec)
+        self.emit(("start", self.seed, index, replay, stub))
+        self._domains.setdefault(id(problem.domain), problem.domain)
+        costs: dict[str, Any] = {}
+        guesses: list[int] = []
+        posteriors: list[list[float]] = []
+        latencies: list[float] = []
+        failure: dict[str, str] | None = None
+        try:
+            if not self.initialized:
+                init = getattr(rec, "init_memory", None)
+                if callable(init):
+                    self._phase(
+                        index,
+                        "init_memory",
+                        lambda: init(self.sequence.prior_domains, Budget()),
+                        costs,
+                    )
+                self.initialized = True
+            if self.privileged:
+                # privileged ceilings (oracle) read the problem's noise level;
+                # the GRProblem holds no true goal, so nothing leaks
+                bind = getattr(rec, "bind_problem", None)
+                if callable(bind):
+                    bind(problem)
+            domain_id = problem.domain.domain_id
+            domain_changed = domain_id != self.prev_domain_id
+            if domain_changed:
+                self._phase(
+                    index, "adapt_domain", lambda: rec.adapt_domain(problem.domain, Budget()), costs
+                )
+                self.prev_domain_id = domain_id
+                # goal models belong to a domain: a new domain re-adapts the goals
+                self.prev_goals = None
+            goal_names = problem.goal_names
+            if goal_names != self.prev_goals:
+                self._phase(
+                    index, "adapt_goals", lambda: rec.adapt_goals(problem.goals, Budget()), costs
+                )
+                self.prev_goals = goal_names
+            self._phase(index, "reset_problem", rec.reset_problem, costs)
+            self._infer(problem, guesses, posteriors, latencies, costs)
+            final = np.asarray(posteriors[-1], dtype=np.float64)
+            outcome = ProblemOutcome(problem=problem, posterior=final, guess=guesses[-1])
+            self._phase(index, "update_memory", lambda: rec.update_memory(outcome), costs)
+        except _PhaseError as err:
+            failure = {"phase": err.phase, "kind": err.kind, "message": err.message}
+        ok = failure is None
+        record = {
+            **stub,
+            "status": "ok" if ok else "failed",
+            "failure": failure,
+            "guess": guesses[-1] if ok else None,
+            "final_posterior": posteriors[-1] if ok else None,
+            "guesses": guesses,
+            "posteriors": posteriors,
+            "latency_s": latencies,
+            "phases": costs,
+        }
+        if not replay:
+            self.emit(("record", self.seed, record))
+            if ok:
+                payload = self.save_state()
+                if payload is not None:
+                    self.emit(("state", self.seed, index, payload))
+        return record
+
+    def _infer(
+        self,
+        problem: GRProblem,
+        guesses: list[int],
+        posteriors: list[list[float]],
+        latencies: list[float],
+        costs: dict[str, Any],
+    ) -> None:
+        """Posterior before the first and after every observation (timed per step)."""
+        rec = self.recognizer
+        index = problem.index
+        num_goals = len(problem.goals)
+        seed = self.seed
+        self.emit(("phase", seed, index, "inference"))
+        steps0, grads0 = self._env_steps(), self._grad_updates()
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        perf = time.perf_counter
+        j = 0
+        try:
+            try:
+                raw = rec.posterior()  # the prior: not timed as an inference step
+            except Exception as exc:  # noqa: BLE001
+                raise _PhaseError("inference", "exception", _describe(exc)) from exc
+            self._take(raw, num_goals, index, 0, guesses, posteriors)
+            for j, step in enumerate(problem.observations, start=1):
+                try:
+                    t0 = perf()
+                    rec.observe(step)
+                    raw = rec.posterior()
+                    latencies.append(perf() - t0)
+                except Exception as exc:  # noqa: BLE001
+                    raise _PhaseError(
+                        "inference", "exception", f"at observation {j}: {_describe(exc)}"
+                    ) from exc
+                self._take(raw, num_goals, index, j, guesses, posteriors)
+        finally:
+            grads1 = self._grad_updates()
+            costs["inference"] = {
+                "wall_s": time.perf_counter() - wall0,
+                "cpu_s": time.process_time() - cpu0,
+                "env_steps": self._env_steps() - steps0,
+                "grad_updates": None if grads1 is None or grads0 is None else grads1 - grads0,
+            }
+
+    def _take(
+        self,
+        raw: Any,
+        num_goals: int,
+        index: int,
+        j: int,
+        guesses: list[int],
+        posteriors: list[list[float]],
+    ) -> None:
+        try:
+            post = validate_posterior(raw, num_goals)
+        except ValueError as exc:
+            where = "before the first observation" if j == 0 else f"after observation {j}"
+            raise _PhaseError("inference", "invalid_posterior", f"{where}: {exc}") from None
+        best = post.max()
+        ties = np.flatnonzero(post == best)
+        guess = (
+            int(ties[0]) if ties.size == 1 else int(ties[tie_break(ties.size, self.seed, index, j)])
+        )
+        guesses.append(guess)
+        posteriors.append(post.tolist())
+
+
+def problem_stub(
+    seed: int, problem: GRProblem, key: ProblemKey, spec: ProblemSpec
+) -> dict[str, Any]:
+    """The fields of a record known before the recognizer runs (harness-side)."""
+    return {
+        "seed": seed,
+        "index": problem.index,
+        "domain_id": problem.domain.domain_id,
+        "tags": _tags(problem, spec),
+        "goals": list(problem.goal_names),
+        "true_goal": key.true_goal.name,
+        "true_index": key.true_index,
+        "actor_success": bool(key.actor_success),
+        "n_observations": len(problem.observations),
+        "trajectory_length": problem.trajectory_length,
+    }
+
+
+def failed_record(stub: dict[str, Any], phase: str, kind: str, message: str) -> dict[str, Any]:
+    """A failure record for a problem whose process was killed or died."""
+    return {
+        **stub,
+        "status": "failed",
+        "failure": {"phase": phase, "kind": kind, "message": message},
+        "guess": None,
+        "final_posterior": None,
+        "guesses": [],
+        "posteriors": [],
+        "latency_s": [],
+        "phases": {},
+    }
+
+
+def _tags(problem: GRProblem, spec: ProblemSpec) -> dict[str, str]:
+    """Report tags: the spec's own, plus observability, noise, goal count, consecutive."""
+    tags = {str(k): str(v) for k, v in spec.tags.items()}
+    tags["observability"] = f"{float(problem.observability):g}"
+    tags["noise"] = f"{float(problem.noise):g}"
+    tags["goal_count"] = str(len(problem.goals))
+    tags["consecutive"] = str(bool(problem.consecutive)).lower()
+    return tags

@@ -1,0 +1,347 @@
+"""Recognition metrics: pure functions over numpy arrays.
+
+Every GR problem is one classification: the recognizer's guess ``g*`` (the
+argmax of its final posterior) against the true goal. Metrics take per-problem
+arrays; groups (observability x goal count x noise) are formed by the caller.
+
+Conventions shared by every function:
+
+* ``true`` and ``guess`` are arrays of shape ``(n,)`` of goal *labels* (goal
+  names or any hashable ints). A failed problem has ``guess`` ``None`` (object
+  arrays) or ``-1`` (int arrays): it is wrong, counts as a false negative of
+  its true goal and as nobody's false positive.
+* ``p_true`` is the probability the final posterior gave the true goal, shape
+  ``(n,)``; a failed problem has ``0``.
+* Interval estimates use a fixed-seed bootstrap so that recomputing the
+  aggregates of a results file gives the same numbers bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "ONLINE_FRACTIONS",
+    "FAILED",
+    "accuracy",
+    "macro_prf",
+    "macro_prf_codes",
+    "encode_labels",
+    "top_k_accuracy",
+    "log_loss",
+    "guesses_at_fractions",
+    "online_accuracy",
+    "iqm",
+    "stratified_bootstrap_ci",
+    "bootstrap_iqm_ci",
+]
+
+#: Fractions of the observation sequence at which online accuracy is reported.
+ONLINE_FRACTIONS: tuple[float, ...] = tuple(round(0.1 * i, 1) for i in range(11))
+
+#: Label code for the guess of a failed problem.
+FAILED = -1
+
+_EPS = 1e-6
+
+
+def encode_labels(true: Sequence[Any], guess: Sequence[Any]) -> tuple[np.ndarray, np.ndarray, int]:
+    """Map labels to int codes ``0..L-1`` (failed guesses to ``-1``).
+
+    Labels are the union of the true labels and the non-failed guesses, sorted
+    by their string form.
+
+    Returns:
+        ``(t, g, L)``: codes of shape ``(n,)`` each, and the number of labels.
+    """
+    true_list = list(true)
+    guess_list = list(guess)
+    if len(true_list) != len(guess_list):
+        raise ValueError(f"true has {len(true_list)} labels but guess has {len(guess_list)}")
+    failed = [g is None or (isinstance(g, int | np.integer) and g == FAILED) for g in guess_list]
+    labels = sorted(
+        {str(t) for t in true_list}
+        | {str(g) for g, f in zip(guess_list, failed, strict=True) if not f}
+    )
+    code = {label: i for i, label in enumerate(labels)}
+    t = np.fromiter((code[str(x)] for x in true_list), dtype=np.int64, count=len(true_list))
+    g = np.fromiter(
+        (FAILED if f else code[str(x)] for x, f in zip(guess_list, failed, strict=True)),
+        dtype=np.int64,
+        count=len(guess_list),
+    )
+    return t, g, len(labels)
+
+
+def accuracy(true: Sequence[Any], guess: Sequence[Any]) -> float:
+    """Fraction of problems whose guess is the true goal.
+
+    Args:
+        true: True goal labels, shape ``(n,)``.
+        guess: Guessed labels, shape ``(n,)`` (failed: ``None`` or ``-1``).
+
+    Returns:
+        The accuracy in ``[0, 1]`` (``nan`` for ``n == 0``).
+    """
+    t, g, _ = encode_labels(true, guess)
+    return float(np.mean(t == g)) if t.size else float("nan")
+
+
+def macro_prf_codes(t: np.ndarray, g: np.ndarray, num_labels: int) -> tuple[float, float, float]:
+    """Macro precision, recall and F1 from integer label codes (see :func:`macro_prf`).
+
+    Args:
+        t: True label codes in ``0..num_labels-1``, shape ``(n,)``.
+        g: Guessed label codes, shape ``(n,)``, ``-1`` for failed problems.
+        num_labels: Size of the code book; labels no row uses are ignored.
+
+    Returns:
+        ``(precision, recall, f1)``.
+    """
+    if t.size == 0 or num_labels == 0:
+        return float("nan"), float("nan"), float("nan")
+    hit = t == g
+    tp = np.bincount(t[hit], minlength=num_labels).astype(np.float64)
+    support = np.bincount(t, minlength=num_labels).astype(np.float64)
+    ok = g >= 0
+    predicted = np.bincount(g[ok], minlength=num_labels).astype(np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        precision = np.where(predicted > 0, tp / predicted, 0.0)
+        recall = np.where(support > 0, tp / support, 0.0)
+        denom = precision + recall
+        f1 = np.where(denom > 0, 2.0 * precision * recall / denom, 0.0)
+    # average over the labels this set of rows uses, so that a bootstrap
+    # replicate (a subset of rows, same codes) is scored like a fresh group
+    used = (support > 0) | (predicted > 0)
+    return float(precision[used].mean()), float(recall[used].mean()), float(f1[used].mean())
+
+
+def macro_prf(true: Sequence[Any], guess: Sequence[Any]) -> tuple[float, float, float]:
+    """Macro-averaged precision, recall and F1 over goal labels.
+
+    The problems of one group (the paper's table cells: one observability x
+    goal count, or one noise level) are ``n`` classifications ``(true_i,
+    guess_i)``. The label set ``L`` is the union of the true goals and the
+    (non-failed) guessed goals of those problems. For each label ``l``::
+
+        TP_l = #{i : true_i = l and guess_i = l}
+        precision_l = TP_l / #{i : guess_i = l}   (0 if never guessed)
+        recall_l    = TP_l / #{i : true_i = l}    (0 if never true)
+        F1_l        = 2 P_l R_l / (P_l + R_l)      (0 if both are 0)
+
+    and the macro scores are the plain means over ``L`` (every goal weighs the
+    same, whatever its number of problems). A failed problem counts against the
+    recall of its true goal only. This equals scikit-learn's
+    ``precision_recall_fscore_support(average="macro", zero_division=0)``.
+
+    Args:
+        true: True goal labels, shape ``(n,)``.
+        guess: Guessed labels, shape ``(n,)`` (failed: ``None`` or ``-1``).
+
+    Returns:
+        ``(precision, recall, f1)``, each in ``[0, 1]`` (``nan`` for ``n == 0``).
+    """
+    t, g, num_labels = encode_labels(true, guess)
+    return macro_prf_codes(t, g, num_labels)
+
+
+def top_k_accuracy(posteriors: np.ndarray, true_index: np.ndarray, k: int) -> float:
+    """Fraction of problems whose true goal is among the ``k`` most probable.
+
+    Ties are counted in expectation: with ``a`` goals strictly more probable
+    than the true one and ``e`` goals (itself included) exactly as probable, a
+    problem scores ``clip((k - a) / e, 0, 1)`` (the chance a uniformly random
+    tie-break keeps it in the top ``k``). So a uniform posterior over ``m``
+    goals scores ``min(k, m) / m``.
+
+    Args:
+        posteriors: Final posteriors, shape ``(n, K)``, padded with ``nan``
+            where a problem has fewer than ``K`` goals; a failed problem's row
+            is all ``nan``.
+        true_index: Index of the true goal in each row, shape ``(n,)``.
+        k: How many top goals count as a hit (``k >= 1``).
+
+    Returns:
+        Top-k accuracy in ``[0, 1]`` (``nan`` for ``n == 0``).
+    """
+    if k < 1:
+        raise ValueError(f"k must be >= 1, got {k}")
+    post = np.asarray(posteriors, dtype=np.float64)
+    idx = np.asarray(true_index, dtype=np.int64)
+    if post.ndim != 2 or post.shape[0] != idx.shape[0]:
+        raise ValueError(f"posteriors shape {post.shape} does not match true_index {idx.shape}")
+    if idx.size == 0:
+        return float("nan")
+    p_true = post[np.arange(idx.size), idx][:, None]
+    above = np.sum(post > p_true, axis=1)
+    equal = np.sum(post == p_true, axis=1)  # nan rows give 0: a failed problem misses
+    with np.errstate(divide="ignore", invalid="ignore"):
+        score = np.where(equal > 0, np.clip((k - above) / np.maximum(equal, 1), 0.0, 1.0), 0.0)
+    return float(score.mean())
+
+
+def log_loss(p_true: np.ndarray, eps: float = _EPS) -> float:
+    """Mean negative log-probability of the true goal, ``mean(-log(max(p, eps)))``.
+
+    Args:
+        p_true: Probability given to the true goal per problem, shape ``(n,)``
+            (0 for failed problems, which then cost ``-log(eps)``).
+        eps: Floor of the probability (``1e-6``: a sure wrong answer costs 13.8 nats).
+
+    Returns:
+        The log-loss in nats (``nan`` for ``n == 0``).
+    """
+    p = np.asarray(p_true, dtype=np.float64)
+    if p.size == 0:
+        return float("nan")
+    return float(np.mean(-np.log(np.clip(p, eps, 1.0))))
+
+
+def guesses_at_fractions(
+    guesses: Sequence[Sequence[int]],
+    fractions: Sequence[float] = ONLINE_FRACTIONS,
+) -> np.ndarray:
+    """The guess each problem held after a fraction of its observations.
+
+    For ``m`` observations, fraction ``f`` takes the guess made after
+    ``ceil(f * m)`` observations (``f = 0``: the guess before any). A problem
+    whose recorded guesses stop early (it failed) has ``-1`` past its last one.
+
+    Args:
+        guesses: Per problem, the guesses before and after each observation,
+            length ``m_i + 1``; a failed problem may be shorter (even empty) and
+            then needs its intended length from ``m_i``: pass guesses padded to
+            ``m_i + 1`` with ``-1``.
+        fractions: The grid, shape ``(F,)``, values in ``[0, 1]``.
+
+    Returns:
+        Int array of shape ``(n, F)``.
+    """
+    grid = np.asarray(fractions, dtype=np.float64)
+    out = np.full((len(guesses), grid.size), FAILED, dtype=np.int64)
+    for i, seq in enumerate(guesses):
+        m = len(seq) - 1
+        if m < 0:
+            continue
+        # round first so that 0.3 * 10 is 3, not 4 after ceil(3.0000000000000004)
+        steps = np.ceil(np.round(grid * m, 9)).astype(np.int64)
+        out[i] = np.asarray(seq, dtype=np.int64)[steps]
+    return out
+
+
+def online_accuracy(at_fractions: np.ndarray, true_index: np.ndarray) -> np.ndarray:
+    """Accuracy versus the fraction of the observation sequence seen.
+
+    Args:
+        at_fractions: Output of :func:`guesses_at_fractions`, shape ``(n, F)``.
+        true_index: True goal index per problem, shape ``(n,)``.
+
+    Returns:
+        Float array of shape ``(F,)``.
+    """
+    a = np.asarray(at_fractions, dtype=np.int64)
+    t = np.asarray(true_index, dtype=np.int64)
+    if a.shape[0] == 0:
+        return np.full(a.shape[1], np.nan)
+    return np.mean(a == t[:, None], axis=0)
+
+
+def iqm(scores: np.ndarray) -> float:
+    """Interquartile mean: the mean of the middle 50% of all scores (rliable).
+
+    Args:
+        scores: Array of shape ``(runs, tasks)`` (any shape; it is flattened).
+
+    Returns:
+        The 25%-trimmed mean (``nan`` when empty).
+    """
+    x = np.sort(np.asarray(scores, dtype=np.float64).reshape(-1))
+    x = x[~np.isnan(x)]
+    n = x.size
+    if n == 0:
+        return float("nan")
+    cut = int(np.floor(0.25 * n))
+    return float(x[cut : n - cut].mean()) if n - 2 * cut > 0 else float(x.mean())
+
+
+def stratified_bootstrap_ci(
+    statistic: Callable[[np.ndarray], Any],
+    strata: np.ndarray,
+    n_boot: int = 1000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Point estimate and percentile interval of statistics over problems.
+
+    Each replicate resamples the problems with replacement *within each
+    stratum* (the strata are the seeds, so every replicate keeps each seed's
+    number of problems: the stratified bootstrap of rliable with seeds as
+    strata and problems as the units), then applies ``statistic`` to the row
+    indices drawn.
+
+    Args:
+        statistic: Maps an int array of row indices (shape ``(n,)``, with
+            repeats) to a float or to ``S`` floats (shape ``(S,)``).
+        strata: Stratum label of each row, shape ``(n,)``.
+        n_boot: Number of replicates.
+        confidence: Interval coverage.
+        seed: Seed of the replicate RNG (fixed so results can be re-derived).
+
+    Returns:
+        ``(point, low, high)``, each of shape ``(S,)`` (``(1,)`` for a scalar
+        statistic); all ``nan`` when there are no rows.
+    """
+    labels = np.asarray(strata)
+    n = labels.size
+    if n == 0:
+        nan = np.full(1, np.nan)
+        return nan, nan.copy(), nan.copy()
+    point = np.atleast_1d(np.asarray(statistic(np.arange(n)), dtype=np.float64))
+    rng = np.random.default_rng(seed)
+    groups = [np.flatnonzero(labels == s) for s in np.unique(labels)]
+    values = np.empty((n_boot, point.size), dtype=np.float64)
+    for b in range(n_boot):
+        rows = np.concatenate([g[rng.integers(0, g.size, g.size)] for g in groups])
+        values[b] = statistic(rows)
+    alpha = (1.0 - confidence) / 2.0
+    with np.errstate(all="ignore"):
+        low = np.quantile(values, alpha, axis=0)
+        high = np.quantile(values, 1.0 - alpha, axis=0)
+    return point, low, high
+
+
+def bootstrap_iqm_ci(
+    scores: np.ndarray, n_boot: int = 1000, confidence: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """IQM of a ``(runs, tasks)`` score matrix with a stratified bootstrap interval.
+
+    Each replicate resamples the runs (seeds) with replacement independently
+    for every task (column), like rliable's ``StratifiedBootstrap``.
+
+    Args:
+        scores: Array of shape ``(runs, tasks)``.
+        n_boot: Number of replicates.
+        confidence: Interval coverage.
+        seed: Seed of the replicate RNG.
+
+    Returns:
+        ``(iqm, low, high)``.
+    """
+    x = np.asarray(scores, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f"scores must have shape (runs, tasks), got {x.shape}")
+    runs, tasks = x.shape
+    if x.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    values = np.empty(n_boot, dtype=np.float64)
+    cols = np.arange(tasks)[None, :]
+    for b in range(n_boot):
+        rows = rng.integers(0, runs, size=(runs, tasks))
+        values[b] = iqm(x[rows, cols])
+    alpha = (1.0 - confidence) / 2.0
+    low, high = np.quantile(values, [alpha, 1.0 - alpha])
+    return iqm(x), float(low), float(high)

@@ -1,0 +1,215 @@
+"""Paper-style tables and figures from results files.
+
+Tables: one per suite, rows observability x goal count (x noise), one column
+per recognizer with ``mean ± half-width`` of the 95% intervals of macro F1 and
+accuracy. Floors (``uniform``, ``proximity``) come first and privileged
+ceilings (``oracle``) last, so every method is read between them.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gdgr_bench.harness import metrics as M
+from gdgr_bench.harness.aggregates import PHASES
+from gdgr_bench.harness.results import Results
+
+__all__ = ["FLOORS", "order_results", "report_tables", "render_report", "plot_results"]
+
+#: Recognizers shown as floors in reports.
+FLOORS = ("uniform", "proximity")
+
+
+def _role(results: Results) -> str:
+    if results.privileged:
+        return "ceiling"
+    return "floor" if results.recognizer_name in FLOORS else "method"
+
+
+def order_results(results: Sequence[Results]) -> list[Results]:
+    """Floors first, then methods, then privileged ceilings (stable within each)."""
+    rank = {"floor": 0, "method": 1, "ceiling": 2}
+
+    def key(r: Results) -> tuple[int, int]:
+        role = _role(r)
+        return rank[role], FLOORS.index(r.recognizer_name) if role == "floor" else 0
+
+    return sorted(results, key=key)
+
+
+def _fmt(interval: dict[str, Any] | None) -> str:
+    """``"0.83 ± 0.05"`` (mean ± half-width of the interval)."""
+    if not interval or interval.get("mean") is None:
+        return "n/a"
+    mean, low, high = interval["mean"], interval.get("low"), interval.get("high")
+    if low is None or high is None:
+        return f"{mean:.2f}"
+    return f"{mean:.2f} ± {(high - low) / 2:.2f}"
+
+
+def _cell(block: dict[str, Any] | None) -> str:
+    if block is None:
+        return "-"
+    return f"F1 {_fmt(block['f1'])}\nAcc {_fmt(block['accuracy'])}"
+
+
+def _label(results: Results) -> str:
+    role = _role(results)
+    suffix = {"floor": " (floor)", "ceiling": " (ceiling, privileged)", "method": ""}[role]
+    return results.recognizer_name + suffix
+
+
+def report_tables(results: Sequence[Results]) -> list[Any]:
+    """One :class:`rich.table.Table` per suite."""
+    from rich.table import Table
+
+    by_suite: dict[str, list[Results]] = {}
+    for r in results:
+        by_suite.setdefault(r.data["suite"]["id"], []).append(r)
+    tables = []
+    for suite_id, runs in by_suite.items():
+        runs = order_results(runs)
+        split = runs[0].data["suite"]["split"]
+        table = Table(
+            title=f"{suite_id} [{split}]: macro F1 and accuracy, mean ± 95% CI half-width"
+        )
+        table.add_column("observability", justify="right")
+        table.add_column("goals", justify="right")
+        table.add_column("noise", justify="right")
+        for r in runs:
+            table.add_column(_label(r), justify="center")
+        keys: list[str] = []
+        for r in runs:
+            keys += [k for k in r.aggregates["groups"] if k not in keys]
+        keys.sort(key=lambda k: [float(v.split("=")[1]) if _isnum(v) else 0 for v in k.split("|")])
+        for key in keys:
+            tags = dict(part.split("=", 1) for part in key.split("|"))
+            table.add_row(
+                tags.get("obs", "?"),
+                tags.get("goals", "?"),
+                tags.get("noise", "?"),
+                *[_cell(r.aggregates["groups"].get(key)) for r in runs],
+                end_section=True,
+            )
+        table.add_row("all", "", "", *[_cell(r.aggregates["overall"]) for r in runs])
+        table.add_row(
+            "IQM F1",
+            "",
+            "",
+            *[_fmt(r.aggregates["iqm_f1"]) for r in runs],
+        )
+        failed = [str(r.aggregates["n_failed"]) for r in runs]
+        table.add_row("failed", "", "", *failed)
+        cost = []
+        for r in runs:
+            c = r.aggregates["cost"]
+            wall = sum(c[p]["wall_s"] for p in PHASES if p != "inference")
+            lat = c["latency_s"]["median"]
+            cost.append(f"adapt {wall:.1f} s/seed\ninfer {1e3 * (lat or 0):.2f} ms/obs")
+        table.add_row("cost", "", "", *cost)
+        tables.append(table)
+    return tables
+
+
+def _isnum(part: str) -> bool:
+    try:
+        float(part.split("=")[1])
+    except (IndexError, ValueError):
+        return False
+    return True
+
+
+def render_report(results: Sequence[Results], width: int = 160) -> str:
+    """The report tables as plain text."""
+    from rich.console import Console
+
+    console = Console(width=width, record=True, file=open(os.devnull, "w"))  # noqa: SIM115
+    for table in report_tables(results):
+        console.print(table)
+    return console.export_text()
+
+
+def _f1_by(records: list[dict[str, Any]], tag: str) -> tuple[list[float], list[float]]:
+    values: dict[float, list[int]] = {}
+    for i, r in enumerate(records):
+        values.setdefault(float(r["tags"][tag]), []).append(i)
+    xs, ys = [], []
+    for x in sorted(values):
+        rows = [records[i] for i in values[x]]
+        true = [r["true_goal"] for r in rows]
+        guess = [r["goals"][r["guess"]] if r["status"] == "ok" else None for r in rows]
+        xs.append(x)
+        ys.append(M.macro_prf(true, guess)[2])
+    return xs, ys
+
+
+def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Write PNG figures (matplotlib Agg) and return their paths.
+
+    * ``f1_vs_observability.png``: macro F1 per observability level;
+    * ``online_accuracy.png``: accuracy vs fraction of observations seen;
+    * ``f1_vs_adaptation_cost.png``: overall F1 vs adaptation seconds per seed.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = order_results(results)
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for r in runs:
+        xs, ys = _f1_by(r.records, "observability")
+        ax.plot(
+            xs, ys, marker="o", label=_label(r), linestyle="--" if _role(r) != "method" else "-"
+        )
+    ax.set_xlabel("observability")
+    ax.set_ylabel("macro F1")
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(fontsize=8)
+    ax.set_title("F1 vs observability")
+    paths.append(out / "f1_vs_observability.png")
+    fig.tight_layout()
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for r in runs:
+        fractions = r.aggregates["online_fractions"]
+        acc = [np.nan if v is None else v for v in r.aggregates["overall"]["online_accuracy"]]
+        ax.plot(fractions, acc, marker=".", label=_label(r))
+    ax.set_xlabel("fraction of the observation sequence seen")
+    ax.set_ylabel("accuracy")
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(fontsize=8)
+    ax.set_title("Online convergence")
+    paths.append(out / "online_accuracy.png")
+    fig.tight_layout()
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for r in runs:
+        c = r.aggregates["cost"]
+        wall = sum(c[p]["wall_s"] for p in PHASES if p != "inference")
+        f1 = r.aggregates["overall"]["f1"]["mean"] or 0.0
+        ax.scatter([max(wall, 1e-4)], [f1])
+        ax.annotate(_label(r), (max(wall, 1e-4), f1), fontsize=8)
+    ax.set_xscale("log")
+    ax.set_xlabel("adaptation wall seconds per seed (log)")
+    ax.set_ylabel("macro F1")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title("F1 vs adaptation cost")
+    paths.append(out / "f1_vs_adaptation_cost.png")
+    fig.tight_layout()
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths

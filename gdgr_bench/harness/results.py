@@ -1,0 +1,437 @@
+"""Results files: JSON documents checked by a published JSON Schema.
+
+A results file holds the run's metadata (package version, git revision,
+suite id + content hash, recognizer name + full config + privileged flag,
+seeds, split, hardware, timestamps), every per-problem record and the
+aggregates derived from them (:func:`~gdgr_bench.harness.aggregates.compute_aggregates`).
+The schema is ``gdgr_bench/harness/results.schema.json`` (draft 2020-12).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import json
+import math
+import os
+import platform
+import re
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from gdgr_bench.harness.aggregates import compute_aggregates
+
+__all__ = [
+    "FORMAT",
+    "MAX_RESULTS_BYTES",
+    "SCHEMA_PATH",
+    "SCHEMA_VERSION",
+    "Results",
+    "build_meta",
+    "hardware_info",
+    "load_results",
+    "results_schema",
+    "run_key",
+    "strip_timings",
+    "validate_results",
+]
+
+FORMAT = "gdgr-bench-results"
+SCHEMA_VERSION = 1
+SCHEMA_PATH = Path(__file__).with_name("results.schema.json")
+#: Larger files are refused by :func:`load_results` (leaderboard uploads included).
+MAX_RESULTS_BYTES = 50 * 1024 * 1024
+
+_TIMING_KEYS = ("wall_s", "cpu_s", "latency_s")
+
+
+@cache
+def results_schema() -> dict[str, Any]:
+    """The results JSON Schema (draft 2020-12) as a dict."""
+    return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+
+
+# ------------------------------------------------------------------- metadata
+def _package_version() -> str:
+    try:
+        from importlib.metadata import PackageNotFoundError, version
+
+        return version("gdgr-bench")
+    except PackageNotFoundError:
+        pass
+    try:
+        import gdgr_bench
+
+        return str(getattr(gdgr_bench, "__version__", "0+unknown"))
+    except Exception:  # noqa: BLE001 - the package may be half-written during development
+        return "0+unknown"
+
+
+@cache
+def _git_revision() -> str | None:
+    root = Path(__file__).resolve().parents[2]
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    text = out.stdout.strip()
+    return text if out.returncode == 0 and re.fullmatch(r"[0-9a-f]{40}", text) else None
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def hardware_info() -> dict[str, Any]:
+    """CPU model, core count, torch threads (``None`` without torch loaded), platform."""
+    import sys
+
+    torch_threads = None
+    if "torch" in sys.modules:
+        torch_threads = int(sys.modules["torch"].get_num_threads())
+    return {
+        "cpu_model": _cpu_model(),
+        "cpu_count": os.cpu_count() or 1,
+        "torch_threads": torch_threads,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+    }
+
+
+def _config_dict(recognizer: Any) -> dict[str, Any]:
+    config = getattr(recognizer, "config", None)
+    if not dataclasses.is_dataclass(config) or isinstance(config, type):
+        raise ValueError(
+            f"recognizer {getattr(recognizer, 'name', recognizer)!r} has config "
+            f"{config!r}; it must be a dataclass instance (it is written to results)"
+        )
+    return json.loads(json.dumps(dataclasses.asdict(config), default=str))
+
+
+def run_key(
+    suite: Any, split: str, seeds: Sequence[int], recognizer: Any, source: Any
+) -> dict[str, Any]:
+    """What identifies a run: a resumed journal must match it exactly."""
+    name = getattr(recognizer, "name", None)
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"recognizer {recognizer!r} has no string 'name' attribute")
+    return {
+        "suite_id": suite.suite_id,
+        "suite_hash": suite.content_hash,
+        "split": split,
+        "seeds": [int(s) for s in seeds],
+        "recognizer": {
+            "name": name,
+            "target": source.label,
+            "config": _config_dict(recognizer),
+            "privileged": bool(getattr(recognizer, "privileged", False)),
+        },
+    }
+
+
+def _iso(ts: float) -> str:
+    return _dt.datetime.fromtimestamp(ts, tz=_dt.UTC).isoformat()
+
+
+def build_meta(
+    suite: Any,
+    split: str,
+    seeds: Sequence[int],
+    recognizer: Any,
+    source: Any,
+    *,
+    started_at: float,
+    finished_at: float,
+    workers: int,
+    problem_timeout: float | None,
+    resumed: bool,
+) -> dict[str, Any]:
+    """Every top-level field of a results file except records and aggregates."""
+    key = run_key(suite, split, seeds, recognizer, source)
+    return {
+        "format": FORMAT,
+        "schema_version": SCHEMA_VERSION,
+        "package": {
+            "name": "gdgr-bench",
+            "version": _package_version(),
+            "git_revision": _git_revision(),
+        },
+        "suite": {"id": suite.suite_id, "content_hash": suite.content_hash, "split": split},
+        "recognizer": {
+            **key["recognizer"],
+            "view": str(getattr(recognizer, "view", "")),
+            "config_overrides": json.loads(
+                json.dumps(getattr(source, "overrides", {}) or {}, default=str)
+            ),
+        },
+        "seeds": key["seeds"],
+        "hardware": hardware_info(),
+        "run": {
+            "started_at": _iso(started_at),
+            "finished_at": _iso(finished_at),
+            "workers": int(workers),
+            "problem_timeout": problem_timeout,
+            "resumed": bool(resumed),
+        },
+    }
+
+
+# -------------------------------------------------------------------- Results
+class Results:
+    """A results document (a JSON-able dict) with helpers.
+
+    Args:
+        data: The document (see the schema).
+    """
+
+    def __init__(self, data: dict[str, Any]) -> None:
+        self.data = data
+
+    @property
+    def records(self) -> list[dict[str, Any]]:
+        """Per-problem records, ordered by (seed position, problem index)."""
+        return self.data["records"]
+
+    @property
+    def aggregates(self) -> dict[str, Any]:
+        """The aggregates (see :func:`compute_aggregates`)."""
+        return self.data["aggregates"]
+
+    @property
+    def recognizer_name(self) -> str:
+        """The recognizer's registry-style name."""
+        return self.data["recognizer"]["name"]
+
+    @property
+    def privileged(self) -> bool:
+        """Whether the recognizer read privileged information (never ranked)."""
+        return bool(self.data["recognizer"]["privileged"])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The document itself."""
+        return self.data
+
+    def comparable(self) -> dict[str, Any]:
+        """The document without timings, timestamps, hardware and run details.
+
+        Two runs of the same recognizer, suite and seeds give equal
+        ``comparable()`` whatever ``workers`` or interruptions were.
+        """
+        data = {k: v for k, v in self.data.items() if k not in ("run", "hardware")}
+        return strip_timings(data)
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the file atomically (temp file in the same folder, fsync, ``os.replace``)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(self.data, indent=1, allow_nan=False)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Results:
+        """Read a results file (see :func:`load_results`)."""
+        return cls(load_results(path))
+
+    def __repr__(self) -> str:
+        agg = self.data.get("aggregates", {}).get("overall", {})
+        f1 = (agg.get("f1") or {}).get("mean")
+        return (
+            f"Results({self.data['recognizer']['name']!r} on {self.data['suite']['id']!r}, "
+            f"{len(self.records)} problems, F1={f1})"
+        )
+
+
+def strip_timings(obj: Any) -> Any:
+    """A copy of ``obj`` without wall/CPU seconds and latencies (nondeterministic)."""
+    if isinstance(obj, dict):
+        return {k: strip_timings(v) for k, v in obj.items() if k not in _TIMING_KEYS}
+    if isinstance(obj, list):
+        return [strip_timings(v) for v in obj]
+    return obj
+
+
+def load_results(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a results JSON file, refusing huge or non-JSON files cleanly.
+
+    Raises:
+        ValueError: If the file is missing, over :data:`MAX_RESULTS_BYTES`, not
+            UTF-8 JSON, or not a JSON object.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise ValueError(f"cannot read results file {path}: {exc.strerror}") from None
+    if size > MAX_RESULTS_BYTES:
+        raise ValueError(
+            f"{path} is {size / 2**20:.1f} MiB; results files are limited to "
+            f"{MAX_RESULTS_BYTES // 2**20} MiB"
+        )
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path} is not a JSON results file: {exc}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} holds a JSON {type(data).__name__}, not a results object")
+    return data
+
+
+# ----------------------------------------------------------------- validation
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def _json_path(parts: Sequence[Any]) -> str:
+    text = ""
+    for part in parts:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        elif _IDENT.match(str(part)):
+            text += f".{part}" if text else str(part)
+        else:
+            text += f"[{json.dumps(str(part))}]"
+    return text or "(root)"
+
+
+def _compare(recorded: Any, derived: Any, path: list[Any], errors: list[str]) -> None:
+    if isinstance(derived, dict):
+        if not isinstance(recorded, dict):
+            errors.append(f"{_json_path(path)}: expected an object, found {recorded!r}")
+            return
+        for key in derived:
+            if key not in recorded:
+                errors.append(f"{_json_path([*path, key])}: missing (the records give it)")
+            else:
+                _compare(recorded[key], derived[key], [*path, key], errors)
+        for key in recorded:
+            if key not in derived:
+                errors.append(f"{_json_path([*path, key])}: not derivable from the records")
+        return
+    if isinstance(derived, list):
+        if not isinstance(recorded, list) or len(recorded) != len(derived):
+            errors.append(f"{_json_path(path)}: recorded {recorded!r}, records give {derived!r}")
+            return
+        for i, (a, b) in enumerate(zip(recorded, derived, strict=True)):
+            _compare(a, b, [*path, i], errors)
+        return
+    if isinstance(derived, float) and isinstance(recorded, int | float):
+        if not isinstance(recorded, bool) and math.isclose(
+            float(recorded), derived, rel_tol=1e-9, abs_tol=1e-12
+        ):
+            return
+    elif recorded == derived and type(recorded) is type(derived):
+        return
+    elif isinstance(derived, int) and isinstance(recorded, float) and recorded == derived:
+        return
+    errors.append(
+        f"{_json_path(path)}: recorded {recorded!r} but the per-problem records give {derived!r}"
+    )
+
+
+def validate_results(
+    results: str | os.PathLike[str] | dict[str, Any] | Results, check_suite: bool = True
+) -> list[str]:
+    """Every problem found in a results file; an empty list means valid.
+
+    Checks, in order: the JSON Schema; the suite content hash against the
+    installed suite (``check_suite``); record order and consistency (true goal
+    among the goals); the aggregates, recomputed from the per-problem records
+    and compared field by field.
+
+    Args:
+        results: A path, a loaded dict or a :class:`Results`.
+        check_suite: Compare the suite hash with the installed suite's.
+
+    Returns:
+        Messages that start with the JSON path of the field at fault
+        (``aggregates.overall.f1.mean: recorded 0.9 but ...``).
+    """
+    if isinstance(results, Results):
+        data: Any = results.data
+    elif isinstance(results, dict):
+        data = results
+    else:
+        try:
+            data = load_results(results)
+        except ValueError as exc:
+            return [f"(file): {exc}"]
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(results_schema())
+    errors = [
+        f"{_json_path(list(err.absolute_path))}: {err.message}"
+        for err in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.path)))
+    ]
+    if errors:
+        return errors
+    if check_suite:
+        try:
+            from gdgr_bench.suites import get_suite
+
+            suite = get_suite(data["suite"]["id"])
+        except KeyError as exc:
+            errors.append(f"suite.id: {exc.args[0] if exc.args else exc}")
+        except Exception as exc:  # noqa: BLE001 - an unimportable suite module is a finding
+            errors.append(f"suite.id: cannot load the installed suites: {exc}")
+        else:
+            if suite.content_hash != data["suite"]["content_hash"]:
+                errors.append(
+                    f"suite.content_hash: {data['suite']['content_hash']!r} does not match the "
+                    f"installed suite {suite.suite_id!r} ({suite.content_hash!r})"
+                )
+    seeds = data["seeds"]
+    position = {s: i for i, s in enumerate(seeds)}
+    last: tuple[int, int] | None = None
+    for i, record in enumerate(data["records"]):
+        if record["seed"] not in position:
+            errors.append(f"records[{i}].seed: {record['seed']} is not among seeds {seeds}")
+            continue
+        order = (position[record["seed"]], record["index"])
+        if last is not None and order <= last:
+            errors.append(f"records[{i}]: out of order or duplicated (seed, index)")
+        last = order
+        goals = record["goals"]
+        if (
+            record["true_goal"] not in goals
+            or goals.index(record["true_goal"]) != record["true_index"]
+        ):
+            errors.append(f"records[{i}].true_index: does not point at true_goal in goals")
+        if record["status"] == "ok":
+            if record["guess"] is None or not 0 <= record["guess"] < len(goals):
+                errors.append(f"records[{i}].guess: not an index into goals")
+            post = record["final_posterior"]
+            if post is None or len(post) != len(goals):
+                errors.append(f"records[{i}].final_posterior: needs one value per goal")
+    if errors:
+        return errors
+    try:
+        derived = compute_aggregates(data["records"], data["aggregates"]["bootstrap"]["seed"])
+    except Exception as exc:  # noqa: BLE001
+        return [f"records: cannot recompute the aggregates: {type(exc).__name__}: {exc}"]
+    _compare(data["aggregates"], json.loads(json.dumps(derived)), ["aggregates"], errors)
+    return errors

@@ -1,0 +1,160 @@
+"""``gdgr-bench leaderboard`` sub-commands (submit, validate, verify, build).
+
+Every command takes ``--root``: the leaderboard directory (default: the
+repository's ``leaderboard/``, found from the working directory upward).
+Exit codes: 0 success, 1 rejected or failed, 2 usage error.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from gdgr_bench.leaderboard.checks import SubmissionError
+from gdgr_bench.leaderboard.store import Store, find_root
+
+app = typer.Typer(
+    help="Validate, verify and build the leaderboard from result submissions.",
+    no_args_is_help=True,
+)
+
+RootOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--root",
+        help="Leaderboard directory (default: leaderboard/ of the repository above the cwd).",
+        file_okay=False,
+    ),
+]
+
+
+def _store(root: Path | None) -> Store:
+    try:
+        return Store(root if root is not None else find_root())
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+def _reject(exc: SubmissionError) -> None:
+    typer.echo(str(exc), err=True)
+    raise typer.Exit(1)
+
+
+@app.command()
+def validate(
+    files: Annotated[
+        list[Path] | None,
+        typer.Argument(help="Results files to check (default: every stored submission)."),
+    ] = None,
+    root: RootOption = None,
+) -> None:
+    """Check results files as submit would, without storing anything."""
+    store = _store(root)
+    if not files:
+        good, bad = store.load_all()
+        for exc in bad:
+            typer.echo(str(exc), err=True)
+        typer.echo(
+            f"{len(good)} valid, {len(bad)} invalid submission(s) in {store.submissions_dir}"
+        )
+        raise typer.Exit(1 if bad else 0)
+    failed = 0
+    for path in files:
+        try:
+            _, doc, digest = store.check(path)
+        except SubmissionError as exc:
+            typer.echo(str(exc), err=True)
+            failed += 1
+            continue
+        typer.echo(
+            f"{path}: valid ({doc['recognizer']['name']} on {doc['suite']['id']}, "
+            f"content hash {digest[:12]})"
+        )
+    raise typer.Exit(1 if failed else 0)
+
+
+@app.command()
+def submit(
+    file: Annotated[Path, typer.Argument(help="A results file written by `gdgr-bench run`.")],
+    root: RootOption = None,
+) -> None:
+    """Validate a results file and add it to submissions/ under a stable name."""
+    store = _store(root)
+    try:
+        sub = store.submit(file)
+    except SubmissionError as exc:
+        _reject(exc)
+        return
+    typer.echo(f"accepted: {sub.path} (content hash {sub.content_hash[:12]})")
+    typer.echo("next: `gdgr-bench leaderboard build`, then open a pull request (see README.md).")
+
+
+@app.command()
+def verify(
+    file: Annotated[Path, typer.Argument(help="A stored submission (or any results file).")],
+    root: RootOption = None,
+    sample: Annotated[int, typer.Option(min=1, help="Problems to rerun.")] = 4,
+    seed: Annotated[int, typer.Option(help="Seed of the sample draw.")] = 0,
+    min_agreement: Annotated[
+        float, typer.Option(min=0.0, max=1.0, help="Guess agreement needed to mark it verified.")
+    ] = 1.0,
+    record: Annotated[
+        bool, typer.Option(help="Store the report in verifications/ (stored submissions only).")
+    ] = True,
+) -> None:
+    """Rerun a sample of a submission's problems with its registered recognizer and config."""
+    from gdgr_bench.leaderboard.verify import verify_submission
+
+    store = _store(root)
+    try:
+        sub = store.load(file)
+    except SubmissionError as exc:
+        _reject(exc)
+        return
+    try:
+        report = verify_submission(sub.doc, sample=sample, seed=seed, min_agreement=min_agreement)
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
+    typer.echo(
+        f"{file}: {report['agreed']}/{report['sampled']} sampled problems agree "
+        f"(agreement {report['agreement']:.3f}, max |posterior diff| "
+        f"{report['max_posterior_diff']:.2e}) -> "
+        + ("verified" if report["verified"] else "NOT verified (stays self-reported)")
+    )
+    for line in report["mismatches"]:
+        typer.echo(f"  mismatch: {line}")
+    if record and sub.stored:
+        path = store.record_verification(sub, report)
+        typer.echo(f"recorded: {path}")
+    raise typer.Exit(0 if report["verified"] else 1)
+
+
+@app.command()
+def build(
+    root: RootOption = None,
+    check: Annotated[
+        bool, typer.Option("--check", help="Write nothing; fail if the outputs are out of date.")
+    ] = False,
+) -> None:
+    """Render LEADERBOARD.md and site/index.html from the submissions."""
+    from gdgr_bench.leaderboard.builder import build as do_build
+
+    store = _store(root)
+    result = do_build(store, check=check)
+    for message in result.rejected:
+        typer.echo(f"left out: {message}", err=True)
+    rows = sum(len(b.rows) for b in result.boards)
+    typer.echo(f"{len(result.boards)} suite(s), {rows} row(s)")
+    if check:
+        for path in result.stale:
+            typer.echo(f"out of date: {path}", err=True)
+        raise typer.Exit(1 if result.stale or result.rejected else 0)
+    for path in result.written:
+        typer.echo(f"wrote {path}")
+    if not result.written:
+        typer.echo("outputs already up to date")
+    raise typer.Exit(1 if result.rejected else 0)

@@ -1,0 +1,195 @@
+"""Scores of the leaderboard, recomputed from the per-problem records at every build.
+
+Nothing here is read from a file's ``aggregates``: the harness has already
+checked that they follow from the records, and the table is derived from the
+records again with the harness's own metrics (:mod:`gdgr_bench.harness.metrics`),
+so a number on the page can always be traced to the problems behind it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from gdgr_bench.harness.metrics import (
+    accuracy,
+    encode_labels,
+    macro_prf_codes,
+    stratified_bootstrap_ci,
+)
+from gdgr_bench.leaderboard.checks import FLOOR_RECOGNIZERS
+from gdgr_bench.leaderboard.fields import Provenance, Record, provenance, records
+
+__all__ = ["Interval", "Row", "SuiteBoard", "build_boards", "score_submission", "N_BOOT"]
+
+#: Bootstrap replicates per interval; fixed seed so a rebuild is byte-identical.
+N_BOOT = 1000
+BOOT_SEED = 0
+
+RowKind = Literal["ranked", "floor", "ceiling"]
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A point estimate with its 95% stratified-bootstrap interval."""
+
+    point: float
+    low: float
+    high: float
+
+    def fmt(self, digits: int = 3) -> str:
+        """``"0.812 [0.790, 0.835]"`` (``"–"`` when undefined)."""
+        if math.isnan(self.point):
+            return "–"
+        return f"{self.point:.{digits}f} [{self.low:.{digits}f}, {self.high:.{digits}f}]"
+
+
+@dataclass(frozen=True)
+class Row:
+    """One submission's line in a suite table.
+
+    Attributes:
+        name: Submission file stem (unique).
+        kind: ``"ranked"``, ``"floor"`` (ranked, marked) or ``"ceiling"`` (privileged, unranked).
+        rank: 1-based rank among non-privileged rows (``None`` for a ceiling).
+        f1: Macro F1 over all problems.
+        accuracy: Fraction of correct final guesses.
+        per_observability: Observability ``p`` -> macro F1 over its problems.
+        adapt_env_steps: Mean over seeds of the env steps spent adapting over the sequence.
+        adapt_seconds: Mean over seeds of the wall seconds spent adapting.
+        num_problems: Records scored (problems x seeds).
+        failures: Records where the recognizer failed.
+        status: ``"verified"``, ``"self-reported"`` or ``"verification failed"``.
+        provenance: Who ran what.
+        content_hash: SHA-256 of the submission's canonical JSON.
+        verification: The stored verification report, if any.
+    """
+
+    name: str
+    kind: RowKind
+    rank: int | None
+    f1: Interval
+    accuracy: float
+    per_observability: dict[float, Interval]
+    adapt_env_steps: float
+    adapt_seconds: float
+    num_problems: int
+    failures: int
+    status: str
+    provenance: Provenance
+    content_hash: str
+    verification: dict[str, Any] | None = field(default=None, repr=False)
+
+
+@dataclass(frozen=True)
+class SuiteBoard:
+    """Everything the page shows for one suite.
+
+    Attributes:
+        suite_id: Versioned suite id.
+        suite_hash: Its content hash.
+        observabilities: Observability levels present, ascending.
+        rows: Ceiling rows first, then ranked/floor rows by rank.
+    """
+
+    suite_id: str
+    suite_hash: str
+    observabilities: tuple[float, ...]
+    rows: tuple[Row, ...]
+
+    @property
+    def floor(self) -> Row | None:
+        """The best floor row (``uniform``/``proximity``), if submitted."""
+        floors = [r for r in self.rows if r.kind == "floor"]
+        return max(floors, key=lambda r: r.f1.point) if floors else None
+
+    @property
+    def ceiling(self) -> Row | None:
+        """The best privileged row, if submitted."""
+        ceilings = [r for r in self.rows if r.kind == "ceiling"]
+        return max(ceilings, key=lambda r: r.f1.point) if ceilings else None
+
+
+def _f1_interval(recs: Sequence[Record]) -> Interval:
+    """Macro F1 of the records with the harness's stratified bootstrap (seeds as strata)."""
+    t, g, num_labels = encode_labels([r.true_goal for r in recs], [r.guess_goal for r in recs])
+    seeds = np.array([r.seed for r in recs], dtype=np.int64)
+
+    def stat(rows: np.ndarray) -> float:
+        return macro_prf_codes(t[rows], g[rows], num_labels)[2]
+
+    point, low, high = stratified_bootstrap_ci(stat, seeds, n_boot=N_BOOT, seed=BOOT_SEED)
+    return Interval(*(float(np.asarray(x).reshape(-1)[0]) for x in (point, low, high)))
+
+
+def score_submission(
+    name: str, doc: dict[str, Any], digest: str, verification: dict[str, Any] | None = None
+) -> Row:
+    """Score one validated results document (rank filled in by :func:`build_boards`)."""
+    prov = provenance(doc)
+    recs = records(doc)
+    levels = sorted({r.observability for r in recs})
+    per_obs = {p: _f1_interval([r for r in recs if r.observability == p]) for p in levels}
+    by_seed: dict[int, list[Record]] = {}
+    for r in recs:
+        by_seed.setdefault(r.seed, []).append(r)
+    steps = float(np.mean([sum(r.adapt_env_steps for r in rs) for rs in by_seed.values()]))
+    secs = float(np.mean([sum(r.adapt_seconds for r in rs) for rs in by_seed.values()]))
+    if prov.privileged:
+        kind: RowKind = "ceiling"
+    elif prov.recognizer in FLOOR_RECOGNIZERS:
+        kind = "floor"
+    else:
+        kind = "ranked"
+    if verification is None:
+        status = "self-reported"
+    else:
+        status = "verified" if verification.get("verified") else "verification failed"
+    return Row(
+        name=name,
+        kind=kind,
+        rank=None,
+        f1=_f1_interval(recs),
+        accuracy=accuracy([r.true_goal for r in recs], [r.guess_goal for r in recs]),
+        per_observability=per_obs,
+        adapt_env_steps=steps,
+        adapt_seconds=secs,
+        num_problems=len(recs),
+        failures=sum(r.failed for r in recs),
+        status=status,
+        provenance=prov,
+        content_hash=digest,
+        verification=verification,
+    )
+
+
+def _rank(rows: list[Row]) -> list[Row]:
+    """Ceiling rows first (unranked), then the rest by F1, competition ranking (1, 2, 2, 4)."""
+    from dataclasses import replace
+
+    ceilings = sorted((r for r in rows if r.kind == "ceiling"), key=lambda r: (-r.f1.point, r.name))
+    others = sorted(
+        (r for r in rows if r.kind != "ceiling"), key=lambda r: (-r.f1.point, -r.f1.low, r.name)
+    )
+    ranked: list[Row] = []
+    for i, row in enumerate(others):
+        same = ranked and ranked[-1].f1.point == row.f1.point
+        rank = ranked[-1].rank if same else i + 1
+        ranked.append(replace(row, rank=rank))
+    return ceilings + ranked
+
+
+def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
+    """Group scored rows by suite (id and hash) and rank each group."""
+    groups: dict[tuple[str, str], list[Row]] = {}
+    for row in rows:
+        groups.setdefault((row.provenance.suite_id, row.provenance.suite_hash), []).append(row)
+    boards = []
+    for (suite_id, suite_hash), group in sorted(groups.items()):
+        levels = sorted({p for r in group for p in r.per_observability})
+        boards.append(SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group))))
+    return boards

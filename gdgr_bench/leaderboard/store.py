@@ -1,0 +1,279 @@
+"""The leaderboard directory: submissions, verification records, built output.
+
+Layout of a leaderboard root (``leaderboard/`` in the repository)::
+
+    submissions/<suite>__<recognizer>__<hash12>.json   results files, verbatim
+    verifications/<same stem>.json                     written by ``verify --record``
+    LEADERBOARD.md, site/index.html                    written by ``build``
+
+Every write goes to a temporary file in the target directory first and is
+then linked or renamed into place, so a crash or a rejected file never leaves
+a half-written or replaced submission behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gdgr_bench.leaderboard.checks import (
+    MAX_BYTES,
+    SubmissionError,
+    check_document,
+    content_hash,
+    parse_submission,
+)
+
+__all__ = [
+    "Store",
+    "Submission",
+    "atomic_write",
+    "find_root",
+    "read_submission",
+]
+
+
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+
+
+def find_root(start: Path | None = None) -> Path:
+    """Find the repository's ``leaderboard/`` directory from ``start`` (default: cwd) upward.
+
+    Raises:
+        ValueError: If no parent holds both ``leaderboard/`` and ``pyproject.toml``.
+    """
+    here = (start or Path.cwd()).resolve()
+    for folder in (here, *here.parents):
+        if (folder / "leaderboard").is_dir() and (folder / "pyproject.toml").is_file():
+            return folder / "leaderboard"
+    raise ValueError(
+        f"no leaderboard/ directory found above {here}; run inside the gdgr_bench "
+        "repository or pass --root"
+    )
+
+
+def atomic_write(path: Path, data: bytes, *, overwrite: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically.
+
+    Args:
+        path: Destination.
+        data: Bytes to write.
+        overwrite: If false, fail instead of replacing an existing file.
+
+    Raises:
+        FileExistsError: If ``overwrite`` is false and ``path`` exists.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
+    try:
+        # mkstemp makes 0600 files; published files should be world-readable.
+        os.fchmod(fd, 0o666 & ~_UMASK)
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        if overwrite:
+            os.replace(tmp, path)
+        else:
+            # link() fails if the name exists: no window where two writers race.
+            os.link(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-").lower() or "x"
+
+
+@dataclass(frozen=True)
+class Submission:
+    """One accepted results file.
+
+    Attributes:
+        name: Stable file stem, ``<suite>__<recognizer>__<hash12>``.
+        path: Where it lives.
+        doc: The parsed results document.
+        content_hash: SHA-256 of its canonical JSON.
+        stored: Whether it lives in the store's ``submissions/``.
+    """
+
+    name: str
+    path: Path
+    doc: dict[str, Any]
+    content_hash: str
+    stored: bool = True
+
+
+def read_submission(path: Path) -> tuple[bytes, dict[str, Any]]:
+    """Read and strictly parse a results file, refusing oversized files before reading them.
+
+    Raises:
+        SubmissionError: If the file is missing, too large or not strict JSON.
+    """
+    source = str(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise SubmissionError(source, [f"(root): cannot read file: {exc.strerror}"]) from None
+    if size > MAX_BYTES:
+        raise SubmissionError(
+            source, [f"(root): file is {size} bytes, over the {MAX_BYTES}-byte limit"]
+        )
+    raw = path.read_bytes()
+    return raw, parse_submission(raw, source)
+
+
+def stable_name(doc: dict[str, Any], digest: str) -> str:
+    """File stem for an accepted document: ``<suite>__<recognizer>__<hash12>``."""
+    return f"{_slug(doc['suite']['id'])}__{_slug(doc['recognizer']['name'])}__{digest[:12]}"
+
+
+class Store:
+    """A leaderboard root directory.
+
+    Args:
+        root: The ``leaderboard/`` directory.
+    """
+
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        self.submissions_dir = self.root / "submissions"
+        self.verifications_dir = self.root / "verifications"
+
+    def submission_paths(self) -> list[Path]:
+        """Submission files, sorted by name (temporary files excluded)."""
+        if not self.submissions_dir.is_dir():
+            return []
+        return sorted(
+            p for p in self.submissions_dir.glob("*.json") if not p.name.startswith(".")
+        )
+
+    def load_all(self) -> tuple[list[Submission], list[SubmissionError]]:
+        """Parse and re-check every stored submission.
+
+        Returns:
+            The valid submissions and one error per invalid file (never raised:
+            one bad file must not hide the others).
+        """
+        good: list[Submission] = []
+        bad: list[SubmissionError] = []
+        for path in self.submission_paths():
+            try:
+                _, doc = read_submission(path)
+                errors = check_document(doc)
+                if errors:
+                    raise SubmissionError(str(path), errors)
+            except SubmissionError as exc:
+                bad.append(exc)
+                continue
+            good.append(Submission(path.stem, path, doc, content_hash(doc)))
+        return good, bad
+
+    def find_duplicate(self, digest: str) -> Path | None:
+        """The stored submission with this content hash, if any.
+
+        Every file is hashed, not just the one whose name carries the hash, so a
+        hand-renamed copy is still caught.
+        """
+        for path in self.submission_paths():
+            try:
+                _, doc = read_submission(path)
+            except SubmissionError:
+                continue
+            if content_hash(doc) == digest:
+                return path
+        return None
+
+    def load(self, path: Path) -> Submission:
+        """Read and check a results file; find its stored copy if it has one.
+
+        Raises:
+            SubmissionError: If it is invalid.
+        """
+        _, doc = read_submission(Path(path))
+        errors = check_document(doc)
+        if errors:
+            raise SubmissionError(str(path), errors)
+        digest = content_hash(doc)
+        stored = self.find_duplicate(digest)
+        if stored is not None:
+            return Submission(stored.stem, stored, doc, digest, stored=True)
+        return Submission(stable_name(doc, digest), Path(path), doc, digest, stored=False)
+
+    def check(self, path: Path) -> tuple[bytes, dict[str, Any], str]:
+        """Validate a results file for submission without storing it.
+
+        Returns:
+            Its bytes, parsed document and content hash.
+
+        Raises:
+            SubmissionError: With every problem found (field paths included),
+                or if an identical submission is already stored.
+        """
+        raw, doc = read_submission(Path(path))
+        errors = check_document(doc)
+        if errors:
+            raise SubmissionError(str(path), errors)
+        digest = content_hash(doc)
+        duplicate = self.find_duplicate(digest)
+        if duplicate is not None:
+            raise SubmissionError(
+                str(path),
+                [
+                    f"(root): duplicate of {duplicate.relative_to(self.root)} "
+                    f"(content hash {digest[:12]})"
+                ],
+            )
+        return raw, doc, digest
+
+    def submit(self, path: Path) -> Submission:
+        """Validate a results file and add it under its stable name.
+
+        The file's bytes are stored verbatim; nothing else in ``submissions/``
+        is touched, and nothing at all is written if it is rejected.
+
+        Raises:
+            SubmissionError: If it is invalid or a duplicate.
+        """
+        raw, doc, digest = self.check(path)
+        name = stable_name(doc, digest)
+        target = self.submissions_dir / f"{name}.json"
+        try:
+            atomic_write(target, raw, overwrite=False)
+        except FileExistsError:
+            raise SubmissionError(
+                str(path), [f"(root): {target.relative_to(self.root)} already exists"]
+            ) from None
+        return Submission(name, target, doc, digest, stored=True)
+
+    def verification(self, submission: Submission) -> dict[str, Any] | None:
+        """The recorded verification of a submission, if it matches its content hash."""
+        path = self.verifications_dir / f"{submission.name}.json"
+        if not path.is_file():
+            return None
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        if not isinstance(record, dict) or record.get("content_hash") != submission.content_hash:
+            return None
+        return record
+
+    def record_verification(self, submission: Submission, report: dict[str, Any]) -> Path:
+        """Store a verification report beside the submission (atomically)."""
+        path = self.verifications_dir / f"{submission.name}.json"
+        body = dict(report, content_hash=submission.content_hash, submission=submission.name)
+        atomic_write(path, (json.dumps(body, indent=2, sort_keys=True) + "\n").encode())
+        return path

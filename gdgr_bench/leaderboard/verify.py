@@ -1,0 +1,130 @@
+"""``verify``: rerun a sample of a submission's problems and compare.
+
+A recognizer carries memory from problem to problem (``update_memory``, the
+adaptation phases), so problem ``k`` of a seed is only reproducible after
+problems ``0..k-1`` of that seed. For each sampled seed the rerun therefore
+replays the prefix of its sequence up to the last sampled problem with the
+harness's own :class:`~gdgr_bench.harness.loop.SeedRunner` and a fresh
+recognizer built from the registry with the submission's config overrides;
+only the sampled problems are compared.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from typing import Any
+
+import numpy as np
+
+__all__ = ["POSTERIOR_ATOL", "verify_submission"]
+
+#: Largest difference between recorded and rerun posteriors that still agrees.
+POSTERIOR_ATOL = 1e-6
+
+
+def _sample(doc: dict[str, Any], sample: int, seed: int) -> list[int]:
+    n = len(doc["records"])
+    rng = np.random.default_rng(seed)
+    return sorted(rng.choice(n, size=min(sample, n), replace=False).tolist())
+
+
+def verify_submission(
+    doc: dict[str, Any], sample: int = 4, seed: int = 0, min_agreement: float = 1.0
+) -> dict[str, Any]:
+    """Rerun ``sample`` random problems of a validated results document.
+
+    Args:
+        doc: A results document that passed :func:`~gdgr_bench.leaderboard.checks.check_document`.
+        sample: How many (seed, problem) records to rerun.
+        seed: Seed of the draw of the sample.
+        min_agreement: Fraction of sampled problems whose status, guesses and
+            final posterior (within :data:`POSTERIOR_ATOL`) must match.
+
+    Returns:
+        A JSON-able report: ``verified``, ``agreement``, ``agreed``,
+        ``sampled``, ``records`` (indices into ``records``),
+        ``max_posterior_diff``, ``mismatches`` (one line each), the package
+        version that reran them and the draw seed.
+
+    Raises:
+        ValueError: If the recognizer is not registered, or its registered
+            config does not reproduce the submission's.
+    """
+    from gdgr_bench import __version__
+    from gdgr_bench.harness.loop import SeedRunner
+    from gdgr_bench.recognizers import RECOGNIZERS, make_recognizer
+    from gdgr_bench.suites import get_suite
+
+    rec_meta = doc["recognizer"]
+    name = rec_meta["name"]
+    if name not in RECOGNIZERS or rec_meta.get("target", name) != name:
+        raise ValueError(
+            f"recognizer.name: {name!r} (target {rec_meta.get('target')!r}) is not a registered "
+            "recognizer, so it cannot be rerun here; the submission stays self-reported"
+        )
+    suite = get_suite(doc["suite"]["id"])
+    split = doc["suite"]["split"]
+    chosen = _sample(doc, sample, seed)
+    by_seed: dict[int, list[int]] = {}
+    for i in chosen:
+        by_seed.setdefault(int(doc["records"][i]["seed"]), []).append(i)
+
+    overrides = dict(rec_meta.get("config_overrides") or {})
+    agreed = 0
+    max_diff = 0.0
+    mismatches: list[str] = []
+    for run_seed, rows in sorted(by_seed.items()):
+        recognizer = make_recognizer(name, overrides or None, seed=run_seed)
+        config = json.loads(json.dumps(dataclasses.asdict(recognizer.config), default=str))
+        if config != rec_meta["config"]:
+            raise ValueError(
+                f"recognizer.config: the registered {name!r} with overrides {overrides} has "
+                f"config {config}, not the submitted {rec_meta['config']}"
+            )
+        sequence = suite.sequence(seed=run_seed, split=split)
+        runner = SeedRunner(recognizer, sequence, lambda _msg: None)
+        wanted = {int(doc["records"][i]["index"]): i for i in rows}
+        last = max(wanted)
+        for problem, key, spec in list(sequence)[: last + 1]:
+            rerun = runner.run_problem(problem, key, spec)
+            if problem.index not in wanted:
+                continue
+            i = wanted[problem.index]
+            ok, diff, why = _compare(doc["records"][i], rerun)
+            max_diff = max(max_diff, diff)
+            if ok:
+                agreed += 1
+            else:
+                mismatches.append(f"records[{i}] (seed {run_seed}, problem {problem.index}): {why}")
+    agreement = agreed / len(chosen) if chosen else 0.0
+    return {
+        "verified": bool(chosen) and agreement >= min_agreement,
+        "agreement": agreement,
+        "agreed": agreed,
+        "sampled": len(chosen),
+        "records": chosen,
+        "min_agreement": min_agreement,
+        "max_posterior_diff": max_diff,
+        "mismatches": mismatches,
+        "sample_seed": seed,
+        "rerun_package_version": __version__,
+    }
+
+
+def _compare(recorded: dict[str, Any], rerun: dict[str, Any]) -> tuple[bool, float, str]:
+    """Whether a rerun record reproduces a recorded one: ``(ok, max |diff|, reason)``."""
+    if recorded["status"] != rerun["status"]:
+        return False, 0.0, f"status {recorded['status']!r} but rerun gives {rerun['status']!r}"
+    if recorded["goals"] != rerun["goals"] or recorded["true_index"] != rerun["true_index"]:
+        return False, 0.0, "the problem itself differs (goals or true goal)"
+    if rerun["status"] != "ok":
+        return True, 0.0, ""
+    a = np.asarray(recorded["final_posterior"], dtype=np.float64)
+    b = np.asarray(rerun["final_posterior"], dtype=np.float64)
+    diff = float(np.max(np.abs(a - b))) if a.shape == b.shape else float("inf")
+    if recorded["guesses"] != rerun["guesses"]:
+        return False, diff, f"guesses {recorded['guesses']} but rerun gives {rerun['guesses']}"
+    if diff > POSTERIOR_ATOL:
+        return False, diff, f"final posterior differs by {diff:.2e} (> {POSTERIOR_ATOL:g})"
+    return True, diff, ""

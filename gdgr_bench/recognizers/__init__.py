@@ -1,0 +1,146 @@
+"""Recognizers: the Protocol, the registry, the checker and the floor/ceiling baselines.
+
+>>> from gdgr_bench.recognizers import make_recognizer, check_recognizer
+>>> rec = make_recognizer("proximity", {"temperature": 0.5})
+>>> check_recognizer(lambda: make_recognizer("proximity"), "gdgr/minigrid-tiny-v0")
+
+Registry entries are lazy ``"module:attr"`` targets (the reference baselines
+import torch only when used). Constructors take ``config=None, seed=0``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import types
+import typing
+from typing import Any
+
+from gdgr_bench.recognizers.checker import RecognizerCheckError, check_recognizer
+from gdgr_bench.recognizers.protocol import REQUIRED_METHODS, Recognizer, RecognizerView
+from gdgr_bench.registry import Registry, load_target
+
+__all__ = [
+    "RECOGNIZERS",
+    "REQUIRED_METHODS",
+    "Recognizer",
+    "RecognizerCheckError",
+    "RecognizerView",
+    "check_recognizer",
+    "make_recognizer",
+    "parse_overrides",
+]
+
+RECOGNIZERS: Registry[Any] = Registry("recognizer")
+RECOGNIZERS.add("uniform", "gdgr_bench.recognizers.floors:UniformRecognizer")
+RECOGNIZERS.add("proximity", "gdgr_bench.recognizers.floors:ProximityRecognizer")
+RECOGNIZERS.add("oracle", "gdgr_bench.recognizers.oracle:OracleRecognizer")
+RECOGNIZERS.add("graql", "gdgr_bench.baselines.graql:GRAQLRecognizer")
+RECOGNIZERS.add("rg", "gdgr_bench.baselines.rg:RamirezGeffnerRecognizer")
+RECOGNIZERS.add("draco", "gdgr_bench.baselines.draco:DracoRecognizer")
+RECOGNIZERS.add("gc-aura", "gdgr_bench.baselines.gc_aura:GCAuraRecognizer")
+RECOGNIZERS.add("meta-aura", "gdgr_bench.baselines.meta_aura:MetaAuraRecognizer")
+
+
+def _resolve(name_or_path: str) -> Any:
+    if name_or_path in RECOGNIZERS:
+        return RECOGNIZERS.get(name_or_path)
+    if ":" in name_or_path:
+        return load_target(name_or_path)
+    raise KeyError(RECOGNIZERS.unknown_message(name_or_path))
+
+
+def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
+    """Turn a CLI string into the field's type (bool, int, float, str, tuple, Optional)."""
+    if not isinstance(value, str):
+        return value
+    hint = annotation
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if value.lower() in ("none", "null"):
+            return None
+        hint = args[0] if len(args) == 1 else str
+    if hint is bool or isinstance(default, bool):
+        if value.lower() in ("1", "true", "yes", "on"):
+            return True
+        if value.lower() in ("0", "false", "no", "off"):
+            return False
+        raise ValueError(f"config field {name!r} expects true/false, got {value!r}")
+    try:
+        if hint is int or (hint is default.__class__ and isinstance(default, int)):
+            return int(value)
+        if hint is float or isinstance(default, float):
+            return float(value)
+        if typing.get_origin(hint) in (tuple, list) or isinstance(default, tuple | list):
+            items = [v.strip() for v in value.split(",") if v.strip()]
+            inner = typing.get_args(hint)
+            kind = inner[0] if inner else (type(default[0]) if default else str)
+            converted = [kind(v) if kind in (int, float, str) else v for v in items]
+            return tuple(converted) if isinstance(default, tuple) or origin is tuple else converted
+    except (TypeError, ValueError):
+        raise ValueError(f"config field {name!r} cannot take the value {value!r}") from None
+    return value
+
+
+def _apply_overrides(config: Any, overrides: dict[str, Any], who: str) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(config)}
+    try:
+        hints = typing.get_type_hints(type(config))
+    except Exception:  # noqa: BLE001 - fall back on the defaults' types
+        hints = {}
+    changes = {}
+    for key, value in overrides.items():
+        if key not in fields:
+            close = difflib.get_close_matches(key, fields, n=3, cutoff=0.5)
+            hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+            valid = ", ".join(fields) or "(none)"
+            raise ValueError(f"{who} has no config field {key!r}.{hint} Fields: {valid}")
+        changes[key] = _coerce(value, hints.get(key, str), getattr(config, key), key)
+    return dataclasses.replace(config, **changes)
+
+
+def parse_overrides(items: list[str] | None) -> dict[str, str]:
+    """``["a=1", "b=x"]`` -> ``{"a": "1", "b": "x"}`` (values are coerced later).
+
+    Raises:
+        ValueError: For an item without ``=``.
+    """
+    out: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"config override {item!r} is not of the form key=value")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def make_recognizer(
+    name_or_path: str, config_overrides: dict[str, Any] | None = None, seed: int = 0
+) -> Any:
+    """Build a recognizer from a registry name or a ``"module:attr"`` path.
+
+    The target is a class or factory taking ``config=None, seed=0``. Overrides
+    replace fields of the default config (strings are coerced to the field's
+    type, so CLI ``key=value`` pairs work).
+
+    Args:
+        name_or_path: ``"proximity"`` or ``"mypkg.mod:MyRecognizer"``.
+        config_overrides: ``{field: value}`` applied to the default config.
+        seed: Seed passed to the constructor.
+
+    Raises:
+        KeyError: For an unknown name (with did-you-mean and the valid names).
+        ValueError: For a bad path or an unknown/ill-typed config field.
+    """
+    target = _resolve(name_or_path)
+    if not callable(target):
+        raise ValueError(f"{name_or_path!r} resolves to {target!r}, which is not callable")
+    recognizer = target(config=None, seed=seed)
+    if config_overrides:
+        config = getattr(recognizer, "config", None)
+        if not dataclasses.is_dataclass(config) or isinstance(config, type):
+            raise ValueError(f"{name_or_path!r} has no dataclass config to override")
+        config = _apply_overrides(config, dict(config_overrides), repr(name_or_path))
+        recognizer = target(config=config, seed=seed)
+    return recognizer

@@ -1,0 +1,102 @@
+"""The ``oracle`` ceiling: Bayes with the suite's own actor and noise model.
+
+Its posterior is ``P(g | O) ∝ prod_t pi_eps(a_t | s_t, g)`` with a uniform
+prior over the candidate goals, where ``pi_eps`` is the shipped actor mixed
+with uniform noise at the problem's own noise level
+(:meth:`~gdgr_bench.domains.Domain.actor_log_likelihood`). No recognizer can do
+better on average with the same observations, so a floor close to it means
+the suite is too easy.
+
+It is *privileged*: it reads the actor model and the problem's noise level,
+which a real observer does not know. The harness gives it the problem through
+the optional hook ``bind_problem(problem)``, called only for recognizers with
+``privileged = True``, before the problem's adaptation phases. The
+:class:`~gdgr_bench.core.GRProblem` holds no true goal. Results of privileged
+recognizers are marked ``privileged`` and never ranked.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from gdgr_bench.core import Budget, Goal, GRProblem, ObservationStep, ProblemOutcome
+
+__all__ = ["OracleConfig", "OracleRecognizer"]
+
+
+@dataclass
+class OracleConfig:
+    """The oracle has no parameter: the suite fixes its model."""
+
+
+class OracleRecognizer:
+    """Exact likelihood of the observed actions under the suite's actor, uniform prior.
+
+    Args:
+        config: Unused (:class:`OracleConfig`).
+        seed: Unused; the recognizer is deterministic.
+    """
+
+    name = "oracle"
+    view = "observation"
+    privileged = True
+
+    def __init__(self, config: OracleConfig | None = None, seed: int = 0) -> None:
+        self.config = config if config is not None else OracleConfig()
+        self.seed = seed
+        self._domain: Any = None
+        self._goals: tuple[Goal, ...] = ()
+        self._noise: float | None = None
+        self._log_like = np.zeros(1)
+
+    def bind_problem(self, problem: GRProblem) -> None:
+        """Privileged hook: read the problem's noise level (called by the harness)."""
+        self._noise = float(problem.noise)
+
+    def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
+        """Nothing to learn."""
+
+    def adapt_domain(self, domain: Any, budget: Budget) -> None:
+        """Keep the domain handle: it holds the actor model."""
+        self._domain = domain
+
+    def adapt_goals(self, goals: Sequence[Goal], budget: Budget) -> None:
+        """Keep the candidate goals."""
+        self._goals = tuple(goals)
+        self.reset_problem()
+
+    def reset_problem(self) -> None:
+        """Forget the accumulated log-likelihoods."""
+        self._log_like = np.zeros(max(len(self._goals), 1))
+
+    def observe(self, step: ObservationStep) -> None:
+        """Add ``log pi_eps(a | s, g)`` of this step for every goal.
+
+        Raises:
+            RuntimeError: If ``bind_problem`` was not called (noise unknown).
+        """
+        if self._noise is None:
+            raise RuntimeError(
+                "oracle is privileged: the harness must call bind_problem(problem) "
+                "before its observations (it needs the problem's noise level)"
+            )
+        for i, goal in enumerate(self._goals):
+            self._log_like[i] += float(
+                self._domain.actor_log_likelihood([step], goal, self._noise)[0]
+            )
+
+    def posterior(self) -> np.ndarray:
+        """Bayes posterior, shape ``(len(goals),)``; uniform if every goal is impossible."""
+        finite = np.isfinite(self._log_like)
+        if not finite.any():
+            return np.full(self._log_like.size, 1.0 / self._log_like.size)
+        logits = np.where(finite, self._log_like, -np.inf)
+        weights = np.exp(logits - logits[finite].max())
+        return weights / weights.sum()
+
+    def update_memory(self, outcome: ProblemOutcome) -> None:
+        """No memory."""

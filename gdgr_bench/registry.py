@@ -1,0 +1,105 @@
+"""One small generic registry for domains, recognizers and suites.
+
+Entries are registered either as objects (with the :meth:`Registry.register`
+decorator) or as lazy ``"module:attr"`` strings, so that heavy modules (torch,
+MuJoCo) load only when an entry is used. Duplicate names are an error; a
+missing name gets a did-you-mean message.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+from collections.abc import Callable, Iterator
+from typing import Generic, TypeVar
+
+T = TypeVar("T")
+
+__all__ = ["Registry", "load_target"]
+
+
+def load_target(target: str) -> object:
+    """Import ``"package.module:attr"`` (``attr`` may be dotted) and return it.
+
+    Raises:
+        ValueError: If the text has no ``:`` or the module/attribute is missing.
+    """
+    module_name, sep, attr = target.partition(":")
+    if not sep or not module_name or not attr:
+        raise ValueError(f"{target!r} is not an import path of the form 'module:attr'")
+    try:
+        obj: object = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ValueError(f"cannot import module {module_name!r} from {target!r}: {exc}") from exc
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise ValueError(f"module {module_name!r} has no attribute {attr!r}") from None
+    return obj
+
+
+class Registry(Generic[T]):
+    """A name -> entry mapping with lazy import targets.
+
+    Args:
+        kind: What the registry holds (``"recognizer"``), used in messages.
+    """
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+        self._entries: dict[str, T | str] = {}
+
+    def add(self, name: str, entry: T | str) -> None:
+        """Register ``entry`` (an object or a lazy ``"module:attr"``) as ``name``.
+
+        Raises:
+            ValueError: If ``name`` is already registered.
+        """
+        if name in self._entries:
+            raise ValueError(f"{self.kind} {name!r} is already registered")
+        self._entries[name] = entry
+
+    def register(self, name: str) -> Callable[[T], T]:
+        """Decorator form of :meth:`add`."""
+
+        def decorator(entry: T) -> T:
+            self.add(name, entry)
+            return entry
+
+        return decorator
+
+    def get(self, name: str) -> T:
+        """Return the entry named ``name``, importing it if it is lazy.
+
+        Raises:
+            KeyError: If no entry has that name; the message lists the closest
+                names and every valid one.
+        """
+        if name not in self._entries:
+            raise KeyError(self.unknown_message(name))
+        entry = self._entries[name]
+        if isinstance(entry, str):
+            entry = load_target(entry)  # type: ignore[assignment]
+            self._entries[name] = entry
+        return entry  # type: ignore[return-value]
+
+    def unknown_message(self, name: str) -> str:
+        """The error text for a missing ``name``: did-you-mean plus valid names."""
+        close = difflib.get_close_matches(name, self._entries, n=3, cutoff=0.5)
+        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+        valid = ", ".join(sorted(self._entries))
+        return f"unknown {self.kind} {name!r}.{hint} Valid {self.kind}s: {valid}"
+
+    def names(self) -> list[str]:
+        """All registered names, sorted."""
+        return sorted(self._entries)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._entries
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def __len__(self) -> int:
+        return len(self._entries)

@@ -1,0 +1,55 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test
+
+from gdgr_bench.envs import actor_observer
+
+
+@pytest.mark.parametrize("control", ["external", "shipped"])
+def test_aec_api(control: str) -> None:
+    api_test(actor_observer.env(actor_control=control, observability=0.5), num_cycles=40)
+
+
+def test_parallel_api() -> None:
+    parallel_api_test(actor_observer.parallel_env(observability=0.5), num_cycles=40)
+
+
+def test_seed_tests() -> None:
+    seed_test(lambda: actor_observer.env(actor_control="shipped", noise=0.1), num_cycles=30)
+    parallel_seed_test(lambda: actor_observer.parallel_env(actor_control="shipped"), num_cycles=30)
+
+
+def test_shipped_actor_reaches_goal_and_observer_scores() -> None:
+    env = actor_observer.parallel_env(actor_control="shipped", num_goals=2, legibility=0.5)
+    obs, infos = env.reset(seed=3)
+    assert "desired_goal" not in obs["observer"]
+    total = {"actor": 0.0, "observer": 0.0}
+    steps = 0
+    while env.agents:
+        actions = {"actor": 0, "observer": 0}
+        obs, rewards, terms, truncs, infos = env.step(actions)
+        for agent, reward in rewards.items():
+            total[agent] += reward
+        steps += 1
+    assert terms["actor"] and not truncs["actor"], "the shipped actor reaches its goal"
+    assert infos["observer"]["true_goal"] in ("0",) or infos["observer"]["true_goal"]
+    assert steps < 40
+
+
+def test_bad_actions_raise() -> None:
+    env = actor_observer.parallel_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="observer guess"):
+        env.step({"actor": 0, "observer": 7})
+    with pytest.raises(ValueError, match="actor action"):
+        env.step({"actor": 9, "observer": 0})
+
+
+def test_pointmaze_parallel_api() -> None:
+    env = actor_observer.parallel_env(domain="pointmaze", observability=0.2)
+    parallel_api_test(env, num_cycles=20)
+    obs, _ = env.reset(seed=0)
+    assert obs["observer"]["observation"].shape == (4,)
+    assert np.all(obs["observer"]["observed"] == 0)

@@ -1,0 +1,188 @@
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+from tensordict import TensorDict
+
+from gdgr_bench.core import Goal
+from gdgr_bench.domains import make_domain
+from gdgr_bench.domains.pointmaze import (
+    FOUR_ROOMS_11X11,
+    PointMazeDomain,
+    random_maze,
+)
+
+torch.set_num_threads(1)
+
+PAPER_GOALS = ("1x9", "1x6", "4x9", "9x1", "9x9")
+
+
+@pytest.fixture(scope="module")
+def domain() -> PointMazeDomain:
+    return PointMazeDomain()
+
+
+def test_four_rooms_layout(domain: PointMazeDomain) -> None:
+    grid = np.asarray(FOUR_ROOMS_11X11)
+    assert grid.shape == (11, 11)
+    names = {g.name for g in domain.all_goals()}
+    assert set(PAPER_GOALS) <= names
+    assert "1x1" not in names
+    assert len(names) == int((grid == 0).sum()) - 1
+    assert domain.validate_goal("1x9") == Goal((1, 9))
+    assert domain.validate_goal((1, 9)) == Goal((1, 9))
+    assert domain.validate_goal(Goal((1, 9))) == Goal((1, 9))
+
+
+@pytest.mark.parametrize(
+    ("goal", "why"),
+    [("0x0", "wall"), ("5x5", "wall"), ((1, 1), "start"), ("12x3", "outside"), ("-1x2", "outside")],
+)
+def test_invalid_goals_raise(domain: PointMazeDomain, goal: object, why: str) -> None:
+    with pytest.raises(ValueError, match=why) as info:
+        domain.validate_goal(goal)  # type: ignore[arg-type]
+    if isinstance(goal, str):
+        assert goal in str(info.value)
+
+
+def test_bad_domains_raise() -> None:
+    with pytest.raises(ValueError, match="unknown maze"):
+        PointMazeDomain(maze="nope")
+    with pytest.raises(ValueError, match="wall"):
+        PointMazeDomain(start=[0, 0])
+    with pytest.raises(ValueError, match="border"):
+        PointMazeDomain(maze_map=[[0, 0, 0], [0, 0, 0], [0, 0, 0]])
+    split = [[1, 1, 1, 1, 1], [1, 0, 1, 0, 1], [1, 1, 1, 1, 1]]
+    with pytest.raises(ValueError, match="unreachable"):
+        PointMazeDomain(maze_map=split)
+
+
+def test_random_maze_connected_and_bordered() -> None:
+    for size in (6, 7, 8, 9):
+        grid = np.asarray(random_maze(size, np.random.default_rng(size), 0.25))
+        assert grid.shape == (size, size)
+        assert (grid[0] == 1).all() and (grid[:, -1] == 1).all()
+        assert grid[1, 1] == 0 and grid[1:-1, 1:-1].sum() > 0
+        PointMazeDomain(maze_map=grid.tolist())  # raises if disconnected
+
+
+def test_check_env_both_envs(domain: PointMazeDomain) -> None:
+    env = domain.make_env("1x9")
+    check_env(env.unwrapped)
+    assert env.observation_space.shape == (4,)
+    gc_env = domain.make_goal_conditioned_env()
+    check_env(gc_env.unwrapped)
+    obs, _ = gc_env.reset(seed=3)
+    assert set(obs) == {"observation", "desired_goal"}
+    assert obs["desired_goal"].dtype == np.float32
+    assert Goal(tuple(int(v) for v in obs["desired_goal"])) in domain.all_goals()
+    before = domain.env_steps
+    gc_env.step(gc_env.action_space.sample())
+    assert domain.env_steps == before + 1
+
+
+def test_sparse_reward_and_termination(domain: PointMazeDomain) -> None:
+    env = domain.make_env("1x2")
+    env.reset(seed=0)
+    rewards, terminated = [], False
+    for _ in range(100):
+        _, reward, terminated, _, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
+        rewards.append(reward)
+        if terminated:
+            break
+    assert terminated and info["success"]
+    assert rewards[-1] == 0.0 and set(rewards[:-1]) == {-1.0}
+
+
+def test_pickle(domain: PointMazeDomain) -> None:
+    domain.generate_trajectory(Goal((1, 2)), 0.0, 0)  # builds the lazy rollout env
+    clone = pickle.loads(pickle.dumps(domain))
+    assert clone == domain
+    env = pickle.loads(pickle.dumps(domain.make_env("9x9")))
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (4,)
+    gc = pickle.loads(pickle.dumps(domain.make_goal_conditioned_env()))
+    assert gc.reset(seed=1)[0]["observation"].shape == (4,)
+
+
+def test_spec_round_trip() -> None:
+    for dom in (
+        PointMazeDomain(),
+        PointMazeDomain(maze_map=random_maze(7, np.random.default_rng(0), 0.2), start=[1, 1]),
+    ):
+        rebuilt = make_domain(dom.spec)
+        assert isinstance(rebuilt, PointMazeDomain)
+        assert rebuilt == dom and rebuilt.spec == dom.spec
+        assert rebuilt.all_goals() == dom.all_goals()
+
+
+def test_no_goal_leak(domain: PointMazeDomain) -> None:
+    a = domain.generate_trajectory(domain.validate_goal("1x9"), 1.0, seed=5)
+    b = domain.generate_trajectory(domain.validate_goal("9x1"), 1.0, seed=5)
+    k = min(len(a), len(b), 50)
+    assert k > 10
+    assert a.steps[:k] == b.steps[:k]
+    for step in a.steps:
+        assert step.observation.shape == (4,) and step.observation.dtype == np.float32
+        assert step.state is None
+        assert step.action.shape == (2,) and step.action.dtype == np.float32
+
+
+def test_generate_trajectory_deterministic(domain: PointMazeDomain) -> None:
+    goal = domain.validate_goal("4x9")
+    a = domain.generate_trajectory(goal, 0.1, seed=11)
+    b = domain.generate_trajectory(goal, 0.1, seed=11)
+    c = domain.generate_trajectory(goal, 0.1, seed=12)
+    assert a.steps == b.steps and a.success == b.success
+    assert a.steps != c.steps
+    assert [s.t for s in a.steps] == list(range(len(a)))
+
+
+def test_actor_reaches_near_goal_and_state_position(domain: PointMazeDomain) -> None:
+    goal = domain.validate_goal("2x3")
+    traj = domain.generate_trajectory(goal, 0.0, seed=0)
+    assert traj.success and len(traj) < 150
+    first = domain.state_position(traj.steps[0])
+    assert np.all(np.abs(first - np.array([1.0, 1.0])) <= 0.26)
+    last = domain.state_position(traj.steps[-1])
+    assert np.linalg.norm(last - goal.as_array()) < 0.8
+    assert domain.goal_distance(traj.steps[-1], goal) < domain.goal_distance(traj.steps[0], goal)
+
+
+def test_log_likelihood_prefers_true_goal(domain: PointMazeDomain) -> None:
+    true, far = domain.validate_goal("1x9"), domain.validate_goal("9x1")
+    traj = domain.generate_trajectory(true, 0.1, seed=2)
+    lp_true = domain.actor_log_likelihood(traj.steps, true, 0.1)
+    lp_far = domain.actor_log_likelihood(traj.steps, far, 0.1)
+    assert lp_true.shape == (len(traj),) and np.all(np.isfinite(lp_true))
+    assert lp_true.sum() > lp_far.sum() + 50
+    uniform = domain.actor_log_likelihood(traj.steps, true, 1.0)
+    assert np.allclose(uniform, np.log(0.25))
+
+
+def test_torchrl_module_matches_fast_path(domain: PointMazeDomain) -> None:
+    from gdgr_bench.actors.pointmaze import PointMazeActor
+
+    actor = PointMazeActor.from_shipped()
+    goal = domain.validate_goal("9x9")
+    steps = domain.generate_trajectory(goal, 0.0, seed=0).steps[:40]
+    obs = np.stack([s.observation for s in steps])
+    actions = np.stack([s.action for s in steps])
+    mean, std = actor.action_distribution(domain, obs, goal)
+    td = TensorDict(
+        {"features": torch.as_tensor(actor.features(domain, obs, goal), dtype=torch.float32)},
+        batch_size=[len(obs)],
+    )
+    with torch.no_grad():
+        out = actor.module(td)
+        dist = actor.module.get_dist(td)
+        torch_lp = dist.log_prob(torch.as_tensor(actions)).double().numpy()
+    assert torch_lp.shape == (len(obs),)  # TanhNormal sums over the action dimension
+    assert out["action"].shape == (len(obs), 2)
+    np.testing.assert_allclose(out["loc"].numpy(), mean, atol=1e-5)
+    np.testing.assert_allclose(out["scale"].numpy(), std, atol=1e-6)
+    np.testing.assert_allclose(actor.log_prob(domain, obs, goal, actions), torch_lp, atol=2e-2)

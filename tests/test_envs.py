@@ -1,0 +1,145 @@
+"""Every registered GDGR observer env through the standard checks (Gymnasium's habit)."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import gdgr_bench
+from gdgr_bench.envs.observer import ObserverEnv
+
+ENV_IDS = [spec.id for spec in gym.registry.values() if spec.id.startswith("GDGR-")]
+
+
+def _rollout(env: gym.Env, seed: int, episodes: int = 3) -> list:
+    env.action_space.seed(seed)
+    trace = []
+    obs, info = env.reset(seed=seed)
+    for _ in range(episodes):
+        done = False
+        trace.append((obs, info["goal_names"]))
+        while not done:
+            obs, reward, done, truncated, info = env.step(env.action_space.sample())
+            trace.append((obs, reward))
+        obs, info = env.reset()
+    return trace
+
+
+def _equal(a: object, b: object) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)  # type: ignore[union-attr]
+    if isinstance(a, tuple | list):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))  # type: ignore[arg-type]
+    return bool(np.array_equal(a, b))  # type: ignore[arg-type]
+
+
+def test_ids_registered() -> None:
+    assert set(gdgr_bench.OBSERVER_ENV_IDS) <= set(ENV_IDS)
+    assert {"GDGR-MiniGrid-v0", "GDGR-PointMaze-v0", "GDGR-PandaReach-v0"} <= set(ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_check_env(env_id: str) -> None:
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_seeded_rollouts_identical(env_id: str) -> None:
+    assert _equal(_rollout(gym.make(env_id), 0), _rollout(gym.make(env_id), 0))
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_pickle_round_trip(env_id: str) -> None:
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    clone = pickle.loads(pickle.dumps(env))
+    a = env.step(0)
+    b = clone.step(0)
+    assert _equal(a[0], b[0]) and a[1] == b[1]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_torchrl_wrapper_specs(env_id: str) -> None:
+    from torchrl.envs import ActionMask, GymEnv, TransformedEnv
+    from torchrl.envs.utils import check_env_specs
+
+    # The padded guess space is masked per problem; TorchRL's ActionMask reads
+    # obs["action_mask"] so random rollouts make legal guesses.
+    env = TransformedEnv(GymEnv(env_id), ActionMask())
+    check_env_specs(env, seed=0)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_episode_is_one_problem_and_info_walks_sequence(env_id: str) -> None:
+    env = gym.make(env_id)
+    obs, info = env.reset(seed=0)
+    assert info["problem_index"] == 0 and info["domain_changed"] and info["goals_changed"]
+    assert "true_goal" not in info and "prior_domains" in info
+    steps = 0
+    done = False
+    while not done:
+        obs, reward, done, _, step_info = env.step(0)
+        steps += 1
+        assert reward in (0.0, 1.0)
+        if not done:
+            assert "true_goal" not in step_info
+    assert steps == info["num_observations"]
+    assert step_info["true_goal"] in info["goal_names"]
+    _, info2 = env.reset()
+    assert info2["problem_index"] == 1 and not info2["domain_changed"]
+
+
+def test_invalid_guess_raises() -> None:
+    env = gym.make("GDGR-MiniGrid-v0")
+    _, info = env.reset(seed=0)
+    count = len(info["goal_names"])
+    with pytest.raises(ValueError, match="not a goal index"):
+        env.step(count)
+    with pytest.raises(ValueError, match="not a goal index"):
+        env.step(-1)
+
+
+def test_sample_is_always_a_legal_guess() -> None:
+    env = gym.make("GDGR-MiniGrid-v0")
+    for seed in range(5):
+        _, info = env.reset(seed=seed)
+        assert all(env.action_space.sample() < len(info["goal_names"]) for _ in range(50))
+
+
+def test_probability_mode() -> None:
+    env = gym.make("GDGR-MiniGrid-v0", action_mode="probabilities")
+    _, info = env.reset(seed=0)
+    count = len(info["goal_names"])
+    bad = np.ones(env.unwrapped.max_goals, dtype=np.float32)
+    if count < env.unwrapped.max_goals:
+        with pytest.raises(ValueError, match="past the"):
+            env.step(bad)
+    with pytest.raises(ValueError, match="probabilities"):
+        env.step(np.full(env.unwrapped.max_goals, np.nan, dtype=np.float32))
+    probs = np.zeros(env.unwrapped.max_goals, dtype=np.float32)
+    probs[count - 1] = 1.0
+    _, reward, _, _, info = env.step(probs)
+    assert info["guess"] == count - 1
+
+
+def test_kwargs_select_conditions() -> None:
+    env = gym.make("GDGR-MiniGrid-v0", observability=1.0, consecutive=True)
+    _, info = env.reset(seed=0)
+    assert info["num_observations"] == info["trajectory_length"]
+    with pytest.raises(KeyError, match="Valid suites"):
+        ObserverEnv(suite="gdgr/nope-v0")
+    with pytest.raises(KeyError, match="valid splits"):
+        ObserverEnv(split="validation")
+
+
+def test_observation_never_holds_the_goal() -> None:
+    env = gym.make("GDGR-PointMaze-v0")
+    obs, _ = env.reset(seed=0)
+    assert "desired_goal" not in obs and obs["observation"].shape == (4,)

@@ -1,0 +1,83 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gdgr_bench.suites import get_suite, list_suites
+from gdgr_bench.suites.cache import cache_path
+
+
+def test_standard_suites_registered() -> None:
+    for suite_id in (
+        "gdgr/minigrid-aura-v0",
+        "gdgr/pointmaze-aura-v0",
+        "gdgr/panda-reach-aura-v0",
+        "gdgr/minigrid-dynamic-v0",
+        "gdgr/pointmaze-dynamic-v0",
+    ):
+        assert suite_id in list_suites()
+
+
+def test_unknown_suite_lists_valid_ones() -> None:
+    with pytest.raises(KeyError) as info:
+        get_suite("gdgr/minigrid-aura-v9")
+    message = str(info.value)
+    assert "Did you mean" in message and "gdgr/pointmaze-aura-v0" in message
+
+
+def test_paper_protocols() -> None:
+    minigrid = get_suite("gdgr/minigrid-aura-v0").spec.splits["test"]
+    assert sorted({p.observability for p in minigrid}) == [0.1, 0.3]
+    assert sorted(len(p.goals) for p in minigrid).count(2) == 20  # 10 settings x 2 levels
+    maze = get_suite("gdgr/pointmaze-aura-v0").spec.splits["test"]
+    assert {g for p in maze for g in p.goals} <= {"1x9", "1x6", "4x9", "9x1", "9x9"}
+    panda = get_suite("gdgr/panda-reach-aura-v0").spec.splits["test"]
+    assert len({p.tags["episode"] for p in panda}) == 20
+    assert sorted({p.noise for p in panda}) == [round(0.1 * i, 1) for i in range(10)]
+
+
+def test_dynamic_test_domains_are_held_out() -> None:
+    for suite_id in ("gdgr/minigrid-dynamic-v0", "gdgr/pointmaze-dynamic-v0"):
+        spec = get_suite(suite_id).spec
+        prior = {str(d) for d in spec.prior_domains}
+        test_domains = {str(p.domain) for p in spec.splits["test"]}
+        assert len(test_domains) >= 3 and not prior & test_domains
+
+
+def test_sequence_deterministic_and_cached() -> None:
+    suite = get_suite("gdgr/minigrid-tiny-v0")
+    fresh = suite.sequence(seed=5, use_cache=False)
+    first = suite.sequence(seed=5)
+    cached = suite.sequence(seed=5)
+    for a, b, c in zip(fresh.problems, first.problems, cached.problems, strict=True):
+        assert a.observations == b.observations == c.observations
+    assert [k.true_goal for k in fresh.keys] == [k.true_goal for k in cached.keys]
+    other = suite.sequence(seed=6, use_cache=False)
+    assert any(a.observations != b.observations for a, b in zip(fresh.problems, other.problems))
+    assert suite.content_hash == get_suite("gdgr/minigrid-tiny-v0").content_hash
+
+
+def test_corrupt_cache_is_regenerated() -> None:
+    suite = get_suite("gdgr/minigrid-tiny-v0")
+    good = suite.sequence(seed=7)
+    paths = list(cache_path(suite.suite_id, suite.content_hash, "x", 7).parent.glob("*seed7.npz"))
+    assert paths
+    paths[0].write_bytes(b"not a zip file")
+    again = suite.sequence(seed=7)
+    assert [p.observations for p in again.problems] == [p.observations for p in good.problems]
+
+
+def test_observability_override_expands_problems() -> None:
+    suite = get_suite("gdgr/minigrid-tiny-v0")
+    seq = suite.sequence(seed=0, observability=[0.5, 1.0])
+    assert len(seq) == 8
+    full = [p for p in seq.problems if p.observability == 1.0]
+    assert all(len(p.observations) == p.trajectory_length for p in full)
+
+
+def test_problem_has_no_true_goal() -> None:
+    seq = get_suite("gdgr/minigrid-tiny-v0").sequence(seed=0)
+    problem = seq.problems[0]
+    assert not hasattr(problem, "true_goal")
+    assert "true" not in " ".join(vars(problem))
+    assert np.isclose(problem.observability, 0.3)
