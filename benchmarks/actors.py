@@ -35,31 +35,59 @@ def main() -> None:
         start = time.perf_counter()
         stats = minigrid_eval(make_domain(spec), seeds=seeds)
         ok = stats["success_rate"] >= 0.99 and stats["mean_path_ratio"] <= 1.2
-        rows.append((label, stats["episodes"], stats["success_rate"],
-                     f"path ratio {stats['mean_path_ratio']:.3f} (<= 1.2)", ">= 99%", ok,
-                     time.perf_counter() - start))
+        rows.append(
+            (
+                label,
+                stats["episodes"],
+                stats["success_rate"],
+                f"path ratio {stats['mean_path_ratio']:.3f} (<= 1.2)",
+                ">= 99%",
+                ok,
+                time.perf_counter() - start,
+            )
+        )
 
     from gdgr_bench.actors.pointmaze import evaluate_actor as maze_eval
 
     start = time.perf_counter()
     maze = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
     stats = maze_eval(maze, seeds=seeds)
-    rows.append(("PointMaze Four-Rooms 11x11", stats["episodes"], stats["success_rate"],
-                 f"mean length {stats['mean_length']:.0f}", ">= 95%",
-                 stats["success_rate"] >= 0.95, time.perf_counter() - start))
+    rows.append(
+        (
+            "PointMaze Four-Rooms 11x11",
+            stats["episodes"],
+            stats["success_rate"],
+            f"mean length {stats['mean_length']:.0f}",
+            ">= 95%",
+            stats["success_rate"] >= 0.95,
+            time.perf_counter() - start,
+        )
+    )
 
     from gdgr_bench.actors.panda import evaluate_actor as panda_eval
 
     start = time.perf_counter()
     stats = panda_eval(make_domain({"family": "panda-reach"}), n_goals=40 if args.quick else 200)
-    rows.append(("PandaReach", int(stats["n_goals"]), stats["success_rate"],
-                 f"mean length {stats['mean_length']:.1f}", ">= 95%",
-                 stats["success_rate"] >= 0.95, time.perf_counter() - start))
+    rows.append(
+        (
+            "PandaReach",
+            int(stats["n_goals"]),
+            stats["success_rate"],
+            f"mean length {stats['mean_length']:.1f}",
+            ">= 95%",
+            stats["success_rate"] >= 0.95,
+            time.perf_counter() - start,
+        )
+    )
 
-    print(f"{'domain':28s} {'episodes':>8s} {'success':>8s} {'target':>7s}  {'detail':32s} {'s':>6s}")
+    print(
+        f"{'domain':28s} {'episodes':>8s} {'success':>8s} {'target':>7s}  {'detail':32s} {'s':>6s}"
+    )
     for label, episodes, success, detail, target, ok, seconds in rows:
         verdict = "PASS" if ok else "FAIL"
-        print(f"{label:28s} {episodes:8d} {success:8.1%} {target:>7s}  {detail:32s} {seconds:6.1f} {verdict}")
+        print(
+            f"{label:28s} {episodes:8d} {success:8.1%} {target:>7s}  {detail:32s} {seconds:6.1f} {verdict}"
+        )
 
 
 if __name__ == "__main__":

@@ -69,7 +69,9 @@ def main() -> None:
         action = raw_env.action_space.sample()
         raw = steps_per_second(raw_env, lambda a=action: a)
         verdict = "PASS" if observer >= 100_000 else "FAIL"
-        print(f"{env_id:22s} {observer:16,.0f} {raw:18,.0f} {observer / raw:7.1f}x  {verdict} (>= 100k)")
+        print(
+            f"{env_id:22s} {observer:16,.0f} {raw:18,.0f} {observer / raw:7.1f}x  {verdict} (>= 100k)"
+        )
 
 
 if __name__ == "__main__":

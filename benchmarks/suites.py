@@ -37,14 +37,20 @@ def main() -> None:
             success = sum(k.actor_success for k in seq.keys) / len(seq.keys)
             rows.append((suite_id, split, len(seq), generate, load, success))
             total_generate += generate
-    print(f"{'suite':28s} {'split':6s} {'problems':>8s} {'generate s':>10s} {'load s':>7s} {'actor ok':>8s}")
+    print(
+        f"{'suite':28s} {'split':6s} {'problems':>8s} {'generate s':>10s} {'load s':>7s} {'actor ok':>8s}"
+    )
     for suite_id, split, n, generate, load, success in rows:
         print(f"{suite_id:28s} {split:6s} {n:8d} {generate:10.2f} {load:7.3f} {success:8.1%}")
     worst_load = max(r[4] for r in rows)
-    print(f"\ntotal generation from scratch: {total_generate:.1f} s (target <= 120 s) "
-          f"-> {'PASS' if total_generate <= 120 else 'FAIL'}")
-    print(f"slowest cached load: {worst_load:.3f} s (target <= 2 s) "
-          f"-> {'PASS' if worst_load <= 2 else 'FAIL'}")
+    print(
+        f"\ntotal generation from scratch: {total_generate:.1f} s (target <= 120 s) "
+        f"-> {'PASS' if total_generate <= 120 else 'FAIL'}"
+    )
+    print(
+        f"slowest cached load: {worst_load:.3f} s (target <= 2 s) "
+        f"-> {'PASS' if worst_load <= 2 else 'FAIL'}"
+    )
 
 
 if __name__ == "__main__":

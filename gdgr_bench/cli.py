@@ -3,6 +3,8 @@ r"""The ``gdgr-bench`` command: list, run, report, plot, validate, leaderboard.
 Examples::
 
     gdgr-bench list
+    gdgr-bench demo
+    gdgr-bench run                      # GRAQL on gdgr/minigrid-aura-v0, seed 0
     gdgr-bench run --suite gdgr/minigrid-tiny-v0 --recognizer proximity --seeds 0 1 2 \\
         --workers 2 --out out/proximity.json
     gdgr-bench report out/uniform.json out/proximity.json out/oracle.json
@@ -29,6 +31,10 @@ app.add_typer(leaderboard_app, name="leaderboard")
 
 _console = Console()
 _err = Console(stderr=True)
+
+#: The README's main job: the best reference recognizer on the paper's MiniGrid table.
+DEFAULT_SUITE = "gdgr/minigrid-aura-v0"
+DEFAULT_RECOGNIZER = "graql"
 
 
 def _fail(message: str, code: int = 2) -> typer.Exit:
@@ -83,9 +89,14 @@ def _split_extras(
 @app.command(context_settings={"allow_extra_args": True})
 def run(
     ctx: typer.Context,
-    suite: Annotated[str, typer.Option(help="Suite id, e.g. gdgr/minigrid-aura-v0.")],
-    recognizer: Annotated[str, typer.Option(help="Registry name or import path 'pkg.mod:Class'.")],
-    out: Annotated[Path, typer.Option(help="Results JSON to write (journal next to it).")],
+    suite: Annotated[str, typer.Option(help="Suite id.")] = DEFAULT_SUITE,
+    recognizer: Annotated[
+        str, typer.Option(help="Registry name or import path 'pkg.mod:Class'.")
+    ] = DEFAULT_RECOGNIZER,
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Results JSON to write (default: results/<suite>__<recognizer>.json)."),
+    ] = None,
     seeds: Annotated[
         str | None, typer.Option(help="Seeds: --seeds 0 1 2 (or 0,1,2). Default: 0.")
     ] = None,
@@ -107,11 +118,17 @@ def run(
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
 ) -> None:
-    """Evaluate a recognizer on a suite and write a results file."""
+    """Evaluate a recognizer on a suite and write a results file.
+
+    With no options: the embedded default, GRAQL on gdgr/minigrid-aura-v0, seed 0.
+    """
     from gdgr_bench.harness import evaluate
     from gdgr_bench.harness.report import render_report
     from gdgr_bench.recognizers import make_recognizer, parse_overrides
 
+    if out is None:
+        stem = f"{suite.replace('/', '-')}__{recognizer.replace(':', '-').replace('/', '-')}"
+        out = Path("results") / f"{stem}.json"
     try:
         seed_list, items = _split_extras(list(ctx.args), seeds, config)
         overrides = parse_overrides(items)
@@ -142,6 +159,44 @@ def run(
         raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
     typer.echo(render_report([results]))
     _console.print(f"wrote {out}")
+
+
+@app.command()
+def demo(
+    seed: Annotated[int, typer.Option(help="Sequence instance of each suite.")] = 0,
+) -> None:
+    """Stream one GR problem of each domain: the observer's view, then the true goal."""
+    import gymnasium as gym
+    import numpy as np
+
+    from gdgr_bench.envs import OBSERVER_ENV_IDS
+
+    np.set_printoptions(precision=2, suppress=True, linewidth=120)
+    for env_id in OBSERVER_ENV_IDS:
+        env = gym.make(env_id)
+        obs, info = env.reset(seed=seed)
+        _console.rule(
+            f"{env_id}  (problem {info['problem_index']} of {env.unwrapped.suite.suite_id})"
+        )
+        typer.echo(
+            f"domain {info['domain'].domain_id}, candidate goals {list(info['goal_names'])}, "
+            f"observability {info['observability']:.0%}, noise {info['noise']}: "
+            f"{info['num_observations']} actor steps observed"
+        )
+        done = False
+        while not done:
+            view = obs["observation"] if obs["observation"].size <= 8 else obs["observation"][-1:]
+            state = f" state={tuple(int(v) for v in obs['state'])}" if "state" in obs else ""
+            typer.echo(
+                f"  t={int(obs['t'][0]):4d}{state} obs={view} actor_action={obs['actor_action']}"
+            )
+            obs, reward, done, _, step_info = env.step(0)
+        verdict = "right" if step_info["correct"] else "wrong"
+        typer.echo(
+            f"  -> true goal {step_info['true_goal']} after {step_info['trajectory_length']} "
+            f"actor steps (guess 0 was {verdict})"
+        )
+        env.close()
 
 
 def _load_all(files: list[Path]) -> list:

@@ -218,9 +218,7 @@ def validate_posterior(posterior: Any, num_goals: int) -> np.ndarray:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"posterior is not a numeric vector: {exc}") from None
     if array.shape != (num_goals,):
-        raise ValueError(
-            f"posterior has length {array.size}, expected {num_goals} (one per goal)"
-        )
+        raise ValueError(f"posterior has length {array.size}, expected {num_goals} (one per goal)")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"posterior holds NaN or inf: {array.tolist()}")
     if np.any(array < 0):

@@ -33,7 +33,7 @@ def _equal(a: object, b: object) -> bool:
     if isinstance(a, dict):
         return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)  # type: ignore[union-attr]
     if isinstance(a, tuple | list):
-        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))  # type: ignore[arg-type]
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b, strict=False))  # type: ignore[arg-type]
     return bool(np.array_equal(a, b))  # type: ignore[arg-type]
 
 
@@ -132,7 +132,12 @@ def test_probability_mode() -> None:
 def test_kwargs_select_conditions() -> None:
     env = gym.make("GDGR-MiniGrid-v0", observability=1.0, consecutive=True)
     _, info = env.reset(seed=0)
-    assert info["num_observations"] == info["trajectory_length"]
+    assert "trajectory_length" not in info  # it would hint at the goal's distance
+    done, t = False, []
+    while not done:
+        obs, _, done, _, final = env.step(0)
+        t.append(int(obs["t"][0]))
+    assert info["num_observations"] == final["trajectory_length"]
     with pytest.raises(KeyError, match="Valid suites"):
         ObserverEnv(suite="gdgr/nope-v0")
     with pytest.raises(KeyError, match="valid splits"):

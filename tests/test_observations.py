@@ -9,7 +9,15 @@ from gdgr_bench.observations import observe, observed_count, observed_indices
 
 @pytest.mark.parametrize(
     ("length", "p", "expected"),
-    [(10, 0.1, 1), (10, 0.3, 3), (13, 0.1, 1), (100, 0.01, 1), (100, 0.03, 3), (5, 1.0, 5), (30, 0.05, 2)],
+    [
+        (10, 0.1, 1),
+        (10, 0.3, 3),
+        (13, 0.1, 1),
+        (100, 0.01, 1),
+        (100, 0.03, 3),
+        (5, 1.0, 5),
+        (30, 0.05, 2),
+    ],
 )
 def test_observed_count(length: int, p: float, expected: int) -> None:
     assert observed_count(length, p) == expected

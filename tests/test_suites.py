@@ -53,7 +53,8 @@ def test_sequence_deterministic_and_cached() -> None:
         assert a.observations == b.observations == c.observations
     assert [k.true_goal for k in fresh.keys] == [k.true_goal for k in cached.keys]
     other = suite.sequence(seed=6, use_cache=False)
-    assert any(a.observations != b.observations for a, b in zip(fresh.problems, other.problems))
+    pairs = zip(fresh.problems, other.problems, strict=True)
+    assert any(a.observations != b.observations for a, b in pairs)
     assert suite.content_hash == get_suite("gdgr/minigrid-tiny-v0").content_hash
 
 

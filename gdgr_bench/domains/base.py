@@ -55,6 +55,7 @@ class StepCountingWrapper(gym.Wrapper):
         self._domain = domain
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Count the step, then take it."""
         self._domain.env_steps += 1
         return self.env.step(action)
 
@@ -221,12 +222,31 @@ class Domain(ABC):
     def actor_log_likelihood(
         self, steps: Sequence[ObservationStep], goal: Goal, noise: float
     ) -> np.ndarray:
-        """Log-probability (density for continuous actions) of each observed action
-        under the shipped actor pursuing ``goal`` with noise ``noise``.
+        """Log-probability (density) of each observed action under the shipped actor.
+
+        The actor pursues ``goal`` with noise ``noise``.
 
         This is the privileged model used by the ``oracle`` ceiling. Returns an
         array of shape ``(len(steps),)``.
         """
+
+    def observation_log_likelihood(
+        self,
+        steps: Sequence[ObservationStep],
+        goal: Goal,
+        noise: float,
+        sampling: tuple[float, bool] | None = None,
+    ) -> float:
+        """``log P(O | goal)`` of the observed sequence under the shipped actor.
+
+        The default scores the observed actions only (the sum of
+        :meth:`actor_log_likelihood`) and ignores ``sampling``: the visitation
+        density of continuous states is intractable. Domains with a tractable
+        model (MiniGrid) override it to include the probability of being in
+        each observed state at its time step and, with ``sampling=
+        (observability, consecutive)``, the evidence in which steps were kept.
+        """
+        return float(np.sum(self.actor_log_likelihood(steps, goal, noise)))
 
     def actor_action(
         self, step: ObservationStep, goal: Goal, noise: float, rng: np.random.Generator
@@ -240,7 +260,8 @@ class Domain(ABC):
         if not self.discrete_actions:
             raise NotImplementedError(f"{self.family} must override actor_action")
         candidates = [
-            ObservationStep(step.t, step.observation, a, step.state) for a in range(self.num_actions)
+            ObservationStep(step.t, step.observation, a, step.state)
+            for a in range(self.num_actions)
         ]
         probs = np.exp(self.actor_log_likelihood(candidates, goal, noise))
         return int(rng.choice(self.num_actions, p=probs / probs.sum()))

@@ -662,6 +662,111 @@ class MiniGridDomain(Domain):
         with np.errstate(divide="ignore"):
             return np.log(out)
 
+    def observation_log_likelihood(
+        self,
+        steps: Sequence[ObservationStep],
+        goal: Goal | str,
+        noise: float,
+        sampling: tuple[float, bool] | None = None,
+    ) -> float:
+        """Exact ``log P(O | goal)``: observed states *and* actions, at their times.
+
+        The actor is a Markov chain over ``(x, y, direction)``: from the start
+        state, each step draws an action from ``pi_eps = (1 - noise) * pi + noise / 3``
+        and moves deterministically; reaching the goal or lava ends the episode.
+        The forward algorithm propagates the state distribution through the
+        unobserved steps (mass that ends the episode early can produce no later
+        observation and is dropped) and, at each observed step ``t_i``,
+        multiplies in ``P(s_{t_i} = s_i) * pi_eps(a_i | s_i)``.
+
+        With ``sampling=(observability, consecutive)`` the steps are taken as
+        the *complete* observed sequence of a suite problem, and the way they
+        were chosen is evidence too: the trajectory length ``L`` is summed out,
+        ``P(O, L = l) * P(indices | l)``, where ``P(indices | l)`` is
+        ``1 / C(l, k)`` for a random subset (``1`` for the prefix) when
+        ``k = max(1, round(p * l))`` steps are observed, else 0.
+
+        Returns:
+            The log-likelihood (``-inf`` when the observations are impossible).
+        """
+        goal = self.validate_goal(goal)
+        noise = _check_noise(noise)
+        n = self._size
+        num_states = n * n * 4
+        policy = (1.0 - noise) * self.policy_table(goal).reshape(num_states, 3) + noise / 3.0
+        nxt = self._next.reshape(num_states, 3, 3)
+        next_index = (nxt[..., 0] * n + nxt[..., 1]) * 4 + nxt[..., 2]
+        cell = (int(goal.coords[0]), int(goal.coords[1]))
+        ends = self._lava_mask[nxt[..., 0], nxt[..., 1]] | (
+            (nxt[..., 0] == cell[0]) & (nxt[..., 1] == cell[1])
+        )
+        keep = ~ends
+        x, y, d = self.start_state
+        belief = np.zeros(num_states)
+        belief[(x * n + y) * 4 + d] = 1.0
+        log_p, t = 0.0, 0
+        for step in sorted(steps, key=lambda s: s.t):
+            sx, sy, sd = self._step_state(step)
+            while t < step.t:  # unobserved steps: propagate
+                mass = belief[:, None] * policy
+                belief = np.bincount(next_index[keep], weights=mass[keep], minlength=num_states)
+                t += 1
+            index = (sx * n + sy) * 4 + sd
+            p_state = belief[index]
+            p_action = policy[index, int(step.action)]  # type: ignore[arg-type]
+            if p_state <= 0.0 or p_action <= 0.0:
+                return float("-inf")
+            log_p += float(np.log(p_state) + np.log(p_action))
+            a = int(step.action)  # type: ignore[arg-type]
+            belief = np.zeros(num_states)
+            if not ends[index, a]:
+                belief[next_index[index, a]] = 1.0
+            t += 1
+        if sampling is None:
+            return log_p
+        return log_p + self._length_evidence(
+            belief, t, policy, next_index, keep, sorted(s.t for s in steps), *sampling
+        )
+
+    def _length_evidence(
+        self,
+        belief: np.ndarray,
+        t: int,
+        policy: np.ndarray,
+        next_index: np.ndarray,
+        keep: np.ndarray,
+        times: list[int],
+        observability: float,
+        consecutive: bool,
+    ) -> float:
+        """``log sum_l P(L = l | O) P(indices | l)`` after the last observed step.
+
+        ``belief`` is the (unnormalised) state mass at time ``t`` still running;
+        the mass that already ended at ``t`` is ``1 - belief.sum()``.
+        """
+        from math import comb, log
+
+        from gdgr_bench.observations import observed_count
+
+        k = len(times)
+        if consecutive and times != list(range(k)):
+            return float("-inf")
+        total = 0.0
+        running = float(belief.sum())
+        ended_now = 1.0 - running  # the last observed action ended the episode: L = t
+        for length in range(t, self._max_steps + 1):
+            if length == self._max_steps:
+                ended_now += running  # truncation
+            if ended_now > 0.0 and observed_count(length, observability) == k:
+                total += ended_now * (1.0 if consecutive else 1.0 / comb(length, k))
+            if length == self._max_steps or running < 1e-15:
+                break
+            mass = belief[:, None] * policy
+            belief = np.bincount(next_index[keep], weights=mass[keep], minlength=belief.size)
+            new_running = float(belief.sum())
+            ended_now, running = running - new_running, new_running
+        return log(total) if total > 0.0 else float("-inf")
+
     # -------------------------------------------------------------------- PDDL
     def to_pddl(self, goal: Goal | str) -> tuple[str, str]:
         """PDDL ``(domain_text, problem_text)`` for reaching ``goal``."""

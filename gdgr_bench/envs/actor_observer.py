@@ -12,7 +12,6 @@ API and ``raw_env`` for the unwrapped AEC class.
 
 from __future__ import annotations
 
-import functools
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -69,7 +68,11 @@ class ActorObserverEnv(ParallelEnv):
     * v0: initial release.
     """
 
-    metadata = {"render_modes": ["ansi"], "name": "gdgr_actor_observer_v0", "is_parallelizable": True}
+    metadata = {
+        "render_modes": ["ansi"],
+        "name": "gdgr_actor_observer_v0",
+        "is_parallelizable": True,
+    }
 
     def __init__(
         self,
@@ -82,7 +85,9 @@ class ActorObserverEnv(ParallelEnv):
         render_mode: str | None = None,
     ) -> None:
         if actor_control not in ("external", "shipped"):
-            raise ValueError(f"actor_control must be 'external' or 'shipped', got {actor_control!r}")
+            raise ValueError(
+                f"actor_control must be 'external' or 'shipped', got {actor_control!r}"
+            )
         if not 0.0 < observability <= 1.0:
             raise ValueError(f"observability must be in (0, 1], got {observability}")
         if num_goals < 2:
@@ -107,7 +112,9 @@ class ActorObserverEnv(ParallelEnv):
             "observer": gym.spaces.Dict(
                 {
                     "observation": d.observation_space,
-                    "actor_action": gym.spaces.Box(-np.inf, np.inf, (max(1, d.action_dim),), np.float32),
+                    "actor_action": gym.spaces.Box(
+                        -np.inf, np.inf, (max(1, d.action_dim),), np.float32
+                    ),
                     "observed": gym.spaces.MultiBinary(1),
                     "candidate_goals": gym.spaces.Box(
                         -np.inf, np.inf, (num_goals, d.goal_dim), np.float32
@@ -119,12 +126,10 @@ class ActorObserverEnv(ParallelEnv):
         self._env: gym.Env | None = None
         self._rng = np.random.default_rng()
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019 - spaces are fixed per instance
     def observation_space(self, agent: str) -> gym.Space:
         """The agent's observation space."""
         return self._spaces_obs[agent]
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
     def action_space(self, agent: str) -> gym.Space:
         """The agent's action space."""
         return self._spaces_act[agent]
@@ -195,8 +200,9 @@ class ActorObserverEnv(ParallelEnv):
             )
         else:
             action = actions["actor"]
-            if not self._spaces_act["actor"].contains(np.asarray(action, dtype=self._spaces_act["actor"].dtype)):
-                raise ValueError(f"actor action {action!r} is not in {self._spaces_act['actor']}")
+            space = self._spaces_act["actor"]
+            if not space.contains(np.asarray(action, dtype=space.dtype)):
+                raise ValueError(f"actor action {action!r} is not in {space}")
         guess = int(actions["observer"])
         if not 0 <= guess < self.num_goals:
             raise ValueError(f"observer guess {guess} is not in 0..{self.num_goals - 1}")
@@ -251,4 +257,3 @@ def env(**kwargs: Any) -> Any:
     """The AEC-API environment with PettingZoo's standard safety wrappers."""
     aec = raw_env(**kwargs)
     return wrappers.OrderEnforcingWrapper(aec)
-

@@ -181,7 +181,6 @@ class ObserverEnv(gym.Env):
                 "noise": problem.noise,
                 "consecutive": problem.consecutive,
                 "num_observations": len(steps),
-                "trajectory_length": problem.trajectory_length,
             },
             "observation": np.stack([s.observation for s in steps]).astype(np.float32),
             "t": np.asarray([[s.t] for s in steps], dtype=np.int64),
@@ -301,6 +300,8 @@ class ObserverEnv(gym.Env):
                 correct=bool(guess == key.true_index),
                 guesses=tuple(self._guesses),
                 actor_success=key.actor_success,
+                # The full length hints at the goal's distance: shown only at the end.
+                trajectory_length=self.problem.trajectory_length,
             )
         else:
             observation = self._observation()

@@ -30,6 +30,8 @@ PHASES: tuple[str, ...] = (
 
 #: Bootstrap replicates per interval.
 BOOTSTRAP_SAMPLES = 1000
+#: Basic (reverse-percentile) intervals: macro F1's replicates are biased upward.
+BOOTSTRAP_METHOD = "basic"
 
 _GROUP_TAGS = ("observability", "goal_count", "noise")
 
@@ -112,7 +114,12 @@ class _Table:
 def _scores_block(table: _Table, rows: np.ndarray, seed: int) -> dict[str, Any]:
     sub = _SubTable(table, rows)
     point, low, high = M.stratified_bootstrap_ci(
-        sub.scores, table.seed[rows], n_boot=BOOTSTRAP_SAMPLES, seed=seed
+        sub.scores,
+        table.seed[rows],
+        n_boot=BOOTSTRAP_SAMPLES,
+        seed=seed,
+        method=BOOTSTRAP_METHOD,
+        bounds=(0.0, 1.0),
     )
     out: dict[str, Any] = {"n": int(rows.size), "n_failed": int(np.sum(~table.ok[rows]))}
     for i, name in enumerate(("accuracy", "precision", "recall", "f1")):
@@ -190,7 +197,12 @@ def compute_aggregates(
     everything = np.arange(table.n)
     groups = group_records(records)
     out: dict[str, Any] = {
-        "bootstrap": {"samples": BOOTSTRAP_SAMPLES, "seed": bootstrap_seed, "confidence": 0.95},
+        "bootstrap": {
+            "samples": BOOTSTRAP_SAMPLES,
+            "seed": bootstrap_seed,
+            "confidence": 0.95,
+            "method": BOOTSTRAP_METHOD,
+        },
         "online_fractions": list(M.ONLINE_FRACTIONS),
         "n_problems": table.n,
         "n_failed": int(np.sum(~table.ok)),

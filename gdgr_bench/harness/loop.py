@@ -323,13 +323,13 @@ class SeedRunner:
         except ValueError as exc:
             where = "before the first observation" if j == 0 else f"after observation {j}"
             raise _PhaseError("inference", "invalid_posterior", f"{where}: {exc}") from None
-        best = post.max()
-        ties = np.flatnonzero(post == best)
-        guess = (
-            int(ties[0]) if ties.size == 1 else int(ties[tie_break(ties.size, self.seed, index, j)])
-        )
+        # plain Python on the short list is faster than numpy calls here
+        values = post.tolist()
+        best = max(values)
+        ties = [i for i, v in enumerate(values) if v == best]
+        guess = ties[0] if len(ties) == 1 else ties[tie_break(len(ties), self.seed, index, j)]
         guesses.append(guess)
-        posteriors.append(post.tolist())
+        posteriors.append(values)
 
 
 def problem_stub(

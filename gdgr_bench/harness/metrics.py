@@ -273,8 +273,10 @@ def stratified_bootstrap_ci(
     n_boot: int = 1000,
     confidence: float = 0.95,
     seed: int = 0,
+    method: str = "percentile",
+    bounds: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Point estimate and percentile interval of statistics over problems.
+    """Point estimate and bootstrap interval of statistics over problems.
 
     Each replicate resamples the problems with replacement *within each
     stratum* (the strata are the seeds, so every replicate keeps each seed's
@@ -289,6 +291,12 @@ def stratified_bootstrap_ci(
         n_boot: Number of replicates.
         confidence: Interval coverage.
         seed: Seed of the replicate RNG (fixed so results can be re-derived).
+        method: ``"percentile"`` (the replicates' quantiles) or ``"basic"``
+            (``2 * point - quantiles``), which corrects a statistic whose
+            replicates are biased. Macro F1 is one: a replicate that misses a
+            rarely-true goal drops that goal's (often zero) F1 from the macro
+            mean, so percentile intervals of macro F1 sit above the estimate.
+        bounds: Clip the interval to ``(low, high)`` (scores: ``(0, 1)``).
 
     Returns:
         ``(point, low, high)``, each of shape ``(S,)`` (``(1,)`` for a scalar
@@ -308,8 +316,16 @@ def stratified_bootstrap_ci(
         values[b] = statistic(rows)
     alpha = (1.0 - confidence) / 2.0
     with np.errstate(all="ignore"):
-        low = np.quantile(values, alpha, axis=0)
-        high = np.quantile(values, 1.0 - alpha, axis=0)
+        q_low = np.quantile(values, alpha, axis=0)
+        q_high = np.quantile(values, 1.0 - alpha, axis=0)
+    if method == "percentile":
+        low, high = q_low, q_high
+    elif method == "basic":
+        low, high = 2.0 * point - q_high, 2.0 * point - q_low
+    else:
+        raise ValueError(f"method must be 'percentile' or 'basic', got {method!r}")
+    if bounds is not None:
+        low, high = np.clip(low, *bounds), np.clip(high, *bounds)
     return point, low, high
 
 

@@ -60,8 +60,7 @@ def build(store: Store, check: bool = False) -> BuildResult:
         store.root / "site" / "index.html": page,
     }
     stale = [
-        p for p, text in outputs.items()
-        if not p.is_file() or p.read_text(encoding="utf-8") != text
+        p for p, text in outputs.items() if not p.is_file() or p.read_text(encoding="utf-8") != text
     ]
     written: list[Path] = []
     if not check:

@@ -192,8 +192,10 @@ def _range_errors(doc: dict[str, Any]) -> list[str]:
                 continue
             for end in ("mean", "low", "high"):
                 value = interval.get(end)
-                if isinstance(value, int | float) and not isinstance(value, bool) and not (
-                    0.0 <= value <= 1.0
+                if (
+                    isinstance(value, int | float)
+                    and not isinstance(value, bool)
+                    and not (0.0 <= value <= 1.0)
                 ):
                     errors.append(f"{where}.{score}.{end}: {value!r} is outside [0, 1]")
     return errors

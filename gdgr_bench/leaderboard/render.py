@@ -19,7 +19,8 @@ from gdgr_bench.leaderboard.scoring import Interval, Row, SuiteBoard
 
 __all__ = ["md_escape", "render_html", "render_markdown", "render_plot_svg"]
 
-_MD_SPECIAL = re.compile(r"([\\`*_{}\[\]()#+!|~<>])")
+# Inline Markdown syntax a cell could trigger (< and > are HTML-escaped already).
+_MD_SPECIAL = re.compile(r"([\\`*_{}\[\]|~])")
 
 
 def md_escape(text: object) -> str:
@@ -55,7 +56,7 @@ def _label(row: Row) -> str:
 
 def _tag(row: Row) -> str:
     if row.kind == "ceiling":
-        return "ceiling (privileged, not ranked)"
+        return "ceiling: privileged, not ranked"
     if row.kind == "floor":
         return "floor"
     return ""
@@ -87,8 +88,17 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
         out += [f"Suite content hash `{md_escape(board.suite_hash)}`.", ""]
         out += _md_reference_line(board)
         obs_cols = [f"F1 p={_fmt_obs(p)}" for p in board.observabilities]
-        head = ["Rank", "Recognizer", "F1 [95% CI]", *obs_cols, "Accuracy",
-                "Adapt env steps", "Adapt s", "Problems", "Status"]
+        head = [
+            "Rank",
+            "Recognizer",
+            "F1 [95% CI]",
+            *obs_cols,
+            "Accuracy",
+            "Adapt env steps",
+            "Adapt s",
+            "Problems",
+            "Status",
+        ]
         out.append("| " + " | ".join(head) + " |")
         out.append("|" + "|".join(["---:", ":---", *["---:"] * (len(head) - 2)]) + "|")
         for row in board.rows:
@@ -99,8 +109,10 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
                 "–" if row.rank is None else str(row.rank),
                 name,
                 row.f1.fmt(),
-                *[row.per_observability.get(p, Interval(math.nan, 0, 0)).fmt(2)
-                  for p in board.observabilities],
+                *[
+                    row.per_observability.get(p, Interval(math.nan, 0, 0)).fmt(2)
+                    for p in board.observabilities
+                ],
                 f"{row.accuracy:.3f}",
                 _fmt_steps(row.adapt_env_steps),
                 _fmt_secs(row.adapt_seconds),
@@ -119,8 +131,11 @@ def _md_reference_line(board: SuiteBoard) -> list[str]:
         parts.append(f"floor ({md_escape(_label(floor))}) F1 {floor.f1.point:.3f}")
     if ceiling is not None:
         parts.append(f"ceiling ({md_escape(_label(ceiling))}) F1 {ceiling.f1.point:.3f}")
-    lines = [("Reference: " + "; ".join(parts) + ".") if parts else
-             "Reference: no floor or ceiling submitted for this suite yet."]
+    lines = [
+        ("Reference: " + "; ".join(parts) + ".")
+        if parts
+        else "Reference: no floor or ceiling submitted for this suite yet."
+    ]
     warning = _easy_warning(board)
     if warning:
         lines.append(f"**Warning:** {warning}")
@@ -132,8 +147,10 @@ def _easy_warning(board: SuiteBoard) -> str:
     if floor is None or ceiling is None:
         return ""
     if ceiling.f1.point - floor.f1.point < 0.05:
-        return (f"the floor (F1 {floor.f1.point:.3f}) is within 0.05 of the ceiling "
-                f"(F1 {ceiling.f1.point:.3f}): this suite may be too easy to rank methods.")
+        return (
+            f"the floor (F1 {floor.f1.point:.3f}) is within 0.05 of the ceiling "
+            f"(F1 {ceiling.f1.point:.3f}): this suite may be too easy to rank methods."
+        )
     return ""
 
 
@@ -183,52 +200,73 @@ def render_plot_svg(board: SuiteBoard) -> str:
     for k in range(0, 6):
         f1 = k / 5
         y = _y_of(f1)
-        parts.append(f'<line x1="{_ML}" y1="{y:.1f}" x2="{_W - _MR}" y2="{y:.1f}" '
-                     'stroke="#eef0f2"/>')
-        parts.append(f'<text x="{_ML - 6}" y="{y + 4:.1f}" font-size="11" '
-                     f'text-anchor="end">{f1:.1f}</text>')
+        parts.append(
+            f'<line x1="{_ML}" y1="{y:.1f}" x2="{_W - _MR}" y2="{y:.1f}" stroke="#eef0f2"/>'
+        )
+        parts.append(
+            f'<text x="{_ML - 6}" y="{y + 4:.1f}" font-size="11" text-anchor="end">{f1:.1f}</text>'
+        )
     for k in range(0, int(x_max) + 1):
         x = _x_of(10.0**k - 1.0, x_max)
         label = "0" if k == 0 else f"1e{k}"
-        parts.append(f'<line x1="{x:.1f}" y1="{_H - _MB}" x2="{x:.1f}" y2="{_H - _MB + 4}" '
-                     'stroke="#888"/>')
-        parts.append(f'<text x="{x:.1f}" y="{_H - _MB + 16}" font-size="11" '
-                     f'text-anchor="middle">{label}</text>')
-    parts.append(f'<text x="{(_ML + _W - _MR) / 2:.0f}" y="{_H - 8}" font-size="12" '
-                 'text-anchor="middle">adaptation cost (env steps per sequence, log scale)</text>')
-    parts.append(f'<text x="14" y="{(_MT + _H - _MB) / 2:.0f}" font-size="12" '
-                 f'text-anchor="middle" transform="rotate(-90 14 {(_MT + _H - _MB) / 2:.0f})">'
-                 'macro F1</text>')
+        parts.append(
+            f'<line x1="{x:.1f}" y1="{_H - _MB}" x2="{x:.1f}" y2="{_H - _MB + 4}" stroke="#888"/>'
+        )
+        parts.append(
+            f'<text x="{x:.1f}" y="{_H - _MB + 16}" font-size="11" '
+            f'text-anchor="middle">{label}</text>'
+        )
+    parts.append(
+        f'<text x="{(_ML + _W - _MR) / 2:.0f}" y="{_H - 8}" font-size="12" '
+        'text-anchor="middle">adaptation cost (env steps per sequence, log scale)</text>'
+    )
+    parts.append(
+        f'<text x="14" y="{(_MT + _H - _MB) / 2:.0f}" font-size="12" '
+        f'text-anchor="middle" transform="rotate(-90 14 {(_MT + _H - _MB) / 2:.0f})">'
+        "macro F1</text>"
+    )
     for ref, colour in ((board.floor, "#7d8790"), (board.ceiling, "#d69e00")):
         if ref is not None:
             y = _y_of(ref.f1.point)
-            parts.append(f'<line x1="{_ML}" y1="{y:.1f}" x2="{_W - _MR}" y2="{y:.1f}" '
-                         f'stroke="{colour}" stroke-dasharray="5 4"/>')
+            parts.append(
+                f'<line x1="{_ML}" y1="{y:.1f}" x2="{_W - _MR}" y2="{y:.1f}" '
+                f'stroke="{colour}" stroke-dasharray="5 4"/>'
+            )
     label_y = _spread_labels(rows, x_max)
     for row in rows:
         x, y = _x_of(row.adapt_env_steps, x_max), _y_of(row.f1.point)
         lo, hi = _y_of(row.f1.low), _y_of(row.f1.high)
         colour = _COLOURS[row.kind]
-        tip = (f"{_label(row)}: F1 {row.f1.fmt()}, {_fmt_steps(row.adapt_env_steps)} env steps, "
-               f"{_fmt_secs(row.adapt_seconds)} s")
+        tip = (
+            f"{_label(row)}: F1 {row.f1.fmt()}, {_fmt_steps(row.adapt_env_steps)} env steps, "
+            f"{_fmt_secs(row.adapt_seconds)} s"
+        )
         parts.append(f'<g class="pt" data-row="{_e(row.name)}"><title>{_e(tip)}</title>')
-        parts.append(f'<line x1="{x:.1f}" y1="{lo:.1f}" x2="{x:.1f}" y2="{hi:.1f}" '
-                     f'stroke="{colour}" stroke-width="1.5"/>')
+        parts.append(
+            f'<line x1="{x:.1f}" y1="{lo:.1f}" x2="{x:.1f}" y2="{hi:.1f}" '
+            f'stroke="{colour}" stroke-width="1.5"/>'
+        )
         if row.kind == "ceiling":
-            parts.append(f'<path d="M{x:.1f} {y - 6:.1f} L{x + 6:.1f} {y:.1f} L{x:.1f} '
-                         f'{y + 6:.1f} L{x - 6:.1f} {y:.1f} Z" fill="#fff" stroke="{colour}" '
-                         'stroke-width="2"/>')
+            parts.append(
+                f'<path d="M{x:.1f} {y - 6:.1f} L{x + 6:.1f} {y:.1f} L{x:.1f} '
+                f'{y + 6:.1f} L{x - 6:.1f} {y:.1f} Z" fill="#fff" stroke="{colour}" '
+                'stroke-width="2"/>'
+            )
         else:
             parts.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="5" fill="{colour}"/>')
-        parts.append(f'<text x="{x + 9:.1f}" y="{label_y[row.name]:.1f}" font-size="11" '
-                     f'fill="#222">{_e(_label(row))}</text></g>')
+        parts.append(
+            f'<text x="{x + 9:.1f}" y="{label_y[row.name]:.1f}" font-size="11" '
+            f'fill="#222">{_e(_label(row))}</text></g>'
+        )
     legend_x = _W - _MR + 16
     for k, (kind, text) in enumerate(
         (("ranked", "ranked"), ("floor", "floor"), ("ceiling", "ceiling (privileged)"))
     ):
         y = _MT + 14 + 18 * k
-        parts.append(f'<circle cx="{legend_x}" cy="{y - 4}" r="5" fill="{_COLOURS[kind]}"/>'
-                     f'<text x="{legend_x + 10}" y="{y}" font-size="11">{text}</text>')
+        parts.append(
+            f'<circle cx="{legend_x}" cy="{y - 4}" r="5" fill="{_COLOURS[kind]}"/>'
+            f'<text x="{legend_x + 10}" y="{y}" font-size="11">{text}</text>'
+        )
     parts.append("</svg>")
     return "".join(parts)
 
@@ -241,12 +279,19 @@ def _num(x: float) -> str:
 
 
 def _html_table(board: SuiteBoard, table_id: str) -> str:
-    cols = [("rank", "Rank", "asc"), ("recognizer", "Recognizer", "asc"),
-            ("f1", "F1 [95% CI]", "desc")]
+    cols = [
+        ("rank", "Rank", "asc"),
+        ("recognizer", "Recognizer", "asc"),
+        ("f1", "F1 [95% CI]", "desc"),
+    ]
     cols += [(f"f1_p{_fmt_obs(p)}", f"F1 p={_fmt_obs(p)}", "desc") for p in board.observabilities]
-    cols += [("accuracy", "Accuracy", "desc"), ("env_steps", "Adapt env steps", "asc"),
-             ("seconds", "Adapt s", "asc"), ("problems", "Problems", "desc"),
-             ("status", "Status", "asc")]
+    cols += [
+        ("accuracy", "Accuracy", "desc"),
+        ("env_steps", "Adapt env steps", "asc"),
+        ("seconds", "Adapt s", "asc"),
+        ("problems", "Problems", "desc"),
+        ("status", "Status", "asc"),
+    ]
     head = "".join(
         f'<th data-col="{_e(c)}" data-first="{first}" scope="col">{_e(label)}</th>'
         for c, label, first in cols
@@ -261,7 +306,7 @@ def _html_table(board: SuiteBoard, table_id: str) -> str:
         status_cls = {"verified": "verified", "verification failed": "failed"}.get(row.status, "")
         cells = [
             f'<td data-v="{"" if row.rank is None else row.rank}">'
-            f'{"–" if row.rank is None else row.rank}</td>',
+            f"{'–' if row.rank is None else row.rank}</td>",
             f'<td data-v="{_e(_label(row))}"><a href="#{_anchor(row.name)}">'
             f"{_e(_label(row))}</a>{tag}</td>",
             f'<td data-v="{_num(row.f1.point)}">{_interval_html(row.f1)}</td>',
@@ -283,15 +328,18 @@ def _html_table(board: SuiteBoard, table_id: str) -> str:
             f'<tr class="{row.kind}" data-name="{_e(row.name)}" '
             f'data-recognizer="{_e(_label(row))}">' + "".join(cells) + "</tr>"
         )
-    return (f'<table class="board" id="{_e(table_id)}"><thead><tr>{head}</tr></thead>'
-            f'<tbody>{"".join(body)}</tbody></table>')
+    return (
+        f'<table class="board" id="{_e(table_id)}"><thead><tr>{head}</tr></thead>'
+        f"<tbody>{''.join(body)}</tbody></table>"
+    )
 
 
 def _interval_html(iv: Interval, digits: int = 3) -> str:
     if math.isnan(iv.point):
         return "–"
-    return (f'{iv.point:.{digits}f} <span class="ci">[{iv.low:.{digits}f}, '
-            f"{iv.high:.{digits}f}]</span>")
+    return (
+        f'{iv.point:.{digits}f} <span class="ci">[{iv.low:.{digits}f}, {iv.high:.{digits}f}]</span>'
+    )
 
 
 def _detail(row: Row) -> str:
@@ -312,12 +360,16 @@ def _detail(row: Row) -> str:
     verification = ""
     if row.verification is not None:
         v = {k: row.verification[k] for k in sorted(row.verification) if k != "content_hash"}
-        verification = ("<h4>Verification</h4><pre>"
-                        f"{_e(json.dumps(v, indent=2, sort_keys=True, ensure_ascii=True))}</pre>")
-    return (f'<section class="detail" id="{_anchor(row.name)}">'
-            f"<h3>{_e(p.recognizer)} on {_e(p.suite_id)}</h3><dl>{dl}</dl>"
-            f"<h4>Config</h4><pre>{_e(config)}</pre><h4>Hardware</h4><pre>{_e(hardware)}</pre>"
-            f'{verification}<p><a href="#top">close</a></p></section>')
+        verification = (
+            "<h4>Verification</h4><pre>"
+            f"{_e(json.dumps(v, indent=2, sort_keys=True, ensure_ascii=True))}</pre>"
+        )
+    return (
+        f'<section class="detail" id="{_anchor(row.name)}">'
+        f"<h3>{_e(p.recognizer)} on {_e(p.suite_id)}</h3><dl>{dl}</dl>"
+        f"<h4>Config</h4><pre>{_e(config)}</pre><h4>Hardware</h4><pre>{_e(hardware)}</pre>"
+        f'{verification}<p><a href="#top">close</a></p></section>'
+    )
 
 
 def render_html(boards: list[SuiteBoard], errors: list[str] | None = None) -> str:

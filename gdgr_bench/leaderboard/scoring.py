@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -29,6 +29,8 @@ __all__ = ["Interval", "Row", "SuiteBoard", "build_boards", "score_submission", 
 #: Bootstrap replicates per interval; fixed seed so a rebuild is byte-identical.
 N_BOOT = 1000
 BOOT_SEED = 0
+#: Same interval method as the harness's aggregates (see its BOOTSTRAP_METHOD).
+BOOTSTRAP_METHOD = "basic"
 
 RowKind = Literal["ranked", "floor", "ceiling"]
 
@@ -122,7 +124,9 @@ def _f1_interval(recs: Sequence[Record]) -> Interval:
     def stat(rows: np.ndarray) -> float:
         return macro_prf_codes(t[rows], g[rows], num_labels)[2]
 
-    point, low, high = stratified_bootstrap_ci(stat, seeds, n_boot=N_BOOT, seed=BOOT_SEED)
+    point, low, high = stratified_bootstrap_ci(
+        stat, seeds, n_boot=N_BOOT, seed=BOOT_SEED, method=BOOTSTRAP_METHOD, bounds=(0.0, 1.0)
+    )
     return Interval(*(float(np.asarray(x).reshape(-1)[0]) for x in (point, low, high)))
 
 
@@ -169,8 +173,6 @@ def score_submission(
 
 def _rank(rows: list[Row]) -> list[Row]:
     """Ceiling rows first (unranked), then the rest by F1, competition ranking (1, 2, 2, 4)."""
-    from dataclasses import replace
-
     ceilings = sorted((r for r in rows if r.kind == "ceiling"), key=lambda r: (-r.f1.point, r.name))
     others = sorted(
         (r for r in rows if r.kind != "ceiling"), key=lambda r: (-r.f1.point, -r.f1.low, r.name)

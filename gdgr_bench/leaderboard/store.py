@@ -156,9 +156,7 @@ class Store:
         """Submission files, sorted by name (temporary files excluded)."""
         if not self.submissions_dir.is_dir():
             return []
-        return sorted(
-            p for p in self.submissions_dir.glob("*.json") if not p.name.startswith(".")
-        )
+        return sorted(p for p in self.submissions_dir.glob("*.json") if not p.name.startswith("."))
 
     def load_all(self) -> tuple[list[Submission], list[SubmissionError]]:
         """Parse and re-check every stored submission.

@@ -74,14 +74,17 @@ def verify_submission(
     agreed = 0
     max_diff = 0.0
     mismatches: list[str] = []
+    # The results file records the config as built for the first seed (each seed
+    # builds its own instance, and a recognizer may keep its seed in its config).
+    first = make_recognizer(name, overrides or None, seed=int(doc["seeds"][0]))
+    config = json.loads(json.dumps(dataclasses.asdict(first.config), default=str))
+    if config != rec_meta["config"]:
+        raise ValueError(
+            f"recognizer.config: the registered {name!r} with overrides {overrides} has "
+            f"config {config}, not the submitted {rec_meta['config']}"
+        )
     for run_seed, rows in sorted(by_seed.items()):
         recognizer = make_recognizer(name, overrides or None, seed=run_seed)
-        config = json.loads(json.dumps(dataclasses.asdict(recognizer.config), default=str))
-        if config != rec_meta["config"]:
-            raise ValueError(
-                f"recognizer.config: the registered {name!r} with overrides {overrides} has "
-                f"config {config}, not the submitted {rec_meta['config']}"
-            )
         sequence = suite.sequence(seed=run_seed, split=split)
         runner = SeedRunner(recognizer, sequence, lambda _msg: None)
         wanted = {int(doc["records"][i]["index"]): i for i in rows}

@@ -1,11 +1,22 @@
 """The ``oracle`` ceiling: Bayes with the suite's own actor and noise model.
 
-Its posterior is ``P(g | O) ∝ prod_t pi_eps(a_t | s_t, g)`` with a uniform
-prior over the candidate goals, where ``pi_eps`` is the shipped actor mixed
-with uniform noise at the problem's own noise level
-(:meth:`~gdgr_bench.domains.Domain.actor_log_likelihood`). No recognizer can do
-better on average with the same observations, so a floor close to it means
-the suite is too easy.
+Its posterior is ``P(g | O) ∝ P(O | g)`` with a uniform prior over the
+candidate goals, where ``P(O | g)`` is the exact likelihood of the observed
+sequence under the shipped actor mixed with uniform noise at the problem's own
+noise level (:meth:`~gdgr_bench.domains.Domain.observation_log_likelihood`):
+
+* MiniGrid: the forward algorithm over the actor's Markov chain, so the
+  observed *states* at their time steps count as evidence as well as the
+  actions, and, once all observations are in, so does which steps were kept
+  (the suite keeps ``max(1, round(p * L))`` of ``L`` steps, so their number
+  and times speak for the trajectory length): the Bayes-optimal recognizer
+  for the suite. (Scoring the actions alone, ``prod_t pi_eps(a_t | s_t, g)``,
+  is beaten by planners such as R&G, which read where the actor is.)
+* PointMaze and Panda: the observed actions, ``prod_t pi_eps(a_t | s_t, g)``;
+  the density of visiting the observed continuous states is intractable, so
+  there the oracle is the ceiling of action-based recognizers.
+
+A floor close to it means the suite is too easy.
 
 It is *privileged*: it reads the actor model and the problem's noise level,
 which a real observer does not know. The harness gives it the problem through
@@ -34,7 +45,7 @@ class OracleConfig:
 
 
 class OracleRecognizer:
-    """Exact likelihood of the observed actions under the suite's actor, uniform prior.
+    """Exact likelihood of the observations under the suite's actor, uniform prior.
 
     Args:
         config: Unused (:class:`OracleConfig`).
@@ -52,10 +63,15 @@ class OracleRecognizer:
         self._goals: tuple[Goal, ...] = ()
         self._noise: float | None = None
         self._log_like = np.zeros(1)
+        self._steps: list[ObservationStep] = []
+        self._sampling: tuple[float, bool] | None = None
+        self._count = -1
 
     def bind_problem(self, problem: GRProblem) -> None:
-        """Privileged hook: read the problem's noise level (called by the harness)."""
+        """Privileged hook: read the problem's noise and sampling (called by the harness)."""
         self._noise = float(problem.noise)
+        self._sampling = (float(problem.observability), bool(problem.consecutive))
+        self._count = len(problem.observations)
 
     def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
         """Nothing to learn."""
@@ -70,11 +86,12 @@ class OracleRecognizer:
         self.reset_problem()
 
     def reset_problem(self) -> None:
-        """Forget the accumulated log-likelihoods."""
+        """Forget the observations and their log-likelihoods."""
         self._log_like = np.zeros(max(len(self._goals), 1))
+        self._steps = []
 
     def observe(self, step: ObservationStep) -> None:
-        """Add ``log pi_eps(a | s, g)`` of this step for every goal.
+        """Recompute ``log P(O | g)`` of the observations so far for every goal.
 
         Raises:
             RuntimeError: If ``bind_problem`` was not called (noise unknown).
@@ -84,9 +101,12 @@ class OracleRecognizer:
                 "oracle is privileged: the harness must call bind_problem(problem) "
                 "before its observations (it needs the problem's noise level)"
             )
+        self._steps.append(step)
+        # Once every observation is in, which steps were kept is evidence too.
+        sampling = self._sampling if len(self._steps) == self._count else None
         for i, goal in enumerate(self._goals):
-            self._log_like[i] += float(
-                self._domain.actor_log_likelihood([step], goal, self._noise)[0]
+            self._log_like[i] = self._domain.observation_log_likelihood(
+                self._steps, goal, self._noise, sampling
             )
 
     def posterior(self) -> np.ndarray:

@@ -307,4 +307,3 @@ def iter_suites(ids: Iterable[str] | None = None) -> Iterable[Suite]:
     """Suites for ``ids`` (every registered suite by default)."""
     for suite_id in ids or list_suites():
         yield get_suite(suite_id)
-

@@ -77,9 +77,7 @@ class SuiteSpec:
     @property
     def content_hash(self) -> str:
         """SHA-256 (first 16 hex digits) of the canonical JSON of the spec."""
-        payload = json.dumps(
-            {"format": SUITE_FORMAT_VERSION, "spec": asdict(self)}, sort_keys=True
-        )
+        payload = json.dumps({"format": SUITE_FORMAT_VERSION, "spec": asdict(self)}, sort_keys=True)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 

@@ -81,9 +81,7 @@ def minigrid_aura_v0() -> SuiteSpec:
     Offer other levels with ``suite.sequence(observability=[0.5, 0.7, 1.0])``.
     """
     rng = np.random.default_rng(20240601)
-    problems = _goal_set_problems(
-        _MINIGRID_EMPTY, MINIGRID_AURA_GOALS, (2, 3), 10, (0.1, 0.3), rng
-    )
+    problems = _goal_set_problems(_MINIGRID_EMPTY, MINIGRID_AURA_GOALS, (2, 3), 10, (0.1, 0.3), rng)
     return SuiteSpec(
         suite_id="gdgr/minigrid-aura-v0",
         description=(
@@ -330,7 +328,9 @@ def pointmaze_dynamic_v0() -> SuiteSpec:
     splits = {
         "test": tuple(_dynamic_stream(test, test_pools, 4, (0.03, 0.1), rng, True)),
         "train": tuple(
-            _dynamic_stream(train, [_maze_goals(m) for m in train_mazes], 2, (0.03, 0.1), rng, False)
+            _dynamic_stream(
+                train, [_maze_goals(m) for m in train_mazes], 2, (0.03, 0.1), rng, False
+            )
         ),
     }
     return SuiteSpec(

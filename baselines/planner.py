@@ -1,0 +1,361 @@
+"""A small driver for the Fast Downward planner shipped by ``up-fast-downward``.
+
+:func:`plan` solves one PDDL task given as text and returns the optimal plan
+and its cost. Backends:
+
+* ``"fd"`` (default): Fast Downward's own translator, imported in this process
+  from the ``up_fast_downward`` package (no interpreter start-up per call),
+  then Fast Downward's search binary as a subprocess with a wall-clock limit.
+  This is the planner the driver script would run, minus two Python start-ups
+  (about 0.2 s of every call on a small grid).
+* ``"fd-driver"``: the full ``fast-downward.py`` driver in a subprocess
+  (``--overall-time-limit``), for checking the fast path.
+* ``"pyperplan"``: breadth-first search in pyperplan, used by ``"auto"`` only
+  when Fast Downward cannot be found. It handles plain STRIPS only (no
+  conditional effects, so no compiled observations).
+
+The default search ``astar(blind())`` is optimal and supports conditional
+effects (which the observation compilation needs and ``lmcut`` does not); on
+a MiniGrid task (a few hundred states) it takes milliseconds.
+
+Results are cached within the process by (domain hash, problem hash, search,
+backend). A failure or a time-out raises :class:`PlannerError`; a task proven
+unsolvable is a result (cost ``inf``), not an error.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib.util
+import io
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+__all__ = [
+    "PlanResult",
+    "PlannerError",
+    "Backend",
+    "plan",
+    "available_backend",
+    "fast_downward_root",
+    "clear_cache",
+    "cache_info",
+]
+
+Backend = Literal["auto", "fd", "fd-driver", "pyperplan"]
+
+DEFAULT_SEARCH = "astar(blind())"
+
+# Fast Downward exit codes (driver/returncodes.py).
+_UNSOLVABLE_CODES = {10, 11}
+_EXIT_MEANING = {
+    12: "search stopped incomplete",
+    20: "translator out of memory",
+    21: "translator out of time",
+    22: "search out of memory",
+    23: "search out of time",
+    24: "search out of memory and time",
+    30: "translator critical error",
+    31: "translator input error",
+    32: "search critical error",
+    33: "search input error",
+    34: "search does not support this task (e.g. lmcut with conditional effects)",
+    35: "driver critical error",
+    36: "driver input error",
+    37: "driver unsupported",
+}
+_COST_RE = re.compile(r";\s*cost\s*=\s*(\d+)")
+
+
+class PlannerError(RuntimeError):
+    """The planner failed or ran out of time; the message carries its output."""
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """One solved planning task.
+
+    Attributes:
+        cost: Optimal plan cost (unit costs: the plan length); ``inf`` when the
+            task is proven unsolvable.
+        plan: The plan's grounded actions in lower case, e.g.
+            ``("(move-forward c1x1 c2x1 east)", ...)``; empty when unsolvable.
+        seconds: Wall seconds of the planner call that produced it (a cached
+            result keeps the time of its first call).
+        backend: The backend that solved it.
+    """
+
+    cost: float
+    plan: tuple[str, ...]
+    seconds: float
+    backend: str
+
+    @property
+    def solvable(self) -> bool:
+        """Whether a plan exists."""
+        return math.isfinite(self.cost)
+
+
+_CACHE: dict[tuple[str, str, str, str], PlanResult] = {}
+_STATS = {"hits": 0, "misses": 0}
+
+
+def clear_cache() -> None:
+    """Forget every cached plan of this process."""
+    _CACHE.clear()
+    _STATS.update(hits=0, misses=0)
+
+
+def cache_info() -> dict[str, int]:
+    """Cache ``hits``, ``misses`` (planner calls) and ``size`` so far."""
+    return {**_STATS, "size": len(_CACHE)}
+
+
+def fast_downward_root() -> Path | None:
+    """Directory of Fast Downward inside ``up_fast_downward`` (``None`` if absent).
+
+    The package is located without importing it: its ``__init__`` imports
+    ``unified_planning``, which this project does not need.
+    """
+    try:
+        spec = importlib.util.find_spec("up_fast_downward")
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    root = Path(next(iter(spec.submodule_search_locations))) / "downward"
+    if (root / "fast-downward.py").exists() and (root / "builds/release/bin/downward").exists():
+        return root
+    return None
+
+
+def available_backend() -> str:
+    """The backend ``"auto"`` resolves to: ``"fd"`` if Fast Downward is there, else pyperplan.
+
+    Raises:
+        PlannerError: If neither planner is installed.
+    """
+    if fast_downward_root() is not None:
+        return "fd"
+    if importlib.util.find_spec("pyperplan") is not None:
+        return "pyperplan"
+    raise PlannerError("no planner found: install up-fast-downward (or pyperplan)")
+
+
+def _digest(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def plan(
+    domain_text: str,
+    problem_text: str,
+    *,
+    time_limit: float = 10.0,
+    search: str = DEFAULT_SEARCH,
+    backend: Backend = "auto",
+) -> PlanResult:
+    """Solve a PDDL task optimally (cached within the process).
+
+    Args:
+        domain_text: The PDDL domain.
+        problem_text: The PDDL problem.
+        time_limit: Wall seconds for the call (translation plus search).
+        search: Fast Downward search configuration (ignored by pyperplan,
+            which always runs optimal breadth-first search).
+        backend: ``"auto"``, ``"fd"``, ``"fd-driver"`` or ``"pyperplan"``.
+
+    Returns:
+        The plan and its cost; ``cost == inf`` when proven unsolvable.
+
+    Raises:
+        ValueError: If ``time_limit`` is not positive or the backend is unknown.
+        PlannerError: If the planner fails or exceeds ``time_limit``.
+    """
+    if not time_limit > 0:
+        raise ValueError(f"time_limit must be positive, got {time_limit}")
+    if backend == "auto":
+        backend = available_backend()  # type: ignore[assignment]
+    if backend not in ("fd", "fd-driver", "pyperplan"):
+        raise ValueError(f"unknown planner backend {backend!r}: use auto, fd, fd-driver, pyperplan")
+    key = (_digest(domain_text), _digest(problem_text), search, backend)
+    cached = _CACHE.get(key)
+    if cached is not None:
+        _STATS["hits"] += 1
+        return cached
+    _STATS["misses"] += 1
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="gdgr-plan-") as tmp:
+        work = Path(tmp)
+        (work / "domain.pddl").write_text(domain_text)
+        (work / "problem.pddl").write_text(problem_text)
+        if backend == "fd":
+            cost, steps = _run_fd_inprocess(work, time_limit, search)
+        elif backend == "fd-driver":
+            cost, steps = _run_fd_driver(work, time_limit, search)
+        else:
+            cost, steps = _run_pyperplan(work, time_limit)
+    result = PlanResult(cost, steps, time.perf_counter() - start, backend)
+    _CACHE[key] = result
+    return result
+
+
+# ------------------------------------------------------------------ plan files
+def _read_plan(path: Path) -> tuple[float, tuple[str, ...]]:
+    if not path.exists():
+        raise PlannerError(f"planner reported success but wrote no plan file {path.name}")
+    steps: list[str] = []
+    cost: float | None = None
+    for line in path.read_text().splitlines():
+        line = line.strip()
+        if line.startswith(";"):
+            match = _COST_RE.match(line)
+            if match:
+                cost = float(match.group(1))
+        elif line:
+            steps.append(" ".join(line.lower().split()))
+    return (float(len(steps)) if cost is None else cost), tuple(steps)
+
+
+def _tail(text: str, limit: int = 1500) -> str:
+    text = text.strip()
+    return text if len(text) <= limit else "..." + text[-limit:]
+
+
+def _fail(code: int, output: str) -> PlannerError:
+    meaning = _EXIT_MEANING.get(code, "unexpected exit code")
+    return PlannerError(f"Fast Downward exit code {code} ({meaning}): {_tail(output)}")
+
+
+# ---------------------------------------------------------- Fast Downward (fast)
+def _translator_main():  # noqa: ANN202 - returns Fast Downward's modules
+    root = fast_downward_root()
+    if root is None:
+        raise PlannerError("Fast Downward not found (package up-fast-downward)")
+    bin_dir = str(root / "builds" / "release" / "bin")
+    if bin_dir not in sys.path:
+        # The translator imports itself as ``fast_downward.translate``.
+        sys.path.append(bin_dir)
+    from fast_downward.translate import main as fd_main  # type: ignore[import-not-found]
+    from fast_downward.translate import options as fd_options  # type: ignore[import-not-found]
+    from fast_downward.translate import pddl_parser  # type: ignore[import-not-found]
+
+    return fd_main, fd_options, pddl_parser
+
+
+def _run_fd_inprocess(work: Path, time_limit: float, search: str) -> tuple[float, tuple[str, ...]]:
+    fd_main, fd_options, pddl_parser = _translator_main()
+    start = time.perf_counter()
+    log = io.StringIO()
+    sas = work / "output.sas"
+    try:
+        with contextlib.redirect_stdout(log):
+            fd_options.set_options(
+                [str(work / "domain.pddl"), str(work / "problem.pddl"), "--sas-file", str(sas)]
+            )
+            fd_main.main()
+    except pddl_parser.ParseError as exc:
+        raise PlannerError(f"Fast Downward translator input error: {exc}") from None
+    except (Exception, SystemExit) as exc:  # the translator may sys.exit or assert
+        raise PlannerError(
+            f"Fast Downward translator failed: {type(exc).__name__}: {exc}\n{_tail(log.getvalue())}"
+        ) from None
+    elapsed = time.perf_counter() - start
+    # The translator runs in this process and cannot be interrupted; a grid task
+    # translates in tens of milliseconds, so the limit is checked after the fact.
+    if elapsed > time_limit:
+        raise PlannerError(
+            f"Fast Downward translator exceeded the time limit of {time_limit} s ({elapsed:.2f} s)"
+        )
+    root = fast_downward_root()
+    assert root is not None
+    binary = root / "builds" / "release" / "bin" / "downward"
+    plan_file = work / "sas_plan"
+    try:
+        with sas.open("rb") as stdin:
+            proc = subprocess.run(
+                [str(binary), "--search", search, "--internal-plan-file", str(plan_file)],
+                stdin=stdin,
+                capture_output=True,
+                text=True,
+                timeout=max(time_limit - elapsed, 0.05),
+                check=False,
+                cwd=work,
+            )
+    except subprocess.TimeoutExpired:
+        raise PlannerError(
+            f"Fast Downward search exceeded the time limit of {time_limit} s"
+        ) from None
+    if proc.returncode == 0:
+        return _read_plan(plan_file)
+    if proc.returncode in _UNSOLVABLE_CODES:
+        return math.inf, ()
+    raise _fail(proc.returncode, proc.stdout + proc.stderr)
+
+
+# -------------------------------------------------------- Fast Downward (driver)
+def _run_fd_driver(work: Path, time_limit: float, search: str) -> tuple[float, tuple[str, ...]]:
+    root = fast_downward_root()
+    if root is None:
+        raise PlannerError("Fast Downward not found (package up-fast-downward)")
+    limit = max(1, math.ceil(time_limit))
+    cmd = [
+        sys.executable,
+        str(root / "fast-downward.py"),
+        "--overall-time-limit",
+        f"{limit}s",
+        "--plan-file",
+        str(work / "sas_plan"),
+        str(work / "domain.pddl"),
+        str(work / "problem.pddl"),
+        "--search",
+        search,
+    ]
+    try:
+        proc = subprocess.run(
+            cmd,
+            capture_output=True,
+            text=True,
+            timeout=limit + 5.0,
+            check=False,
+            cwd=work,
+            env={**os.environ, "PYTHONHASHSEED": "0"},
+        )
+    except subprocess.TimeoutExpired:
+        raise PlannerError(f"Fast Downward driver exceeded the time limit of {limit} s") from None
+    if proc.returncode == 0:
+        return _read_plan(work / "sas_plan")
+    if proc.returncode in _UNSOLVABLE_CODES:
+        return math.inf, ()
+    raise _fail(proc.returncode, proc.stdout + proc.stderr)
+
+
+# -------------------------------------------------------------------- pyperplan
+def _run_pyperplan(work: Path, time_limit: float) -> tuple[float, tuple[str, ...]]:
+    try:
+        from pyperplan.planner import SEARCHES, search_plan
+    except ImportError as exc:
+        raise PlannerError(f"pyperplan is not installed: {exc}") from None
+    start = time.perf_counter()
+    try:
+        solution = search_plan(
+            str(work / "domain.pddl"), str(work / "problem.pddl"), SEARCHES["bfs"], None
+        )
+    except Exception as exc:  # pyperplan raises bare errors on unsupported PDDL
+        raise PlannerError(
+            f"pyperplan failed (it supports plain STRIPS only): {type(exc).__name__}: {exc}"
+        ) from None
+    if time.perf_counter() - start > time_limit:
+        raise PlannerError(f"pyperplan exceeded the time limit of {time_limit} s")
+    if solution is None:
+        return math.inf, ()
+    steps = tuple(" ".join(op.name.lower().split()) for op in solution)
+    return float(len(steps)), steps

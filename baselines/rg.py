@@ -1,0 +1,377 @@
+r"""Plan recognition as planning: Ramirez & Geffner (2009, 2010) with Fast Downward.
+
+The recognizer reads the domain's PDDL model (``domain.to_pddl(goal)``) and
+compiles the observed actions into it
+(:func:`gdgr_bench.domains.minigrid_pddl.compile_observations`). Each observed
+step ``(s_i, a_i, t_i)`` becomes the grounded PDDL action that applies ``a_i``
+in ``s_i`` (e.g. ``(move-forward c2x1 c3x1 east)``): the observed *state* pins
+down the cell and heading, the *action* the operator; ``t_i`` is not used, so
+the unobserved steps between two observations may be any number of actions.
+A forward step into lava (which the model forbids) is skipped. Every cost is
+the optimal cost Fast Downward returns (:mod:`gdgr_bench.baselines.planner`).
+
+**2010 formulation** (default): with ``c(G, O)`` the optimal cost of reaching
+``G`` by a plan that embeds ``O`` in order and ``c(G, \bar O)`` the optimal
+cost of one that does not,
+
+.. math::
+
+    \Delta(G, O) = c(G, O) - c(G, \bar O), \qquad
+    P(O \mid G) = \frac{e^{-\beta\, c(G, O)}}{e^{-\beta\, c(G, O)} + e^{-\beta\, c(G, \bar O)}}
+               = \frac{1}{1 + e^{\beta \Delta(G, O)}},
+
+    P(G \mid O) = \alpha\, P(O \mid G)\, P(G)
+
+with a uniform prior ``P(G)`` and ``beta`` the Boltzmann rationality of the
+actor (:attr:`RGConfig.beta`). An infinite cost gives probability 0.
+
+**2009 formulation**: ``P(G | O)`` proportional to
+``exp(-beta * (c(G, O) - c(G)))``, the Boltzmann reading of "the goals whose
+optimal plans can embed O are the likely ones" (``c(G)`` is the cost with no
+observation).
+
+Before any observation (and when every goal has probability 0) the posterior is
+uniform.
+
+Speed. ``posterior()`` is lazy: it plans only when observations arrived since
+its last call, and costs are cached by (domain, goal, observation prefix), so
+each problem costs at most two planner calls per goal per observation. With
+``use_plan_witnesses`` (default) a cost is taken without a new call when a plan
+Fast Downward already returned for that goal *proves* it: both compiled costs
+are bounded below by ``c(G)`` (and ``c(G, O_k) >= c(G, O_{k-1})``), so a
+returned plan of that lower-bound cost that embeds ``O_k`` gives
+``c(G, O_k)``, and one that does not gives ``c(G, \bar O_k)``. The figures
+are therefore the planner's exact optimal costs either way; only calls whose
+answer is already known are skipped.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any, Literal
+
+import numpy as np
+
+from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
+from gdgr_bench.domains.minigrid_pddl import compile_observations, ground_observation
+
+try:  # installed: baselines/ is the package gdgr_bench.baselines
+    from gdgr_bench.baselines.planner import PlannerError, PlanResult, cache_info, plan
+except ImportError:  # source checkout: baselines/ is a top-level package
+    from baselines.planner import (  # type: ignore[no-redef]
+        PlannerError,
+        PlanResult,
+        cache_info,
+        plan,
+    )
+
+__all__ = ["RGConfig", "RamirezGeffnerRecognizer", "PlannerError", "embeds"]
+
+
+@dataclass(frozen=True)
+class RGConfig:
+    """Parameters of :class:`RamirezGeffnerRecognizer`.
+
+    Attributes:
+        beta: Boltzmann rationality: how sharply a cost difference of one
+            action lowers a goal's likelihood (R&G 2010 use 1).
+        formulation: ``2010`` (``c(G, O)`` vs ``c(G, not O)``) or ``2009``
+            (``c(G, O)`` vs ``c(G)``).
+        planner_time_limit: Wall seconds per planner call.
+        search: Fast Downward search configuration (optimal; must support
+            conditional effects, which ``lmcut`` does not).
+        backend: Planner backend (see :func:`gdgr_bench.baselines.planner.plan`).
+        use_plan_witnesses: Skip a planner call when a plan already returned
+            proves the cost (exact; see the module docstring).
+        seed: Unused (R&G is deterministic); kept for the common constructor.
+    """
+
+    beta: float = 1.0
+    formulation: Literal[2009, 2010] = 2010
+    planner_time_limit: float = 10.0
+    search: str = "astar(blind())"
+    backend: Literal["auto", "fd", "fd-driver", "pyperplan"] = "auto"
+    use_plan_witnesses: bool = True
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.beta > 0:
+            raise ValueError(f"beta must be positive, got {self.beta}")
+        if self.formulation not in (2009, 2010):
+            raise ValueError(f"formulation must be 2009 or 2010, got {self.formulation!r}")
+        if not self.planner_time_limit > 0:
+            raise ValueError(f"planner_time_limit must be positive, got {self.planner_time_limit}")
+
+
+def embeds(plan_steps: Sequence[str], observed: Sequence[str]) -> bool:
+    """Whether ``observed`` is a subsequence of ``plan_steps`` (grounded PDDL actions).
+
+    This is exactly when the compiled plan reaches ``obs_n``: each observed
+    action, applied after the previous one was matched, advances the marker.
+    """
+    k = 0
+    for step in plan_steps:
+        if k < len(observed) and step == observed[k]:
+            k += 1
+    return k == len(observed)
+
+
+@dataclass
+class _GoalCosts:
+    """What is known of one (domain, goal): base task, its cost and every plan seen."""
+
+    domain_text: str
+    problem_text: str
+    base_cost: float
+    plans: list[PlanResult]
+    # observation prefix -> (c(G, O), c(G, not O)); the latter is nan under 2009.
+    by_prefix: dict[tuple[str, ...], tuple[float, float]]
+
+
+class RamirezGeffnerRecognizer:
+    """Ramirez & Geffner plan recognition as planning, with Fast Downward.
+
+    Satisfies :class:`gdgr_bench.recognizers.protocol.Recognizer` with
+    ``view="pddl"``: it needs ``domain.to_pddl(goal)`` and, to ground observed
+    steps, either a ``domain.pddl_action(step)`` method or a MiniGrid-style
+    domain (``size``, ``walls``, ``lava`` and ``state = (x, y, dir)``).
+
+    Args:
+        config: Parameters (defaults: :class:`RGConfig`).
+        seed: Overrides ``config.seed`` when given (R&G itself is deterministic).
+
+    Attributes:
+        stats: Counters: ``planner_calls`` (calls that ran the planner),
+            ``witness_hits`` (costs proven by an earlier plan), ``cache_hits``
+            (prefixes already costed, or tasks the process-wide plan cache held),
+            ``skipped_observations`` (steps into lava),
+            ``planner_seconds`` (wall seconds spent in planner calls).
+    """
+
+    name = "rg"
+    view = "pddl"
+    privileged = False
+
+    def __init__(self, config: RGConfig | None = None, seed: int | None = None) -> None:
+        config = config if config is not None else RGConfig()
+        if seed is not None:
+            config = replace(config, seed=int(seed))
+        self.config = config
+        self.stats: dict[str, float] = {
+            "planner_calls": 0,
+            "witness_hits": 0,
+            "cache_hits": 0,
+            "skipped_observations": 0,
+            "planner_seconds": 0.0,
+        }
+        self._domain: Any = None
+        self._goals: tuple[Goal, ...] = ()
+        self._known: dict[tuple[str, str], _GoalCosts] = {}
+        self._observed: list[str] = []
+        self._posterior: np.ndarray | None = None
+
+    # ------------------------------------------------------------ adaptation
+    def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
+        """R&G learns nothing before the first problem."""
+
+    def adapt_domain(self, domain: Any, budget: Budget) -> None:
+        """Keep the domain handle (its PDDL model is read per goal).
+
+        Raises:
+            ValueError: If the domain has no PDDL model.
+        """
+        if not getattr(domain, "supports_pddl", False):
+            raise ValueError(f"R&G needs a PDDL model; {domain!r} has none (supports_pddl)")
+        self._domain = domain
+        self._goals = ()
+        self.reset_problem()
+
+    def adapt_goals(self, goals: Sequence[Goal], budget: Budget) -> None:
+        """Build each goal's PDDL task and plan its observation-free cost ``c(G)``.
+
+        Raises:
+            ValueError: If no domain was adapted or the goal list is empty.
+            PlannerError: If the planner fails on a goal's task.
+        """
+        if self._domain is None:
+            raise ValueError("adapt_goals called before adapt_domain")
+        goals = tuple(self._domain.validate_goal(g) for g in goals)
+        if not goals:
+            raise ValueError("adapt_goals needs at least one goal")
+        for goal in goals:
+            self._goal_costs(goal)
+        self._goals = goals
+        self.reset_problem()
+
+    def _key(self, goal: Goal) -> tuple[str, str]:
+        return (self._domain.domain_id, goal.name)
+
+    def _plan(self, domain_text: str, problem_text: str) -> PlanResult:
+        misses = cache_info()["misses"]
+        result = plan(
+            domain_text,
+            problem_text,
+            time_limit=self.config.planner_time_limit,
+            search=self.config.search,
+            backend=self.config.backend,
+        )
+        if cache_info()["misses"] > misses:  # the planner ran (not the process cache)
+            self.stats["planner_calls"] += 1
+            self.stats["planner_seconds"] += result.seconds
+        else:
+            self.stats["cache_hits"] += 1
+        return result
+
+    def _goal_costs(self, goal: Goal) -> _GoalCosts:
+        key = self._key(goal)
+        known = self._known.get(key)
+        if known is None:
+            domain_text, problem_text = self._domain.to_pddl(goal)
+            base = self._plan(domain_text, problem_text)
+            known = _GoalCosts(domain_text, problem_text, base.cost, [base], {})
+            self._known[key] = known
+        return known
+
+    # ------------------------------------------------------------- inference
+    def reset_problem(self) -> None:
+        """Forget the observations of the previous problem."""
+        self._observed = []
+        self._posterior = None
+
+    def observe(self, step: ObservationStep) -> None:
+        """Ground one observed step into a PDDL action (planning waits for ``posterior``).
+
+        Raises:
+            ValueError: If the step has no state or cannot be grounded.
+        """
+        if self._domain is None:
+            raise ValueError("observe called before adapt_domain")
+        grounded = self._ground(step)
+        if grounded is None:
+            self.stats["skipped_observations"] += 1
+            return
+        self._observed.append(grounded)
+        self._posterior = None
+
+    def _ground(self, step: ObservationStep) -> str | None:
+        hook = getattr(self._domain, "pddl_action", None)
+        if callable(hook):
+            return hook(step)
+        if step.state is None:
+            raise ValueError(f"R&G needs ObservationStep.state to ground step t={step.t}")
+        try:
+            size, walls, lava = self._domain.size, self._domain.walls, self._domain.lava
+        except AttributeError:
+            raise ValueError(
+                f"cannot ground observations of {self._domain!r}: it has no pddl_action(step) "
+                "and no MiniGrid size/walls/lava"
+            ) from None
+        action = int(np.asarray(step.action).reshape(-1)[0])
+        return ground_observation(size, walls, lava, step.state, action)
+
+    def costs(self, goal: Goal, observed: Sequence[str] | None = None) -> tuple[float, float]:
+        """``(c(G, O), c(G, not O))`` for the current (or given) observations.
+
+        Under the 2009 formulation the second entry is ``c(G)``.
+
+        Raises:
+            PlannerError: If the planner fails or times out.
+        """
+        obs = tuple(self._observed if observed is None else observed)
+        known = self._goal_costs(goal)
+        if not obs:
+            return known.base_cost, known.base_cost
+        return self._prefix_costs(known, obs)
+
+    def _prefix_costs(self, known: _GoalCosts, obs: tuple[str, ...]) -> tuple[float, float]:
+        cached = known.by_prefix.get(obs)
+        if cached is not None:
+            self.stats["cache_hits"] += 1
+            return cached
+        if len(obs) > 1:
+            previous = self._prefix_costs(known, obs[:-1])
+        else:
+            previous = (known.base_cost, known.base_cost)
+        base = known.base_cost
+        # c(G, O_k): infeasible once a prefix is; else bounded below by c(G, O_{k-1}).
+        if not math.isfinite(previous[0]):
+            c_obs = math.inf
+        else:
+            c_obs = self._witness(known, previous[0], obs, want_embed=True)
+            if c_obs is None:
+                c_obs = self._compiled_cost(known, obs, negate=False)
+        if self.config.formulation == 2009:
+            c_not = base
+        elif not math.isfinite(base):
+            c_not = math.inf
+        else:
+            c_not = self._witness(known, base, obs, want_embed=False)
+            if c_not is None:
+                c_not = self._compiled_cost(known, obs, negate=True)
+        known.by_prefix[obs] = (c_obs, c_not)
+        return c_obs, c_not
+
+    def _witness(
+        self, known: _GoalCosts, bound: float, obs: tuple[str, ...], want_embed: bool
+    ) -> float | None:
+        """``bound`` if a plan already returned for this goal proves it, else ``None``."""
+        if not self.config.use_plan_witnesses:
+            return None
+        for seen in known.plans:
+            if seen.solvable and seen.cost == bound and embeds(seen.plan, obs) == want_embed:
+                self.stats["witness_hits"] += 1
+                return bound
+        return None
+
+    def _compiled_cost(self, known: _GoalCosts, obs: tuple[str, ...], negate: bool) -> float:
+        domain_text, problem_text = compile_observations(
+            known.domain_text, known.problem_text, obs, negate=negate
+        )
+        result = self._plan(domain_text, problem_text)
+        if result.solvable:
+            known.plans.append(result)
+        return result.cost
+
+    def posterior(self) -> np.ndarray:
+        """``P(G | O)`` over the goals, shape ``(len(goals),)`` (uniform before any step).
+
+        Raises:
+            ValueError: If goals were not adapted.
+            PlannerError: If the planner fails or times out.
+        """
+        if not self._goals:
+            raise ValueError("posterior called before adapt_goals")
+        if self._posterior is None:
+            self._posterior = self._compute_posterior()
+        return self._posterior.copy()
+
+    def _compute_posterior(self) -> np.ndarray:
+        n = len(self._goals)
+        if not self._observed:
+            return np.full(n, 1.0 / n)
+        beta = self.config.beta
+        log_lik = np.full(n, -np.inf)
+        for k, goal in enumerate(self._goals):
+            c_obs, c_ref = self.costs(goal)
+            if not math.isfinite(c_obs):
+                continue  # no plan embeds O: likelihood 0
+            if self.config.formulation == 2009:
+                log_lik[k] = -beta * (c_obs - c_ref)
+            elif not math.isfinite(c_ref):
+                log_lik[k] = 0.0  # every plan embeds O: P(O | G) = 1
+            else:
+                # log(1 / (1 + exp(beta * delta))), computed stably.
+                log_lik[k] = -np.logaddexp(0.0, beta * (c_obs - c_ref))
+        if not np.any(np.isfinite(log_lik)):
+            return np.full(n, 1.0 / n)
+        z = log_lik - log_lik[np.isfinite(log_lik)].max()
+        p = np.where(np.isfinite(z), np.exp(z), 0.0)
+        return p / p.sum()
+
+    def update_memory(self, outcome: ProblemOutcome) -> None:
+        """Nothing to learn; plans stay cached per (domain, goal, observations)."""
+
+    def __repr__(self) -> str:
+        return f"RamirezGeffnerRecognizer({self.config!r})"

@@ -1,0 +1,112 @@
+"""Reproduce the AURA paper's Table 2 (MiniGrid) with GRAQL and R&G.
+
+Runs graql, rg, oracle (ceiling), proximity and uniform (floors) on
+``gdgr/minigrid-aura-v0`` for seeds 0 1 2 through the harness, prints the
+paper's value beside ours (macro F1 per seed, mean ± std) per observability and
+goal count, plus adaptation and inference times, writes the results files into
+``leaderboard/submissions/`` and saves the figures (``gdgr-bench plot``).
+
+    python benchmarks/reproduce_minigrid.py [--seeds 0 1 2] [--out out/minigrid]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _reference import (  # noqa: E402
+    f1_per_seed,
+    mean_std,
+    per_problem_f1,
+    phase_seconds,
+    phase_steps,
+    submit_reference,
+)
+
+from gdgr_bench.harness import evaluate  # noqa: E402
+from gdgr_bench.harness.report import plot_results  # noqa: E402
+
+torch.set_num_threads(1)
+SUITE = "gdgr/minigrid-aura-v0"
+RECOGNIZERS = ["graql", "rg", "oracle", "proximity", "uniform"]
+#: Table 2 of the paper: (observability, goal count) -> F1.
+PAPER = {
+    "graql": {(0.1, 2): 0.75, (0.1, 3): 0.64, (0.3, 2): 1.00, (0.3, 3): 1.00},
+    "rg": {(0.1, 2): 0.67, (0.1, 3): 0.52, (0.3, 2): 0.83, (0.3, 3): 0.77},
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--out", type=Path, default=Path("out/minigrid"))
+    parser.add_argument("--no-submit", action="store_true", help="do not touch leaderboard/")
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    runs = {}
+    wall = {}
+    for name in RECOGNIZERS:
+        start = time.perf_counter()
+        path = args.out / f"{name}.json"
+        runs[name] = evaluate(name, SUITE, seeds=args.seeds, out=path, progress=True)
+        wall[name] = time.perf_counter() - start
+        if not args.no_submit:
+            print(f"submitted {submit_reference(path).name}")
+
+    def key(record):
+        return (float(record["tags"]["observability"]), int(record["tags"]["goal_count"]))
+
+    def table(title: str, scores: dict[str, dict]) -> None:
+        cells = sorted(next(iter(scores.values())))
+        print(f"\n{title}")
+        header = f"{'obs':>4s} {'goals':>5s} | " + " | ".join(
+            f"{n + ' (paper)':>14s} {n:>12s}" if n in PAPER else f"{n:>12s}" for n in RECOGNIZERS
+        )
+        print(header)
+        print("-" * len(header))
+        for cell in cells:
+            parts = []
+            for name in RECOGNIZERS:
+                ours = mean_std(scores[name][cell])
+                parts.append(f"{PAPER[name][cell]:>14.2f} {ours:>12s}" if name in PAPER else f"{ours:>12s}")
+            print(f"{cell[0]:4.0%} {cell[1]:5d} | " + " | ".join(parts))
+
+    table(
+        f"Table 2, {SUITE}, seeds {args.seeds}: the paper's F-score "
+        "(per problem, mean ± std over problems; equals top-1 accuracy)",
+        {name: per_problem_f1(results, key) for name, results in runs.items()},
+    )
+    table(
+        "Stricter: macro F1 over goals per seed (mean ± std over seeds)",
+        {name: f1_per_seed(results, key) for name, results in runs.items()},
+    )
+
+    print("\nCost per recognizer (seeds averaged):")
+    print(
+        f"{'recognizer':12s} {'wall s':>8s} {'adapt_goals CPU s/problem':>26s} "
+        f"{'adapt_goals env steps':>22s} {'inference s/problem':>20s}"
+    )
+    for name, results in runs.items():
+        goals_learned = sum(
+            1
+            for r in results.records
+            if (r["phases"].get("adapt_goals", {}).get("env_steps") or 0) > 0
+        )
+        print(
+            f"{name:12s} {wall[name]:8.1f} {phase_seconds(results, 'adapt_goals'):26.3f} "
+            f"{phase_steps(results, 'adapt_goals'):22,.0f} {phase_seconds(results, 'inference'):20.3f}"
+            f"   (problems that trained: {goals_learned})"
+        )
+
+    figures = plot_results(list(runs.values()), args.out / "figures")
+    print("\nfigures:", ", ".join(str(p) for p in figures))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,130 @@
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from gdgr_bench.cli import app
+
+TINY = "gdgr/minigrid-tiny-v0"
+runner = CliRunner()
+
+
+def test_list():
+    result = runner.invoke(app, ["list"])
+    assert result.exit_code == 0, result.output
+    assert TINY in result.output and "proximity" in result.output and "minigrid" in result.output
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    files = {}
+    for name, extra in (
+        ("uniform", []),
+        ("proximity", ["--config", "temperature=0.5"]),
+        ("oracle", []),
+    ):
+        out = d / f"{name}.json"
+        result = runner.invoke(
+            app,
+            [
+                "run",
+                "--suite",
+                TINY,
+                "--recognizer",
+                name,
+                "--seeds",
+                "0",
+                "1",
+                "--out",
+                str(out),
+                "--no-progress",
+                *extra,
+            ],
+        )
+        assert result.exit_code == 0, result.output
+        files[name] = out
+    return files
+
+
+def test_run_writes_results_and_report(runs):
+    data = json.loads(runs["proximity"].read_text())
+    assert data["seeds"] == [0, 1]
+    assert data["recognizer"]["config"] == {"temperature": 0.5}
+    result = runner.invoke(app, ["report", *map(str, runs.values())])
+    assert result.exit_code == 0, result.output
+    assert "uniform (floor)" in result.output and "oracle (ceiling" in result.output
+    assert "obs" in result.output or "observability" in result.output
+
+
+def test_validate_ok_and_tampered(runs, tmp_path):
+    assert runner.invoke(app, ["validate", str(runs["uniform"])]).exit_code == 0
+    data = json.loads(runs["uniform"].read_text())
+    data["aggregates"]["overall"]["accuracy"]["mean"] = 1.0
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    result = runner.invoke(app, ["validate", str(bad)])
+    assert result.exit_code == 1
+    assert "aggregates.overall.accuracy.mean" in result.output
+
+
+def test_plot(runs, tmp_path):
+    result = runner.invoke(app, ["plot", *map(str, runs.values()), "--out", str(tmp_path / "fig")])
+    assert result.exit_code == 0, result.output
+    pngs = sorted(p.name for p in (tmp_path / "fig").glob("*.png"))
+    assert pngs == ["f1_vs_adaptation_cost.png", "f1_vs_observability.png", "online_accuracy.png"]
+
+
+def test_bad_inputs(tmp_path):
+    result = runner.invoke(
+        app,
+        [
+            "run",
+            "--suite",
+            TINY,
+            "--recognizer",
+            "proximty",
+            "--out",
+            str(tmp_path / "x.json"),
+            "--no-progress",
+        ],
+    )
+    assert result.exit_code == 2 and "Did you mean 'proximity'" in result.output
+    result = runner.invoke(
+        app,
+        [
+            "run",
+            "--suite",
+            "gdgr/minigrid-tiny",
+            "--recognizer",
+            "uniform",
+            "--out",
+            str(tmp_path / "x.json"),
+            "--no-progress",
+        ],
+    )
+    assert result.exit_code == 2 and "gdgr/minigrid-tiny-v0" in result.output
+    result = runner.invoke(
+        app,
+        [
+            "run",
+            "--suite",
+            TINY,
+            "--recognizer",
+            "uniform",
+            "--out",
+            str(tmp_path / "x.json"),
+            "--no-progress",
+            "stray",
+        ],
+    )
+    assert result.exit_code == 2 and "stray" in result.output
+    result = runner.invoke(app, ["report", str(tmp_path / "missing.json")])
+    assert result.exit_code == 2
+
+
+def test_leaderboard_subapp_is_registered():
+    result = runner.invoke(app, ["leaderboard", "--help"])
+    assert result.exit_code == 0

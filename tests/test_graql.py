@@ -1,0 +1,126 @@
+"""GRAQL: tabular Q-learning in the real MiniGrid env, KL inference, goal recall."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gdgr_bench.core import Budget, Goal, ObservationStep
+from gdgr_bench.domains.minigrid import MiniGridDomain
+from gdgr_bench.recognizers.protocol import Recognizer
+
+try:
+    from gdgr_bench.baselines.graql import GRAQLConfig, GRAQLRecognizer, kl_score
+except ImportError:  # source checkout, package not installed
+    from baselines.graql import GRAQLConfig, GRAQLRecognizer, kl_score  # type: ignore[no-redef]
+
+STEPS = 15_000  # per goal: about 0.2 s of CPU each
+EAST, WEST = Goal((7, 1)), Goal((1, 7))
+
+
+def step(t, x, y, d, action):
+    return ObservationStep(
+        t=t, observation=np.zeros(148, np.float32), action=action, state=(x, y, d)
+    )
+
+
+def heading_east():
+    return [step(1, 2, 1, 0, 2), step(2, 3, 1, 0, 2), step(4, 5, 1, 0, 2)]
+
+
+def adapted(seed=0, steps=STEPS, goals=(EAST, WEST), domain=None):
+    domain = domain or MiniGridDomain()
+    rec = GRAQLRecognizer(GRAQLConfig(env_steps=steps), seed=seed)
+    rec.adapt_domain(domain, Budget())
+    rec.adapt_goals(list(goals), Budget())
+    return rec, domain
+
+
+def test_protocol_attributes():
+    rec = GRAQLRecognizer()
+    assert isinstance(rec, Recognizer)
+    assert (rec.name, rec.view, rec.privileged) == ("graql", "symbolic", False)
+    assert GRAQLRecognizer(seed=3).config.seed == 3
+
+
+def test_ranks_true_goal_first():
+    rec, domain = adapted()
+    assert domain.env_steps == 2 * STEPS  # real env steps, counted by the domain
+    assert np.allclose(rec.posterior(), 0.5)
+    rec.reset_problem()
+    for s in heading_east():
+        rec.observe(s)
+        p = rec.posterior()
+        assert p.shape == (2,) and np.isclose(p.sum(), 1.0)
+    assert p[0] > 0.9, p
+    assert rec.divergences()[0] < rec.divergences()[1]
+    # reset_problem forgets the evidence.
+    rec.reset_problem()
+    assert np.allclose(rec.posterior(), 0.5)
+    rec.observe(step(1, 1, 2, 1, 2))  # heading south at the west wall
+    assert np.argmax(rec.posterior()) == 1
+
+
+def test_learned_policy_reaches_goal():
+    rec, domain = adapted()
+    table = rec._memory[(domain.domain_id, EAST.name)]
+    env = domain.make_env(EAST, view="symbolic")
+    obs, _ = env.reset(seed=0)
+    for _ in range(6):
+        obs, reward, terminated, _, _ = env.step(int(np.argmax(table[tuple(obs)])))
+    assert terminated and reward > 0
+
+
+def test_recall_spends_no_env_steps():
+    rec, domain = adapted()
+    before = domain.env_steps
+    rec.adapt_goals([WEST, EAST], Budget())  # same goals, other order
+    assert domain.env_steps == before
+    assert rec.stats["goals_recalled"] == 2 and rec.stats["goals_learned"] == 2
+    rec.adapt_goals([EAST, Goal((7, 7))], Budget(env_steps=500))
+    assert domain.env_steps == before + 500  # only the new goal learns, within budget
+    assert rec.stats["goals_learned"] == 3 and rec.stats["env_steps"] == 2 * STEPS + 500
+    # A changed layout is another domain: nothing recalled from the first.
+    lava = MiniGridDomain(lava=[[4, 4]])
+    rec.adapt_domain(lava, Budget())
+    rec.adapt_goals([EAST], Budget(env_steps=100))
+    assert lava.env_steps == 100
+    assert (lava.domain_id, EAST.name) in rec.memory_keys()
+
+
+def test_same_seed_same_tables_and_posterior():
+    first, d1 = adapted(seed=7, steps=5_000)
+    second, d2 = adapted(seed=7, steps=5_000)
+    other, _ = adapted(seed=8, steps=5_000)
+    key = (d1.domain_id, EAST.name)
+    assert np.array_equal(first._memory[key], second._memory[key])
+    assert not np.array_equal(first._memory[key], other._memory[key])
+    for rec in (first, second):
+        for s in heading_east():
+            rec.observe(s)
+    assert np.array_equal(first.posterior(), second.posterior())
+
+
+def test_kl_score_matches_formula():
+    policy = np.array([0.2, 0.3, 0.5])
+    pseudo = np.array([0.025, 0.025, 0.95])
+    expected = float(np.sum(policy * np.log(policy / pseudo)))
+    assert np.isclose(kl_score(policy, 2, 0.05), expected)
+    reverse = float(np.sum(pseudo * np.log(pseudo / policy)))
+    assert np.isclose(kl_score(policy, 2, 0.05, "obs_policy"), reverse)
+    # The divergence is smallest for the policy that prefers the observed action.
+    assert kl_score(np.array([0.05, 0.05, 0.9]), 2, 0.05) < kl_score(policy, 2, 0.05)
+
+
+def test_bad_input_raises():
+    with pytest.raises(ValueError, match="alpha"):
+        GRAQLConfig(alpha=0.0)
+    rec = GRAQLRecognizer(GRAQLConfig(env_steps=10))
+    with pytest.raises(ValueError, match="before adapt_domain"):
+        rec.adapt_goals([EAST], Budget())
+    rec.adapt_domain(MiniGridDomain(), Budget())
+    with pytest.raises(ValueError, match="before adapt_goals"):
+        rec.observe(step(0, 1, 1, 0, 2))
+    rec.adapt_goals([EAST], Budget())
+    with pytest.raises(ValueError, match="state"):
+        rec.observe(ObservationStep(t=0, observation=np.zeros(148, np.float32), action=2))

@@ -1,0 +1,325 @@
+from __future__ import annotations
+
+import functools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gdgr_bench.harness import (
+    Results,
+    evaluate,
+    journal_path,
+    load_results,
+    validate_results,
+)
+from gdgr_bench.recognizers.floors import UniformRecognizer
+from gdgr_bench.suites import get_suite
+
+TINY = "gdgr/minigrid-tiny-v0"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+# ------------------------------------------------------- test recognizers
+@dataclass
+class FaultyConfig:
+    faults: tuple[str, ...] = ("ok", "raise", "nan", "hang")
+    exit_on_goal: str = ""
+
+
+class FaultyRecognizer(UniformRecognizer):
+    """Problem n (counted per instance) misbehaves as ``config.faults[n]``."""
+
+    name = "faulty"
+
+    def __init__(self, config: FaultyConfig | None = None, seed: int = 0) -> None:
+        super().__init__(None, seed)
+        self.config = config or FaultyConfig()
+        self.problems = -1
+
+    def reset_problem(self) -> None:
+        self.problems += 1
+
+    def adapt_goals(self, goals, budget) -> None:
+        super().adapt_goals(goals, budget)
+        if goals[0].name == self.config.exit_on_goal:
+            os._exit(3)
+
+    def _fault(self) -> str:
+        return self.config.faults[self.problems % len(self.config.faults)]
+
+    def observe(self, step) -> None:
+        if self._fault() == "raise":
+            raise RuntimeError("boom in observe")
+        if self._fault() == "hang":
+            time.sleep(600)
+
+    def posterior(self) -> np.ndarray:
+        if self._fault() == "nan":
+            return np.full(self._posterior.size, np.nan)
+        return self._posterior
+
+
+@dataclass
+class MemoryConfig:
+    sleep: float = 0.0
+
+
+class MemoryRecognizer(UniformRecognizer):
+    """Deterministic and memory-dependent: tilts towards goal (#solved problems % k)."""
+
+    name = "memory"
+
+    def __init__(self, config: MemoryConfig | None = None, seed: int = 0) -> None:
+        super().__init__(None, seed)
+        self.config = config or MemoryConfig()
+        self.solved = 0
+        self.seen = 0
+
+    def observe(self, step) -> None:
+        self.seen += 1
+        if self.config.sleep:
+            time.sleep(self.config.sleep)
+
+    def posterior(self) -> np.ndarray:
+        k = self._posterior.size
+        p = np.ones(k)
+        p[(self.solved + self.seen) % k] += 1.0
+        return p / p.sum()
+
+    def reset_problem(self) -> None:
+        self.seen = 0
+
+    def update_memory(self, outcome) -> None:
+        self.solved += 1 + int(outcome.guess)
+
+
+class StatefulRecognizer(MemoryRecognizer):
+    """The same, with get_state / set_state (resume restores instead of replaying)."""
+
+    name = "stateful"
+
+    def get_state(self) -> dict:
+        return {"solved": self.solved, "posterior": self._posterior}
+
+    def set_state(self, state: dict) -> None:
+        self.solved = int(state["solved"])
+        self._posterior = np.asarray(state["posterior"])
+
+
+# ------------------------------------------------------------------- tests
+def test_evaluate_uniform_records_and_validates(tmp_path):
+    out = tmp_path / "u.json"
+    results = evaluate("uniform", TINY, seeds=(0, 1), out=out, progress=False)
+    assert len(results.records) == 8
+    assert [(r["seed"], r["index"]) for r in results.records][:5] == [
+        (0, 0),
+        (0, 1),
+        (0, 2),
+        (0, 3),
+        (1, 0),
+    ]
+    r0 = results.records[0]
+    assert r0["status"] == "ok"
+    assert len(r0["guesses"]) == r0["n_observations"] + 1 == len(r0["posteriors"])
+    assert len(r0["latency_s"]) == r0["n_observations"]
+    assert {"adapt_domain", "adapt_goals", "reset_problem", "inference", "update_memory"} <= set(
+        r0["phases"]
+    )
+    assert "adapt_domain" not in results.records[1]["phases"]  # same domain
+    assert r0["tags"]["observability"] and r0["tags"]["goal_count"] == str(len(r0["goals"]))
+    assert not results.privileged and out.exists()
+    assert not journal_path(out).exists()
+    assert validate_results(out) == []
+
+
+def test_oracle_is_marked_privileged():
+    results = evaluate("oracle", TINY, seeds=(0,), progress=False)
+    assert results.privileged and results.data["recognizer"]["privileged"] is True
+
+
+def test_faults_are_recorded_and_the_run_finishes(tmp_path):
+    factory = functools.partial(FaultyRecognizer, FaultyConfig())
+    t0 = time.monotonic()
+    results = evaluate(
+        factory, TINY, seeds=(0,), problem_timeout=4.0, progress=False, out=tmp_path / "f.json"
+    )
+    assert time.monotonic() - t0 < 60
+    statuses = [(r["status"], (r["failure"] or {}).get("kind")) for r in results.records]
+    assert statuses == [
+        ("ok", None),
+        ("failed", "exception"),
+        ("failed", "invalid_posterior"),
+        ("failed", "timeout"),
+    ]
+    assert "boom in observe" in results.records[1]["failure"]["message"]
+    assert "NaN" in results.records[2]["failure"]["message"]
+    assert "problem_timeout" in results.records[3]["failure"]["message"]
+    assert results.aggregates["n_failed"] == 3
+    assert validate_results(tmp_path / "f.json") == []
+
+
+def test_dying_process_is_a_crash_record():
+    seq = get_suite(TINY).sequence(seed=0)
+    config = FaultyConfig(("ok",), exit_on_goal=seq.problems[1].goal_names[0])
+    assert [p.goal_names[0] for p in seq.problems].count(config.exit_on_goal) == 1
+    factory = functools.partial(FaultyRecognizer, config)
+    results = evaluate(factory, TINY, seeds=(0,), problem_timeout=60, progress=False)
+    kinds = [(r["failure"] or {}).get("kind") for r in results.records]
+    assert kinds == [None, "crash", None, None]
+    assert "exit code 3" in results.records[1]["failure"]["message"]
+    assert results.records[1]["failure"]["phase"] == "adapt_goals"
+
+
+def test_fault_in_process_without_timeout():
+    factory = functools.partial(FaultyRecognizer, FaultyConfig(("raise", "ok", "nan", "ok")))
+    results = evaluate(factory, TINY, seeds=(0,), progress=False)
+    assert [r["status"] for r in results.records] == ["failed", "ok", "failed", "ok"]
+
+
+def test_workers_do_not_change_results():
+    one = evaluate("proximity", TINY, seeds=(0, 1), workers=1, progress=False)
+    two = evaluate("proximity", TINY, seeds=(0, 1), workers=2, progress=False)
+    assert one.comparable() == two.comparable()
+
+
+def _cli_run(out: Path, target: str, sleep: float) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"}
+    cmd = [
+        sys.executable,
+        "-m",
+        "gdgr_bench.cli",
+        "run",
+        "--suite",
+        TINY,
+        "--recognizer",
+        target,
+        "--seeds",
+        "0",
+        "1",
+        "--out",
+        str(out),
+        "--config",
+        f"sleep={sleep}",
+        "--no-progress",
+    ]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize(
+    "target", ["test_harness:MemoryRecognizer", "test_harness:StatefulRecognizer"]
+)
+def test_sigkill_then_resume_equals_uninterrupted(tmp_path, target):
+    out = tmp_path / "run.json"
+    proc = _cli_run(out, target, sleep=0.04)
+    journal = journal_path(out)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if journal.exists() and journal.read_text().count('"type":"record"') >= 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not out.exists(), "the run finished before it was killed"
+    text = journal.read_text()
+    done = text.count('"type":"record"')
+    assert 3 <= done < 8
+    assert ('"type":"state"' in text) == ("Stateful" in target)
+    with open(journal, "a") as fh:  # a torn line, as if killed mid-write
+        fh.write('{"type":"record","rec')
+    resumed = evaluate(
+        target,
+        TINY,
+        seeds=(0, 1),
+        out=out,
+        resume=True,
+        progress=False,
+        config_overrides={"sleep": "0.04"},
+    )
+    fresh = evaluate(target, TINY, seeds=(0, 1), progress=False, config_overrides={"sleep": "0"})
+    a, b = resumed.comparable(), fresh.comparable()
+    a["recognizer"]["config"] = b["recognizer"]["config"] = None
+    a["recognizer"]["config_overrides"] = b["recognizer"]["config_overrides"] = None
+    assert a == b
+    assert resumed.data["run"]["resumed"] is True
+    assert validate_results(out) == []
+    # resuming a finished run just loads it
+    again = evaluate(
+        target,
+        TINY,
+        seeds=(0, 1),
+        out=out,
+        resume=True,
+        progress=False,
+        config_overrides={"sleep": "0.04"},
+    )
+    assert again.comparable() == resumed.comparable()
+
+
+def test_resume_refuses_a_different_run(tmp_path):
+    out = tmp_path / "r.json"
+    journal_path(out).write_text(
+        json.dumps({"type": "header", "run_key": {"suite_id": "other"}}) + "\n"
+    )
+    with pytest.raises(ValueError, match="different run"):
+        evaluate("uniform", TINY, out=out, resume=True, progress=False)
+
+
+@pytest.fixture(scope="module")
+def uniform_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("res") / "uniform.json"
+    evaluate("uniform", TINY, seeds=(0,), out=out, progress=False)
+    return out
+
+
+def test_tampered_aggregate_is_named(uniform_file):
+    data = load_results(uniform_file)
+    data["aggregates"]["overall"]["f1"]["mean"] = 0.99
+    data["aggregates"]["groups"]["obs=0.3|goals=2|noise=0"]["accuracy"]["low"] = 0.5
+    errors = validate_results(data)
+    assert any(e.startswith("aggregates.overall.f1.mean:") for e in errors), errors
+    assert any('groups["obs=0.3|goals=2|noise=0"].accuracy.low' in e for e in errors), errors
+
+
+def test_tampered_record_and_schema_errors(uniform_file):
+    data = load_results(uniform_file)
+    data["records"][0]["guess"] = 1 - data["records"][0]["guess"]
+    assert any(e.startswith("aggregates.") for e in validate_results(data))
+    data = load_results(uniform_file)
+    del data["records"][2]["status"]
+    errors = validate_results(data)
+    assert errors and errors[0].startswith("records[2]")
+    data = load_results(uniform_file)
+    data["suite"]["content_hash"] = "0" * 16
+    assert any(e.startswith("suite.content_hash") for e in validate_results(data))
+
+
+def test_load_results_rejects_big_and_non_json(tmp_path):
+    big = tmp_path / "big.json"
+    with open(big, "wb") as fh:
+        fh.truncate(51 * 1024 * 1024)
+    with pytest.raises(ValueError, match="MiB"):
+        load_results(big)
+    bad = tmp_path / "bad.json"
+    bad.write_bytes(b"\x89PNG not json")
+    with pytest.raises(ValueError, match="not a JSON"):
+        load_results(bad)
+    assert validate_results(bad)[0].startswith("(file)")
+
+
+def test_save_is_atomic(uniform_file, tmp_path):
+    good = Results(load_results(uniform_file))
+    target = tmp_path / "keep.json"
+    good.save(target)
+    broken = Results({**good.data, "aggregates": {"x": float("nan")}})
+    with pytest.raises(ValueError):
+        broken.save(target)
+    assert load_results(target) == good.data
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.json"]

@@ -1,0 +1,252 @@
+"""Leaderboard: submit, validate, verify, build — on a temporary leaderboard root.
+
+Real results come from the harness (``evaluate`` on ``gdgr/minigrid-tiny-v0``
+with the registered floors and the oracle); the bad-input corpus is generated
+at test time from ``tests/data/leaderboard/corpus.py``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from gdgr_bench.harness import compute_aggregates, evaluate, validate_results
+from gdgr_bench.leaderboard.builder import build
+from gdgr_bench.leaderboard.checks import SubmissionError, check_document, content_hash
+from gdgr_bench.leaderboard.cli import app
+from gdgr_bench.leaderboard.scoring import score_submission
+from gdgr_bench.leaderboard.store import Store, atomic_write, find_root
+from gdgr_bench.leaderboard.verify import verify_submission
+
+sys.path.insert(0, str(Path(__file__).parent / "data" / "leaderboard"))
+import lb_corpus as corpus  # noqa: E402
+
+TINY = "gdgr/minigrid-tiny-v0"
+runner = CliRunner()
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file under a folder (hidden temp files included) -> bytes."""
+    if not folder.exists():
+        return {}
+    files = sorted(p for p in folder.rglob("*") if p.is_file())
+    return {str(p.relative_to(folder)): p.read_bytes() for p in files}
+
+
+@pytest.fixture(scope="module")
+def real(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Results files from real harness runs (2 seeds each)."""
+    out = tmp_path_factory.mktemp("runs")
+    paths = {}
+    for name in ("uniform", "proximity", "oracle"):
+        paths[name] = out / f"{name}.json"
+        evaluate(name, TINY, seeds=(0, 1), out=paths[name], progress=False)
+    return paths
+
+
+@pytest.fixture(scope="module")
+def synthetic() -> dict:
+    return corpus.make_results("graql", 0.75, suite_id=TINY, adapt_steps=1000, adapt_seconds=0.5)
+
+
+@pytest.fixture()
+def store(tmp_path: Path) -> Store:
+    root = tmp_path / "leaderboard"
+    (root / "submissions").mkdir(parents=True)
+    return Store(root)
+
+
+def test_real_results_are_accepted_and_named_stably(real, store):
+    sub = store.submit(real["uniform"])
+    assert re.fullmatch(r"gdgr-minigrid-tiny-v0__uniform__[0-9a-f]{12}", sub.name)
+    assert sub.path.read_bytes() == real["uniform"].read_bytes()  # stored verbatim
+    assert sub.content_hash.startswith(sub.name.rsplit("__", 1)[1])
+    before = snapshot(store.root)
+    # the same content, reformatted, is still a duplicate
+    doc = json.loads(real["uniform"].read_text())
+    again = store.root.parent / "reformatted.json"
+    again.write_text(json.dumps(doc, indent=4, sort_keys=True))
+    with pytest.raises(SubmissionError, match="duplicate of submissions/"):
+        store.submit(again)
+    assert snapshot(store.root) == before
+
+
+@pytest.mark.parametrize("case", sorted(corpus.BAD))
+def test_bad_corpus_is_rejected_and_nothing_changes(case, real, synthetic, store, tmp_path):
+    store.submit(real["proximity"])
+    before = snapshot(store.root)
+    forge, fragment = corpus.BAD[case]
+    bad = forge(synthetic, tmp_path / f"{case}.json")
+    with pytest.raises(SubmissionError) as info:
+        store.submit(bad)
+    message = str(info.value)
+    assert fragment in message, message
+    assert str(bad) in message  # says which file
+    assert all(": " in e for e in info.value.errors)  # every error names a field path
+    assert snapshot(store.root) == before  # nothing written, nothing lost, no temp files
+
+
+def test_cli_rejection_names_the_field(synthetic, store, tmp_path):
+    forge, _ = corpus.BAD["wrong-suite-hash"]
+    bad = forge(synthetic, tmp_path / "bad.json")
+    result = runner.invoke(app, ["submit", str(bad), "--root", str(store.root)])
+    assert result.exit_code == 1
+    assert "suite.content_hash:" in result.output
+    assert snapshot(store.submissions_dir) == {}
+    result = runner.invoke(app, ["validate", str(bad), "--root", str(store.root)])
+    assert result.exit_code == 1
+
+
+def test_missing_provenance_is_named(synthetic):
+    doc = copy.deepcopy(synthetic)
+    doc["package"]["version"] = ""
+    doc["hardware"]["cpu_model"] = ""
+    errors = check_document(doc)
+    assert "package.version: empty (required provenance)" in errors
+    assert "hardware.cpu_model: empty (required provenance)" in errors
+
+
+def test_scores_are_the_harness_aggregates_recomputed(real):
+    doc = json.loads(real["proximity"].read_text())
+    row = score_submission("p", doc, content_hash(doc))
+    overall = doc["aggregates"]["overall"]["f1"]
+    assert (row.f1.point, row.f1.low, row.f1.high) == (
+        overall["mean"],
+        overall["low"],
+        overall["high"],
+    )
+    assert row.num_problems == len(doc["records"]) == 8
+
+
+def test_build_ranks_shows_references_and_is_deterministic(real, synthetic, store, tmp_path):
+    for name in ("uniform", "proximity", "oracle"):
+        store.submit(real[name])
+    store.submit(corpus.write(tmp_path / "graql.json", synthetic))
+    result = build(store)
+    assert result.rejected == []
+    assert {p.name for p in result.written} == {"LEADERBOARD.md", "index.html"}
+    (board,) = result.boards
+    kinds = {r.provenance.recognizer: (r.kind, r.rank) for r in board.rows}
+    assert kinds["oracle"] == ("ceiling", None)  # privileged: shown, never ranked
+    assert kinds["uniform"][0] == kinds["proximity"][0] == "floor"
+    ranked = [r for r in board.rows if r.rank is not None]
+    assert [r.rank for r in ranked] == sorted(r.rank for r in ranked)
+    assert [r.f1.point for r in ranked] == sorted((r.f1.point for r in ranked), reverse=True)
+    assert board.observabilities == (0.3, 1.0)
+    graql = next(r for r in board.rows if r.provenance.recognizer == "graql")
+    assert graql.adapt_env_steps == 5 * 1000  # adapt_domain once + adapt_goals x4, per seed
+
+    md = (store.root / "LEADERBOARD.md").read_text()
+    assert "| – | oracle (ceiling: privileged, not ranked) |" in md
+    assert "F1 p=0.3" in md and "F1 p=1" in md
+    page = (store.root / "site" / "index.html").read_text()
+    assert page.count('<tr class="') == 4
+    assert "<svg" in page and "F1 against adaptation cost" in page
+    assert not re.search(r"<(link|img|iframe)\b|\bsrc=|https?://(?!www\.w3\.org/2000/svg)", page)
+    for r in board.rows:
+        assert f'id="d-{r.name}"' in page  # a detail view per submission
+    # rebuilding from the same submissions changes nothing
+    assert build(store).written == []
+    assert runner.invoke(app, ["build", "--check", "--root", str(store.root)]).exit_code == 0
+    # scores are never stored by hand: a stale page is caught
+    (store.root / "LEADERBOARD.md").write_text("edited by hand")
+    check = runner.invoke(app, ["build", "--check", "--root", str(store.root)])
+    assert check.exit_code == 1 and "out of date" in check.output
+
+
+def test_hostile_strings_are_escaped(synthetic, store, tmp_path):
+    doc = copy.deepcopy(synthetic)
+    doc["recognizer"]["config"] = {"note": "<script>alert(1)</script>", "x": "a|b`c`"}
+    doc["hardware"]["cpu_model"] = '<img src=x onerror="alert(2)">'
+    # provenance strings are free text, so this is a valid submission...
+    store.submit(corpus.write(tmp_path / "hostile.json", doc))
+    build(store)
+    page = (store.root / "site" / "index.html").read_text()
+    # ...but nothing of it reaches the page as markup
+    assert "<script>alert" not in page and "<img" not in page
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in page
+    assert page.count("<script>") == 1  # the page's own sorter only
+
+
+def test_corrupted_stored_file_is_left_out_and_reported(real, store):
+    sub = store.submit(real["uniform"])
+    store.submit(real["proximity"])
+    doc = json.loads(sub.path.read_text())
+    doc["aggregates"]["overall"]["f1"]["mean"] = 1.0  # a hand edit after submission
+    sub.path.write_text(json.dumps(doc))
+    result = runner.invoke(app, ["validate", "--root", str(store.root)])
+    assert result.exit_code == 1 and "1 valid, 1 invalid" in result.output
+    assert "aggregates.overall.f1.mean" in result.output
+    built = build(store)
+    assert len(built.rejected) == 1 and [len(b.rows) for b in built.boards] == [1]
+
+
+def test_atomic_write_never_clobbers(tmp_path):
+    target = tmp_path / "a.json"
+    atomic_write(target, b"first", overwrite=False)
+    with pytest.raises(FileExistsError):
+        atomic_write(target, b"second", overwrite=False)
+    assert target.read_bytes() == b"first"
+    atomic_write(target, b"third")
+    assert target.read_bytes() == b"third"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
+
+
+def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
+    sub = store.submit(real["uniform"])
+    args = ["verify", str(sub.path), "--root", str(store.root), "--sample", "3"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "3/3 sampled problems agree" in result.output and "-> verified" in result.output
+    record = json.loads((store.verifications_dir / f"{sub.name}.json").read_text())
+    assert record["verified"] and record["content_hash"] == sub.content_hash
+
+    # A forged but self-consistent file: better guesses, aggregates recomputed.
+    doc = json.loads(real["proximity"].read_text())
+    for r in doc["records"]:
+        r["guess"] = r["true_index"]
+        r["guesses"] = [r["true_index"]] * len(r["guesses"])
+    doc["aggregates"] = json.loads(json.dumps(compute_aggregates(doc["records"])))
+    assert validate_results(doc) == []
+    report = verify_submission(doc, sample=8)
+    assert not report["verified"] and report["agreement"] < 1.0 and report["mismatches"]
+
+    board = build(store).boards[0]
+    assert {r.provenance.recognizer: r.status for r in board.rows} == {"uniform": "verified"}
+
+
+def test_verify_unregistered_recognizer_stays_self_reported(synthetic, store, tmp_path):
+    doc = copy.deepcopy(synthetic)
+    doc["recognizer"]["name"] = doc["recognizer"]["target"] = "my-recognizer"
+    path = corpus.write(tmp_path / "mine.json", doc)
+    result = runner.invoke(app, ["verify", str(path), "--root", str(store.root)])
+    assert result.exit_code == 1 and "self-reported" in result.output
+
+
+def test_find_root(tmp_path, monkeypatch):
+    (tmp_path / "leaderboard").mkdir()
+    (tmp_path / "pyproject.toml").write_text("")
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    assert find_root(tmp_path / "a" / "b") == tmp_path / "leaderboard"
+    monkeypatch.chdir(tmp_path / "a")
+    assert find_root() == tmp_path / "leaderboard"
+    with pytest.raises(ValueError, match="--root"):
+        find_root(Path("/"))
+
+
+def test_one_board_per_suite(synthetic, store, tmp_path):
+    other = corpus.make_results("graql", 0.6, suite_id="gdgr/minigrid-aura-v0", seeds=(0, 1))
+    store.submit(corpus.write(tmp_path / "a.json", synthetic))
+    store.submit(corpus.write(tmp_path / "b.json", other))
+    result = build(store)
+    assert [b.suite_id for b in result.boards] == ["gdgr/minigrid-aura-v0", TINY]
+    assert [b.observabilities for b in result.boards] == [(0.1, 0.3), (0.3, 1.0)]
+    assert 'id="board-0"' in result.html and 'id="board-1"' in result.html
+    assert result.markdown.count("## gdgr/") == 2
+    assert "no floor or ceiling submitted" in result.markdown

@@ -1,0 +1,64 @@
+"""The oracle's MiniGrid likelihood is exact: checked against Monte-Carlo rollouts."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gdgr_bench.domains import make_domain
+
+
+def test_forward_likelihood_matches_rollout_frequency() -> None:
+    domain = make_domain({"family": "minigrid", "lava": [[3, 1], [2, 3]]})
+    goal = domain.validate_goal("5x5")
+    noise = 0.5
+    reference = domain.generate_trajectory(goal, noise, seed=4)
+    observed = [reference.steps[1], reference.steps[3]]
+    exact = float(np.exp(domain.observation_log_likelihood(observed, goal, noise)))
+    n = 3000
+    hits = 0
+    for seed in range(n):
+        steps = domain.generate_trajectory(goal, noise, seed=10_000 + seed).steps
+        hits += all(
+            len(steps) > o.t and steps[o.t].state == o.state and steps[o.t].action == o.action
+            for o in observed
+        )
+    sd = np.sqrt(exact * (1 - exact) / n)
+    assert abs(hits / n - exact) < 4 * sd
+
+
+def test_states_count_as_evidence() -> None:
+    domain = make_domain("minigrid")
+    a, b = domain.validate_goal("7x1"), domain.validate_goal("7x4")
+    steps = domain.generate_trajectory(b, 0.0, seed=0).steps
+    # A late step on b's path: its action may fit both goals, its state and time do not.
+    late = [steps[-2]]
+    full_a = domain.observation_log_likelihood(late, a, 0.1)
+    full_b = domain.observation_log_likelihood(late, b, 0.1)
+    assert full_b > full_a
+    # Without observations the likelihood is 1 for every goal.
+    assert domain.observation_log_likelihood([], a, 0.1) == 0.0
+
+
+def test_sampling_evidence_matches_the_suite_process() -> None:
+    from gdgr_bench.observations import observed_indices
+
+    domain = make_domain("minigrid")
+    goal = domain.validate_goal("3x2")
+    noise, p = 0.3, 0.4
+    reference = domain.generate_trajectory(goal, noise, seed=1)
+    kept = observed_indices(len(reference), p, False, np.random.default_rng(0))
+    observed = [reference.steps[i] for i in kept]
+    exact = float(np.exp(domain.observation_log_likelihood(observed, goal, noise, (p, False))))
+    n = 6000
+    hits = 0
+    for seed in range(n):
+        steps = domain.generate_trajectory(goal, noise, seed=100_000 + seed).steps
+        idx = observed_indices(len(steps), p, False, np.random.default_rng(seed))
+        hits += bool(
+            np.array_equal(idx, kept)
+            and all(
+                steps[i].state == o.state and steps[i].action == o.action
+                for i, o in zip(idx, observed, strict=False)
+            )
+        )
+    assert abs(hits / n - exact) < 4 * np.sqrt(exact * (1 - exact) / n)

@@ -1,0 +1,133 @@
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from gdgr_bench.harness import evaluate
+from gdgr_bench.recognizers import (
+    RECOGNIZERS,
+    RecognizerCheckError,
+    check_recognizer,
+    make_recognizer,
+    parse_overrides,
+)
+from gdgr_bench.recognizers.floors import ProximityRecognizer, UniformRecognizer, softmax_neg
+from gdgr_bench.recognizers.oracle import OracleRecognizer
+from gdgr_bench.suites import get_suite
+
+TINY = "gdgr/minigrid-tiny-v0"
+
+
+@pytest.mark.parametrize("name", ["uniform", "proximity", "oracle"])
+def test_check_recognizer_passes_on_shipped(name):
+    check_recognizer(name, TINY)
+
+
+def test_registry_names_and_lazy_baselines():
+    for name in ("uniform", "proximity", "oracle", "graql", "rg", "draco", "gc-aura", "meta-aura"):
+        assert name in RECOGNIZERS
+    code = (
+        "import sys, gdgr_bench.recognizers as r; r.RECOGNIZERS.names();"
+        "assert not [m for m in sys.modules if m.startswith('gdgr_bench.baselines')]"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_make_recognizer_names_paths_overrides():
+    assert isinstance(make_recognizer("uniform"), UniformRecognizer)
+    rec = make_recognizer(
+        "gdgr_bench.recognizers.floors:ProximityRecognizer", {"temperature": "0.5"}
+    )
+    assert isinstance(rec, ProximityRecognizer) and rec.config.temperature == 0.5
+    with pytest.raises(KeyError, match="Did you mean 'proximity'"):
+        make_recognizer("proximty")
+    with pytest.raises(ValueError, match="Did you mean 'temperature'"):
+        make_recognizer("proximity", {"temperatur": "1"})
+    with pytest.raises(ValueError, match="temperature"):
+        make_recognizer("proximity", {"temperature": "hot"})
+    with pytest.raises(ValueError, match="cannot import"):
+        make_recognizer("no_such_pkg.mod:X")
+    assert parse_overrides(["a=1", "b = x"]) == {"a": "1", "b": "x"}
+    with pytest.raises(ValueError, match="key=value"):
+        parse_overrides(["oops"])
+
+
+def test_softmax_neg_handles_unreachable_goals():
+    assert softmax_neg(np.array([1.0, np.inf]), 1.0).tolist() == [1.0, 0.0]
+    assert softmax_neg(np.array([np.inf, np.inf]), 1.0).tolist() == [0.5, 0.5]
+
+
+def test_oracle_needs_bind_problem():
+    seq = get_suite(TINY).sequence(seed=0)
+    problem = seq.problems[0]
+    rec = OracleRecognizer()
+    rec.adapt_domain(problem.domain, None)
+    rec.adapt_goals(problem.goals, None)
+    with pytest.raises(RuntimeError, match="bind_problem"):
+        rec.observe(problem.observations[0])
+    rec.bind_problem(problem)
+    rec.observe(problem.observations[0])
+    assert rec.posterior().sum() == pytest.approx(1.0)
+
+
+@dataclass
+class _Cfg:
+    pass
+
+
+class _NaNRecognizer(UniformRecognizer):
+    name = "nan"
+
+    def posterior(self):
+        return np.full(self._posterior.size, np.nan)
+
+
+class _Noisy(UniformRecognizer):
+    """Not seeded from its seed argument: two instances disagree."""
+
+    name = "noisy"
+    _draws = iter(range(10**6))
+
+    def posterior(self):
+        p = np.ones(self._posterior.size)
+        p[next(self._draws) % p.size] += 1
+        return p / p.sum()
+
+
+class _Leaky(UniformRecognizer):
+    name = "leaky"
+
+    def adapt_domain(self, domain, budget):
+        from gdgr_bench.suites import get_suite
+
+        self.cheat = get_suite(TINY).sequence(seed=0)  # holds the keys
+
+
+def test_checker_catches_broken_recognizers():
+    with pytest.raises(RecognizerCheckError, match="NaN"):
+        check_recognizer(_NaNRecognizer, TINY, max_problems=1)
+    with pytest.raises(RecognizerCheckError, match="different posteriors"):
+        check_recognizer(_Noisy, TINY, max_problems=2)
+    with pytest.raises(RecognizerCheckError, match="true-goal key"):
+        check_recognizer(_Leaky(), TINY, max_problems=1)
+    bad = UniformRecognizer()
+    bad.config = {"not": "a dataclass"}
+    bad.view = "pixels"
+    with pytest.raises(RecognizerCheckError) as info:
+        check_recognizer(bad, TINY)
+    assert len(info.value.problems) == 2
+
+
+def test_oracle_beats_proximity_beats_uniform():
+    acc = {
+        name: evaluate(name, TINY, seeds=(0, 1), progress=False).aggregates["overall"]
+        for name in ("uniform", "proximity", "oracle")
+    }
+    f1 = {k: v["f1"]["mean"] for k, v in acc.items()}
+    ll = {k: v["log_loss"] for k, v in acc.items()}
+    assert f1["oracle"] >= f1["proximity"] >= f1["uniform"] - 0.1
+    assert ll["oracle"] <= ll["uniform"]
