@@ -86,7 +86,7 @@ def main() -> None:
     for label, episodes, success, detail, target, ok, seconds in rows:
         verdict = "PASS" if ok else "FAIL"
         print(
-            f"{label:28s} {episodes:8d} {success:8.1%} {target:>7s}  {detail:32s} {seconds:6.1f} {verdict}"
+            f"{label:28s} {int(episodes):8d} {success:8.1%} {target:>7s}  {detail:32s} {seconds:6.1f} {verdict}"
         )
 
 

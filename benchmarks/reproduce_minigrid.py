@@ -74,7 +74,9 @@ def main() -> None:
             parts = []
             for name in RECOGNIZERS:
                 ours = mean_std(scores[name][cell])
-                parts.append(f"{PAPER[name][cell]:>14.2f} {ours:>12s}" if name in PAPER else f"{ours:>12s}")
+                parts.append(
+                    f"{PAPER[name][cell]:>14.2f} {ours:>12s}" if name in PAPER else f"{ours:>12s}"
+                )
             print(f"{cell[0]:4.0%} {cell[1]:5d} | " + " | ".join(parts))
 
     table(

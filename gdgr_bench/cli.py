@@ -14,6 +14,7 @@ Examples::
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -21,6 +22,11 @@ import typer
 from rich.console import Console
 
 from gdgr_bench.leaderboard.cli import app as leaderboard_app
+
+# One torch thread unless the user says otherwise (set before torch is imported):
+# small MLPs run up to 20x slower on two threads here, and results are only
+# bit-identical across runs (and `leaderboard verify`) at the same thread count.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 app = typer.Typer(
     help="GDGR benchmark: evaluate goal recognizers on versioned suites.",

@@ -29,6 +29,19 @@ def _sample(doc: dict[str, Any], sample: int, seed: int) -> list[int]:
     return sorted(rng.choice(n, size=min(sample, n), replace=False).tolist())
 
 
+def _match_torch_threads(doc: dict[str, Any]) -> None:
+    """Rerun with the submission's torch thread count.
+
+    Float sums, and so the training of learned recognizers, are bit-identical
+    only at equal thread counts.
+    """
+    threads = (doc.get("hardware") or {}).get("torch_threads")
+    if isinstance(threads, int) and threads > 0:
+        import torch
+
+        torch.set_num_threads(threads)
+
+
 def verify_submission(
     doc: dict[str, Any], sample: int = 4, seed: int = 0, min_agreement: float = 1.0
 ) -> dict[str, Any]:
@@ -57,6 +70,7 @@ def verify_submission(
     from gdgr_bench.suites import get_suite
 
     rec_meta = doc["recognizer"]
+    _match_torch_threads(doc)
     name = rec_meta["name"]
     if name not in RECOGNIZERS or rec_meta.get("target", name) != name:
         raise ValueError(
@@ -76,7 +90,13 @@ def verify_submission(
     mismatches: list[str] = []
     # The results file records the config as built for the first seed (each seed
     # builds its own instance, and a recognizer may keep its seed in its config).
-    first = make_recognizer(name, overrides or None, seed=int(doc["seeds"][0]))
+    try:
+        first = make_recognizer(name, overrides or None, seed=int(doc["seeds"][0]))
+    except Exception as exc:  # a user's overrides may not rebuild: say so, don't crash
+        raise ValueError(
+            f"recognizer.config_overrides: {name!r} cannot be rebuilt from the submitted "
+            f"overrides ({type(exc).__name__}: {exc}); the submission stays self-reported"
+        ) from None
     config = json.loads(json.dumps(dataclasses.asdict(first.config), default=str))
     if config != rec_meta["config"]:
         raise ValueError(

@@ -1,0 +1,658 @@
+"""Shared pieces of the deep-RL recognizers (DRACO, GC-AURA).
+
+* **AURA memory files** -- a trained TRPO policy saved as a torch ``state_dict``
+  (``<stem>.pt``, loaded with ``torch.load(weights_only=True)``) plus a JSON
+  sidecar (``<stem>.json``: domain spec, goal or goal space, configs, seed,
+  training summary, SHA-256 of the ``.pt``). Files are keyed by
+  ``(domain_id, goal name)`` (``goal=None``: a domain's goal-conditioned
+  policy), see :func:`memory_stem`. Shipped memories live in
+  ``baselines/memories/<recognizer>/``.
+* **Env wrappers** applied *outside* the domain's step counter, so the harness
+  still counts every env step: :class:`EpisodeMonitor` (success rate of the
+  training episodes), :class:`PotentialShaping` (optional potential-based
+  reward shaping) and :class:`FixedGoalObservation` (a goal-directed env that
+  also reports its goal, for fine-tuning a goal-conditioned policy).
+* :func:`train_policy` -- a TRPO run with env-step / time budgets, early stop
+  on training success and progress logs.
+* :class:`PolicyScorer` -- per-step recognition distances of one policy on
+  observed steps: the paper's KL divergence (discrete actions) or Wasserstein
+  ``E ||a - a~||_1`` in closed form for the clipped Gaussian (continuous).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import re
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gdgr_bench.baselines.distances import kl_divergence, wasserstein_l1
+from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
+
+from gdgr_bench.core import Goal, ObservationStep
+
+__all__ = [
+    "MEMORY_FORMAT",
+    "PACKAGE_MEMORIES",
+    "EpisodeMonitor",
+    "FixedGoalObservation",
+    "PolicyScorer",
+    "PotentialShaping",
+    "TrainSummary",
+    "cap_seconds",
+    "goal_conditioned_space",
+    "goal_seed",
+    "load_memory",
+    "memory_stem",
+    "observation_box",
+    "policy_from_state",
+    "save_memory",
+    "train_policy",
+    "trimmed_state",
+    "trpo_config_from_state",
+    "MemoryFiles",
+    "PRESET_MINUTES",
+    "training_preset",
+]
+
+MEMORY_FORMAT = "gdgr_bench.aura-memory/1"
+#: Where shipped memories live: ``<this dir>/memories/<recognizer>/``.
+PACKAGE_MEMORIES = Path(__file__).resolve().parent / "memories"
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]")
+
+
+def goal_seed(seed: int, domain_id: str, goal_name: str | None) -> int:
+    """A stable 31-bit seed for one (recognizer seed, domain, goal) policy."""
+    text = json.dumps([int(seed), domain_id, goal_name])
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little") & 0x7FFFFFFF
+
+
+# ---------------------------------------------------------------- memory files
+def memory_stem(domain_id: str, goal_name: str | None) -> str:
+    """File stem of a memory: ``"<family>-<hash>__<goal>"`` (``__gc`` for goal-conditioned).
+
+    Characters outside ``[A-Za-z0-9._-]`` become ``_`` (``"0.10,-0.05,0.12"`` ->
+    ``"0.10_-0.05_0.12"``), so the stem is a portable file name.
+    """
+    goal = "gc" if goal_name is None else "g" + goal_name
+    return _UNSAFE.sub("_", domain_id) + "__" + _UNSAFE.sub("_", goal)
+
+
+def trimmed_state(trainer: TRPO) -> dict[str, Any]:
+    """The parts of :meth:`TRPO.state_dict` a memory needs (policy, critic, sizes).
+
+    Optimiser and RNG states are dropped: a memory is reused for inference or as
+    the start of a fine-tuning, never resumed mid-run; this keeps files small.
+    """
+    full = trainer.state_dict()
+    keep = ("format", "config", "obs_dim", "action_dim", "discrete", "policy", "critic")
+    state = {k: full[k] for k in keep}
+    state["iteration"] = int(full["iteration"])
+    state["total_frames"] = int(full["total_frames"])
+    return state
+
+
+def save_memory(
+    directory: str | Path, stem: str, state: dict[str, Any], meta: dict[str, Any]
+) -> Path:
+    """Write ``<directory>/<stem>.pt`` (torch) and ``<stem>.json`` (sidecar).
+
+    Args:
+        directory: Folder (created if missing).
+        stem: From :func:`memory_stem`.
+        state: Tensors and plain values only (:func:`trimmed_state`).
+        meta: JSON-able description (domain spec, goal, configs, seed, summary).
+
+    Returns:
+        The path of the ``.pt`` file.
+    """
+    folder = Path(directory)
+    folder.mkdir(parents=True, exist_ok=True)
+    weights = folder / f"{stem}.pt"
+    torch.save(state, weights)
+    digest = hashlib.sha256(weights.read_bytes()).hexdigest()
+    sidecar = {"format": MEMORY_FORMAT, **meta, "weights": weights.name, "sha256": digest}
+    (folder / f"{stem}.json").write_text(json.dumps(sidecar, indent=1, sort_keys=True) + "\n")
+    return weights
+
+
+def load_memory(directory: str | Path, stem: str) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """Read a memory written by :func:`save_memory`; ``None`` when it is absent.
+
+    The weights are loaded with ``torch.load(weights_only=True)`` (no arbitrary
+    unpickling) after their SHA-256 is checked against the sidecar.
+
+    Returns:
+        ``(state, meta)``, or ``None`` if either file is missing.
+
+    Raises:
+        ValueError: If the sidecar has another format or the digest differs.
+    """
+    folder = Path(directory)
+    sidecar, weights = folder / f"{stem}.json", folder / f"{stem}.pt"
+    if not (sidecar.is_file() and weights.is_file()):
+        return None
+    meta = json.loads(sidecar.read_text())
+    if meta.get("format") != MEMORY_FORMAT:
+        raise ValueError(f"{sidecar} has format {meta.get('format')!r}, expected {MEMORY_FORMAT}")
+    blob = weights.read_bytes()
+    if hashlib.sha256(blob).hexdigest() != meta.get("sha256"):
+        raise ValueError(f"{weights} does not match the SHA-256 recorded in {sidecar.name}")
+    state = torch.load(weights, map_location="cpu", weights_only=True)
+    return state, meta
+
+
+class _SpacesEnv(gym.Env):
+    """An env that only carries spaces: lets :class:`TRPO` build its networks."""
+
+    def __init__(self, observation_space: gym.Space, action_space: gym.Space) -> None:
+        self.observation_space = observation_space
+        self.action_space = action_space
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        raise RuntimeError("a spaces-only env cannot be reset (inference-only trainer)")
+
+    def step(self, action: Any) -> Any:
+        raise RuntimeError("a spaces-only env cannot be stepped (inference-only trainer)")
+
+
+def policy_from_state(
+    state: dict[str, Any],
+    observation_space: gym.Space,
+    action_space: gym.Space,
+    config: TRPOConfig,
+) -> TRPO:
+    """An inference-only :class:`TRPO` holding ``state``'s weights (builds no real env).
+
+    Raises:
+        ValueError: If the saved sizes do not match the spaces.
+    """
+    trainer = TRPO(lambda: _SpacesEnv(observation_space, action_space), replace(config, num_envs=1))
+    trainer.load_state_dict(state)
+    return trainer
+
+
+def goal_conditioned_space(domain: Any) -> gym.spaces.Dict:
+    """``Dict(observation, desired_goal)`` of ``domain`` (what its GC env observes)."""
+    return gym.spaces.Dict(
+        {
+            "observation": gym.spaces.Box(
+                -np.inf, np.inf, shape=tuple(domain.observation_shape), dtype=np.float32
+            ),
+            "desired_goal": gym.spaces.Box(
+                -np.inf, np.inf, shape=(int(domain.goal_dim),), dtype=np.float32
+            ),
+        }
+    )
+
+
+def observation_box(domain: Any) -> gym.spaces.Box:
+    """The observer-view Box of ``domain`` (what its goal-directed env observes)."""
+    return gym.spaces.Box(-np.inf, np.inf, shape=tuple(domain.observation_shape), dtype=np.float32)
+
+
+# -------------------------------------------------------------------- wrappers
+class EpisodeMonitor(gym.Wrapper):
+    """Appends ``True``/``False`` (reached the goal) to ``log`` at each episode end.
+
+    Success is ``info["is_success"]`` / ``info["success"]`` where the env gives it,
+    else ``terminated``. Episodes cut by ``TRPOConfig.max_episode_steps`` end
+    inside the trainer and are not logged (:func:`train_policy` counts them as
+    failures).
+    """
+
+    def __init__(self, env: gym.Env, log: list[bool]) -> None:
+        super().__init__(env)
+        self._log = log
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step the env; log the episode's success when it ends."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if terminated or truncated:
+            success = info.get("is_success", info.get("success", terminated))
+            self._log.append(bool(success))
+        return obs, reward, terminated, truncated, info
+
+
+class PotentialShaping(gym.Wrapper):
+    """Potential-based reward shaping ``r + gamma * phi(s') - phi(s)`` (Ng et al., 1999).
+
+    ``phi(s) = -coef * domain.goal_distance(s, goal)`` with the domain's own
+    metric (PointMaze: path length around the walls, in cells), computed on the
+    observer view; ``phi = 0`` at termination. It leaves the optimal policies
+    unchanged and only speeds learning; it changes the *training* reward only
+    (the env steps are the same and still counted by the domain).
+
+    Args:
+        env: A goal-directed env (Box observations) or a goal-conditioned one
+            (Dict with ``"desired_goal"``).
+        domain: The domain that built ``env``.
+        goal: The goal of a goal-directed env (``None`` for goal-conditioned).
+        coef: Scale of the potential.
+        gamma: Discount of the learner.
+    """
+
+    def __init__(
+        self, env: gym.Env, domain: Any, goal: Goal | None, coef: float, gamma: float
+    ) -> None:
+        super().__init__(env)
+        self._domain = domain
+        self._goal = goal
+        self._coef = float(coef)
+        self._gamma = float(gamma)
+        self._phi = 0.0
+        self._goals: dict[tuple[float, ...], Goal] = {}
+
+    def _potential(self, obs: Any) -> float:
+        if isinstance(obs, dict):
+            key = tuple(float(v) for v in obs["desired_goal"])
+            goal = self._goals.get(key)
+            if goal is None:
+                goal = self._goals[key] = self._domain.validate_goal(key)
+            view = obs["observation"]
+        else:
+            goal, view = self._goal, obs
+        step = ObservationStep(t=0, observation=np.asarray(view, np.float32), action=0)
+        distance = float(self._domain.goal_distance(step, goal))
+        return -self._coef * distance if math.isfinite(distance) else 0.0
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset the env and the potential."""
+        obs, info = self.env.reset(**kwargs)
+        self._phi = self._potential(obs)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step the env; add ``gamma * phi(s') - phi(s)`` to the reward."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        phi = 0.0 if terminated else self._potential(obs)
+        shaped = float(reward) + self._gamma * phi - self._phi
+        self._phi = phi
+        return obs, shaped, terminated, truncated, info
+
+
+class FixedGoalObservation(gym.ObservationWrapper):
+    """A goal-directed env observed as ``{"observation": obs, "desired_goal": goal}``.
+
+    Lets a goal-conditioned policy (input ``concat(observation, desired_goal)``)
+    be fine-tuned in ``domain.make_env(goal)``.
+    """
+
+    def __init__(self, env: gym.Env, goal: Goal) -> None:
+        super().__init__(env)
+        self._goal = goal.as_array()
+        self.observation_space = gym.spaces.Dict(
+            {
+                "observation": env.observation_space,
+                "desired_goal": gym.spaces.Box(
+                    -np.inf, np.inf, shape=self._goal.shape, dtype=np.float32
+                ),
+            }
+        )
+
+    def observation(self, observation: Any) -> dict[str, np.ndarray]:
+        """The observer view with the fixed goal beside it."""
+        return {
+            "observation": np.asarray(observation, np.float32),
+            "desired_goal": self._goal.copy(),
+        }
+
+
+# -------------------------------------------------------------------- training
+@dataclass
+class TrainSummary:
+    """What one :func:`train_policy` run did.
+
+    Attributes:
+        iterations: TRPO iterations run.
+        env_steps: Env steps collected.
+        seconds: Wall-clock seconds.
+        success: Success rate of the training episodes of the last
+            ``success_window`` iterations.
+        mean_return: Mean (shaped) return of the last iteration.
+        stopped: Why training stopped: ``"iterations"``, ``"success"``,
+            ``"env_steps"`` or ``"seconds"``.
+        curve: ``(iteration, success rate, mean return)`` every ``log_every`` iterations.
+    """
+
+    iterations: int = 0
+    env_steps: int = 0
+    seconds: float = 0.0
+    success: float = 0.0
+    mean_return: float = 0.0
+    stopped: str = "iterations"
+    curve: list[tuple[int, float, float]] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-able copy."""
+        return asdict(self)
+
+
+def train_policy(
+    env_fn: Callable[[list[bool]], gym.Env],
+    config: TRPOConfig,
+    iterations: int,
+    *,
+    init_state: dict[str, Any] | None = None,
+    max_env_steps: int | None = None,
+    max_seconds: float | None = None,
+    success_target: float | None = None,
+    success_window: int = 10,
+    min_iterations: int = 0,
+    logger: logging.Logger | None = None,
+    label: str = "",
+    log_every: int = 10,
+) -> tuple[TRPO, TrainSummary]:
+    """Train a TRPO policy with budgets and early stopping.
+
+    Args:
+        env_fn: ``success_log -> env``; the env must append each finished
+            episode's success to ``success_log`` (wrap it in :class:`EpisodeMonitor`).
+        config: TRPO hyper-parameters (its ``seed`` seeds everything).
+        iterations: Most TRPO iterations.
+        init_state: Weights to start from (fine-tuning), else fresh.
+        max_env_steps: Stop once this many env steps were collected.
+        max_seconds: Stop once this many seconds passed.
+        success_target: Stop once the success rate of the training episodes
+            over the last ``success_window`` iterations reaches it.
+        success_window: Iterations of the success average.
+        min_iterations: Never stop on success before this many iterations.
+        logger: Progress every ``log_every`` iterations (``None``: silent).
+        label: Prefix of the log lines.
+        log_every: Log period in iterations.
+
+    Returns:
+        The trainer (envs closed) and a :class:`TrainSummary`.
+    """
+    successes: list[bool] = []
+    trainer = TRPO(lambda: env_fn(successes), config)
+    if init_state is not None:
+        trainer.load_state_dict(init_state)
+        trainer.iteration = 0
+        trainer.total_frames = 0
+    summary = TrainSummary()
+    per_iteration: list[tuple[int, int]] = []  # (success count, episodes) per iteration
+    start = time.perf_counter()
+    try:
+        for _ in range(int(iterations)):
+            before = len(successes)
+            stats = trainer.train_iteration()
+            new = successes[before:]
+            # Episodes cut by TRPOConfig.max_episode_steps end inside the trainer,
+            # unseen by the monitor: count every collected episode, not the logged ones.
+            per_iteration.append((sum(new), int(stats["episodes"])))
+            window = per_iteration[-success_window:]
+            episodes = sum(n for _, n in window)
+            rate = sum(s for s, _ in window) / episodes if episodes else 0.0
+            summary.iterations = trainer.iteration
+            summary.env_steps = trainer.total_frames
+            summary.seconds = time.perf_counter() - start
+            summary.success = rate
+            summary.mean_return = float(stats["mean_return"])
+            if trainer.iteration % log_every == 0 or trainer.iteration == 1:
+                point = (trainer.iteration, round(rate, 4), round(summary.mean_return, 4))
+                summary.curve.append(point)
+                if logger is not None:
+                    logger.info(
+                        "%s it %d  steps %d  %.0fs  success(last %d) %.2f  return %.3f  len %.1f",
+                        label,
+                        trainer.iteration,
+                        trainer.total_frames,
+                        summary.seconds,
+                        len(window),
+                        rate,
+                        stats["mean_return"],
+                        stats["mean_length"],
+                    )
+            if (
+                success_target is not None
+                and trainer.iteration >= max(min_iterations, success_window)
+                and rate >= success_target
+            ):
+                summary.stopped = "success"
+                break
+            if max_env_steps is not None and trainer.total_frames >= max_env_steps:
+                summary.stopped = "env_steps"
+                break
+            if max_seconds is not None and summary.seconds >= max_seconds:
+                summary.stopped = "seconds"
+                break
+    finally:
+        trainer.close()
+    if logger is not None:
+        logger.info(
+            "%s done: %d iterations, %d env steps, %.0fs, success %.2f (stopped on %s)",
+            label,
+            summary.iterations,
+            summary.env_steps,
+            summary.seconds,
+            summary.success,
+            summary.stopped,
+        )
+    return trainer, summary
+
+
+def cap_seconds(seconds: float | None, minutes: float | None) -> float | None:
+    """The tighter of a phase budget (seconds) and a config cap (minutes); ``None``: no cap."""
+    caps = [c for c in (seconds, None if minutes is None else minutes * 60.0) if c is not None]
+    return min(caps) if caps else None
+
+
+# ------------------------------------------------------------------- inference
+class PolicyScorer:
+    """Per-step recognition distance of one trained policy.
+
+    Discrete actions: ``d_i = KL(pi(.|s_i) || pi_O(.|s_i))`` via
+    :func:`~gdgr_bench.baselines.distances.kl_divergence`. Continuous actions:
+    ``d_i = E ||a_i - a~||_1``, ``a~ ~ clip(N(mu(s_i), sigma^2), low, high)`` --
+    the executed-action law of :class:`TRPO`'s unsquashed Gaussian -- in closed
+    form via :func:`~gdgr_bench.baselines.distances.wasserstein_l1`.
+
+    Args:
+        trainer: The policy (only its networks are used).
+        kl_smoothing: Smoothing of the observation pseudo-policy (discrete).
+        kl_direction: Which KL (see ``kl_divergence``).
+    """
+
+    def __init__(
+        self,
+        trainer: TRPO,
+        kl_smoothing: float = 1e-3,
+        kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed",
+    ) -> None:
+        self.trainer = trainer
+        self.kl_smoothing = float(kl_smoothing)
+        self.kl_direction = kl_direction
+
+    def distances(self, inputs: np.ndarray, actions: Sequence[Any]) -> np.ndarray:
+        """Distances of ``len(actions)`` observed steps.
+
+        Args:
+            inputs: Flat policy inputs ``(N, obs_dim)`` (observer view, with the
+                candidate goal appended for a goal-conditioned policy).
+            actions: The observed actions (ints, or float arrays ``(action_dim,)``).
+
+        Returns:
+            float64 ``(N,)``.
+        """
+        trainer = self.trainer
+        with torch.no_grad():
+            dist = trainer.action_distribution(np.asarray(inputs, np.float32))
+        out = np.empty(len(actions))
+        if trainer.discrete:
+            probs = dist.probs.double().numpy()
+            probs = probs / probs.sum(axis=1, keepdims=True)
+            for i, a in enumerate(actions):
+                out[i] = kl_divergence(
+                    probs[i : i + 1],
+                    np.asarray([int(a)]),
+                    smoothing=self.kl_smoothing,
+                    direction=self.kl_direction,
+                )
+            return out
+        mean = dist.base_dist.loc.numpy()
+        std = dist.base_dist.scale.numpy()
+        acts = np.stack([np.asarray(a, np.float64).reshape(-1) for a in actions])
+        for i in range(len(actions)):
+            out[i] = wasserstein_l1(
+                acts[i : i + 1],
+                mean=mean[i : i + 1],
+                std=std[i : i + 1],
+                low=trainer.action_low,
+                high=trainer.action_high,
+            )
+        return out
+
+
+# ------------------------------------------------------------ memory lookup
+MemoryMode = Literal["cold", "shipped"]
+
+
+class MemoryFiles:
+    """Where a recognizer finds and keeps its memory files.
+
+    Lookup order for ``(domain, goal)``: ``memory_dir`` (if set), then -- with
+    ``mode="shipped"`` -- the package's ``memories/<recognizer>/``. A shipped
+    memory that is missing is logged (WARNING) and the caller trains instead.
+
+    Args:
+        recognizer: Recognizer name (the shipped sub-folder).
+        mode: ``"cold"`` (never read shipped files) or ``"shipped"``.
+        memory_dir: Extra folder to read first and to write trained memories to.
+        logger: Where the fallback line goes.
+    """
+
+    def __init__(
+        self,
+        recognizer: str,
+        mode: str,
+        memory_dir: str | None,
+        logger: logging.Logger,
+    ) -> None:
+        if mode not in ("cold", "shipped"):
+            raise ValueError(f"memory must be 'cold' or 'shipped', got {mode!r}")
+        self.recognizer = recognizer
+        self.mode = mode
+        self.memory_dir = None if memory_dir is None else Path(memory_dir)
+        self.shipped_dir = PACKAGE_MEMORIES / recognizer
+        self._logger = logger
+
+    def find(
+        self, domain_id: str, goal_name: str | None
+    ) -> tuple[dict[str, Any], dict[str, Any], str] | None:
+        """``(state, meta, source)`` of a stored memory, or ``None``."""
+        stem = memory_stem(domain_id, goal_name)
+        what = "goal-conditioned policy" if goal_name is None else f"goal {goal_name!r}"
+        if self.memory_dir is not None:
+            found = load_memory(self.memory_dir, stem)
+            if found is not None:
+                return (*found, str(self.memory_dir / stem))
+        if self.mode == "shipped":
+            found = load_memory(self.shipped_dir, stem)
+            if found is not None:
+                return (*found, f"shipped:{self.recognizer}/{stem}")
+            self._logger.warning(
+                "%s: no shipped memory for %s in %s (%s); training it instead",
+                self.recognizer,
+                what,
+                domain_id,
+                self.shipped_dir / f"{stem}.pt",
+            )
+        return None
+
+    def keep(
+        self, domain_id: str, goal_name: str | None, state: dict[str, Any], meta: dict[str, Any]
+    ) -> Path | None:
+        """Write a trained memory to ``memory_dir`` (no-op without one)."""
+        if self.memory_dir is None:
+            return None
+        return save_memory(self.memory_dir, memory_stem(domain_id, goal_name), state, meta)
+
+
+def trpo_config_from_state(state: dict[str, Any]) -> TRPOConfig:
+    """The :class:`TRPOConfig` stored in a memory's state (tuples restored)."""
+    values = dict(state["config"])
+    values["hidden"] = tuple(int(h) for h in values["hidden"])
+    known = set(TRPOConfig.__dataclass_fields__)
+    return TRPOConfig(**{k: v for k, v in values.items() if k in known})
+
+
+# ----------------------------------------------------------------- presets
+def training_preset(recognizer: str, family: str) -> dict[str, Any]:
+    """Config overrides the shipped memories of ``recognizer`` on ``family`` were trained with.
+
+    ``scripts/train_memories.py`` trains with these and
+    ``benchmarks/reproduce_continuous.py`` evaluates with them, so a cold run
+    retrains exactly what is shipped. PointMaze (sparse reward) uses
+    potential-based shaping with the maze path distance and 300-step training
+    episodes: a training aid, recorded in every config and sidecar.
+
+    Returns:
+        ``{field: value}`` for :class:`DracoConfig` / :class:`GCAuraConfig`
+        (``{}`` where there is no preset); ``max_minutes`` is the training's
+        wall-clock cap from :data:`PRESET_MINUTES` where there is one.
+    """
+    preset = _preset(recognizer, family)
+    minutes = PRESET_MINUTES.get((recognizer, family))
+    if preset and minutes is not None:
+        preset["max_minutes"] = minutes
+    return preset
+
+
+def _preset(recognizer: str, family: str) -> dict[str, Any]:
+    if recognizer == "draco" and family == "minigrid":
+        return {"iterations": 200, "trpo": TRPOConfig(num_envs=10)}
+    if recognizer == "draco" and family == "pointmaze":
+        # max_kl 0.05 (paper: 0.01): at 0.01 TRPO did not move in 5 minutes.
+        return {
+            "iterations": 1000,
+            "trpo": TRPOConfig(num_envs=10, max_episode_steps=300, max_kl=0.05),
+            "reward_shaping": 1.0,
+            "success_target": 0.95,
+            "success_window": 10,
+            "min_iterations": 30,
+        }
+    if recognizer == "draco" and family == "panda-reach":
+        # The paper's 400 iterations per goal; no shipped memory (80 suite goals).
+        return {"iterations": 400, "trpo": TRPOConfig(num_envs=10)}
+    if recognizer == "gc-aura" and family == "panda-reach":
+        # Training success passes 0.97 after ~150 iterations; the paper's
+        # recognition F1 peaks after 600, so train at least that long.
+        return {
+            "iterations": 2000,
+            "trpo": TRPOConfig(num_envs=10),
+            "success_target": 0.97,
+            "success_window": 20,
+            "min_iterations": 600,
+        }
+    if recognizer == "gc-aura" and family == "pointmaze":
+        # 15 minutes reach ~33% training success; max_kl 0.05 for 25 minutes did
+        # no better (29%), so the paper's 0.01 stays.
+        return {
+            "iterations": 2000,
+            "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),
+            "reward_shaping": 1.0,
+            "success_target": 0.95,
+            "success_window": 10,
+            "min_iterations": 50,
+        }
+    return {}
+
+
+#: Wall-clock cap (minutes) of each shipped training (per goal for DRACO).
+PRESET_MINUTES: dict[tuple[str, str], float] = {
+    ("draco", "minigrid"): 3.0,
+    ("draco", "pointmaze"): 4.0,
+    ("gc-aura", "panda-reach"): 35.0,
+    ("gc-aura", "pointmaze"): 15.0,
+}

@@ -1,0 +1,378 @@
+r"""GC-AURA: AURA with one goal-conditioned TRPO policy per domain (the AURA paper).
+
+* **DomainAdaptation** trains ONE goal-conditioned policy ``pi(a | s, g)`` over
+  the domain's whole goal space, in ``domain.make_goal_conditioned_env()``
+  (a new goal is drawn at every episode; the policy input is
+  ``concat(observation, desired_goal)``). The policy is the AURA memory ``M``
+  of the domain: a domain that returns is recalled with 0 env steps.
+* **GoalsAdaptation** is zero-shot by default: any candidate goal is served by
+  the goal-conditioned policy, 0 env steps. Two options of the paper:
+  *few-shot* fine-tuning (``fine_tune_iterations = k > 0``: ``k`` TRPO
+  iterations in ``domain.make_env(goal)``, starting from the goal-conditioned
+  weights, the goal still fed to the input) and *goal recall* (``recall``: a
+  goal fine-tuned before is reused, 0 env steps).
+* **RecognitionInference** scores each candidate goal ``g`` by feeding **that
+  goal** into the policy with each observed state, ``pi(. | s_i, g)``, and
+  measuring the paper's distance to the observed actions, averaged over the
+  steps: the Wasserstein ``E ||a - a~||_1`` (closed form, clipped Gaussian) for
+  continuous actions, ``D_KL(pi_g || pi_O)`` for discrete ones. The posterior
+  is ``softmax(-d / temperature)`` (0.1 by default, in the distance's units;
+  see :mod:`gdgr_bench.baselines.draco`).
+
+Memory files (see :mod:`gdgr_bench.baselines.deep_common`): the domain policy
+is ``<domain_id>__gc.pt`` + ``.json``, a fine-tuned goal policy
+``<domain_id>__g<goal>.pt``. ``memory="shipped"`` reads
+``baselines/memories/gc-aura/`` (missing files are logged and trained);
+``memory_dir`` is read first and receives what is trained.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+from gdgr_bench.baselines.deep_common import (
+    EpisodeMonitor,
+    FixedGoalObservation,
+    MemoryFiles,
+    PolicyScorer,
+    PotentialShaping,
+    cap_seconds,
+    goal_conditioned_space,
+    goal_seed,
+    policy_from_state,
+    train_policy,
+    trimmed_state,
+    trpo_config_from_state,
+)
+from gdgr_bench.baselines.distances import posterior_from_distances
+from gdgr_bench.baselines.trpo import TRPOConfig
+
+from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
+
+__all__ = ["GCAuraConfig", "GCAuraRecognizer"]
+
+_LOG = logging.getLogger(__name__)
+
+
+def _default_trpo() -> TRPOConfig:
+    return TRPOConfig(num_envs=10)
+
+
+@dataclass
+class GCAuraConfig:
+    """Parameters of :class:`GCAuraRecognizer`.
+
+    Attributes:
+        iterations: Most TRPO iterations of the goal-conditioned training
+            (the paper: perfect PandaReach F1 after ~600).
+        trpo: TRPO hyper-parameters; ``seed`` is replaced by a stable hash of
+            (recognizer seed, domain).
+        temperature: ``T`` of ``softmax(-d / T)``.
+        kl_smoothing: Pseudo-policy smoothing (discrete actions).
+        kl_direction: ``"policy_to_observed"`` (paper) or ``"observed_to_policy"``.
+        reward_shaping: Potential-based shaping coefficient with the domain's
+            distance (0: the domain's reward as is). A training aid only.
+        success_target: Stop training once training episodes succeed at this
+            rate (``None``: run every iteration).
+        success_window: Iterations averaged for ``success_target``.
+        min_iterations: Never stop on success before this many iterations.
+        max_minutes: Wall-clock cap of one policy's training (``None``: none).
+            A cap makes the result depend on machine speed; the shipped
+            memories were trained with one (see ``training_preset``).
+        fine_tune_iterations: Few-shot adaptation: TRPO iterations per new goal
+            in ``make_env(goal)`` from the goal-conditioned policy (0: zero-shot).
+        recall: Reuse a goal's fine-tuned policy when the goal returns.
+        memory: ``"cold"`` or ``"shipped"`` (load the package's memories).
+        memory_dir: Folder read before training and written after it.
+        log_every: Training progress log period (iterations; INFO level).
+    """
+
+    iterations: int = 600
+    trpo: TRPOConfig = field(default_factory=_default_trpo)
+    temperature: float = 0.1
+    kl_smoothing: float = 1e-3
+    kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
+    reward_shaping: float = 0.0
+    success_target: float | None = None
+    success_window: int = 10
+    min_iterations: int = 0
+    max_minutes: float | None = None
+    fine_tune_iterations: int = 0
+    recall: bool = True
+    memory: str = "cold"
+    memory_dir: str | None = None
+    log_every: int = 10
+
+    def __post_init__(self) -> None:
+        if isinstance(self.trpo, dict):  # from asdict / JSON
+            values = dict(self.trpo)
+            values["hidden"] = tuple(values.get("hidden", (100, 100)))
+            self.trpo = TRPOConfig(**values)
+        checks = [
+            ("iterations", self.iterations >= 0),
+            ("temperature", self.temperature > 0),
+            ("kl_smoothing", 0 < self.kl_smoothing <= 1),
+            ("kl_direction", self.kl_direction in ("policy_to_observed", "observed_to_policy")),
+            ("reward_shaping", self.reward_shaping >= 0),
+            ("success_target", self.success_target is None or 0 < self.success_target <= 1),
+            ("success_window", self.success_window >= 1),
+            ("max_minutes", self.max_minutes is None or self.max_minutes > 0),
+            ("fine_tune_iterations", self.fine_tune_iterations >= 0),
+            ("memory", self.memory in ("cold", "shipped")),
+            ("log_every", self.log_every >= 1),
+        ]
+        for name, ok in checks:
+            if not ok:
+                raise ValueError(
+                    f"GCAuraConfig.{name} has an invalid value: {getattr(self, name)!r}"
+                )
+        self.trpo.validate()
+
+
+class GCAuraRecognizer:
+    """GC-AURA: a goal-conditioned TRPO policy, zero-shot over new goals.
+
+    Args:
+        config: Parameters (defaults: :class:`GCAuraConfig`).
+        seed: Seeds the training (with the domain / goal).
+
+    Attributes:
+        grad_updates: TRPO policy updates (iterations) run so far.
+        trained: ``(domain_id, goal name or None) -> TrainSummary`` dict of
+            every policy this instance trained.
+    """
+
+    name = "gc-aura"
+    view = "observation"
+    privileged = False
+
+    def __init__(self, config: GCAuraConfig | None = None, seed: int = 0) -> None:
+        self.config = config if config is not None else GCAuraConfig()
+        self.seed = int(seed)
+        self.grad_updates = 0
+        self.trained: dict[tuple[str, str | None], dict[str, Any]] = {}
+        self._files = MemoryFiles(self.name, self.config.memory, self.config.memory_dir, _LOG)
+        self._domain_memory: dict[str, tuple[PolicyScorer, dict[str, Any]]] = {}
+        self._goal_memory: dict[tuple[str, str], PolicyScorer] = {}
+        self._domain: Any = None
+        self._gc: PolicyScorer | None = None
+        self._gc_state: dict[str, Any] | None = None
+        self._goals: tuple[Goal, ...] = ()
+        self._goal_inputs = np.zeros((0, 0), np.float32)
+        self._scorers: list[PolicyScorer] = []
+        self._sums = np.zeros(0)
+        self._count = 0
+
+    # ------------------------------------------------------------------ phases
+    def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
+        """Nothing before a domain arrives (policies are trained per domain)."""
+
+    def adapt_domain(self, domain: Any, budget: Budget) -> None:
+        """Recall, load or train the domain's goal-conditioned policy."""
+        self._domain = domain
+        self._goals = ()
+        self._scorers = []
+        key = domain.domain_id
+        if key not in self._domain_memory:
+            found = self._files.find(key, None)
+            if found is not None:
+                state, _, source = found
+                _LOG.info("gc-aura: goal-conditioned policy of %s loaded from %s", key, source)
+            else:
+                state = self._train_gc(domain, budget)
+            self._domain_memory[key] = (self._scorer(state), state)
+        self._gc, self._gc_state = self._domain_memory[key]
+
+    def adapt_goals(self, goals: Sequence[Goal], budget: Budget) -> None:
+        """Zero-shot (0 env steps), or few-shot fine-tuning per goal when configured.
+
+        Raises:
+            ValueError: If no domain was given first.
+        """
+        if self._domain is None or self._gc is None:
+            raise ValueError("adapt_goals called before adapt_domain")
+        domain = self._domain
+        goals = tuple(domain.validate_goal(g) for g in goals)
+        scorers: list[PolicyScorer] = []
+        k = self.config.fine_tune_iterations
+        if k > 0:
+            missing = [g for g in goals if not self._recall_goal(g)]
+            share = max(len(missing), 1)
+            steps = None if budget.env_steps is None else max(int(budget.env_steps) // share, 1)
+            seconds = None if budget.seconds is None else float(budget.seconds) / share
+            for goal in missing:
+                self._goal_memory[(domain.domain_id, goal.name)] = self._fine_tune(
+                    goal, steps, seconds
+                )
+            scorers = [self._goal_memory[(domain.domain_id, g.name)] for g in goals]
+        else:
+            scorers = [self._gc] * len(goals)
+        self._goals = goals
+        self._scorers = scorers
+        self._goal_inputs = np.stack([g.as_array() for g in goals]).astype(np.float32)
+        self.reset_problem()
+
+    def reset_problem(self) -> None:
+        """Clear the accumulated distances."""
+        self._sums = np.zeros(len(self._goals))
+        self._count = 0
+
+    def observe(self, step: ObservationStep) -> None:
+        """Score the step under ``pi(. | s, g)`` for every candidate goal ``g``."""
+        obs = np.asarray(step.observation, np.float32).reshape(1, -1)
+        inputs = np.concatenate(
+            [np.repeat(obs, len(self._goals), axis=0), self._goal_inputs], axis=1
+        )
+        if all(s is self._gc for s in self._scorers):
+            # One batched forward pass: the same network, a different goal per row.
+            self._sums += self._gc.distances(inputs, [step.action] * len(self._goals))
+        else:
+            for i, scorer in enumerate(self._scorers):
+                self._sums[i] += float(scorer.distances(inputs[i : i + 1], [step.action])[0])
+        self._count += 1
+
+    def distances(self) -> np.ndarray:
+        """Mean distance per observed step for each goal, ``(len(goals),)``."""
+        if self._count == 0:
+            return np.zeros(len(self._goals))
+        return self._sums / self._count
+
+    def posterior(self) -> np.ndarray:
+        """``softmax(-distances / temperature)``; uniform before any observation."""
+        if not self._goals:
+            raise ValueError("posterior called before adapt_goals")
+        return posterior_from_distances(self.distances(), self.config.temperature)
+
+    def update_memory(self, outcome: ProblemOutcome) -> None:
+        """The memory already holds the policies; the outcome holds no true goal."""
+
+    # ----------------------------------------------------------------- memory
+    def memory_keys(self) -> list[tuple[str, str | None]]:
+        """``(domain_id, None)`` for domain policies, ``(domain_id, goal)`` for fine-tuned ones."""
+        keys: list[tuple[str, str | None]] = [(d, None) for d in self._domain_memory]
+        return sorted(keys, key=str) + sorted(self._goal_memory)
+
+    def _scorer(self, state: dict[str, Any]) -> PolicyScorer:
+        domain = self._domain
+        trainer = policy_from_state(
+            state,
+            goal_conditioned_space(domain),
+            domain.action_space,
+            trpo_config_from_state(state),
+        )
+        return PolicyScorer(trainer, self.config.kl_smoothing, self.config.kl_direction)
+
+    def _meta(self, domain: Any, goal: Goal | None, trpo: TRPOConfig, summary: Any) -> dict:
+        values = asdict(self.config)
+        values.pop("memory_dir", None)
+        meta: dict[str, Any] = {
+            "recognizer": self.name,
+            "kind": "goal-conditioned" if goal is None else "goal-conditioned-fine-tuned",
+            "domain_id": domain.domain_id,
+            "domain_spec": domain.spec,
+            "seed": self.seed,
+            "trpo_seed": trpo.seed,
+            "recognizer_config": values,
+            "training": summary.as_dict(),
+        }
+        if goal is None:
+            meta["goal_space"] = _goal_space(domain)
+        else:
+            meta["goal"] = goal.name
+        return meta
+
+    def _train_gc(self, domain: Any, budget: Budget) -> dict[str, Any]:
+        cfg = self.config
+        trpo = replace(cfg.trpo, seed=goal_seed(self.seed, domain.domain_id, None))
+
+        def env_fn(log: list[bool]) -> Any:
+            env = domain.make_goal_conditioned_env()
+            if cfg.reward_shaping > 0:
+                env = PotentialShaping(env, domain, None, cfg.reward_shaping, trpo.gamma)
+            return EpisodeMonitor(env, log)
+
+        trainer, summary = train_policy(
+            env_fn,
+            trpo,
+            cfg.iterations,
+            max_env_steps=budget.env_steps,
+            max_seconds=cap_seconds(budget.seconds, cfg.max_minutes),
+            success_target=cfg.success_target,
+            success_window=cfg.success_window,
+            min_iterations=cfg.min_iterations,
+            logger=_LOG,
+            label=f"gc-aura {domain.family}",
+            log_every=cfg.log_every,
+        )
+        self.grad_updates += summary.iterations
+        self.trained[(domain.domain_id, None)] = summary.as_dict()
+        state = trimmed_state(trainer)
+        self._files.keep(domain.domain_id, None, state, self._meta(domain, None, trpo, summary))
+        return state
+
+    def _recall_goal(self, goal: Goal) -> bool:
+        key = (self._domain.domain_id, goal.name)
+        if self.config.recall and key in self._goal_memory:
+            return True
+        found = self._files.find(*key)
+        if found is None:
+            return False
+        state, _, source = found
+        self._goal_memory[key] = self._scorer(state)
+        _LOG.info("gc-aura: fine-tuned goal %s of %s loaded from %s", goal.name, key[0], source)
+        return True
+
+    def _fine_tune(self, goal: Goal, max_steps: int | None, max_seconds: float | None) -> Any:
+        cfg = self.config
+        domain = self._domain
+        assert self._gc_state is not None
+        base = trpo_config_from_state(self._gc_state)
+        trpo = replace(
+            cfg.trpo,
+            hidden=base.hidden,
+            activation=base.activation,
+            seed=goal_seed(self.seed, domain.domain_id, goal.name),
+        )
+
+        def env_fn(log: list[bool]) -> Any:
+            env = domain.make_env(goal)
+            if cfg.reward_shaping > 0:
+                env = PotentialShaping(env, domain, goal, cfg.reward_shaping, trpo.gamma)
+            return EpisodeMonitor(FixedGoalObservation(env, goal), log)
+
+        trainer, summary = train_policy(
+            env_fn,
+            trpo,
+            cfg.fine_tune_iterations,
+            init_state=self._gc_state,
+            max_env_steps=max_steps,
+            max_seconds=cap_seconds(max_seconds, cfg.max_minutes),
+            logger=_LOG,
+            label=f"gc-aura fine-tune {goal.name}",
+            log_every=cfg.log_every,
+        )
+        self.grad_updates += summary.iterations
+        self.trained[(domain.domain_id, goal.name)] = summary.as_dict()
+        state = trimmed_state(trainer)
+        self._files.keep(
+            domain.domain_id, goal.name, state, self._meta(domain, goal, trpo, summary)
+        )
+        return self._scorer(state)
+
+    def __repr__(self) -> str:
+        return f"GCAuraRecognizer(seed={self.seed}, domains={len(self._domain_memory)})"
+
+
+def _goal_space(domain: Any) -> dict[str, Any]:
+    """JSON description of a domain's goal space for the memory sidecar."""
+    if domain.discrete_goals:
+        return {"discrete": True, "goals": [g.name for g in domain.all_goals()]}
+    from gdgr_bench.domains.panda import GOAL_HIGH, GOAL_LOW
+
+    if domain.family == "panda-reach":
+        return {"discrete": False, "low": GOAL_LOW.tolist(), "high": GOAL_HIGH.tolist()}
+    return {"discrete": False, "goal_dim": int(domain.goal_dim)}

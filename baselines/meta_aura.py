@@ -1,0 +1,663 @@
+"""Meta-AURA: a MAML-TRPO meta-policy over the prior's domains, fine-tuned per goal.
+
+The AURA paper's Meta-RL implementation ("Meta-AURA"), on this package's phases:
+
+* **InitMemory.** Meta-train a goal-blind policy ``pi_theta(a|s)`` by MAML-TRPO
+  (:class:`~gdgr_bench.baselines.maml.MAMLTRPO`) over tasks ``(D, g)``: ``D``
+  uniform over the prior domains ``p_D``, ``g`` uniform over ``D``'s goal space.
+  Tasks share the observer view and the action space and differ in transitions
+  (lava, maze walls) and rewards (the goal). The goal is never an input: the
+  few-shot adaptation has to find it, as in the paper. Every env is built by
+  ``domain.make_env(goal)``, so meta-training steps count as the phase's cost.
+  With ``memory="shipped"`` the meta-policy trained by
+  ``scripts/train_meta_aura.py`` is loaded from ``baselines/memories/meta-aura/``
+  instead (torch ``state_dict`` read with ``weights_only=True`` + a JSON sidecar
+  with the config, the prior's hash and the seed) and the phase costs nothing.
+* **DomainAdaptation.** Nothing (the paper: constant; the meta-policy covers it).
+* **GoalsAdaptation.** Per candidate goal: fine-tune a copy of the meta-policy
+  with TRPO (:class:`~gdgr_bench.baselines.trpo.TRPO`, the paper's fine-tuning
+  hyper-parameters) in ``domain.make_env(goal)``. Options:
+  ``goal_conditioned=True`` fine-tunes *one* policy over all candidate goals
+  (its first layer widened by the goal, the new columns initialised at zero, so
+  it starts as the meta-policy); ``recall=True`` reuses a policy fine-tuned
+  earlier for the same ``(domain_id, goal name)`` (or goal set) with 0 env steps.
+* **RecognitionInference.** The distance between the observed steps and each
+  goal's policy -- :func:`~gdgr_bench.baselines.distances.kl_divergence` for
+  discrete actions, :func:`~gdgr_bench.baselines.distances.wasserstein_l1` (the
+  clipped Gaussian the TRPO policy executes) for continuous ones -- then
+  :func:`~gdgr_bench.baselines.distances.posterior_from_distances`.
+* **UpdateMemory.** Nothing beyond the recall memory filled when learning.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+import zlib
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gdgr_bench.baselines.distances import (
+    kl_divergence,
+    posterior_from_distances,
+    wasserstein_l1,
+)
+from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
+from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
+
+from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
+
+__all__ = [
+    "MEMORY_DIR",
+    "MEMORY_FORMAT",
+    "MetaAuraConfig",
+    "MetaAuraRecognizer",
+    "CandidateGoalEnv",
+    "finetune_config",
+    "load_memory",
+    "maml_config_for",
+    "meta_train",
+    "prior_hash",
+    "save_memory",
+]
+
+#: Where the shipped meta-policies live (``<family>.pt`` + ``<family>.json``).
+MEMORY_DIR = Path(__file__).resolve().parent / "memories" / "meta-aura"
+MEMORY_FORMAT = "gdgr_bench.meta-aura/1"
+
+#: Meta-iterations per family when the config does not say (the paper: 150 / 50).
+_META_ITERATIONS = {"minigrid": 150, "pointmaze": 50}
+
+
+@dataclass(frozen=True)
+class MetaAuraConfig:
+    """Parameters of :class:`MetaAuraRecognizer`.
+
+    Attributes:
+        memory: ``"cold"`` meta-trains in InitMemory (everything measured);
+            ``"shipped"`` loads the meta-policy from ``memory_dir``.
+        memory_dir: Directory of shipped memories (``None``: :data:`MEMORY_DIR`).
+        strict_prior: With ``memory="shipped"``, raise ``ValueError`` when the
+            suite's prior differs from the one the memory was trained on
+            (otherwise the family's meta-policy is used and the mismatch noted
+            in :attr:`MetaAuraRecognizer.stats`).
+        meta_iterations: MAML-TRPO meta-iterations (``None``: 150 MiniGrid, 50 PointMaze).
+        meta_seconds: Wall-clock cap of meta-training (``None``: none).
+        meta_overrides: ``MAMLConfig`` fields overriding the paper's per-family values.
+        finetune_iterations: TRPO fine-tuning iterations per goal (or per goal set).
+        finetune_batch_episodes: Episodes per fine-tuning iteration (paper: 20).
+        finetune_gamma: Discount of fine-tuning (paper: 0.99).
+        finetune_tau: GAE lambda of fine-tuning (paper: 1.0).
+        finetune_max_kl: Trust region of fine-tuning (paper: 0.01).
+        finetune_num_envs: Env copies stepped side by side while fine-tuning.
+        goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
+        recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
+        temperature: Posterior temperature ``T`` of ``softmax(-d / T)``.
+        kl_smoothing: Smoothing of the observation pseudo-policy (discrete).
+        kl_direction: ``"policy_to_observed"`` (the paper's) or ``"observed_to_policy"``.
+        seed: Seed of meta-training and of every fine-tune.
+    """
+
+    memory: Literal["cold", "shipped"] = "cold"
+    memory_dir: str | None = None
+    strict_prior: bool = False
+    meta_iterations: int | None = None
+    meta_seconds: float | None = None
+    meta_overrides: dict[str, Any] = field(default_factory=dict)
+    finetune_iterations: int = 10
+    finetune_batch_episodes: int = 20
+    finetune_gamma: float = 0.99
+    finetune_tau: float = 1.0
+    finetune_max_kl: float = 0.01
+    finetune_num_envs: int = 20
+    goal_conditioned: bool = False
+    recall: bool = True
+    temperature: float = 0.1
+    kl_smoothing: float = 1e-3
+    kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.memory not in ("cold", "shipped"):
+            raise ValueError(f"memory must be 'cold' or 'shipped', got {self.memory!r}")
+        if self.meta_iterations is not None and self.meta_iterations < 0:
+            raise ValueError(f"meta_iterations must be >= 0, got {self.meta_iterations}")
+        if self.meta_seconds is not None and self.meta_seconds <= 0:
+            raise ValueError(f"meta_seconds must be positive, got {self.meta_seconds}")
+        for name in ("finetune_iterations",):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("finetune_batch_episodes", "finetune_num_envs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not 0.0 <= self.finetune_gamma <= 1.0 or not 0.0 <= self.finetune_tau <= 1.0:
+            raise ValueError("finetune_gamma and finetune_tau must lie in [0, 1]")
+        if self.finetune_max_kl <= 0:
+            raise ValueError(f"finetune_max_kl must be positive, got {self.finetune_max_kl}")
+        if not self.temperature > 0:
+            raise ValueError(f"temperature must be positive, got {self.temperature}")
+        if not 0.0 < self.kl_smoothing <= 1.0:
+            raise ValueError(f"kl_smoothing must be in (0, 1], got {self.kl_smoothing}")
+        if self.kl_direction not in ("policy_to_observed", "observed_to_policy"):
+            raise ValueError(f"unknown kl_direction {self.kl_direction!r}")
+        unknown = set(self.meta_overrides) - set(MAMLConfig.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"meta_overrides has unknown MAMLConfig fields: {sorted(unknown)}")
+
+
+# ------------------------------------------------------------------ helpers
+def prior_hash(prior_domains: Sequence[Any]) -> str:
+    """Order-free hash (16 hex digits) of the prior domains' specs."""
+    specs = sorted(json.dumps(d.spec, sort_keys=True) for d in prior_domains)
+    return hashlib.sha256(json.dumps(specs).encode()).hexdigest()[:16]
+
+
+def _family(domains: Sequence[Any]) -> str:
+    if not domains:
+        raise ValueError("Meta-AURA needs at least one prior domain")
+    families = {d.family for d in domains}
+    shapes = {tuple(d.observation_shape) for d in domains}
+    if len(families) != 1 or len(shapes) != 1:
+        raise ValueError(
+            "Meta-AURA's tasks must share state and action spaces: prior domains have "
+            f"families {sorted(families)} and observation shapes {sorted(shapes)}"
+        )
+    return families.pop()
+
+
+def maml_config_for(family: str, config: MetaAuraConfig, seed: int) -> MAMLConfig:
+    """The paper's MAML-TRPO hyper-parameters for ``family`` plus the config's overrides."""
+    iterations = config.meta_iterations
+    if iterations is None:
+        iterations = _META_ITERATIONS.get(family, 100)
+    overrides = {"iterations": iterations, "seed": seed, **config.meta_overrides}
+    if family == "pointmaze" or family == "panda-reach":
+        return MAMLConfig.pointmaze(**overrides)
+    return MAMLConfig.minigrid(**overrides)
+
+
+def finetune_config(config: MetaAuraConfig, maml: MAMLConfig, seed: int) -> TRPOConfig:
+    """The TRPO fine-tuning config (the paper's "Hyperparameters for TRPO Training")."""
+    return TRPOConfig(
+        batch_episodes=config.finetune_batch_episodes,
+        num_envs=config.finetune_num_envs,
+        gamma=config.finetune_gamma,
+        gae_lambda=config.finetune_tau,
+        max_kl=config.finetune_max_kl,
+        backtrack_ratio=0.5,
+        line_search_steps=15,
+        hidden=maml.hidden,
+        activation=maml.activation,
+        init_std=maml.init_std,
+        iterations=config.finetune_iterations,
+        seed=seed,
+    )
+
+
+def _stable_seed(*parts: object) -> int:
+    # crc32 of text, not hash(): stable across processes (PYTHONHASHSEED).
+    return zlib.crc32("|".join(str(p) for p in parts).encode()) % (2**31 - 1)
+
+
+def meta_train(
+    prior_domains: Sequence[Any],
+    maml_config: MAMLConfig,
+    seconds: float | None = None,
+    env_steps: int | None = None,
+    callback: Callable[[MAMLTRPO, dict[str, float]], bool | None] | None = None,
+) -> MAMLTRPO:
+    """MAML-TRPO over tasks ``(D ~ U(prior), g ~ U(goals of D))``.
+
+    Args:
+        prior_domains: The prior ``p_D`` (domain handles of one family).
+        maml_config: Hyper-parameters (see :func:`maml_config_for`).
+        seconds: Wall-clock cap.
+        env_steps: Env-step cap.
+        callback: Called with the trainer and each meta-iteration's stats
+            (e.g. to checkpoint); ``True`` stops.
+
+    Returns:
+        The trained :class:`MAMLTRPO` (its ``policy`` is the meta-policy).
+    """
+    _family(prior_domains)
+    domains = list(prior_domains)
+
+    def task_fn(rng: np.random.Generator) -> Callable[[], gym.Env]:
+        domain = domains[int(rng.integers(len(domains)))]
+        goal = domain.sample_goal(rng)
+        return lambda: domain.make_env(goal)
+
+    maml = MAMLTRPO(task_fn, maml_config)
+    hook = None if callback is None else (lambda stats: callback(maml, stats))
+    maml.train(callback=hook, seconds=seconds, env_steps=env_steps)
+    return maml
+
+
+def save_memory(
+    directory: str | Path,
+    family: str,
+    policy_state: dict[str, torch.Tensor],
+    sidecar: dict[str, Any],
+) -> tuple[Path, Path]:
+    """Write ``<family>.pt`` (tensors only) and ``<family>.json`` into ``directory``.
+
+    Returns:
+        The two paths.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    weights, meta = directory / f"{family}.pt", directory / f"{family}.json"
+    torch.save({k: v.detach().clone().contiguous() for k, v in policy_state.items()}, weights)
+    data = {"format": MEMORY_FORMAT, "family": family, **sidecar}
+    meta.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    return weights, meta
+
+
+def load_memory(
+    directory: str | Path, family: str
+) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """Read a memory written by :func:`save_memory` (``weights_only=True``).
+
+    Raises:
+        ValueError: If a file is missing or the sidecar has another format/family.
+    """
+    directory = Path(directory)
+    weights, meta = directory / f"{family}.pt", directory / f"{family}.json"
+    if not weights.is_file() or not meta.is_file():
+        raise ValueError(
+            f"no shipped Meta-AURA memory for family {family!r} in {directory} "
+            f"(expected {weights.name} and {meta.name}); run scripts/train_meta_aura.py "
+            "or use memory='cold'"
+        )
+    data = json.loads(meta.read_text())
+    if data.get("format") != MEMORY_FORMAT or data.get("family") != family:
+        raise ValueError(f"{meta} is not a {MEMORY_FORMAT} memory of family {family!r}")
+    state = torch.load(weights, map_location="cpu", weights_only=True)
+    if not isinstance(state, dict) or not all(torch.is_tensor(v) for v in state.values()):
+        raise ValueError(f"{weights} does not hold a state_dict of tensors")
+    return state, data
+
+
+class CandidateGoalEnv(gym.Env):
+    """A goal-conditioned env over a *given* goal set (not the whole goal space).
+
+    Each reset draws a goal uniformly from ``goals`` with the env's seeded
+    ``np_random`` and continues in that goal's ``domain.make_env(goal)`` (so its
+    steps count in the domain). Observation: ``{"observation", "desired_goal"}``
+    like :meth:`Domain.make_goal_conditioned_env`.
+
+    Args:
+        domain: The domain handle.
+        goals: Candidate goals, at least one.
+    """
+
+    def __init__(self, domain: Any, goals: Sequence[Goal]) -> None:
+        if not goals:
+            raise ValueError("CandidateGoalEnv needs at least one goal")
+        self._goals = tuple(goals)
+        self._envs = [domain.make_env(g) for g in self._goals]
+        inner = self._envs[0].observation_space
+        dim = len(self._goals[0].coords)
+        self.observation_space = gym.spaces.Dict(
+            {
+                "observation": inner,
+                "desired_goal": gym.spaces.Box(-np.inf, np.inf, (dim,), np.float32),
+            }
+        )
+        self.action_space = self._envs[0].action_space
+        self._current = 0
+
+    def _wrap(self, obs: Any) -> dict[str, np.ndarray]:
+        goal = self._goals[self._current].as_array()
+        return {"observation": np.asarray(obs, dtype=np.float32), "desired_goal": goal}
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Draw a goal, reset its env."""
+        super().reset(seed=seed)
+        self._current = int(self.np_random.integers(len(self._goals)))
+        obs, info = self._envs[self._current].reset(seed=int(self.np_random.integers(2**31 - 1)))
+        return self._wrap(obs), info
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
+        """Step the current goal's env."""
+        obs, reward, terminated, truncated, info = self._envs[self._current].step(action)
+        return self._wrap(obs), float(reward), terminated, truncated, info
+
+    def close(self) -> None:
+        """Close every goal's env."""
+        for env in self._envs:
+            env.close()
+
+
+def _widen_first_layer(
+    meta_state: dict[str, torch.Tensor], target: dict[str, torch.Tensor]
+) -> dict[str, torch.Tensor]:
+    """Meta-policy weights for a policy whose first layer also reads the goal.
+
+    The extra input columns start at zero, so the widened policy computes the
+    meta-policy's output for any goal until fine-tuning teaches it otherwise.
+    """
+    out = {}
+    for key, value in target.items():
+        src = meta_state[key]
+        if src.shape == value.shape:
+            out[key] = src.clone()
+        elif src.ndim == 2 and src.shape[0] == value.shape[0] and src.shape[1] < value.shape[1]:
+            wide = torch.zeros_like(value)
+            wide[:, : src.shape[1]] = src
+            out[key] = wide
+        else:
+            raise ValueError(
+                f"cannot fit meta-policy weight {key} {tuple(src.shape)} into {tuple(value.shape)}"
+            )
+    return out
+
+
+# --------------------------------------------------------------- recognizer
+class MetaAuraRecognizer:
+    """Meta-AURA: MAML-TRPO meta-policy, per-goal TRPO fine-tuning, distance inference.
+
+    Satisfies :class:`gdgr_bench.recognizers.protocol.Recognizer` with
+    ``view="observation"``.
+
+    Args:
+        config: Parameters (defaults: :class:`MetaAuraConfig`).
+        seed: Overrides ``config.seed``.
+
+    Attributes:
+        grad_updates: Policy updates made so far (MAML-TRPO meta-steps plus
+            TRPO fine-tuning iterations); 0 for a shipped memory before GoalsAdaptation.
+        stats: ``meta_iterations``, ``meta_env_steps``, ``meta_seconds``,
+            ``finetune_iterations``, ``finetune_env_steps``, ``goals_learned``,
+            ``goals_recalled``, ``memory_prior_match`` (shipped: 1.0 / 0.0).
+        meta_history: Per-iteration MAML stats of a cold InitMemory.
+        finetune_histories: ``(domain_id, key) -> per-iteration TRPO stats``.
+    """
+
+    name = "meta-aura"
+    view = "observation"
+    privileged = False
+
+    def __init__(self, config: MetaAuraConfig | None = None, seed: int = 0) -> None:
+        config = config if config is not None else MetaAuraConfig()
+        if seed:
+            config = replace(config, seed=int(seed))
+        self.config = config
+        self.grad_updates = 0
+        self.stats: dict[str, float] = {
+            "meta_iterations": 0,
+            "meta_env_steps": 0,
+            "meta_seconds": 0.0,
+            "finetune_iterations": 0,
+            "finetune_env_steps": 0,
+            "goals_learned": 0,
+            "goals_recalled": 0,
+        }
+        self.meta_history: list[dict[str, float]] = []
+        self.finetune_histories: dict[tuple[str, str], list[dict[str, float]]] = {}
+        self._family: str | None = None
+        self._prior_hash: str | None = None
+        self._maml_config: MAMLConfig | None = None
+        self._meta_state: dict[str, torch.Tensor] | None = None
+        self._memory: dict[tuple[str, str], TRPO] = {}
+        self._domain: Any = None
+        self._goals: tuple[Goal, ...] = ()
+        self._policies: list[TRPO] = []
+        self._gc_policy: TRPO | None = None
+        self._obs: list[np.ndarray] = []
+        self._actions: list[Any] = []
+
+    # ------------------------------------------------------------ InitMemory
+    def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
+        """Meta-train over the prior (cold) or load the shipped meta-policy.
+
+        Cold: ``budget.env_steps`` / ``budget.seconds`` (or ``config.meta_seconds``)
+        cap meta-training.
+
+        Raises:
+            ValueError: For an empty or mixed prior, a missing shipped memory,
+                or (``strict_prior``) a shipped memory of another prior.
+        """
+        family = _family(prior_domains)
+        cfg = self.config
+        self._prior_hash = prior_hash(prior_domains)
+        if cfg.memory == "shipped":
+            self._load_shipped(family, prior_hash(prior_domains))
+            return
+        self._maml_config = maml_config_for(family, cfg, cfg.seed)
+        seconds = budget.seconds if budget.seconds is not None else cfg.meta_seconds
+        start = time.perf_counter()
+        maml = meta_train(prior_domains, self._maml_config, seconds, budget.env_steps)
+        self.meta_history = list(maml.history)
+        self._family = family
+        self._meta_state = maml.policy_state_dict()
+        self.stats["meta_iterations"] += maml.iteration
+        self.stats["meta_env_steps"] += maml.total_frames
+        self.stats["meta_seconds"] += time.perf_counter() - start
+        self.grad_updates += maml.iteration
+
+    def _load_shipped(self, family: str, expected_hash: str | None) -> None:
+        directory = self.config.memory_dir or MEMORY_DIR
+        state, meta = load_memory(directory, family)
+        match = expected_hash is None or meta.get("prior_hash") == expected_hash
+        if not match and self.config.strict_prior:
+            raise ValueError(
+                f"shipped {family} memory was trained on prior {meta.get('prior_hash')}, "
+                f"this suite's prior is {expected_hash} (strict_prior=True)"
+            )
+        self._family = family
+        self._maml_config = MAMLConfig.from_dict(meta["maml_config"])
+        self._meta_state = state
+        self.stats["memory_prior_match"] = 1.0 if match else 0.0
+
+    # --------------------------------------------------------- DomainAdaptation
+    def adapt_domain(self, domain: Any, budget: Budget) -> None:
+        """Keep the domain handle (the meta-policy needs no per-domain step).
+
+        Raises:
+            ValueError: If no meta-policy exists (cold memory without
+                InitMemory) or the domain's family differs from the memory's.
+        """
+        if self._meta_state is None:
+            if self.config.memory != "shipped":
+                raise ValueError("adapt_domain called before init_memory (memory='cold')")
+            self._load_shipped(domain.family, None)
+        if domain.family != self._family:
+            raise ValueError(
+                f"Meta-AURA memory is for {self._family!r} domains, got {domain.family!r}"
+            )
+        self._domain = domain
+        self._goals = ()
+        self._policies = []
+        self._gc_policy = None
+
+    # ---------------------------------------------------------- GoalsAdaptation
+    def adapt_goals(self, goals: Sequence[Goal], budget: Budget) -> None:
+        """Fine-tune (or recall) a policy per goal, or one goal-conditioned policy.
+
+        ``budget.env_steps`` / ``budget.seconds`` are split evenly over the
+        fine-tunes to run; each also stops after ``finetune_iterations``.
+
+        Raises:
+            ValueError: If no domain was adapted or the goal list is empty.
+        """
+        if self._domain is None:
+            raise ValueError("adapt_goals called before adapt_domain")
+        goals = tuple(self._domain.validate_goal(g) for g in goals)
+        if not goals:
+            raise ValueError("adapt_goals needs at least one goal")
+        domain_id = self._domain.domain_id
+        if self.config.goal_conditioned:
+            key = (domain_id, "gc:" + "|".join(sorted(g.name for g in goals)))
+            if not (self.config.recall and key in self._memory):
+                self._memory[key] = self._finetune(key, goals, budget.env_steps, budget.seconds)
+            else:
+                self.stats["goals_recalled"] += len(goals)
+            self._gc_policy = self._memory[key]
+            self._policies = []
+        else:
+            keys = [(domain_id, g.name) for g in goals]
+            recall = self.config.recall
+            missing = [k for k in dict.fromkeys(keys) if not (recall and k in self._memory)]
+            steps = secs = None
+            if missing and budget.env_steps is not None:
+                steps = budget.env_steps // len(missing)
+            if missing and budget.seconds is not None:
+                secs = budget.seconds / len(missing)
+            for goal, key in zip(goals, keys, strict=True):
+                if key in missing:
+                    self._memory[key] = self._finetune(key, (goal,), steps, secs)
+                    missing.remove(key)
+                else:
+                    self.stats["goals_recalled"] += 1
+            self._policies = [self._memory[k] for k in keys]
+            self._gc_policy = None
+        self._goals = goals
+        self.reset_problem()
+
+    def _finetune(
+        self,
+        key: tuple[str, str],
+        goals: tuple[Goal, ...],
+        env_steps: int | None,
+        seconds: float | None,
+    ) -> TRPO:
+        assert self._meta_state is not None and self._maml_config is not None
+        domain = self._domain
+        seed = _stable_seed(self.config.seed, *key)
+        cfg = finetune_config(self.config, self._maml_config, seed)
+        if len(goals) == 1 and not self.config.goal_conditioned:
+            goal = goals[0]
+            trainer = TRPO(lambda: domain.make_env(goal), cfg)
+            trainer.policy.load_state_dict(self._meta_state)
+        else:
+            trainer = TRPO(lambda: CandidateGoalEnv(domain, goals), cfg)
+            target = trainer.policy.state_dict()
+            trainer.policy.load_state_dict(_widen_first_layer(self._meta_state, target))
+        start = time.perf_counter()
+        history: list[dict[str, float]] = []
+        for _ in range(cfg.iterations):
+            if env_steps is not None and trainer.total_frames >= env_steps:
+                break
+            if seconds is not None and time.perf_counter() - start >= seconds:
+                break
+            history.append(trainer.train_iteration())
+        trainer.close()
+        self.finetune_histories[key] = history
+        self.grad_updates += len(history)
+        self.stats["finetune_iterations"] += len(history)
+        self.stats["finetune_env_steps"] += trainer.total_frames
+        self.stats["goals_learned"] += len(goals)
+        return trainer
+
+    # ------------------------------------------------------------- inference
+    def reset_problem(self) -> None:
+        """Forget the observed steps."""
+        self._obs = []
+        self._actions = []
+
+    def observe(self, step: ObservationStep) -> None:
+        """Store one observed ``(observation, action)``.
+
+        Raises:
+            ValueError: If goals were not adapted or the observation has the wrong size.
+        """
+        if not self._goals:
+            raise ValueError("observe called before adapt_goals")
+        obs = np.asarray(step.observation, dtype=np.float32).reshape(-1)
+        expected = int(np.prod(self._domain.observation_shape))
+        if obs.size != expected:
+            raise ValueError(f"observation has {obs.size} values, expected {expected}")
+        self._obs.append(obs)
+        self._actions.append(step.action)
+
+    def distances(self) -> np.ndarray:
+        """Distance of the observed steps to each goal's policy, shape ``(len(goals),)``."""
+        if not self._goals:
+            raise ValueError("distances called before adapt_goals")
+        if not self._obs:
+            return np.zeros(len(self._goals))
+        obs = np.stack(self._obs)
+        out = np.zeros(len(self._goals))
+        for k, goal in enumerate(self._goals):
+            if self._gc_policy is not None:
+                trainer = self._gc_policy
+                x = np.concatenate([obs, np.tile(goal.as_array(), (obs.shape[0], 1))], axis=1)
+            else:
+                trainer, x = self._policies[k], obs
+            with torch.no_grad():
+                dist = trainer.action_distribution(x)
+            if trainer.discrete:
+                actions = np.asarray(self._actions, dtype=np.int64).reshape(-1)
+                out[k] = kl_divergence(
+                    dist.probs.double(),
+                    actions,
+                    self.config.kl_smoothing,
+                    direction=self.config.kl_direction,
+                )
+            else:
+                actions = np.stack(
+                    [np.asarray(a, dtype=np.float32).reshape(-1) for a in self._actions]
+                )
+                base = dist.base_dist
+                out[k] = wasserstein_l1(
+                    actions,
+                    mean=base.loc,
+                    std=base.scale,
+                    low=trainer.action_low,
+                    high=trainer.action_high,
+                )
+        return out
+
+    def posterior(self) -> np.ndarray:
+        """``softmax(-d / temperature)`` over the goals (uniform before any step)."""
+        if not self._goals:
+            raise ValueError("posterior called before adapt_goals")
+        return posterior_from_distances(self.distances(), self.config.temperature)
+
+    def update_memory(self, outcome: ProblemOutcome) -> None:
+        """Nothing to learn from an unlabelled outcome (policies are stored when tuned)."""
+
+    # ---------------------------------------------------------------- memory
+    @property
+    def meta_policy_state(self) -> dict[str, torch.Tensor] | None:
+        """The meta-policy's weights (TRPO policy keys), ``None`` before InitMemory."""
+        return self._meta_state
+
+    def memory_keys(self) -> list[tuple[str, str]]:
+        """Keys of the fine-tuned policies kept for recall."""
+        return sorted(self._memory)
+
+    def save_meta_policy(
+        self, directory: str | Path, extra: dict[str, Any] | None = None
+    ) -> tuple[Path, Path]:
+        """Write the meta-policy as a shippable memory (see :func:`save_memory`).
+
+        Raises:
+            ValueError: Before InitMemory.
+        """
+        if self._meta_state is None or self._maml_config is None or self._family is None:
+            raise ValueError("no meta-policy yet: call init_memory first")
+        maml = asdict(self._maml_config)
+        maml["hidden"] = list(maml["hidden"])
+        sidecar = {
+            "maml_config": maml,
+            "seed": self.config.seed,
+            "prior_hash": self._prior_hash,
+            "meta_iterations": int(self.stats["meta_iterations"]),
+            "meta_env_steps": int(self.stats["meta_env_steps"]),
+            "meta_seconds": round(float(self.stats["meta_seconds"]), 1),
+            **(extra or {}),
+        }
+        return save_memory(directory, self._family, self._meta_state, sidecar)
+
+    def __repr__(self) -> str:
+        return f"MetaAuraRecognizer(memory={self.config.memory!r}, seed={self.config.seed})"

@@ -1,0 +1,265 @@
+"""Meta-AURA's adaptation figures: TRPO fine-tuning from the meta-policy vs from scratch.
+
+For each goal, TRPO (the paper's fine-tuning hyper-parameters, the same config
+for both arms) is trained for ``--iterations`` iterations from the shipped
+MAML-TRPO meta-policy (``baselines/memories/meta-aura/<family>.pt``) and from a
+fresh initialisation, over ``--seeds``. The mean episode return of every
+iteration's batch is plotted per goal (mean over seeds, shaded +- one std),
+one PNG per family. Settings (both held out of the meta-training prior):
+
+* MiniGrid: Empty 9x9 (no lava; the prior's layouts all have 1-4 lava tiles),
+  goals 7x7, 7x1, 4x7 (the paper's Figures 5 and 9);
+* ``minigrid-lava``: the same goals on a held-out test layout of
+  ``gdgr/minigrid-dynamic-v0`` (lava 3x5, 6x1, 6x3, 7x4);
+* PointMaze: Four-Rooms 11x11, goals 1x9, 1x6, 4x9, 9x1, 9x9 (Figures 6, 10, 11).
+
+Printed per curve (on the mean over seeds): the final reward (mean of the last
+5 iterations), the first iteration reaching 90% of the way from the task's
+floor (0 for MiniGrid, ``-max_episode_steps`` for PointMaze's -1-per-step
+reward) to that final reward, the same for the meta curve's final reward as a
+common target, and the scratch/meta ratio of those iterations.
+
+Usage::
+
+    PYTHONPATH=. python3 benchmarks/adaptation_curves.py --family minigrid \
+        --iterations 100 --seeds 0 1
+    PYTHONPATH=. python3 benchmarks/adaptation_curves.py --family pointmaze \
+        --iterations 30 --seeds 0
+    PYTHONPATH=. python3 benchmarks/adaptation_curves.py --plot-only --family minigrid
+
+Raw curves go to ``<out>/<family>_curves.json`` (rewritten after every run,
+reused by ``--plot-only`` and by a rerun, which skips finished runs; runs split
+over processes with different ``--out`` join one figure with ``--merge``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from gdgr_bench.baselines.maml import MAMLConfig
+from gdgr_bench.baselines.meta_aura import (
+    MEMORY_DIR,
+    MetaAuraConfig,
+    finetune_config,
+    load_memory,
+)
+from gdgr_bench.baselines.trpo import TRPO
+
+from gdgr_bench.domains import make_domain
+
+SETTINGS = {
+    "minigrid": {
+        "domain": {"family": "minigrid"},
+        "label": "MiniGrid Empty 9x9",
+        "goals": ("7x7", "7x1", "4x7"),
+        "floor": 0.0,
+    },
+    "minigrid-lava": {
+        # The third held-out test layout of gdgr/minigrid-dynamic-v0: lava on 6x1
+        # blocks the straight corridor to 7x1.
+        "domain": {"family": "minigrid", "lava": [[3, 5], [6, 1], [6, 3], [7, 4]]},
+        "label": "MiniGrid 9x9 held-out lava layout",
+        "goals": ("7x7", "7x1", "4x7"),
+        "floor": 0.0,
+    },
+    "pointmaze": {
+        "domain": {"family": "pointmaze", "maze": "four-rooms-11x11"},
+        "label": "PointMaze Four-Rooms 11x11",
+        "goals": ("1x9", "1x6", "4x9", "9x1", "9x9"),
+        "floor": None,  # -max_episode_steps of the domain
+    },
+}
+
+
+def run_curve(
+    family: str, goal: str, arm: str, seed: int, iterations: int, memory_dir: Path
+) -> dict[str, object]:
+    """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed."""
+    domain = make_domain(SETTINGS[family]["domain"])
+    state, meta = load_memory(memory_dir, domain.family)
+    maml = MAMLConfig.from_dict(meta["maml_config"])
+    cfg = finetune_config(MetaAuraConfig(finetune_iterations=iterations), maml, seed)
+    target = domain.validate_goal(goal)
+    trainer = TRPO(lambda: domain.make_env(target), cfg)
+    if arm == "meta":
+        trainer.policy.load_state_dict(state)
+    start = time.perf_counter()
+    history = trainer.train(iterations)
+    trainer.close()
+    return {
+        "family": family,
+        "goal": goal,
+        "arm": arm,
+        "seed": seed,
+        "returns": [h["mean_return"] for h in history],
+        "frames": [h["frames"] for h in history],
+        "seconds": time.perf_counter() - start,
+        "meta_iterations": meta.get("meta_iterations"),
+    }
+
+
+def reach_iteration(curve: np.ndarray, floor: float, target: float) -> int | None:
+    """First 1-based iteration whose value is >= 90% of the way from ``floor`` to ``target``."""
+    if target - floor <= 1e-9:  # the curve never rose above the floor: nothing reached
+        return None
+    threshold = floor + 0.9 * (target - floor)
+    hits = np.flatnonzero(curve >= threshold)
+    return int(hits[0]) + 1 if hits.size else None
+
+
+def frames_to(curves: list[dict], iteration: int | None) -> str:
+    """Mean env steps spent up to and including ``iteration`` (``-`` if never reached)."""
+    if iteration is None:
+        return "-"
+    return str(int(np.mean([sum(c["frames"][:iteration]) for c in curves])))
+
+
+def summarize(runs: list[dict], family: str, floor: float) -> list[str]:
+    lines = [
+        f"{'goal':>6} {'arm':>8} {'seeds':>5} {'start':>9} {'final':>9} "
+        f"{'it90_own':>8} {'it90_meta':>9} {'steps90_meta':>12} {'frames':>10}"
+    ]
+    ratios = []
+    for goal in SETTINGS[family]["goals"]:
+        row: dict[str, dict] = {}
+        for arm in ("meta", "scratch"):
+            curves = [r for r in runs if r["goal"] == goal and r["arm"] == arm]
+            if not curves:
+                continue
+            n = min(len(c["returns"]) for c in curves)
+            mean = np.mean([c["returns"][:n] for c in curves], axis=0)
+            final = float(np.mean(mean[-5:]))
+            row[arm] = {"mean": mean, "final": final, "n": len(curves), "curves": curves}
+            row[arm]["frames"] = int(np.mean([sum(c["frames"][:n]) for c in curves]))
+        if "meta" not in row:
+            continue
+        meta_final = row["meta"]["final"]
+        its = {}
+        for arm, r in row.items():
+            own = reach_iteration(r["mean"], floor, r["final"])
+            common = reach_iteration(r["mean"], floor, meta_final)
+            its[arm] = (own, common)
+            lines.append(
+                f"{goal:>6} {arm:>8} {r['n']:>5} {r['mean'][0]:9.3f} {r['final']:9.3f} "
+                f"{own if own else '-':>8} {common if common else '>' + str(len(r['mean'])):>9} "
+                f"{frames_to(r['curves'], common):>12} {r['frames']:>10}"
+            )
+        if "scratch" in its:
+            s_own, s_common = its["scratch"]
+            m_own, m_common = its["meta"]
+            n_iter = len(row["scratch"]["mean"])
+            ratio_own = (s_own / m_own) if (s_own and m_own) else float("nan")
+            ratio_common = ((s_common or n_iter) / m_common) if m_common else float("nan")
+            more = "" if s_common else f" (scratch never reached it in {n_iter}: ratio >=)"
+            lines.append(
+                f"{goal:>6} ratio scratch/meta: own-90% {ratio_own:.1f}x, "
+                f"meta-final-90% {ratio_common:.1f}x{more}"
+            )
+            ratios.append(ratio_common)
+    if ratios:
+        lines.append(f"median ratio (meta-final target): {np.nanmedian(ratios):.1f}x")
+    return lines
+
+
+def plot(runs: list[dict], family: str, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    goals = SETTINGS[family]["goals"]
+    fig, axes = plt.subplots(1, len(goals), figsize=(4.2 * len(goals), 3.4), squeeze=False)
+    for ax, goal in zip(axes[0], goals, strict=True):
+        for arm, color in (("meta", "tab:orange"), ("scratch", "tab:blue")):
+            curves = [r for r in runs if r["goal"] == goal and r["arm"] == arm]
+            if not curves:
+                continue
+            n = min(len(c["returns"]) for c in curves)
+            data = np.array([c["returns"][:n] for c in curves])
+            x = np.arange(1, n + 1)
+            mean, std = data.mean(axis=0), data.std(axis=0)
+            label = "from meta-policy" if arm == "meta" else "from scratch"
+            ax.plot(x, mean, color=color, label=f"{label} ({len(curves)} seeds)")
+            ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.25)
+        ax.set_title(f"{SETTINGS[family]['label']}, goal {goal}", fontsize=9)
+        ax.set_xlabel("TRPO fine-tune iteration")
+        ax.set_ylabel("mean episode reward")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--family", choices=sorted(SETTINGS), default="minigrid")
+    parser.add_argument("--iterations", type=int, default=100)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--goals", nargs="+", default=None, help="subset of the family's goals")
+    parser.add_argument("--arms", nargs="+", default=["meta", "scratch"])
+    parser.add_argument("--memory-dir", default=str(MEMORY_DIR))
+    parser.add_argument("--out", default="out/adaptation")
+    parser.add_argument("--plot-only", action="store_true")
+    parser.add_argument(
+        "--merge", nargs="*", default=[], help="more output dirs whose curves join the plot"
+    )
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    family = args.family
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    raw = out / f"{family}_curves.json"
+    runs: list[dict] = json.loads(raw.read_text()) if raw.exists() else []
+    if not args.plot_only:
+        goals = args.goals or SETTINGS[family]["goals"]
+        for goal in goals:
+            for seed in args.seeds:
+                for arm in args.arms:
+                    done = [
+                        r
+                        for r in runs
+                        if (r["goal"], r["arm"], r["seed"]) == (goal, arm, seed)
+                        and len(r["returns"]) >= args.iterations
+                    ]
+                    if done:
+                        continue
+                    runs = [
+                        r for r in runs if (r["goal"], r["arm"], r["seed"]) != (goal, arm, seed)
+                    ]
+                    run = run_curve(family, goal, arm, seed, args.iterations, Path(args.memory_dir))
+                    runs.append(run)
+                    raw.write_text(json.dumps(runs))
+                    print(
+                        f"{family} {goal} {arm:>7} seed {seed}: start {run['returns'][0]:.3f} "
+                        f"end {np.mean(run['returns'][-5:]):.3f} ({run['seconds']:.0f}s, "
+                        f"{int(sum(run['frames']))} frames)",
+                        flush=True,
+                    )
+    for extra in args.merge:
+        more = Path(extra) / f"{family}_curves.json"
+        if more.exists():
+            seen = {(r["goal"], r["arm"], r["seed"]) for r in runs}
+            runs += [
+                r
+                for r in json.loads(more.read_text())
+                if (r["goal"], r["arm"], r["seed"]) not in seen
+            ]
+    floor = SETTINGS[family]["floor"]
+    if floor is None:
+        floor = -float(make_domain(SETTINGS[family]["domain"]).max_episode_steps)
+    figure = out / f"{family}_adaptation.png"
+    plot(runs, family, figure)
+    for line in summarize(runs, family, floor):
+        print(line)
+    print(f"figure: {figure}")
+
+
+if __name__ == "__main__":
+    main()

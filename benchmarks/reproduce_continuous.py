@@ -1,0 +1,199 @@
+"""Reproduce the AURA paper's deep-RL recognition results through the harness.
+
+Runs GC-AURA, DRACO and the floors/ceiling (``uniform``, ``proximity``,
+``oracle``) on the paper's suites and prints our F1 beside the paper's:
+
+* ``gdgr/panda-reach-aura-v0`` -- macro F1 per noise level 0.0-0.9 and the
+  mean over 0.0-0.5 (paper: GC-AURA perfect F1);
+* ``gdgr/pointmaze-aura-v0`` -- F1 at 1% / 3% observability by goal count
+  (paper Table 3: DRACO 0.40 / 0.90 for 2 and 3 goals);
+* ``gdgr/minigrid-aura-v0`` -- DRACO on the image view, 10% / 30%
+  (paper Table 2: DRACO 1.00 / 0.90 at 10%, 1.00 / 1.00 at 30%).
+
+DRACO and GC-AURA run with the training presets of the shipped memories
+(:func:`gdgr_bench.baselines.deep_common.training_preset`); ``--memory
+shipped`` (default) loads ``baselines/memories/``, ``--memory cold`` trains
+everything from scratch (hours on 2 cores). DRACO on PandaReach (80 goals, a
+policy each) runs only with ``--with-draco-panda``. Results files go through
+the leaderboard store into ``leaderboard/submissions/`` (``--no-submit`` to skip).
+
+    PYTHONPATH=. python3 benchmarks/reproduce_continuous.py [--memory shipped] \
+        [--suites panda,pointmaze,minigrid] [--seeds 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+torch.set_num_threads(1)
+
+from gdgr_bench.baselines.deep_common import training_preset  # noqa: E402
+
+from gdgr_bench.harness import evaluate  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SUITES = {
+    "panda": ("gdgr/panda-reach-aura-v0", "panda-reach"),
+    "pointmaze": ("gdgr/pointmaze-aura-v0", "pointmaze"),
+    "minigrid": ("gdgr/minigrid-aura-v0", "minigrid"),
+}
+RECOGNIZERS = {
+    "panda": ["gc-aura", "oracle", "proximity", "uniform"],
+    "pointmaze": ["gc-aura", "draco", "oracle", "proximity", "uniform"],
+    "minigrid": ["draco", "oracle", "proximity", "uniform"],
+}
+#: The paper's F1 (Table 2, Table 3, PandaReach figure) keyed like our groups.
+PAPER = {
+    ("pointmaze", "draco"): {
+        "obs=0.01|goals=2": 0.40,
+        "obs=0.01|goals=3": 0.40,
+        "obs=0.03|goals=2": 0.90,
+        "obs=0.03|goals=3": 0.90,
+    },
+    ("minigrid", "draco"): {
+        "obs=0.1|goals=2": 1.00,
+        "obs=0.1|goals=3": 0.90,
+        "obs=0.3|goals=2": 1.00,
+        "obs=0.3|goals=3": 1.00,
+    },
+    ("panda", "gc-aura"): {f"noise={n / 10:g}": 1.00 for n in range(10)},
+}
+
+
+def _group_f1(results, keep) -> dict[str, tuple[float, float]]:
+    """``label -> (f1, accuracy)`` over the groups selected and relabelled by ``keep``."""
+    out = {}
+    for key, block in results.aggregates["groups"].items():
+        label = keep(dict(part.split("=") for part in key.split("|")))
+        if label is not None:
+            out[label] = (block["f1"]["mean"], block["accuracy"]["mean"])
+    return out
+
+
+def run(
+    suite_key: str, name: str, memory: str, seeds: list[int], submit: bool, resubmit: bool
+) -> dict:
+    suite_id, family = SUITES[suite_key]
+    overrides = None
+    if name in ("draco", "gc-aura"):
+        overrides = {**training_preset(name, family), "memory": memory}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "results.json"
+        start = time.perf_counter()
+        results = evaluate(
+            name, suite_id, seeds=seeds, out=out, progress=False, config_overrides=overrides
+        )
+        minutes = (time.perf_counter() - start) / 60
+        stored = None
+        if submit:
+            from gdgr_bench.leaderboard import Store
+
+            store = Store(ROOT / "leaderboard")
+            prefix = f"{suite_id.replace('/', '-')}__{name}__"
+            config = results.to_dict()["recognizer"].get("config")
+            earlier = [
+                p
+                for p in store.submission_paths()
+                if p.name.startswith(prefix)
+                and json.loads(p.read_text())["recognizer"].get("config") == config
+            ]
+            if earlier and not resubmit:
+                print(
+                    f"  (not submitted: {earlier[0].name} has the same config; "
+                    "--resubmit adds another)"
+                )
+            else:
+                try:
+                    stored = store.submit(out).path
+                except Exception as exc:  # noqa: BLE001 - a rejection must not stop the run
+                    print(f"  (not submitted: {exc})")
+    if suite_key == "panda":
+        groups = _group_f1(results, lambda t: f"noise={t['noise']}")
+    else:
+        groups = _group_f1(results, lambda t: f"obs={t['obs']}|goals={t['goals']}")
+    cost = results.aggregates["cost"]
+    return {
+        "groups": groups,
+        "overall": results.aggregates["overall"]["f1"]["mean"],
+        "failed": results.aggregates["n_failed"],
+        "minutes": minutes,
+        "adapt_env_steps": cost["adapt_domain"]["env_steps"] + cost["adapt_goals"]["env_steps"],
+        "stored": stored,
+    }
+
+
+def print_table(suite_key: str, rows: dict[str, dict]) -> None:
+    labels = sorted({g for r in rows.values() for g in r["groups"]}, key=_label_order)
+    print(f"\n== {SUITES[suite_key][0]}  (macro F1, accuracy in brackets; paper F1 after '|')")
+    head = f"{'group':22s}" + "".join(f"{n:>22s}" for n in rows)
+    print(head)
+    for label in labels:
+        line = f"{label:22s}"
+        for name, r in rows.items():
+            f1, acc = r["groups"].get(label, (float("nan"), float("nan")))
+            paper = PAPER.get((suite_key, name), {}).get(label)
+            cell = f"{f1:.2f} ({acc:.2f})" + (f" | {paper:.2f}" if paper is not None else "")
+            line += f"{cell:>22s}"
+        print(line)
+    if suite_key == "panda":
+        line = f"{'mean noise 0.0-0.5':22s}"
+        for name, r in rows.items():
+            keys = [f"noise={n / 10:g}" for n in range(6)]
+            low = [r["groups"][k][0] for k in keys if k in r["groups"]]
+            paper = " | 1.00" if name == "gc-aura" else ""
+            line += f"{(f'{sum(low) / len(low):.2f}' if low else 'n/a') + paper:>22s}"
+        print(line)
+    line = f"{'overall F1':22s}" + "".join(f"{r['overall']:>22.2f}" for r in rows.values())
+    print(line)
+    line = f"{'adaptation env steps':22s}" + "".join(
+        f"{r['adapt_env_steps']:>22.0f}" for r in rows.values()
+    )
+    print(line)
+    line = f"{'minutes / failed':22s}" + "".join(
+        f"{r['minutes']:>17.1f} / {r['failed']:<2d}" for r in rows.values()
+    )
+    print(line)
+
+
+def _label_order(label: str) -> tuple:
+    return tuple(float(p.split("=")[1]) for p in label.split("|"))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--memory", choices=["shipped", "cold"], default="shipped")
+    parser.add_argument("--suites", default="panda,pointmaze,minigrid")
+    parser.add_argument("--recognizers", default=None, help="comma list (default: per suite)")
+    parser.add_argument("--seeds", default="0")
+    parser.add_argument("--with-draco-panda", action="store_true")
+    parser.add_argument("--no-submit", action="store_true")
+    parser.add_argument(
+        "--resubmit", action="store_true", help="submit even where an equal-config file exists"
+    )
+    args = parser.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    for suite_key in args.suites.split(","):
+        names = list(RECOGNIZERS[suite_key])
+        if suite_key == "panda" and args.with_draco_panda:
+            names.insert(1, "draco")
+        if args.recognizers:
+            wanted = args.recognizers.split(",")
+            names = [n for n in names if n in wanted]
+        rows = {}
+        for name in names:
+            suite_id = SUITES[suite_key][0]
+            print(f"running {name} on {suite_id} (memory={args.memory}) ...", flush=True)
+            rows[name] = run(suite_key, name, args.memory, seeds, not args.no_submit, args.resubmit)
+            if rows[name]["stored"] is not None:
+                print(f"  results: {rows[name]['stored'].relative_to(ROOT)}")
+        print_table(suite_key, rows)
+
+
+if __name__ == "__main__":
+    main()

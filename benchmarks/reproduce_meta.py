@@ -1,0 +1,179 @@
+"""Meta-AURA's recognition runs: meta-aura (shipped memory) vs draco vs the oracle ceiling.
+
+Runs, through the harness (``gdgr_bench.harness.evaluate``), on
+``gdgr/minigrid-aura-v0`` and the test splits of ``gdgr/minigrid-dynamic-v0`` and
+``gdgr/pointmaze-dynamic-v0``:
+
+* ``meta-aura`` with ``memory="shipped"`` (the MAML-TRPO meta-policy of
+  ``baselines/memories/meta-aura/``; InitMemory costs nothing) and
+  ``--meta-iterations`` TRPO fine-tuning iterations per goal;
+* ``draco`` (if importable), TRPO from scratch per goal, ``--draco-iterations``
+  iterations (by default the same budget as Meta-AURA, so the table compares
+  equal fine-tuning budgets, not the paper's 350 / 1000 iterations);
+* ``oracle``, the privileged Bayes ceiling (exact actor likelihood).
+
+Prints one table: F1 (macro, final guess) per observability level, the total
+adaptation cost (env steps over init_memory + adapt_domain + adapt_goals +
+update_memory, mean over seeds) and the paper's Meta-AURA values beside
+(MiniGrid 0.90 at 10%, 1.00 at 30%; PointMaze 0.90 at 1%, 1.00 at 3% -- the
+dynamic PointMaze suite observes 3% and 10%, so its paper column is only a
+reference). Results files are written to ``--out`` (journaled: a rerun resumes
+or reuses them) and then submitted to the leaderboard store
+(``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated;
+an identical file already there is left alone).
+
+Usage::
+
+    PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites minigrid-aura minigrid-dynamic
+    PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites pointmaze-dynamic \
+        --meta-iterations 5 --draco-iterations 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+
+from gdgr_bench.harness import evaluate, load_results
+from gdgr_bench.harness.metrics import macro_prf
+
+SUITES = {
+    "minigrid-aura": ("gdgr/minigrid-aura-v0", "test"),
+    "minigrid-dynamic": ("gdgr/minigrid-dynamic-v0", "test"),
+    "pointmaze-dynamic": ("gdgr/pointmaze-dynamic-v0", "test"),
+}
+#: The paper's Meta-AURA F1 per observability (Tables 2 and 3).
+PAPER = {"minigrid": {0.1: 0.90, 0.3: 1.00}, "pointmaze": {0.01: 0.90, 0.03: 1.00}}
+PHASES = ("init_memory", "adapt_domain", "adapt_goals", "update_memory")
+
+
+def f1_by_observability(records: list[dict]) -> dict[float, float]:
+    """Macro F1 of the final guesses per observability level (failed problems count wrong)."""
+    levels: dict[float, tuple[list[str], list[str]]] = {}
+    for r in records:
+        p = float(r["tags"]["observability"])
+        guess = r["goals"][r["guess"]] if r.get("guess") is not None else "<failed>"
+        levels.setdefault(p, ([], []))
+        levels[p][0].append(r["true_goal"])
+        levels[p][1].append(guess)
+    return {p: macro_prf(t, g)[2] for p, (t, g) in sorted(levels.items())}
+
+
+def total_env_steps(aggregates: dict) -> float:
+    cost = aggregates["cost"]
+    return float(sum(cost[p]["env_steps"] for p in PHASES if p in cost))
+
+
+def run_one(name: str, target: str, overrides: dict, suite: str, split: str, seeds, out: Path):
+    start = time.perf_counter()
+    path = out / f"{name}__{suite.replace('/', '_')}.json"
+    if path.exists():
+        results = load_results(path)
+    else:
+        results = evaluate(
+            target,
+            suite,
+            seeds=seeds,
+            split=split,
+            out=path,
+            resume=True,
+            progress=False,
+            config_overrides=overrides or None,
+        )
+    data = results.to_dict() if hasattr(results, "to_dict") else results
+    records = data["records"]
+    return {
+        "recognizer": name,
+        "suite": suite,
+        "f1": f1_by_observability(records),
+        "f1_overall": data["aggregates"]["overall"]["f1"]["mean"],
+        "env_steps": total_env_steps(data["aggregates"]),
+        "failed": data["aggregates"]["n_failed"],
+        "n": data["aggregates"]["n_problems"],
+        "seconds": time.perf_counter() - start,
+        "path": str(path),
+    }
+
+
+def submit(root: Path, path: Path) -> str:
+    """Add a results file to the leaderboard store; the stored name or why not."""
+    from gdgr_bench.leaderboard.store import Store, SubmissionError
+
+    try:
+        return str(Store(root).submit(path).path)
+    except SubmissionError as exc:
+        return f"not submitted: {exc}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suites", nargs="+", choices=sorted(SUITES), default=sorted(SUITES))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--meta-iterations", type=int, default=10)
+    parser.add_argument("--draco-iterations", type=int, default=None, help="default: same")
+    parser.add_argument("--skip-draco", action="store_true")
+    parser.add_argument(
+        "--draco-memory",
+        choices=("cold", "shipped"),
+        default="cold",
+        help="cold: DRACO trains (and pays for) every goal; shipped: its stored policies",
+    )
+    parser.add_argument("--out", default="out/reproduce_meta")
+    parser.add_argument("--leaderboard", default="leaderboard", help="'' to skip submitting")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    draco_iterations = args.draco_iterations or args.meta_iterations
+    runs: list[tuple[str, str, dict]] = [
+        (
+            "meta-aura",
+            "meta-aura",
+            {"memory": "shipped", "finetune_iterations": args.meta_iterations},
+        ),
+        ("oracle", "oracle", {}),
+    ]
+    if not args.skip_draco:
+        try:
+            import gdgr_bench.baselines.draco  # noqa: F401
+
+            draco = {"iterations": draco_iterations, "memory": args.draco_memory}
+            runs.insert(1, ("draco", "draco", draco))
+        except ImportError as exc:
+            print(f"draco not available ({exc}); skipped")
+    rows = []
+    for key in args.suites:
+        suite, split = SUITES[key]
+        for name, target, overrides in runs:
+            row = run_one(name, target, overrides, suite, split, tuple(args.seeds), out)
+            if args.leaderboard:
+                row["submitted"] = submit(Path(args.leaderboard), Path(row["path"]))
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    print()
+    print(
+        f"Meta-AURA fine-tune: {args.meta_iterations} TRPO iterations per goal (shipped "
+        f"meta-policy); DRACO: {draco_iterations} iterations from scratch "
+        f"(memory {args.draco_memory}); seeds {args.seeds}"
+    )
+    header = f"{'suite':28} {'recognizer':10} {'obs':>5} {'F1':>6} {'paper':>6} {'env steps':>11}"
+    print(header)
+    print("-" * len(header))
+    for row in rows:
+        family = "pointmaze" if "pointmaze" in row["suite"] else "minigrid"
+        for i, (p, f1) in enumerate(row["f1"].items()):
+            paper = PAPER[family].get(p) if row["recognizer"] == "meta-aura" else None
+            steps = f"{row['env_steps']:11.0f}" if i == 0 else " " * 11
+            print(
+                f"{row['suite'] if i == 0 else '':28} {row['recognizer'] if i == 0 else '':10} "
+                f"{p:5.2f} {f1:6.3f} {'' if paper is None else f'{paper:.2f}':>6} {steps}"
+            )
+    print("(paper column: Meta-AURA's published F1 at that observability, where it has one)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,106 @@
+"""Train and ship Meta-AURA's MAML-TRPO meta-policy for one domain family.
+
+Runs exactly what a cold ``MetaAuraRecognizer.init_memory`` runs (same
+:func:`meta_train`, same per-family hyper-parameters of the paper) on a suite's
+prior domains, and writes ``baselines/memories/meta-aura/<family>.pt`` (a torch
+state_dict) + ``<family>.json`` (config, suite id and hash, prior hash, seed,
+cost, per-iteration returns). The memory is rewritten every ``--checkpoint``
+iterations, so a run stopped early still leaves a usable meta-policy.
+
+Usage::
+
+    PYTHONPATH=. nohup python3 scripts/train_meta_aura.py --suite gdgr/minigrid-dynamic-v0 \
+        --minutes 40 > /tmp/meta_minigrid.log 2>&1 &
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+from gdgr_bench.baselines.meta_aura import (
+    MEMORY_DIR,
+    MetaAuraConfig,
+    maml_config_for,
+    meta_train,
+    prior_hash,
+    save_memory,
+)
+
+from gdgr_bench.suites import get_suite
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suite", default="gdgr/minigrid-dynamic-v0")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--iterations", type=int, default=None, help="default: paper's (150 / 50)")
+    parser.add_argument("--minutes", type=float, default=60.0, help="wall-clock cap")
+    parser.add_argument("--checkpoint", type=int, default=10)
+    parser.add_argument("--out", default=str(MEMORY_DIR))
+    parser.add_argument(
+        "--override", action="append", default=[], help="MAMLConfig field=JSON value (repeatable)"
+    )
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+
+    suite = get_suite(args.suite)
+    prior = suite.sequence(seed=0).prior_domains
+    family = prior[0].family
+    overrides = {}
+    for item in args.override:
+        key, _, value = item.partition("=")
+        overrides[key] = json.loads(value)  # numbers, true/false, null
+    config = MetaAuraConfig(meta_iterations=args.iterations, meta_overrides=overrides)
+    maml_config = maml_config_for(family, config, args.seed)
+    print(f"{family}: {len(prior)} prior domains, {maml_config}", flush=True)
+    start = time.perf_counter()
+    history: list[dict[str, float]] = []
+
+    def save(maml_obj) -> None:
+        data = maml_obj.config_dict()
+        sidecar = {
+            "maml_config": data,
+            "seed": args.seed,
+            "suite_id": suite.suite_id,
+            "suite_hash": suite.content_hash,
+            "prior_hash": prior_hash(prior),
+            "meta_iterations": maml_obj.iteration,
+            "meta_env_steps": maml_obj.total_frames,
+            "meta_seconds": round(time.perf_counter() - start, 1),
+            "history": [
+                {k: round(h[k], 4) for k in ("iteration", "pre_return", "post_return", "accepted")}
+                for h in history
+            ],
+            "trained_by": "scripts/train_meta_aura.py",
+        }
+        save_memory(args.out, family, maml_obj.policy_state_dict(), sidecar)
+
+    def callback(maml_obj, stats: dict[str, float]) -> bool:
+        history.append(stats)
+        print(
+            f"it {int(stats['iteration']):4d}  pre {stats['pre_return']:9.4f}  "
+            f"post {stats['post_return']:9.4f}  acc {stats['accepted']:.0f} "
+            f"frac {stats['step_fraction']:.3f}  kl {stats['kl']:.4f}  "
+            f"frames {int(stats['total_frames'])}  {stats['seconds']:.1f}s  "
+            f"elapsed {(time.perf_counter() - start) / 60:.1f}min",
+            flush=True,
+        )
+        if int(stats["iteration"]) % args.checkpoint == 0:
+            save(maml_obj)
+        return False
+
+    maml = meta_train(prior, maml_config, seconds=args.minutes * 60.0, callback=callback)
+    save(maml)
+    print(
+        f"done: {maml.iteration} iterations, {maml.total_frames} env steps, "
+        f"{(time.perf_counter() - start) / 60:.1f} min -> {Path(args.out) / family}.pt",
+        flush=True,
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,135 @@
+from __future__ import annotations
+
+import json
+import logging
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gdgr_bench.baselines.deep_common import (
+    PolicyScorer,
+    _SpacesEnv,
+    memory_stem,
+)
+from gdgr_bench.baselines.distances import wasserstein_l1
+from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
+from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
+
+from gdgr_bench.core import Budget
+from gdgr_bench.domains import make_domain
+
+torch.set_num_threads(1)
+
+
+def tiny(iterations: int = 12, **kw) -> DracoConfig:
+    trpo = TRPOConfig(batch_episodes=8, num_envs=4, max_episode_steps=60)
+    return DracoConfig(iterations=iterations, trpo=trpo, **kw)
+
+
+@pytest.fixture(scope="module")
+def minigrid():
+    return make_domain({"family": "minigrid"})
+
+
+@pytest.fixture(scope="module")
+def trained(minigrid, tmp_path_factory):
+    """A DRACO instance trained on 7x1 and 1x7, its memory saved in a folder."""
+    folder = tmp_path_factory.mktemp("draco-memory")
+    rec = DracoRecognizer(tiny(memory_dir=str(folder)), seed=3)
+    rec.adapt_domain(minigrid, Budget())
+    before = minigrid.env_steps
+    rec.adapt_goals([minigrid.validate_goal("7x1"), minigrid.validate_goal("1x7")], Budget())
+    return rec, minigrid.env_steps - before, folder
+
+
+def _play(rec, steps):
+    rec.reset_problem()
+    for step in steps:
+        rec.observe(step)
+    return rec.posterior()
+
+
+def test_ranks_true_goal_first_on_full_observation(trained, minigrid):
+    rec, spent, _ = trained
+    assert spent > 0 and rec.grad_updates == 24
+    for index, name in enumerate(("7x1", "1x7")):
+        trajectory = minigrid.generate_trajectory(minigrid.validate_goal(name), 0.0, seed=5)
+        posterior = _play(rec, trajectory.steps)
+        assert posterior.shape == (2,) and np.isclose(posterior.sum(), 1.0)
+        assert int(np.argmax(posterior)) == index, (name, posterior, rec.distances())
+
+
+def test_goal_recall_costs_no_env_step(trained, minigrid):
+    rec, _, _ = trained
+    grads = rec.grad_updates
+    before = minigrid.env_steps
+    rec.adapt_domain(minigrid, Budget())
+    rec.adapt_goals([minigrid.validate_goal("1x7")], Budget())
+    assert minigrid.env_steps == before and rec.grad_updates == grads
+    assert rec.posterior().tolist() == [1.0]
+
+
+def test_memory_files_round_trip(trained, minigrid):
+    rec, _, folder = trained
+    stem = memory_stem(minigrid.domain_id, "7x1")
+    state = torch.load(folder / f"{stem}.pt", weights_only=True)
+    assert state["obs_dim"] == 148 and state["discrete"] is True
+    meta = json.loads((folder / f"{stem}.json").read_text())
+    assert meta["domain_spec"] == minigrid.spec and meta["goal"] == "7x1"
+    assert meta["seed"] == 3 and meta["recognizer_config"]["iterations"] == 12
+    again = DracoRecognizer(tiny(memory_dir=str(folder)), seed=3)
+    again.adapt_domain(minigrid, Budget())
+    before = minigrid.env_steps
+    goals = [minigrid.validate_goal("7x1"), minigrid.validate_goal("1x7")]
+    again.adapt_goals(goals, Budget())
+    assert minigrid.env_steps == before and again.grad_updates == 0
+    rec.adapt_goals(goals, Budget())  # recalled: the fixture may hold another goal set
+    steps = minigrid.generate_trajectory(goals[0], 0.0, seed=9).steps
+    np.testing.assert_array_equal(_play(again, steps), _play(rec, steps))
+
+
+def test_shipped_memory_missing_falls_back_to_training(caplog):
+    domain = make_domain({"family": "minigrid", "size": 6})
+    rec = DracoRecognizer(tiny(iterations=1, memory="shipped"))
+    rec.adapt_domain(domain, Budget())
+    with caplog.at_level(logging.WARNING, logger="gdgr_bench.baselines.draco"):
+        rec.adapt_goals([domain.validate_goal("4x4")], Budget())
+    assert "no shipped memory" in caplog.text and "training it instead" in caplog.text
+    assert domain.env_steps > 0 and rec.grad_updates == 1
+
+
+def test_continuous_distance_is_the_closed_form_wasserstein():
+    # A Gaussian TRPO policy on a 3-D Box: the scorer's distance must be
+    # E||a - clip(N(mu, s))||_1, not ||a - mu||_1.
+    spaces = _SpacesEnv(gym.spaces.Box(-1, 1, (6,)), gym.spaces.Box(-1, 1, (3,)))
+    trainer = TRPO(lambda: spaces, TRPOConfig(num_envs=1, seed=1))
+    scorer = PolicyScorer(trainer)
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(4, 6)).astype(np.float32)
+    actions = [rng.uniform(-1, 1, 3).astype(np.float32) for _ in range(4)]
+    got = scorer.distances(obs, actions)
+    dist = trainer.action_distribution(obs)
+    loc, scale = dist.base_dist.loc.detach().numpy(), dist.base_dist.scale.detach().numpy()
+    for i in range(4):
+        want = wasserstein_l1(
+            actions[i][None], mean=loc[i : i + 1], std=scale[i : i + 1], low=-1.0, high=1.0
+        )
+        assert got[i] == pytest.approx(want)
+        assert got[i] != pytest.approx(np.abs(actions[i] - np.clip(loc[i], -1, 1)).sum())
+
+
+def test_passes_check_recognizer():
+    from gdgr_bench.recognizers import check_recognizer
+
+    config = DracoConfig(
+        iterations=1, trpo=TRPOConfig(batch_episodes=2, num_envs=2, max_episode_steps=20)
+    )
+    check_recognizer(lambda: DracoRecognizer(config, seed=0), "gdgr/minigrid-tiny-v0")
+
+
+def test_bad_config_is_a_value_error():
+    with pytest.raises(ValueError, match="temperature"):
+        DracoConfig(temperature=0.0)
+    with pytest.raises(ValueError, match="memory"):
+        DracoConfig(memory="warm")

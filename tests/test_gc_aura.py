@@ -1,0 +1,139 @@
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from gdgr_bench.baselines.deep_common import PACKAGE_MEMORIES, memory_stem
+from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
+from gdgr_bench.baselines.trpo import TRPOConfig
+
+from gdgr_bench.core import Budget
+from gdgr_bench.domains import make_domain
+
+torch.set_num_threads(1)
+
+GOALS = ("7x1", "1x7", "7x7", "4x4")
+
+
+def tiny(iterations: int = 4, **kw) -> GCAuraConfig:
+    trpo = TRPOConfig(batch_episodes=8, num_envs=4, max_episode_steps=60)
+    return GCAuraConfig(iterations=iterations, trpo=trpo, **kw)
+
+
+@pytest.fixture(scope="module")
+def minigrid():
+    return make_domain({"family": "minigrid"})
+
+
+@pytest.fixture(scope="module")
+def trained(minigrid, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("gc-memory")
+    rec = GCAuraRecognizer(tiny(memory_dir=str(folder)), seed=2)
+    before = minigrid.env_steps
+    rec.adapt_domain(minigrid, Budget())
+    return rec, minigrid.env_steps - before, folder
+
+
+def _play(rec, steps):
+    rec.reset_problem()
+    for step in steps:
+        rec.observe(step)
+    return rec.posterior()
+
+
+def test_domain_adaptation_trains_and_goals_are_zero_shot(trained, minigrid):
+    rec, spent, _ = trained
+    assert spent > 0 and rec.grad_updates == 4
+    before, grads = minigrid.env_steps, rec.grad_updates
+    rec.adapt_goals([minigrid.validate_goal(g) for g in GOALS], Budget())
+    rec.adapt_goals([minigrid.validate_goal(g) for g in ("5x2", "2x5")], Budget())
+    assert minigrid.env_steps == before and rec.grad_updates == grads
+
+
+def test_candidate_goals_are_fed_into_the_policy(trained, minigrid):
+    rec, _, _ = trained
+    rec.adapt_goals([minigrid.validate_goal(g) for g in GOALS], Budget())
+    steps = minigrid.generate_trajectory(minigrid.validate_goal("7x1"), 0.0, seed=1).steps
+    posterior = _play(rec, steps)
+    distances = rec.distances()
+    assert posterior.shape == (4,) and np.isclose(posterior.sum(), 1.0)
+    # Same observations, same network, different goal input -> different scores.
+    assert len(set(np.round(distances, 9).tolist())) == 4, distances
+    # Reordering the goals reorders the scores (the score belongs to the goal).
+    rec.adapt_goals([minigrid.validate_goal(g) for g in reversed(GOALS)], Budget())
+    _play(rec, steps)
+    np.testing.assert_allclose(rec.distances(), distances[::-1])
+
+
+def test_domain_recall_costs_no_env_step(trained, minigrid):
+    rec, _, _ = trained
+    other = make_domain({"family": "minigrid", "size": 6})
+    small = GCAuraRecognizer(tiny(iterations=1), seed=0)
+    small.adapt_domain(other, Budget())
+    before = other.env_steps
+    small.adapt_domain(make_domain({"family": "minigrid", "size": 6}), Budget())
+    small.adapt_domain(other, Budget())
+    assert other.env_steps == before and small.grad_updates == 1
+
+
+def test_memory_files_round_trip(trained, minigrid):
+    rec, _, folder = trained
+    stem = memory_stem(minigrid.domain_id, None)
+    state = torch.load(folder / f"{stem}.pt", weights_only=True)
+    assert state["obs_dim"] == 148 + 2  # observer view + desired goal
+    meta = json.loads((folder / f"{stem}.json").read_text())
+    assert meta["kind"] == "goal-conditioned" and meta["domain_spec"] == minigrid.spec
+    assert "7x1" in meta["goal_space"]["goals"] and meta["seed"] == 2
+    again = GCAuraRecognizer(tiny(memory_dir=str(folder)), seed=2)
+    before = minigrid.env_steps
+    again.adapt_domain(minigrid, Budget())
+    assert minigrid.env_steps == before and again.grad_updates == 0
+    goals = [minigrid.validate_goal(g) for g in GOALS]
+    rec.adapt_goals(goals, Budget())
+    again.adapt_goals(goals, Budget())
+    steps = minigrid.generate_trajectory(goals[2], 0.0, seed=4).steps
+    np.testing.assert_array_equal(_play(again, steps), _play(rec, steps))
+
+
+def test_few_shot_fine_tuning_and_goal_recall(minigrid):
+    rec = GCAuraRecognizer(tiny(iterations=1, fine_tune_iterations=2), seed=0)
+    rec.adapt_domain(minigrid, Budget())
+    goals = [minigrid.validate_goal(g) for g in ("7x1", "1x7")]
+    before = minigrid.env_steps
+    rec.adapt_goals(goals, Budget())
+    assert minigrid.env_steps > before and rec.grad_updates == 1 + 2 * 2
+    before = minigrid.env_steps
+    rec.adapt_goals(goals[::-1], Budget())  # both recalled
+    assert minigrid.env_steps == before and rec.grad_updates == 5
+    steps = minigrid.generate_trajectory(goals[0], 0.0, seed=1).steps
+    assert np.isclose(_play(rec, steps).sum(), 1.0)
+
+
+def test_shipped_panda_memory_loads_without_env_steps():
+    domain = make_domain({"family": "panda-reach"})
+    if not (PACKAGE_MEMORIES / "gc-aura" / f"{memory_stem(domain.domain_id, None)}.pt").exists():
+        pytest.skip("no shipped PandaReach memory")
+    rec = GCAuraRecognizer(GCAuraConfig(memory="shipped"))
+    rec.adapt_domain(domain, Budget())
+    goals = [domain.validate_goal(g) for g in ("0.10,0.10,0.10", "-0.10,-0.10,0.20")]
+    rec.adapt_goals(goals, Budget())
+    assert domain.env_steps == 0 and rec.grad_updates == 0
+    assert np.isclose(rec.posterior().sum(), 1.0)
+
+
+def test_passes_check_recognizer():
+    from gdgr_bench.recognizers import check_recognizer
+
+    config = GCAuraConfig(
+        iterations=1, trpo=TRPOConfig(batch_episodes=2, num_envs=2, max_episode_steps=20)
+    )
+    check_recognizer(lambda: GCAuraRecognizer(config, seed=0), "gdgr/minigrid-tiny-v0")
+
+
+def test_bad_config_is_a_value_error():
+    with pytest.raises(ValueError, match="fine_tune_iterations"):
+        GCAuraConfig(fine_tune_iterations=-1)
+    with pytest.raises(ValueError, match="memory"):
+        GCAuraConfig(memory="hot")

@@ -1,0 +1,230 @@
+"""Tests of the Meta-AURA recognizer (baselines/meta_aura.py) on real, tiny domains.
+
+The MiniGrid prior is two 9x9 rooms whose lava leaves only the top corridor
+reachable: every task's goal lies east of the start, so even a few MAML-TRPO
+iterations teach the goal-blind meta-policy to walk east without turning into
+the lava -- a behaviour a fresh policy must still find.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from gdgr_bench.baselines.meta_aura import (
+    MetaAuraConfig,
+    MetaAuraRecognizer,
+    finetune_config,
+    load_memory,
+    prior_hash,
+)
+from gdgr_bench.baselines.trpo import TRPO
+
+from gdgr_bench.core import Budget, ObservationStep, validate_posterior
+from gdgr_bench.domains import make_domain
+
+torch.set_num_threads(1)
+
+FORWARD = 2
+
+
+def corridor(extra_lava=()):
+    lava = [[x, 2] for x in range(1, 8)] + [list(c) for c in extra_lava]
+    return make_domain({"family": "minigrid", "size": 9, "lava": lava})
+
+
+PRIOR = (corridor(), corridor([(6, 1)]))
+HELD_OUT = corridor([(x, 3) for x in range(1, 8)])
+
+CONFIG = MetaAuraConfig(
+    meta_iterations=5,
+    meta_overrides=dict(
+        adapt_bsz=4, meta_bsz=3, adapt_steps=1, max_kl=0.05, hidden=(32,), num_envs=4
+    ),
+    finetune_iterations=2,
+    finetune_batch_episodes=10,
+    finetune_num_envs=10,
+)
+
+
+@pytest.fixture(scope="module")
+def trained():
+    rec = MetaAuraRecognizer(CONFIG)
+    rec.init_memory(PRIOR, Budget())
+    return rec
+
+
+def forward_steps(domain, goal, n):
+    """Observation steps of an actor walking east (the observer view of a real env)."""
+    env = domain.make_env(goal)
+    obs, _ = env.reset(seed=0)
+    steps = []
+    for t in range(n):
+        steps.append(ObservationStep(t, np.asarray(obs, dtype=np.float32), FORWARD))
+        obs, _, terminated, truncated, _ = env.step(FORWARD)
+        if terminated or truncated:
+            break
+    env.close()
+    return steps
+
+
+def test_init_memory_counts_meta_training(trained):
+    assert trained.stats["meta_iterations"] == 5
+    assert trained.grad_updates == 5
+    assert trained.stats["meta_env_steps"] > 0
+    assert len(trained.meta_history) == 5
+
+
+def test_finetune_from_meta_policy_beats_scratch(trained):
+    returns = {"meta": [], "scratch": []}
+    for goal in ("7x1", "5x1"):
+        for seed in (0, 1):
+            for arm in returns:
+                cfg = finetune_config(trained.config, trained._maml_config, seed)
+                trainer = TRPO(lambda g=goal: HELD_OUT.make_env(g), cfg)
+                if arm == "meta":
+                    trainer.policy.load_state_dict(trained.meta_policy_state)
+                returns[arm] += [h["mean_return"] for h in trainer.train(2)]
+                trainer.close()
+    meta, scratch = np.mean(returns["meta"]), np.mean(returns["scratch"])
+    assert meta > scratch + 0.15, (meta, scratch)
+
+
+def test_posterior_valid_and_recall_spends_no_env_steps(trained):
+    rec = trained
+    goals = HELD_OUT.validate_goal("7x1"), HELD_OUT.validate_goal("3x1")
+    rec.adapt_domain(HELD_OUT, Budget())
+    before = HELD_OUT.env_steps
+    learned = rec.stats["goals_learned"]
+    rec.adapt_goals(goals, Budget())
+    spent = HELD_OUT.env_steps - before
+    assert spent == rec.stats["finetune_env_steps"] > 0
+    assert rec.stats["goals_learned"] == learned + 2
+    assert rec.grad_updates == 5 + 2 * CONFIG.finetune_iterations
+    np.testing.assert_allclose(rec.posterior(), [0.5, 0.5])
+    for step in forward_steps(HELD_OUT, goals[0], 4):
+        rec.observe(step)
+        validate_posterior(rec.posterior(), 2)
+    assert np.all(np.isfinite(rec.distances()))
+    # The same (domain, goal) pairs again, in another order: recalled, no env step.
+    recalled = rec.stats["goals_recalled"]
+    before = HELD_OUT.env_steps
+    rec.adapt_goals(goals[::-1], Budget())
+    assert HELD_OUT.env_steps == before
+    assert rec.stats["goals_recalled"] == recalled + 2
+    assert (HELD_OUT.domain_id, "7x1") in rec.memory_keys()
+
+
+def test_memory_round_trip_with_weights_only(trained, tmp_path):
+    weights, sidecar = trained.save_meta_policy(tmp_path, extra={"note": "test"})
+    raw = torch.load(weights, weights_only=True)
+    for key, value in trained.meta_policy_state.items():
+        assert torch.equal(raw[key], value)
+    meta = json.loads(sidecar.read_text())
+    assert meta["prior_hash"] == prior_hash(PRIOR) and meta["seed"] == 0
+    assert meta["maml_config"]["hidden"] == [32]
+    state, _ = load_memory(tmp_path, "minigrid")
+    assert state.keys() == trained.meta_policy_state.keys()
+
+    shipped = MetaAuraRecognizer(
+        MetaAuraConfig(memory="shipped", memory_dir=str(tmp_path), strict_prior=True)
+    )
+    shipped.init_memory(PRIOR[::-1], Budget())  # the prior hash ignores order
+    assert shipped.grad_updates == 0 and shipped.stats["memory_prior_match"] == 1.0
+    for key, value in trained.meta_policy_state.items():
+        assert torch.equal(shipped.meta_policy_state[key], value)
+    with pytest.raises(ValueError, match="strict_prior"):
+        shipped.init_memory((HELD_OUT,), Budget())
+    lax = MetaAuraRecognizer(MetaAuraConfig(memory="shipped", memory_dir=str(tmp_path)))
+    lax.init_memory((HELD_OUT,), Budget())
+    assert lax.stats["memory_prior_match"] == 0.0
+    with pytest.raises(ValueError, match="no shipped Meta-AURA memory"):
+        load_memory(tmp_path, "pointmaze")
+
+
+def test_goal_conditioned_finetune_starts_as_the_meta_policy(trained, tmp_path):
+    trained.save_meta_policy(tmp_path)
+    goals = HELD_OUT.validate_goal("7x1"), HELD_OUT.validate_goal("4x1")
+    rec = MetaAuraRecognizer(
+        MetaAuraConfig(
+            memory="shipped", memory_dir=str(tmp_path), goal_conditioned=True, finetune_iterations=0
+        )
+    )
+    rec.init_memory(PRIOR, Budget())
+    rec.adapt_domain(HELD_OUT, Budget())
+    rec.adapt_goals(goals, Budget())
+    for step in forward_steps(HELD_OUT, goals[0], 3):
+        rec.observe(step)
+    # The goal columns start at zero: every goal gets the meta-policy's distance.
+    np.testing.assert_allclose(rec.posterior(), [0.5, 0.5], atol=1e-12)
+    tuned = MetaAuraRecognizer(
+        MetaAuraConfig(
+            memory="shipped",
+            memory_dir=str(tmp_path),
+            goal_conditioned=True,
+            finetune_iterations=1,
+            finetune_batch_episodes=6,
+            finetune_num_envs=6,
+        )
+    )
+    tuned.init_memory(PRIOR, Budget())
+    tuned.adapt_domain(HELD_OUT, Budget())
+    before = HELD_OUT.env_steps
+    tuned.adapt_goals(goals, Budget())
+    assert HELD_OUT.env_steps - before == tuned.stats["finetune_env_steps"] > 0
+    assert tuned.grad_updates == 1
+    for step in forward_steps(HELD_OUT, goals[0], 3):
+        tuned.observe(step)
+    validate_posterior(tuned.posterior(), 2)
+
+
+def test_continuous_domain_uses_wasserstein():
+    maze = [[1, 1, 1, 1, 1], [1, 0, 0, 0, 1], [1, 0, 1, 0, 1], [1, 0, 0, 0, 1], [1, 1, 1, 1, 1]]
+    domain = make_domain({"family": "pointmaze", "maze_map": maze, "max_episode_steps": 30})
+    rec = MetaAuraRecognizer(
+        MetaAuraConfig(
+            meta_iterations=0,
+            meta_overrides=dict(hidden=(16,)),
+            finetune_iterations=1,
+            finetune_batch_episodes=2,
+            finetune_num_envs=1,
+        )
+    )
+    rec.init_memory((domain,), Budget())
+    rec.adapt_domain(domain, Budget())
+    rec.adapt_goals((domain.validate_goal("1x3"), domain.validate_goal("3x1")), Budget())
+    assert rec.stats["finetune_env_steps"] == 2 * 2 * 30
+    rng = np.random.default_rng(0)
+    for t in range(3):
+        obs = rng.normal(size=4).astype(np.float32)
+        rec.observe(ObservationStep(t, obs, rng.uniform(-1, 1, size=2).astype(np.float32)))
+    d = rec.distances()
+    assert d.shape == (2,) and np.all(d > 0) and d[0] != d[1]
+    validate_posterior(rec.posterior(), 2)
+
+
+def test_bad_config_and_phase_order():
+    with pytest.raises(ValueError, match="memory"):
+        MetaAuraConfig(memory="warm")
+    with pytest.raises(ValueError, match="temperature"):
+        MetaAuraConfig(temperature=0.0)
+    with pytest.raises(ValueError, match="unknown MAMLConfig"):
+        MetaAuraConfig(meta_overrides={"learning_rate": 1.0})
+    rec = MetaAuraRecognizer()
+    assert (rec.name, rec.view, rec.privileged, rec.grad_updates) == (
+        "meta-aura",
+        "observation",
+        False,
+        0,
+    )
+    with pytest.raises(ValueError, match="before init_memory"):
+        rec.adapt_domain(HELD_OUT, Budget())
+    with pytest.raises(ValueError, match="before adapt_domain"):
+        rec.adapt_goals(HELD_OUT.all_goals()[:2], Budget())
+    with pytest.raises(ValueError, match="at least one prior domain"):
+        rec.init_memory((), Budget())
+    maze = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    with pytest.raises(ValueError, match="share state and action spaces"):
+        rec.init_memory((HELD_OUT, maze), Budget())
