@@ -150,13 +150,15 @@ def main() -> None:
     parser.add_argument("--part", choices=["overhead", "speedup", "rss", "all"], default="all")
     parser.add_argument("--overhead-suite", default="gdgr/pointmaze-aura-v0")
     parser.add_argument("--speedup-suite", default="gdgr/minigrid-aura-v0")
-    parser.add_argument("--speedup-recognizer", default="oracle")
+    # A reference recognizer with real work: the floors and the oracle are too
+    # cheap for process parallelism to pay for the children's imports.
+    parser.add_argument("--speedup-recognizer", default="graql")
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument(
         "--work-ms",
         type=float,
-        default=40.0,
-        help="CPU ms per observation added to the oracle (0: plain oracle)",
+        default=0.0,
+        help="also time the oracle with this many CPU ms added per observation (0: skip)",
     )
     parser.add_argument("--rss-suite", default="gdgr/minigrid-aura-v0")
     parser.add_argument("--rss-recognizer", default="oracle")

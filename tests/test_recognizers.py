@@ -131,3 +131,21 @@ def test_oracle_beats_proximity_beats_uniform():
     ll = {k: v["log_loss"] for k, v in acc.items()}
     assert f1["oracle"] >= f1["proximity"] >= f1["uniform"] - 0.1
     assert ll["oracle"] <= ll["uniform"]
+
+
+def test_nested_config_override_round_trips_through_json():
+    import dataclasses
+    import json
+
+    from gdgr_bench.baselines.trpo import TRPOConfig
+
+    from gdgr_bench.harness.results import _jsonable_override
+
+    trpo = TRPOConfig(num_envs=4, hidden=(32, 32))
+    recorded = json.loads(json.dumps({"trpo": trpo}, default=_jsonable_override))
+    assert recorded["trpo"]["num_envs"] == 4
+    rebuilt = make_recognizer("gc-aura", recorded)
+    assert dataclasses.is_dataclass(rebuilt.config.trpo)
+    # The recognizer reseeds its TRPO config per goal; every other field round-trips.
+    got = dataclasses.replace(rebuilt.config.trpo, seed=trpo.seed)
+    assert got == trpo

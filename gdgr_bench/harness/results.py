@@ -49,6 +49,17 @@ MAX_RESULTS_BYTES = 50 * 1024 * 1024
 _TIMING_KEYS = ("wall_s", "cpu_s", "latency_s")
 
 
+def _jsonable_override(value: Any) -> Any:
+    """JSON form of an override value: nested config dataclasses become dicts.
+
+    ``make_recognizer`` rebuilds them from such dicts, so ``leaderboard verify``
+    can rerun a submission whose overrides hold a nested config.
+    """
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.asdict(value)
+    return str(value)
+
+
 @cache
 def results_schema() -> dict[str, Any]:
     """The results JSON Schema (draft 2020-12) as a dict."""
@@ -177,7 +188,7 @@ def build_meta(
             **key["recognizer"],
             "view": str(getattr(recognizer, "view", "")),
             "config_overrides": json.loads(
-                json.dumps(getattr(source, "overrides", {}) or {}, default=str)
+                json.dumps(getattr(source, "overrides", {}) or {}, default=_jsonable_override)
             ),
         },
         "seeds": key["seeds"],

@@ -51,7 +51,15 @@ def _resolve(name_or_path: str) -> Any:
 
 
 def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
-    """Turn a CLI string into the field's type (bool, int, float, str, tuple, Optional)."""
+    """Turn a CLI string into the field's type (bool, int, float, str, tuple, Optional).
+
+    A dict for a field whose default is a dataclass (a nested config, as a
+    results file records it) rebuilds that dataclass from the default.
+    """
+    if isinstance(value, dict) and dataclasses.is_dataclass(default):
+        return _apply_overrides(default, value, f"config field {name!r}")
+    if isinstance(value, list) and isinstance(default, tuple):
+        return tuple(value)  # JSON has no tuples
     if not isinstance(value, str):
         return value
     hint = annotation
