@@ -170,12 +170,15 @@ def run(
 @app.command()
 def demo(
     seed: Annotated[int, typer.Option(help="Sequence instance of each suite.")] = 0,
+    recognizer: Annotated[str, typer.Option(help="Recognizer that guesses.")] = "proximity",
 ) -> None:
-    """Stream one GR problem of each domain: the observer's view, then the true goal."""
+    """Stream one GR problem of each domain: the observer's view, the guesses, the true goal."""
     import gymnasium as gym
     import numpy as np
 
     from gdgr_bench.envs import OBSERVER_ENV_IDS
+    from gdgr_bench.envs.adapter import RecognizerAgent
+    from gdgr_bench.recognizers import make_recognizer
 
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
     for env_id in OBSERVER_ENV_IDS:
@@ -189,18 +192,22 @@ def demo(
             f"observability {info['observability']:.0%}, noise {info['noise']}: "
             f"{info['num_observations']} actor steps observed"
         )
+        agent = RecognizerAgent(make_recognizer(recognizer, seed=seed), seed=seed)
+        agent.begin(info, env.unwrapped.problem)
         done = False
         while not done:
             view = obs["observation"] if obs["observation"].size <= 8 else obs["observation"][-1:]
             state = f" state={tuple(int(v) for v in obs['state'])}" if "state" in obs else ""
+            guess = agent.act(obs)
             typer.echo(
                 f"  t={int(obs['t'][0]):4d}{state} obs={view} actor_action={obs['actor_action']}"
+                f"  -> {recognizer} guesses {info['goal_names'][guess]}"
             )
-            obs, reward, done, _, step_info = env.step(0)
+            obs, reward, done, _, step_info = env.step(guess)
         verdict = "right" if step_info["correct"] else "wrong"
         typer.echo(
-            f"  -> true goal {step_info['true_goal']} after {step_info['trajectory_length']} "
-            f"actor steps (guess 0 was {verdict})"
+            f"  true goal {step_info['true_goal']} after {step_info['trajectory_length']} "
+            f"actor steps: the final guess was {verdict}"
         )
         env.close()
 

@@ -128,3 +128,11 @@ def test_bad_inputs(tmp_path):
 def test_leaderboard_subapp_is_registered():
     result = runner.invoke(app, ["leaderboard", "--help"])
     assert result.exit_code == 0
+
+
+def test_demo_streams_one_problem_per_domain():
+    result = runner.invoke(app, ["demo"])
+    assert result.exit_code == 0, result.output
+    for env_id in ("GDGR-MiniGrid-v0", "GDGR-PointMaze-v0", "GDGR-PandaReach-v0"):
+        assert env_id in result.output
+    assert result.output.count("true goal") == 3 and "proximity guesses" in result.output
