@@ -35,12 +35,17 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 import torch
-from gdgr_bench.baselines.distances import kl_divergence, wasserstein_l1
+from gdgr_bench.baselines.distances import (
+    kl_divergence,
+    posterior_from_distances,
+    wasserstein_l1,
+)
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
 from gdgr_bench.core import Goal, ObservationStep
 
 __all__ = [
+    "DistanceAccumulator",
     "MEMORY_FORMAT",
     "PACKAGE_MEMORIES",
     "EpisodeMonitor",
@@ -512,6 +517,38 @@ class PolicyScorer:
                 high=trainer.action_high,
             )
         return out
+
+
+class DistanceAccumulator:
+    """Running mean of each candidate goal's per-step distance, and its posterior.
+
+    The deep-RL recognizers score every observed step once, as it arrives,
+    and keep only the sums: ``posterior()`` after each step then costs
+    ``O(goals)``, not a rescoring of every step seen so far.
+    """
+
+    def __init__(self, num_goals: int = 0) -> None:
+        self.reset(num_goals)
+
+    def reset(self, num_goals: int) -> None:
+        """Start a new problem with ``num_goals`` candidate goals."""
+        self._sums = np.zeros(num_goals)
+        self._count = 0
+
+    def add(self, step_distances: np.ndarray) -> None:
+        """Add one observed step's distance to every goal, shape ``(num_goals,)``."""
+        self._sums += step_distances
+        self._count += 1
+
+    def mean(self) -> np.ndarray:
+        """Mean distance per observed step, ``(num_goals,)`` (zeros before any step)."""
+        if self._count == 0:
+            return np.zeros_like(self._sums)
+        return self._sums / self._count
+
+    def posterior(self, temperature: float) -> np.ndarray:
+        """``softmax(-mean / temperature)``; uniform before any step."""
+        return posterior_from_distances(self.mean(), temperature)
 
 
 # ------------------------------------------------------------ memory lookup

@@ -41,6 +41,7 @@ from typing import Any, Literal
 
 import numpy as np
 from gdgr_bench.baselines.deep_common import (
+    DistanceAccumulator,
     EpisodeMonitor,
     MemoryFiles,
     PolicyScorer,
@@ -53,7 +54,6 @@ from gdgr_bench.baselines.deep_common import (
     trimmed_state,
     trpo_config_from_state,
 )
-from gdgr_bench.baselines.distances import posterior_from_distances
 from gdgr_bench.baselines.trpo import TRPOConfig
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
@@ -166,8 +166,7 @@ class DracoRecognizer:
         self._domain: Any = None
         self._goals: tuple[Goal, ...] = ()
         self._scorers: list[PolicyScorer] = []
-        self._sums = np.zeros(0)
-        self._count = 0
+        self._evidence = DistanceAccumulator()
 
     # ------------------------------------------------------------------ phases
     def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
@@ -204,27 +203,24 @@ class DracoRecognizer:
 
     def reset_problem(self) -> None:
         """Clear the accumulated distances."""
-        self._sums = np.zeros(len(self._goals))
-        self._count = 0
+        self._evidence.reset(len(self._goals))
 
     def observe(self, step: ObservationStep) -> None:
         """Add the step's distance to every goal's policy."""
         obs = np.asarray(step.observation, np.float32).reshape(1, -1)
-        for i, scorer in enumerate(self._scorers):
-            self._sums[i] += float(scorer.distances(obs, [step.action])[0])
-        self._count += 1
+        self._evidence.add(
+            np.array([float(s.distances(obs, [step.action])[0]) for s in self._scorers])
+        )
 
     def distances(self) -> np.ndarray:
         """Mean distance per observed step to each goal's policy, ``(len(goals),)``."""
-        if self._count == 0:
-            return np.zeros(len(self._goals))
-        return self._sums / self._count
+        return self._evidence.mean()
 
     def posterior(self) -> np.ndarray:
         """``softmax(-distances / temperature)``; uniform before any observation."""
         if not self._goals:
             raise ValueError("posterior called before adapt_goals")
-        return posterior_from_distances(self.distances(), self.config.temperature)
+        return self._evidence.posterior(self.config.temperature)
 
     def update_memory(self, outcome: ProblemOutcome) -> None:
         """Policies are already in memory; the outcome holds no true goal to learn from."""

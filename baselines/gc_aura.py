@@ -35,6 +35,7 @@ from typing import Any, Literal
 
 import numpy as np
 from gdgr_bench.baselines.deep_common import (
+    DistanceAccumulator,
     EpisodeMonitor,
     FixedGoalObservation,
     MemoryFiles,
@@ -48,7 +49,6 @@ from gdgr_bench.baselines.deep_common import (
     trimmed_state,
     trpo_config_from_state,
 )
-from gdgr_bench.baselines.distances import posterior_from_distances
 from gdgr_bench.baselines.trpo import TRPOConfig
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
@@ -164,8 +164,7 @@ class GCAuraRecognizer:
         self._goals: tuple[Goal, ...] = ()
         self._goal_inputs = np.zeros((0, 0), np.float32)
         self._scorers: list[PolicyScorer] = []
-        self._sums = np.zeros(0)
-        self._count = 0
+        self._evidence = DistanceAccumulator()
 
     # ------------------------------------------------------------------ phases
     def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
@@ -218,8 +217,7 @@ class GCAuraRecognizer:
 
     def reset_problem(self) -> None:
         """Clear the accumulated distances."""
-        self._sums = np.zeros(len(self._goals))
-        self._count = 0
+        self._evidence.reset(len(self._goals))
 
     def observe(self, step: ObservationStep) -> None:
         """Score the step under ``pi(. | s, g)`` for every candidate goal ``g``."""
@@ -229,23 +227,25 @@ class GCAuraRecognizer:
         )
         if all(s is self._gc for s in self._scorers):
             # One batched forward pass: the same network, a different goal per row.
-            self._sums += self._gc.distances(inputs, [step.action] * len(self._goals))
+            step_distances = self._gc.distances(inputs, [step.action] * len(self._goals))
         else:
-            for i, scorer in enumerate(self._scorers):
-                self._sums[i] += float(scorer.distances(inputs[i : i + 1], [step.action])[0])
-        self._count += 1
+            step_distances = np.array(
+                [
+                    float(scorer.distances(inputs[i : i + 1], [step.action])[0])
+                    for i, scorer in enumerate(self._scorers)
+                ]
+            )
+        self._evidence.add(step_distances)
 
     def distances(self) -> np.ndarray:
         """Mean distance per observed step for each goal, ``(len(goals),)``."""
-        if self._count == 0:
-            return np.zeros(len(self._goals))
-        return self._sums / self._count
+        return self._evidence.mean()
 
     def posterior(self) -> np.ndarray:
         """``softmax(-distances / temperature)``; uniform before any observation."""
         if not self._goals:
             raise ValueError("posterior called before adapt_goals")
-        return posterior_from_distances(self.distances(), self.config.temperature)
+        return self._evidence.posterior(self.config.temperature)
 
     def update_memory(self, outcome: ProblemOutcome) -> None:
         """The memory already holds the policies; the outcome holds no true goal."""

@@ -43,11 +43,7 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 import torch
-from gdgr_bench.baselines.distances import (
-    kl_divergence,
-    posterior_from_distances,
-    wasserstein_l1,
-)
+from gdgr_bench.baselines.deep_common import DistanceAccumulator, PolicyScorer
 from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
@@ -412,8 +408,8 @@ class MetaAuraRecognizer:
         self._goals: tuple[Goal, ...] = ()
         self._policies: list[TRPO] = []
         self._gc_policy: TRPO | None = None
-        self._obs: list[np.ndarray] = []
-        self._actions: list[Any] = []
+        self._scorers: list[PolicyScorer] = []
+        self._evidence = DistanceAccumulator()
 
     # ------------------------------------------------------------ InitMemory
     def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
@@ -521,6 +517,11 @@ class MetaAuraRecognizer:
             self._policies = [self._memory[k] for k in keys]
             self._gc_policy = None
         self._goals = goals
+        gc = self._gc_policy
+        trainers = [gc] * len(goals) if gc is not None else self._policies
+        self._scorers = [
+            PolicyScorer(t, self.config.kl_smoothing, self.config.kl_direction) for t in trainers
+        ]
         self.reset_problem()
 
     def _finetune(
@@ -561,11 +562,14 @@ class MetaAuraRecognizer:
     # ------------------------------------------------------------- inference
     def reset_problem(self) -> None:
         """Forget the observed steps."""
-        self._obs = []
-        self._actions = []
+        self._evidence.reset(len(self._goals))
 
     def observe(self, step: ObservationStep) -> None:
-        """Store one observed ``(observation, action)``.
+        """Score one observed ``(observation, action)`` under each goal's policy.
+
+        Distances are the shared ones of :class:`PolicyScorer` (KL for discrete
+        actions, closed-form Wasserstein for continuous ones); a goal-conditioned
+        fine-tune gets the candidate goal appended to the observation.
 
         Raises:
             ValueError: If goals were not adapted or the observation has the wrong size.
@@ -576,52 +580,23 @@ class MetaAuraRecognizer:
         expected = int(np.prod(self._domain.observation_shape))
         if obs.size != expected:
             raise ValueError(f"observation has {obs.size} values, expected {expected}")
-        self._obs.append(obs)
-        self._actions.append(step.action)
+        step_distances = np.empty(len(self._goals))
+        for k, (goal, scorer) in enumerate(zip(self._goals, self._scorers, strict=True)):
+            x = obs if self._gc_policy is None else np.concatenate([obs, goal.as_array()])
+            step_distances[k] = scorer.distances(x.reshape(1, -1), [step.action])[0]
+        self._evidence.add(step_distances)
 
     def distances(self) -> np.ndarray:
-        """Distance of the observed steps to each goal's policy, shape ``(len(goals),)``."""
+        """Mean distance per observed step to each goal's policy, ``(len(goals),)``."""
         if not self._goals:
             raise ValueError("distances called before adapt_goals")
-        if not self._obs:
-            return np.zeros(len(self._goals))
-        obs = np.stack(self._obs)
-        out = np.zeros(len(self._goals))
-        for k, goal in enumerate(self._goals):
-            if self._gc_policy is not None:
-                trainer = self._gc_policy
-                x = np.concatenate([obs, np.tile(goal.as_array(), (obs.shape[0], 1))], axis=1)
-            else:
-                trainer, x = self._policies[k], obs
-            with torch.no_grad():
-                dist = trainer.action_distribution(x)
-            if trainer.discrete:
-                actions = np.asarray(self._actions, dtype=np.int64).reshape(-1)
-                out[k] = kl_divergence(
-                    dist.probs.double(),
-                    actions,
-                    self.config.kl_smoothing,
-                    direction=self.config.kl_direction,
-                )
-            else:
-                actions = np.stack(
-                    [np.asarray(a, dtype=np.float32).reshape(-1) for a in self._actions]
-                )
-                base = dist.base_dist
-                out[k] = wasserstein_l1(
-                    actions,
-                    mean=base.loc,
-                    std=base.scale,
-                    low=trainer.action_low,
-                    high=trainer.action_high,
-                )
-        return out
+        return self._evidence.mean()
 
     def posterior(self) -> np.ndarray:
         """``softmax(-d / temperature)`` over the goals (uniform before any step)."""
         if not self._goals:
             raise ValueError("posterior called before adapt_goals")
-        return posterior_from_distances(self.distances(), self.config.temperature)
+        return self._evidence.posterior(self.config.temperature)
 
     def update_memory(self, outcome: ProblemOutcome) -> None:
         """Nothing to learn from an unlabelled outcome (policies are stored when tuned)."""

@@ -708,8 +708,7 @@ class MiniGridDomain(Domain):
         for step in sorted(steps, key=lambda s: s.t):
             sx, sy, sd = self._step_state(step)
             while t < step.t:  # unobserved steps: propagate
-                mass = belief[:, None] * policy
-                belief = np.bincount(next_index[keep], weights=mass[keep], minlength=num_states)
+                belief = _propagate(belief, policy, next_index, keep)
                 t += 1
             index = (sx * n + sy) * 4 + sd
             p_state = belief[index]
@@ -761,8 +760,7 @@ class MiniGridDomain(Domain):
                 total += ended_now * (1.0 if consecutive else 1.0 / comb(length, k))
             if length == self._max_steps or running < 1e-15:
                 break
-            mass = belief[:, None] * policy
-            belief = np.bincount(next_index[keep], weights=mass[keep], minlength=belief.size)
+            belief = _propagate(belief, policy, next_index, keep)
             new_running = float(belief.sum())
             ended_now, running = running - new_running, new_running
         return log(total) if total > 0.0 else float("-inf")
@@ -781,6 +779,19 @@ class MiniGridDomain(Domain):
             start_dir=self._start_dir,
             goal=(int(goal.coords[0]), int(goal.coords[1])),
         )
+
+
+def _propagate(
+    belief: np.ndarray, policy: np.ndarray, next_index: np.ndarray, keep: np.ndarray
+) -> np.ndarray:
+    """One unobserved actor step of the state distribution.
+
+    ``belief`` ``(S,)`` is the mass per state, ``policy`` ``(S, 3)`` the noisy
+    actor, ``next_index`` ``(S, 3)`` the successor states and ``keep`` ``(S, 3)``
+    the transitions that do not end the episode (the rest of the mass is dropped).
+    """
+    mass = belief[:, None] * policy
+    return np.bincount(next_index[keep], weights=mass[keep], minlength=belief.size)
 
 
 def _check_noise(noise: float) -> float:
