@@ -32,22 +32,19 @@ __all__ = [
 register_envs()
 
 
+_LAZY = {
+    "get_suite": "gdgr_bench.suites",
+    "list_suites": "gdgr_bench.suites",
+    "make_domain": "gdgr_bench.domains",
+    "evaluate": "gdgr_bench.harness",
+    "check_recognizer": "gdgr_bench.recognizers",
+}
+
+
 def __getattr__(name: str) -> object:
-    # Lazy re-exports keep `import gdgr_bench` light.
-    if name in ("get_suite", "list_suites"):
-        from gdgr_bench import suites
+    # Lazy re-exports keep `import gdgr_bench` light (no torch, MuJoCo or PyBullet).
+    if name in _LAZY:
+        import importlib
 
-        return getattr(suites, name)
-    if name == "make_domain":
-        from gdgr_bench.domains import make_domain
-
-        return make_domain
-    if name in ("evaluate", "check_recognizer"):
-        if name == "evaluate":
-            from gdgr_bench.harness import evaluate
-
-            return evaluate
-        from gdgr_bench.recognizers import check_recognizer
-
-        return check_recognizer
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'gdgr_bench' has no attribute {name!r}")

@@ -12,7 +12,7 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
-from gdgr_bench.core import GRProblem, ProblemKey
+from gdgr_bench.core import GRProblem
 from gdgr_bench.domains import Domain, make_domain
 from gdgr_bench.suites import GDGRSequence, get_suite
 
@@ -201,11 +201,6 @@ class ObserverEnv(gym.Env):
         if self._sequence is None or self._position < 0:
             raise RuntimeError("call reset() first")
         return self._sequence.problems[self._position]
-
-    @property
-    def _key(self) -> ProblemKey:
-        assert self._sequence is not None
-        return self._sequence.keys[self._position]
 
     def _observation(self) -> dict[str, Any]:
         packed = self._packed[self._position]

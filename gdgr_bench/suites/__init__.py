@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -35,7 +35,6 @@ __all__ = [
     "Suite",
     "SuiteSpec",
     "get_suite",
-    "iter_suites",
     "list_suites",
 ]
 
@@ -301,9 +300,3 @@ def get_suite(suite_id: str) -> Suite:
 def list_suites() -> list[str]:
     """Ids of every registered suite, sorted."""
     return SUITES.names()
-
-
-def iter_suites(ids: Iterable[str] | None = None) -> Iterable[Suite]:
-    """Suites for ``ids`` (every registered suite by default)."""
-    for suite_id in ids or list_suites():
-        yield get_suite(suite_id)

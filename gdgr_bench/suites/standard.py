@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from gdgr_bench.core import goal_name
 from gdgr_bench.suites.base import ProblemSpec, SuiteSpec
 
 __all__ = ["BUILDERS", "FOUR_ROOMS_GOALS", "MINIGRID_AURA_GOALS"]
@@ -145,7 +146,7 @@ def _panda_goal_sets(rng: np.random.Generator, count: int, size: int) -> list[tu
         gaps = np.linalg.norm(points[:, None] - points[None], axis=-1)
         if np.min(gaps[~np.eye(size, dtype=bool)]) < 0.08:
             continue
-        sets.append(tuple(",".join(f"{v:.2f}" if v != 0 else "0.00" for v in p) for p in points))
+        sets.append(tuple(goal_name(p, discrete=False) for p in points))
     return sets
 
 
