@@ -232,19 +232,28 @@ class EpisodeMonitor(gym.Wrapper):
 class PotentialShaping(gym.Wrapper):
     """Potential-based reward shaping ``r + gamma * phi(s') - phi(s)`` (Ng et al., 1999).
 
-    ``phi(s) = -coef * domain.goal_distance(s, goal)`` with the domain's own
-    metric (PointMaze: path length around the walls, in cells), computed on the
-    observer view; ``phi = 0`` at termination. It leaves the optimal policies
-    unchanged and only speeds learning; it changes the *training* reward only
-    (the env steps are the same and still counted by the domain).
+    ``phi(s) = -(1 - gamma^k) / (1 - gamma)`` with ``k = coef * d(s)``, ``d`` the
+    domain's own metric (PointMaze: path length around the walls, in cells)
+    on the observer view, and ``phi = 0`` at termination. This is the optimal
+    discounted value of a ``-1``-per-step task that needs ``coef`` steps per
+    unit of distance, so an on-path step is shaped to about ``0`` and a step
+    that makes no progress still costs. The linear ``phi = -coef * d`` it
+    approximates for small ``k`` is worse far from the goal: its shaped reward
+    holds ``+coef * (1 - gamma) * d(s')``, a bonus for *staying* far that
+    outweighs the ``-1`` step cost once ``d > 1 / (coef * (1 - gamma))`` (9x9
+    of Four-Rooms at ``coef = 20``: training return rose while the ball stayed
+    put). Shaping leaves the optimal policies unchanged and only speeds
+    learning; it changes the *training* reward only (the env steps are the same
+    and still counted by the domain).
 
     Args:
         env: A goal-directed env (Box observations) or a goal-conditioned one
             (Dict with ``"desired_goal"``).
         domain: The domain that built ``env``.
         goal: The goal of a goal-directed env (``None`` for goal-conditioned).
-        coef: Scale of the potential.
-        gamma: Discount of the learner.
+        coef: Steps the task needs per unit of distance (PointMaze: about 20
+            per cell; the shipped actor averages 23, 169 steps over 7.4 cells).
+        gamma: Discount of the learner (``1``: the linear ``-coef * d``).
     """
 
     def __init__(
@@ -269,7 +278,11 @@ class PotentialShaping(gym.Wrapper):
             goal, view = self._goal, obs
         step = ObservationStep(t=0, observation=np.asarray(view, np.float32), action=0)
         distance = float(self._domain.goal_distance(step, goal))
-        return -self._coef * distance if math.isfinite(distance) else 0.0
+        if not math.isfinite(distance):
+            return 0.0
+        if self._gamma >= 1.0:
+            return -self._coef * distance
+        return -(1.0 - self._gamma ** (self._coef * distance)) / (1.0 - self._gamma)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         """Reset the env and the potential."""
@@ -284,6 +297,24 @@ class PotentialShaping(gym.Wrapper):
         shaped = float(reward) + self._gamma * phi - self._phi
         self._phi = phi
         return obs, shaped, terminated, truncated, info
+
+
+def shaped_env_factory(
+    domain: Any, reward_shaping: float, gamma: float
+) -> Callable[[Goal], gym.Env]:
+    """``goal -> domain.make_env(goal)``, shaped when ``reward_shaping > 0``.
+
+    The shaping is :class:`PotentialShaping` with ``coef = reward_shaping`` and
+    the learner's ``gamma``.
+    """
+
+    def make(goal: Goal) -> gym.Env:
+        env = domain.make_env(goal)
+        if reward_shaping > 0:
+            env = PotentialShaping(env, domain, goal, reward_shaping, gamma)
+        return env
+
+    return make
 
 
 class FixedGoalObservation(gym.ObservationWrapper):
@@ -631,11 +662,13 @@ def training_preset(recognizer: str, family: str) -> dict[str, Any]:
     ``scripts/train_memories.py`` trains with these and
     ``benchmarks/reproduce_continuous.py`` evaluates with them, so a cold run
     retrains exactly what is shipped. PointMaze (sparse reward) uses
-    potential-based shaping with the maze path distance and 300-step training
-    episodes: a training aid, recorded in every config and sidecar.
+    potential-based shaping with the maze path distance
+    (:class:`PotentialShaping`, :data:`POINTMAZE_STEPS_PER_CELL`) and 300-step
+    training episodes: a training aid, recorded in every config and sidecar.
 
     Returns:
-        ``{field: value}`` for :class:`DracoConfig` / :class:`GCAuraConfig`
+        ``{field: value}`` for :class:`DracoConfig` / :class:`GCAuraConfig` /
+        :class:`MetaAuraConfig`
         (``{}`` where there is no preset); ``max_minutes`` is the training's
         wall-clock cap from :data:`PRESET_MINUTES` where there is one.
     """
@@ -646,15 +679,27 @@ def training_preset(recognizer: str, family: str) -> dict[str, Any]:
     return preset
 
 
+#: Shaping coefficient of the PointMaze presets: steps per cell of an efficient
+#: policy (the shipped actor averages 23: 169 steps over 7.4 cells on Four-Rooms).
+POINTMAZE_STEPS_PER_CELL = 20.0
+
+
 def _preset(recognizer: str, family: str) -> dict[str, Any]:
     if recognizer == "draco" and family == "minigrid":
-        return {"iterations": 200, "trpo": TRPOConfig(num_envs=10)}
+        # The paper's ~350 iterations per goal (Table 2's DRACO).
+        return {"iterations": 350, "trpo": TRPOConfig(num_envs=10)}
     if recognizer == "draco" and family == "pointmaze":
-        # max_kl 0.05 (paper: 0.01): at 0.01 TRPO did not move in 5 minutes.
+        # With the value-shaped potential at 20 steps per cell, the farthest
+        # goal (9x9) trains to 99% success in ~40 iterations at the paper's
+        # max_kl 0.01 (linear shaping at 1 step per cell: 0% after 80).
+        # Training on to the 8-minute cap (260-440 iterations, toward the
+        # paper's ~1000) made recognition worse on held-out suite seeds 10-13
+        # (accuracy 0.57 against 0.75 at 3% / 3 goals): the converged policies'
+        # actions drift from the actor's. So training stops at 95% success.
         return {
             "iterations": 1000,
-            "trpo": TRPOConfig(num_envs=10, max_episode_steps=300, max_kl=0.05),
-            "reward_shaping": 1.0,
+            "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),
+            "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "success_target": 0.95,
             "success_window": 10,
             "min_iterations": 30,
@@ -673,23 +718,27 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
             "min_iterations": 600,
         }
     if recognizer == "gc-aura" and family == "pointmaze":
-        # 15 minutes reach ~33% training success; max_kl 0.05 for 25 minutes did
-        # no better (29%), so the paper's 0.01 stays.
         return {
             "iterations": 2000,
             "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),
-            "reward_shaping": 1.0,
+            "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "success_target": 0.95,
             "success_window": 10,
             "min_iterations": 50,
         }
+    if recognizer == "meta-aura" and family == "pointmaze":
+        # Fine-tuning in shaped envs, like the DRACO training it is compared
+        # with. The shipped meta-policy was meta-trained unshaped:
+        # meta-training with this shaping (gamma 0.99, 50 iterations) gave an
+        # init from which fine-tuning never reached goal 1x9 in 30 iterations.
+        return {"reward_shaping": POINTMAZE_STEPS_PER_CELL}
     return {}
 
 
 #: Wall-clock cap (minutes) of each shipped training (per goal for DRACO).
 PRESET_MINUTES: dict[tuple[str, str], float] = {
     ("draco", "minigrid"): 3.0,
-    ("draco", "pointmaze"): 4.0,
+    ("draco", "pointmaze"): 8.0,
     ("gc-aura", "panda-reach"): 35.0,
-    ("gc-aura", "pointmaze"): 15.0,
+    ("gc-aura", "pointmaze"): 40.0,
 }

@@ -45,11 +45,11 @@ from gdgr_bench.baselines.deep_common import (
     EpisodeMonitor,
     MemoryFiles,
     PolicyScorer,
-    PotentialShaping,
     cap_seconds,
     goal_seed,
     observation_box,
     policy_from_state,
+    shaped_env_factory,
     train_policy,
     trimmed_state,
     trpo_config_from_state,
@@ -226,6 +226,18 @@ class DracoRecognizer:
         """Policies are already in memory; the outcome holds no true goal to learn from."""
 
     # ----------------------------------------------------------------- memory
+    def scorer(self, goal: Goal | str) -> PolicyScorer:
+        """The policy (and its distance) of a goal learned in the adapted domain.
+
+        Raises:
+            KeyError: If that goal has no policy in memory.
+        """
+        name = goal if isinstance(goal, str) else goal.name
+        key = (self._domain.domain_id, name)
+        if key not in self._memory:
+            raise KeyError(f"no DRACO policy for goal {name!r} in {key[0]}")
+        return self._memory[key]
+
     def memory_keys(self) -> list[tuple[str, str]]:
         """``(domain_id, goal name)`` of every policy in memory."""
         return sorted(self._memory)
@@ -254,11 +266,10 @@ class DracoRecognizer:
         domain = self._domain
         trpo = _with_seed(cfg.trpo, goal_seed(self.seed, domain.domain_id, goal.name))
 
+        make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma)
+
         def env_fn(log: list[bool]) -> Any:
-            env = domain.make_env(goal)
-            if cfg.reward_shaping > 0:
-                env = PotentialShaping(env, domain, goal, cfg.reward_shaping, trpo.gamma)
-            return EpisodeMonitor(env, log)
+            return EpisodeMonitor(make(goal), log)
 
         trainer, summary = train_policy(
             env_fn,

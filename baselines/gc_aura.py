@@ -45,6 +45,7 @@ from gdgr_bench.baselines.deep_common import (
     goal_conditioned_space,
     goal_seed,
     policy_from_state,
+    shaped_env_factory,
     train_policy,
     trimmed_state,
     trpo_config_from_state,
@@ -338,11 +339,10 @@ class GCAuraRecognizer:
             seed=goal_seed(self.seed, domain.domain_id, goal.name),
         )
 
+        make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma)
+
         def env_fn(log: list[bool]) -> Any:
-            env = domain.make_env(goal)
-            if cfg.reward_shaping > 0:
-                env = PotentialShaping(env, domain, goal, cfg.reward_shaping, trpo.gamma)
-            return EpisodeMonitor(FixedGoalObservation(env, goal), log)
+            return EpisodeMonitor(FixedGoalObservation(make(goal), goal), log)
 
         trainer, summary = train_policy(
             env_fn,

@@ -41,6 +41,19 @@ On 216 seeded Empty-9x9 problems (lava at 3x3 and 5x5, 2-3 goals, noise 0 and
 0.2) these defaults ranked the true goal first in 0.73-0.81 (10 % observability)
 and 0.85-0.90 (30 %) of the problems; exact tables ``Q* = gamma^distance`` give
 0.75-0.77 and 0.92-0.98, so at 10 % the limit is the KL rule, not learning.
+
+The value scale has a bias worth knowing. With ``Q ~ gamma^steps``, the gap
+between a good and a wasted action shrinks with the goal's distance, so a far
+goal's policy is flatter and pays more divergence for the same optimal action:
+among goals that all explain the observed actions, the nearer one wins.
+``policy_scale="log"`` removes the bias (``softmax(log Q / T)`` prices one
+wasted step the same at any distance). On ``gdgr/minigrid-aura-v0`` (seeds
+0-2) it moved accuracy from 0.90 / 0.87 / 0.97 / 1.00 to 0.90 / 0.90 / 1.00 /
+0.90 (10 % / 2 goals, 10 % / 3, 30 % / 2, 30 % / 3); its misses are exact ties
+between goals whose optimal routes share every observed action, which the
+value scale breaks by distance. Both figures sit above what action optimality
+alone supports (``benchmarks/reproduce_minigrid.py`` prints that ceiling,
+0.85 and 0.79 at 30 %), so the default stays the paper's softmax over ``Q``.
 """
 
 from __future__ import annotations
@@ -74,6 +87,9 @@ class GRAQLConfig:
             decays linearly from ``epsilon_start`` to ``epsilon_end``.
         q_init: Initial Q-value of every (state, action).
         policy_temperature: Softmax temperature of ``pi_g`` over ``Q_g(s, .)``.
+        policy_scale: ``"value"``: ``pi_g ~ exp(Q / T)``; ``"log"``:
+            ``pi_g ~ exp(log Q / T) = Q^(1/T)``, a preference in steps-to-go
+            that does not flatten with the goal's distance (module docstring).
         obs_epsilon: Smoothing of the observation pseudo-policy ``pi_O``.
         posterior_temperature: Temperature of ``softmax(-D / T)`` over goals.
         kl_direction: ``"policy_obs"`` for the paper's ``D_KL(pi_g || pi_O)``,
@@ -92,6 +108,7 @@ class GRAQLConfig:
     epsilon_decay_fraction: float = 0.5
     q_init: float = 0.0
     policy_temperature: float = 0.05
+    policy_scale: Literal["value", "log"] = "value"
     obs_epsilon: float = 0.05
     posterior_temperature: float = 1.0
     kl_direction: Literal["policy_obs", "obs_policy"] = "policy_obs"
@@ -113,10 +130,16 @@ class GRAQLConfig:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         if not 0.0 < self.obs_epsilon < 1.0:
             raise ValueError(f"obs_epsilon must be in (0, 1), got {self.obs_epsilon}")
+        if self.policy_scale not in ("value", "log"):
+            raise ValueError(f"policy_scale {self.policy_scale!r} is not 'value' or 'log'")
         if self.kl_direction not in ("policy_obs", "obs_policy"):
             raise ValueError(
                 f"kl_direction {self.kl_direction!r} is not 'policy_obs' or 'obs_policy'"
             )
+
+
+#: Floor of ``Q`` under ``policy_scale="log"`` (rewards here are >= 0).
+_LOG_FLOOR = 1e-12
 
 
 def _goal_seed(seed: int, domain_id: str, goal: Goal) -> int:
@@ -192,9 +215,19 @@ def q_learning(
     return q, taken
 
 
-def softmax_policy(q_values: np.ndarray, temperature: float) -> np.ndarray:
-    """``softmax(q / temperature)`` along the last axis (stable), same shape as ``q``."""
-    z = np.asarray(q_values, dtype=np.float64) / temperature
+def softmax_policy(
+    q_values: np.ndarray, temperature: float, scale: Literal["value", "log"] = "value"
+) -> np.ndarray:
+    """``softmax(q / temperature)`` along the last axis (stable), same shape as ``q``.
+
+    With ``scale="log"`` the softmax runs over ``log q`` (``q`` floored at a
+    tiny positive value, so an action never rewarded gets ~0 mass and a state
+    never rewarded stays uniform).
+    """
+    q = np.asarray(q_values, dtype=np.float64)
+    if scale == "log":
+        q = np.log(np.maximum(q, _LOG_FLOOR))
+    z = q / temperature
     z = z - z.max(axis=-1, keepdims=True)
     e = np.exp(z)
     return e / e.sum(axis=-1, keepdims=True)
@@ -321,7 +354,10 @@ class GRAQLRecognizer:
             tables.append(table)
         self._goals = goals
         # pi_g for every state at once: inference is then a table look-up.
-        self._policies = [softmax_policy(t, self.config.policy_temperature) for t in tables]
+        self._policies = [
+            softmax_policy(t, self.config.policy_temperature, self.config.policy_scale)
+            for t in tables
+        ]
         self.reset_problem()
 
     def _learn(self, goal: Goal, steps: int, seconds: float | None) -> np.ndarray:

@@ -43,7 +43,11 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 import torch
-from gdgr_bench.baselines.deep_common import DistanceAccumulator, PolicyScorer
+from gdgr_bench.baselines.deep_common import (
+    DistanceAccumulator,
+    PolicyScorer,
+    shaped_env_factory,
+)
 from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
@@ -94,6 +98,10 @@ class MetaAuraConfig:
         finetune_num_envs: Env copies stepped side by side while fine-tuning.
         goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
         recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
+        reward_shaping: Potential-based shaping (steps per unit of the domain's
+            distance, :class:`~gdgr_bench.baselines.deep_common.PotentialShaping`)
+            of every meta-training and fine-tuning env; 0: the domain's reward
+            as is. A training aid for PointMaze's sparse reward.
         temperature: Posterior temperature ``T`` of ``softmax(-d / T)``.
         kl_smoothing: Smoothing of the observation pseudo-policy (discrete).
         kl_direction: ``"policy_to_observed"`` (the paper's) or ``"observed_to_policy"``.
@@ -114,6 +122,7 @@ class MetaAuraConfig:
     finetune_num_envs: int = 20
     goal_conditioned: bool = False
     recall: bool = True
+    reward_shaping: float = 0.0
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
@@ -136,6 +145,8 @@ class MetaAuraConfig:
             raise ValueError("finetune_gamma and finetune_tau must lie in [0, 1]")
         if self.finetune_max_kl <= 0:
             raise ValueError(f"finetune_max_kl must be positive, got {self.finetune_max_kl}")
+        if not self.reward_shaping >= 0:
+            raise ValueError(f"reward_shaping must be >= 0, got {self.reward_shaping}")
         if not self.temperature > 0:
             raise ValueError(f"temperature must be positive, got {self.temperature}")
         if not 0.0 < self.kl_smoothing <= 1.0:
@@ -207,6 +218,7 @@ def meta_train(
     seconds: float | None = None,
     env_steps: int | None = None,
     callback: Callable[[MAMLTRPO, dict[str, float]], bool | None] | None = None,
+    reward_shaping: float = 0.0,
 ) -> MAMLTRPO:
     """MAML-TRPO over tasks ``(D ~ U(prior), g ~ U(goals of D))``.
 
@@ -217,17 +229,21 @@ def meta_train(
         env_steps: Env-step cap.
         callback: Called with the trainer and each meta-iteration's stats
             (e.g. to checkpoint); ``True`` stops.
+        reward_shaping: See :attr:`MetaAuraConfig.reward_shaping` (discounted
+            with the meta-training ``gamma``).
 
     Returns:
         The trained :class:`MAMLTRPO` (its ``policy`` is the meta-policy).
     """
     _family(prior_domains)
     domains = list(prior_domains)
+    factories = [shaped_env_factory(d, reward_shaping, maml_config.gamma) for d in domains]
 
     def task_fn(rng: np.random.Generator) -> Callable[[], gym.Env]:
-        domain = domains[int(rng.integers(len(domains)))]
-        goal = domain.sample_goal(rng)
-        return lambda: domain.make_env(goal)
+        index = int(rng.integers(len(domains)))
+        goal = domains[index].sample_goal(rng)
+        make = factories[index]
+        return lambda: make(goal)
 
     maml = MAMLTRPO(task_fn, maml_config)
     hook = None if callback is None else (lambda stats: callback(maml, stats))
@@ -291,13 +307,20 @@ class CandidateGoalEnv(gym.Env):
     Args:
         domain: The domain handle.
         goals: Candidate goals, at least one.
+        make_env: ``goal -> env`` (default ``domain.make_env``; e.g. a shaped one).
     """
 
-    def __init__(self, domain: Any, goals: Sequence[Goal]) -> None:
+    def __init__(
+        self,
+        domain: Any,
+        goals: Sequence[Goal],
+        make_env: Callable[[Goal], gym.Env] | None = None,
+    ) -> None:
         if not goals:
             raise ValueError("CandidateGoalEnv needs at least one goal")
         self._goals = tuple(goals)
-        self._envs = [domain.make_env(g) for g in self._goals]
+        make_env = make_env if make_env is not None else domain.make_env
+        self._envs = [make_env(g) for g in self._goals]
         inner = self._envs[0].observation_space
         dim = len(self._goals[0].coords)
         self.observation_space = gym.spaces.Dict(
@@ -431,7 +454,13 @@ class MetaAuraRecognizer:
         self._maml_config = maml_config_for(family, cfg, cfg.seed)
         seconds = budget.seconds if budget.seconds is not None else cfg.meta_seconds
         start = time.perf_counter()
-        maml = meta_train(prior_domains, self._maml_config, seconds, budget.env_steps)
+        maml = meta_train(
+            prior_domains,
+            self._maml_config,
+            seconds,
+            budget.env_steps,
+            reward_shaping=self.config.reward_shaping,
+        )
         self.meta_history = list(maml.history)
         self._family = family
         self._meta_state = maml.policy_state_dict()
@@ -535,12 +564,13 @@ class MetaAuraRecognizer:
         domain = self._domain
         seed = _stable_seed(self.config.seed, *key)
         cfg = finetune_config(self.config, self._maml_config, seed)
+        make = shaped_env_factory(domain, self.config.reward_shaping, cfg.gamma)
         if len(goals) == 1 and not self.config.goal_conditioned:
             goal = goals[0]
-            trainer = TRPO(lambda: domain.make_env(goal), cfg)
+            trainer = TRPO(lambda: make(goal), cfg)
             trainer.policy.load_state_dict(self._meta_state)
         else:
-            trainer = TRPO(lambda: CandidateGoalEnv(domain, goals), cfg)
+            trainer = TRPO(lambda: CandidateGoalEnv(domain, goals, make), cfg)
             target = trainer.policy.state_dict()
             trainer.policy.load_state_dict(_widen_first_layer(self._meta_state, target))
         start = time.perf_counter()

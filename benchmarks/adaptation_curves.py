@@ -13,6 +13,11 @@ one PNG per family. Settings (both held out of the meta-training prior):
   ``gdgr/minigrid-dynamic-v0`` (lava 3x5, 6x1, 6x3, 7x4);
 * PointMaze: Four-Rooms 11x11, goals 1x9, 1x6, 4x9, 9x1, 9x9 (Figures 6, 10, 11).
 
+The reward is the domain's own (MiniGrid ``1 - 0.9 t / T`` at the goal,
+PointMaze ``-1`` per step); where the meta-policy was trained with reward
+shaping (its sidecar's ``reward_shaping``), both arms are fine-tuned with the
+same shaping and the curves still show the domain's reward.
+
 Printed per curve (on the mean over seeds): the final reward (mean of the last
 5 iterations), the first iteration reaching 90% of the way from the task's
 floor (0 for MiniGrid, ``-max_episode_steps`` for PointMaze's -1-per-step
@@ -38,9 +43,12 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
+from gdgr_bench.baselines.deep_common import PotentialShaping
 from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
@@ -76,30 +84,73 @@ SETTINGS = {
 }
 
 
+class DomainReturns(gym.Wrapper):
+    """Logs each finished episode's return in the domain's own reward.
+
+    Sits under :class:`~gdgr_bench.baselines.deep_common.PotentialShaping`, so
+    the curves show the task's reward whatever the learner was trained on.
+    """
+
+    def __init__(self, env: gym.Env, log: list[float]) -> None:
+        super().__init__(env)
+        self._log = log
+        self._total = 0.0
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self._total = 0.0
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._total += float(reward)
+        if terminated or truncated:
+            self._log.append(self._total)
+        return obs, reward, terminated, truncated, info
+
+
 def run_curve(
     family: str, goal: str, arm: str, seed: int, iterations: int, memory_dir: Path
 ) -> dict[str, object]:
-    """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed."""
+    """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed.
+
+    Both arms fine-tune in the env the meta-policy was trained for: shaped
+    with the sidecar's ``reward_shaping`` (PointMaze) when it has one.
+    """
     domain = make_domain(SETTINGS[family]["domain"])
     state, meta = load_memory(memory_dir, domain.family)
     maml = MAMLConfig.from_dict(meta["maml_config"])
+    shaping = float(meta.get("reward_shaping", 0.0))
     cfg = finetune_config(MetaAuraConfig(finetune_iterations=iterations), maml, seed)
     target = domain.validate_goal(goal)
-    trainer = TRPO(lambda: domain.make_env(target), cfg)
+    finished: list[float] = []
+
+    def make_env() -> gym.Env:
+        env: gym.Env = DomainReturns(domain.make_env(target), finished)
+        if shaping > 0:
+            env = PotentialShaping(env, domain, target, shaping, cfg.gamma)
+        return env
+
+    trainer = TRPO(make_env, cfg)
     if arm == "meta":
         trainer.policy.load_state_dict(state)
     start = time.perf_counter()
-    history = trainer.train(iterations)
+    returns, frames = [], []
+    for _ in range(iterations):
+        before = len(finished)
+        stats = trainer.train_iteration()
+        returns.append(float(np.mean(finished[before:])))
+        frames.append(stats["frames"])
     trainer.close()
     return {
         "family": family,
         "goal": goal,
         "arm": arm,
         "seed": seed,
-        "returns": [h["mean_return"] for h in history],
-        "frames": [h["frames"] for h in history],
+        "returns": returns,
+        "frames": frames,
         "seconds": time.perf_counter() - start,
         "meta_iterations": meta.get("meta_iterations"),
+        "reward_shaping": shaping,
     }
 
 
@@ -155,7 +206,12 @@ def summarize(runs: list[dict], family: str, floor: float) -> list[str]:
             n_iter = len(row["scratch"]["mean"])
             ratio_own = (s_own / m_own) if (s_own and m_own) else float("nan")
             ratio_common = ((s_common or n_iter) / m_common) if m_common else float("nan")
-            more = "" if s_common else f" (scratch never reached it in {n_iter}: ratio >=)"
+            if m_common is None:
+                more = " (the meta curve never rose above the floor: no common target)"
+            elif s_common is None:
+                more = f" (scratch never reached it in {n_iter}: ratio >=)"
+            else:
+                more = ""
             lines.append(
                 f"{goal:>6} ratio scratch/meta: own-90% {ratio_own:.1f}x, "
                 f"meta-final-90% {ratio_common:.1f}x{more}"

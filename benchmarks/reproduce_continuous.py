@@ -24,7 +24,7 @@ the leaderboard store into ``leaderboard/submissions/`` (``--no-submit`` to skip
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -32,7 +32,9 @@ from pathlib import Path
 import torch
 
 torch.set_num_threads(1)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _reference import submit_reference  # noqa: E402
 from gdgr_bench.baselines.deep_common import training_preset  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
@@ -76,9 +78,7 @@ def _group_f1(results, keep) -> dict[str, tuple[float, float]]:
     return out
 
 
-def run(
-    suite_key: str, name: str, memory: str, seeds: list[int], submit: bool, resubmit: bool
-) -> dict:
+def run(suite_key: str, name: str, memory: str, seeds: list[int], submit: bool) -> dict:
     suite_id, family = SUITES[suite_key]
     overrides = None
     if name in ("draco", "gc-aura"):
@@ -92,27 +92,12 @@ def run(
         minutes = (time.perf_counter() - start) / 60
         stored = None
         if submit:
-            from gdgr_bench.leaderboard import Store
+            from gdgr_bench.leaderboard.store import SubmissionError
 
-            store = Store(ROOT / "leaderboard")
-            prefix = f"{suite_id.replace('/', '-')}__{name}__"
-            config = results.to_dict()["recognizer"].get("config")
-            earlier = [
-                p
-                for p in store.submission_paths()
-                if p.name.startswith(prefix)
-                and json.loads(p.read_text())["recognizer"].get("config") == config
-            ]
-            if earlier and not resubmit:
-                print(
-                    f"  (not submitted: {earlier[0].name} has the same config; "
-                    "--resubmit adds another)"
-                )
-            else:
-                try:
-                    stored = store.submit(out).path
-                except Exception as exc:  # noqa: BLE001 - a rejection must not stop the run
-                    print(f"  (not submitted: {exc})")
+            try:
+                stored = submit_reference(out)
+            except SubmissionError as exc:  # a rejection must not stop the run
+                print(f"  (not submitted: {exc})")
     if suite_key == "panda":
         groups = _group_f1(results, lambda t: f"noise={t['noise']}")
     else:
@@ -173,9 +158,6 @@ def main() -> None:
     parser.add_argument("--seeds", default="0")
     parser.add_argument("--with-draco-panda", action="store_true")
     parser.add_argument("--no-submit", action="store_true")
-    parser.add_argument(
-        "--resubmit", action="store_true", help="submit even where an equal-config file exists"
-    )
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     for suite_key in args.suites.split(","):
@@ -189,7 +171,7 @@ def main() -> None:
         for name in names:
             suite_id = SUITES[suite_key][0]
             print(f"running {name} on {suite_id} (memory={args.memory}) ...", flush=True)
-            rows[name] = run(suite_key, name, args.memory, seeds, not args.no_submit, args.resubmit)
+            rows[name] = run(suite_key, name, args.memory, seeds, not args.no_submit)
             if rows[name]["stored"] is not None:
                 print(f"  results: {rows[name]['stored'].relative_to(ROOT)}")
         print_table(suite_key, rows)

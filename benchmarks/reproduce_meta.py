@@ -19,8 +19,8 @@ update_memory, mean over seeds) and the paper's Meta-AURA values beside
 dynamic PointMaze suite observes 3% and 10%, so its paper column is only a
 reference). Results files are written to ``--out`` (journaled: a rerun resumes
 or reuses them) and then submitted to the leaderboard store
-(``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated;
-an identical file already there is left alone).
+(``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated),
+replacing the earlier reference row of that suite and recognizer.
 
 Usage::
 
@@ -33,17 +33,23 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
 import torch
 
-from gdgr_bench.harness import evaluate, load_results
-from gdgr_bench.harness.metrics import macro_prf
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _reference import submit_reference  # noqa: E402
+from gdgr_bench.baselines.deep_common import training_preset  # noqa: E402
+
+from gdgr_bench.harness import evaluate, load_results  # noqa: E402
+from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
 
 SUITES = {
     "minigrid-aura": ("gdgr/minigrid-aura-v0", "test"),
     "minigrid-dynamic": ("gdgr/minigrid-dynamic-v0", "test"),
+    "pointmaze-aura": ("gdgr/pointmaze-aura-v0", "test"),
     "pointmaze-dynamic": ("gdgr/pointmaze-dynamic-v0", "test"),
 }
 #: The paper's Meta-AURA F1 per observability (Tables 2 and 3).
@@ -100,11 +106,14 @@ def run_one(name: str, target: str, overrides: dict, suite: str, split: str, see
 
 
 def submit(root: Path, path: Path) -> str:
-    """Add a results file to the leaderboard store; the stored name or why not."""
-    from gdgr_bench.leaderboard.store import Store, SubmissionError
+    """Store a results file as the reference row of its suite and recognizer.
+
+    Returns the stored name, or why it was not stored.
+    """
+    from gdgr_bench.leaderboard.store import SubmissionError
 
     try:
-        return str(Store(root).submit(path).path)
+        return str(submit_reference(path, root))
     except SubmissionError as exc:
         return f"not submitted: {exc}"
 
@@ -129,27 +138,33 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     draco_iterations = args.draco_iterations or args.meta_iterations
-    runs: list[tuple[str, str, dict]] = [
-        (
-            "meta-aura",
-            "meta-aura",
-            {"memory": "shipped", "finetune_iterations": args.meta_iterations},
-        ),
-        ("oracle", "oracle", {}),
-    ]
+    names = ["meta-aura", "oracle"]
     if not args.skip_draco:
         try:
             import gdgr_bench.baselines.draco  # noqa: F401
 
-            draco = {"iterations": draco_iterations, "memory": args.draco_memory}
-            runs.insert(1, ("draco", "draco", draco))
+            names.insert(1, "draco")
         except ImportError as exc:
             print(f"draco not available ({exc}); skipped")
+
+    def overrides_for(name: str, family: str) -> dict:
+        # The family's training preset (PointMaze: reward shaping, as the
+        # shipped meta-policy was trained), then this run's budgets.
+        if name == "meta-aura":
+            preset = training_preset("meta-aura", family)
+            return {**preset, "memory": "shipped", "finetune_iterations": args.meta_iterations}
+        if name == "draco":
+            preset = training_preset("draco", family)
+            return {**preset, "iterations": draco_iterations, "memory": args.draco_memory}
+        return {}
+
     rows = []
     for key in args.suites:
         suite, split = SUITES[key]
-        for name, target, overrides in runs:
-            row = run_one(name, target, overrides, suite, split, tuple(args.seeds), out)
+        family = "pointmaze" if key.startswith("pointmaze") else "minigrid"
+        for name in names:
+            overrides = overrides_for(name, family)
+            row = run_one(name, name, overrides, suite, split, tuple(args.seeds), out)
             if args.leaderboard:
                 row["submitted"] = submit(Path(args.leaderboard), Path(row["path"]))
             rows.append(row)

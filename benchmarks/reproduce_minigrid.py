@@ -6,6 +6,13 @@ paper's value beside ours (macro F1 per seed, mean ± std) per observability and
 goal count, plus adaptation and inference times, writes the results files into
 ``leaderboard/submissions/`` and saves the figures (``gdgr-bench plot``).
 
+It also prints the *action-optimality ceiling* of each cell: the expected
+accuracy of a rule that sees only whether each observed action is a
+shortest-path action for a goal and picks uniformly among the goals for which
+all of them are (``1 / |consistent goals|`` per problem). GRAQL and DRACO score
+actions only; where they beat this figure, the policies' preferences among
+optimal actions (not the observed optimality) are what separates the goals.
+
     python benchmarks/reproduce_minigrid.py [--seeds 0 1 2] [--out out/minigrid]
 """
 
@@ -16,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -30,6 +38,7 @@ from _reference import (  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.report import plot_results  # noqa: E402
+from gdgr_bench.suites import get_suite  # noqa: E402
 
 torch.set_num_threads(1)
 SUITE = "gdgr/minigrid-aura-v0"
@@ -39,6 +48,32 @@ PAPER = {
     "graql": {(0.1, 2): 0.75, (0.1, 3): 0.64, (0.3, 2): 1.00, (0.3, 3): 1.00},
     "rg": {(0.1, 2): 0.67, (0.1, 3): 0.52, (0.3, 2): 0.83, (0.3, 3): 0.77},
 }
+
+
+def action_optimality_ceiling(seeds: list[int]) -> dict[tuple[float, int], list[float]]:
+    """Per (observability, goal count): ``1/|C|`` per problem if the true goal is in ``C``.
+
+    ``C`` holds the candidate goals for which every observed action is on a
+    shortest path (the domain's BFS distance table), so this is what an
+    unbiased scorer of action optimality can reach.
+    """
+    ceiling: dict[tuple[float, int], list[float]] = {}
+    for seed in seeds:
+        for problem, key, _ in get_suite(SUITE).sequence(seed=seed):
+            domain = problem.domain
+            states = np.array([[int(v) for v in o.state] for o in problem.observations])
+            actions = np.array([int(o.action) for o in problem.observations])
+            successors = domain.next_states(states)  # (N, actions, 3)
+            consistent = []
+            for goal in problem.goals:
+                dist = domain.distance_table(goal)
+                cost = dist[successors[..., 0], successors[..., 1], successors[..., 2]]
+                chosen = cost[np.arange(len(actions)), actions]
+                consistent.append(bool(np.all(chosen <= cost.min(axis=1))))
+            score = 1.0 / sum(consistent) if consistent[key.true_index] else 0.0
+            cell = (problem.observability, len(problem.goals))
+            ceiling.setdefault(cell, []).append(score)
+    return ceiling
 
 
 def main() -> None:
@@ -84,6 +119,10 @@ def main() -> None:
         "(per problem, mean ± std over problems; equals top-1 accuracy)",
         {name: per_problem_f1(results, key) for name, results in runs.items()},
     )
+    ceiling = action_optimality_ceiling(args.seeds)
+    print("\nAction-optimality ceiling (expected accuracy of an unbiased action-only rule):")
+    for cell in sorted(ceiling):
+        print(f"{cell[0]:4.0%} {cell[1]:5d} | {np.mean(ceiling[cell]):.2f}")
     table(
         "Stricter: macro F1 over goals per seed (mean ± std over seeds)",
         {name: f1_per_seed(results, key) for name, results in runs.items()},

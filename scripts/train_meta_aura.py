@@ -42,6 +42,12 @@ def main() -> None:
     parser.add_argument("--checkpoint", type=int, default=10)
     parser.add_argument("--out", default=str(MEMORY_DIR))
     parser.add_argument(
+        "--reward-shaping",
+        type=float,
+        default=0.0,
+        help="MetaAuraConfig.reward_shaping of the meta-training envs (shipped: 0)",
+    )
+    parser.add_argument(
         "--override", action="append", default=[], help="MAMLConfig field=JSON value (repeatable)"
     )
     args = parser.parse_args()
@@ -54,7 +60,11 @@ def main() -> None:
     for item in args.override:
         key, _, value = item.partition("=")
         overrides[key] = json.loads(value)  # numbers, true/false, null
-    config = MetaAuraConfig(meta_iterations=args.iterations, meta_overrides=overrides)
+    config = MetaAuraConfig(
+        meta_iterations=args.iterations,
+        meta_overrides=overrides,
+        reward_shaping=args.reward_shaping,
+    )
     maml_config = maml_config_for(family, config, args.seed)
     print(f"{family}: {len(prior)} prior domains, {maml_config}", flush=True)
     start = time.perf_counter()
@@ -65,6 +75,7 @@ def main() -> None:
         sidecar = {
             "maml_config": data,
             "seed": args.seed,
+            "reward_shaping": config.reward_shaping,
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
             "prior_hash": prior_hash(prior),
@@ -93,7 +104,13 @@ def main() -> None:
             save(maml_obj)
         return False
 
-    maml = meta_train(prior, maml_config, seconds=args.minutes * 60.0, callback=callback)
+    maml = meta_train(
+        prior,
+        maml_config,
+        seconds=args.minutes * 60.0,
+        callback=callback,
+        reward_shaping=config.reward_shaping,
+    )
     save(maml)
     print(
         f"done: {maml.iteration} iterations, {maml.total_frames} env steps, "

@@ -9,6 +9,7 @@ import pytest
 import torch
 from gdgr_bench.baselines.deep_common import (
     PolicyScorer,
+    PotentialShaping,
     _SpacesEnv,
     memory_stem,
 )
@@ -16,7 +17,7 @@ from gdgr_bench.baselines.distances import wasserstein_l1
 from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
-from gdgr_bench.core import Budget
+from gdgr_bench.core import Budget, ObservationStep
 from gdgr_bench.domains import make_domain
 
 torch.set_num_threads(1)
@@ -58,6 +59,13 @@ def test_ranks_true_goal_first_on_full_observation(trained, minigrid):
         posterior = _play(rec, trajectory.steps)
         assert posterior.shape == (2,) and np.isclose(posterior.sum(), 1.0)
         assert int(np.argmax(posterior)) == index, (name, posterior, rec.distances())
+
+
+def test_scorer_gives_each_goals_policy(trained):
+    rec, _, _ = trained
+    assert rec.scorer("7x1") is not rec.scorer("1x7")
+    with pytest.raises(KeyError, match="4x4"):
+        rec.scorer("4x4")
 
 
 def test_goal_recall_costs_no_env_step(trained, minigrid):
@@ -133,3 +141,33 @@ def test_bad_config_is_a_value_error():
         DracoConfig(temperature=0.0)
     with pytest.raises(ValueError, match="memory"):
         DracoConfig(memory="warm")
+
+
+def test_potential_shaping_prices_progress_at_the_discounted_value():
+    domain = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    goal = domain.validate_goal("9x9")
+    gamma, coef = 0.99, 20.0
+    env = PotentialShaping(domain.make_env(goal), domain, goal, coef, gamma)
+    obs, _ = env.reset(seed=0)
+
+    def potential(observation):
+        step = ObservationStep(t=0, observation=np.asarray(observation, np.float32), action=0)
+        steps = coef * domain.goal_distance(step, goal)
+        return -(1.0 - gamma**steps) / (1.0 - gamma)
+
+    assert env._phi == pytest.approx(potential(obs))
+    assert -1.0 / (1.0 - gamma) < env._phi < 0.0  # bounded: no reward for staying far
+    # Of two pushes, the one that ends nearer the goal (along the walls) earns more.
+    shaped, ends = [], []
+    for action in ([1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]):
+        env.reset(seed=0)
+        total = 0.0
+        for _ in range(10):
+            obs, reward, terminated, truncated, _ = env.step(np.asarray(action, np.float32))
+            total += reward
+        shaped.append(total)
+        ends.append(env._phi)
+        assert env._phi == pytest.approx(potential(obs))
+    assert np.argmax(shaped) == np.argmax(ends) and np.argmin(shaped) == np.argmin(ends)
+    assert max(ends) > min(ends)
+    env.close()

@@ -10,9 +10,9 @@ from gdgr_bench.domains.minigrid import MiniGridDomain
 from gdgr_bench.recognizers.protocol import Recognizer
 
 try:
-    from gdgr_bench.baselines.graql import GRAQLConfig, GRAQLRecognizer, kl_score
+    from gdgr_bench.baselines.graql import GRAQLConfig, GRAQLRecognizer, kl_score, softmax_policy
 except ImportError:  # source checkout, package not installed
-    from baselines.graql import GRAQLConfig, GRAQLRecognizer, kl_score  # type: ignore[no-redef]
+    from baselines.graql import GRAQLConfig, GRAQLRecognizer, kl_score, softmax_policy  # type: ignore[no-redef]
 
 STEPS = 15_000  # per goal: about 0.2 s of CPU each
 EAST, WEST = Goal((7, 1)), Goal((1, 7))
@@ -110,6 +110,21 @@ def test_kl_score_matches_formula():
     assert np.isclose(kl_score(policy, 2, 0.05, "obs_policy"), reverse)
     # The divergence is smallest for the policy that prefers the observed action.
     assert kl_score(np.array([0.05, 0.05, 0.9]), 2, 0.05) < kl_score(policy, 2, 0.05)
+
+
+def test_log_policy_scale_does_not_flatten_with_distance():
+    gamma, temperature = 0.9, 0.05
+    # Exact values Q = gamma^(steps to go): one state 2 steps from the goal, one 9.
+    near, far = gamma ** np.array([3.0, 2.0, 1.0]), gamma ** np.array([10.0, 9.0, 8.0])
+    value_near, value_far = (softmax_policy(q, temperature) for q in (near, far))
+    assert value_far[2] < value_near[2]  # the value scale flattens far from the goal
+    log_near, log_far = (softmax_policy(q, temperature, "log") for q in (near, far))
+    assert np.allclose(log_near, log_far)  # the log scale prices a step the same anywhere
+    # A state never rewarded stays uniform; an action never rewarded gets ~0.
+    assert np.allclose(softmax_policy(np.zeros(3), temperature, "log"), 1 / 3)
+    assert softmax_policy(np.array([0.0, 0.5, 0.6]), temperature, "log")[0] < 1e-100
+    with pytest.raises(ValueError, match="policy_scale"):
+        GRAQLConfig(policy_scale="linear")
 
 
 def test_bad_input_raises():

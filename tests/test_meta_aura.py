@@ -13,7 +13,9 @@ import json
 import numpy as np
 import pytest
 import torch
+from gdgr_bench.baselines.deep_common import PotentialShaping, shaped_env_factory
 from gdgr_bench.baselines.meta_aura import (
+    CandidateGoalEnv,
     MetaAuraConfig,
     MetaAuraRecognizer,
     finetune_config,
@@ -203,6 +205,24 @@ def test_continuous_domain_uses_wasserstein():
     d = rec.distances()
     assert d.shape == (2,) and np.all(d > 0) and d[0] != d[1]
     validate_posterior(rec.posterior(), 2)
+
+
+def test_reward_shaping_wraps_every_task_env():
+    maze = [[1, 1, 1, 1, 1], [1, 0, 0, 0, 1], [1, 0, 1, 0, 1], [1, 0, 0, 0, 1], [1, 1, 1, 1, 1]]
+    domain = make_domain({"family": "pointmaze", "maze_map": maze, "max_episode_steps": 30})
+    goals = (domain.validate_goal("1x3"), domain.validate_goal("3x1"))
+    shaped = shaped_env_factory(domain, 20.0, 0.99)
+    assert isinstance(shaped(goals[0]), PotentialShaping)
+    assert not isinstance(shaped_env_factory(domain, 0.0, 0.99)(goals[0]), PotentialShaping)
+    rewards = {}
+    for label, make in (("raw", None), ("shaped", shaped)):
+        env = CandidateGoalEnv(domain, goals, make)
+        env.reset(seed=0)
+        rewards[label] = env.step(np.array([1.0, 0.0], np.float32))[1]
+        env.close()
+    assert rewards["raw"] == -1.0 and rewards["shaped"] != -1.0  # the sparse step cost, shaped
+    with pytest.raises(ValueError, match="reward_shaping"):
+        MetaAuraConfig(reward_shaping=-1.0)
 
 
 def test_bad_config_and_phase_order():
