@@ -240,11 +240,11 @@ class PotentialShaping(gym.Wrapper):
     that makes no progress still costs. The linear ``phi = -coef * d`` it
     approximates for small ``k`` is worse far from the goal: its shaped reward
     holds ``+coef * (1 - gamma) * d(s')``, a bonus for *staying* far that
-    outweighs the ``-1`` step cost once ``d > 1 / (coef * (1 - gamma))`` (9x9
-    of Four-Rooms at ``coef = 20``: training return rose while the ball stayed
-    put). Shaping leaves the optimal policies unchanged and only speeds
-    learning; it changes the *training* reward only (the env steps are the same
-    and still counted by the domain).
+    outweighs the ``-1`` step cost once ``d > 1 / (coef * (1 - gamma))`` (goal
+    9x9 of Four-Rooms at ``coef = 20``: shaped returns of +470 to +520 per
+    episode and no success in 20 iterations). Shaping leaves the optimal
+    policies unchanged and only speeds learning; it changes the *training*
+    reward only (the env steps are the same and still counted by the domain).
 
     Args:
         env: A goal-directed env (Box observations) or a goal-conditioned one
