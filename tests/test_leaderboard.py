@@ -8,6 +8,7 @@ at test time from ``tests/data/leaderboard/corpus.py``.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import re
 import sys
@@ -219,6 +220,19 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
 
     board = build(store).boards[0]
     assert {r.provenance.recognizer: r.status for r in board.rows} == {"uniform": "verified"}
+
+
+def test_verify_accepts_a_config_field_added_later_at_its_default():
+    from gdgr_bench.baselines.graql import GRAQLConfig
+
+    from gdgr_bench.leaderboard.verify import _comparable_config
+
+    built = GRAQLConfig()
+    older = json.loads(json.dumps(dataclasses.asdict(built)))
+    del older["policy_scale"]  # a submission made before the field existed
+    assert _comparable_config(built, older) == older
+    changed = GRAQLConfig(policy_scale="log")  # not the default: a real difference
+    assert _comparable_config(changed, older) != older
 
 
 def test_verify_unregistered_recognizer_stays_self_reported(synthetic, store, tmp_path):

@@ -29,6 +29,31 @@ def _sample(doc: dict[str, Any], sample: int, seed: int) -> list[int]:
     return sorted(rng.choice(n, size=min(sample, n), replace=False).tolist())
 
 
+def _comparable_config(built: Any, submitted: Any) -> Any:
+    """The rebuilt config as JSON, less fields added since the submission.
+
+    A config field the submitted config lacks is dropped when the rebuilt
+    value is that field's default: a field added later with a default that
+    keeps the old behaviour (the way configs grow here). Any other
+    difference is kept and fails the comparison.
+    """
+    config = json.loads(json.dumps(dataclasses.asdict(built), default=str))
+    if not isinstance(submitted, dict) or not dataclasses.is_dataclass(built):
+        return config
+    for f in dataclasses.fields(built):
+        if f.name in submitted or f.name not in config:
+            continue
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            continue
+        if config[f.name] == json.loads(json.dumps(default, default=str)):
+            del config[f.name]
+    return config
+
+
 def _match_torch_threads(doc: dict[str, Any]) -> None:
     """Rerun with the submission's torch thread count.
 
@@ -97,7 +122,7 @@ def verify_submission(
             f"recognizer.config_overrides: {name!r} cannot be rebuilt from the submitted "
             f"overrides ({type(exc).__name__}: {exc}); the submission stays self-reported"
         ) from None
-    config = json.loads(json.dumps(dataclasses.asdict(first.config), default=str))
+    config = _comparable_config(first.config, rec_meta["config"])
     if config != rec_meta["config"]:
         raise ValueError(
             f"recognizer.config: the registered {name!r} with overrides {overrides} has "
