@@ -647,6 +647,41 @@ class MemoryFiles:
         return save_memory(self.memory_dir, memory_stem(domain_id, goal_name), state, meta)
 
 
+def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()) -> None:
+    """Finish and check a DRACO / GC-AURA config in its ``__post_init__``.
+
+    A ``trpo`` given as a dict (from ``asdict`` / JSON) becomes a
+    :class:`TRPOConfig`; then the fields both configs share are checked, plus
+    ``extra`` ``(field, ok)`` pairs, and the TRPO config itself.
+
+    Raises:
+        ValueError: Naming the first invalid field.
+    """
+    if isinstance(config.trpo, dict):
+        values = dict(config.trpo)
+        values["hidden"] = tuple(values.get("hidden", (100, 100)))
+        config.trpo = TRPOConfig(**values)
+    checks = [
+        ("iterations", config.iterations >= 0),
+        ("temperature", config.temperature > 0),
+        ("kl_smoothing", 0 < config.kl_smoothing <= 1),
+        ("kl_direction", config.kl_direction in ("policy_to_observed", "observed_to_policy")),
+        ("reward_shaping", config.reward_shaping >= 0),
+        ("success_target", config.success_target is None or 0 < config.success_target <= 1),
+        ("success_window", config.success_window >= 1),
+        ("max_minutes", config.max_minutes is None or config.max_minutes > 0),
+        *extra,
+        ("memory", config.memory in ("cold", "shipped")),
+        ("log_every", config.log_every >= 1),
+    ]
+    for name, ok in checks:
+        if not ok:
+            raise ValueError(
+                f"{type(config).__name__}.{name} has an invalid value: {getattr(config, name)!r}"
+            )
+    config.trpo.validate()
+
+
 def trpo_config_from_state(state: dict[str, Any]) -> TRPOConfig:
     """The :class:`TRPOConfig` stored in a memory's state (tuples restored)."""
     values = dict(state["config"])

@@ -53,6 +53,7 @@ from gdgr_bench.baselines.deep_common import (
     train_policy,
     trimmed_state,
     trpo_config_from_state,
+    validate_training_config,
 )
 from gdgr_bench.baselines.trpo import TRPOConfig
 
@@ -115,28 +116,7 @@ class DracoConfig:
     log_every: int = 10
 
     def __post_init__(self) -> None:
-        if isinstance(self.trpo, dict):  # from asdict / JSON
-            values = dict(self.trpo)
-            values["hidden"] = tuple(values.get("hidden", (100, 100)))
-            self.trpo = TRPOConfig(**values)
-        checks = [
-            ("iterations", self.iterations >= 0),
-            ("temperature", self.temperature > 0),
-            ("kl_smoothing", 0 < self.kl_smoothing <= 1),
-            ("kl_direction", self.kl_direction in ("policy_to_observed", "observed_to_policy")),
-            ("reward_shaping", self.reward_shaping >= 0),
-            ("success_target", self.success_target is None or 0 < self.success_target <= 1),
-            ("success_window", self.success_window >= 1),
-            ("max_minutes", self.max_minutes is None or self.max_minutes > 0),
-            ("memory", self.memory in ("cold", "shipped")),
-            ("log_every", self.log_every >= 1),
-        ]
-        for name, ok in checks:
-            if not ok:
-                raise ValueError(
-                    f"DracoConfig.{name} has an invalid value: {getattr(self, name)!r}"
-                )
-        self.trpo.validate()
+        validate_training_config(self)
 
 
 class DracoRecognizer:

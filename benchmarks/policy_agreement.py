@@ -38,15 +38,13 @@ def main() -> None:
     for name in MINIGRID_AURA_GOALS:
         goal = domain.validate_goal(name)
         trainer = recognizer.scorer(goal).trainer
-        distance = domain.distance_table(goal)
         agree, optimal = [], []
         for seed in SEEDS:
             steps = domain.generate_trajectory(goal, noise=0.0, seed=seed).steps
             views = np.stack([s.observation for s in steps]).astype(np.float32)
             probs = trainer.action_distribution(views.reshape(len(steps), -1)).probs
             states = np.array([[int(v) for v in s.state] for s in steps])
-            nxt = domain.next_states(states)  # (N, actions, 3)
-            cost = distance[nxt[..., 0], nxt[..., 1], nxt[..., 2]]
+            cost = domain.distances_after(states, goal)
             best = cost == cost.min(axis=1, keepdims=True)
             p = probs.detach().numpy()
             agree.extend(p.argmax(axis=1) == np.array([int(s.action) for s in steps]))

@@ -63,11 +63,9 @@ def action_optimality_ceiling(seeds: list[int]) -> dict[tuple[float, int], list[
             domain = problem.domain
             states = np.array([[int(v) for v in o.state] for o in problem.observations])
             actions = np.array([int(o.action) for o in problem.observations])
-            successors = domain.next_states(states)  # (N, actions, 3)
             consistent = []
             for goal in problem.goals:
-                dist = domain.distance_table(goal)
-                cost = dist[successors[..., 0], successors[..., 1], successors[..., 2]]
+                cost = domain.distances_after(states, goal)
                 chosen = cost[np.arange(len(actions)), actions]
                 consistent.append(bool(np.all(chosen <= cost.min(axis=1))))
             score = 1.0 / sum(consistent) if consistent[key.true_index] else 0.0

@@ -59,8 +59,7 @@ def expert_dataset(domains: list[MiniGridDomain]) -> tuple[np.ndarray, np.ndarra
             d_now = dist[states[:, 0], states[:, 1], states[:, 2]]
             keep = np.isfinite(d_now) & (d_now > 0)  # reachable, not already at the goal
             s = states[keep]
-            nxt = domain.next_states(s)
-            d_next = dist[nxt[..., 0], nxt[..., 1], nxt[..., 2]]
+            d_next = domain.distances_after(s, goal)
             optimal = d_next == (d_now[keep] - 1)[:, None]
             feats.append(actor_features(domain, s, goal))
             targets.append(optimal / optimal.sum(axis=1, keepdims=True))

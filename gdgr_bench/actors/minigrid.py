@@ -65,11 +65,10 @@ def actor_features(
         Float32 array ``(N, 3, 5)``.
     """
     s = np.asarray(states, dtype=np.int64).reshape(-1, 3)
-    dist = domain.distance_table(goal)
     nxt = domain.next_states(s)  # (N, 3, 3)
     scale = 4.0 * domain.size
-    d_now = dist[s[:, 0], s[:, 1], s[:, 2]]
-    d_next = dist[nxt[..., 0], nxt[..., 1], nxt[..., 2]]
+    d_now = domain.distance_table(goal)[s[:, 0], s[:, 1], s[:, 2]]
+    d_next = domain.distances_after(s, goal)
     # inf (lava, unreachable) becomes the scale so the features stay finite.
     d_now = np.where(np.isfinite(d_now), d_now, scale)
     d_next = np.where(np.isfinite(d_next), d_next, scale)

@@ -491,6 +491,22 @@ class MiniGridDomain(Domain):
         s = np.asarray(states, dtype=np.int64)
         return self._next[s[:, 0], s[:, 1], s[:, 2]]
 
+    def distances_after(self, states: np.ndarray, goal: Goal | str | Sequence[float]) -> np.ndarray:
+        """Shortest distance to ``goal`` from where each action leads.
+
+        Args:
+            states: Int array ``(N, 3)`` of ``(x, y, direction)``.
+            goal: The goal cell.
+
+        Returns:
+            Float64 array ``(N, 3)``: ``[i, a]`` is :meth:`distance_table` at
+            ``next_states(states)[i, a]`` (``inf`` into lava); action ``a`` is
+            on a shortest path where it equals the row's minimum.
+        """
+        nxt = self.next_states(states)
+        dist = self.distance_table(goal)
+        return dist[nxt[..., 0], nxt[..., 1], nxt[..., 2]]
+
     def distance_table(self, goal: Goal | str | Sequence[float]) -> np.ndarray:
         """Shortest number of actions from every state to the goal cell (BFS).
 
