@@ -74,14 +74,14 @@ def total_env_steps(aggregates: dict) -> float:
     return float(sum(cost[p]["env_steps"] for p in PHASES if p in cost))
 
 
-def run_one(name: str, target: str, overrides: dict, suite: str, split: str, seeds, out: Path):
+def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path):
     start = time.perf_counter()
     path = out / f"{name}__{suite.replace('/', '_')}.json"
     if path.exists():
         results = load_results(path)
     else:
         results = evaluate(
-            target,
+            name,
             suite,
             seeds=seeds,
             split=split,
@@ -164,7 +164,7 @@ def main() -> None:
         family = "pointmaze" if key.startswith("pointmaze") else "minigrid"
         for name in names:
             overrides = overrides_for(name, family)
-            row = run_one(name, name, overrides, suite, split, tuple(args.seeds), out)
+            row = run_one(name, overrides, suite, split, tuple(args.seeds), out)
             if args.leaderboard:
                 row["submitted"] = submit(Path(args.leaderboard), Path(row["path"]))
             rows.append(row)
