@@ -10,8 +10,9 @@
 * **Env wrappers** applied *outside* the domain's step counter, so the harness
   still counts every env step: :class:`EpisodeMonitor` (success rate of the
   training episodes), :class:`PotentialShaping` (optional potential-based
-  reward shaping) and :class:`FixedGoalObservation` (a goal-directed env that
-  also reports its goal, for fine-tuning a goal-conditioned policy).
+  reward shaping), :class:`ExploringStarts` (optional random start states) and
+  :class:`FixedGoalObservation` (a goal-directed env that also reports its
+  goal, for fine-tuning a goal-conditioned policy).
 * :func:`train_policy` -- a TRPO run with env-step / time budgets, early stop
   on training success and progress logs.
 * :class:`PolicyScorer` -- per-step recognition distances of one policy on
@@ -49,11 +50,13 @@ __all__ = [
     "MEMORY_FORMAT",
     "PACKAGE_MEMORIES",
     "EpisodeMonitor",
+    "ExploringStarts",
     "FixedGoalObservation",
     "PolicyScorer",
     "PotentialShaping",
     "TrainSummary",
     "cap_seconds",
+    "check_exploring_starts",
     "goal_conditioned_space",
     "goal_seed",
     "load_memory",
@@ -62,6 +65,7 @@ __all__ = [
     "policy_from_state",
     "save_memory",
     "train_policy",
+    "training_env",
     "trimmed_state",
     "trpo_config_from_state",
     "MemoryFiles",
@@ -299,20 +303,87 @@ class PotentialShaping(gym.Wrapper):
         return obs, shaped, terminated, truncated, info
 
 
-def shaped_env_factory(
-    domain: Any, reward_shaping: float, gamma: float
-) -> Callable[[Goal], gym.Env]:
-    """``goal -> domain.make_env(goal)``, shaped when ``reward_shaping > 0``.
+class ExploringStarts(gym.Wrapper):
+    """Episodes start, with probability ``probability``, from a random state.
 
-    The shaping is :class:`PotentialShaping` with ``coef = reward_shaping`` and
-    the learner's ``gamma``.
+    A recognizer scores a goal's policy at the states the *actor* passed
+    through, and an actor heading for another goal passes through states a
+    policy trained from the domain's one start never visits; there its actions
+    are untrained and say nothing about the goal. Exploring starts (Sutton &
+    Barto, 5.3) train the policy over the whole state space. The start state
+    is the env's own uniform draw over the states other than the goal
+    (``reset(options={"random_start": True})``); whether an episode gets one is
+    drawn from a generator seeded by the reset seed, so runs stay
+    deterministic. The env steps are the same and still counted by the domain.
+
+    Args:
+        env: An env of a domain with ``supports_random_start``.
+        probability: Share of episodes that start at random, in ``(0, 1]``
+            (the rest start where the domain says).
     """
 
+    def __init__(self, env: gym.Env, probability: float = 1.0) -> None:
+        super().__init__(env)
+        if not 0.0 < probability <= 1.0:
+            raise ValueError(f"probability must be in (0, 1], got {probability}")
+        self._probability = float(probability)
+        self._draws = np.random.default_rng(0)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Reset, from a random start state with probability ``probability``."""
+        if seed is not None:
+            self._draws = np.random.default_rng([int(seed), 0xE5])
+        options = dict(options or {})
+        if self._draws.random() < self._probability:
+            options["random_start"] = True
+        return self.env.reset(seed=seed, options=options)
+
+
+def check_exploring_starts(domain: Any, exploring_starts: float, who: str) -> None:
+    """Raise if exploring starts are asked of a domain whose envs cannot do them.
+
+    Raises:
+        ValueError: Naming the recognizer and the domain family.
+    """
+    if exploring_starts > 0 and not getattr(domain, "supports_random_start", False):
+        raise ValueError(
+            f"{who}: exploring_starts={exploring_starts}, but {domain.family} envs have no "
+            "random start states (supports_random_start is False); set exploring_starts=0"
+        )
+
+
+def training_env(
+    env: gym.Env,
+    domain: Any,
+    goal: Goal | None,
+    reward_shaping: float,
+    gamma: float,
+    exploring_starts: float,
+) -> gym.Env:
+    """``env`` with the training aids a config asks for.
+
+    :class:`ExploringStarts` (``probability = exploring_starts``) when
+    ``exploring_starts > 0``, then :class:`PotentialShaping` (``coef =
+    reward_shaping``, the learner's ``gamma``) when ``reward_shaping > 0``.
+    """
+    if exploring_starts > 0:
+        env = ExploringStarts(env, exploring_starts)
+    if reward_shaping > 0:
+        env = PotentialShaping(env, domain, goal, reward_shaping, gamma)
+    return env
+
+
+def shaped_env_factory(
+    domain: Any, reward_shaping: float, gamma: float, exploring_starts: float = 0.0
+) -> Callable[[Goal], gym.Env]:
+    """``goal -> domain.make_env(goal)`` with the training aids of :func:`training_env`."""
+
     def make(goal: Goal) -> gym.Env:
-        env = domain.make_env(goal)
-        if reward_shaping > 0:
-            env = PotentialShaping(env, domain, goal, reward_shaping, gamma)
-        return env
+        return training_env(
+            domain.make_env(goal), domain, goal, reward_shaping, gamma, exploring_starts
+        )
 
     return make
 
@@ -667,6 +738,10 @@ def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()
         ("kl_smoothing", 0 < config.kl_smoothing <= 1),
         ("kl_direction", config.kl_direction in ("policy_to_observed", "observed_to_policy")),
         ("reward_shaping", config.reward_shaping >= 0),
+        (
+            "exploring_starts",
+            not isinstance(config.exploring_starts, bool) and 0 <= config.exploring_starts <= 1,
+        ),
         ("success_target", config.success_target is None or 0 < config.success_target <= 1),
         ("success_window", config.success_window >= 1),
         ("max_minutes", config.max_minutes is None or config.max_minutes > 0),
@@ -721,9 +796,21 @@ POINTMAZE_STEPS_PER_CELL = 20.0
 
 def _preset(recognizer: str, family: str) -> dict[str, Any]:
     if recognizer == "draco" and family == "minigrid":
-        # The paper's ~350 iterations per goal (Table 2's DRACO).
-        return {"iterations": 350, "trpo": TRPOConfig(num_envs=10)}
+        # The paper's ~350 iterations per goal (Table 2's DRACO), from random
+        # start states (ExploringStarts): trained from the one start, a goal's
+        # policy is untrained at most states an actor heading elsewhere passes
+        # through (optimal-action mass 0.44-0.87 there) and mostly says
+        # "forward". Three held-out comparisons, each with its own training
+        # seed, mean accuracy over the four cells: suite seeds 10-13 0.58 ->
+        # 0.74, 14-17 0.60 -> 0.76, 18-21 0.57 -> 0.79 (exploring_starts 0.5:
+        # 0.54 on 10-13).
+        return {"iterations": 350, "trpo": TRPOConfig(num_envs=10), "exploring_starts": 1.0}
     if recognizer == "draco" and family == "pointmaze":
+        # No exploring starts: on suite seeds 10-13 they lowered accuracy from
+        # 0.65 / 0.62 / 0.72 / 0.75 to 0.55 / 0.38 / 0.50 / 0.38 (share 1.0) and
+        # 0.65 / 0.47 / 0.70 / 0.45 (share 0.5); the far goal 9x9 suffered most
+        # (0.81 -> 0.27), its policy stopping at 95% success over random starts
+        # with the region around the actor's start least trained.
         # With the value-shaped potential at 20 steps per cell, the farthest
         # goal (9x9) trains to 99% success in ~40 iterations at the paper's
         # max_kl 0.01 (linear shaping at 1 step per cell: 0% after 80).
@@ -740,8 +827,17 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
             "min_iterations": 30,
         }
     if recognizer == "draco" and family == "panda-reach":
-        # The paper's 400 iterations per goal; no shipped memory (80 suite goals).
-        return {"iterations": 400, "trpo": TRPOConfig(num_envs=10)}
+        # At most the paper's 400 iterations per goal, stopping at 97% training
+        # success: a suite seed has 80 goals. Seed 0 took 100 iterations and
+        # 33 s per goal on average (44 min in all); one goal run to all 400
+        # took 91 s and was at 98% success after 100. No shipped memory.
+        return {
+            "iterations": 400,
+            "trpo": TRPOConfig(num_envs=10),
+            "success_target": 0.97,
+            "success_window": 10,
+            "min_iterations": 100,
+        }
     if recognizer == "gc-aura" and family == "panda-reach":
         # Training success passes 0.97 after ~150 iterations; the paper's
         # recognition F1 peaks after 600, so train at least that long.
@@ -753,6 +849,8 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
             "min_iterations": 600,
         }
     if recognizer == "gc-aura" and family == "pointmaze":
+        # Exploring starts (share 0.5) slowed this training: 4% training
+        # success after 170 iterations against 24.5% without.
         return {
             "iterations": 2000,
             "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),

@@ -46,6 +46,7 @@ from gdgr_bench.baselines.deep_common import (
     MemoryFiles,
     PolicyScorer,
     cap_seconds,
+    check_exploring_starts,
     goal_seed,
     observation_box,
     policy_from_state,
@@ -86,6 +87,11 @@ class DracoConfig:
         reward_shaping: Coefficient of potential-based shaping with the
             domain's distance (0: the domain's reward as is, DRACO's setting).
             A training aid for sparse rewards, recorded in results.
+        exploring_starts: Share of training episodes that start from a
+            uniformly random state instead of the domain's start
+            (:class:`~gdgr_bench.baselines.deep_common.ExploringStarts`), so
+            each policy is trained at the states an actor heading elsewhere
+            passes through (MiniGrid, PointMaze; 0: none, DRACO's setting).
         success_target: Stop a goal's training once its training episodes
             succeed at this rate (``None``: run every iteration).
         success_window: Iterations averaged for ``success_target``.
@@ -106,6 +112,7 @@ class DracoConfig:
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
     reward_shaping: float = 0.0
+    exploring_starts: float = 0.0
     success_target: float | None = None
     success_window: int = 10
     min_iterations: int = 0
@@ -153,7 +160,12 @@ class DracoRecognizer:
         """Nothing to learn before the goals are known."""
 
     def adapt_domain(self, domain: Any, budget: Budget) -> None:
-        """Remember the domain; DRACO has no domain-level model."""
+        """Remember the domain; DRACO has no domain-level model.
+
+        Raises:
+            ValueError: If the config asks for exploring starts the domain lacks.
+        """
+        check_exploring_starts(domain, self.config.exploring_starts, self.name)
         self._domain = domain
         self._goals = ()
         self._scorers = []
@@ -246,7 +258,7 @@ class DracoRecognizer:
         domain = self._domain
         trpo = _with_seed(cfg.trpo, goal_seed(self.seed, domain.domain_id, goal.name))
 
-        make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma)
+        make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma, cfg.exploring_starts)
 
         def env_fn(log: list[bool]) -> Any:
             return EpisodeMonitor(make(goal), log)

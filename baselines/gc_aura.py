@@ -40,13 +40,14 @@ from gdgr_bench.baselines.deep_common import (
     FixedGoalObservation,
     MemoryFiles,
     PolicyScorer,
-    PotentialShaping,
     cap_seconds,
+    check_exploring_starts,
     goal_conditioned_space,
     goal_seed,
     policy_from_state,
     shaped_env_factory,
     train_policy,
+    training_env,
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
@@ -78,6 +79,10 @@ class GCAuraConfig:
         kl_direction: ``"policy_to_observed"`` (paper) or ``"observed_to_policy"``.
         reward_shaping: Potential-based shaping coefficient with the domain's
             distance (0: the domain's reward as is). A training aid only.
+        exploring_starts: Share of training episodes (fine-tunes too) that
+            start from a uniformly random state
+            (:class:`~gdgr_bench.baselines.deep_common.ExploringStarts`;
+            MiniGrid, PointMaze; 0: none).
         success_target: Stop training once training episodes succeed at this
             rate (``None``: run every iteration).
         success_window: Iterations averaged for ``success_target``.
@@ -99,6 +104,7 @@ class GCAuraConfig:
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
     reward_shaping: float = 0.0
+    exploring_starts: float = 0.0
     success_target: float | None = None
     success_window: int = 10
     min_iterations: int = 0
@@ -151,7 +157,12 @@ class GCAuraRecognizer:
         """Nothing before a domain arrives (policies are trained per domain)."""
 
     def adapt_domain(self, domain: Any, budget: Budget) -> None:
-        """Recall, load or train the domain's goal-conditioned policy."""
+        """Recall, load or train the domain's goal-conditioned policy.
+
+        Raises:
+            ValueError: If the config asks for exploring starts the domain lacks.
+        """
+        check_exploring_starts(domain, self.config.exploring_starts, self.name)
         self._domain = domain
         self._goals = ()
         self._scorers = []
@@ -270,9 +281,14 @@ class GCAuraRecognizer:
         trpo = replace(cfg.trpo, seed=goal_seed(self.seed, domain.domain_id, None))
 
         def env_fn(log: list[bool]) -> Any:
-            env = domain.make_goal_conditioned_env()
-            if cfg.reward_shaping > 0:
-                env = PotentialShaping(env, domain, None, cfg.reward_shaping, trpo.gamma)
+            env = training_env(
+                domain.make_goal_conditioned_env(),
+                domain,
+                None,
+                cfg.reward_shaping,
+                trpo.gamma,
+                cfg.exploring_starts,
+            )
             return EpisodeMonitor(env, log)
 
         trainer, summary = train_policy(
@@ -318,7 +334,7 @@ class GCAuraRecognizer:
             seed=goal_seed(self.seed, domain.domain_id, goal.name),
         )
 
-        make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma)
+        make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma, cfg.exploring_starts)
 
         def env_fn(log: list[bool]) -> Any:
             return EpisodeMonitor(FixedGoalObservation(make(goal), goal), log)

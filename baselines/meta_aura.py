@@ -46,6 +46,7 @@ import torch
 from gdgr_bench.baselines.deep_common import (
     DistanceAccumulator,
     PolicyScorer,
+    check_exploring_starts,
     shaped_env_factory,
 )
 from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
@@ -102,6 +103,11 @@ class MetaAuraConfig:
             distance, :class:`~gdgr_bench.baselines.deep_common.PotentialShaping`)
             of every meta-training and fine-tuning env; 0: the domain's reward
             as is. A training aid for PointMaze's sparse reward.
+        exploring_starts: Share of the episodes of every meta-training and
+            fine-tuning env that start from a uniformly random state
+            (:class:`~gdgr_bench.baselines.deep_common.ExploringStarts`), so a
+            goal's fine-tuned policy is trained where an actor heading for
+            another goal passes (0: the domain's start, the paper's setting).
         temperature: Posterior temperature ``T`` of ``softmax(-d / T)``.
         kl_smoothing: Smoothing of the observation pseudo-policy (discrete).
         kl_direction: ``"policy_to_observed"`` (the paper's) or ``"observed_to_policy"``.
@@ -123,6 +129,7 @@ class MetaAuraConfig:
     goal_conditioned: bool = False
     recall: bool = True
     reward_shaping: float = 0.0
+    exploring_starts: float = 0.0
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
@@ -147,6 +154,8 @@ class MetaAuraConfig:
             raise ValueError(f"finetune_max_kl must be positive, got {self.finetune_max_kl}")
         if not self.reward_shaping >= 0:
             raise ValueError(f"reward_shaping must be >= 0, got {self.reward_shaping}")
+        if isinstance(self.exploring_starts, bool) or not 0 <= self.exploring_starts <= 1:
+            raise ValueError(f"exploring_starts must lie in [0, 1], got {self.exploring_starts!r}")
         if not self.temperature > 0:
             raise ValueError(f"temperature must be positive, got {self.temperature}")
         if not 0.0 < self.kl_smoothing <= 1.0:
@@ -219,6 +228,7 @@ def meta_train(
     env_steps: int | None = None,
     callback: Callable[[MAMLTRPO, dict[str, float]], bool | None] | None = None,
     reward_shaping: float = 0.0,
+    exploring_starts: float = 0.0,
 ) -> MAMLTRPO:
     """MAML-TRPO over tasks ``(D ~ U(prior), g ~ U(goals of D))``.
 
@@ -231,13 +241,18 @@ def meta_train(
             (e.g. to checkpoint); ``True`` stops.
         reward_shaping: See :attr:`MetaAuraConfig.reward_shaping` (discounted
             with the meta-training ``gamma``).
+        exploring_starts: See :attr:`MetaAuraConfig.exploring_starts`.
 
     Returns:
         The trained :class:`MAMLTRPO` (its ``policy`` is the meta-policy).
     """
     _family(prior_domains)
     domains = list(prior_domains)
-    factories = [shaped_env_factory(d, reward_shaping, maml_config.gamma) for d in domains]
+    for domain in domains:
+        check_exploring_starts(domain, exploring_starts, "meta-aura")
+    factories = [
+        shaped_env_factory(d, reward_shaping, maml_config.gamma, exploring_starts) for d in domains
+    ]
 
     def task_fn(rng: np.random.Generator) -> Callable[[], gym.Env]:
         index = int(rng.integers(len(domains)))
@@ -460,6 +475,7 @@ class MetaAuraRecognizer:
             seconds,
             budget.env_steps,
             reward_shaping=self.config.reward_shaping,
+            exploring_starts=self.config.exploring_starts,
         )
         self.meta_history = list(maml.history)
         self._family = family
@@ -489,7 +505,8 @@ class MetaAuraRecognizer:
 
         Raises:
             ValueError: If no meta-policy exists (cold memory without
-                InitMemory) or the domain's family differs from the memory's.
+                InitMemory), the domain's family differs from the memory's, or
+                exploring starts are asked of a domain without them.
         """
         if self._meta_state is None:
             if self.config.memory != "shipped":
@@ -499,6 +516,7 @@ class MetaAuraRecognizer:
             raise ValueError(
                 f"Meta-AURA memory is for {self._family!r} domains, got {domain.family!r}"
             )
+        check_exploring_starts(domain, self.config.exploring_starts, self.name)
         self._domain = domain
         self._goals = ()
         self._policies = []
@@ -564,7 +582,9 @@ class MetaAuraRecognizer:
         domain = self._domain
         seed = _stable_seed(self.config.seed, *key)
         cfg = finetune_config(self.config, self._maml_config, seed)
-        make = shaped_env_factory(domain, self.config.reward_shaping, cfg.gamma)
+        make = shaped_env_factory(
+            domain, self.config.reward_shaping, cfg.gamma, self.config.exploring_starts
+        )
         if len(goals) == 1 and not self.config.goal_conditioned:
             goal = goals[0]
             trainer = TRPO(lambda: make(goal), cfg)

@@ -1,24 +1,37 @@
-"""How closely DRACO's shipped MiniGrid policies follow the actor, per goal.
+"""How closely DRACO's MiniGrid policies follow the actor, per goal.
 
-For each goal of ``gdgr/minigrid-aura-v0``, the shipped DRACO policy (image
-view) is asked for its action distribution at every step of 40 actor
-trajectories that no suite uses (``generate_trajectory`` seeds 10000-10039,
-no noise). Printed per goal:
+For each goal of ``gdgr/minigrid-aura-v0``, the DRACO policy (image view) is
+asked for its action distribution at every step of 40 actor trajectories per
+goal that no suite uses (``generate_trajectory`` seeds 10000-10039, no noise).
+Printed per goal:
 
-* top-1 agreement: how often the policy's most likely action is the actor's;
+* top-1 agreement: how often the policy's most likely action is the actor's,
+  on the actor's trajectories toward the policy's own goal;
 * optimal mass: the policy's probability on shortest-path actions (the
-  domain's BFS distance table).
+  domain's BFS distance table), on those same trajectories;
+* off-route optimal mass: the same on the trajectories toward the *other*
+  goals, the states where a recognizer compares this goal's policy with an
+  actor heading elsewhere.
 
-High figures here and low recognition mean the policies are right on their
-own routes and wrong elsewhere (off-route states decide between goals).
+High own-route figures, a low off-route one and low recognition mean the
+policies are right on their own routes and untrained elsewhere (a policy
+trained from the domain's one start never visits most states; see
+``DracoConfig.exploring_starts``).
 
-    python benchmarks/policy_agreement.py
+    python benchmarks/policy_agreement.py [--memory-dir DIR] [--exploring-starts SHARE]
+
+Without ``--memory-dir`` the shipped memories are used; with it, the policies
+found there are loaded and missing ones trained (with the DRACO MiniGrid
+preset and the given share of exploring starts) and saved there.
 """
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 import torch
+from gdgr_bench.baselines.deep_common import training_preset
 from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
 
 from gdgr_bench.core import Budget
@@ -29,18 +42,33 @@ SEEDS = range(10_000, 10_040)
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--memory-dir", default=None)
+    parser.add_argument("--exploring-starts", type=float, default=0.0)
+    args = parser.parse_args()
     torch.set_num_threads(1)
     domain = make_domain({"family": "minigrid"})
-    recognizer = DracoRecognizer(DracoConfig(memory="shipped"), seed=0)
+    if args.memory_dir is None:
+        config = DracoConfig(memory="shipped")
+    else:
+        config = DracoConfig(
+            **training_preset("draco", "minigrid"),
+            exploring_starts=args.exploring_starts,
+            memory_dir=args.memory_dir,
+        )
+    recognizer = DracoRecognizer(config, seed=0)
     recognizer.adapt_domain(domain, Budget())
     recognizer.adapt_goals(list(MINIGRID_AURA_GOALS), Budget())
-    print(f"{'goal':>5} {'top-1 agreement':>16} {'optimal mass':>13}")
-    for name in MINIGRID_AURA_GOALS:
+    routes = {
+        name: [domain.generate_trajectory(domain.validate_goal(name), 0.0, s).steps for s in SEEDS]
+        for name in MINIGRID_AURA_GOALS
+    }
+
+    def figures(name: str, steps_lists: list) -> tuple[float, float]:
         goal = domain.validate_goal(name)
         trainer = recognizer.scorer(goal).trainer
         agree, optimal = [], []
-        for seed in SEEDS:
-            steps = domain.generate_trajectory(goal, noise=0.0, seed=seed).steps
+        for steps in steps_lists:
             views = np.stack([s.observation for s in steps]).astype(np.float32)
             probs = trainer.action_distribution(views.reshape(len(steps), -1)).probs
             states = np.array([[int(v) for v in s.state] for s in steps])
@@ -49,7 +77,14 @@ def main() -> None:
             p = probs.detach().numpy()
             agree.extend(p.argmax(axis=1) == np.array([int(s.action) for s in steps]))
             optimal.extend((p * best).sum(axis=1))
-        print(f"{name:>5} {np.mean(agree):16.2f} {np.mean(optimal):13.2f}")
+        return float(np.mean(agree)), float(np.mean(optimal))
+
+    print(f"{'goal':>5} {'top-1 agreement':>16} {'optimal mass':>13} {'off-route optimal':>18}")
+    for name in MINIGRID_AURA_GOALS:
+        agree, optimal = figures(name, routes[name])
+        others = [steps for other, runs in routes.items() if other != name for steps in runs]
+        _, off_route = figures(name, others)
+        print(f"{name:>5} {agree:16.2f} {optimal:13.2f} {off_route:18.2f}")
 
 
 if __name__ == "__main__":

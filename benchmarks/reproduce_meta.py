@@ -43,7 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
 from gdgr_bench.baselines.deep_common import training_preset  # noqa: E402
 
-from gdgr_bench.harness import evaluate, load_results  # noqa: E402
+from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
 
 SUITES = {
@@ -77,19 +77,19 @@ def total_env_steps(aggregates: dict) -> float:
 def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path):
     start = time.perf_counter()
     path = out / f"{name}__{suite.replace('/', '_')}.json"
-    if path.exists():
-        results = load_results(path)
-    else:
-        results = evaluate(
-            name,
-            suite,
-            seeds=seeds,
-            split=split,
-            out=path,
-            resume=True,
-            progress=False,
-            config_overrides=overrides or None,
-        )
+    # resume=True loads a finished file only if it is this very run (suite,
+    # seeds, config); one from other overrides is a ValueError naming the
+    # difference, never silently reused.
+    results = evaluate(
+        name,
+        suite,
+        seeds=seeds,
+        split=split,
+        out=path,
+        resume=True,
+        progress=False,
+        config_overrides=overrides or None,
+    )
     data = results.to_dict() if hasattr(results, "to_dict") else results
     records = data["records"]
     return {
@@ -154,8 +154,17 @@ def main() -> None:
             preset = training_preset("meta-aura", family)
             return {**preset, "memory": "shipped", "finetune_iterations": args.meta_iterations}
         if name == "draco":
+            # No exploring starts (MiniGrid DRACO's preset at its 350
+            # iterations): like the meta-policy's fine-tunes, every arm starts
+            # from the domain's start. At 10 iterations random starts are not
+            # learned: F1 0.27 / 0.69 against 0.63 / 0.76 on minigrid-dynamic.
             preset = training_preset("draco", family)
-            return {**preset, "iterations": draco_iterations, "memory": args.draco_memory}
+            return {
+                **preset,
+                "iterations": draco_iterations,
+                "memory": args.draco_memory,
+                "exploring_starts": 0.0,
+            }
         return {}
 
     rows = []

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -92,6 +92,19 @@ def _split_extras(
     return seed_list, config_items
 
 
+def preset_overrides(recognizer: str, suite: str) -> dict[str, Any]:
+    """The training preset of ``recognizer`` for ``suite``'s domain family (``{}``: none).
+
+    See :func:`gdgr_bench.baselines.deep_common.training_preset`: a cold run
+    then trains what the shipped memories hold (PointMaze DRACO and GC-AURA
+    learn nothing without its reward shaping).
+    """
+    from gdgr_bench.baselines.deep_common import training_preset
+    from gdgr_bench.suites import get_suite
+
+    return training_preset(recognizer, get_suite(suite).spec.family)
+
+
 @app.command(context_settings={"allow_extra_args": True})
 def run(
     ctx: typer.Context,
@@ -122,6 +135,15 @@ def run(
             "(recognizers without one ignore it)."
         ),
     ] = None,
+    preset: Annotated[
+        bool,
+        typer.Option(
+            help="Start from the recognizer's training preset for the suite's domain "
+            "family, the config its shipped memories were trained with (PointMaze: "
+            "reward shaping); --config items override it. --no-preset: the config's "
+            "own defaults."
+        ),
+    ] = True,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
 ) -> None:
     """Evaluate a recognizer on a suite and write a results file.
@@ -138,6 +160,14 @@ def run(
     try:
         seed_list, items = _split_extras(list(ctx.args), seeds, config)
         overrides = parse_overrides(items)
+        if preset:
+            base = preset_overrides(recognizer, suite)
+            if base:
+                _err.print(
+                    f"note: {recognizer!r} starts from its training preset for this suite's "
+                    f"family ({', '.join(sorted(base))}); --no-preset for the config defaults"
+                )
+            overrides = {**base, **overrides}
         if memory is not None:
             if memory not in ("shipped", "cold"):
                 raise ValueError(f"--memory must be 'shipped' or 'cold', got {memory!r}")

@@ -136,3 +136,17 @@ def test_demo_streams_one_problem_per_domain():
     for env_id in ("GDGR-MiniGrid-v0", "GDGR-PointMaze-v0", "GDGR-PandaReach-v0"):
         assert env_id in result.output
     assert result.output.count("true goal") == 3 and "proximity guesses" in result.output
+
+
+def test_run_starts_from_the_family_training_preset():
+    from gdgr_bench.baselines.deep_common import training_preset
+
+    from gdgr_bench.cli import preset_overrides
+
+    pointmaze = preset_overrides("draco", "gdgr/pointmaze-aura-v0")
+    assert pointmaze == training_preset("draco", "pointmaze")
+    assert pointmaze["reward_shaping"] > 0  # a cold PointMaze run learns nothing without it
+    assert preset_overrides("draco", "gdgr/pointmaze-dynamic-v0") == pointmaze
+    assert preset_overrides("proximity", TINY) == {}
+    with pytest.raises(KeyError):
+        preset_overrides("draco", "gdgr/no-such-suite-v0")

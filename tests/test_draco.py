@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 from gdgr_bench.baselines.deep_common import (
+    ExploringStarts,
     PolicyScorer,
     PotentialShaping,
     _SpacesEnv,
@@ -171,3 +172,48 @@ def test_potential_shaping_prices_progress_at_the_discounted_value():
     assert np.argmax(shaped) == np.argmax(ends) and np.argmin(shaped) == np.argmin(ends)
     assert max(ends) > min(ends)
     env.close()
+
+
+@pytest.mark.parametrize(
+    "spec", [{"family": "minigrid"}, {"family": "pointmaze", "maze": "four-rooms-11x11"}]
+)
+def test_exploring_starts_draw_seeded_starts_off_the_goal(spec):
+    domain = make_domain(spec)
+    goal = domain.all_goals()[0]
+    view = "symbolic" if domain.family == "minigrid" else "observation"
+
+    def start_cell(env, seed):
+        obs, _ = env.reset(seed=seed)
+        if domain.family == "minigrid":
+            return tuple(int(v) for v in obs[:2])  # (x, y); the goal is "XxY"
+        step = ObservationStep(t=0, observation=np.asarray(obs, np.float32), action=0)
+        cell = domain.planner.xy_to_cell(domain.state_position(step))
+        return tuple(int(v) for v in np.rint(cell))
+
+    plain = domain.make_env(goal, view=view)
+    exploring = ExploringStarts(domain.make_env(goal, view=view))
+    starts = [start_cell(exploring, seed) for seed in range(40)]
+    assert len(set(starts)) > 10  # spread over the domain ...
+    goal_cell = tuple(int(v) for v in goal.coords)
+    assert goal_cell not in starts  # ... never on the goal
+    assert starts == [start_cell(exploring, seed) for seed in range(40)]  # seeded
+    # The plain env still starts where the domain says, whatever the seed.
+    assert len({start_cell(plain, seed) for seed in range(5)}) == 1
+    # A share of 0.5: some episodes start where the domain says, some elsewhere.
+    half = ExploringStarts(domain.make_env(goal, view=view), 0.5)
+    halves = [start_cell(half, seed) for seed in range(40)]
+    at_start = sum(cell == start_cell(plain, 0) for cell in halves)
+    assert 8 < at_start < 32
+    plain.close()
+    exploring.close()
+    half.close()
+
+
+def test_exploring_starts_on_a_domain_without_them_is_a_value_error():
+    with pytest.raises(ValueError, match="exploring_starts"):
+        DracoConfig(exploring_starts=1.5)
+    with pytest.raises(ValueError, match="exploring_starts"):
+        DracoConfig(exploring_starts=True)  # a share, not a switch
+    rec = DracoRecognizer(tiny(exploring_starts=1.0), seed=0)
+    with pytest.raises(ValueError, match="panda-reach envs have no random start"):
+        rec.adapt_domain(make_domain({"family": "panda-reach"}), Budget())

@@ -13,7 +13,11 @@ import json
 import numpy as np
 import pytest
 import torch
-from gdgr_bench.baselines.deep_common import PotentialShaping, shaped_env_factory
+from gdgr_bench.baselines.deep_common import (
+    ExploringStarts,
+    PotentialShaping,
+    shaped_env_factory,
+)
 from gdgr_bench.baselines.meta_aura import (
     CandidateGoalEnv,
     MetaAuraConfig,
@@ -221,6 +225,10 @@ def test_reward_shaping_wraps_every_task_env():
         rewards[label] = env.step(np.array([1.0, 0.0], np.float32))[1]
         env.close()
     assert rewards["raw"] == -1.0 and rewards["shaped"] != -1.0  # the sparse step cost, shaped
+    # Exploring starts reach the task env through the same factory.
+    exploring = shaped_env_factory(domain, 0.0, 0.99, exploring_starts=1.0)(goals[0])
+    assert isinstance(exploring, ExploringStarts)
+    exploring.close()
     with pytest.raises(ValueError, match="reward_shaping"):
         MetaAuraConfig(reward_shaping=-1.0)
 
@@ -232,6 +240,8 @@ def test_bad_config_and_phase_order():
         MetaAuraConfig(temperature=0.0)
     with pytest.raises(ValueError, match="unknown MAMLConfig"):
         MetaAuraConfig(meta_overrides={"learning_rate": 1.0})
+    with pytest.raises(ValueError, match="exploring_starts"):
+        MetaAuraConfig(exploring_starts=2.0)
     rec = MetaAuraRecognizer()
     assert (rec.name, rec.view, rec.privileged, rec.grad_updates) == (
         "meta-aura",

@@ -74,6 +74,10 @@ class Domain(ABC):
         discrete_goals: Whether goals are grid cells (enumerable).
         has_symbolic_state: Whether observation steps carry ``state``.
         supports_pddl: Whether :meth:`to_pddl` is implemented.
+        supports_random_start: Whether the envs it builds take
+            ``reset(options={"random_start": True})``: the episode then starts
+            from a uniformly random state other than the goal (*exploring
+            starts*, so a learner sees the states an actor may pass through).
         env_steps: Steps taken so far in every env this domain built.
     """
 
@@ -85,6 +89,7 @@ class Domain(ABC):
     discrete_goals: bool = True
     has_symbolic_state: bool = False
     supports_pddl: bool = False
+    supports_random_start: bool = False
 
     def __init__(self) -> None:
         self.env_steps = 0

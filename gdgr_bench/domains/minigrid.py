@@ -25,6 +25,12 @@ The goal is never drawn: no minigrid ``Goal`` object is placed, success is
 ``agent_pos == goal``. Two actors pursuing different goals from the same state
 produce the same observation.
 
+## Starting State
+The ``start`` cell facing ``start_dir``. ``reset(options={"random_start": True})``
+(exploring starts, for training recognizers) instead draws, with the env's
+seeded ``np_random``, a cell uniformly from the start and the goal cells, the
+current goal excluded, and a direction uniformly.
+
 ## Rewards
 ``1 - 0.9 * (step_count / max_steps)`` on reaching the goal, else ``0``.
 
@@ -113,6 +119,7 @@ class MiniGridGoalEnv(MiniGridEnv):
         self._fixed_goal = None if goal is None else (int(goal[0]), int(goal[1]))
         self._goal_cells = tuple(tuple(c) for c in goal_cells)
         self._goal = self._fixed_goal
+        self._random_start = False
         self._view = view
         # The grid is static (no pick-up / drop / toggle), so the egocentric
         # image depends on (x, y, dir) only: cache it to step at native speed.
@@ -155,7 +162,19 @@ class MiniGridGoalEnv(MiniGridEnv):
         self.agent_dir = self._start_dir
         if self._fixed_goal is None:
             self._goal = self._goal_cells[int(self.np_random.integers(len(self._goal_cells)))]
+        if self._random_start:
+            # Drawn after the goal, so the default reset's draws stay as they were.
+            cells = [c for c in (self._start, *self._goal_cells) if c != self._goal]
+            self.agent_pos = cells[int(self.np_random.integers(len(cells)))]
+            self.agent_dir = int(self.np_random.integers(4))
         self.mission = _mission()
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Start an episode; ``options["random_start"]`` draws the start state (see above)."""
+        self._random_start = bool(options is not None and options.get("random_start"))
+        return super().reset(seed=seed, options=options)
 
     def _view_obs(self) -> np.ndarray:
         x, y = int(self.agent_pos[0]), int(self.agent_pos[1])
@@ -226,6 +245,7 @@ class MiniGridDomain(Domain):
     discrete_goals = True
     has_symbolic_state = True
     supports_pddl = True
+    supports_random_start = True
 
     def __init__(
         self,

@@ -34,6 +34,9 @@ Episode End:
 Starting State:
     The centre of the ``start`` cell plus gymnasium-robotics' uniform +-0.25 m offset,
     drawn from the env's seeded ``np_random``; zero velocity.
+    ``reset(options={"random_start": True})`` (exploring starts, for training
+    recognizers) instead centres it on an open cell drawn uniformly, the goal
+    cell excluded.
 
 Arguments:
     ``maze`` (a name in :data:`MAZES`), or ``maze_map`` (explicit grid, 1 = wall),
@@ -425,7 +428,12 @@ class PointMazeTaskEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray | dict[str, np.ndarray], dict[str, Any]]:
-        """Start an episode; ``options["goal_cell"]`` picks a goal-conditioned env's goal."""
+        """Start an episode.
+
+        ``options["goal_cell"]`` picks a goal-conditioned env's goal;
+        ``options["random_start"]`` starts from a random open cell other than
+        the goal instead of ``start``.
+        """
         super().reset(seed=seed)
         # Both draws happen whatever the goal, so that the start state depends on the
         # seed alone: trajectories toward different goals share their first state.
@@ -440,9 +448,14 @@ class PointMazeTaskEnv(gym.Env):
                 raise ValueError(f"goal_cell {self.goal} is a wall")
         else:
             self.goal = self.goals[index]
+        start = self.start
+        if options is not None and options.get("random_start"):
+            # Drawn last, so the default reset's draws stay as they were.
+            cells = [c for c in self.planner.open_cells() if c != self.goal]
+            start = cells[int(self.np_random.integers(len(cells)))]
         raw, _ = self._maze.reset(
             seed=inner_seed,
-            options={"goal_cell": np.array(self.goal), "reset_cell": np.array(self.start)},
+            options={"goal_cell": np.array(self.goal), "reset_cell": np.array(start)},
         )
         # gymnasium-robotics jitters the goal by +-0.25 m; pin it to the cell centre.
         self._goal_xy = self.planner.cell_to_xy(np.asarray(self.goal))
@@ -492,6 +505,7 @@ class PointMazeDomain(Domain):
     discrete_goals = True
     has_symbolic_state = False
     supports_pddl = False
+    supports_random_start = True
 
     def __init__(
         self,
