@@ -13,8 +13,9 @@ Runs GC-AURA, DRACO and the floors/ceiling (``uniform``, ``proximity``,
 DRACO and GC-AURA run with the training presets of the shipped memories
 (:func:`gdgr_bench.baselines.deep_common.training_preset`); ``--memory
 shipped`` (default) loads ``baselines/memories/``, ``--memory cold`` trains
-everything from scratch (hours on 2 cores). DRACO on PandaReach (80 goals, a
-policy each) runs only with ``--with-draco-panda``. Results files go through
+everything from scratch (hours on 2 cores). DRACO on PandaReach (80 goals per
+suite seed, a policy each, none shipped) runs only with ``--with-draco-panda``
+(``--memory cold --seeds 0``: 44 minutes here). Results files go through
 the leaderboard store into ``leaderboard/submissions/`` (``--no-submit`` to skip).
 
     PYTHONPATH=. python3 benchmarks/reproduce_continuous.py [--memory shipped] \
