@@ -217,3 +217,14 @@ def test_exploring_starts_on_a_domain_without_them_is_a_value_error():
     rec = DracoRecognizer(tiny(exploring_starts=1.0), seed=0)
     with pytest.raises(ValueError, match="panda-reach envs have no random start"):
         rec.adapt_domain(make_domain({"family": "panda-reach"}), Budget())
+
+
+def test_exploring_starts_training_is_deterministic(minigrid):
+    states = []
+    for _ in range(2):
+        rec = DracoRecognizer(tiny(iterations=3, exploring_starts=1.0), seed=1)
+        rec.adapt_domain(minigrid, Budget())
+        rec.adapt_goals([minigrid.validate_goal("4x4")], Budget())
+        states.append(rec.scorer("4x4").trainer.policy.state_dict())
+    assert states[0].keys() == states[1].keys()
+    assert all(torch.equal(states[0][k], states[1][k]) for k in states[0])
