@@ -117,12 +117,30 @@ def test_scores_are_the_harness_aggregates_recomputed(real):
     doc = json.loads(real["proximity"].read_text())
     row = score_submission("p", doc, content_hash(doc))
     overall = doc["aggregates"]["overall"]["f1"]
-    assert (row.f1.point, row.f1.low, row.f1.high) == (
+    assert (row.score.point, row.score.low, row.score.high) == (
         overall["mean"],
         overall["low"],
         overall["high"],
     )
     assert row.num_problems == len(doc["records"]) == 8
+    assert row.metric == "f1"  # grid goals
+
+
+def test_continuous_goal_suites_are_ranked_by_accuracy():
+    from gdgr_bench.leaderboard.scoring import ranking_metric
+
+    assert ranking_metric("gdgr/panda-reach-aura-v0") == "accuracy"
+    assert ranking_metric("gdgr/pointmaze-aura-v0") == ranking_metric(TINY) == "f1"
+    assert ranking_metric("someone/unknown-v0") == "f1"
+    # On a reference Panda row, nearly every goal label is a class of its own:
+    # macro F1 is low whatever the guesses; the board's score is the accuracy.
+    root = Path(__file__).resolve().parents[1] / "leaderboard" / "submissions"
+    path = next(root.glob("gdgr-panda-reach-aura-v0__oracle__*.json"))
+    doc = json.loads(path.read_text())
+    row = score_submission("oracle", doc, content_hash(doc))
+    assert row.metric == "accuracy" and row.score.point == row.accuracy
+    assert row.score.low <= row.score.point <= row.score.high
+    assert row.score.point > 0.5 > doc["aggregates"]["overall"]["f1"]["mean"]
 
 
 def test_build_ranks_shows_references_and_is_deterministic(real, synthetic, store, tmp_path):
@@ -138,7 +156,7 @@ def test_build_ranks_shows_references_and_is_deterministic(real, synthetic, stor
     assert kinds["uniform"][0] == kinds["proximity"][0] == "floor"
     ranked = [r for r in board.rows if r.rank is not None]
     assert [r.rank for r in ranked] == sorted(r.rank for r in ranked)
-    assert [r.f1.point for r in ranked] == sorted((r.f1.point for r in ranked), reverse=True)
+    assert [r.score.point for r in ranked] == sorted((r.score.point for r in ranked), reverse=True)
     assert board.observabilities == (0.3, 1.0)
     graql = next(r for r in board.rows if r.provenance.recognizer == "graql")
     assert graql.adapt_env_steps == 5 * 1000  # adapt_domain once + adapt_goals x4, per seed

@@ -85,8 +85,8 @@ def test_page_renders_sorts_and_screenshots(site):
         assert b.eval(ROWS)[0] == "graql"
         sort_state = "document.querySelector('th[data-col=env_steps]').getAttribute('aria-sort')"
         assert b.eval(sort_state) == "descending"
-        # back to F1, descending: the built order again
-        b.eval("document.querySelector('th[data-col=f1]').click()")
+        # back to the score, descending: the built order again
+        b.eval("document.querySelector('th[data-col=score]').click()")
         f1 = b.eval(
             "Array.from(document.querySelectorAll('table.board tbody tr'))"
             ".map(r => Number(r.cells[2].dataset.v))"

@@ -4,6 +4,13 @@ Nothing here is read from a file's ``aggregates``: the harness has already
 checked that they follow from the records, and the table is derived from the
 records again with the harness's own metrics (:mod:`gdgr_bench.harness.metrics`),
 so a number on the page can always be traced to the problems behind it.
+
+Each suite is ranked by one score (:func:`ranking_metric`): macro F1 over
+goals where the goals are grid cells that recur from problem to problem, and
+accuracy (the paper's F-score: one guess per problem, so precision = recall =
+accuracy) where the goal space is continuous. There nearly every goal is a
+label of its own, so macro F1 over labels says little (PandaReach: about 0.26
+for the oracle at 81% accuracy) and its bootstrap interval is biased.
 """
 
 from __future__ import annotations
@@ -24,7 +31,17 @@ from gdgr_bench.harness.metrics import (
 from gdgr_bench.leaderboard.checks import FLOOR_RECOGNIZERS
 from gdgr_bench.leaderboard.fields import Provenance, Record, provenance, records
 
-__all__ = ["Interval", "Row", "SuiteBoard", "build_boards", "score_submission", "N_BOOT"]
+__all__ = [
+    "METRIC_LABELS",
+    "Interval",
+    "Metric",
+    "N_BOOT",
+    "Row",
+    "SuiteBoard",
+    "build_boards",
+    "ranking_metric",
+    "score_submission",
+]
 
 #: Bootstrap replicates per interval; fixed seed so a rebuild is byte-identical.
 N_BOOT = 1000
@@ -33,6 +50,24 @@ BOOT_SEED = 0
 BOOTSTRAP_METHOD = "basic"
 
 RowKind = Literal["ranked", "floor", "ceiling"]
+Metric = Literal["f1", "accuracy"]
+#: Column label of each ranking score.
+METRIC_LABELS: dict[str, str] = {"f1": "F1", "accuracy": "Accuracy"}
+
+
+def ranking_metric(suite_id: str) -> Metric:
+    """The score a suite is ranked by: ``"f1"`` for grid goals, ``"accuracy"`` for continuous.
+
+    A suite the registry does not know is ranked by macro F1.
+    """
+    from gdgr_bench.domains import DOMAINS
+    from gdgr_bench.suites import get_suite
+
+    try:
+        family = get_suite(suite_id).spec.family
+    except KeyError:
+        return "f1"
+    return "f1" if DOMAINS.get(family).discrete_goals else "accuracy"
 
 
 @dataclass(frozen=True)
@@ -58,9 +93,10 @@ class Row:
         name: Submission file stem (unique).
         kind: ``"ranked"``, ``"floor"`` (ranked, marked) or ``"ceiling"`` (privileged, unranked).
         rank: 1-based rank among non-privileged rows (``None`` for a ceiling).
-        f1: Macro F1 over all problems.
+        metric: What ``score`` is (:func:`ranking_metric` of the suite).
+        score: The ranking score over all problems, with its interval.
         accuracy: Fraction of correct final guesses.
-        per_observability: Observability ``p`` -> macro F1 over its problems.
+        per_observability: Observability ``p`` -> the score over its problems.
         adapt_env_steps: Mean over seeds of the env steps spent adapting over the sequence.
         adapt_seconds: Mean over seeds of the wall seconds spent adapting.
         num_problems: Records scored (problems x seeds).
@@ -74,7 +110,8 @@ class Row:
     name: str
     kind: RowKind
     rank: int | None
-    f1: Interval
+    metric: Metric
+    score: Interval
     accuracy: float
     per_observability: dict[float, Interval]
     adapt_env_steps: float
@@ -96,32 +133,41 @@ class SuiteBoard:
         suite_hash: Its content hash.
         observabilities: Observability levels present, ascending.
         rows: Ceiling rows first, then ranked/floor rows by rank.
+        metric: The ranking score of every row.
     """
 
     suite_id: str
     suite_hash: str
     observabilities: tuple[float, ...]
     rows: tuple[Row, ...]
+    metric: Metric = "f1"
+
+    @property
+    def metric_label(self) -> str:
+        """``"F1"`` or ``"Accuracy"``."""
+        return METRIC_LABELS[self.metric]
 
     @property
     def floor(self) -> Row | None:
         """The best floor row (``uniform``/``proximity``), if submitted."""
         floors = [r for r in self.rows if r.kind == "floor"]
-        return max(floors, key=lambda r: r.f1.point) if floors else None
+        return max(floors, key=lambda r: r.score.point) if floors else None
 
     @property
     def ceiling(self) -> Row | None:
         """The best privileged row, if submitted."""
         ceilings = [r for r in self.rows if r.kind == "ceiling"]
-        return max(ceilings, key=lambda r: r.f1.point) if ceilings else None
+        return max(ceilings, key=lambda r: r.score.point) if ceilings else None
 
 
-def _f1_interval(recs: Sequence[Record]) -> Interval:
-    """Macro F1 of the records with the harness's stratified bootstrap (seeds as strata)."""
+def _interval(recs: Sequence[Record], metric: Metric) -> Interval:
+    """Macro F1 or accuracy of the records; stratified bootstrap interval (seeds as strata)."""
     t, g, num_labels = encode_labels([r.true_goal for r in recs], [r.guess_goal for r in recs])
     seeds = np.array([r.seed for r in recs], dtype=np.int64)
 
     def stat(rows: np.ndarray) -> float:
+        if metric == "accuracy":
+            return float(np.mean(t[rows] == g[rows]))
         return macro_prf_codes(t[rows], g[rows], num_labels)[2]
 
     point, low, high = stratified_bootstrap_ci(
@@ -136,8 +182,9 @@ def score_submission(
     """Score one validated results document (rank filled in by :func:`build_boards`)."""
     prov = provenance(doc)
     recs = records(doc)
+    metric = ranking_metric(prov.suite_id)
     levels = sorted({r.observability for r in recs})
-    per_obs = {p: _f1_interval([r for r in recs if r.observability == p]) for p in levels}
+    per_obs = {p: _interval([r for r in recs if r.observability == p], metric) for p in levels}
     by_seed: dict[int, list[Record]] = {}
     for r in recs:
         by_seed.setdefault(r.seed, []).append(r)
@@ -157,7 +204,8 @@ def score_submission(
         name=name,
         kind=kind,
         rank=None,
-        f1=_f1_interval(recs),
+        metric=metric,
+        score=_interval(recs, metric),
         accuracy=accuracy([r.true_goal for r in recs], [r.guess_goal for r in recs]),
         per_observability=per_obs,
         adapt_env_steps=steps,
@@ -172,14 +220,17 @@ def score_submission(
 
 
 def _rank(rows: list[Row]) -> list[Row]:
-    """Ceiling rows first (unranked), then the rest by F1, competition ranking (1, 2, 2, 4)."""
-    ceilings = sorted((r for r in rows if r.kind == "ceiling"), key=lambda r: (-r.f1.point, r.name))
+    """Ceiling rows first (unranked), then the rest by score, competition ranking (1, 2, 2, 4)."""
+    ceilings = sorted(
+        (r for r in rows if r.kind == "ceiling"), key=lambda r: (-r.score.point, r.name)
+    )
     others = sorted(
-        (r for r in rows if r.kind != "ceiling"), key=lambda r: (-r.f1.point, -r.f1.low, r.name)
+        (r for r in rows if r.kind != "ceiling"),
+        key=lambda r: (-r.score.point, -r.score.low, r.name),
     )
     ranked: list[Row] = []
     for i, row in enumerate(others):
-        same = ranked and ranked[-1].f1.point == row.f1.point
+        same = ranked and ranked[-1].score.point == row.score.point
         rank = ranked[-1].rank if same else i + 1
         ranked.append(replace(row, rank=rank))
     return ceilings + ranked
@@ -193,5 +244,7 @@ def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
     boards = []
     for (suite_id, suite_hash), group in sorted(groups.items()):
         levels = sorted({p for r in group for p in r.per_observability})
-        boards.append(SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group))))
+        boards.append(
+            SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group)), group[0].metric)
+        )
     return boards
