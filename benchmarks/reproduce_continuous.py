@@ -128,12 +128,18 @@ def print_table(suite_key: str, rows: dict[str, dict]) -> None:
             line += f"{cell:>22s}"
         print(line)
     if suite_key == "panda":
+        # Mean macro F1 and, in brackets, mean accuracy (the paper's F-score; the
+        # leaderboard ranks this continuous-goal suite by it).
         line = f"{'mean noise 0.0-0.5':22s}"
         for name, r in rows.items():
             keys = [f"noise={n / 10:g}" for n in range(6)]
-            low = [r["groups"][k][0] for k in keys if k in r["groups"]]
+            low = [r["groups"][k] for k in keys if k in r["groups"]]
             paper = " | 1.00" if name == "gc-aura" else ""
-            line += f"{(f'{sum(low) / len(low):.2f}' if low else 'n/a') + paper:>22s}"
+            cell = "n/a"
+            if low:
+                f1, acc = (sum(v[i] for v in low) / len(low) for i in (0, 1))
+                cell = f"{f1:.2f} ({acc:.2f})"
+            line += f"{cell + paper:>22s}"
         print(line)
     line = f"{'overall F1':22s}" + "".join(f"{r['overall']:>22.2f}" for r in rows.values())
     print(line)
