@@ -18,9 +18,12 @@ update_memory, mean over seeds) and the paper's Meta-AURA values beside
 (MiniGrid 0.90 at 10%, 1.00 at 30%; PointMaze 0.90 at 1%, 1.00 at 3% -- the
 dynamic PointMaze suite observes 3% and 10%, so its paper column is only a
 reference). Results files are written to ``--out`` (journaled: a rerun resumes
-or reuses them) and then submitted to the leaderboard store
+or reuses them, and stops with an error naming the difference if they belong to
+a run with other settings) and then submitted to the leaderboard store
 (``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated),
-replacing the earlier reference row of that suite and recognizer.
+replacing the earlier reference row of that suite and recognizer unless that
+row covers more seeds (the 3-seed oracle row of ``gdgr/minigrid-aura-v0``
+comes from ``reproduce_minigrid.py`` and is kept).
 
 Usage::
 
