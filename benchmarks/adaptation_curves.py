@@ -22,7 +22,10 @@ Printed per curve (on the mean over seeds): the final reward (mean of the last
 5 iterations), the first iteration reaching 90% of the way from the task's
 floor (0 for MiniGrid, ``-max_episode_steps`` for PointMaze's -1-per-step
 reward) to that final reward, the same for the meta curve's final reward as a
-common target, and the scratch/meta ratio of those iterations.
+common target, and the scratch/meta ratio of those iterations. On MiniGrid it
+also prints the mean episode length over the BFS shortest path at the first and
+last iterations: the reward there barely depends on the path length, so a
+goal-agnostic policy that follows the walls scores about 0.96 on border goals.
 
 Usage::
 
@@ -134,12 +137,13 @@ def run_curve(
     if arm == "meta":
         trainer.policy.load_state_dict(state)
     start = time.perf_counter()
-    returns, frames = [], []
+    returns, frames, lengths = [], [], []
     for _ in range(iterations):
         before = len(finished)
         stats = trainer.train_iteration()
         returns.append(float(np.mean(finished[before:])))
         frames.append(stats["frames"])
+        lengths.append(float(stats["mean_length"]))
     trainer.close()
     return {
         "family": family,
@@ -148,6 +152,7 @@ def run_curve(
         "seed": seed,
         "returns": returns,
         "frames": frames,
+        "lengths": lengths,
         "seconds": time.perf_counter() - start,
         "meta_iterations": meta.get("meta_iterations"),
         "reward_shaping": shaping,
@@ -220,6 +225,36 @@ def summarize(runs: list[dict], family: str, floor: float) -> list[str]:
     if ratios:
         lines.append(f"median ratio (meta-final target): {np.nanmedian(ratios):.1f}x")
     return lines
+
+
+def path_lines(runs: list[dict], family: str) -> list[str]:
+    """MiniGrid: mean episode length against the BFS shortest path, first and last iterations.
+
+    MiniGrid's reward ``1 - 0.9 t / T`` (``T = 324`` on 9x9) separates a 16-step
+    route from a 10-step one by 0.017, so a goal-agnostic policy that sweeps
+    along the walls scores about 0.96 on border goals; the path ratio shows
+    whether a policy heads for *its* goal. Runs saved before lengths were
+    recorded are skipped.
+    """
+    domain = make_domain(SETTINGS[family]["domain"])
+    if not hasattr(domain, "distance_table"):
+        return []
+    lines = [
+        f"{'goal':>6} {'arm':>8} {'shortest':>8} {'first/shortest':>15} {'final/shortest':>15}"
+    ]
+    for goal in SETTINGS[family]["goals"]:
+        shortest = float(domain.distance_table(goal)[domain.start_state])
+        for arm in ("meta", "scratch"):
+            curves = [r for r in runs if r["goal"] == goal and r["arm"] == arm and r.get("lengths")]
+            if not curves:
+                continue
+            n = min(len(c["lengths"]) for c in curves)
+            mean = np.mean([c["lengths"][:n] for c in curves], axis=0)
+            lines.append(
+                f"{goal:>6} {arm:>8} {shortest:8.0f} {mean[0] / shortest:15.2f} "
+                f"{np.mean(mean[-5:]) / shortest:15.2f}"
+            )
+    return lines if len(lines) > 1 else []
 
 
 def plot(runs: list[dict], family: str, path: Path) -> None:
@@ -314,6 +349,11 @@ def main() -> None:
     plot(runs, family, figure)
     for line in summarize(runs, family, floor):
         print(line)
+    lengths = path_lines(runs, family)
+    if lengths:
+        print("episode length over the shortest path (1.00: straight to the goal):")
+        for line in lengths:
+            print(line)
     print(f"figure: {figure}")
 
 
