@@ -51,7 +51,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from gdgr_bench.baselines.deep_common import PotentialShaping
+from gdgr_bench.baselines.deep_common import training_env
 from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
@@ -128,10 +128,9 @@ def run_curve(
     finished: list[float] = []
 
     def make_env() -> gym.Env:
-        env: gym.Env = DomainReturns(domain.make_env(target), finished)
-        if shaping > 0:
-            env = PotentialShaping(env, domain, target, shaping, cfg.gamma)
-        return env
+        # DomainReturns sits under the shaping: the curves show the task's reward.
+        env = DomainReturns(domain.make_env(target), finished)
+        return training_env(env, domain, target, shaping, cfg.gamma, exploring_starts=0.0)
 
     trainer = TRPO(make_env, cfg)
     if arm == "meta":

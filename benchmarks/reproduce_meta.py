@@ -44,10 +44,11 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
-from gdgr_bench.baselines.deep_common import training_preset  # noqa: E402
 
+from gdgr_bench.cli import preset_overrides  # noqa: E402
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
+from gdgr_bench.suites import get_suite  # noqa: E402
 
 SUITES = {
     "minigrid-aura": ("gdgr/minigrid-aura-v0", "test"),
@@ -93,7 +94,7 @@ def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path
         progress=False,
         config_overrides=overrides or None,
     )
-    data = results.to_dict() if hasattr(results, "to_dict") else results
+    data = results.to_dict()
     records = data["records"]
     return {
         "recognizer": name,
@@ -150,18 +151,17 @@ def main() -> None:
         except ImportError as exc:
             print(f"draco not available ({exc}); skipped")
 
-    def overrides_for(name: str, family: str) -> dict:
-        # The family's training preset (PointMaze: reward shaping, as the
+    def overrides_for(name: str, suite: str) -> dict:
+        # The suite family's training preset (PointMaze: reward shaping, as the
         # shipped meta-policy was trained), then this run's budgets.
+        preset = preset_overrides(name, suite)
         if name == "meta-aura":
-            preset = training_preset("meta-aura", family)
             return {**preset, "memory": "shipped", "finetune_iterations": args.meta_iterations}
         if name == "draco":
             # No exploring starts (MiniGrid DRACO's preset at its 350
             # iterations): like the meta-policy's fine-tunes, every arm starts
             # from the domain's start. At 10 iterations random starts are not
             # learned: F1 0.27 / 0.69 against 0.63 / 0.76 on minigrid-dynamic.
-            preset = training_preset("draco", family)
             return {
                 **preset,
                 "iterations": draco_iterations,
@@ -173,9 +173,8 @@ def main() -> None:
     rows = []
     for key in args.suites:
         suite, split = SUITES[key]
-        family = "pointmaze" if key.startswith("pointmaze") else "minigrid"
         for name in names:
-            overrides = overrides_for(name, family)
+            overrides = overrides_for(name, suite)
             row = run_one(name, overrides, suite, split, tuple(args.seeds), out)
             if args.leaderboard:
                 row["submitted"] = submit(Path(args.leaderboard), Path(row["path"]))
@@ -191,7 +190,7 @@ def main() -> None:
     print(header)
     print("-" * len(header))
     for row in rows:
-        family = "pointmaze" if "pointmaze" in row["suite"] else "minigrid"
+        family = get_suite(row["suite"]).spec.family
         for i, (p, f1) in enumerate(row["f1"].items()):
             paper = PAPER[family].get(p) if row["recognizer"] == "meta-aura" else None
             steps = f"{row['env_steps']:11.0f}" if i == 0 else " " * 11

@@ -133,14 +133,17 @@ class SuiteBoard:
         suite_hash: Its content hash.
         observabilities: Observability levels present, ascending.
         rows: Ceiling rows first, then ranked/floor rows by rank.
-        metric: The ranking score of every row.
     """
 
     suite_id: str
     suite_hash: str
     observabilities: tuple[float, ...]
     rows: tuple[Row, ...]
-    metric: Metric = "f1"
+
+    @property
+    def metric(self) -> Metric:
+        """The ranking score of every row (one suite: one metric)."""
+        return self.rows[0].metric if self.rows else "f1"
 
     @property
     def metric_label(self) -> str:
@@ -244,7 +247,5 @@ def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
     boards = []
     for (suite_id, suite_hash), group in sorted(groups.items()):
         levels = sorted({p for r in group for p in r.per_observability})
-        boards.append(
-            SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group)), group[0].metric)
-        )
+        boards.append(SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group))))
     return boards
