@@ -43,10 +43,11 @@ from gdgr_bench.baselines.distances import (
 )
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
-from gdgr_bench.core import Goal, ObservationStep
+from gdgr_bench.core import Goal, ObservationStep, ProblemOutcome
 
 __all__ = [
     "DistanceAccumulator",
+    "DistanceInference",
     "MEMORY_FORMAT",
     "PACKAGE_MEMORIES",
     "EpisodeMonitor",
@@ -651,6 +652,47 @@ class DistanceAccumulator:
     def posterior(self, temperature: float) -> np.ndarray:
         """``softmax(-mean / temperature)``; uniform before any step."""
         return posterior_from_distances(self.mean(), temperature)
+
+
+class DistanceInference:
+    """RecognitionInference and UpdateMemory shared by DRACO, GC-AURA and Meta-AURA.
+
+    A recognizer that mixes this in keeps ``self._goals`` (the adapted
+    candidate goals), ``self._evidence`` (a :class:`DistanceAccumulator`) and
+    ``self.config.temperature``, and writes its own ``observe``: only how a
+    step is scored under each goal's policy differs between them.
+    """
+
+    _goals: tuple[Goal, ...]
+    _evidence: DistanceAccumulator
+    config: Any
+
+    def reset_problem(self) -> None:
+        """Clear the accumulated distances."""
+        self._evidence.reset(len(self._goals))
+
+    def distances(self) -> np.ndarray:
+        """Mean distance per observed step to each goal's policy, ``(len(goals),)``.
+
+        Raises:
+            ValueError: Before ``adapt_goals``.
+        """
+        if not self._goals:
+            raise ValueError("distances called before adapt_goals")
+        return self._evidence.mean()
+
+    def posterior(self) -> np.ndarray:
+        """``softmax(-distances / temperature)`` over the goals; uniform before any step.
+
+        Raises:
+            ValueError: Before ``adapt_goals``.
+        """
+        if not self._goals:
+            raise ValueError("posterior called before adapt_goals")
+        return self._evidence.posterior(self.config.temperature)
+
+    def update_memory(self, outcome: ProblemOutcome) -> None:
+        """Nothing to learn: policies are stored when trained, the outcome has no true goal."""
 
 
 # ------------------------------------------------------------ memory lookup

@@ -42,6 +42,7 @@ from typing import Any, Literal
 import numpy as np
 from gdgr_bench.baselines.deep_common import (
     DistanceAccumulator,
+    DistanceInference,
     EpisodeMonitor,
     MemoryFiles,
     PolicyScorer,
@@ -58,7 +59,7 @@ from gdgr_bench.baselines.deep_common import (
 )
 from gdgr_bench.baselines.trpo import TRPOConfig
 
-from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
+from gdgr_bench.core import Budget, Goal, ObservationStep
 
 __all__ = ["DracoConfig", "DracoRecognizer"]
 
@@ -126,7 +127,7 @@ class DracoConfig:
         validate_training_config(self)
 
 
-class DracoRecognizer:
+class DracoRecognizer(DistanceInference):
     """DRACO with TRPO: one policy per goal, Wasserstein / KL distances.
 
     Args:
@@ -193,29 +194,12 @@ class DracoRecognizer:
         self._scorers = [self._memory[(domain.domain_id, g.name)] for g in goals]
         self.reset_problem()
 
-    def reset_problem(self) -> None:
-        """Clear the accumulated distances."""
-        self._evidence.reset(len(self._goals))
-
     def observe(self, step: ObservationStep) -> None:
         """Add the step's distance to every goal's policy."""
         obs = np.asarray(step.observation, np.float32).reshape(1, -1)
         self._evidence.add(
             np.array([float(s.distances(obs, [step.action])[0]) for s in self._scorers])
         )
-
-    def distances(self) -> np.ndarray:
-        """Mean distance per observed step to each goal's policy, ``(len(goals),)``."""
-        return self._evidence.mean()
-
-    def posterior(self) -> np.ndarray:
-        """``softmax(-distances / temperature)``; uniform before any observation."""
-        if not self._goals:
-            raise ValueError("posterior called before adapt_goals")
-        return self._evidence.posterior(self.config.temperature)
-
-    def update_memory(self, outcome: ProblemOutcome) -> None:
-        """Policies are already in memory; the outcome holds no true goal to learn from."""
 
     # ----------------------------------------------------------------- memory
     def scorer(self, goal: Goal | str) -> PolicyScorer:

@@ -36,6 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from gdgr_bench.baselines.deep_common import (
     DistanceAccumulator,
+    DistanceInference,
     EpisodeMonitor,
     FixedGoalObservation,
     MemoryFiles,
@@ -54,7 +55,7 @@ from gdgr_bench.baselines.deep_common import (
 )
 from gdgr_bench.baselines.trpo import TRPOConfig
 
-from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
+from gdgr_bench.core import Budget, Goal, ObservationStep
 
 __all__ = ["GCAuraConfig", "GCAuraRecognizer"]
 
@@ -119,7 +120,7 @@ class GCAuraConfig:
         validate_training_config(self, [("fine_tune_iterations", self.fine_tune_iterations >= 0)])
 
 
-class GCAuraRecognizer:
+class GCAuraRecognizer(DistanceInference):
     """GC-AURA: a goal-conditioned TRPO policy, zero-shot over new goals.
 
     Args:
@@ -206,10 +207,6 @@ class GCAuraRecognizer:
         self._goal_inputs = np.stack([g.as_array() for g in goals]).astype(np.float32)
         self.reset_problem()
 
-    def reset_problem(self) -> None:
-        """Clear the accumulated distances."""
-        self._evidence.reset(len(self._goals))
-
     def observe(self, step: ObservationStep) -> None:
         """Score the step under ``pi(. | s, g)`` for every candidate goal ``g``."""
         obs = np.asarray(step.observation, np.float32).reshape(1, -1)
@@ -227,19 +224,6 @@ class GCAuraRecognizer:
                 ]
             )
         self._evidence.add(step_distances)
-
-    def distances(self) -> np.ndarray:
-        """Mean distance per observed step for each goal, ``(len(goals),)``."""
-        return self._evidence.mean()
-
-    def posterior(self) -> np.ndarray:
-        """``softmax(-distances / temperature)``; uniform before any observation."""
-        if not self._goals:
-            raise ValueError("posterior called before adapt_goals")
-        return self._evidence.posterior(self.config.temperature)
-
-    def update_memory(self, outcome: ProblemOutcome) -> None:
-        """The memory already holds the policies; the outcome holds no true goal."""
 
     # ----------------------------------------------------------------- memory
     def memory_keys(self) -> list[tuple[str, str | None]]:

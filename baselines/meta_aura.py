@@ -45,6 +45,7 @@ import numpy as np
 import torch
 from gdgr_bench.baselines.deep_common import (
     DistanceAccumulator,
+    DistanceInference,
     PolicyScorer,
     check_exploring_starts,
     shaped_env_factory,
@@ -52,7 +53,7 @@ from gdgr_bench.baselines.deep_common import (
 from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
-from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
+from gdgr_bench.core import Budget, Goal, ObservationStep
 
 __all__ = [
     "MEMORY_DIR",
@@ -396,7 +397,7 @@ def _widen_first_layer(
 
 
 # --------------------------------------------------------------- recognizer
-class MetaAuraRecognizer:
+class MetaAuraRecognizer(DistanceInference):
     """Meta-AURA: MAML-TRPO meta-policy, per-goal TRPO fine-tuning, distance inference.
 
     Satisfies :class:`gdgr_bench.recognizers.protocol.Recognizer` with
@@ -610,10 +611,6 @@ class MetaAuraRecognizer:
         return trainer
 
     # ------------------------------------------------------------- inference
-    def reset_problem(self) -> None:
-        """Forget the observed steps."""
-        self._evidence.reset(len(self._goals))
-
     def observe(self, step: ObservationStep) -> None:
         """Score one observed ``(observation, action)`` under each goal's policy.
 
@@ -635,21 +632,6 @@ class MetaAuraRecognizer:
             x = obs if self._gc_policy is None else np.concatenate([obs, goal.as_array()])
             step_distances[k] = scorer.distances(x.reshape(1, -1), [step.action])[0]
         self._evidence.add(step_distances)
-
-    def distances(self) -> np.ndarray:
-        """Mean distance per observed step to each goal's policy, ``(len(goals),)``."""
-        if not self._goals:
-            raise ValueError("distances called before adapt_goals")
-        return self._evidence.mean()
-
-    def posterior(self) -> np.ndarray:
-        """``softmax(-d / temperature)`` over the goals (uniform before any step)."""
-        if not self._goals:
-            raise ValueError("posterior called before adapt_goals")
-        return self._evidence.posterior(self.config.temperature)
-
-    def update_memory(self, outcome: ProblemOutcome) -> None:
-        """Nothing to learn from an unlabelled outcome (policies are stored when tuned)."""
 
     # ---------------------------------------------------------------- memory
     @property

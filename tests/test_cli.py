@@ -77,6 +77,27 @@ def test_plot(runs, tmp_path):
     assert pngs == ["f1_vs_adaptation_cost.png", "f1_vs_observability.png", "online_accuracy.png"]
 
 
+def test_continuous_goal_suite_reports_and_plots_accuracy(tmp_path):
+    """PandaReach's headline score is accuracy (as on the leaderboard); noise gets a figure."""
+    from pathlib import Path
+
+    shipped = sorted(
+        (Path(__file__).parent.parent / "leaderboard" / "submissions").glob(
+            "gdgr-panda-reach-aura-v0__*.json"
+        )
+    )
+    assert shipped, "the reference PandaReach submissions are missing"
+    files = [str(p) for p in shipped[:2]]
+    result = runner.invoke(app, ["report", *files], terminal_width=200)
+    assert result.exit_code == 0, result.output
+    assert "accuracy and macro F1" in result.output
+    cells = [line for line in result.output.splitlines() if "Acc " in line or "F1 " in line]
+    assert "Acc " in cells[0] and "F1 " not in cells[0]  # accuracy leads each cell
+    result = runner.invoke(app, ["plot", *files, "--out", str(tmp_path / "fig")])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "fig" / "f1_vs_noise.png").is_file()
+
+
 def test_bad_inputs(tmp_path):
     result = runner.invoke(
         app,

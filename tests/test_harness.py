@@ -138,6 +138,10 @@ def test_evaluate_uniform_records_and_validates(tmp_path):
     assert not results.privileged and out.exists()
     assert not journal_path(out).exists()
     assert validate_results(out) == []
+    package = results.data["package"]
+    # Provenance: the revision and whether tracked files differed from it.
+    assert package["git_dirty"] in (True, False, None)
+    assert (package["git_revision"] is None) == (package["git_dirty"] is None)
 
 
 def test_oracle_is_marked_privileged():

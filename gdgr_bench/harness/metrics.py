@@ -19,11 +19,12 @@ Conventions shared by every function:
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 __all__ = [
+    "Metric",
     "ONLINE_FRACTIONS",
     "FAILED",
     "accuracy",
@@ -37,7 +38,11 @@ __all__ = [
     "iqm",
     "stratified_bootstrap_ci",
     "bootstrap_iqm_ci",
+    "ranking_metric",
 ]
+
+#: The two headline scores of a suite.
+Metric = Literal["f1", "accuracy"]
 
 #: Fractions of the observation sequence at which online accuracy is reported.
 ONLINE_FRACTIONS: tuple[float, ...] = tuple(round(0.1 * i, 1) for i in range(11))
@@ -46,6 +51,26 @@ ONLINE_FRACTIONS: tuple[float, ...] = tuple(round(0.1 * i, 1) for i in range(11)
 FAILED = -1
 
 _EPS = 1e-6
+
+
+def ranking_metric(suite_id: str) -> Metric:
+    """A suite's headline score: ``"f1"`` for grid goals, ``"accuracy"`` for continuous.
+
+    Where the goal space is continuous (PandaReach) a goal set is drawn per
+    problem, so nearly every goal is a label of its own and macro F1 over
+    labels says little (about 0.26 for the oracle at 81% accuracy) while its
+    bootstrap interval is biased; accuracy is the paper's F-score there (one
+    guess per problem: precision = recall = accuracy). A suite the registry
+    does not know is scored by macro F1.
+    """
+    from gdgr_bench.domains import DOMAINS
+    from gdgr_bench.suites import get_suite
+
+    try:
+        family = get_suite(suite_id).spec.family
+    except KeyError:
+        return "f1"
+    return "f1" if DOMAINS.get(family).discrete_goals else "accuracy"
 
 
 def encode_labels(true: Sequence[Any], guess: Sequence[Any]) -> tuple[np.ndarray, np.ndarray, int]:

@@ -2,8 +2,11 @@
 
 Tables: one per suite, rows observability x goal count (x noise), one column
 per recognizer with ``mean ± half-width`` of the 95% intervals of macro F1 and
-accuracy. Floors (``uniform``, ``proximity``) come first and privileged
-ceilings (``oracle``) last, so every method is read between them.
+accuracy, the suite's headline score first (:func:`~gdgr_bench.harness.metrics.ranking_metric`:
+accuracy where goals are continuous, as on the leaderboard). Floors
+(``uniform``, ``proximity``) come first and privileged ceilings (``oracle``)
+last, so every method is read between them. The figures plot the same
+headline score.
 """
 
 from __future__ import annotations
@@ -52,10 +55,21 @@ def _fmt(interval: dict[str, Any] | None) -> str:
     return f"{mean:.2f} ± {(high - low) / 2:.2f}"
 
 
-def _cell(block: dict[str, Any] | None) -> str:
+_SHORT = {"f1": "F1", "accuracy": "Acc"}
+_LONG = {"f1": "macro F1", "accuracy": "accuracy"}
+
+
+def _cell(block: dict[str, Any] | None, metric: M.Metric) -> str:
     if block is None:
         return "-"
-    return f"F1 {_fmt(block['f1'])}\nAcc {_fmt(block['accuracy'])}"
+    order = (metric, "accuracy" if metric == "f1" else "f1")
+    return "\n".join(f"{_SHORT[m]} {_fmt(block[m])}" for m in order)
+
+
+def _suite_metric(results: Sequence[Results]) -> M.Metric:
+    """The headline score of the runs' suites (macro F1 unless all are continuous-goal)."""
+    metrics = {M.ranking_metric(r.data["suite"]["id"]) for r in results}
+    return "accuracy" if metrics == {"accuracy"} else "f1"
 
 
 def _label(results: Results) -> str:
@@ -75,8 +89,10 @@ def report_tables(results: Sequence[Results]) -> list[Any]:
     for suite_id, runs in by_suite.items():
         runs = order_results(runs)
         split = runs[0].data["suite"]["split"]
+        metric = M.ranking_metric(suite_id)
+        other = "accuracy" if metric == "f1" else "macro F1"
         table = Table(
-            title=f"{suite_id} [{split}]: macro F1 and accuracy, mean ± 95% CI half-width"
+            title=f"{suite_id} [{split}]: {_LONG[metric]} and {other}, mean ± 95% CI half-width"
         )
         table.add_column("observability", justify="right")
         table.add_column("goals", justify="right")
@@ -93,10 +109,10 @@ def report_tables(results: Sequence[Results]) -> list[Any]:
                 tags.get("obs", "?"),
                 tags.get("goals", "?"),
                 tags.get("noise", "?"),
-                *[_cell(r.aggregates["groups"].get(key)) for r in runs],
+                *[_cell(r.aggregates["groups"].get(key), metric) for r in runs],
                 end_section=True,
             )
-        table.add_row("all", "", "", *[_cell(r.aggregates["overall"]) for r in runs])
+        table.add_row("all", "", "", *[_cell(r.aggregates["overall"], metric) for r in runs])
         table.add_row(
             "IQM F1",
             "",
@@ -134,7 +150,9 @@ def render_report(results: Sequence[Results], width: int = 160) -> str:
     return console.export_text()
 
 
-def _f1_by(records: list[dict[str, Any]], tag: str) -> tuple[list[float], list[float]]:
+def _score_by(
+    records: list[dict[str, Any]], tag: str, metric: M.Metric
+) -> tuple[list[float], list[float]]:
     values: dict[float, list[int]] = {}
     for i, r in enumerate(records):
         values.setdefault(float(r["tags"][tag]), []).append(i)
@@ -144,16 +162,21 @@ def _f1_by(records: list[dict[str, Any]], tag: str) -> tuple[list[float], list[f
         true = [r["true_goal"] for r in rows]
         guess = [r["goals"][r["guess"]] if r["status"] == "ok" else None for r in rows]
         xs.append(x)
-        ys.append(M.macro_prf(true, guess)[2])
+        ys.append(M.macro_prf(true, guess)[2] if metric == "f1" else M.accuracy(true, guess))
     return xs, ys
 
 
 def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write PNG figures (matplotlib Agg) and return their paths.
 
-    * ``f1_vs_observability.png``: macro F1 per observability level;
+    * ``f1_vs_observability.png``: the headline score (macro F1, or accuracy
+      for continuous-goal suites) per observability level;
+    * ``f1_vs_noise.png``: the same per noise level, when the runs have several;
     * ``online_accuracy.png``: accuracy vs fraction of observations seen;
-    * ``f1_vs_adaptation_cost.png``: overall F1 vs adaptation seconds per seed.
+    * ``f1_vs_adaptation_cost.png``: the overall headline score vs adaptation
+      seconds per seed.
+
+    The file names stay the same whichever score is plotted.
     """
     import matplotlib
 
@@ -163,23 +186,28 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     runs = order_results(results)
+    metric = _suite_metric(runs)
     paths = []
 
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for r in runs:
-        xs, ys = _f1_by(r.records, "observability")
-        ax.plot(
-            xs, ys, marker="o", label=_label(r), linestyle="--" if _role(r) != "method" else "-"
-        )
-    ax.set_xlabel("observability")
-    ax.set_ylabel("macro F1")
-    ax.set_ylim(-0.02, 1.02)
-    ax.legend(fontsize=8)
-    ax.set_title("F1 vs observability")
-    paths.append(out / "f1_vs_observability.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    tags = ["observability"]
+    noise_levels = {r_["tags"].get("noise") for r in runs for r_ in r.records}
+    if len(noise_levels) > 1:
+        tags.append("noise")
+    for tag in tags:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for r in runs:
+            xs, ys = _score_by(r.records, tag, metric)
+            style = "--" if _role(r) != "method" else "-"
+            ax.plot(xs, ys, marker="o", label=_label(r), linestyle=style)
+        ax.set_xlabel(tag)
+        ax.set_ylabel(_LONG[metric])
+        ax.set_ylim(-0.02, 1.02)
+        ax.legend(fontsize=8)
+        ax.set_title(f"{_LONG[metric]} vs {tag}")
+        paths.append(out / f"f1_vs_{tag}.png")
+        fig.tight_layout()
+        fig.savefig(paths[-1], dpi=120)
+        plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for r in runs:
@@ -200,14 +228,14 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     for r in runs:
         c = r.aggregates["cost"]
         wall = sum(c[p]["wall_s"] for p in PHASES if p != "inference")
-        f1 = r.aggregates["overall"]["f1"]["mean"] or 0.0
-        ax.scatter([max(wall, 1e-4)], [f1])
-        ax.annotate(_label(r), (max(wall, 1e-4), f1), fontsize=8)
+        score = r.aggregates["overall"][metric]["mean"] or 0.0
+        ax.scatter([max(wall, 1e-4)], [score])
+        ax.annotate(_label(r), (max(wall, 1e-4), score), fontsize=8)
     ax.set_xscale("log")
     ax.set_xlabel("adaptation wall seconds per seed (log)")
-    ax.set_ylabel("macro F1")
+    ax.set_ylabel(_LONG[metric])
     ax.set_ylim(-0.02, 1.02)
-    ax.set_title("F1 vs adaptation cost")
+    ax.set_title(f"{_LONG[metric]} vs adaptation cost")
     paths.append(out / "f1_vs_adaptation_cost.png")
     fig.tight_layout()
     fig.savefig(paths[-1], dpi=120)

@@ -82,12 +82,12 @@ def _package_version() -> str:
         return "0+unknown"
 
 
-@cache
-def _git_revision() -> str | None:
+def _git(*args: str) -> str | None:
+    """``git -C <repo> args`` stdout, or ``None`` outside a checkout / without git."""
     root = Path(__file__).resolve().parents[2]
     try:
         out = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            ["git", "-C", str(root), *args],
             capture_output=True,
             text=True,
             timeout=5,
@@ -95,8 +95,22 @@ def _git_revision() -> str | None:
         )
     except (OSError, subprocess.TimeoutExpired):
         return None
-    text = out.stdout.strip()
-    return text if out.returncode == 0 and re.fullmatch(r"[0-9a-f]{40}", text) else None
+    return out.stdout if out.returncode == 0 else None
+
+
+@cache
+def _git_revision() -> str | None:
+    text = (_git("rev-parse", "HEAD") or "").strip()
+    return text if re.fullmatch(r"[0-9a-f]{40}", text) else None
+
+
+@cache
+def _git_dirty() -> bool | None:
+    """Whether tracked files differ from ``HEAD``: the revision alone would not rebuild the run."""
+    if _git_revision() is None:
+        return None
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    return None if status is None else bool(status.strip())
 
 
 def _cpu_model() -> str:
@@ -182,6 +196,7 @@ def build_meta(
             "name": "gdgr-bench",
             "version": _package_version(),
             "git_revision": _git_revision(),
+            "git_dirty": _git_dirty(),
         },
         "suite": {"id": suite.suite_id, "content_hash": suite.content_hash, "split": split},
         "recognizer": {

@@ -23,9 +23,11 @@ from typing import Any, Literal
 import numpy as np
 
 from gdgr_bench.harness.metrics import (
+    Metric,
     accuracy,
     encode_labels,
     macro_prf_codes,
+    ranking_metric,
     stratified_bootstrap_ci,
 )
 from gdgr_bench.leaderboard.checks import FLOOR_RECOGNIZERS
@@ -50,24 +52,8 @@ BOOT_SEED = 0
 BOOTSTRAP_METHOD = "basic"
 
 RowKind = Literal["ranked", "floor", "ceiling"]
-Metric = Literal["f1", "accuracy"]
 #: Column label of each ranking score.
 METRIC_LABELS: dict[str, str] = {"f1": "F1", "accuracy": "Accuracy"}
-
-
-def ranking_metric(suite_id: str) -> Metric:
-    """The score a suite is ranked by: ``"f1"`` for grid goals, ``"accuracy"`` for continuous.
-
-    A suite the registry does not know is ranked by macro F1.
-    """
-    from gdgr_bench.domains import DOMAINS
-    from gdgr_bench.suites import get_suite
-
-    try:
-        family = get_suite(suite_id).spec.family
-    except KeyError:
-        return "f1"
-    return "f1" if DOMAINS.get(family).discrete_goals else "accuracy"
 
 
 @dataclass(frozen=True)
