@@ -95,11 +95,11 @@ def _split_extras(
 def preset_overrides(recognizer: str, suite: str) -> dict[str, Any]:
     """The training preset of ``recognizer`` for ``suite``'s domain family (``{}``: none).
 
-    See :func:`gdgr_bench.baselines.deep_common.training_preset`: a cold run
-    then trains what the shipped memories hold (PointMaze DRACO and GC-AURA
-    learn nothing without its reward shaping).
+    See :func:`gdgr_bench.recognizers.training_preset`: a cold run then
+    trains what the shipped memories hold (PointMaze DRACO and GC-AURA learn
+    nothing without its reward shaping).
     """
-    from gdgr_bench.baselines.deep_common import training_preset
+    from gdgr_bench.recognizers import training_preset
     from gdgr_bench.suites import get_suite
 
     return training_preset(recognizer, get_suite(suite).spec.family)
@@ -150,7 +150,9 @@ def run(
 
     With no options: the embedded default, GRAQL on gdgr/minigrid-aura-v0, seed 0.
     """
-    from gdgr_bench.harness import evaluate
+    import warnings
+
+    from gdgr_bench.harness import PresetWarning, evaluate
     from gdgr_bench.harness.report import render_report
     from gdgr_bench.recognizers import make_recognizer, parse_overrides
 
@@ -167,7 +169,6 @@ def run(
                     f"note: {recognizer!r} starts from its training preset for this suite's "
                     f"family ({', '.join(sorted(base))}); --no-preset for the config defaults"
                 )
-            overrides = {**base, **overrides}
         if memory is not None:
             if memory not in ("shipped", "cold"):
                 raise ValueError(f"--memory must be 'shipped' or 'cold', got {memory!r}")
@@ -179,18 +180,22 @@ def run(
                 overrides["memory"] = memory
             else:
                 _err.print(f"note: {recognizer!r} has no 'memory' config field; --memory ignored")
-        results = evaluate(
-            recognizer,
-            suite,
-            seeds=seed_list,
-            split=split,
-            workers=workers,
-            out=out,
-            resume=resume,
-            problem_timeout=problem_timeout,
-            progress=progress,
-            config_overrides=overrides or None,
-        )
+        with warnings.catch_warnings():
+            # --no-preset asked for the config defaults: no need to warn of them.
+            warnings.simplefilter("ignore", PresetWarning)
+            results = evaluate(
+                recognizer,
+                suite,
+                seeds=seed_list,
+                split=split,
+                workers=workers,
+                out=out,
+                resume=resume,
+                problem_timeout=problem_timeout,
+                progress=progress,
+                config_overrides=overrides or None,
+                preset=preset,
+            )
     except (KeyError, ValueError) as exc:
         raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
     typer.echo(render_report([results]))

@@ -159,6 +159,26 @@ def test_demo_streams_one_problem_per_domain():
     assert result.output.count("true goal") == 3 and "proximity guesses" in result.output
 
 
+def test_evaluate_takes_the_training_preset_on_request(tmp_path):
+    from gdgr_bench.harness import PresetWarning, evaluate
+    from gdgr_bench.recognizers import training_preset
+
+    preset = training_preset("draco", "minigrid")
+    assert preset["exploring_starts"] == 1.0
+    results = evaluate(
+        "draco", TINY, preset=True, config_overrides={"memory": "shipped"}, progress=False
+    )
+    config = results.data["recognizer"]["config"]
+    assert config["exploring_starts"] == 1.0 and config["memory"] == "shipped"
+    assert config["iterations"] == preset["iterations"]
+    # Without it, a recognizer that has a preset and no overrides is warned about.
+    with pytest.warns(PresetWarning, match="preset=True"), pytest.raises(ValueError, match="seeds"):
+        evaluate("draco", TINY, seeds=())
+    with pytest.raises(ValueError, match="registry name"):
+        evaluate(lambda: None, TINY, preset=True)
+    assert training_preset("graql", "minigrid") == {}
+
+
 def test_run_starts_from_the_family_training_preset():
     from gdgr_bench.baselines.deep_common import training_preset
 

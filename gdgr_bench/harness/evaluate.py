@@ -50,6 +50,7 @@ import multiprocessing as mp
 import os
 import sys
 import time
+import warnings
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -65,7 +66,7 @@ from gdgr_bench.harness.results import (
     run_key,
 )
 
-__all__ = ["evaluate", "RecognizerSource", "journal_path"]
+__all__ = ["PresetWarning", "RecognizerSource", "evaluate", "journal_path"]
 
 
 # --------------------------------------------------------------------- sources
@@ -298,6 +299,35 @@ def _torch_threads() -> int | None:
     return None
 
 
+class PresetWarning(UserWarning):
+    """A recognizer with a family training preset runs without it."""
+
+
+def _with_preset(
+    recognizer: Any, suite: Any, overrides: dict[str, Any] | None, preset: bool
+) -> dict[str, Any] | None:
+    """``overrides`` over the recognizer's family training preset when ``preset``."""
+    from gdgr_bench.recognizers import training_preset
+
+    if not isinstance(recognizer, str):
+        if preset:
+            raise ValueError("preset=True needs the recognizer as a registry name")
+        return overrides
+    base = training_preset(recognizer, suite.spec.family)
+    if preset:
+        merged = {**base, **(overrides or {})}
+        return merged or None
+    if base and not overrides:
+        warnings.warn(
+            f"{recognizer!r} runs on its config defaults; its shipped memories for "
+            f"{suite.spec.family!r} were trained with a preset ({', '.join(sorted(base))}). "
+            "Pass preset=True to start from it (as `gdgr-bench run` does).",
+            PresetWarning,
+            stacklevel=3,
+        )
+    return overrides
+
+
 def evaluate(
     recognizer: Any,
     suite: Any,
@@ -309,6 +339,7 @@ def evaluate(
     problem_timeout: float | None = None,
     progress: bool = True,
     config_overrides: dict[str, Any] | None = None,
+    preset: bool = False,
 ) -> Results:
     """Evaluate a recognizer on every problem of a suite split, for each seed.
 
@@ -326,6 +357,12 @@ def evaluate(
         problem_timeout: Seconds one problem (all its phases) may take.
         progress: Show a rich progress bar.
         config_overrides: ``{field: value}`` for a name or import path.
+        preset: Start a registry recognizer from its training preset for the
+            suite's domain family (:func:`gdgr_bench.recognizers.training_preset`,
+            what ``gdgr-bench run`` does unless ``--no-preset``);
+            ``config_overrides`` override it. Without it, a recognizer that has
+            a preset and gets no overrides runs on its config defaults, with a
+            warning that says so.
 
     Returns:
         The :class:`Results` (also written to ``out`` when given).
@@ -338,6 +375,7 @@ def evaluate(
         from gdgr_bench.suites import get_suite
 
         suite = get_suite(suite)
+    config_overrides = _with_preset(recognizer, suite, config_overrides, preset)
     split = split or suite.spec.default_split
     if split not in suite.spec.splits:
         raise KeyError(

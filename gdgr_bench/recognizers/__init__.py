@@ -29,6 +29,7 @@ __all__ = [
     "check_recognizer",
     "make_recognizer",
     "parse_overrides",
+    "training_preset",
 ]
 
 RECOGNIZERS: Registry[Any] = Registry("recognizer")
@@ -40,6 +41,24 @@ RECOGNIZERS.add("rg", "gdgr_bench.baselines.rg:RamirezGeffnerRecognizer")
 RECOGNIZERS.add("draco", "gdgr_bench.baselines.draco:DracoRecognizer")
 RECOGNIZERS.add("gc-aura", "gdgr_bench.baselines.gc_aura:GCAuraRecognizer")
 RECOGNIZERS.add("meta-aura", "gdgr_bench.baselines.meta_aura:MetaAuraRecognizer")
+
+#: Registry recognizers whose configs have per-family training presets.
+_PRESET_RECOGNIZERS = ("draco", "gc-aura", "meta-aura")
+
+
+def training_preset(name: str, family: str) -> dict[str, Any]:
+    """Config overrides that a registry recognizer's shipped memories were trained with.
+
+    The deep-RL baselines' presets
+    (:func:`gdgr_bench.baselines.deep_common.training_preset`: PointMaze reward
+    shaping, MiniGrid DRACO exploring starts, ...); ``{}`` for every other
+    name, without importing the deep-RL stack.
+    """
+    if name not in _PRESET_RECOGNIZERS:
+        return {}
+    from gdgr_bench.baselines.deep_common import training_preset as deep_preset
+
+    return deep_preset(name, family)
 
 
 def _resolve(name_or_path: str) -> Any:
