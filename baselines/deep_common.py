@@ -892,7 +892,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         }
     if recognizer == "gc-aura" and family == "pointmaze":
         # Exploring starts (share 0.5) slowed this training: 4% training
-        # success after 170 iterations against 24.5% without.
+        # success after 170 iterations against 24.5% without. PPO
+        # (trpo.algorithm="ppo") reached 72% training success in the same
+        # 40 minutes (TRPO: 41%), but mean accuracy on held-out suite seeds
+        # 10-13 only went from 0.46 to 0.53 (0.475 / 0.275 / 0.70 / 0.40 ->
+        # 0.675 / 0.50 / 0.575 / 0.375; DRACO 0.69, oracle 0.96), so the
+        # paper's TRPO stays.
         return {
             "iterations": 2000,
             "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),

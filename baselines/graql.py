@@ -100,6 +100,9 @@ class GRAQLConfig:
 
     # 300k steps per goal (~3 s CPU here, inside the 20 s target) brings the
     # tables close to convergence: at 100k, 10%-observability F1 was 0.07 lower.
+    # More does not help: on held-out suite seeds 10-17 (gdgr/minigrid-aura-v0,
+    # 320 problems) mean accuracy was 0.906 at 300k and 0.900 at 1M, with or
+    # without Q-learning episodes from random start states.
     env_steps: int = 300_000
     alpha: float = 0.2
     gamma: float = 0.9
