@@ -317,11 +317,13 @@ def _with_preset(
     if preset:
         merged = {**base, **(overrides or {})}
         return merged or None
-    if base and not overrides:
+    missing = sorted(set(base) - set(overrides or {}))
+    if missing:
         warnings.warn(
-            f"{recognizer!r} runs on its config defaults; its shipped memories for "
-            f"{suite.spec.family!r} were trained with a preset ({', '.join(sorted(base))}). "
-            "Pass preset=True to start from it (as `gdgr-bench run` does).",
+            f"{recognizer!r} runs without part of its training preset for "
+            f"{suite.spec.family!r}, which its shipped memories were trained with "
+            f"(config defaults for: {', '.join(missing)}). Pass preset=True to start "
+            "from it (as `gdgr-bench run` does).",
             PresetWarning,
             stacklevel=3,
         )
@@ -360,9 +362,9 @@ def evaluate(
         preset: Start a registry recognizer from its training preset for the
             suite's domain family (:func:`gdgr_bench.recognizers.training_preset`,
             what ``gdgr-bench run`` does unless ``--no-preset``);
-            ``config_overrides`` override it. Without it, a recognizer that has
-            a preset and gets no overrides runs on its config defaults, with a
-            warning that says so.
+            ``config_overrides`` override it. Without it, a recognizer whose
+            preset fields are not all in ``config_overrides`` runs on its config
+            defaults for those, and a :class:`PresetWarning` names them.
 
     Returns:
         The :class:`Results` (also written to ``out`` when given).
