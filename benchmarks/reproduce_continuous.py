@@ -1,11 +1,13 @@
 """Reproduce the AURA paper's deep-RL recognition results through the harness.
 
 Runs GC-AURA, DRACO and the floors/ceiling (``uniform``, ``proximity``,
-``oracle``) on the paper's suites and prints our F1 beside the paper's:
+``oracle``) on the paper's suites and prints our scores beside the paper's,
+each suite's headline score first (the leaderboard's):
 
-* ``gdgr/panda-reach-aura-v0`` -- macro F1 per noise level 0.0-0.9 and the
-  mean over 0.0-0.5 (paper: GC-AURA perfect F1);
-* ``gdgr/pointmaze-aura-v0`` -- F1 at 1% / 3% observability by goal count
+* ``gdgr/panda-reach-aura-v0`` -- accuracy (the paper's per-problem F-score;
+  macro F1 in brackets) per noise level 0.0-0.9 and the mean over 0.0-0.5
+  (paper: GC-AURA perfect F-score);
+* ``gdgr/pointmaze-aura-v0`` -- macro F1 at 1% / 3% observability by goal count
   (paper Table 3: DRACO 0.40 / 0.90 for 2 and 3 goals);
 * ``gdgr/minigrid-aura-v0`` -- DRACO on the image view, 10% / 30%
   (paper Table 2: DRACO 1.00 / 0.90 at 10%, 1.00 / 1.00 at 30%).
@@ -39,6 +41,7 @@ from _reference import submit_reference  # noqa: E402
 from gdgr_bench.baselines.deep_common import training_preset  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
+from gdgr_bench.harness.metrics import ranking_metric  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SUITES = {
@@ -106,7 +109,7 @@ def run(suite_key: str, name: str, memory: str, seeds: list[int], submit: bool) 
     cost = results.aggregates["cost"]
     return {
         "groups": groups,
-        "overall": results.aggregates["overall"]["f1"]["mean"],
+        "overall": {m: results.aggregates["overall"][m]["mean"] for m in ("f1", "accuracy")},
         "failed": results.aggregates["n_failed"],
         "minutes": minutes,
         "adapt_env_steps": cost["adapt_domain"]["env_steps"] + cost["adapt_goals"]["env_steps"],
@@ -115,33 +118,47 @@ def run(suite_key: str, name: str, memory: str, seeds: list[int], submit: bool) 
 
 
 def print_table(suite_key: str, rows: dict[str, dict]) -> None:
+    """Per group: the suite's headline score, the other in brackets, the paper after '|'.
+
+    The headline is the leaderboard's (:func:`ranking_metric`): macro F1 for grid
+    goals, accuracy for PandaReach's continuous goals, where the paper's
+    F-score (one guess per problem) is accuracy and macro F1 over per-problem
+    goal labels says little.
+    """
+    suite_id = SUITES[suite_key][0]
+    headline = ranking_metric(suite_id)
+    first = 0 if headline == "f1" else 1  # index in the (f1, accuracy) pairs
+    names = ("macro F1", "accuracy") if first == 0 else ("accuracy", "macro F1")
     labels = sorted({g for r in rows.values() for g in r["groups"]}, key=_label_order)
-    print(f"\n== {SUITES[suite_key][0]}  (macro F1, accuracy in brackets; paper F1 after '|')")
+    print(f"\n== {suite_id}  ({names[0]}, {names[1]} in brackets; paper F-score after '|')")
     head = f"{'group':22s}" + "".join(f"{n:>22s}" for n in rows)
     print(head)
+
+    def cell(pair: tuple[float, float]) -> str:
+        return f"{pair[first]:.2f} ({pair[1 - first]:.2f})"
+
     for label in labels:
         line = f"{label:22s}"
         for name, r in rows.items():
-            f1, acc = r["groups"].get(label, (float("nan"), float("nan")))
+            pair = r["groups"].get(label, (float("nan"), float("nan")))
             paper = PAPER.get((suite_key, name), {}).get(label)
-            cell = f"{f1:.2f} ({acc:.2f})" + (f" | {paper:.2f}" if paper is not None else "")
-            line += f"{cell:>22s}"
+            text = cell(pair) + (f" | {paper:.2f}" if paper is not None else "")
+            line += f"{text:>22s}"
         print(line)
     if suite_key == "panda":
-        # Mean macro F1 and, in brackets, mean accuracy (the paper's F-score; the
-        # leaderboard ranks this continuous-goal suite by it).
         line = f"{'mean noise 0.0-0.5':22s}"
         for name, r in rows.items():
             keys = [f"noise={n / 10:g}" for n in range(6)]
             low = [r["groups"][k] for k in keys if k in r["groups"]]
             paper = " | 1.00" if name == "gc-aura" else ""
-            cell = "n/a"
+            text = "n/a"
             if low:
-                f1, acc = (sum(v[i] for v in low) / len(low) for i in (0, 1))
-                cell = f"{f1:.2f} ({acc:.2f})"
-            line += f"{cell + paper:>22s}"
+                text = cell(tuple(sum(v[i] for v in low) / len(low) for i in (0, 1)))
+            line += f"{text + paper:>22s}"
         print(line)
-    line = f"{'overall F1':22s}" + "".join(f"{r['overall']:>22.2f}" for r in rows.values())
+    line = f"{'overall ' + names[0]:22s}" + "".join(
+        f"{r['overall'][headline]:>22.2f}" for r in rows.values()
+    )
     print(line)
     line = f"{'adaptation env steps':22s}" + "".join(
         f"{r['adapt_env_steps']:>22.0f}" for r in rows.values()
