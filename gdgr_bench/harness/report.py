@@ -190,7 +190,7 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     paths = []
 
     tags = ["observability"]
-    noise_levels = {r_["tags"].get("noise") for r in runs for r_ in r.records}
+    noise_levels = {rec["tags"].get("noise") for r in runs for rec in r.records}
     if len(noise_levels) > 1:
         tags.append("noise")
     for tag in tags:
