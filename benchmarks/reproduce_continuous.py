@@ -13,7 +13,7 @@ each suite's headline score first (the leaderboard's):
   (paper Table 2: DRACO 1.00 / 0.90 at 10%, 1.00 / 1.00 at 30%).
 
 DRACO and GC-AURA run with the training presets of the shipped memories
-(:func:`gdgr_bench.baselines.deep_common.training_preset`); ``--memory
+(``evaluate(..., preset=True)``, :func:`gdgr_bench.recognizers.training_preset`); ``--memory
 shipped`` (default) loads ``baselines/memories/``, ``--memory cold`` trains
 everything from scratch (hours on 2 cores). DRACO on PandaReach (80 goals per
 suite seed, a policy each, none shipped) runs only with ``--with-draco-panda``
@@ -38,16 +38,15 @@ torch.set_num_threads(1)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _reference import submit_reference  # noqa: E402
-from gdgr_bench.baselines.deep_common import training_preset  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.metrics import ranking_metric  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SUITES = {
-    "panda": ("gdgr/panda-reach-aura-v0", "panda-reach"),
-    "pointmaze": ("gdgr/pointmaze-aura-v0", "pointmaze"),
-    "minigrid": ("gdgr/minigrid-aura-v0", "minigrid"),
+    "panda": "gdgr/panda-reach-aura-v0",
+    "pointmaze": "gdgr/pointmaze-aura-v0",
+    "minigrid": "gdgr/minigrid-aura-v0",
 }
 RECOGNIZERS = {
     "panda": ["gc-aura", "oracle", "proximity", "uniform"],
@@ -83,15 +82,21 @@ def _group_f1(results, keep) -> dict[str, tuple[float, float]]:
 
 
 def run(suite_key: str, name: str, memory: str, seeds: list[int], submit: bool) -> dict:
-    suite_id, family = SUITES[suite_key]
-    overrides = None
-    if name in ("draco", "gc-aura"):
-        overrides = {**training_preset(name, family), "memory": memory}
+    suite_id = SUITES[suite_key]
+    # The deep recognizers start from their family training preset (the
+    # shipped memories' config); "memory" picks shipped files or a cold run.
+    overrides = {"memory": memory} if name in ("draco", "gc-aura") else None
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "results.json"
         start = time.perf_counter()
         results = evaluate(
-            name, suite_id, seeds=seeds, out=out, progress=False, config_overrides=overrides
+            name,
+            suite_id,
+            seeds=seeds,
+            out=out,
+            progress=False,
+            config_overrides=overrides,
+            preset=True,
         )
         minutes = (time.perf_counter() - start) / 60
         stored = None
@@ -125,7 +130,7 @@ def print_table(suite_key: str, rows: dict[str, dict]) -> None:
     F-score (one guess per problem) is accuracy and macro F1 over per-problem
     goal labels says little.
     """
-    suite_id = SUITES[suite_key][0]
+    suite_id = SUITES[suite_key]
     headline = ranking_metric(suite_id)
     first = 0 if headline == "f1" else 1  # index in the (f1, accuracy) pairs
     names = ("macro F1", "accuracy") if first == 0 else ("accuracy", "macro F1")
@@ -193,7 +198,7 @@ def main() -> None:
             names = [n for n in names if n in wanted]
         rows = {}
         for name in names:
-            suite_id = SUITES[suite_key][0]
+            suite_id = SUITES[suite_key]
             print(f"running {name} on {suite_id} (memory={args.memory}) ...", flush=True)
             rows[name] = run(suite_key, name, args.memory, seeds, not args.no_submit)
             if rows[name]["stored"] is not None:

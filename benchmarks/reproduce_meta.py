@@ -45,7 +45,6 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
 
-from gdgr_bench.cli import preset_overrides  # noqa: E402
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
 from gdgr_bench.suites import get_suite  # noqa: E402
@@ -93,6 +92,7 @@ def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path
         resume=True,
         progress=False,
         config_overrides=overrides or None,
+        preset=True,
     )
     data = results.to_dict()
     records = data["records"]
@@ -151,19 +151,18 @@ def main() -> None:
         except ImportError as exc:
             print(f"draco not available ({exc}); skipped")
 
-    def overrides_for(name: str, suite: str) -> dict:
-        # The suite family's training preset (PointMaze: reward shaping, as the
-        # shipped meta-policy was trained), then this run's budgets.
-        preset = preset_overrides(name, suite)
+    def overrides_for(name: str) -> dict:
+        # This run's budgets, over the suite family's training preset that
+        # run_one starts from (PointMaze: reward shaping, as the shipped
+        # meta-policy was trained).
         if name == "meta-aura":
-            return {**preset, "memory": "shipped", "finetune_iterations": args.meta_iterations}
+            return {"memory": "shipped", "finetune_iterations": args.meta_iterations}
         if name == "draco":
             # No exploring starts (MiniGrid DRACO's preset at its 350
             # iterations): like the meta-policy's fine-tunes, every arm starts
             # from the domain's start. At 10 iterations random starts are not
             # learned: F1 0.27 / 0.69 against 0.63 / 0.76 on minigrid-dynamic.
             return {
-                **preset,
                 "iterations": draco_iterations,
                 "memory": args.draco_memory,
                 "exploring_starts": 0.0,
@@ -174,7 +173,7 @@ def main() -> None:
     for key in args.suites:
         suite, split = SUITES[key]
         for name in names:
-            overrides = overrides_for(name, suite)
+            overrides = overrides_for(name)
             row = run_one(name, overrides, suite, split, tuple(args.seeds), out)
             if args.leaderboard:
                 row["submitted"] = submit(Path(args.leaderboard), Path(row["path"]))
