@@ -40,7 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
-from gdgr_bench.harness.metrics import ranking_metric  # noqa: E402
+from gdgr_bench.harness.metrics import METRIC_NAMES, ranking_metric  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SUITES = {
@@ -132,8 +132,9 @@ def print_table(suite_key: str, rows: dict[str, dict]) -> None:
     """
     suite_id = SUITES[suite_key]
     headline = ranking_metric(suite_id)
-    first = 0 if headline == "f1" else 1  # index in the (f1, accuracy) pairs
-    names = ("macro F1", "accuracy") if first == 0 else ("accuracy", "macro F1")
+    pair_order = ("f1", "accuracy")  # how the groups store their two scores
+    first = pair_order.index(headline)
+    names = [METRIC_NAMES[pair_order[first]], METRIC_NAMES[pair_order[1 - first]]]
     labels = sorted({g for r in rows.values() for g in r["groups"]}, key=_label_order)
     print(f"\n== {suite_id}  ({names[0]}, {names[1]} in brackets; paper F-score after '|')")
     head = f"{'group':22s}" + "".join(f"{n:>22s}" for n in rows)

@@ -24,6 +24,7 @@ from typing import Any, Literal
 import numpy as np
 
 __all__ = [
+    "METRIC_NAMES",
     "Metric",
     "ONLINE_FRACTIONS",
     "FAILED",
@@ -43,6 +44,8 @@ __all__ = [
 
 #: The two headline scores of a suite.
 Metric = Literal["f1", "accuracy"]
+#: How each headline score is named in tables and on axes.
+METRIC_NAMES: dict[str, str] = {"f1": "macro F1", "accuracy": "accuracy"}
 
 #: Fractions of the observation sequence at which online accuracy is reported.
 ONLINE_FRACTIONS: tuple[float, ...] = tuple(round(0.1 * i, 1) for i in range(11))

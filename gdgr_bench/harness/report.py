@@ -56,14 +56,14 @@ def _fmt(interval: dict[str, Any] | None) -> str:
 
 
 _SHORT = {"f1": "F1", "accuracy": "Acc"}
-_LONG = {"f1": "macro F1", "accuracy": "accuracy"}
+#: The score shown second, beside the headline one.
+_OTHER: dict[str, M.Metric] = {"f1": "accuracy", "accuracy": "f1"}
 
 
 def _cell(block: dict[str, Any] | None, metric: M.Metric) -> str:
     if block is None:
         return "-"
-    order = (metric, "accuracy" if metric == "f1" else "f1")
-    return "\n".join(f"{_SHORT[m]} {_fmt(block[m])}" for m in order)
+    return "\n".join(f"{_SHORT[m]} {_fmt(block[m])}" for m in (metric, _OTHER[metric]))
 
 
 def _suite_metric(results: Sequence[Results]) -> M.Metric:
@@ -90,9 +90,9 @@ def report_tables(results: Sequence[Results]) -> list[Any]:
         runs = order_results(runs)
         split = runs[0].data["suite"]["split"]
         metric = M.ranking_metric(suite_id)
-        other = "accuracy" if metric == "f1" else "macro F1"
+        names = [M.METRIC_NAMES[m] for m in (metric, _OTHER[metric])]
         table = Table(
-            title=f"{suite_id} [{split}]: {_LONG[metric]} and {other}, mean ± 95% CI half-width"
+            title=f"{suite_id} [{split}]: {names[0]} and {names[1]}, mean ± 95% CI half-width"
         )
         table.add_column("observability", justify="right")
         table.add_column("goals", justify="right")
@@ -200,10 +200,10 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
             style = "--" if _role(r) != "method" else "-"
             ax.plot(xs, ys, marker="o", label=_label(r), linestyle=style)
         ax.set_xlabel(tag)
-        ax.set_ylabel(_LONG[metric])
+        ax.set_ylabel(M.METRIC_NAMES[metric])
         ax.set_ylim(-0.02, 1.02)
         ax.legend(fontsize=8)
-        ax.set_title(f"{_LONG[metric]} vs {tag}")
+        ax.set_title(f"{M.METRIC_NAMES[metric]} vs {tag}")
         paths.append(out / f"f1_vs_{tag}.png")
         fig.tight_layout()
         fig.savefig(paths[-1], dpi=120)
@@ -233,9 +233,9 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
         ax.annotate(_label(r), (max(wall, 1e-4), score), fontsize=8)
     ax.set_xscale("log")
     ax.set_xlabel("adaptation wall seconds per seed (log)")
-    ax.set_ylabel(_LONG[metric])
+    ax.set_ylabel(M.METRIC_NAMES[metric])
     ax.set_ylim(-0.02, 1.02)
-    ax.set_title(f"{_LONG[metric]} vs adaptation cost")
+    ax.set_title(f"{M.METRIC_NAMES[metric]} vs adaptation cost")
     paths.append(out / "f1_vs_adaptation_cost.png")
     fig.tight_layout()
     fig.savefig(paths[-1], dpi=120)

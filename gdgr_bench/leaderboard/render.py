@@ -15,6 +15,7 @@ import math
 import re
 from importlib import resources
 
+from gdgr_bench.harness.metrics import METRIC_NAMES
 from gdgr_bench.leaderboard.scoring import Interval, Row, SuiteBoard
 
 __all__ = ["md_escape", "render_html", "render_markdown", "render_plot_svg"]
@@ -232,7 +233,7 @@ def render_plot_svg(board: SuiteBoard) -> str:
     parts.append(
         f'<text x="14" y="{(_MT + _H - _MB) / 2:.0f}" font-size="12" '
         f'text-anchor="middle" transform="rotate(-90 14 {(_MT + _H - _MB) / 2:.0f})">'
-        f"{'macro F1' if board.metric == 'f1' else 'accuracy'}</text>"
+        f"{METRIC_NAMES[board.metric]}</text>"
     )
     for ref, colour in ((board.floor, "#7d8790"), (board.ceiling, "#d69e00")):
         if ref is not None:
