@@ -303,5 +303,30 @@ def validate(
     _console.print(f"{file}: valid")
 
 
+@app.command()
+def merge(
+    files: Annotated[
+        list[Path], typer.Argument(help="Results files of one run, each over its own seeds.")
+    ],
+    out: Annotated[Path, typer.Option(help="Merged results file to write.")],
+    force: Annotated[bool, typer.Option(help="Replace --out if it exists.")] = False,
+    check_suite: Annotated[
+        bool, typer.Option(help="Compare each suite hash with the installed suite.")
+    ] = True,
+) -> None:
+    """Merge the results files of one recognizer on one suite, run over disjoint seeds."""
+    from gdgr_bench.harness.merge import merge_results
+
+    if out.exists() and not force:
+        raise _fail(f"{out} exists; pass --force to replace it")
+    try:
+        merged = merge_results(files, check_suite=check_suite)
+    except ValueError as exc:
+        raise _fail(str(exc)) from None
+    merged.save(out)
+    seeds = ", ".join(map(str, merged.data["seeds"]))
+    typer.echo(f"wrote {out}: {len(files)} files, seeds {seeds}, {len(merged.records)} problems")
+
+
 if __name__ == "__main__":
     app()

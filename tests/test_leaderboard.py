@@ -240,6 +240,15 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     assert {r.provenance.recognizer: r.status for r in board.rows} == {"uniform": "verified"}
 
 
+def test_verify_in_parallel_gives_the_same_report(real):
+    """Seeds replayed in spawned workers: the same report as one process."""
+    doc = json.loads(real["proximity"].read_text())
+    one = verify_submission(doc, sample=6)
+    two = verify_submission(doc, sample=6, workers=2)
+    assert {int(doc["records"][i]["seed"]) for i in one["records"]} == {0, 1}
+    assert one == two and one["verified"]
+
+
 def test_verify_accepts_a_config_field_added_later_at_its_default():
     from gdgr_bench.baselines.graql import GRAQLConfig
 

@@ -431,6 +431,10 @@ def validate_results(
                     f"installed suite {suite.suite_id!r} ({suite.content_hash!r})"
                 )
     seeds = data["seeds"]
+    if "merged_from" in data:
+        part_seeds = [s for part in data["merged_from"] for s in part["seeds"]]
+        if sorted(part_seeds) != sorted(seeds):
+            errors.append(f"merged_from: the parts' seeds {part_seeds} are not the seeds {seeds}")
     position = {s: i for i, s in enumerate(seeds)}
     last: tuple[int, int] | None = None
     for i, record in enumerate(data["records"]):

@@ -104,6 +104,9 @@ def verify(
     record: Annotated[
         bool, typer.Option(help="Store the report in verifications/ (stored submissions only).")
     ] = True,
+    workers: Annotated[
+        int, typer.Option(min=1, help="Sampled seeds replayed in parallel processes.")
+    ] = 1,
 ) -> None:
     """Rerun a sample of a submission's problems with its registered recognizer and config."""
     from gdgr_bench.leaderboard.verify import verify_submission
@@ -115,7 +118,9 @@ def verify(
         _reject(exc)
         return
     try:
-        report = verify_submission(sub.doc, sample=sample, seed=seed, min_agreement=min_agreement)
+        report = verify_submission(
+            sub.doc, sample=sample, seed=seed, min_agreement=min_agreement, workers=workers
+        )
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(1) from None

@@ -54,21 +54,54 @@ def _comparable_config(built: Any, submitted: Any) -> Any:
     return config
 
 
-def _match_torch_threads(doc: dict[str, Any]) -> None:
-    """Rerun with the submission's torch thread count.
+def _match_torch_threads(threads: Any) -> None:
+    """Rerun with the submission's torch thread count (``hardware.torch_threads``).
 
     Float sums, and so the training of learned recognizers, are bit-identical
     only at equal thread counts.
     """
-    threads = (doc.get("hardware") or {}).get("torch_threads")
     if isinstance(threads, int) and threads > 0:
         import torch
 
         torch.set_num_threads(threads)
 
 
+def _rerun_seed(
+    name: str,
+    overrides: dict[str, Any],
+    suite_id: str,
+    split: str,
+    run_seed: int,
+    indices: list[int],
+    threads: Any,
+) -> dict[int, dict[str, Any]]:
+    """Replay one seed's sequence up to its last wanted problem: ``{index: rerun record}``.
+
+    A module-level function so that a process pool can run one seed per worker.
+    """
+    from gdgr_bench.harness.loop import SeedRunner
+    from gdgr_bench.recognizers import make_recognizer
+    from gdgr_bench.suites import get_suite
+
+    _match_torch_threads(threads)
+    recognizer = make_recognizer(name, overrides or None, seed=run_seed)
+    sequence = get_suite(suite_id).sequence(seed=run_seed, split=split)
+    runner = SeedRunner(recognizer, sequence, lambda _msg: None)
+    wanted = set(indices)
+    reruns: dict[int, dict[str, Any]] = {}
+    for problem, key, spec in list(sequence)[: max(wanted) + 1]:
+        rerun = runner.run_problem(problem, key, spec)
+        if problem.index in wanted:
+            reruns[problem.index] = rerun
+    return reruns
+
+
 def verify_submission(
-    doc: dict[str, Any], sample: int = 4, seed: int = 0, min_agreement: float = 1.0
+    doc: dict[str, Any],
+    sample: int = 4,
+    seed: int = 0,
+    min_agreement: float = 1.0,
+    workers: int = 1,
 ) -> dict[str, Any]:
     """Rerun ``sample`` random problems of a validated results document.
 
@@ -78,6 +111,8 @@ def verify_submission(
         seed: Seed of the draw of the sample.
         min_agreement: Fraction of sampled problems whose status, guesses and
             final posterior (within :data:`POSTERIOR_ATOL`) must match.
+        workers: Sampled seeds replayed side by side in spawned processes
+            (each seed's replay is independent; the report is the same).
 
     Returns:
         A JSON-able report: ``verified``, ``agreement``, ``agreed``,
@@ -90,12 +125,14 @@ def verify_submission(
             config does not reproduce the submission's.
     """
     from gdgr_bench import __version__
-    from gdgr_bench.harness.loop import SeedRunner
     from gdgr_bench.recognizers import RECOGNIZERS, make_recognizer
     from gdgr_bench.suites import get_suite
 
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
     rec_meta = doc["recognizer"]
-    _match_torch_threads(doc)
+    threads = (doc.get("hardware") or {}).get("torch_threads")
+    _match_torch_threads(threads)
     name = rec_meta["name"]
     if name not in RECOGNIZERS or rec_meta.get("target", name) != name:
         raise ValueError(
@@ -128,23 +165,34 @@ def verify_submission(
             f"recognizer.config: the registered {name!r} with overrides {overrides} has "
             f"config {config}, not the submitted {rec_meta['config']}"
         )
-    for run_seed, rows in sorted(by_seed.items()):
-        recognizer = make_recognizer(name, overrides or None, seed=run_seed)
-        sequence = suite.sequence(seed=run_seed, split=split)
-        runner = SeedRunner(recognizer, sequence, lambda _msg: None)
-        wanted = {int(doc["records"][i]["index"]): i for i in rows}
-        last = max(wanted)
-        for problem, key, spec in list(sequence)[: last + 1]:
-            rerun = runner.run_problem(problem, key, spec)
-            if problem.index not in wanted:
-                continue
-            i = wanted[problem.index]
-            ok, diff, why = _compare(doc["records"][i], rerun)
+    wanted = {
+        run_seed: {int(doc["records"][i]["index"]): i for i in rows}
+        for run_seed, rows in sorted(by_seed.items())
+    }
+    jobs = {
+        run_seed: (name, overrides, suite.suite_id, split, run_seed, sorted(rows), threads)
+        for run_seed, rows in wanted.items()
+    }
+    if workers > 1 and len(jobs) > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        # Longest replay first, so that the last seed to start is a short one.
+        longest_first = sorted(jobs, key=lambda s: -max(wanted[s]))
+        pool_size = min(workers, len(jobs))
+        with ProcessPoolExecutor(pool_size, mp_context=mp.get_context("spawn")) as pool:
+            futures = {s: pool.submit(_rerun_seed, *jobs[s]) for s in longest_first}
+            reruns = {s: futures[s].result() for s in jobs}
+    else:
+        reruns = {s: _rerun_seed(*job) for s, job in jobs.items()}
+    for run_seed, rows in wanted.items():
+        for index, i in sorted(rows.items()):
+            ok, diff, why = _compare(doc["records"][i], reruns[run_seed][index])
             max_diff = max(max_diff, diff)
             if ok:
                 agreed += 1
             else:
-                mismatches.append(f"records[{i}] (seed {run_seed}, problem {problem.index}): {why}")
+                mismatches.append(f"records[{i}] (seed {run_seed}, problem {index}): {why}")
     agreement = agreed / len(chosen) if chosen else 0.0
     return {
         "verified": bool(chosen) and agreement >= min_agreement,
