@@ -27,6 +27,18 @@ def domain() -> PandaReachDomain:
     return PandaReachDomain()
 
 
+def test_building_an_env_prints_nothing(capfd) -> None:
+    """PyBullet's connect banner (fd 1, from C) does not reach the console."""
+    capfd.readouterr()
+    env = PandaReachGoalEnv(goal=GOAL.coords)
+    env.reset(seed=0)
+    env.close()
+    print("python output still flows")
+    out = capfd.readouterr().out
+    assert "background_color" not in out
+    assert "python output still flows" in out
+
+
 def _with_spec(env: gym.Env, goal: tuple[float, ...] | None) -> gym.Env:
     # check_env only compares seeded observations when the env has a spec that
     # declares it deterministic; give the raw env one so the check really runs.

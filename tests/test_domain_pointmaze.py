@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import os
 import pickle
 
 import numpy as np
@@ -107,6 +108,16 @@ def test_pickle(domain: PointMazeDomain) -> None:
     assert obs.shape == (4,)
     gc = pickle.loads(pickle.dumps(domain.make_goal_conditioned_env()))
     assert gc.reset(seed=1)[0]["observation"].shape == (4,)
+
+
+def test_env_leaves_no_maze_file(domain: PointMazeDomain) -> None:
+    """gymnasium-robotics' temporary MJCF is removed once MuJoCo has read it."""
+    env = domain.make_env("9x9")
+    path = env.unwrapped._maze.tmp_xml_file_path
+    assert not os.path.exists(path)
+    obs, _ = env.reset(seed=0)
+    env.step(env.action_space.sample())
+    assert obs.shape == (4,)
 
 
 def test_spec_round_trip() -> None:

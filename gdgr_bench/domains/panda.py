@@ -28,8 +28,11 @@ Nothing in panda-gym is patched globally.
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Sequence
+import os
+import sys
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -52,6 +55,25 @@ _GRID_HIGH = np.rint(GOAL_HIGH * _GRID).astype(np.int64)
 _TOLERANCE = 1e-9
 _OBS_BOUND = 10.0  # panda-gym's own observation bound
 _REWARD_TYPES = ("dense", "sparse")
+
+
+@contextlib.contextmanager
+def _quiet_native_stdout() -> Iterator[None]:
+    """Send file descriptor 1 to ``/dev/null`` for the duration.
+
+    PyBullet's C code prints its build time on import and three
+    ``argv[...]=--background_color...`` lines on every connect, straight to
+    fd 1: hundreds of lines through a training run's progress bar.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as devnull:
+            os.dup2(devnull.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _round_coords(coords: Sequence[float]) -> tuple[float, ...]:
@@ -158,10 +180,11 @@ class PandaReachGoalEnv(gym.Env):
         self.max_episode_steps = int(max_episode_steps)
         self.distance_threshold = float(distance_threshold)
 
-        # Imported here so that importing gdgr_bench.domains does not import PyBullet.
-        from panda_gym.envs.panda_tasks import PandaReachEnv
+        with _quiet_native_stdout():
+            # Imported here so that importing gdgr_bench.domains does not import PyBullet.
+            from panda_gym.envs.panda_tasks import PandaReachEnv
 
-        self._panda = PandaReachEnv(reward_type=reward_type, control_type="ee")
+            self._panda = PandaReachEnv(reward_type=reward_type, control_type="ee")
         self._panda.task.distance_threshold = self.distance_threshold
         # The target sphere is a "ghost" (no collision shape), yet PyBullet still
         # puts it in the broadphase: where it sits changes the arm's overlapping

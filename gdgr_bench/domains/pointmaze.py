@@ -57,6 +57,7 @@ import heapq
 import math
 from collections import deque
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -396,6 +397,10 @@ class PointMazeTaskEnv(gym.Env):
             continuing_task=False,
             reset_target=False,
         )
+        # gymnasium-robotics writes the maze's MJCF to <tmpdir>/ant_maze<time>.xml and
+        # never removes it: one file per env built, thousands in one training run.
+        # MuJoCo has compiled the model by now, so the file goes.
+        Path(self._maze.tmp_xml_file_path).unlink(missing_ok=True)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         obs_box = gym.spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
         if self.fixed_goal is None:

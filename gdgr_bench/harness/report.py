@@ -11,6 +11,7 @@ headline score.
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -144,7 +145,8 @@ def render_report(results: Sequence[Results], width: int = 160) -> str:
     """The report tables as plain text."""
     from rich.console import Console
 
-    console = Console(width=width, record=True, file=open(os.devnull, "w"))  # noqa: SIM115
+    # Printed into memory, exported as text: no file handle to leak.
+    console = Console(width=width, record=True, file=io.StringIO())
     for table in report_tables(results):
         console.print(table)
     return console.export_text()
