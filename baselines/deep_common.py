@@ -254,10 +254,12 @@ class PotentialShaping(gym.Wrapper):
     Args:
         env: A goal-directed env (Box observations) or a goal-conditioned one
             (Dict with ``"desired_goal"``).
-        domain: The domain that built ``env``.
+        domain: The domain that built ``env`` (its ``env_state`` gives the
+            symbolic state where ``goal_distance`` needs one: MiniGrid).
         goal: The goal of a goal-directed env (``None`` for goal-conditioned).
         coef: Steps the task needs per unit of distance (PointMaze: about 20
-            per cell; the shipped actor averages 23, 169 steps over 7.4 cells).
+            per cell; the shipped actor averages 23, 169 steps over 7.4 cells;
+            MiniGrid: 1, its distance counts actions).
         gamma: Discount of the learner (``1``: the linear ``-coef * d``).
     """
 
@@ -281,7 +283,12 @@ class PotentialShaping(gym.Wrapper):
             view = obs["observation"]
         else:
             goal, view = self._goal, obs
-        step = ObservationStep(t=0, observation=np.asarray(view, np.float32), action=0)
+        # MiniGrid measures distance on the symbolic state, which its egocentric
+        # view does not carry: the env gives it (None for the other domains).
+        state = self._domain.env_state(self.env)
+        step = ObservationStep(
+            t=0, observation=np.asarray(view, np.float32), action=0, state=state
+        )
         distance = float(self._domain.goal_distance(step, goal))
         if not math.isfinite(distance):
             return 0.0

@@ -174,6 +174,32 @@ def test_potential_shaping_prices_progress_at_the_discounted_value():
     env.close()
 
 
+def test_potential_shaping_on_minigrid_reads_the_env_state():
+    """MiniGrid's egocentric view has no position: the shaping asks the env for it."""
+    domain = make_domain({"family": "minigrid"})
+    goal = domain.validate_goal("4x4")
+    gamma = 0.99
+    env = PotentialShaping(domain.make_env(goal), domain, goal, 1.0, gamma)
+    env.reset(seed=0)
+    table = domain.distance_table(goal)
+
+    def potential():
+        x, y, d = domain.env_state(env)
+        return -(1.0 - gamma ** table[x, y, d]) / (1.0 - gamma)
+
+    assert env._phi == pytest.approx(potential())
+    forward, right = 2, 1
+    # From (1, 1) facing east, forward is a shortest-path action toward 4x4:
+    # one step of progress is worth exactly 1 at this potential.
+    _, reward, *_ = env.step(forward)
+    assert reward == pytest.approx(1.0) and env._phi == pytest.approx(potential())
+    env.step(right)  # faces south: still on a shortest path
+    env.step(right)  # faces west: away from the goal
+    _, reward, *_ = env.step(forward)
+    assert reward < 0.0
+    env.close()
+
+
 @pytest.mark.parametrize(
     "spec", [{"family": "minigrid"}, {"family": "pointmaze", "maze": "four-rooms-11x11"}]
 )
