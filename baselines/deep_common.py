@@ -286,9 +286,7 @@ class PotentialShaping(gym.Wrapper):
         # MiniGrid measures distance on the symbolic state, which its egocentric
         # view does not carry: the env gives it (None for the other domains).
         state = self._domain.env_state(self.env)
-        step = ObservationStep(
-            t=0, observation=np.asarray(view, np.float32), action=0, state=state
-        )
+        step = ObservationStep(t=0, observation=np.asarray(view, np.float32), action=0, state=state)
         distance = float(self._domain.goal_distance(step, goal))
         if not math.isfinite(distance):
             return 0.0
@@ -852,7 +850,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # "forward". Three held-out comparisons, each with its own training
         # seed, mean accuracy over the four cells: suite seeds 10-13 0.58 ->
         # 0.74, 14-17 0.60 -> 0.76, 18-21 0.57 -> 0.79 (exploring_starts 0.5:
-        # 0.54 on 10-13).
+        # 0.54 on 10-13). Potential-based shaping on top, with the BFS action
+        # distance (reward_shaping=1.0: one unit a step), lowered it on 10-13
+        # to 0.60 (0.60 / 0.48 / 0.68 / 0.65), so the domain's reward stays.
         return {"iterations": 350, "trpo": TRPOConfig(num_envs=10), "exploring_starts": 1.0}
     if recognizer == "draco" and family == "pointmaze":
         # No exploring starts: on suite seeds 10-13 they lowered accuracy from
@@ -919,6 +919,19 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # meta-training with this shaping (gamma 0.99, 50 iterations) gave an
         # init from which fine-tuning never reached goal 1x9 in 30 iterations.
         return {"reward_shaping": POINTMAZE_STEPS_PER_CELL}
+    if recognizer == "meta-aura" and family == "minigrid":
+        # Meta-trained from the domain's start, the meta-policy was nearly
+        # deterministic (entropy 0.01-0.06 nats of 1.10 at actor states): one
+        # sweep that reaches any goal in time, which each goal's fine-tuned
+        # copy kept off its own route. Meta-trained from random starts (150
+        # iterations, 13 min) its entropy is 0.28-0.40, and with fine-tuning
+        # still from the start, mean accuracy over the four cells at 10
+        # iterations went on held-out seeds from 0.36 to 0.54 (minigrid-aura
+        # 10-13) and from 0.53 to 0.57 (minigrid-dynamic 10-12). Random starts
+        # in fine-tuning instead (DRACO's remedy) split them: 0.48 and 0.45.
+        # BFS-distance shaping: 0.44 on minigrid-aura. More fine-tuning of
+        # the old meta-policy: 0.34 (30 iterations), 0.44 (100).
+        return {"meta_exploring_starts": 1.0}
     return {}
 
 

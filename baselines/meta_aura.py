@@ -104,11 +104,14 @@ class MetaAuraConfig:
             distance, :class:`~gdgr_bench.baselines.deep_common.PotentialShaping`)
             of every meta-training and fine-tuning env; 0: the domain's reward
             as is. A training aid for PointMaze's sparse reward.
-        exploring_starts: Share of the episodes of every meta-training and
-            fine-tuning env that start from a uniformly random state
+        exploring_starts: Share of the episodes of every fine-tuning env that
+            start from a uniformly random state
             (:class:`~gdgr_bench.baselines.deep_common.ExploringStarts`), so a
             goal's fine-tuned policy is trained where an actor heading for
             another goal passes (0: the domain's start, the paper's setting).
+        meta_exploring_starts: The same share for the meta-training envs of
+            InitMemory: from random starts the meta-policy cannot settle on
+            one sweep from the domain's start (see the MiniGrid preset).
         temperature: Posterior temperature ``T`` of ``softmax(-d / T)``.
         kl_smoothing: Smoothing of the observation pseudo-policy (discrete).
         kl_direction: ``"policy_to_observed"`` (the paper's) or ``"observed_to_policy"``.
@@ -131,6 +134,7 @@ class MetaAuraConfig:
     recall: bool = True
     reward_shaping: float = 0.0
     exploring_starts: float = 0.0
+    meta_exploring_starts: float = 0.0
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
@@ -155,8 +159,10 @@ class MetaAuraConfig:
             raise ValueError(f"finetune_max_kl must be positive, got {self.finetune_max_kl}")
         if not self.reward_shaping >= 0:
             raise ValueError(f"reward_shaping must be >= 0, got {self.reward_shaping}")
-        if isinstance(self.exploring_starts, bool) or not 0 <= self.exploring_starts <= 1:
-            raise ValueError(f"exploring_starts must lie in [0, 1], got {self.exploring_starts!r}")
+        for name in ("exploring_starts", "meta_exploring_starts"):
+            share = getattr(self, name)
+            if isinstance(share, bool) or not 0 <= share <= 1:
+                raise ValueError(f"{name} must lie in [0, 1], got {share!r}")
         if not self.temperature > 0:
             raise ValueError(f"temperature must be positive, got {self.temperature}")
         if not 0.0 < self.kl_smoothing <= 1.0:
@@ -242,7 +248,7 @@ def meta_train(
             (e.g. to checkpoint); ``True`` stops.
         reward_shaping: See :attr:`MetaAuraConfig.reward_shaping` (discounted
             with the meta-training ``gamma``).
-        exploring_starts: See :attr:`MetaAuraConfig.exploring_starts`.
+        exploring_starts: See :attr:`MetaAuraConfig.meta_exploring_starts`.
 
     Returns:
         The trained :class:`MAMLTRPO` (its ``policy`` is the meta-policy).
@@ -476,7 +482,7 @@ class MetaAuraRecognizer(DistanceInference):
             seconds,
             budget.env_steps,
             reward_shaping=self.config.reward_shaping,
-            exploring_starts=self.config.exploring_starts,
+            exploring_starts=self.config.meta_exploring_starts,
         )
         self.meta_history = list(maml.history)
         self._family = family

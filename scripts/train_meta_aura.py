@@ -48,6 +48,12 @@ def main() -> None:
         help="MetaAuraConfig.reward_shaping of the meta-training envs (shipped: 0)",
     )
     parser.add_argument(
+        "--meta-exploring-starts",
+        type=float,
+        default=0.0,
+        help="MetaAuraConfig.meta_exploring_starts (shipped: MiniGrid 1, PointMaze 0)",
+    )
+    parser.add_argument(
         "--override", action="append", default=[], help="MAMLConfig field=JSON value (repeatable)"
     )
     args = parser.parse_args()
@@ -64,6 +70,7 @@ def main() -> None:
         meta_iterations=args.iterations,
         meta_overrides=overrides,
         reward_shaping=args.reward_shaping,
+        meta_exploring_starts=args.meta_exploring_starts,
     )
     maml_config = maml_config_for(family, config, args.seed)
     print(f"{family}: {len(prior)} prior domains, {maml_config}", flush=True)
@@ -76,6 +83,7 @@ def main() -> None:
             "maml_config": data,
             "seed": args.seed,
             "reward_shaping": config.reward_shaping,
+            "meta_exploring_starts": config.meta_exploring_starts,
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
             "prior_hash": prior_hash(prior),
@@ -110,6 +118,7 @@ def main() -> None:
         seconds=args.minutes * 60.0,
         callback=callback,
         reward_shaping=config.reward_shaping,
+        exploring_starts=config.meta_exploring_starts,
     )
     save(maml)
     print(

@@ -242,6 +242,8 @@ def test_bad_config_and_phase_order():
         MetaAuraConfig(meta_overrides={"learning_rate": 1.0})
     with pytest.raises(ValueError, match="exploring_starts"):
         MetaAuraConfig(exploring_starts=2.0)
+    with pytest.raises(ValueError, match="meta_exploring_starts"):
+        MetaAuraConfig(meta_exploring_starts=-0.5)
     rec = MetaAuraRecognizer()
     assert (rec.name, rec.view, rec.privileged, rec.grad_updates) == (
         "meta-aura",
@@ -258,3 +260,15 @@ def test_bad_config_and_phase_order():
     maze = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
     with pytest.raises(ValueError, match="share state and action spaces"):
         rec.init_memory((HELD_OUT, maze), Budget())
+
+
+def test_shipped_meta_policies_were_trained_with_the_family_presets():
+    # A cold run with the preset must meta-train what is shipped: the random
+    # starts of MiniGrid's meta-training are recorded in its sidecar.
+    from gdgr_bench.baselines.deep_common import training_preset
+    from gdgr_bench.baselines.meta_aura import MEMORY_DIR, load_memory
+
+    for family in ("minigrid", "pointmaze"):
+        _, sidecar = load_memory(MEMORY_DIR, family)
+        preset = training_preset("meta-aura", family)
+        assert sidecar.get("meta_exploring_starts", 0.0) == preset.get("meta_exploring_starts", 0.0)
