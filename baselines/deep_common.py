@@ -915,7 +915,7 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         }
     if recognizer == "meta-aura" and family == "pointmaze":
         # Fine-tuning in shaped envs, like the DRACO training it is compared
-        # with. The shipped meta-policy was meta-trained unshaped:
+        # with; meta-training unshaped, as shipped (meta_reward_shaping 0):
         # meta-training with this shaping (gamma 0.99, 50 iterations) gave an
         # init from which fine-tuning never reached goal 1x9 in 30 iterations.
         return {"reward_shaping": POINTMAZE_STEPS_PER_CELL}

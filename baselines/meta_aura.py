@@ -102,8 +102,10 @@ class MetaAuraConfig:
         recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
         reward_shaping: Potential-based shaping (steps per unit of the domain's
             distance, :class:`~gdgr_bench.baselines.deep_common.PotentialShaping`)
-            of every meta-training and fine-tuning env; 0: the domain's reward
-            as is. A training aid for PointMaze's sparse reward.
+            of every fine-tuning env; 0: the domain's reward as is. A training
+            aid for PointMaze's sparse reward.
+        meta_reward_shaping: The same for the meta-training envs of
+            InitMemory (the shipped PointMaze meta-policy was trained unshaped).
         exploring_starts: Share of the episodes of every fine-tuning env that
             start from a uniformly random state
             (:class:`~gdgr_bench.baselines.deep_common.ExploringStarts`), so a
@@ -135,6 +137,7 @@ class MetaAuraConfig:
     reward_shaping: float = 0.0
     exploring_starts: float = 0.0
     meta_exploring_starts: float = 0.0
+    meta_reward_shaping: float = 0.0
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
@@ -157,8 +160,9 @@ class MetaAuraConfig:
             raise ValueError("finetune_gamma and finetune_tau must lie in [0, 1]")
         if self.finetune_max_kl <= 0:
             raise ValueError(f"finetune_max_kl must be positive, got {self.finetune_max_kl}")
-        if not self.reward_shaping >= 0:
-            raise ValueError(f"reward_shaping must be >= 0, got {self.reward_shaping}")
+        for name in ("reward_shaping", "meta_reward_shaping"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         for name in ("exploring_starts", "meta_exploring_starts"):
             share = getattr(self, name)
             if isinstance(share, bool) or not 0 <= share <= 1:
@@ -246,7 +250,7 @@ def meta_train(
         env_steps: Env-step cap.
         callback: Called with the trainer and each meta-iteration's stats
             (e.g. to checkpoint); ``True`` stops.
-        reward_shaping: See :attr:`MetaAuraConfig.reward_shaping` (discounted
+        reward_shaping: See :attr:`MetaAuraConfig.meta_reward_shaping` (discounted
             with the meta-training ``gamma``).
         exploring_starts: See :attr:`MetaAuraConfig.meta_exploring_starts`.
 
@@ -481,7 +485,7 @@ class MetaAuraRecognizer(DistanceInference):
             self._maml_config,
             seconds,
             budget.env_steps,
-            reward_shaping=self.config.reward_shaping,
+            reward_shaping=self.config.meta_reward_shaping,
             exploring_starts=self.config.meta_exploring_starts,
         )
         self.meta_history = list(maml.history)

@@ -15,7 +15,7 @@ one PNG per family. Settings (both held out of the meta-training prior):
 
 The reward is the domain's own (MiniGrid ``1 - 0.9 t / T`` at the goal,
 PointMaze ``-1`` per step); where the meta-policy was trained with reward
-shaping (its sidecar's ``reward_shaping``), both arms are fine-tuned with the
+shaping (its sidecar's ``meta_reward_shaping``), both arms are fine-tuned with the
 same shaping and the curves still show the domain's reward.
 
 Printed per curve (on the mean over seeds): the final reward (mean of the last
@@ -117,12 +117,13 @@ def run_curve(
     """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed.
 
     Both arms fine-tune in the env the meta-policy was trained for: shaped
-    with the sidecar's ``reward_shaping`` (PointMaze) when it has one.
+    with the sidecar's ``meta_reward_shaping`` when it has one (sidecars
+    written before that field say ``reward_shaping``).
     """
     domain = make_domain(SETTINGS[family]["domain"])
     state, meta = load_memory(memory_dir, domain.family)
     maml = MAMLConfig.from_dict(meta["maml_config"])
-    shaping = float(meta.get("reward_shaping", 0.0))
+    shaping = float(meta.get("meta_reward_shaping", meta.get("reward_shaping", 0.0)))
     cfg = finetune_config(MetaAuraConfig(finetune_iterations=iterations), maml, seed)
     target = domain.validate_goal(goal)
     finished: list[float] = []

@@ -42,10 +42,10 @@ def main() -> None:
     parser.add_argument("--checkpoint", type=int, default=10)
     parser.add_argument("--out", default=str(MEMORY_DIR))
     parser.add_argument(
-        "--reward-shaping",
+        "--meta-reward-shaping",
         type=float,
         default=0.0,
-        help="MetaAuraConfig.reward_shaping of the meta-training envs (shipped: 0)",
+        help="MetaAuraConfig.meta_reward_shaping (shipped: 0)",
     )
     parser.add_argument(
         "--meta-exploring-starts",
@@ -69,7 +69,7 @@ def main() -> None:
     config = MetaAuraConfig(
         meta_iterations=args.iterations,
         meta_overrides=overrides,
-        reward_shaping=args.reward_shaping,
+        meta_reward_shaping=args.meta_reward_shaping,
         meta_exploring_starts=args.meta_exploring_starts,
     )
     maml_config = maml_config_for(family, config, args.seed)
@@ -82,7 +82,7 @@ def main() -> None:
         sidecar = {
             "maml_config": data,
             "seed": args.seed,
-            "reward_shaping": config.reward_shaping,
+            "meta_reward_shaping": config.meta_reward_shaping,
             "meta_exploring_starts": config.meta_exploring_starts,
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
@@ -117,7 +117,7 @@ def main() -> None:
         maml_config,
         seconds=args.minutes * 60.0,
         callback=callback,
-        reward_shaping=config.reward_shaping,
+        reward_shaping=config.meta_reward_shaping,
         exploring_starts=config.meta_exploring_starts,
     )
     save(maml)

@@ -244,6 +244,8 @@ def test_bad_config_and_phase_order():
         MetaAuraConfig(exploring_starts=2.0)
     with pytest.raises(ValueError, match="meta_exploring_starts"):
         MetaAuraConfig(meta_exploring_starts=-0.5)
+    with pytest.raises(ValueError, match="meta_reward_shaping"):
+        MetaAuraConfig(meta_reward_shaping=-1.0)
     rec = MetaAuraRecognizer()
     assert (rec.name, rec.view, rec.privileged, rec.grad_updates) == (
         "meta-aura",
@@ -263,12 +265,13 @@ def test_bad_config_and_phase_order():
 
 
 def test_shipped_meta_policies_were_trained_with_the_family_presets():
-    # A cold run with the preset must meta-train what is shipped: the random
-    # starts of MiniGrid's meta-training are recorded in its sidecar.
+    # A cold run with the preset must meta-train what is shipped: the sidecar
+    # records the meta-training envs' random starts and shaping.
     from gdgr_bench.baselines.deep_common import training_preset
     from gdgr_bench.baselines.meta_aura import MEMORY_DIR, load_memory
 
     for family in ("minigrid", "pointmaze"):
         _, sidecar = load_memory(MEMORY_DIR, family)
         preset = training_preset("meta-aura", family)
-        assert sidecar.get("meta_exploring_starts", 0.0) == preset.get("meta_exploring_starts", 0.0)
+        for field in ("meta_exploring_starts", "meta_reward_shaping"):
+            assert sidecar.get(field, 0.0) == preset.get(field, 0.0), (family, field)
