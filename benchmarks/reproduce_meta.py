@@ -154,7 +154,8 @@ def main() -> None:
     def overrides_for(name: str) -> dict:
         # This run's budgets, over the suite family's training preset that
         # run_one starts from (PointMaze: reward shaping in fine-tuning;
-        # MiniGrid: none, see deep_common._preset).
+        # MiniGrid: random starts in meta-training, which the shipped
+        # memory skips).
         if name == "meta-aura":
             return {"memory": "shipped", "finetune_iterations": args.meta_iterations}
         if name == "draco":
