@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import torch
+from gdgr_bench.baselines.deep_common import training_preset
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
     MetaAuraConfig,
@@ -44,14 +45,14 @@ def main() -> None:
     parser.add_argument(
         "--meta-reward-shaping",
         type=float,
-        default=0.0,
-        help="MetaAuraConfig.meta_reward_shaping (shipped: 0)",
+        default=None,
+        help="MetaAuraConfig.meta_reward_shaping (default: the family's training preset)",
     )
     parser.add_argument(
         "--meta-exploring-starts",
         type=float,
-        default=0.0,
-        help="MetaAuraConfig.meta_exploring_starts (shipped: MiniGrid 1, PointMaze 0)",
+        default=None,
+        help="MetaAuraConfig.meta_exploring_starts (default: the family's training preset)",
     )
     parser.add_argument(
         "--override", action="append", default=[], help="MAMLConfig field=JSON value (repeatable)"
@@ -66,12 +67,17 @@ def main() -> None:
     for item in args.override:
         key, _, value = item.partition("=")
         overrides[key] = json.loads(value)  # numbers, true/false, null
-    config = MetaAuraConfig(
-        meta_iterations=args.iterations,
-        meta_overrides=overrides,
-        meta_reward_shaping=args.meta_reward_shaping,
-        meta_exploring_starts=args.meta_exploring_starts,
-    )
+    # The family preset's meta-training fields, as a cold InitMemory under
+    # `gdgr-bench run` uses them, so the default run retrains what is shipped.
+    preset = training_preset("meta-aura", family)
+    meta_envs = {
+        name: value if value is not None else preset.get(name, 0.0)
+        for name, value in (
+            ("meta_reward_shaping", args.meta_reward_shaping),
+            ("meta_exploring_starts", args.meta_exploring_starts),
+        )
+    }
+    config = MetaAuraConfig(meta_iterations=args.iterations, meta_overrides=overrides, **meta_envs)
     maml_config = maml_config_for(family, config, args.seed)
     print(f"{family}: {len(prior)} prior domains, {maml_config}", flush=True)
     start = time.perf_counter()
