@@ -918,7 +918,14 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # with; meta-training unshaped, as shipped (meta_reward_shaping 0):
         # meta-training with this shaping (gamma 0.99, 50 iterations) gave an
         # init from which fine-tuning never reached goal 1x9 in 30 iterations.
-        return {"reward_shaping": POINTMAZE_STEPS_PER_CELL}
+        # The shipped meta-policy's meta-training, as its sidecar records it:
+        # 300-step episodes (as DRACO's) and 41 of the paper's 50 iterations,
+        # where the 45-minute cap of its training run stopped it.
+        return {
+            "reward_shaping": POINTMAZE_STEPS_PER_CELL,
+            "meta_iterations": 41,
+            "meta_overrides": {"max_episode_steps": 300},
+        }
     if recognizer == "meta-aura" and family == "minigrid":
         # Meta-trained from the domain's start, the meta-policy was nearly
         # deterministic (entropy 0.01-0.06 nats of 1.10 at actor states): one

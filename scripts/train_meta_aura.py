@@ -38,7 +38,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", default="gdgr/minigrid-dynamic-v0")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--iterations", type=int, default=None, help="default: paper's (150 / 50)")
+    parser.add_argument(
+        "--iterations",
+        type=int,
+        default=None,
+        help="default: the family's training preset, else the paper's (150 / 50)",
+    )
     parser.add_argument("--minutes", type=float, default=60.0, help="wall-clock cap")
     parser.add_argument("--checkpoint", type=int, default=10)
     parser.add_argument("--out", default=str(MEMORY_DIR))
@@ -63,13 +68,14 @@ def main() -> None:
     suite = get_suite(args.suite)
     prior = suite.sequence(seed=0).prior_domains
     family = prior[0].family
-    overrides = {}
-    for item in args.override:
-        key, _, value = item.partition("=")
-        overrides[key] = json.loads(value)  # numbers, true/false, null
     # The family preset's meta-training fields, as a cold InitMemory under
     # `gdgr-bench run` uses them, so the default run retrains what is shipped.
     preset = training_preset("meta-aura", family)
+    overrides = dict(preset.get("meta_overrides", {}))
+    for item in args.override:
+        key, _, value = item.partition("=")
+        overrides[key] = json.loads(value)  # numbers, true/false, null
+    iterations = args.iterations if args.iterations is not None else preset.get("meta_iterations")
     meta_envs = {
         name: value if value is not None else preset.get(name, 0.0)
         for name, value in (
@@ -77,7 +83,7 @@ def main() -> None:
             ("meta_exploring_starts", args.meta_exploring_starts),
         )
     }
-    config = MetaAuraConfig(meta_iterations=args.iterations, meta_overrides=overrides, **meta_envs)
+    config = MetaAuraConfig(meta_iterations=iterations, meta_overrides=overrides, **meta_envs)
     maml_config = maml_config_for(family, config, args.seed)
     print(f"{family}: {len(prior)} prior domains, {maml_config}", flush=True)
     start = time.perf_counter()

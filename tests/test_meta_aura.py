@@ -9,6 +9,7 @@ the lava -- a behaviour a fresh policy must still find.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from gdgr_bench.baselines.deep_common import (
     PotentialShaping,
     shaped_env_factory,
 )
+from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
     CandidateGoalEnv,
     MetaAuraConfig,
@@ -266,12 +268,18 @@ def test_bad_config_and_phase_order():
 
 def test_shipped_meta_policies_were_trained_with_the_family_presets():
     # A cold run with the preset must meta-train what is shipped: the sidecar
-    # records the meta-training envs' random starts and shaping.
+    # records the meta-training envs' random starts and shaping, the MAML-TRPO
+    # config and the iterations run (a wall-clock cap may have cut them short
+    # of the config's).
     from gdgr_bench.baselines.deep_common import training_preset
-    from gdgr_bench.baselines.meta_aura import MEMORY_DIR, load_memory
+    from gdgr_bench.baselines.meta_aura import MEMORY_DIR, maml_config_for
 
     for family in ("minigrid", "pointmaze"):
         _, sidecar = load_memory(MEMORY_DIR, family)
         preset = training_preset("meta-aura", family)
         for field in ("meta_exploring_starts", "meta_reward_shaping"):
             assert sidecar.get(field, 0.0) == preset.get(field, 0.0), (family, field)
+        cold = maml_config_for(family, MetaAuraConfig(**preset), sidecar["seed"])
+        shipped = MAMLConfig.from_dict(sidecar["maml_config"])
+        assert cold.iterations == sidecar["meta_iterations"], family
+        assert replace(cold, iterations=shipped.iterations) == shipped, family
