@@ -904,7 +904,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 40 minutes (TRPO: 41%), but mean accuracy on held-out suite seeds
         # 10-13 only went from 0.46 to 0.53 (0.475 / 0.275 / 0.70 / 0.40 ->
         # 0.675 / 0.50 / 0.575 / 0.375; DRACO 0.69, oracle 0.96), so the
-        # paper's TRPO stays.
+        # paper's TRPO stays. Few-shot fine-tuning of the shipped policy
+        # (fine_tune_iterations=10 per goal, shaped, 0.27M env steps a seed)
+        # lowered it on the same seeds to 0.38 (0.45 / 0.15 / 0.60 / 0.325),
+        # so goal adaptation stays zero-shot.
         return {
             "iterations": 2000,
             "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),
