@@ -923,7 +923,13 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # init from which fine-tuning never reached goal 1x9 in 30 iterations.
         # The shipped meta-policy's meta-training, as its sidecar records it:
         # 300-step episodes (as DRACO's) and 41 of the paper's 50 iterations,
-        # where the 45-minute cap of its training run stopped it.
+        # where the 45-minute cap of its training run stopped it. Meta-trained
+        # from random starts instead (meta_exploring_starts=1.0, 50 iterations,
+        # 30 min), mean accuracy on held-out pointmaze-aura seeds 10-13 went
+        # from 0.44 to 0.49 (0.575 / 0.35 / 0.55 / 0.275 -> 0.625 / 0.30 /
+        # 0.65 / 0.40), 9 problems of 160, and its fine-tuning curves (seed 0)
+        # reached 1x9, 1x6 and 9x9 where the shipped one reaches 4x9 and 9x9:
+        # no clear gain on one held-out set, so the shipped one stays.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,

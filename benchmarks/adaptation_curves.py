@@ -13,10 +13,11 @@ one PNG per family. Settings (both held out of the meta-training prior):
   ``gdgr/minigrid-dynamic-v0`` (lava 3x5, 6x1, 6x3, 7x4);
 * PointMaze: Four-Rooms 11x11, goals 1x9, 1x6, 4x9, 9x1, 9x9 (Figures 6, 10, 11).
 
-The reward is the domain's own (MiniGrid ``1 - 0.9 t / T`` at the goal,
-PointMaze ``-1`` per step); where the meta-policy was trained with reward
-shaping (its sidecar's ``meta_reward_shaping``), both arms are fine-tuned with the
-same shaping and the curves still show the domain's reward.
+The curves show the domain's own reward (MiniGrid ``1 - 0.9 t / T`` at the
+goal, PointMaze ``-1`` per step). Both arms are fine-tuned as Meta-AURA's
+GoalsAdaptation fine-tunes: with the family preset's ``reward_shaping``
+(:func:`~gdgr_bench.baselines.deep_common.training_preset`; PointMaze 20 steps
+per cell, MiniGrid none), or with ``--reward-shaping``.
 
 Printed per curve (on the mean over seeds): the final reward (mean of the last
 5 iterations), the first iteration reaching 90% of the way from the task's
@@ -51,7 +52,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from gdgr_bench.baselines.deep_common import training_env
+from gdgr_bench.baselines.deep_common import training_env, training_preset
 from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
@@ -111,19 +112,31 @@ class DomainReturns(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+def fine_tune_shaping(domain_family: str) -> float:
+    """The ``reward_shaping`` Meta-AURA's preset fine-tunes ``domain_family`` with."""
+    return float(training_preset("meta-aura", domain_family).get("reward_shaping", 0.0))
+
+
 def run_curve(
-    family: str, goal: str, arm: str, seed: int, iterations: int, memory_dir: Path
+    family: str,
+    goal: str,
+    arm: str,
+    seed: int,
+    iterations: int,
+    memory_dir: Path,
+    shaping: float | None = None,
 ) -> dict[str, object]:
     """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed.
 
-    Both arms fine-tune in the env the meta-policy was trained for: shaped
-    with the sidecar's ``meta_reward_shaping`` when it has one (sidecars
-    written before that field say ``reward_shaping``).
+    Both arms fine-tune with ``shaping`` (``None``: :func:`fine_tune_shaping`,
+    what the recognizer does), so the curves measure Meta-AURA's own
+    GoalsAdaptation.
     """
     domain = make_domain(SETTINGS[family]["domain"])
     state, meta = load_memory(memory_dir, domain.family)
     maml = MAMLConfig.from_dict(meta["maml_config"])
-    shaping = float(meta.get("meta_reward_shaping", meta.get("reward_shaping", 0.0)))
+    if shaping is None:
+        shaping = fine_tune_shaping(domain.family)
     cfg = finetune_config(MetaAuraConfig(finetune_iterations=iterations), maml, seed)
     target = domain.validate_goal(goal)
     finished: list[float] = []
@@ -157,6 +170,11 @@ def run_curve(
         "meta_iterations": meta.get("meta_iterations"),
         "reward_shaping": shaping,
     }
+
+
+def _curve_key(run: dict) -> tuple[str, str, int, float | None]:
+    """``(goal, arm, seed, reward_shaping)``: one curve of the raw file."""
+    return run["goal"], run["arm"], run["seed"], run.get("reward_shaping")
 
 
 def reach_iteration(curve: np.ndarray, floor: float, target: float) -> int | None:
@@ -296,6 +314,12 @@ def main() -> None:
     parser.add_argument("--goals", nargs="+", default=None, help="subset of the family's goals")
     parser.add_argument("--arms", nargs="+", default=["meta", "scratch"])
     parser.add_argument("--memory-dir", default=str(MEMORY_DIR))
+    parser.add_argument(
+        "--reward-shaping",
+        type=float,
+        default=None,
+        help="fine-tuning shaping of both arms (default: the Meta-AURA preset's)",
+    )
     parser.add_argument("--out", default="out/adaptation")
     parser.add_argument("--plot-only", action="store_true")
     parser.add_argument(
@@ -308,23 +332,23 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     raw = out / f"{family}_curves.json"
     runs: list[dict] = json.loads(raw.read_text()) if raw.exists() else []
+    shaping = args.reward_shaping
+    if shaping is None:
+        shaping = fine_tune_shaping(make_domain(SETTINGS[family]["domain"]).family)
     if not args.plot_only:
         goals = args.goals or SETTINGS[family]["goals"]
         for goal in goals:
             for seed in args.seeds:
                 for arm in args.arms:
-                    done = [
-                        r
-                        for r in runs
-                        if (r["goal"], r["arm"], r["seed"]) == (goal, arm, seed)
-                        and len(r["returns"]) >= args.iterations
-                    ]
-                    if done:
+                    # Curves of other shapings stay in the file (they are not compared).
+                    key = (goal, arm, seed, shaping)
+                    same = [r for r in runs if _curve_key(r) == key]
+                    if any(len(r["returns"]) >= args.iterations for r in same):
                         continue
-                    runs = [
-                        r for r in runs if (r["goal"], r["arm"], r["seed"]) != (goal, arm, seed)
-                    ]
-                    run = run_curve(family, goal, arm, seed, args.iterations, Path(args.memory_dir))
+                    runs = [r for r in runs if _curve_key(r) != key]
+                    run = run_curve(
+                        family, goal, arm, seed, args.iterations, Path(args.memory_dir), shaping
+                    )
                     runs.append(run)
                     raw.write_text(json.dumps(runs))
                     print(
@@ -336,12 +360,10 @@ def main() -> None:
     for extra in args.merge:
         more = Path(extra) / f"{family}_curves.json"
         if more.exists():
-            seen = {(r["goal"], r["arm"], r["seed"]) for r in runs}
-            runs += [
-                r
-                for r in json.loads(more.read_text())
-                if (r["goal"], r["arm"], r["seed"]) not in seen
-            ]
+            seen = {_curve_key(r) for r in runs}
+            runs += [r for r in json.loads(more.read_text()) if _curve_key(r) not in seen]
+    # Curves fine-tuned with another shaping (an earlier run's) are not compared.
+    runs = [r for r in runs if r.get("reward_shaping") == shaping]
     floor = SETTINGS[family]["floor"]
     if floor is None:
         floor = -float(make_domain(SETTINGS[family]["domain"]).max_episode_steps)
