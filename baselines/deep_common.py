@@ -908,8 +908,11 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # (fine_tune_iterations=10 per goal, shaped, 0.27M env steps a seed)
         # lowered it on the same seeds to 0.38 (0.45 / 0.15 / 0.60 / 0.325),
         # so goal adaptation stays zero-shot.
+        # 1024 iterations: what the shipped policy's 40-minute cap ran on this
+        # 2-core machine (41.5% training success). A count, not the cap, so
+        # a cold run trains the shipped policy on any machine.
         return {
-            "iterations": 2000,
+            "iterations": 1024,
             "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "success_target": 0.95,
@@ -956,5 +959,4 @@ PRESET_MINUTES: dict[tuple[str, str], float] = {
     ("draco", "minigrid"): 3.0,
     ("draco", "pointmaze"): 8.0,
     ("gc-aura", "panda-reach"): 35.0,
-    ("gc-aura", "pointmaze"): 40.0,
 }

@@ -15,7 +15,8 @@ Usage (one core; progress goes to the log)::
     PYTHONPATH=. nohup python3 scripts/train_memories.py --stage all \
         > logs/train_memories.log 2>&1 &
 
-``--minutes-scale 0.01`` shrinks every time cap (a smoke run); existing
+``--minutes-scale 0.01`` shrinks every time cap (a smoke run; GC-AURA PointMaze
+has none: its preset fixes the iterations); existing
 memory files of a stage are deleted first unless ``--keep`` is given.
 """
 
@@ -70,7 +71,9 @@ def _clear(folder: Path, stems: list[str]) -> None:
 def run_stage(name: str, scale: float, keep: bool, log: logging.Logger) -> dict:
     recognizer, spec, goals = STAGES[name]
     domain = make_domain(spec)
-    minutes = PRESET_MINUTES[(recognizer, domain.family)] * scale
+    # No cap where the preset fixes the iterations instead (GC-AURA PointMaze).
+    minutes = PRESET_MINUTES.get((recognizer, domain.family))
+    seconds = None if minutes is None else minutes * scale * 60
     folder = PACKAGE_MEMORIES / recognizer
     config = stage_config(recognizer, domain.family, folder)
     start = time.perf_counter()
@@ -81,13 +84,13 @@ def run_stage(name: str, scale: float, keep: bool, log: logging.Logger) -> dict:
         for goal in goals:  # one goal at a time: a time cap per goal
             rec = DracoRecognizer(config, seed=SEED)
             rec.adapt_domain(domain, Budget())
-            rec.adapt_goals([goal], Budget(seconds=minutes * 60))
+            rec.adapt_goals([goal], Budget(seconds=seconds))
             summaries[goal] = rec.trained.get((domain.domain_id, goal), "loaded")
     else:
         if not keep:
             _clear(folder, [memory_stem(domain.domain_id, None)])
         rec = GCAuraRecognizer(config, seed=SEED)
-        rec.adapt_domain(domain, Budget(seconds=minutes * 60))
+        rec.adapt_domain(domain, Budget(seconds=seconds))
         summaries = {"gc": rec.trained.get((domain.domain_id, None), "loaded")}
     out = {"stage": name, "minutes": (time.perf_counter() - start) / 60, "summaries": summaries}
     brief = {

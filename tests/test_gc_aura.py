@@ -123,6 +123,30 @@ def test_shipped_panda_memory_loads_without_env_steps():
     assert np.isclose(rec.posterior().sum(), 1.0)
 
 
+def test_shipped_memories_were_trained_with_the_family_presets():
+    # A cold DRACO or GC-AURA run with the preset must retrain what is shipped:
+    # each sidecar's recorded config agrees with the preset on every preset
+    # field, and no shipped training was stopped by the wall clock (a cap
+    # stops at a machine-dependent iteration).
+    from dataclasses import asdict
+
+    from gdgr_bench.baselines.deep_common import training_preset
+    from gdgr_bench.baselines.draco import DracoConfig
+
+    folders = [PACKAGE_MEMORIES / "draco", PACKAGE_MEMORIES / "gc-aura"]
+    sidecars = [path for folder in folders for path in sorted(folder.glob("*.json"))]
+    assert sidecars
+    for path in sidecars:
+        meta = json.loads(path.read_text())
+        name, family = meta["recognizer"], meta["domain_spec"]["family"]
+        cls = DracoConfig if name == "draco" else GCAuraConfig
+        preset = training_preset(name, family)
+        want = json.loads(json.dumps(asdict(cls(**preset))))
+        for field in preset:
+            assert meta["recognizer_config"][field] == want[field], (path.name, field)
+        assert meta["training"]["stopped"] != "seconds", path.name
+
+
 def test_passes_check_recognizer():
     from gdgr_bench.recognizers import check_recognizer
 
