@@ -124,19 +124,16 @@ def run_curve(
     seed: int,
     iterations: int,
     memory_dir: Path,
-    shaping: float | None = None,
+    shaping: float,
 ) -> dict[str, object]:
     """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed.
 
-    Both arms fine-tune with ``shaping`` (``None``: :func:`fine_tune_shaping`,
-    what the recognizer does), so the curves measure Meta-AURA's own
-    GoalsAdaptation.
+    Both arms fine-tune with ``shaping`` (:func:`fine_tune_shaping` is what
+    the recognizer uses).
     """
     domain = make_domain(SETTINGS[family]["domain"])
     state, meta = load_memory(memory_dir, domain.family)
     maml = MAMLConfig.from_dict(meta["maml_config"])
-    if shaping is None:
-        shaping = fine_tune_shaping(domain.family)
     cfg = finetune_config(MetaAuraConfig(finetune_iterations=iterations), maml, seed)
     target = domain.validate_goal(goal)
     finished: list[float] = []
@@ -334,13 +331,12 @@ def main() -> None:
     runs: list[dict] = json.loads(raw.read_text()) if raw.exists() else []
     shaping = args.reward_shaping
     if shaping is None:
-        shaping = fine_tune_shaping(make_domain(SETTINGS[family]["domain"]).family)
+        shaping = fine_tune_shaping(SETTINGS[family]["domain"]["family"])
     if not args.plot_only:
         goals = args.goals or SETTINGS[family]["goals"]
         for goal in goals:
             for seed in args.seeds:
                 for arm in args.arms:
-                    # Curves of other shapings stay in the file (they are not compared).
                     key = (goal, arm, seed, shaping)
                     same = [r for r in runs if _curve_key(r) == key]
                     if any(len(r["returns"]) >= args.iterations for r in same):
@@ -362,7 +358,7 @@ def main() -> None:
         if more.exists():
             seen = {_curve_key(r) for r in runs}
             runs += [r for r in json.loads(more.read_text()) if _curve_key(r) not in seen]
-    # Curves fine-tuned with another shaping (an earlier run's) are not compared.
+    # Curves of another shaping stay in the raw file but are not compared.
     runs = [r for r in runs if r.get("reward_shaping") == shaping]
     floor = SETTINGS[family]["floor"]
     if floor is None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -68,22 +69,24 @@ def main() -> None:
     suite = get_suite(args.suite)
     prior = suite.sequence(seed=0).prior_domains
     family = prior[0].family
-    # The family preset's meta-training fields, as a cold InitMemory under
-    # `gdgr-bench run` uses them, so the default run retrains what is shipped.
-    preset = training_preset("meta-aura", family)
-    overrides = dict(preset.get("meta_overrides", {}))
+    # Start from the config a cold InitMemory under `gdgr-bench run` uses (the
+    # family preset), so the default run retrains what is shipped; flags given
+    # override it, --override items on top of the preset's meta_overrides.
+    preset = MetaAuraConfig(**training_preset("meta-aura", family))
+    overrides = dict(preset.meta_overrides)
     for item in args.override:
         key, _, value = item.partition("=")
         overrides[key] = json.loads(value)  # numbers, true/false, null
-    iterations = args.iterations if args.iterations is not None else preset.get("meta_iterations")
-    meta_envs = {
-        name: value if value is not None else preset.get(name, 0.0)
-        for name, value in (
-            ("meta_reward_shaping", args.meta_reward_shaping),
-            ("meta_exploring_starts", args.meta_exploring_starts),
-        )
+    flags = {
+        "meta_iterations": args.iterations,
+        "meta_reward_shaping": args.meta_reward_shaping,
+        "meta_exploring_starts": args.meta_exploring_starts,
     }
-    config = MetaAuraConfig(meta_iterations=iterations, meta_overrides=overrides, **meta_envs)
+    config = replace(
+        preset,
+        meta_overrides=overrides,
+        **{name: value for name, value in flags.items() if value is not None},
+    )
     maml_config = maml_config_for(family, config, args.seed)
     print(f"{family}: {len(prior)} prior domains, {maml_config}", flush=True)
     start = time.perf_counter()
