@@ -197,3 +197,19 @@ def test_torchrl_module_matches_fast_path(domain: PointMazeDomain) -> None:
     np.testing.assert_allclose(out["loc"].numpy(), mean, atol=1e-5)
     np.testing.assert_allclose(out["scale"].numpy(), std, atol=1e-6)
     np.testing.assert_allclose(actor.log_prob(domain, obs, goal, actions), torch_lp, atol=2e-2)
+
+
+def test_expert_cruise_speed_changes_only_the_speed(domain: PointMazeDomain) -> None:
+    from gdgr_bench.actors.pointmaze import EXPERT_TOP_SPEED, expert_action
+
+    goal = domain.validate_goal("9x9")
+    steps = domain.generate_trajectory(goal, 0.0, seed=0).steps
+    features = domain.planner.features(np.stack([s.observation for s in steps]), (9, 9))
+    at_rest = features.copy()
+    at_rest[:, 4:6] = 0.0
+    slow = expert_action(at_rest, cruise_speed=0.1)  # 1.5 * 0.1 m/s: never saturates
+    fast = expert_action(at_rest, cruise_speed=EXPERT_TOP_SPEED)
+    np.testing.assert_allclose(np.linalg.norm(slow, axis=1), 0.15, atol=1e-9)
+    # The same aim at either speed: fast is slow scaled up, then clipped per axis.
+    np.testing.assert_allclose(np.clip(slow * EXPERT_TOP_SPEED / 0.1, -1, 1), fast, atol=1e-9)
+    np.testing.assert_array_equal(expert_action(features), expert_action(features, None))

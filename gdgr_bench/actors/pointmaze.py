@@ -59,7 +59,7 @@ WEIGHTS_PATH = Path(__file__).parent / "weights" / "pointmaze.pt"
 
 
 # --------------------------------------------------------------------- expert
-def expert_action(features: np.ndarray) -> np.ndarray:
+def expert_action(features: np.ndarray, cruise_speed: float | None = None) -> np.ndarray:
     """The controller the actor imitates, a function of the planner features alone.
 
     It tracks a desired velocity pointing at the next waypoint, bent toward the one
@@ -68,6 +68,9 @@ def expert_action(features: np.ndarray) -> np.ndarray:
 
     Args:
         features: ``(N, 8)`` from ``MazePlanner.features``.
+        cruise_speed: A constant desired speed (m/s) instead of the actor's
+            profile (``None``); ``benchmarks/distance_ceiling.py`` uses it for a
+            controller on the same path at another speed.
 
     Returns:
         ``(N, 2)`` force in ``[-1, 1]``.
@@ -79,7 +82,10 @@ def expert_action(features: np.ndarray) -> np.ndarray:
     aim = w1 + blend * (w2 - w1)
     aim_norm = np.maximum(np.linalg.norm(aim, axis=1, keepdims=True), 1e-6)
     run = d1 + np.linalg.norm(w2 - w1, axis=1, keepdims=True)
-    speed = np.minimum(EXPERT_TOP_SPEED, 1.0 + 2.0 * run)
+    if cruise_speed is None:
+        speed = np.minimum(EXPERT_TOP_SPEED, 1.0 + 2.0 * run)
+    else:
+        speed = np.full_like(run, float(cruise_speed))
     v_des = aim / aim_norm * speed
     return np.clip(1.5 * (v_des - vel), -1.0, 1.0)
 

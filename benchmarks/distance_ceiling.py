@@ -1,0 +1,300 @@
+"""What the paper's distance reaches with a *perfect* policy: the actor's own.
+
+DRACO, GC-AURA and Meta-AURA score a candidate goal by the paper's distance
+between the observed actions and their learned policy ``pi_g`` for that goal:
+the Wasserstein ``mean_i E ||a_i - a~_i||_1``, ``a~_i ~ pi_g(s_i)``
+(continuous actions) or ``mean_i D_KL(pi_g(s_i) || pi_O(s_i))`` (discrete).
+Their accuracy is bounded twice: by how closely the learned ``pi_g`` matches
+the actor, and by what the distance itself throws away against the
+likelihood. This script measures both bounds without training anything.
+
+* ``actor-distance`` (privileged: it reads the actor) uses the paper's
+  distance with the suite's **own actor** as ``pi_g``, noise-free (an observer
+  does not know the noise). Its gap to the ``oracle`` -- the exact likelihood
+  of the same actor, with the problem's noise -- is the distance's own loss:
+  a recognizer built on the distance reaches at best this.
+* On PointMaze two more privileged policies follow the actor's planner path
+  with the controller the actor clones, changed in one respect only
+  (:func:`controller_pre_tanh`): ``top-speed-distance`` cruises at a constant
+  4.5 m/s (the actor's top speed), ``velocity-blind-distance`` pushes at full
+  force along the path whatever the ball's speed. Their drop from
+  ``actor-distance`` is what matching the actor's *path* without its *speed
+  control* costs: what a goal-optimal policy trained on the domain's reward,
+  which has no reason to cruise at the actor's speed, can expect.
+
+They run through the harness on the same problems as the shipped recognizers
+(GC-AURA, DRACO, GRAQL where they apply) and the floors, and the script prints
+top-1 accuracy (the paper's F-score) per cell, one column each:
+
+    python benchmarks/distance_ceiling.py --suites pointmaze panda minigrid --seeds 0 1 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+
+torch.set_num_threads(1)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from gdgr_bench.baselines.deep_common import DistanceAccumulator  # noqa: E402
+from gdgr_bench.baselines.distances import kl_divergence, wasserstein_l1  # noqa: E402
+
+from gdgr_bench.actors.pointmaze import (  # noqa: E402
+    EXPERT_TOP_SPEED,
+    PointMazeActor,
+    expert_action,
+)
+from gdgr_bench.core import Budget, Goal, GRProblem, ObservationStep, ProblemOutcome  # noqa: E402
+from gdgr_bench.domains.minigrid import MiniGridDomain  # noqa: E402
+from gdgr_bench.domains.panda import PandaReachDomain  # noqa: E402
+from gdgr_bench.domains.pointmaze import PointMazeDomain  # noqa: E402
+from gdgr_bench.harness import evaluate  # noqa: E402
+
+SUITES = {
+    "pointmaze": "gdgr/pointmaze-aura-v0",
+    "panda": "gdgr/panda-reach-aura-v0",
+    "minigrid": "gdgr/minigrid-aura-v0",
+}
+#: Shipped recognizers and floors run beside the privileged policies.
+BASELINES = {
+    "pointmaze": ["oracle", "gc-aura", "draco", "proximity", "uniform"],
+    "panda": ["oracle", "gc-aura", "proximity", "uniform"],
+    "minigrid": ["oracle", "draco", "graql", "proximity", "uniform"],
+}
+#: Monte-Carlo draws of the policy's action per observed step (a TanhNormal has
+#: no closed-form expected L1 distance). The per-step estimate's std is at most
+#: 0.006 on a PointMaze trajectory, and all goals share the draws.
+NUM_SAMPLES = 2000
+#: Pre-tanh mean of a full-force push: tanh(3) = 0.995, the actor's own bound.
+FULL_FORCE = 3.0
+
+PreTanh = Callable[[Any, np.ndarray, Goal], tuple[np.ndarray, np.ndarray]]
+
+
+def actor_pre_tanh(domain: Any, observations: np.ndarray, goal: Goal) -> tuple[np.ndarray, ...]:
+    """The shipped actor's pre-tanh Gaussian ``(mean, std)`` at observations ``(N, obs)``."""
+    if isinstance(domain, PointMazeDomain):
+        return PointMazeActor.shipped().action_distribution(domain, observations, goal)
+    if isinstance(domain, PandaReachDomain):
+        goals = np.broadcast_to(goal.as_array(), (observations.shape[0], 3))
+        return domain.actor().action_distribution(observations, goals)
+    raise TypeError(f"no TanhNormal actor for a {type(domain).__name__}")
+
+
+def controller_pre_tanh(
+    domain: PointMazeDomain,
+    observations: np.ndarray,
+    goal: Goal,
+    *,
+    cruise_speed: float | None = None,
+    velocity_blind: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The actor's controller changed in one respect, with the actor's noise (PointMaze).
+
+    :func:`expert_action` (what the actor clones) with a constant
+    ``cruise_speed``, or fed zero velocity (``velocity_blind``: it then wants
+    at least 1.5x full force along its aim and saturates, pointing where the
+    actor heads whatever the ball's speed). The path is the actor's in both.
+    """
+    if not isinstance(domain, PointMazeDomain):
+        raise TypeError(f"the controller variants are PointMaze's, not {type(domain).__name__}'s")
+    features = PointMazeActor.features(domain, observations, goal)
+    if velocity_blind:
+        features[:, 4:6] = 0.0
+    force = expert_action(features, cruise_speed)
+    _, std = actor_pre_tanh(domain, observations, goal)
+    bound = np.tanh(FULL_FORCE)
+    return np.arctanh(np.clip(force, -bound, bound)), std
+
+
+#: The continuous policies the privileged recognizer can score with.
+POLICIES: dict[str, PreTanh] = {
+    "actor": actor_pre_tanh,
+    "top-speed": partial(controller_pre_tanh, cruise_speed=EXPERT_TOP_SPEED),
+    "velocity-blind": partial(controller_pre_tanh, velocity_blind=True),
+}
+
+
+@dataclass
+class PolicyDistanceConfig:
+    """Attributes:
+    policy: A key of :data:`POLICIES`: ``"actor"`` (every domain; on
+        MiniGrid the actor's action table), or on PointMaze ``"top-speed"``
+        / ``"velocity-blind"`` (:func:`controller_pre_tanh`).
+    temperature: ``T`` of ``softmax(-d / T)``, DRACO's and GC-AURA's default.
+    kl_smoothing: Pseudo-policy smoothing of the KL, DRACO's default.
+    num_samples: Monte-Carlo draws per step for the Wasserstein distance.
+    """
+
+    policy: Literal["actor", "top-speed", "velocity-blind"] = "actor"
+    temperature: float = 0.1
+    kl_smoothing: float = 1e-3
+    num_samples: int = NUM_SAMPLES
+
+
+class PolicyDistanceRecognizer:
+    """The paper's distance to a privileged policy, accumulated as DRACO does.
+
+    Each observed step adds, for every candidate goal ``g``, the Wasserstein
+    ``E ||a - tanh(u)||_1`` with ``u ~ N(mean_g(s), std_g(s))`` (Monte-Carlo,
+    the draws seeded by the step index and shared by every goal, so the result
+    is deterministic and the goals are compared on the same draws), or on
+    MiniGrid the KL from the actor's action probabilities at ``step.state``.
+    The posterior is ``softmax(-mean distance / T)``.
+    """
+
+    view = "observation"
+    privileged = True
+
+    def __init__(self, config: PolicyDistanceConfig | None = None, seed: int = 0) -> None:
+        self.config = config if config is not None else PolicyDistanceConfig()
+        self.seed = seed
+        self.name = f"{self.config.policy}-distance"
+        self._policy = POLICIES[self.config.policy]
+        self._domain: Any = None
+        self._goals: tuple[Goal, ...] = ()
+        self._evidence = DistanceAccumulator()
+
+    def bind_problem(self, problem: GRProblem) -> None:
+        """Privileged hook: nothing of the problem is read (the noise stays unknown)."""
+
+    def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:
+        """Nothing to learn."""
+
+    def adapt_domain(self, domain: Any, budget: Budget) -> None:
+        """Keep the domain: it holds the actor.
+
+        Raises:
+            ValueError: For a policy other than the actor's outside PointMaze.
+        """
+        if self.config.policy != "actor" and not isinstance(domain, PointMazeDomain):
+            raise ValueError(
+                f"policy {self.config.policy!r} is PointMaze's; {domain.family} has 'actor' only"
+            )
+        self._domain = domain
+
+    def adapt_goals(self, goals: Sequence[Goal], budget: Budget) -> None:
+        """Keep the candidate goals."""
+        self._goals = tuple(goals)
+        self.reset_problem()
+
+    def reset_problem(self) -> None:
+        """Forget the distances so far."""
+        self._evidence.reset(len(self._goals))
+
+    def observe(self, step: ObservationStep) -> None:
+        """Add this step's distance to the policy of every candidate goal."""
+        self._evidence.add(np.array([self._distance(step, goal) for goal in self._goals]))
+
+    def _distance(self, step: ObservationStep, goal: Goal) -> float:
+        if isinstance(self._domain, MiniGridDomain):
+            x, y, d = (int(v) for v in step.state)
+            probs = self._domain.policy_table(goal)[x, y, d][None]
+            return kl_divergence(probs, [int(step.action)], self.config.kl_smoothing)
+        obs = np.asarray(step.observation, dtype=np.float64)[None]
+        mean, std = self._policy(self._domain, obs, goal)
+
+        def sampler(n: int, generator: torch.Generator) -> np.ndarray:
+            z = torch.randn((n, *mean.shape), generator=generator, dtype=torch.float64)
+            return np.tanh(mean + std * z.numpy())
+
+        return wasserstein_l1(
+            np.asarray(step.action, dtype=np.float64).reshape(1, -1),
+            sampler=sampler,
+            num_samples=self.config.num_samples,
+            seed=int(step.t),
+        )
+
+    def posterior(self) -> np.ndarray:
+        """``softmax(-d / T)`` of the mean distance; uniform before any observation."""
+        return self._evidence.posterior(self.config.temperature)
+
+    def update_memory(self, outcome: ProblemOutcome) -> None:
+        """No memory."""
+
+
+def cell_accuracy(results: Any, suite_key: str) -> dict[tuple[float, ...], float]:
+    """``cell -> mean top-1 accuracy``; a cell is ``(noise,)`` (Panda) or ``(obs, goals)``."""
+    out = {}
+    for key, block in results.aggregates["groups"].items():
+        parts = dict(part.split("=") for part in key.split("|"))
+        if suite_key == "panda":
+            cell: tuple[float, ...] = (float(parts["noise"]),)
+        else:
+            cell = (float(parts["obs"]), float(parts["goals"]))
+        out[cell] = block["accuracy"]["mean"]
+    return out
+
+
+def _label(cell: tuple[float, ...]) -> str:
+    if len(cell) == 1:
+        return f"noise {cell[0]:g}"
+    return f"{cell[0]:.0%} / {cell[1]:.0f} goals"
+
+
+def run_suite(suite_key: str, seeds: list[int], workers: int) -> dict[str, dict]:
+    """Accuracy per cell of every recognizer on one suite, each on the same problems."""
+    table = {}
+    policies = list(POLICIES) if suite_key == "pointmaze" else ["actor"]
+    for name in [f"{p}-distance" for p in policies] + BASELINES[suite_key]:
+        start = time.perf_counter()
+        if name.endswith("-distance"):
+            config = PolicyDistanceConfig(policy=name.removesuffix("-distance"))  # type: ignore[arg-type]
+            recognizer: Any = partial(PolicyDistanceRecognizer, config)
+            overrides = None
+        else:
+            recognizer = name
+            overrides = {"memory": "shipped"} if name in ("gc-aura", "draco") else None
+        results = evaluate(
+            recognizer,
+            SUITES[suite_key],
+            seeds=seeds,
+            workers=workers,
+            progress=False,
+            config_overrides=overrides,
+            preset=isinstance(recognizer, str),
+        )
+        table[name] = cell_accuracy(results, suite_key)
+        print(f"  {name}: {time.perf_counter() - start:.0f} s", flush=True)
+    return table
+
+
+def print_table(suite_key: str, table: dict[str, dict]) -> None:
+    """One row per cell, one column per recognizer, and the headline mean."""
+    names = list(table)
+    cells = sorted(table[names[0]])
+    print(f"\n{SUITES[suite_key]}: top-1 accuracy per cell")
+    print("| cell | " + " | ".join(names) + " |")
+    print("|---" * (len(names) + 1) + "|")
+    for cell in cells:
+        print(f"| {_label(cell)} | " + " | ".join(f"{table[n][cell]:.2f}" for n in names) + " |")
+    # Panda's headline is the mean over noise 0.0-0.5 (the issue's target).
+    headline = [c for c in cells if suite_key != "panda" or c[0] <= 0.5]
+    title = "mean noise 0.0-0.5" if suite_key == "panda" else "mean"
+    means = [np.mean([table[n][c] for c in headline]) for n in names]
+    print(f"| {title} | " + " | ".join(f"{m:.3f}" for m in means) + " |", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suites", nargs="+", choices=sorted(SUITES), default=["pointmaze"])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    for suite_key in args.suites:
+        print(f"{SUITES[suite_key]}, seeds {args.seeds}", flush=True)
+        print_table(suite_key, run_suite(suite_key, args.seeds, args.workers))
+
+
+if __name__ == "__main__":
+    main()
