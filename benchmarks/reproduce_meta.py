@@ -22,8 +22,10 @@ or reuses them, and stops with an error naming the difference if they belong to
 a run with other settings) and then submitted to the leaderboard store
 (``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated),
 replacing the earlier reference row of that suite and recognizer unless that
-row covers more seeds (the 3-seed oracle row of ``gdgr/minigrid-aura-v0``
-comes from ``reproduce_minigrid.py`` and is kept).
+row covers more seeds. Only the rows this script makes are submitted: every
+Meta-AURA row, and DRACO and the oracle on the dynamic suites
+(:func:`owns_row`); on the paper's suites their rows come from
+``reproduce_continuous.py`` and ``reproduce_minigrid.py``.
 
 Usage::
 
@@ -77,7 +79,7 @@ def total_env_steps(aggregates: dict) -> float:
     return float(sum(cost[p]["env_steps"] for p in PHASES if p in cost))
 
 
-def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path):
+def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path, workers: int = 1):
     start = time.perf_counter()
     path = out / f"{name}__{suite.replace('/', '_')}.json"
     # resume=True loads a finished file only if it is this very run (suite,
@@ -91,6 +93,7 @@ def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path
         out=path,
         resume=True,
         progress=False,
+        workers=workers,
         config_overrides=overrides or None,
         preset=True,
     )
@@ -107,6 +110,19 @@ def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path
         "seconds": time.perf_counter() - start,
         "path": str(path),
     }
+
+
+def owns_row(suite_key: str, name: str) -> bool:
+    """Whether this script makes the reference row of ``name`` on that suite.
+
+    It makes every Meta-AURA row and the DRACO and oracle rows of the dynamic
+    suites. On the paper's suites those two rows come from
+    ``reproduce_continuous.py`` (DRACO's shipped policies) and
+    ``reproduce_minigrid.py``; the DRACO arm here (as many fine-tune
+    iterations as Meta-AURA) is a comparison, printed, not submitted: it
+    would replace the row of another config.
+    """
+    return name == "meta-aura" or suite_key.endswith("-dynamic")
 
 
 def submit(root: Path, path: Path) -> str:
@@ -135,6 +151,7 @@ def main() -> None:
         default="cold",
         help="cold: DRACO trains (and pays for) every goal; shipped: its stored policies",
     )
+    parser.add_argument("--workers", type=int, default=1, help="seeds run in parallel")
     parser.add_argument("--out", default="out/reproduce_meta")
     parser.add_argument("--leaderboard", default="leaderboard", help="'' to skip submitting")
     args = parser.parse_args()
@@ -175,8 +192,8 @@ def main() -> None:
         suite, split = SUITES[key]
         for name in names:
             overrides = overrides_for(name)
-            row = run_one(name, overrides, suite, split, tuple(args.seeds), out)
-            if args.leaderboard:
+            row = run_one(name, overrides, suite, split, tuple(args.seeds), out, args.workers)
+            if args.leaderboard and owns_row(key, name):
                 row["submitted"] = submit(Path(args.leaderboard), Path(row["path"]))
             rows.append(row)
             print(json.dumps(row), flush=True)
