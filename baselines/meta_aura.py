@@ -210,7 +210,13 @@ def maml_config_for(family: str, config: MetaAuraConfig, seed: int) -> MAMLConfi
 
 
 def finetune_config(config: MetaAuraConfig, maml: MAMLConfig, seed: int) -> TRPOConfig:
-    """The TRPO fine-tuning config (the paper's "Hyperparameters for TRPO Training")."""
+    """The TRPO fine-tuning config (the paper's "Hyperparameters for TRPO Training").
+
+    Episodes are cut where meta-training cut them (``maml.max_episode_steps``):
+    the meta-policy learned to adapt from episodes of that length, and the
+    DRACO arm it is compared with trains on the same (PointMaze: 300 steps of
+    the env's 600).
+    """
     return TRPOConfig(
         batch_episodes=config.finetune_batch_episodes,
         num_envs=config.finetune_num_envs,
@@ -223,6 +229,7 @@ def finetune_config(config: MetaAuraConfig, maml: MAMLConfig, seed: int) -> TRPO
         activation=maml.activation,
         init_std=maml.init_std,
         iterations=config.finetune_iterations,
+        max_episode_steps=maml.max_episode_steps,
         seed=seed,
     )
 

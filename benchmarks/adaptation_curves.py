@@ -17,11 +17,13 @@ The curves show the domain's own reward (MiniGrid ``1 - 0.9 t / T`` at the
 goal, PointMaze ``-1`` per step). Both arms are fine-tuned as Meta-AURA's
 GoalsAdaptation fine-tunes: with the family preset's ``reward_shaping``
 (:func:`~gdgr_bench.baselines.deep_common.training_preset`; PointMaze 20 steps
-per cell, MiniGrid none), or with ``--reward-shaping``.
+per cell, MiniGrid none), or with ``--reward-shaping``, and with episodes cut
+where the shipped meta-training cut them (PointMaze 300 steps, MiniGrid the
+env's limit; :func:`~gdgr_bench.baselines.meta_aura.finetune_config`).
 
 Printed per curve (on the mean over seeds): the final reward (mean of the last
 5 iterations), the first iteration reaching 90% of the way from the task's
-floor (0 for MiniGrid, ``-max_episode_steps`` for PointMaze's -1-per-step
+floor (0 for MiniGrid, minus the episode length for PointMaze's -1-per-step
 reward) to that final reward, the same for the meta curve's final reward as a
 common target, and the scratch/meta ratio of those iterations. On MiniGrid it
 also prints the mean episode length over the BFS shortest path at the first and
@@ -83,7 +85,7 @@ SETTINGS = {
         "domain": {"family": "pointmaze", "maze": "four-rooms-11x11"},
         "label": "PointMaze Four-Rooms 11x11",
         "goals": ("1x9", "1x6", "4x9", "9x1", "9x9"),
-        "floor": None,  # -max_episode_steps of the domain
+        "floor": None,  # minus the fine-tuning episodes' length
     },
 }
 
@@ -166,12 +168,26 @@ def run_curve(
         "seconds": time.perf_counter() - start,
         "meta_iterations": meta.get("meta_iterations"),
         "reward_shaping": shaping,
+        "max_episode_steps": cfg.max_episode_steps,
     }
 
 
-def _curve_key(run: dict) -> tuple[str, str, int, float | None]:
-    """``(goal, arm, seed, reward_shaping)``: one curve of the raw file."""
-    return run["goal"], run["arm"], run["seed"], run.get("reward_shaping")
+def fine_tune_horizon(memory_dir: Path, family: str) -> int | None:
+    """Episode cut of both arms: the meta-training's, as Meta-AURA fine-tunes (``None``: the env's)."""
+    domain_family = SETTINGS[family]["domain"]["family"]
+    meta = load_memory(memory_dir, domain_family)[1]
+    return MAMLConfig.from_dict(meta["maml_config"]).max_episode_steps
+
+
+def _curve_key(run: dict) -> tuple[str, str, int, float | None, int | None]:
+    """``(goal, arm, seed, reward_shaping, max_episode_steps)``: one curve of the raw file."""
+    return (
+        run["goal"],
+        run["arm"],
+        run["seed"],
+        run.get("reward_shaping"),
+        run.get("max_episode_steps"),
+    )
 
 
 def reach_iteration(curve: np.ndarray, floor: float, target: float) -> int | None:
@@ -332,12 +348,13 @@ def main() -> None:
     shaping = args.reward_shaping
     if shaping is None:
         shaping = fine_tune_shaping(SETTINGS[family]["domain"]["family"])
+    horizon = fine_tune_horizon(Path(args.memory_dir), family)
     if not args.plot_only:
         goals = args.goals or SETTINGS[family]["goals"]
         for goal in goals:
             for seed in args.seeds:
                 for arm in args.arms:
-                    key = (goal, arm, seed, shaping)
+                    key = (goal, arm, seed, shaping, horizon)
                     same = [r for r in runs if _curve_key(r) == key]
                     if any(len(r["returns"]) >= args.iterations for r in same):
                         continue
@@ -358,11 +375,16 @@ def main() -> None:
         if more.exists():
             seen = {_curve_key(r) for r in runs}
             runs += [r for r in json.loads(more.read_text()) if _curve_key(r) not in seen]
-    # Curves of another shaping stay in the raw file but are not compared.
-    runs = [r for r in runs if r.get("reward_shaping") == shaping]
+    # Curves of another shaping or episode length stay in the raw file but are
+    # not compared.
+    runs = [
+        r
+        for r in runs
+        if r.get("reward_shaping") == shaping and r.get("max_episode_steps") == horizon
+    ]
     floor = SETTINGS[family]["floor"]
-    if floor is None:
-        floor = -float(make_domain(SETTINGS[family]["domain"]).max_episode_steps)
+    if floor is None:  # -1 per step over a whole episode
+        floor = -float(horizon or make_domain(SETTINGS[family]["domain"]).max_episode_steps)
     figure = out / f"{family}_adaptation.png"
     plot(runs, family, figure)
     for line in summarize(runs, family, floor):

@@ -21,6 +21,7 @@ from gdgr_bench.baselines.deep_common import (
 )
 from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
+    MEMORY_DIR,
     CandidateGoalEnv,
     MetaAuraConfig,
     MetaAuraRecognizer,
@@ -283,3 +284,11 @@ def test_shipped_meta_policies_were_trained_with_the_family_presets():
         shipped = MAMLConfig.from_dict(sidecar["maml_config"])
         assert cold.iterations == sidecar["meta_iterations"], family
         assert replace(cold, iterations=shipped.iterations) == shipped, family
+
+
+def test_fine_tuning_cuts_episodes_where_meta_training_did() -> None:
+    # The meta-policy learned to adapt from episodes of that length; the DRACO
+    # arm it is compared with on PointMaze trains on 300-step episodes too.
+    shipped = MAMLConfig.from_dict(load_memory(MEMORY_DIR, "pointmaze")[1]["maml_config"])
+    assert finetune_config(MetaAuraConfig(), shipped, seed=0).max_episode_steps == 300
+    assert finetune_config(MetaAuraConfig(), MAMLConfig.minigrid(), 0).max_episode_steps is None
