@@ -95,22 +95,36 @@ class DomainReturns(gym.Wrapper):
 
     Sits under :class:`~gdgr_bench.baselines.deep_common.PotentialShaping`, so
     the curves show the task's reward whatever the learner was trained on.
+    An episode the trainer cuts at ``max_episode_steps`` ends without a
+    ``truncated`` this wrapper sees: it is logged at the env's next reset, or
+    by :meth:`flush` once the batch is collected (every episode of a batch
+    has ended by then).
     """
 
     def __init__(self, env: gym.Env, log: list[float]) -> None:
         super().__init__(env)
         self._log = log
         self._total = 0.0
+        self._open = False  # an episode has steps that are not logged yet
+
+    def flush(self) -> None:
+        """Log the episode in progress, if any (the trainer cut it)."""
+        if self._open:
+            self._log.append(self._total)
+            self._open = False
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self.flush()
         self._total = 0.0
         return self.env.reset(**kwargs)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._total += float(reward)
+        self._open = True
         if terminated or truncated:
             self._log.append(self._total)
+            self._open = False
         return obs, reward, terminated, truncated, info
 
 
@@ -139,11 +153,12 @@ def run_curve(
     cfg = finetune_config(MetaAuraConfig(finetune_iterations=iterations), maml, seed)
     target = domain.validate_goal(goal)
     finished: list[float] = []
+    monitors: list[DomainReturns] = []
 
     def make_env() -> gym.Env:
         # DomainReturns sits under the shaping: the curves show the task's reward.
-        env = DomainReturns(domain.make_env(target), finished)
-        return training_env(env, domain, target, shaping, cfg.gamma, exploring_starts=0.0)
+        monitors.append(DomainReturns(domain.make_env(target), finished))
+        return training_env(monitors[-1], domain, target, shaping, cfg.gamma, exploring_starts=0.0)
 
     trainer = TRPO(make_env, cfg)
     if arm == "meta":
@@ -153,6 +168,8 @@ def run_curve(
     for _ in range(iterations):
         before = len(finished)
         stats = trainer.train_iteration()
+        for monitor in monitors:
+            monitor.flush()
         returns.append(float(np.mean(finished[before:])))
         frames.append(stats["frames"])
         lengths.append(float(stats["mean_length"]))
