@@ -907,7 +907,11 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # paper's TRPO stays. Few-shot fine-tuning of the shipped policy
         # (fine_tune_iterations=10 per goal, shaped, 0.27M env steps a seed)
         # lowered it on the same seeds to 0.38 (0.45 / 0.15 / 0.60 / 0.325),
-        # so goal adaptation stays zero-shot.
+        # so goal adaptation stays zero-shot. A goal curriculum lowered it
+        # to 0.38 (0.45 / 0.30 / 0.525 / 0.25): each episode's goal drawn
+        # with weight 1.1 minus its success rate, a moving average over its
+        # episodes shared by the 10 envs, for 1024 iterations (54 min with
+        # other runs beside it). So goals stay uniform.
         # 1024 iterations: what the shipped policy's 40-minute cap ran on this
         # 2-core machine (41.5% training success). A count, not the cap, so
         # a cold run trains the shipped policy on any machine.

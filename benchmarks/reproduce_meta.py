@@ -31,7 +31,7 @@ Usage::
 
     PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites minigrid-aura minigrid-dynamic
     PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites pointmaze-dynamic \
-        --meta-iterations 5 --draco-iterations 5
+        --seeds 0 1 --workers 2
 """
 
 from __future__ import annotations
