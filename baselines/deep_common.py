@@ -936,7 +936,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # from 0.44 to 0.49 (0.575 / 0.35 / 0.55 / 0.275 -> 0.625 / 0.30 /
         # 0.65 / 0.40), 9 problems of 160, and its fine-tuning curves (seed 0)
         # reached 1x9, 1x6 and 9x9 where the shipped one reaches 4x9 and 9x9:
-        # no clear gain on one held-out set, so the shipped one stays.
+        # no clear gain on one held-out set, so the shipped one stays. (These
+        # figures came from fine-tuning on the env's 600-step episodes; it
+        # now stops where meta-training did, at 300: see finetune_config.)
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,
