@@ -938,7 +938,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # reached 1x9, 1x6 and 9x9 where the shipped one reaches 4x9 and 9x9:
         # no clear gain on one held-out set, so the shipped one stays. (These
         # figures came from fine-tuning on the env's 600-step episodes; it
-        # now stops where meta-training did, at 300: see finetune_config.)
+        # now stops where meta-training did, at 300: see finetune_config.
+        # With 300, the shipped meta-policy's mean accuracy on seeds 10-13 is
+        # 0.425 (0.60 / 0.30 / 0.525 / 0.275) at 279k env steps a seed.)
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,
