@@ -191,9 +191,9 @@ def run_curve(
 
 def fine_tune_horizon(memory_dir: Path, family: str) -> int | None:
     """Episode cut of both arms: the meta-training's, as Meta-AURA fine-tunes (``None``: the env's)."""
-    domain_family = SETTINGS[family]["domain"]["family"]
-    meta = load_memory(memory_dir, domain_family)[1]
-    return MAMLConfig.from_dict(meta["maml_config"]).max_episode_steps
+    meta = load_memory(memory_dir, SETTINGS[family]["domain"]["family"])[1]
+    maml = MAMLConfig.from_dict(meta["maml_config"])
+    return finetune_config(MetaAuraConfig(), maml, seed=0).max_episode_steps
 
 
 def _curve_key(run: dict) -> tuple[str, str, int, float | None, int | None]:

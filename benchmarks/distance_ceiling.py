@@ -59,6 +59,7 @@ from gdgr_bench.domains.minigrid import MiniGridDomain  # noqa: E402
 from gdgr_bench.domains.panda import PandaReachDomain  # noqa: E402
 from gdgr_bench.domains.pointmaze import PointMazeDomain  # noqa: E402
 from gdgr_bench.harness import evaluate  # noqa: E402
+from gdgr_bench.harness.aggregates import group_tags  # noqa: E402
 
 SUITES = {
     "pointmaze": "gdgr/pointmaze-aura-v0",
@@ -81,7 +82,9 @@ FULL_FORCE = 3.0
 PreTanh = Callable[[Any, np.ndarray, Goal], tuple[np.ndarray, np.ndarray]]
 
 
-def actor_pre_tanh(domain: Any, observations: np.ndarray, goal: Goal) -> tuple[np.ndarray, ...]:
+def actor_pre_tanh(
+    domain: Any, observations: np.ndarray, goal: Goal
+) -> tuple[np.ndarray, np.ndarray]:
     """The shipped actor's pre-tanh Gaussian ``(mean, std)`` at observations ``(N, obs)``."""
     if isinstance(domain, PointMazeDomain):
         return PointMazeActor.shipped().action_distribution(domain, observations, goal)
@@ -227,7 +230,7 @@ def cell_accuracy(results: Any, suite_key: str) -> dict[tuple[float, ...], float
     """``cell -> mean top-1 accuracy``; a cell is ``(noise,)`` (Panda) or ``(obs, goals)``."""
     out = {}
     for key, block in results.aggregates["groups"].items():
-        parts = dict(part.split("=") for part in key.split("|"))
+        parts = group_tags(key)
         if suite_key == "panda":
             cell: tuple[float, ...] = (float(parts["noise"]),)
         else:

@@ -40,6 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
+from gdgr_bench.harness.aggregates import group_tags  # noqa: E402
 from gdgr_bench.harness.metrics import METRIC_NAMES, ranking_metric  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -75,7 +76,7 @@ def _group_f1(results, keep) -> dict[str, tuple[float, float]]:
     """``label -> (f1, accuracy)`` over the groups selected and relabelled by ``keep``."""
     out = {}
     for key, block in results.aggregates["groups"].items():
-        label = keep(dict(part.split("=") for part in key.split("|")))
+        label = keep(group_tags(key))
         if label is not None:
             out[label] = (block["f1"]["mean"], block["accuracy"]["mean"])
     return out

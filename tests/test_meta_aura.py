@@ -27,6 +27,7 @@ from gdgr_bench.baselines.meta_aura import (
     MetaAuraRecognizer,
     finetune_config,
     load_memory,
+    maml_config_for,
     prior_hash,
 )
 from gdgr_bench.baselines.trpo import TRPO
@@ -273,7 +274,6 @@ def test_shipped_meta_policies_were_trained_with_the_family_presets():
     # config and the iterations run (a wall-clock cap may have cut them short
     # of the config's).
     from gdgr_bench.baselines.deep_common import training_preset
-    from gdgr_bench.baselines.meta_aura import MEMORY_DIR, maml_config_for
 
     for family in ("minigrid", "pointmaze"):
         _, sidecar = load_memory(MEMORY_DIR, family)

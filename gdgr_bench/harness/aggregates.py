@@ -16,7 +16,14 @@ import numpy as np
 
 from gdgr_bench.harness import metrics as M
 
-__all__ = ["PHASES", "BOOTSTRAP_SAMPLES", "compute_aggregates", "group_key", "group_records"]
+__all__ = [
+    "PHASES",
+    "BOOTSTRAP_SAMPLES",
+    "compute_aggregates",
+    "group_key",
+    "group_records",
+    "group_tags",
+]
 
 #: Phases whose cost every record reports, in call order.
 PHASES: tuple[str, ...] = (
@@ -53,6 +60,11 @@ def group_key(record: dict[str, Any]) -> str:
         f"{short}={tags.get(tag, '?')}"
         for short, tag in zip(("obs", "goals", "noise"), _GROUP_TAGS, strict=True)
     )
+
+
+def group_tags(key: str) -> dict[str, str]:
+    """The tags of a :func:`group_key` label: ``{"obs": "0.1", "goals": "3", "noise": "0.0"}``."""
+    return dict(part.partition("=")[::2] for part in key.split("|"))
 
 
 def _sort_key(key: str) -> tuple[Any, ...]:

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from gdgr_bench.harness import metrics as M
-from gdgr_bench.harness.aggregates import PHASES
+from gdgr_bench.harness.aggregates import PHASES, group_tags
 from gdgr_bench.harness.results import Results
 
 __all__ = ["FLOORS", "order_results", "report_tables", "render_report", "plot_results"]
@@ -105,7 +105,7 @@ def report_tables(results: Sequence[Results]) -> list[Any]:
             keys += [k for k in r.aggregates["groups"] if k not in keys]
         keys.sort(key=lambda k: [float(v.split("=")[1]) if _isnum(v) else 0 for v in k.split("|")])
         for key in keys:
-            tags = dict(part.split("=", 1) for part in key.split("|"))
+            tags = group_tags(key)
             table.add_row(
                 tags.get("obs", "?"),
                 tags.get("goals", "?"),
