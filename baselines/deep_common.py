@@ -957,7 +957,13 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 10-13) and from 0.53 to 0.57 (minigrid-dynamic 10-12). Random starts
         # in fine-tuning instead (DRACO's remedy) split them: 0.48 and 0.45.
         # BFS-distance shaping: 0.44 on minigrid-aura. More fine-tuning of
-        # the old meta-policy: 0.34 (30 iterations), 0.44 (100).
+        # the old meta-policy: 0.34 (30 iterations), 0.44 (100). The paper's
+        # ~100 fine-tune iterations from the shipped (random-start)
+        # meta-policy, on minigrid-aura 10-13: 0.45 from the start, 0.54
+        # with exploring starts in fine-tuning, where DRACO's 100 iterations
+        # from scratch with exploring starts give 0.61 (its 350: 0.74). So
+        # the meta-policy is no head start for recognition here, and the
+        # default stays at the 10 iterations.
         return {"meta_exploring_starts": 1.0}
     return {}
 

@@ -58,6 +58,14 @@ def test_sequence_deterministic_and_cached() -> None:
     assert suite.content_hash == get_suite("gdgr/minigrid-tiny-v0").content_hash
 
 
+def test_generation_progress_bar_can_be_hidden(capsys: pytest.CaptureFixture[str]) -> None:
+    suite = get_suite("gdgr/minigrid-tiny-v0")
+    suite.sequence(seed=8, use_cache=False, progress=False)
+    assert "generating problems" not in capsys.readouterr().err
+    suite.sequence(seed=8, use_cache=False)
+    assert "generating problems" in capsys.readouterr().err
+
+
 def test_corrupt_cache_is_regenerated() -> None:
     suite = get_suite("gdgr/minigrid-tiny-v0")
     good = suite.sequence(seed=7)

@@ -167,6 +167,7 @@ class _Task:
     replay_from: int
     state: dict[str, Any] | None
     torch_threads: int | None
+    progress: bool = True
 
 
 def _run_task(task: _Task, emit: Callable[[tuple[Any, ...]], None]) -> None:
@@ -175,7 +176,7 @@ def _run_task(task: _Task, emit: Callable[[tuple[Any, ...]], None]) -> None:
         import torch
 
         torch.set_num_threads(task.torch_threads)
-    sequence = task.suite.sequence(seed=task.seed, split=task.split)
+    sequence = task.suite.sequence(seed=task.seed, split=task.split, progress=task.progress)
     recognizer = task.source.build(task.seed)
     runner = SeedRunner(recognizer, sequence, emit)
     if task.state is not None:
@@ -482,7 +483,9 @@ def evaluate(
             plan = _plan(seed, num_problems, records, states)
             if plan is not None:
                 start, replay_from, state = plan
-                tasks.append(_Task(source, suite, split, seed, start, replay_from, state, threads))
+                tasks.append(
+                    _Task(source, suite, split, seed, start, replay_from, state, threads, progress)
+                )
         if not use_children:
             for i, task in enumerate(tasks):
                 if i == 0 and task.seed == seeds[0] and source.instance is None:

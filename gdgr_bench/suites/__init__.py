@@ -130,12 +130,13 @@ class Suite:
         noise: float | Sequence[float] | None = None,
         consecutive: bool | None = None,
         use_cache: bool = True,
+        progress: bool = True,
     ) -> GDGRSequence:
         """Instantiate the GDGR sequence of a split for ``seed``.
 
         Deterministic in ``seed`` (and the shipped actor weights). Loaded from
         the on-disk cache when a valid file exists, generated and cached
-        otherwise.
+        otherwise; ``progress=False`` hides the generation's progress bar.
         """
         split = split or self.spec.default_split
         specs = self.problem_specs(split, observability, noise, consecutive)
@@ -146,7 +147,7 @@ class Suite:
         path = cache_path(self.suite_id, self.content_hash, f"{split}-{variant:x}", seed)
         arrays = load_arrays(path, stamp) if use_cache else None
         if arrays is None:
-            arrays = _generate(specs, seed, domains)
+            arrays = _generate(specs, seed, domains, progress)
             if use_cache:
                 save_arrays(path, arrays, stamp)
         problems, keys = _decode(specs, arrays, domains)
@@ -181,7 +182,7 @@ def _trajectory_key(spec: ProblemSpec) -> str:
 
 
 def _generate(
-    specs: Sequence[ProblemSpec], seed: int, domains: _DomainPool
+    specs: Sequence[ProblemSpec], seed: int, domains: _DomainPool, progress: bool = True
 ) -> dict[str, np.ndarray]:
     """Roll out trajectories and sample observations; flat arrays for the cache."""
     from tqdm.auto import tqdm
@@ -192,7 +193,9 @@ def _generate(
     state_rows: list[np.ndarray] = []
     times: list[np.ndarray] = []
     counts, lengths, successes = [], [], []
-    for index, spec in enumerate(tqdm(specs, desc="generating problems", leave=False)):
+    for index, spec in enumerate(
+        tqdm(specs, desc="generating problems", leave=False, disable=not progress)
+    ):
         domain = domains.get(spec.domain)
         key = _trajectory_key(spec)
         if key not in trajectories:
