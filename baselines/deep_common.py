@@ -945,6 +945,7 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,
             "meta_overrides": {"max_episode_steps": 300},
+            "meta_prior": _META_PRIORS["pointmaze"],
         }
     if recognizer == "meta-aura" and family == "minigrid":
         # Meta-trained from the domain's start, the meta-policy was nearly
@@ -964,8 +965,15 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # from scratch with exploring starts give 0.61 (its 350: 0.74). So
         # the meta-policy is no head start for recognition here, and the
         # default stays at the issue's 10 iterations.
-        return {"meta_exploring_starts": 1.0}
+        return {"meta_exploring_starts": 1.0, "meta_prior": _META_PRIORS["minigrid"]}
     return {}
+
+
+#: The suite whose prior Meta-AURA meta-trains on, per family: the shipped
+#: meta-policies' (their sidecars name it). The paper's suites hold only their
+#: test domain in the prior, so a cold run there would meta-train on the very
+#: maze it is then tested in; the paper meta-trains on other domains.
+_META_PRIORS = {"minigrid": "gdgr/minigrid-dynamic-v0", "pointmaze": "gdgr/pointmaze-dynamic-v0"}
 
 
 #: Wall-clock cap (minutes) of each shipped training (per goal for DRACO).

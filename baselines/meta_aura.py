@@ -89,6 +89,14 @@ class MetaAuraConfig:
             suite's prior differs from the one the memory was trained on
             (otherwise the family's meta-policy is used and the mismatch noted
             in :attr:`MetaAuraRecognizer.stats`).
+        meta_prior: Id of the suite whose prior ``p_D`` InitMemory meta-trains
+            on (and a shipped memory is checked against) in place of the prior
+            of the suite being run; ``None``: the run's own. The paper's suites
+            hold only their test domain in the prior, while Meta-AURA's protocol
+            meta-trains on other domains (MiniGrid lava layouts, 6x6-9x9 mazes)
+            and adapts to the held-out test domain; the family presets point
+            here at the dynamic suites, whose priors the shipped meta-policies
+            were trained on.
         meta_iterations: MAML-TRPO meta-iterations (``None``: 150 MiniGrid, 50 PointMaze).
         meta_seconds: Wall-clock cap of meta-training (``None``: none).
         meta_overrides: ``MAMLConfig`` fields overriding the paper's per-family values.
@@ -123,6 +131,7 @@ class MetaAuraConfig:
     memory: Literal["cold", "shipped"] = "cold"
     memory_dir: str | None = None
     strict_prior: bool = False
+    meta_prior: str | None = None
     meta_iterations: int | None = None
     meta_seconds: float | None = None
     meta_overrides: dict[str, Any] = field(default_factory=dict)
@@ -173,6 +182,13 @@ class MetaAuraConfig:
             raise ValueError(f"kl_smoothing must be in (0, 1], got {self.kl_smoothing}")
         if self.kl_direction not in ("policy_to_observed", "observed_to_policy"):
             raise ValueError(f"unknown kl_direction {self.kl_direction!r}")
+        if self.meta_prior is not None:
+            from gdgr_bench.suites import get_suite
+
+            try:
+                get_suite(self.meta_prior)
+            except KeyError as exc:
+                raise ValueError(f"meta_prior: {exc.args[0]}") from None
         unknown = set(self.meta_overrides) - set(MAMLConfig.__dataclass_fields__)
         if unknown:
             raise ValueError(f"meta_overrides has unknown MAMLConfig fields: {sorted(unknown)}")
@@ -475,14 +491,17 @@ class MetaAuraRecognizer(DistanceInference):
         cap meta-training.
 
         Raises:
-            ValueError: For an empty or mixed prior, a missing shipped memory,
-                or (``strict_prior``) a shipped memory of another prior.
+            ValueError: For an empty or mixed prior, a ``meta_prior`` of
+                another family, a missing shipped memory, or
+                (``strict_prior``) a shipped memory of another prior.
         """
-        family = _family(prior_domains)
         cfg = self.config
+        if cfg.meta_prior is not None:
+            prior_domains = self._meta_prior(prior_domains)
+        family = _family(prior_domains)
         self._prior_hash = prior_hash(prior_domains)
         if cfg.memory == "shipped":
-            self._load_shipped(family, prior_hash(prior_domains))
+            self._load_shipped(family, self._prior_hash)
             return
         self._maml_config = maml_config_for(family, cfg, cfg.seed)
         seconds = budget.seconds if budget.seconds is not None else cfg.meta_seconds
@@ -502,6 +521,22 @@ class MetaAuraRecognizer(DistanceInference):
         self.stats["meta_env_steps"] += maml.total_frames
         self.stats["meta_seconds"] += time.perf_counter() - start
         self.grad_updates += maml.iteration
+
+    def _meta_prior(self, run_prior: Sequence[Any]) -> tuple[Any, ...]:
+        """The prior of the ``meta_prior`` suite, checked against the run's family."""
+        from gdgr_bench.suites import get_suite
+
+        meta_prior = get_suite(str(self.config.meta_prior)).prior()
+        wanted = _family(meta_prior)
+        # An empty run prior is checked later: adapt_domain compares every
+        # domain's family with the memory's.
+        given = _family(run_prior) if run_prior else wanted
+        if wanted != given:
+            raise ValueError(
+                f"meta_prior {self.config.meta_prior!r} is a {wanted} prior; "
+                f"this suite's domains are {given}"
+            )
+        return meta_prior
 
     def _load_shipped(self, family: str, expected_hash: str | None) -> None:
         directory = self.config.memory_dir or MEMORY_DIR

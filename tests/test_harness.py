@@ -114,7 +114,38 @@ class StatefulRecognizer(MemoryRecognizer):
         self._posterior = np.asarray(state["posterior"])
 
 
+class PractisingRecognizer(UniformRecognizer):
+    """Takes 7 env steps per goal set: 3 in the domain it is given, 4 in a copy it builds."""
+
+    name = "practising"
+
+    def adapt_goals(self, goals, budget) -> None:
+        super().adapt_goals(goals, budget)
+        from gdgr_bench.domains import make_domain
+
+        for domain, steps in ((self._domain, 3), (make_domain(self._domain.spec), 4)):
+            env = domain.make_env(goals[0], view="symbolic")
+            env.reset(seed=0)
+            for _ in range(steps):
+                env.step(2)
+            env.close()
+
+    def adapt_domain(self, domain, budget) -> None:
+        super().adapt_domain(domain, budget)
+        self._domain = domain
+
+
 # ------------------------------------------------------------------- tests
+def test_steps_in_a_domain_the_recognizer_built_are_billed_too():
+    # A recognizer cannot escape the cost accounting by practising in a domain
+    # of its own making: the harness counts every env a domain built.
+    records = evaluate(PractisingRecognizer, TINY, progress=False).to_dict()["records"]
+    billed = [
+        r["phases"]["adapt_goals"]["env_steps"] for r in records if "adapt_goals" in r["phases"]
+    ]
+    assert billed and set(billed) == {7}
+
+
 def test_evaluate_uniform_records_and_validates(tmp_path):
     out = tmp_path / "u.json"
     results = evaluate("uniform", TINY, seeds=(0, 1), out=out, progress=False)

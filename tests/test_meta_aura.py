@@ -34,6 +34,7 @@ from gdgr_bench.baselines.trpo import TRPO
 
 from gdgr_bench.core import Budget, ObservationStep, validate_posterior
 from gdgr_bench.domains import make_domain
+from gdgr_bench.suites import get_suite
 
 torch.set_num_threads(1)
 
@@ -152,6 +153,29 @@ def test_memory_round_trip_with_weights_only(trained, tmp_path):
     assert lax.stats["memory_prior_match"] == 0.0
     with pytest.raises(ValueError, match="no shipped Meta-AURA memory"):
         load_memory(tmp_path, "pointmaze")
+
+
+def test_meta_prior_replaces_the_suites_prior(tmp_path):
+    # The paper's suites hold only their test domain in the prior; meta_prior
+    # names the suite whose prior Meta-AURA meta-trains on instead.
+    suite = "gdgr/minigrid-dynamic-v0"
+    cold = MetaAuraRecognizer(replace(CONFIG, meta_iterations=1, meta_prior=suite))
+    cold.init_memory((HELD_OUT,), Budget())
+    assert cold.stats["meta_env_steps"] > 0
+    _, sidecar = cold.save_meta_policy(tmp_path)
+    assert json.loads(sidecar.read_text())["prior_hash"] == prior_hash(get_suite(suite).prior())
+    # A shipped memory is checked against the same prior.
+    strict = MetaAuraConfig(memory="shipped", memory_dir=str(tmp_path), strict_prior=True)
+    shipped = MetaAuraRecognizer(replace(strict, meta_prior=suite))
+    shipped.init_memory((HELD_OUT,), Budget())
+    assert shipped.stats["memory_prior_match"] == 1.0
+    with pytest.raises(ValueError, match="strict_prior"):
+        MetaAuraRecognizer(strict).init_memory((HELD_OUT,), Budget())
+    maze = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    with pytest.raises(ValueError, match="meta_prior .* is a minigrid prior"):
+        cold.init_memory((maze,), Budget())
+    with pytest.raises(ValueError, match="meta_prior"):
+        MetaAuraConfig(meta_prior="gdgr/no-such-suite-v0")
 
 
 def test_goal_conditioned_finetune_starts_as_the_meta_policy(trained, tmp_path):
@@ -280,6 +304,9 @@ def test_shipped_meta_policies_were_trained_with_the_family_presets():
         preset = training_preset("meta-aura", family)
         for field in ("meta_exploring_starts", "meta_reward_shaping"):
             assert sidecar.get(field, 0.0) == preset.get(field, 0.0), (family, field)
+        # ... on the prior the preset names, not the paper's suite's one-domain prior
+        assert preset["meta_prior"] == sidecar["suite_id"], family
+        assert prior_hash(get_suite(preset["meta_prior"]).prior()) == sidecar["prior_hash"]
         cold = maml_config_for(family, MetaAuraConfig(**preset), sidecar["seed"])
         shipped = MAMLConfig.from_dict(sidecar["maml_config"])
         assert cold.iterations == sidecar["meta_iterations"], family

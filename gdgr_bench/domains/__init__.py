@@ -8,10 +8,24 @@ from __future__ import annotations
 
 from typing import Any
 
-from gdgr_bench.domains.base import Domain, StepCountingWrapper, Trajectory, View
+from gdgr_bench.domains.base import (
+    Domain,
+    StepCountingWrapper,
+    Trajectory,
+    View,
+    process_env_steps,
+)
 from gdgr_bench.registry import Registry
 
-__all__ = ["DOMAINS", "Domain", "StepCountingWrapper", "Trajectory", "View", "make_domain"]
+__all__ = [
+    "DOMAINS",
+    "Domain",
+    "StepCountingWrapper",
+    "Trajectory",
+    "View",
+    "make_domain",
+    "process_env_steps",
+]
 
 DOMAINS: Registry[type[Domain]] = Registry("domain")
 DOMAINS.add("minigrid", "gdgr_bench.domains.minigrid:MiniGridDomain")

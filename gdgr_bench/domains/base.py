@@ -6,8 +6,10 @@ knows its goal space and builds environments a recognizer may practise in, but
 it never knows which goal an actor pursues in a GR problem.
 
 Every environment a domain builds is wrapped so that its steps are counted in
-:attr:`Domain.env_steps`; the harness reads that counter around each adaptation
-phase to report what the phase cost.
+:attr:`Domain.env_steps` and in the process-wide :func:`process_env_steps`; the
+harness reads the process-wide counter around each adaptation phase to report
+what the phase cost, so steps in a domain the recognizer built itself (another
+suite's prior, ``make_domain(domain.spec)``) are billed too.
 """
 
 from __future__ import annotations
@@ -24,9 +26,16 @@ import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
 
-__all__ = ["Domain", "Trajectory", "StepCountingWrapper", "View"]
+__all__ = ["Domain", "Trajectory", "StepCountingWrapper", "View", "process_env_steps"]
 
 View = Literal["observation", "symbolic"]
+
+_process_env_steps = 0
+
+
+def process_env_steps() -> int:
+    """Steps taken so far in this process by every env any domain built."""
+    return _process_env_steps
 
 
 @dataclass(frozen=True)
@@ -48,7 +57,7 @@ class Trajectory:
 
 
 class StepCountingWrapper(gym.Wrapper):
-    """Adds each ``step`` call to its domain's :attr:`Domain.env_steps`."""
+    """Counts each ``step`` call in its domain and in the process (:func:`process_env_steps`)."""
 
     def __init__(self, env: gym.Env, domain: Domain) -> None:
         super().__init__(env)
@@ -56,6 +65,8 @@ class StepCountingWrapper(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Count the step, then take it."""
+        global _process_env_steps
+        _process_env_steps += 1
         self._domain.env_steps += 1
         return self.env.step(action)
 

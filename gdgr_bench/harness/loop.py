@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from gdgr_bench.core import Budget, GRProblem, ProblemKey, ProblemOutcome, validate_posterior
+from gdgr_bench.domains.base import process_env_steps
 from gdgr_bench.suites.base import GDGRSequence, ProblemSpec
 
 __all__ = [
@@ -129,9 +130,6 @@ class SeedRunner:
         self.initialized = False
         self.prev_domain_id: str | None = None
         self.prev_goals: tuple[str, ...] | None = None
-        self._domains: dict[int, Any] = {}
-        for domain in sequence.prior_domains:
-            self._domains[id(domain)] = domain
         self.can_save_state = callable(getattr(recognizer, "get_state", None)) and callable(
             getattr(recognizer, "set_state", None)
         )
@@ -164,7 +162,9 @@ class SeedRunner:
             return None
 
     def _env_steps(self) -> int:
-        return sum(int(getattr(d, "env_steps", 0)) for d in self._domains.values())
+        # Process-wide, not summed over the sequence's domains: steps in a
+        # domain the recognizer built itself are the phase's cost too.
+        return process_env_steps()
 
     def _grad_updates(self) -> int | None:
         value = getattr(self.recognizer, "grad_updates", None)
@@ -200,7 +200,6 @@ class SeedRunner:
         index = problem.index
         stub = problem_stub(self.seed, problem, key, spec)
         self.emit(("start", self.seed, index, replay, stub))
-        self._domains.setdefault(id(problem.domain), problem.domain)
         costs: dict[str, Any] = {}
         guesses: list[int] = []
         posteriors: list[list[float]] = []

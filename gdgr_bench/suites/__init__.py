@@ -91,6 +91,11 @@ class Suite:
     def __repr__(self) -> str:
         return f"Suite({self.suite_id!r}, hash={self.content_hash})"
 
+    def prior(self) -> tuple[Domain, ...]:
+        """The domains of the prior ``p_D`` (``sequence(...).prior_domains``), no sequence built."""
+        domains = _DomainPool()
+        return tuple(domains.get(d) for d in self.spec.prior_domains)
+
     def problem_specs(
         self,
         split: str | None = None,
