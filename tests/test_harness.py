@@ -135,6 +135,17 @@ class PractisingRecognizer(UniformRecognizer):
         self._domain = domain
 
 
+class PlanningRecognizer(UniformRecognizer):
+    """Spends about 0.4 s of CPU per goal set in a subprocess, as R&G's planner does."""
+
+    name = "planning"
+
+    def adapt_goals(self, goals, budget) -> None:
+        super().adapt_goals(goals, budget)
+        busy = "import time\nt = time.process_time()\nwhile time.process_time() - t < 0.4: pass"
+        subprocess.run([sys.executable, "-c", busy], check=True)
+
+
 # ------------------------------------------------------------------- tests
 def test_steps_in_a_domain_the_recognizer_built_are_billed_too():
     # A recognizer cannot escape the cost accounting by practising in a domain
@@ -144,6 +155,13 @@ def test_steps_in_a_domain_the_recognizer_built_are_billed_too():
         r["phases"]["adapt_goals"]["env_steps"] for r in records if "adapt_goals" in r["phases"]
     ]
     assert billed and set(billed) == {7}
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="no child CPU accounting")
+def test_cpu_of_a_planner_subprocess_is_billed():
+    records = evaluate(PlanningRecognizer, TINY, progress=False).to_dict()["records"]
+    cpu = [r["phases"]["adapt_goals"]["cpu_s"] for r in records if "adapt_goals" in r["phases"]]
+    assert cpu and min(cpu) >= 0.35
 
 
 def test_evaluate_uniform_records_and_validates(tmp_path):

@@ -34,7 +34,12 @@ _process_env_steps = 0
 
 
 def process_env_steps() -> int:
-    """Steps taken so far in this process by every env any domain built."""
+    """Steps taken so far in this process by every env any domain built.
+
+    An env stepped in another process (a subprocess vector env) counts in that
+    process, so the harness does not bill it; the shipped recognizers step
+    every env in their own process.
+    """
     return _process_env_steps
 
 

@@ -28,6 +28,12 @@ from gdgr_bench.core import Budget, GRProblem, ProblemKey, ProblemOutcome, valid
 from gdgr_bench.domains.base import process_env_steps
 from gdgr_bench.suites.base import GDGRSequence, ProblemSpec
 
+try:
+    import resource
+except ImportError:  # Windows: no child accounting
+    resource = None  # type: ignore[assignment]
+
+
 __all__ = [
     "SeedRunner",
     "Emit",
@@ -37,6 +43,20 @@ __all__ = [
     "tie_break",
     "to_jsonable",
 ]
+
+
+def _cpu_seconds() -> float:
+    """CPU seconds of this process plus those of its children that have exited.
+
+    A planner run as a subprocess (R&G's Fast Downward) is then part of the
+    phase's ``cpu_s``; a child still running when the phase ends is not.
+    """
+    cpu = time.process_time()
+    if resource is not None:
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu += usage.ru_utime + usage.ru_stime
+    return cpu
+
 
 Emit = Callable[[tuple[Any, ...]], None]
 
@@ -173,7 +193,7 @@ class SeedRunner:
     def _phase(self, index: int, name: str, call: Callable[[], Any], costs: dict[str, Any]) -> None:
         self.emit(("phase", self.seed, index, name))
         steps0, grads0 = self._env_steps(), self._grad_updates()
-        wall0, cpu0 = time.perf_counter(), time.process_time()
+        wall0, cpu0 = time.perf_counter(), _cpu_seconds()
         try:
             call()
         except Exception as exc:  # noqa: BLE001 - any recognizer error is a failure record
@@ -182,7 +202,7 @@ class SeedRunner:
             grads1 = self._grad_updates()
             costs[name] = {
                 "wall_s": time.perf_counter() - wall0,
-                "cpu_s": time.process_time() - cpu0,
+                "cpu_s": _cpu_seconds() - cpu0,
                 "env_steps": self._env_steps() - steps0,
                 "grad_updates": None if grads1 is None or grads0 is None else grads1 - grads0,
             }
@@ -279,7 +299,7 @@ class SeedRunner:
         seed = self.seed
         self.emit(("phase", seed, index, "inference"))
         steps0, grads0 = self._env_steps(), self._grad_updates()
-        wall0, cpu0 = time.perf_counter(), time.process_time()
+        wall0, cpu0 = time.perf_counter(), _cpu_seconds()
         perf = time.perf_counter
         j = 0
         try:
@@ -303,7 +323,7 @@ class SeedRunner:
             grads1 = self._grad_updates()
             costs["inference"] = {
                 "wall_s": time.perf_counter() - wall0,
-                "cpu_s": time.process_time() - cpu0,
+                "cpu_s": _cpu_seconds() - cpu0,
                 "env_steps": self._env_steps() - steps0,
                 "grad_updates": None if grads1 is None or grads0 is None else grads1 - grads0,
             }
