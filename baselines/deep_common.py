@@ -841,6 +841,13 @@ def training_preset(recognizer: str, family: str) -> dict[str, Any]:
 POINTMAZE_STEPS_PER_CELL = 20.0
 
 
+#: The suite whose prior Meta-AURA meta-trains on, per family: the shipped
+#: meta-policies' (their sidecars name it). The paper's suites hold only their
+#: test domain in the prior, so a cold run there would meta-train on the very
+#: maze it is then tested in; the paper meta-trains on other domains.
+_META_PRIORS = {"minigrid": "gdgr/minigrid-dynamic-v0", "pointmaze": "gdgr/pointmaze-dynamic-v0"}
+
+
 def _preset(recognizer: str, family: str) -> dict[str, Any]:
     if recognizer == "draco" and family == "minigrid":
         # The paper's ~350 iterations per goal (Table 2's DRACO), from random
@@ -967,13 +974,6 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # default stays at the issue's 10 iterations.
         return {"meta_exploring_starts": 1.0, "meta_prior": _META_PRIORS["minigrid"]}
     return {}
-
-
-#: The suite whose prior Meta-AURA meta-trains on, per family: the shipped
-#: meta-policies' (their sidecars name it). The paper's suites hold only their
-#: test domain in the prior, so a cold run there would meta-train on the very
-#: maze it is then tested in; the paper meta-trains on other domains.
-_META_PRIORS = {"minigrid": "gdgr/minigrid-dynamic-v0", "pointmaze": "gdgr/pointmaze-dynamic-v0"}
 
 
 #: Wall-clock cap (minutes) of each shipped training (per goal for DRACO).

@@ -54,6 +54,7 @@ from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
 from gdgr_bench.core import Budget, Goal, ObservationStep
+from gdgr_bench.suites import get_suite
 
 __all__ = [
     "MEMORY_DIR",
@@ -183,8 +184,6 @@ class MetaAuraConfig:
         if self.kl_direction not in ("policy_to_observed", "observed_to_policy"):
             raise ValueError(f"unknown kl_direction {self.kl_direction!r}")
         if self.meta_prior is not None:
-            from gdgr_bench.suites import get_suite
-
             try:
                 get_suite(self.meta_prior)
             except KeyError as exc:
@@ -524,8 +523,6 @@ class MetaAuraRecognizer(DistanceInference):
 
     def _meta_prior(self, run_prior: Sequence[Any]) -> tuple[Any, ...]:
         """The prior of the ``meta_prior`` suite, checked against the run's family."""
-        from gdgr_bench.suites import get_suite
-
         meta_prior = get_suite(str(self.config.meta_prior)).prior()
         wanted = _family(meta_prior)
         # An empty run prior is checked later: adapt_domain compares every
