@@ -13,6 +13,9 @@ likelihood. This script measures both bounds without training anything.
   does not know the noise). Its gap to the ``oracle`` -- the exact likelihood
   of the same actor, with the problem's noise -- is the distance's own loss:
   a recognizer built on the distance reaches at best this.
+* On PandaReach, ``reward-greedy-distance`` uses the controller that is
+  optimal for the domain's own reward (:func:`reward_greedy_pre_tanh`): what a
+  goal-conditioned policy trained to convergence on that reward would do.
 * On PointMaze two more privileged policies follow the actor's planner path
   with the controller the actor clones, changed in one respect only
   (:func:`controller_pre_tanh`): ``top-speed-distance`` cruises at a constant
@@ -120,11 +123,46 @@ def controller_pre_tanh(
     return np.arctanh(np.clip(force, -bound, bound)), std
 
 
+#: End-effector displacement (m) of one unit of PandaReach action (panda-gym's
+#: ``ee_displacement * 0.05``).
+PANDA_EE_STEP = 0.05
+
+
+def reward_greedy_pre_tanh(
+    domain: PandaReachDomain, observations: np.ndarray, goal: Goal
+) -> tuple[np.ndarray, np.ndarray]:
+    """PandaReach's reward-optimal controller, with the actor's noise.
+
+    The domain pays minus the distance to the goal every step and moves the
+    effector by :data:`PANDA_EE_STEP` per unit action, so
+    ``clip((goal - ee) / 0.05, -1, 1)`` -- the step that lands closest to the
+    goal -- reaches it as fast as the action box allows: what a policy trained
+    on the domain's reward converges to. The actor it replaces pushes
+    ``tanh(clip(10 (goal - ee), -2.5, 2.5))`` instead: half the gain, and a
+    smooth saturation that keeps pointing at the goal where the hard clip
+    pushes every far goal of one octant the same way.
+    """
+    if not isinstance(domain, PandaReachDomain):
+        raise TypeError(f"the reward-greedy controller is Panda's, not {type(domain).__name__}'s")
+    delta = goal.as_array()[None] - observations[:, :3]
+    bound = np.tanh(FULL_FORCE)
+    force = np.clip(delta / PANDA_EE_STEP, -bound, bound)
+    _, std = actor_pre_tanh(domain, observations, goal)
+    return np.arctanh(force), std
+
+
 #: The continuous policies the privileged recognizer can score with.
 POLICIES: dict[str, PreTanh] = {
     "actor": actor_pre_tanh,
     "top-speed": partial(controller_pre_tanh, cruise_speed=EXPERT_TOP_SPEED),
     "velocity-blind": partial(controller_pre_tanh, velocity_blind=True),
+    "reward-greedy": reward_greedy_pre_tanh,
+}
+#: The privileged policies of each domain family.
+FAMILY_POLICIES = {
+    "pointmaze": ["actor", "top-speed", "velocity-blind"],
+    "panda-reach": ["actor", "reward-greedy"],
+    "minigrid": ["actor"],
 }
 
 
@@ -132,14 +170,15 @@ POLICIES: dict[str, PreTanh] = {
 class PolicyDistanceConfig:
     """Attributes:
     policy: A key of :data:`POLICIES`: ``"actor"`` (every domain; on
-        MiniGrid the actor's action table), or on PointMaze ``"top-speed"``
-        / ``"velocity-blind"`` (:func:`controller_pre_tanh`).
+        MiniGrid the actor's action table), on PointMaze ``"top-speed"``
+        / ``"velocity-blind"`` (:func:`controller_pre_tanh`), on PandaReach
+        ``"reward-greedy"`` (:func:`reward_greedy_pre_tanh`).
     temperature: ``T`` of ``softmax(-d / T)``, DRACO's and GC-AURA's default.
     kl_smoothing: Pseudo-policy smoothing of the KL, DRACO's default.
     num_samples: Monte-Carlo draws per step for the Wasserstein distance.
     """
 
-    policy: Literal["actor", "top-speed", "velocity-blind"] = "actor"
+    policy: Literal["actor", "top-speed", "velocity-blind", "reward-greedy"] = "actor"
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     num_samples: int = NUM_SAMPLES
@@ -180,9 +219,10 @@ class PolicyDistanceRecognizer:
         Raises:
             ValueError: For a policy other than the actor's outside PointMaze.
         """
-        if self.config.policy != "actor" and not isinstance(domain, PointMazeDomain):
+        allowed = FAMILY_POLICIES.get(domain.family, ["actor"])
+        if self.config.policy not in allowed:
             raise ValueError(
-                f"policy {self.config.policy!r} is PointMaze's; {domain.family} has 'actor' only"
+                f"policy {self.config.policy!r} is not one of {domain.family}'s: {allowed}"
             )
         self._domain = domain
 
@@ -248,8 +288,8 @@ def _label(cell: tuple[float, ...]) -> str:
 def run_suite(suite_key: str, seeds: list[int], workers: int) -> dict[str, dict]:
     """Accuracy per cell of every recognizer on one suite, each on the same problems."""
     table = {}
-    policies = list(POLICIES) if suite_key == "pointmaze" else ["actor"]
-    for name in [f"{p}-distance" for p in policies] + BASELINES[suite_key]:
+    family = {"panda": "panda-reach"}.get(suite_key, suite_key)
+    for name in [f"{p}-distance" for p in FAMILY_POLICIES[family]] + BASELINES[suite_key]:
         start = time.perf_counter()
         if name.endswith("-distance"):
             config = PolicyDistanceConfig(policy=name.removesuffix("-distance"))  # type: ignore[arg-type]
