@@ -151,6 +151,17 @@ def reward_greedy_pre_tanh(
     return np.arctanh(force), std
 
 
+def shortest_uniform_probs(domain: MiniGridDomain, states: np.ndarray, goal: Goal) -> np.ndarray:
+    """MiniGrid: uniform over the shortest-path actions at ``states`` ``(N, 3)``, ``(N, 3)``.
+
+    The optimal policy of the domain's reward with the most entropy: every
+    shortest route to the goal is as likely (the actor breaks ties its own way).
+    """
+    cost = domain.distances_after(states, goal)
+    best = cost == cost.min(axis=1, keepdims=True)
+    return best / best.sum(axis=1, keepdims=True)
+
+
 #: The continuous policies the privileged recognizer can score with.
 POLICIES: dict[str, PreTanh] = {
     "actor": actor_pre_tanh,
@@ -162,7 +173,7 @@ POLICIES: dict[str, PreTanh] = {
 FAMILY_POLICIES = {
     "pointmaze": ["actor", "top-speed", "velocity-blind"],
     "panda-reach": ["actor", "reward-greedy"],
-    "minigrid": ["actor"],
+    "minigrid": ["actor", "shortest-uniform"],
 }
 
 
@@ -172,13 +183,16 @@ class PolicyDistanceConfig:
     policy: A key of :data:`POLICIES`: ``"actor"`` (every domain; on
         MiniGrid the actor's action table), on PointMaze ``"top-speed"``
         / ``"velocity-blind"`` (:func:`controller_pre_tanh`), on PandaReach
-        ``"reward-greedy"`` (:func:`reward_greedy_pre_tanh`).
+        ``"reward-greedy"`` (:func:`reward_greedy_pre_tanh`), on MiniGrid
+        ``"shortest-uniform"`` (:func:`shortest_uniform_probs`).
     temperature: ``T`` of ``softmax(-d / T)``, DRACO's and GC-AURA's default.
     kl_smoothing: Pseudo-policy smoothing of the KL, DRACO's default.
     num_samples: Monte-Carlo draws per step for the Wasserstein distance.
     """
 
-    policy: Literal["actor", "top-speed", "velocity-blind", "reward-greedy"] = "actor"
+    policy: Literal["actor", "top-speed", "velocity-blind", "reward-greedy", "shortest-uniform"] = (
+        "actor"
+    )
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     num_samples: int = NUM_SAMPLES
@@ -202,7 +216,8 @@ class PolicyDistanceRecognizer:
         self.config = config if config is not None else PolicyDistanceConfig()
         self.seed = seed
         self.name = f"{self.config.policy}-distance"
-        self._policy = POLICIES[self.config.policy]
+        # MiniGrid's policies are action tables, read in _distance.
+        self._policy = POLICIES.get(self.config.policy)
         self._domain: Any = None
         self._goals: tuple[Goal, ...] = ()
         self._evidence = DistanceAccumulator()
@@ -242,8 +257,12 @@ class PolicyDistanceRecognizer:
     def _distance(self, step: ObservationStep, goal: Goal) -> float:
         if isinstance(self._domain, MiniGridDomain):
             x, y, d = (int(v) for v in step.state)
-            probs = self._domain.policy_table(goal)[x, y, d][None]
+            if self.config.policy == "shortest-uniform":
+                probs = shortest_uniform_probs(self._domain, np.array([[x, y, d]]), goal)
+            else:
+                probs = self._domain.policy_table(goal)[x, y, d][None]
             return kl_divergence(probs, [int(step.action)], self.config.kl_smoothing)
+        assert self._policy is not None  # adapt_domain checked the family's policies
         obs = np.asarray(step.observation, dtype=np.float64)[None]
         mean, std = self._policy(self._domain, obs, goal)
 
