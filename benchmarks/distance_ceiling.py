@@ -16,6 +16,9 @@ likelihood. This script measures both bounds without training anything.
 * On PandaReach, ``reward-greedy-distance`` uses the controller that is
   optimal for the domain's own reward (:func:`reward_greedy_pre_tanh`): what a
   goal-conditioned policy trained to convergence on that reward would do.
+* On MiniGrid, ``shortest-uniform-distance`` uses the reward-optimal policy
+  that breaks no tie (uniform over the shortest-path actions,
+  :func:`shortest_uniform_probs`).
 * On PointMaze two more privileged policies follow the actor's planner path
   with the controller the actor clones, changed in one respect only
   (:func:`controller_pre_tanh`): ``top-speed-distance`` cruises at a constant
