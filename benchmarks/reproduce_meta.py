@@ -46,6 +46,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
+from gdgr_bench.baselines.meta_aura import MEMORY_DIR, load_memory  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
@@ -216,6 +217,15 @@ def main() -> None:
                 f"{p:5.2f} {f1:6.3f} {'' if paper is None else f'{paper:.2f}':>6} {steps}"
             )
     print("(paper column: Meta-AURA's published F1 at that observability, where it has one)")
+    # The shipped memory skips InitMemory, so its one-off cost is not in the
+    # env-steps column; a cold run pays it once, in its first problem.
+    for family in sorted({get_suite(row["suite"]).spec.family for row in rows}):
+        _, sidecar = load_memory(MEMORY_DIR, family)
+        print(
+            f"(Meta-AURA's shipped {family} meta-policy: InitMemory not in the column, a "
+            f"one-off {sidecar['meta_env_steps']:,} env steps, {sidecar['meta_iterations']} "
+            f"MAML-TRPO iterations, {sidecar['meta_seconds'] / 60:.0f} min when trained)"
+        )
 
 
 if __name__ == "__main__":
