@@ -971,7 +971,8 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # with exploring starts in fine-tuning, where DRACO's 100 iterations
         # from scratch with exploring starts give 0.61 (its 350: 0.74). So
         # the meta-policy is no head start for recognition here, and the
-        # default stays at the 10 iterations.
+        # default stays at the 10 iterations. One goal-conditioned
+        # fine-tune per goal set (goal_conditioned=True, 10 iterations): 0.46.
         return {"meta_exploring_starts": 1.0, "meta_prior": _META_PRIORS["minigrid"]}
     return {}
 
