@@ -947,7 +947,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # figures came from fine-tuning on the env's 600-step episodes; it
         # now stops where meta-training did, at 300: see finetune_config.
         # With 300, the shipped meta-policy's mean accuracy on seeds 10-13 is
-        # 0.425 (0.60 / 0.30 / 0.525 / 0.275) at 279k env steps a seed.)
+        # 0.425 (0.60 / 0.30 / 0.525 / 0.275) at 279k env steps a seed. One
+        # goal-conditioned fine-tune per goal set instead, goal_conditioned=
+        # True: 0.44 (0.68 / 0.28 / 0.57 / 0.25), 414 s of adaptation a seed
+        # against ~130 s: within noise, so per-goal fine-tunes stay.)
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,
