@@ -66,6 +66,7 @@ from gdgr_bench.domains.panda import PandaReachDomain  # noqa: E402
 from gdgr_bench.domains.pointmaze import PointMazeDomain  # noqa: E402
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.aggregates import group_tags  # noqa: E402
+from gdgr_bench.suites import get_suite  # noqa: E402
 
 SUITES = {
     "pointmaze": "gdgr/pointmaze-aura-v0",
@@ -310,7 +311,7 @@ def _label(cell: tuple[float, ...]) -> str:
 def run_suite(suite_key: str, seeds: list[int], workers: int) -> dict[str, dict]:
     """Accuracy per cell of every recognizer on one suite, each on the same problems."""
     table = {}
-    family = {"panda": "panda-reach"}.get(suite_key, suite_key)
+    family = get_suite(SUITES[suite_key]).spec.family
     for name in [f"{p}-distance" for p in FAMILY_POLICIES[family]] + BASELINES[suite_key]:
         start = time.perf_counter()
         if name.endswith("-distance"):

@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from distance_ceiling import cell_accuracy  # noqa: E402
 from gdgr_bench.baselines.deep_common import PRESET_MINUTES, training_preset
 from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
 
@@ -60,12 +63,8 @@ def headline(folder: Path, suite_seeds: list[int]) -> float:
         config_overrides={"memory": "cold", "memory_dir": str(folder)},
         preset=True,
     )
-    by_noise: dict[float, list[bool]] = defaultdict(list)
-    for record in results.records:
-        noise = float(record["tags"]["noise"])
-        if noise <= MAX_NOISE + 1e-9:
-            by_noise[noise].append(record["guess"] == record["true_index"])
-    return float(np.mean([np.mean(hits) for hits in by_noise.values()]))
+    per_noise = cell_accuracy(results, "panda")  # {(noise,): accuracy}
+    return float(np.mean([acc for (noise,), acc in per_noise.items() if noise <= MAX_NOISE]))
 
 
 def main() -> None:

@@ -93,7 +93,9 @@ class Suite:
 
     def prior(self) -> tuple[Domain, ...]:
         """The domains of the prior ``p_D`` (``sequence(...).prior_domains``), no sequence built."""
-        domains = _DomainPool()
+        return self._prior(_DomainPool())
+
+    def _prior(self, domains: _DomainPool) -> tuple[Domain, ...]:
         return tuple(domains.get(d) for d in self.spec.prior_domains)
 
     def problem_specs(
@@ -146,7 +148,7 @@ class Suite:
         split = split or self.spec.default_split
         specs = self.problem_specs(split, observability, noise, consecutive)
         domains = _DomainPool()
-        prior = tuple(domains.get(d) for d in self.spec.prior_domains)
+        prior = self._prior(domains)  # the problems' pool: equal domains, one handle
         variant = _stable_int([json.dumps(s.__dict__, sort_keys=True) for s in specs])
         stamp = f"v{SUITE_FORMAT_VERSION}-{self.content_hash}-{variant:x}-{_weights_fingerprint()}"
         path = cache_path(self.suite_id, self.content_hash, f"{split}-{variant:x}", seed)
