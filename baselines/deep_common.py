@@ -12,7 +12,9 @@
   training episodes), :class:`PotentialShaping` (optional potential-based
   reward shaping), :class:`ExploringStarts` (optional random start states) and
   :class:`FixedGoalObservation` (a goal-directed env that also reports its
-  goal, for fine-tuning a goal-conditioned policy).
+  goal, for fine-tuning a goal-conditioned policy) and
+  :class:`RelativeGoalObservation` (the goal input with the goal's offset from
+  the actor's position appended, :func:`goal_inputs`).
 * :func:`train_policy` -- a TRPO run with env-step / time budgets, early stop
   on training success and progress logs.
 * :class:`PolicyScorer` -- per-step recognition distances of one policy on
@@ -55,10 +57,13 @@ __all__ = [
     "FixedGoalObservation",
     "PolicyScorer",
     "PotentialShaping",
+    "RelativeGoalObservation",
     "TrainSummary",
     "cap_seconds",
     "check_exploring_starts",
+    "check_relative_goal",
     "goal_conditioned_space",
+    "goal_inputs",
     "goal_seed",
     "load_memory",
     "memory_stem",
@@ -192,18 +197,63 @@ def policy_from_state(
     return trainer
 
 
-def goal_conditioned_space(domain: Any) -> gym.spaces.Dict:
-    """``Dict(observation, desired_goal)`` of ``domain`` (what its GC env observes)."""
+def goal_conditioned_space(domain: Any, relative_goal: bool = False) -> gym.spaces.Dict:
+    """``Dict(observation, desired_goal)`` a goal-conditioned policy of ``domain`` reads.
+
+    ``relative_goal``: the goal input is :func:`goal_inputs`'s
+    ``concat(g, g - position)``, twice the goal's size.
+    """
+    goal_size = int(domain.goal_dim) * (2 if relative_goal else 1)
     return gym.spaces.Dict(
         {
             "observation": gym.spaces.Box(
                 -np.inf, np.inf, shape=tuple(domain.observation_shape), dtype=np.float32
             ),
-            "desired_goal": gym.spaces.Box(
-                -np.inf, np.inf, shape=(int(domain.goal_dim),), dtype=np.float32
-            ),
+            "desired_goal": gym.spaces.Box(-np.inf, np.inf, shape=(goal_size,), dtype=np.float32),
         }
     )
+
+
+def _observed_position(domain: Any, observation: np.ndarray) -> np.ndarray:
+    """The actor's position in goal coordinates, read from an observer-view array."""
+    step = ObservationStep(t=0, observation=np.asarray(observation, np.float32), action=0)
+    return np.asarray(domain.state_position(step), np.float32)
+
+
+def goal_inputs(
+    domain: Any, observation: np.ndarray, goals: np.ndarray, relative_goal: bool
+) -> np.ndarray:
+    """The goal part of a goal-conditioned policy's input, one row per goal.
+
+    ``goals`` is ``(G, goal_dim)``. Without ``relative_goal`` the rows are the
+    goals; with it, ``concat(g, g - p)`` where ``p`` is the actor's position
+    in goal coordinates (``domain.state_position``). The offset is what a
+    policy heading for ``g`` acts on; giving it directly spares the network
+    learning to subtract two inputs in different units (PointMaze: metres
+    against cells) before it can generalise across goals.
+    """
+    goals = np.asarray(goals, np.float32)
+    if not relative_goal:
+        return goals
+    offset = goals - _observed_position(domain, observation)[None, :]
+    return np.concatenate([goals, offset], axis=1).astype(np.float32)
+
+
+def check_relative_goal(domain: Any, relative_goal: bool, who: str) -> None:
+    """Raise ValueError if ``relative_goal`` is asked of a domain without positions.
+
+    The observer view must hold the actor's position (MiniGrid's egocentric
+    image does not).
+    """
+    if not relative_goal:
+        return
+    try:
+        _observed_position(domain, np.zeros(domain.observation_shape, np.float32))
+    except ValueError as error:
+        raise ValueError(
+            f"{who}: relative_goal=True needs the actor's position in the observation, "
+            f"and {domain.family} observations do not hold it ({error}); set relative_goal=False"
+        ) from None
 
 
 def observation_box(domain: Any) -> gym.spaces.Box:
@@ -418,6 +468,26 @@ class FixedGoalObservation(gym.ObservationWrapper):
         return {
             "observation": np.asarray(observation, np.float32),
             "desired_goal": self._goal.copy(),
+        }
+
+
+class RelativeGoalObservation(gym.ObservationWrapper):
+    """A goal-conditioned env whose goal input is ``concat(g, g - position)``.
+
+    See :func:`goal_inputs`. Goes outside :class:`PotentialShaping`, which reads the plain goal.
+    """
+
+    def __init__(self, env: gym.Env, domain: Any) -> None:
+        super().__init__(env)
+        self._domain = domain
+        self.observation_space = goal_conditioned_space(domain, relative_goal=True)
+
+    def observation(self, observation: Any) -> dict[str, np.ndarray]:
+        """The observation with the goal's offset appended to the goal."""
+        goal = np.asarray(observation["desired_goal"], np.float32)[None, :]
+        return {
+            "observation": np.asarray(observation["observation"], np.float32),
+            "desired_goal": goal_inputs(self._domain, observation["observation"], goal, True)[0],
         }
 
 

@@ -10,7 +10,9 @@ r"""GC-AURA: AURA with one goal-conditioned TRPO policy per domain (the AURA pap
   *few-shot* fine-tuning (``fine_tune_iterations = k > 0``: ``k`` TRPO
   iterations in ``domain.make_env(goal)``, starting from the goal-conditioned
   weights, the goal still fed to the input) and *goal recall* (``recall``: a
-  goal fine-tuned before is reused, 0 env steps).
+  goal fine-tuned before is reused, 0 env steps). With ``relative_goal`` the
+  goal input is ``concat(g, g - p)``, ``p`` the actor's position in goal
+  coordinates (PointMaze, Panda; not MiniGrid's egocentric image).
 * **RecognitionInference** scores each candidate goal ``g`` by feeding **that
   goal** into the policy with each observed state, ``pi(. | s_i, g)``, and
   measuring the paper's distance to the observed actions, averaged over the
@@ -41,9 +43,12 @@ from gdgr_bench.baselines.deep_common import (
     FixedGoalObservation,
     MemoryFiles,
     PolicyScorer,
+    RelativeGoalObservation,
     cap_seconds,
     check_exploring_starts,
+    check_relative_goal,
     goal_conditioned_space,
+    goal_inputs,
     goal_seed,
     policy_from_state,
     shaped_env_factory,
@@ -94,6 +99,10 @@ class GCAuraConfig:
         fine_tune_iterations: Few-shot adaptation: TRPO iterations per new goal
             in ``make_env(goal)`` from the goal-conditioned policy (0: zero-shot).
         recall: Reuse a goal's fine-tuned policy when the goal returns.
+        relative_goal: Feed the policy ``concat(g, g - p)`` instead of ``g``,
+            ``p`` the actor's position in goal coordinates
+            (:func:`~gdgr_bench.baselines.deep_common.goal_inputs`). Needs a
+            domain whose observation holds the position (not MiniGrid).
         memory: ``"cold"`` or ``"shipped"`` (load the package's memories).
         memory_dir: Folder read before training and written after it.
         log_every: Training progress log period (iterations; INFO level).
@@ -112,6 +121,7 @@ class GCAuraConfig:
     max_minutes: float | None = None
     fine_tune_iterations: int = 0
     recall: bool = True
+    relative_goal: bool = False
     memory: str = "cold"
     memory_dir: str | None = None
     log_every: int = 10
@@ -149,7 +159,7 @@ class GCAuraRecognizer(DistanceInference):
         self._gc: PolicyScorer | None = None
         self._gc_state: dict[str, Any] | None = None
         self._goals: tuple[Goal, ...] = ()
-        self._goal_inputs = np.zeros((0, 0), np.float32)
+        self._goal_array = np.zeros((0, 0), np.float32)
         self._scorers: list[PolicyScorer] = []
         self._evidence = DistanceAccumulator()
 
@@ -161,9 +171,12 @@ class GCAuraRecognizer(DistanceInference):
         """Recall, load or train the domain's goal-conditioned policy.
 
         Raises:
-            ValueError: If the config asks for exploring starts the domain lacks.
+            ValueError: If the config asks for exploring starts or a relative
+                goal input the domain lacks, or a stored policy reads the other
+                goal input.
         """
         check_exploring_starts(domain, self.config.exploring_starts, self.name)
+        check_relative_goal(domain, self.config.relative_goal, self.name)
         self._domain = domain
         self._goals = ()
         self._scorers = []
@@ -171,7 +184,8 @@ class GCAuraRecognizer(DistanceInference):
         if key not in self._domain_memory:
             found = self._files.find(key, None)
             if found is not None:
-                state, _, source = found
+                state, meta, source = found
+                self._check_goal_input(meta, source)
                 _LOG.info("gc-aura: goal-conditioned policy of %s loaded from %s", key, source)
             else:
                 state = self._train_gc(domain, budget)
@@ -204,15 +218,16 @@ class GCAuraRecognizer(DistanceInference):
             scorers = [self._gc] * len(goals)
         self._goals = goals
         self._scorers = scorers
-        self._goal_inputs = np.stack([g.as_array() for g in goals]).astype(np.float32)
+        self._goal_array = np.stack([g.as_array() for g in goals]).astype(np.float32)
         self.reset_problem()
 
     def observe(self, step: ObservationStep) -> None:
         """Score the step under ``pi(. | s, g)`` for every candidate goal ``g``."""
         obs = np.asarray(step.observation, np.float32).reshape(1, -1)
-        inputs = np.concatenate(
-            [np.repeat(obs, len(self._goals), axis=0), self._goal_inputs], axis=1
+        goal_part = goal_inputs(
+            self._domain, step.observation, self._goal_array, self.config.relative_goal
         )
+        inputs = np.concatenate([np.repeat(obs, len(self._goals), axis=0), goal_part], axis=1)
         if all(s is self._gc for s in self._scorers):
             # One batched forward pass: the same network, a different goal per row.
             step_distances = self._gc.distances(inputs, [step.action] * len(self._goals))
@@ -235,7 +250,7 @@ class GCAuraRecognizer(DistanceInference):
         domain = self._domain
         trainer = policy_from_state(
             state,
-            goal_conditioned_space(domain),
+            goal_conditioned_space(domain, self.config.relative_goal),
             domain.action_space,
             trpo_config_from_state(state),
         )
@@ -273,6 +288,8 @@ class GCAuraRecognizer(DistanceInference):
                 trpo.gamma,
                 cfg.exploring_starts,
             )
+            if cfg.relative_goal:
+                env = RelativeGoalObservation(env, domain)
             return EpisodeMonitor(env, log)
 
         trainer, summary = train_policy(
@@ -301,10 +318,21 @@ class GCAuraRecognizer(DistanceInference):
         found = self._files.find(*key)
         if found is None:
             return False
-        state, _, source = found
+        state, meta, source = found
+        self._check_goal_input(meta, source)
         self._goal_memory[key] = self._scorer(state)
         _LOG.info("gc-aura: fine-tuned goal %s of %s loaded from %s", goal.name, key[0], source)
         return True
+
+    def _check_goal_input(self, meta: dict[str, Any], source: str) -> None:
+        """Raise ValueError if a stored policy reads another goal input than the config."""
+        stored = bool(meta.get("recognizer_config", {}).get("relative_goal", False))
+        if stored != self.config.relative_goal:
+            raise ValueError(
+                f"gc-aura: the policy in {source} was trained with relative_goal={stored}, "
+                f"but this config has relative_goal={self.config.relative_goal}; set it to "
+                f"{stored} or train a new policy (memory='cold')"
+            )
 
     def _fine_tune(self, goal: Goal, max_steps: int | None, max_seconds: float | None) -> Any:
         cfg = self.config
@@ -321,7 +349,10 @@ class GCAuraRecognizer(DistanceInference):
         make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma, cfg.exploring_starts)
 
         def env_fn(log: list[bool]) -> Any:
-            return EpisodeMonitor(FixedGoalObservation(make(goal), goal), log)
+            env: Any = FixedGoalObservation(make(goal), goal)
+            if cfg.relative_goal:
+                env = RelativeGoalObservation(env, domain)
+            return EpisodeMonitor(env, log)
 
         trainer, summary = train_policy(
             env_fn,

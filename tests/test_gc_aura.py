@@ -161,3 +161,45 @@ def test_bad_config_is_a_value_error():
         GCAuraConfig(fine_tune_iterations=-1)
     with pytest.raises(ValueError, match="memory"):
         GCAuraConfig(memory="hot")
+
+
+def test_relative_goal_input_adds_the_goal_offset(tmp_path):
+    from gdgr_bench.baselines.deep_common import goal_inputs
+
+    maze = [[1, 1, 1, 1, 1], [1, 0, 0, 0, 1], [1, 0, 1, 0, 1], [1, 0, 0, 0, 1], [1, 1, 1, 1, 1]]
+    domain = make_domain({"family": "pointmaze", "maze_map": maze, "max_episode_steps": 30})
+    goals = [domain.validate_goal(g) for g in ("1x3", "3x1", "3x3")]
+    observation = np.array([*domain.planner.cell_to_xy(np.array([1.0, 1.0])), 0.0, 0.0])
+    inputs = goal_inputs(domain, observation, np.stack([g.as_array() for g in goals]), True)
+    np.testing.assert_allclose(inputs[:, 2:], [[0, 2], [2, 0], [2, 2]], atol=1e-6)
+
+    config = tiny(iterations=2, relative_goal=True, memory_dir=str(tmp_path))
+    rec = GCAuraRecognizer(config, seed=0)
+    rec.adapt_domain(domain, Budget())
+    state = torch.load(tmp_path / f"{memory_stem(domain.domain_id, None)}.pt", weights_only=True)
+    assert state["obs_dim"] == 4 + 2 * 2  # observer view + goal + offset
+    rec.adapt_goals(goals, Budget())
+    steps = domain.generate_trajectory(goals[2], 0.0, seed=0).steps
+    _play(rec, steps)
+    assert len(set(np.round(rec.distances(), 9).tolist())) == 3
+
+    # Few-shot fine-tuning feeds the goal copies the same input layout.
+    tuned = GCAuraRecognizer(
+        tiny(relative_goal=True, fine_tune_iterations=1, memory_dir=str(tmp_path)), seed=0
+    )
+    tuned.adapt_domain(domain, Budget())
+    before = domain.env_steps
+    tuned.adapt_goals(goals[:2], Budget())
+    assert domain.env_steps > before and tuned.grad_updates == 2
+    assert np.isclose(_play(tuned, steps[:5]).sum(), 1.0)
+
+    # A stored policy read with the other goal input is refused, by name.
+    absolute = GCAuraRecognizer(tiny(memory_dir=str(tmp_path)), seed=0)
+    with pytest.raises(ValueError, match="relative_goal=True"):
+        absolute.adapt_domain(domain, Budget())
+
+
+def test_relative_goal_needs_positions_in_the_observation(minigrid):
+    rec = GCAuraRecognizer(tiny(relative_goal=True))
+    with pytest.raises(ValueError, match="relative_goal=True needs the actor's position"):
+        rec.adapt_domain(minigrid, Budget())
