@@ -975,6 +975,22 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
             "min_iterations": 600,
         }
     if recognizer == "gc-aura" and family == "pointmaze":
+        # The goal fed as concat(g, g - p), its offset from the ball in cells
+        # (relative_goal=True), instead of g in cells beside a position in
+        # metres: training success at 1024 iterations went from 41.5% / 59%
+        # (training seeds 0 / 10) to 81% / 80% (seeds 0 / 1; seed 10 stopped
+        # at 95% after 741). Mean accuracy on held-out suite seeds 10-17
+        # (10-13 and 14-17 averaged) did not move beyond the training seed's
+        # own spread: 0.453 / 0.584 with g, 0.475 / 0.566 / 0.588 with the
+        # offset (seeds 0 / 10 / 1; benchmarks/gc_aura_training_seeds.py
+        # --suite pointmaze). The policies push near full force either way
+        # (a one-off diagnostic: mean-force norm 1.1-1.35 at the actor's
+        # states, the actor's 0.5), which the paper's distance penalises
+        # (README, "What the paper's distances allow"). So the shipped
+        # policy, and this preset, keep g alone.
+        # On PandaReach, whose goal and position share units, the offset
+        # changed nothing either (three training seeds: 0.867 against 0.863
+        # on suite seeds 10-13, 0.819 against 0.827 on 14-21).
         # Exploring starts (share 0.5) slowed this training: 4% training
         # success after 170 iterations against 24.5% without. PPO
         # (trpo.algorithm="ppo") reached 72% training success in the same

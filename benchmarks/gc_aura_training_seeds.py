@@ -1,16 +1,22 @@
-"""GC-AURA on PandaReach over training seeds: how much of its score is the seed's.
+"""GC-AURA over training seeds: how much of its score is the seed's.
 
 Trains GC-AURA's goal-conditioned policy once per training seed, with the
-Panda training preset the shipped policy was trained with, into
-``--out/seed<k>/`` (a policy already there is reused, not retrained). It then
-scores every policy on the same suite seeds through the harness and prints the
-mean top-1 accuracy over noise 0.0-0.5 (the issue's headline) per training
-seed and per set of suite seeds. Training seed 0 retrains the shipped policy.
+training preset the shipped policy was trained with, into
+``--out/<suite>[-relative]/seed<k>/`` (a policy already there is reused, not
+retrained). It then scores every policy on the same suite seeds through the
+harness and prints its headline per training seed and per set of suite seeds:
+on PandaReach the mean top-1 accuracy over noise 0.0-0.5 (the issue's), on
+PointMaze the mean over the four observability / goal-count cells. Training
+seed 0 retrains the shipped policy. ``--relative-goal`` trains and scores
+with ``relative_goal=True`` (the goal's offset from the actor in the input).
 
     python benchmarks/gc_aura_training_seeds.py --train-seeds 0 1 2 3 4 \\
         --suite-seeds 0 1 2 --suite-seeds 10 11 12 13
+    python benchmarks/gc_aura_training_seeds.py --suite pointmaze \\
+        --train-seeds 0 10 --suite-seeds 10 11 12 13 --suite-seeds 14 15 16 17 [--relative-goal]
 
-Each training takes 2-2.5 min here; each policy's scoring about 10 s a suite seed.
+A Panda training takes 2-2.5 min here, its scoring about 10 s a suite seed; a
+PointMaze training 25-40 min (1024 iterations), its scoring about 30 s a seed.
 """
 
 from __future__ import annotations
@@ -33,19 +39,24 @@ from gdgr_bench.core import Budget
 from gdgr_bench.domains import make_domain
 from gdgr_bench.harness import evaluate
 
-SUITE = "gdgr/panda-reach-aura-v0"
-#: The headline's noise levels (the issue: mean over noise 0.0-0.5).
+#: ``--suite`` -> (suite id, the domain its shipped policy was trained in).
+SUITES = {
+    "panda": ("gdgr/panda-reach-aura-v0", {"family": "panda-reach"}),
+    "pointmaze": ("gdgr/pointmaze-aura-v0", {"family": "pointmaze", "maze": "four-rooms-11x11"}),
+}
+#: The Panda headline's noise levels (the issue: mean over noise 0.0-0.5).
 MAX_NOISE = 0.5
 
 
-def train(seed: int, folder: Path) -> dict:
-    """Train (or find) the goal-conditioned Panda policy of one training seed."""
+def train(suite: str, seed: int, folder: Path, relative_goal: bool) -> dict:
+    """Train (or find) the goal-conditioned policy of one training seed."""
     folder.mkdir(parents=True, exist_ok=True)
-    domain = make_domain({"family": "panda-reach"})
-    config = GCAuraConfig(**training_preset("gc-aura", "panda-reach"), memory_dir=str(folder))
+    domain = make_domain(SUITES[suite][1])
+    preset = training_preset("gc-aura", domain.family)
+    config = GCAuraConfig(**{**preset, "relative_goal": relative_goal, "memory_dir": str(folder)})
     recognizer = GCAuraRecognizer(config, seed=seed)
-    minutes = PRESET_MINUTES[("gc-aura", "panda-reach")]
-    recognizer.adapt_domain(domain, Budget(seconds=minutes * 60))
+    minutes = PRESET_MINUTES.get(("gc-aura", domain.family))
+    recognizer.adapt_domain(domain, Budget(seconds=None if minutes is None else minutes * 60))
     summary = recognizer.trained.get((domain.domain_id, None), "loaded")
     if isinstance(summary, dict):
         keys = ("iterations", "env_steps", "seconds", "success", "stopped")
@@ -53,23 +64,33 @@ def train(seed: int, folder: Path) -> dict:
     return {"policy": summary}
 
 
-def headline(folder: Path, suite_seeds: list[int]) -> float:
-    """Mean top-1 accuracy over noise <= 0.5 of the policy in ``folder``."""
+def headline(suite: str, folder: Path, suite_seeds: list[int], relative_goal: bool) -> float:
+    """The suite's headline accuracy of the policy in ``folder`` (see the module doc)."""
     results = evaluate(
         "gc-aura",
-        SUITE,
+        SUITES[suite][0],
         seeds=tuple(suite_seeds),
         progress=False,
-        config_overrides={"memory": "cold", "memory_dir": str(folder)},
+        config_overrides={
+            "memory": "cold",
+            "memory_dir": str(folder),
+            "relative_goal": relative_goal,
+        },
         preset=True,
     )
-    per_noise = cell_accuracy(results, "panda")  # {(noise,): accuracy}
-    return float(np.mean([acc for (noise,), acc in per_noise.items() if noise <= MAX_NOISE]))
+    per_cell = cell_accuracy(results, suite)  # Panda {(noise,): acc}, else {(obs, goals): acc}
+    if suite == "panda":
+        return float(np.mean([acc for (noise,), acc in per_cell.items() if noise <= MAX_NOISE]))
+    return float(np.mean(list(per_cell.values())))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suite", choices=sorted(SUITES), default="panda")
     parser.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    parser.add_argument(
+        "--relative-goal", action="store_true", help="train and score with relative_goal=True"
+    )
     parser.add_argument(
         "--suite-seeds",
         type=int,
@@ -84,9 +105,13 @@ def main() -> None:
     rows = []
     for seed in args.train_seeds:
         start = time.perf_counter()
-        folder = args.out / f"seed{seed}"
-        trained = train(seed, folder)
-        scores = {" ".join(map(str, s)): headline(folder, s) for s in sets}
+        folder = (
+            args.out / (args.suite + ("-relative" if args.relative_goal else "")) / f"seed{seed}"
+        )
+        trained = train(args.suite, seed, folder, args.relative_goal)
+        scores = {
+            " ".join(map(str, s)): headline(args.suite, folder, s, args.relative_goal) for s in sets
+        }
         rows.append((seed, scores))
         print(
             json.dumps({"train_seed": seed, "training": trained, "accuracy": scores})
@@ -94,7 +119,9 @@ def main() -> None:
             flush=True,
         )
     labels = [" ".join(map(str, s)) for s in sets]
-    print(f"\n{SUITE}: GC-AURA mean accuracy over noise 0.0-{MAX_NOISE} per training seed")
+    what = f"over noise 0.0-{MAX_NOISE}" if args.suite == "panda" else "over the cells"
+    goal_input = " (relative_goal)" if args.relative_goal else ""
+    print(f"\n{SUITES[args.suite][0]}: GC-AURA{goal_input} mean accuracy {what} per training seed")
     print("| training seed | " + " | ".join(f"suite seeds {label}" for label in labels) + " |")
     print("|---" * (len(labels) + 1) + "|")
     for seed, scores in rows:
