@@ -236,7 +236,8 @@ class PolicyDistanceRecognizer:
         """Keep the domain: it holds the actor.
 
         Raises:
-            ValueError: For a policy other than the actor's outside PointMaze.
+            ValueError: For a policy not among the domain family's
+                (:data:`FAMILY_POLICIES`; other families have ``"actor"`` only).
         """
         allowed = FAMILY_POLICIES.get(domain.family, ["actor"])
         if self.config.policy not in allowed:

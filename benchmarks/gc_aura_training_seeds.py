@@ -36,14 +36,11 @@ from gdgr_bench.baselines.deep_common import PRESET_MINUTES, training_preset
 from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
 
 from gdgr_bench.core import Budget
-from gdgr_bench.domains import make_domain
 from gdgr_bench.harness import evaluate
+from gdgr_bench.suites import get_suite
 
-#: ``--suite`` -> (suite id, the domain its shipped policy was trained in).
-SUITES = {
-    "panda": ("gdgr/panda-reach-aura-v0", {"family": "panda-reach"}),
-    "pointmaze": ("gdgr/pointmaze-aura-v0", {"family": "pointmaze", "maze": "four-rooms-11x11"}),
-}
+#: ``--suite`` -> suite id; its prior's one domain is the one the shipped policy was trained in.
+SUITES = {"panda": "gdgr/panda-reach-aura-v0", "pointmaze": "gdgr/pointmaze-aura-v0"}
 #: The Panda headline's noise levels (the issue: mean over noise 0.0-0.5).
 MAX_NOISE = 0.5
 
@@ -51,7 +48,7 @@ MAX_NOISE = 0.5
 def train(suite: str, seed: int, folder: Path, relative_goal: bool) -> dict:
     """Train (or find) the goal-conditioned policy of one training seed."""
     folder.mkdir(parents=True, exist_ok=True)
-    domain = make_domain(SUITES[suite][1])
+    (domain,) = get_suite(SUITES[suite]).prior()
     preset = training_preset("gc-aura", domain.family)
     config = GCAuraConfig(**{**preset, "relative_goal": relative_goal, "memory_dir": str(folder)})
     recognizer = GCAuraRecognizer(config, seed=seed)
@@ -68,7 +65,7 @@ def headline(suite: str, folder: Path, suite_seeds: list[int], relative_goal: bo
     """The suite's headline accuracy of the policy in ``folder`` (see the module doc)."""
     results = evaluate(
         "gc-aura",
-        SUITES[suite][0],
+        SUITES[suite],
         seeds=tuple(suite_seeds),
         progress=False,
         config_overrides={
@@ -121,7 +118,7 @@ def main() -> None:
     labels = [" ".join(map(str, s)) for s in sets]
     what = f"over noise 0.0-{MAX_NOISE}" if args.suite == "panda" else "over the cells"
     goal_input = " (relative_goal)" if args.relative_goal else ""
-    print(f"\n{SUITES[args.suite][0]}: GC-AURA{goal_input} mean accuracy {what} per training seed")
+    print(f"\n{SUITES[args.suite]}: GC-AURA{goal_input} mean accuracy {what} per training seed")
     print("| training seed | " + " | ".join(f"suite seeds {label}" for label in labels) + " |")
     print("|---" * (len(labels) + 1) + "|")
     for seed, scores in rows:
