@@ -10,7 +10,8 @@
 * **Env wrappers** applied *outside* the domain's step counter, so the harness
   still counts every env step: :class:`EpisodeMonitor` (success rate of the
   training episodes), :class:`PotentialShaping` (optional potential-based
-  reward shaping), :class:`ExploringStarts` (optional random start states) and
+  reward shaping), :class:`ActionCost` (an optional control cost),
+  :class:`ExploringStarts` (optional random start states) and
   :class:`FixedGoalObservation` (a goal-directed env that also reports its
   goal, for fine-tuning a goal-conditioned policy) and
   :class:`RelativeGoalObservation` (the goal input with the goal's offset from
@@ -48,6 +49,7 @@ from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 from gdgr_bench.core import Goal, ObservationStep, ProblemOutcome
 
 __all__ = [
+    "ActionCost",
     "DistanceAccumulator",
     "DistanceInference",
     "MEMORY_FORMAT",
@@ -60,6 +62,7 @@ __all__ = [
     "RelativeGoalObservation",
     "TrainSummary",
     "cap_seconds",
+    "check_action_cost",
     "check_exploring_starts",
     "check_relative_goal",
     "goal_conditioned_space",
@@ -410,6 +413,56 @@ def check_exploring_starts(domain: Any, exploring_starts: float, who: str) -> No
         )
 
 
+class ActionCost(gym.Wrapper):
+    """Training reward minus ``coef * ||a||^2`` of the action the env applies.
+
+    The control cost of Gymnasium's MuJoCo tasks (``ctrl_cost_weight``). A
+    policy trained on a reward that only pays for arriving has no reason to
+    spare force: PointMaze's ball cannot pass 5 m/s, so pushing on at full
+    force costs nothing, and such a policy's actions (mean-force norm 1.1-1.35
+    at the actor's states) are far from an actor that pushes only to correct
+    its velocity. With a cost on force, the reward-optimal policy accelerates,
+    cruises on the little force the damping takes, and turns. The action is
+    clipped to the action box first, as the simulator clips it, so samples
+    outside the box cost what they do. Like shaping, it changes the training
+    reward only; the env steps are the same and still counted by the domain.
+
+    Args:
+        env: An env with a Box action space.
+        coef: Cost per unit of squared action norm, ``> 0``.
+    """
+
+    def __init__(self, env: gym.Env, coef: float) -> None:
+        super().__init__(env)
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise ValueError(f"a control cost needs Box actions, not {env.action_space}")
+        if not coef > 0:
+            raise ValueError(f"coef must be > 0, got {coef}")
+        self._coef = float(coef)
+        self._low = np.asarray(env.action_space.low, np.float64)
+        self._high = np.asarray(env.action_space.high, np.float64)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step, and charge the applied action's squared norm."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        applied = np.clip(np.asarray(action, np.float64), self._low, self._high)
+        cost = self._coef * float(np.sum(applied * applied))
+        return obs, float(reward) - cost, terminated, truncated, info
+
+
+def check_action_cost(domain: Any, action_cost: float, who: str) -> None:
+    """Raise if a control cost is asked of a domain with discrete actions.
+
+    Raises:
+        ValueError: Naming the recognizer and the domain family.
+    """
+    if action_cost > 0 and not isinstance(domain.action_space, gym.spaces.Box):
+        raise ValueError(
+            f"{who}: action_cost={action_cost}, but {domain.family} actions are "
+            f"{domain.action_space}, not continuous; set action_cost=0"
+        )
+
+
 def training_env(
     env: gym.Env,
     domain: Any,
@@ -417,28 +470,42 @@ def training_env(
     reward_shaping: float,
     gamma: float,
     exploring_starts: float,
+    action_cost: float = 0.0,
 ) -> gym.Env:
     """``env`` with the training aids a config asks for.
 
     :class:`ExploringStarts` (``probability = exploring_starts``) when
     ``exploring_starts > 0``, then :class:`PotentialShaping` (``coef =
-    reward_shaping``, the learner's ``gamma``) when ``reward_shaping > 0``.
+    reward_shaping``, the learner's ``gamma``) when ``reward_shaping > 0``,
+    then :class:`ActionCost` (``coef = action_cost``) when ``action_cost > 0``.
     """
     if exploring_starts > 0:
         env = ExploringStarts(env, exploring_starts)
     if reward_shaping > 0:
         env = PotentialShaping(env, domain, goal, reward_shaping, gamma)
+    if action_cost > 0:
+        env = ActionCost(env, action_cost)
     return env
 
 
 def shaped_env_factory(
-    domain: Any, reward_shaping: float, gamma: float, exploring_starts: float = 0.0
+    domain: Any,
+    reward_shaping: float,
+    gamma: float,
+    exploring_starts: float = 0.0,
+    action_cost: float = 0.0,
 ) -> Callable[[Goal], gym.Env]:
     """``goal -> domain.make_env(goal)`` with the training aids of :func:`training_env`."""
 
     def make(goal: Goal) -> gym.Env:
         return training_env(
-            domain.make_env(goal), domain, goal, reward_shaping, gamma, exploring_starts
+            domain.make_env(goal),
+            domain,
+            goal,
+            reward_shaping,
+            gamma,
+            exploring_starts,
+            action_cost,
         )
 
     return make
@@ -855,6 +922,7 @@ def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()
         ("kl_smoothing", 0 < config.kl_smoothing <= 1),
         ("kl_direction", config.kl_direction in ("policy_to_observed", "observed_to_policy")),
         ("reward_shaping", config.reward_shaping >= 0),
+        ("action_cost", config.action_cost >= 0),
         (
             "exploring_starts",
             not isinstance(config.exploring_starts, bool) and 0 <= config.exploring_starts <= 1,
@@ -944,6 +1012,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # paper's ~1000) made recognition worse on held-out suite seeds 10-13
         # (accuracy 0.57 against 0.75 at 3% / 3 goals): the converged policies'
         # actions drift from the actor's. So training stops at 95% success.
+        # A control cost (action_cost=0.1, GC-AURA's remedy) did not help
+        # here: suite seeds 10-13 0.644 (0.625 / 0.475 / 0.725 / 0.75) against
+        # the shipped policies' 0.688; these policies stop early, near their
+        # initial spread, before the cost can shape them.
         return {
             "iterations": 1000,
             "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),
@@ -967,6 +1039,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
     if recognizer == "gc-aura" and family == "panda-reach":
         # Training success passes 0.97 after ~150 iterations; the paper's
         # recognition F1 peaks after 600, so train at least that long.
+        # PointMaze's control cost (action_cost=0.1) did not help here: three
+        # training seeds, mean accuracy over noise 0.0-0.5 0.840 against 0.863
+        # on suite seeds 10-13 and 0.822 against 0.827 on 14-21 (nor did the
+        # goal's offset; see the PointMaze preset).
         return {
             "iterations": 2000,
             "trpo": TRPOConfig(num_envs=10),
@@ -976,28 +1052,34 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         }
     if recognizer == "gc-aura" and family == "pointmaze":
         # The goal fed as concat(g, g - p), its offset from the ball in cells
-        # (relative_goal=True), instead of g in cells beside a position in
-        # metres: training success at 1024 iterations went from 41.5% / 59%
-        # (training seeds 0 / 10) to 81% / 80% (seeds 0 / 1; seed 10 stopped
-        # at 95% after 741). Mean accuracy on held-out suite seeds 10-17
-        # (10-13 and 14-17 averaged) did not move beyond the training seed's
-        # own spread: 0.453 / 0.584 with g, 0.475 / 0.566 / 0.588 with the
-        # offset (seeds 0 / 10 / 1; benchmarks/gc_aura_training_seeds.py
-        # --suite pointmaze). The policies push near full force either way
-        # (a one-off diagnostic: mean-force norm 1.1-1.35 at the actor's
-        # states, the actor's 0.5), which the paper's distance penalises
-        # (README, "What the paper's distances allow"). So the shipped
-        # policy, and this preset, keep g alone.
+        # (relative_goal=True), and a control cost of 0.1 ||a||^2 a step
+        # (action_cost=0.1). Mean accuracy on held-out suite seeds 10-17
+        # (10-13 and 14-17 averaged; benchmarks/gc_aura_training_seeds.py
+        # --suite pointmaze), per training seed 0 / 10 / 1:
+        #   g alone (shipped before)         0.453 / 0.584
+        #   offset                           0.475 / 0.566 / 0.588
+        #   control cost                     0.403 (seed 0 only)
+        #   offset and control cost          0.638 / 0.725 / 0.709
+        # Either alone stays within the training seed's spread; together they
+        # clear it. The offset teaches the way (training success at 1024
+        # iterations 41.5% / 59% -> 81% / 80%), but the policy pushes near
+        # full force (mean-force norm 1.1-1.35 at the actor's states, the
+        # actor's 0.5), which the paper's distance penalises: nothing in the
+        # domain's reward spares force, since the ball cannot pass 5 m/s. The
+        # cost alone lowers that norm to 0.67-0.86 and the action std from
+        # 0.71 to 0.24 (the actor's 0.22), but without the offset the policy
+        # does not learn the way (38.5% success).
         # On PandaReach, whose goal and position share units, the offset
-        # changed nothing either (three training seeds: 0.867 against 0.863
+        # alone changed nothing (three training seeds: 0.867 against 0.863
         # on suite seeds 10-13, 0.819 against 0.827 on 14-21).
-        # Exploring starts (share 0.5) slowed this training: 4% training
+        # Tried before with g alone, each against the policy then shipped:
+        # exploring starts (share 0.5) slowed this training: 4% training
         # success after 170 iterations against 24.5% without. PPO
         # (trpo.algorithm="ppo") reached 72% training success in the same
         # 40 minutes (TRPO: 41%), but mean accuracy on held-out suite seeds
         # 10-13 only went from 0.46 to 0.53 (0.475 / 0.275 / 0.70 / 0.40 ->
         # 0.675 / 0.50 / 0.575 / 0.375; DRACO 0.69, oracle 0.96), so the
-        # paper's TRPO stays. Few-shot fine-tuning of the shipped policy
+        # paper's TRPO stays. Few-shot fine-tuning of that policy
         # (fine_tune_iterations=10 per goal, shaped, 0.27M env steps a seed)
         # lowered it on the same seeds to 0.38 (0.45 / 0.15 / 0.60 / 0.325),
         # so goal adaptation stays zero-shot. A goal curriculum lowered it
@@ -1005,10 +1087,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # with weight 1.1 minus its success rate, a moving average over its
         # episodes shared by the 10 envs, for 1024 iterations (54 min with
         # other runs beside it). So goals stay uniform.
-        # 1024 iterations: what the shipped policy's 40-minute cap ran on this
-        # 2-core machine (41.5% training success). A count, not the cap, so
-        # a cold run trains the shipped policy on any machine.
+        # 1024 iterations: what the first shipped policy's 40-minute cap ran
+        # on this 2-core machine. A count, not the cap, so a cold run trains
+        # the shipped policy on any machine.
         return {
+            "relative_goal": True,
+            "action_cost": 0.1,
             "iterations": 1024,
             "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,

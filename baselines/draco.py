@@ -47,6 +47,7 @@ from gdgr_bench.baselines.deep_common import (
     MemoryFiles,
     PolicyScorer,
     cap_seconds,
+    check_action_cost,
     check_exploring_starts,
     goal_seed,
     observation_box,
@@ -88,6 +89,10 @@ class DracoConfig:
         reward_shaping: Coefficient of potential-based shaping with the
             domain's distance (0: the domain's reward as is, DRACO's setting).
             A training aid for sparse rewards, recorded in results.
+        action_cost: Control cost ``c * ||a||^2`` subtracted from the training
+            reward at every step
+            (:class:`~gdgr_bench.baselines.deep_common.ActionCost`;
+            continuous actions only; 0: none, the paper's setting).
         exploring_starts: Share of training episodes that start from a
             uniformly random state instead of the domain's start
             (:class:`~gdgr_bench.baselines.deep_common.ExploringStarts`), so
@@ -113,6 +118,7 @@ class DracoConfig:
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
     reward_shaping: float = 0.0
+    action_cost: float = 0.0
     exploring_starts: float = 0.0
     success_target: float | None = None
     success_window: int = 10
@@ -164,9 +170,11 @@ class DracoRecognizer(DistanceInference):
         """Remember the domain; DRACO has no domain-level model.
 
         Raises:
-            ValueError: If the config asks for exploring starts the domain lacks.
+            ValueError: If the config asks for exploring starts the domain lacks,
+                or for a control cost on discrete actions.
         """
         check_exploring_starts(domain, self.config.exploring_starts, self.name)
+        check_action_cost(domain, self.config.action_cost, self.name)
         self._domain = domain
         self._goals = ()
         self._scorers = []
@@ -242,7 +250,9 @@ class DracoRecognizer(DistanceInference):
         domain = self._domain
         trpo = _with_seed(cfg.trpo, goal_seed(self.seed, domain.domain_id, goal.name))
 
-        make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma, cfg.exploring_starts)
+        make = shaped_env_factory(
+            domain, cfg.reward_shaping, trpo.gamma, cfg.exploring_starts, cfg.action_cost
+        )
 
         def env_fn(log: list[bool]) -> Any:
             return EpisodeMonitor(make(goal), log)

@@ -45,6 +45,7 @@ from gdgr_bench.baselines.deep_common import (
     PolicyScorer,
     RelativeGoalObservation,
     cap_seconds,
+    check_action_cost,
     check_exploring_starts,
     check_relative_goal,
     goal_conditioned_space,
@@ -85,6 +86,10 @@ class GCAuraConfig:
         kl_direction: ``"policy_to_observed"`` (paper) or ``"observed_to_policy"``.
         reward_shaping: Potential-based shaping coefficient with the domain's
             distance (0: the domain's reward as is). A training aid only.
+        action_cost: Control cost ``c * ||a||^2`` subtracted from the training
+            reward at every step
+            (:class:`~gdgr_bench.baselines.deep_common.ActionCost`;
+            continuous actions only; 0: none, the paper's setting).
         exploring_starts: Share of training episodes (fine-tunes too) that
             start from a uniformly random state
             (:class:`~gdgr_bench.baselines.deep_common.ExploringStarts`;
@@ -114,6 +119,7 @@ class GCAuraConfig:
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
     reward_shaping: float = 0.0
+    action_cost: float = 0.0
     exploring_starts: float = 0.0
     success_target: float | None = None
     success_window: int = 10
@@ -172,10 +178,11 @@ class GCAuraRecognizer(DistanceInference):
 
         Raises:
             ValueError: If the config asks for exploring starts or a relative
-                goal input the domain lacks, or a stored policy reads the other
-                goal input.
+                goal input the domain lacks, or a control cost on discrete
+                actions, or a stored policy reads the other goal input.
         """
         check_exploring_starts(domain, self.config.exploring_starts, self.name)
+        check_action_cost(domain, self.config.action_cost, self.name)
         check_relative_goal(domain, self.config.relative_goal, self.name)
         self._domain = domain
         self._goals = ()
@@ -287,6 +294,7 @@ class GCAuraRecognizer(DistanceInference):
                 cfg.reward_shaping,
                 trpo.gamma,
                 cfg.exploring_starts,
+                cfg.action_cost,
             )
             if cfg.relative_goal:
                 env = RelativeGoalObservation(env, domain)
@@ -346,7 +354,9 @@ class GCAuraRecognizer(DistanceInference):
             seed=goal_seed(self.seed, domain.domain_id, goal.name),
         )
 
-        make = shaped_env_factory(domain, cfg.reward_shaping, trpo.gamma, cfg.exploring_starts)
+        make = shaped_env_factory(
+            domain, cfg.reward_shaping, trpo.gamma, cfg.exploring_starts, cfg.action_cost
+        )
 
         def env_fn(log: list[bool]) -> Any:
             env: Any = FixedGoalObservation(make(goal), goal)

@@ -19,20 +19,26 @@ likelihood. This script measures both bounds without training anything.
 * On MiniGrid, ``shortest-uniform-distance`` uses the reward-optimal policy
   that breaks no tie (uniform over the shortest-path actions,
   :func:`shortest_uniform_probs`).
-* On PointMaze two more privileged policies follow the actor's planner path
-  with the controller the actor clones, changed in one respect only
-  (:func:`controller_pre_tanh`): ``top-speed-distance`` cruises at a constant
-  4.5 m/s (the actor's top speed), ``velocity-blind-distance`` pushes at full
-  force along the path whatever the ball's speed. Their drop from
-  ``actor-distance`` is what matching the actor's *path* without its *speed
-  control* costs: what a goal-optimal policy trained on the domain's reward,
-  which has no reason to cruise at the actor's speed, can expect.
+* On PointMaze, ``actor-wide-distance`` keeps the actor's mean force but
+  draws around it with the spread of DRACO's learned policies
+  (:data:`LEARNED_STD`): what their exploration noise alone costs. Two more
+  privileged policies follow the actor's planner path with the controller the
+  actor clones, changed in one respect only (:func:`controller_pre_tanh`):
+  ``cruise-<v>-distance`` cruises at a constant ``v`` m/s (by default 4.5, the
+  actor's top speed; ``--cruise-speeds`` adds others),
+  ``velocity-blind-distance`` pushes at full force along the path whatever
+  the ball's speed. Their drop from ``actor-distance`` is what matching the
+  actor's *path* without its *speed control* costs: what a goal-optimal policy
+  trained on the domain's reward, which has no reason to move at the actor's
+  speed, can expect.
 
 They run through the harness on the same problems as the shipped recognizers
 (GC-AURA, DRACO, GRAQL where they apply) and the floors, and the script prints
 top-1 accuracy (the paper's F-score) per cell, one column each:
 
     python benchmarks/distance_ceiling.py --suites pointmaze panda minigrid --seeds 0 1 2
+    python benchmarks/distance_ceiling.py --suites pointmaze --seeds 10 11 12 13 \
+        --cruise-speeds 1.5 2.5 3.5 4.5
 """
 
 from __future__ import annotations
@@ -85,6 +91,9 @@ BASELINES = {
 NUM_SAMPLES = 2000
 #: Pre-tanh mean of a full-force push: tanh(3) = 0.995, the actor's own bound.
 FULL_FORCE = 3.0
+#: Action std of DRACO's learned PointMaze policies at the actor's states
+#: (0.7-1.0 on 10 held-out actor trajectories per goal; the actor's is 0.22).
+LEARNED_STD = 0.8
 
 PreTanh = Callable[[Any, np.ndarray, Goal], tuple[np.ndarray, np.ndarray]]
 
@@ -99,6 +108,14 @@ def actor_pre_tanh(
         goals = np.broadcast_to(goal.as_array(), (observations.shape[0], 3))
         return domain.actor().action_distribution(observations, goals)
     raise TypeError(f"no TanhNormal actor for a {type(domain).__name__}")
+
+
+def actor_wide_pre_tanh(
+    domain: Any, observations: np.ndarray, goal: Goal
+) -> tuple[np.ndarray, np.ndarray]:
+    """The actor's pre-tanh mean with the learned policies' spread, :data:`LEARNED_STD`."""
+    mean, std = actor_pre_tanh(domain, observations, goal)
+    return mean, np.full_like(std, LEARNED_STD)
 
 
 def controller_pre_tanh(
@@ -169,13 +186,13 @@ def shortest_uniform_probs(domain: MiniGridDomain, states: np.ndarray, goal: Goa
 #: The continuous policies the privileged recognizer can score with.
 POLICIES: dict[str, PreTanh] = {
     "actor": actor_pre_tanh,
-    "top-speed": partial(controller_pre_tanh, cruise_speed=EXPERT_TOP_SPEED),
+    "actor-wide": actor_wide_pre_tanh,
     "velocity-blind": partial(controller_pre_tanh, velocity_blind=True),
     "reward-greedy": reward_greedy_pre_tanh,
 }
 #: The privileged policies of each domain family.
 FAMILY_POLICIES = {
-    "pointmaze": ["actor", "top-speed", "velocity-blind"],
+    "pointmaze": ["actor", "actor-wide", "cruise", "velocity-blind"],
     "panda-reach": ["actor", "reward-greedy"],
     "minigrid": ["actor", "shortest-uniform"],
 }
@@ -185,21 +202,31 @@ FAMILY_POLICIES = {
 class PolicyDistanceConfig:
     """Attributes:
     policy: A key of :data:`POLICIES`: ``"actor"`` (every domain; on
-        MiniGrid the actor's action table), on PointMaze ``"top-speed"``
-        / ``"velocity-blind"`` (:func:`controller_pre_tanh`), on PandaReach
-        ``"reward-greedy"`` (:func:`reward_greedy_pre_tanh`), on MiniGrid
-        ``"shortest-uniform"`` (:func:`shortest_uniform_probs`).
+        MiniGrid the actor's action table), on PointMaze ``"actor-wide"``
+        (:func:`actor_wide_pre_tanh`), ``"cruise"`` / ``"velocity-blind"``
+        (:func:`controller_pre_tanh`), on PandaReach ``"reward-greedy"``
+        (:func:`reward_greedy_pre_tanh`), on MiniGrid ``"shortest-uniform"``
+        (:func:`shortest_uniform_probs`).
+    cruise_speed: The constant speed (m/s) of ``"cruise"``.
     temperature: ``T`` of ``softmax(-d / T)``, DRACO's and GC-AURA's default.
     kl_smoothing: Pseudo-policy smoothing of the KL, DRACO's default.
     num_samples: Monte-Carlo draws per step for the Wasserstein distance.
     """
 
-    policy: Literal["actor", "top-speed", "velocity-blind", "reward-greedy", "shortest-uniform"] = (
-        "actor"
-    )
+    policy: Literal[
+        "actor", "actor-wide", "cruise", "velocity-blind", "reward-greedy", "shortest-uniform"
+    ] = "actor"
+    cruise_speed: float = EXPERT_TOP_SPEED
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     num_samples: int = NUM_SAMPLES
+
+
+def policy_label(config: PolicyDistanceConfig) -> str:
+    """The policy's name in tables: its key, with the speed for ``"cruise"``."""
+    if config.policy == "cruise":
+        return f"cruise-{config.cruise_speed:g}"
+    return config.policy
 
 
 class PolicyDistanceRecognizer:
@@ -219,9 +246,11 @@ class PolicyDistanceRecognizer:
     def __init__(self, config: PolicyDistanceConfig | None = None, seed: int = 0) -> None:
         self.config = config if config is not None else PolicyDistanceConfig()
         self.seed = seed
-        self.name = f"{self.config.policy}-distance"
+        self.name = policy_label(self.config) + "-distance"
         # MiniGrid's policies are action tables, read in _distance.
         self._policy = POLICIES.get(self.config.policy)
+        if self.config.policy == "cruise":
+            self._policy = partial(controller_pre_tanh, cruise_speed=self.config.cruise_speed)
         self._domain: Any = None
         self._goals: tuple[Goal, ...] = ()
         self._evidence = DistanceAccumulator()
@@ -309,26 +338,33 @@ def _label(cell: tuple[float, ...]) -> str:
     return f"{cell[0]:.0%} / {cell[1]:.0f} goals"
 
 
-def run_suite(suite_key: str, seeds: list[int], workers: int) -> dict[str, dict]:
-    """Accuracy per cell of every recognizer on one suite, each on the same problems."""
+def run_suite(
+    suite_key: str, seeds: list[int], workers: int, cruise_speeds: Sequence[float] = ()
+) -> dict[str, dict]:
+    """Accuracy per cell of every recognizer on one suite, each on the same problems.
+
+    ``cruise_speeds``: the speeds of the PointMaze ``"cruise"`` policy (default: the actor's top).
+    """
     table = {}
     family = get_suite(SUITES[suite_key]).spec.family
-    for name in [f"{p}-distance" for p in FAMILY_POLICIES[family]] + BASELINES[suite_key]:
+    configs = []
+    for policy in FAMILY_POLICIES[family]:
+        speeds = (cruise_speeds or [EXPERT_TOP_SPEED]) if policy == "cruise" else [EXPERT_TOP_SPEED]
+        configs += [PolicyDistanceConfig(policy=policy, cruise_speed=v) for v in speeds]  # type: ignore[arg-type]
+    runs: list[tuple[str, Any]] = [
+        (policy_label(c) + "-distance", partial(PolicyDistanceRecognizer, c)) for c in configs
+    ]
+    runs += [(name, name) for name in BASELINES[suite_key]]
+    for name, recognizer in runs:
         start = time.perf_counter()
-        if name.endswith("-distance"):
-            config = PolicyDistanceConfig(policy=name.removesuffix("-distance"))  # type: ignore[arg-type]
-            recognizer: Any = partial(PolicyDistanceRecognizer, config)
-            overrides = None
-        else:
-            recognizer = name
-            overrides = {"memory": "shipped"} if name in ("gc-aura", "draco") else None
+        shipped = name in ("gc-aura", "draco")
         results = evaluate(
             recognizer,
             SUITES[suite_key],
             seeds=seeds,
             workers=workers,
             progress=False,
-            config_overrides=overrides,
+            config_overrides={"memory": "shipped"} if shipped else None,
             preset=isinstance(recognizer, str),
         )
         table[name] = cell_accuracy(results, suite_key)
@@ -357,10 +393,18 @@ def main() -> None:
     parser.add_argument("--suites", nargs="+", choices=sorted(SUITES), default=["pointmaze"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--cruise-speeds",
+        nargs="+",
+        type=float,
+        default=[],
+        help=f"PointMaze: speeds (m/s) of the cruise policy (default {EXPERT_TOP_SPEED:g})",
+    )
     args = parser.parse_args()
     for suite_key in args.suites:
         print(f"{SUITES[suite_key]}, seeds {args.seeds}", flush=True)
-        print_table(suite_key, run_suite(suite_key, args.seeds, args.workers))
+        table = run_suite(suite_key, args.seeds, args.workers, args.cruise_speeds)
+        print_table(suite_key, table)
 
 
 if __name__ == "__main__":

@@ -2,18 +2,23 @@
 
 Trains GC-AURA's goal-conditioned policy once per training seed, with the
 training preset the shipped policy was trained with, into
-``--out/<suite>[-relative]/seed<k>/`` (a policy already there is reused, not
+``--out/<suite>[-relative][-cost<C>]/seed<k>/`` (a policy already there is reused, not
 retrained). It then scores every policy on the same suite seeds through the
 harness and prints its headline per training seed and per set of suite seeds:
 on PandaReach the mean top-1 accuracy over noise 0.0-0.5 (the issue's), on
 PointMaze the mean over the four observability / goal-count cells. Training
-seed 0 retrains the shipped policy. ``--relative-goal`` trains and scores
-with ``relative_goal=True`` (the goal's offset from the actor in the input).
+seed 0 retrains the shipped policy. ``--relative-goal`` /
+``--no-relative-goal`` trains and scores with ``relative_goal`` set (the
+goal's offset from the actor in the input), ``--action-cost C`` with
+``action_cost=C`` (a control cost in the training reward); both default to
+the preset's. The folder's name says which were on (``-relative``,
+``-cost<C>``).
 
     python benchmarks/gc_aura_training_seeds.py --train-seeds 0 1 2 3 4 \\
         --suite-seeds 0 1 2 --suite-seeds 10 11 12 13
     python benchmarks/gc_aura_training_seeds.py --suite pointmaze \\
-        --train-seeds 0 10 --suite-seeds 10 11 12 13 --suite-seeds 14 15 16 17 [--relative-goal]
+        --train-seeds 0 10 --suite-seeds 10 11 12 13 --suite-seeds 14 15 16 17 \\
+        [--no-relative-goal] [--action-cost 0]
 
 A Panda training takes 2-2.5 min here, its scoring about 10 s a suite seed; a
 PointMaze training 25-40 min (1024 iterations), its scoring about 30 s a seed.
@@ -26,6 +31,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -45,12 +51,15 @@ SUITES = {"panda": "gdgr/panda-reach-aura-v0", "pointmaze": "gdgr/pointmaze-aura
 MAX_NOISE = 0.5
 
 
-def train(suite: str, seed: int, folder: Path, relative_goal: bool) -> dict:
-    """Train (or find) the goal-conditioned policy of one training seed."""
+def train(suite: str, seed: int, folder: Path, options: dict[str, Any]) -> dict:
+    """Train (or find) the goal-conditioned policy of one training seed.
+
+    ``options``: :class:`GCAuraConfig` fields set on top of the preset.
+    """
     folder.mkdir(parents=True, exist_ok=True)
     (domain,) = get_suite(SUITES[suite]).prior()
     preset = training_preset("gc-aura", domain.family)
-    config = GCAuraConfig(**{**preset, "relative_goal": relative_goal, "memory_dir": str(folder)})
+    config = GCAuraConfig(**{**preset, **options, "memory_dir": str(folder)})
     recognizer = GCAuraRecognizer(config, seed=seed)
     minutes = PRESET_MINUTES.get(("gc-aura", domain.family))
     recognizer.adapt_domain(domain, Budget(seconds=None if minutes is None else minutes * 60))
@@ -61,7 +70,7 @@ def train(suite: str, seed: int, folder: Path, relative_goal: bool) -> dict:
     return {"policy": summary}
 
 
-def headline(suite: str, folder: Path, suite_seeds: list[int], relative_goal: bool) -> float:
+def headline(suite: str, folder: Path, suite_seeds: list[int], options: dict[str, Any]) -> float:
     """The suite's headline accuracy of the policy in ``folder`` (see the module doc)."""
     results = evaluate(
         "gc-aura",
@@ -71,7 +80,7 @@ def headline(suite: str, folder: Path, suite_seeds: list[int], relative_goal: bo
         config_overrides={
             "memory": "cold",
             "memory_dir": str(folder),
-            "relative_goal": relative_goal,
+            **options,
         },
         preset=True,
     )
@@ -86,7 +95,13 @@ def main() -> None:
     parser.add_argument("--suite", choices=sorted(SUITES), default="panda")
     parser.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument(
-        "--relative-goal", action="store_true", help="train and score with relative_goal=True"
+        "--relative-goal",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="relative_goal (default: the preset's)",
+    )
+    parser.add_argument(
+        "--action-cost", type=float, default=None, help="action_cost (default: the preset's)"
     )
     parser.add_argument(
         "--suite-seeds",
@@ -99,16 +114,18 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     sets = args.suite_seeds or [[0, 1, 2], [10, 11, 12, 13]]
+    given = {"relative_goal": args.relative_goal, "action_cost": args.action_cost}
+    options = {key: value for key, value in given.items() if value is not None}
+    (domain,) = get_suite(SUITES[args.suite]).prior()
+    config = GCAuraConfig(**{**training_preset("gc-aura", domain.family), **options})
+    variant = args.suite + ("-relative" if config.relative_goal else "")
+    variant += f"-cost{config.action_cost:g}" if config.action_cost > 0 else ""
     rows = []
     for seed in args.train_seeds:
         start = time.perf_counter()
-        folder = (
-            args.out / (args.suite + ("-relative" if args.relative_goal else "")) / f"seed{seed}"
-        )
-        trained = train(args.suite, seed, folder, args.relative_goal)
-        scores = {
-            " ".join(map(str, s)): headline(args.suite, folder, s, args.relative_goal) for s in sets
-        }
+        folder = args.out / variant / f"seed{seed}"
+        trained = train(args.suite, seed, folder, options)
+        scores = {" ".join(map(str, s)): headline(args.suite, folder, s, options) for s in sets}
         rows.append((seed, scores))
         print(
             json.dumps({"train_seed": seed, "training": trained, "accuracy": scores})
@@ -117,8 +134,7 @@ def main() -> None:
         )
     labels = [" ".join(map(str, s)) for s in sets]
     what = f"over noise 0.0-{MAX_NOISE}" if args.suite == "panda" else "over the cells"
-    goal_input = " (relative_goal)" if args.relative_goal else ""
-    print(f"\n{SUITES[args.suite]}: GC-AURA{goal_input} mean accuracy {what} per training seed")
+    print(f"\n{SUITES[args.suite]}: GC-AURA ({variant}) mean accuracy {what} per training seed")
     print("| training seed | " + " | ".join(f"suite seeds {label}" for label in labels) + " |")
     print("|---" * (len(labels) + 1) + "|")
     for seed, scores in rows:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 from gdgr_bench.baselines.deep_common import (
+    ActionCost,
     ExploringStarts,
     PolicyScorer,
     PotentialShaping,
@@ -198,6 +199,50 @@ def test_potential_shaping_on_minigrid_reads_the_env_state():
     _, reward, *_ = env.step(forward)
     assert reward < 0.0
     env.close()
+
+
+def test_action_cost_charges_the_applied_action_and_nothing_else():
+    domain = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    goal = domain.validate_goal("9x9")
+    plain, charged = domain.make_env(goal), ActionCost(domain.make_env(goal), 0.25)
+    plain.reset(seed=0)
+    charged.reset(seed=0)
+    # (2, -0.5) is applied as (1, -0.5): the cost is 0.25 * (1 + 0.25).
+    for action in ([2.0, -0.5], [0.0, 0.0], [-0.3, 0.4]):
+        a = np.asarray(action, np.float32)
+        obs, reward, *_ = plain.step(a)
+        obs_c, reward_c, *_ = charged.step(a)
+        applied = np.clip(a, -1.0, 1.0)
+        assert np.array_equal(obs, obs_c)  # the dynamics are untouched
+        assert reward_c == pytest.approx(reward - 0.25 * float(np.sum(applied**2)))
+    plain.close()
+    charged.close()
+
+
+def test_action_cost_is_refused_on_discrete_actions_and_when_negative(minigrid):
+    with pytest.raises(ValueError, match="action_cost"):
+        DracoConfig(action_cost=-0.1)
+    rec = DracoRecognizer(tiny(action_cost=0.1), seed=0)
+    with pytest.raises(ValueError, match="action_cost=0.1, but minigrid actions"):
+        rec.adapt_domain(minigrid, Budget())
+    with pytest.raises(ValueError, match="Box actions"):
+        ActionCost(minigrid.make_env(minigrid.validate_goal("4x4")), 0.1)
+
+
+def test_action_cost_changes_training_but_not_the_steps_billed():
+    domain = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    goal = domain.validate_goal("1x6")
+    trpo = TRPOConfig(batch_episodes=4, num_envs=2, max_episode_steps=30)
+    states, spent = [], []
+    for cost in (0.0, 0.5):
+        rec = DracoRecognizer(DracoConfig(iterations=2, trpo=trpo, action_cost=cost), seed=2)
+        rec.adapt_domain(domain, Budget())
+        before = domain.env_steps
+        rec.adapt_goals([goal], Budget())
+        spent.append(domain.env_steps - before)
+        states.append(rec.scorer("1x6").trainer.policy.state_dict())
+    assert spent[0] == spent[1] == 2 * 4 * 30
+    assert any(not torch.equal(states[0][k], states[1][k]) for k in states[0])
 
 
 @pytest.mark.parametrize(
