@@ -63,6 +63,7 @@ __all__ = [
     "TrainSummary",
     "cap_seconds",
     "check_action_cost",
+    "training_aid_mismatches",
     "check_exploring_starts",
     "check_relative_goal",
     "goal_conditioned_space",
@@ -448,6 +449,31 @@ class ActionCost(gym.Wrapper):
         applied = np.clip(np.asarray(action, np.float64), self._low, self._high)
         cost = self._coef * float(np.sum(applied * applied))
         return obs, float(reward) - cost, terminated, truncated, info
+
+
+#: Config fields that shape how a stored policy was trained but not what it reads.
+TRAINING_AIDS = ("reward_shaping", "action_cost", "exploring_starts")
+
+
+def training_aid_mismatches(meta: dict[str, Any], config: Any) -> list[str]:
+    """``"field: stored -> config"`` for each training aid a stored policy was trained without.
+
+    A policy loaded from memory is used whatever the config's training aids,
+    since they change how a policy is trained, not what it reads. The results
+    file records the config, so a mismatch is worth a warning: the scores come
+    from a policy trained otherwise. A sidecar written before a field existed
+    counts as that field's default.
+    """
+    stored = meta.get("recognizer_config", {})
+    defaults = type(config)()
+    out = []
+    for name in TRAINING_AIDS:
+        if not hasattr(config, name):
+            continue
+        was = stored.get(name, getattr(defaults, name))
+        if was != getattr(config, name):
+            out.append(f"{name}: {was!r} -> {getattr(config, name)!r}")
+    return out
 
 
 def check_action_cost(domain: Any, action_cost: float, who: str) -> None:

@@ -54,6 +54,7 @@ from gdgr_bench.baselines.deep_common import (
     policy_from_state,
     shaped_env_factory,
     train_policy,
+    training_aid_mismatches,
     training_env,
     trimmed_state,
     trpo_config_from_state,
@@ -333,7 +334,17 @@ class GCAuraRecognizer(DistanceInference):
         return True
 
     def _check_goal_input(self, meta: dict[str, Any], source: str) -> None:
-        """Raise ValueError if a stored policy reads another goal input than the config."""
+        """Raise ValueError if a stored policy reads another goal input than the config.
+
+        Training aids that differ (:func:`training_aid_mismatches`) are only logged.
+        """
+        mismatches = training_aid_mismatches(meta, self.config)
+        if mismatches:
+            _LOG.warning(
+                "gc-aura: the policy in %s was trained with other training aids (%s)",
+                source,
+                "; ".join(mismatches),
+            )
         stored = bool(meta.get("recognizer_config", {}).get("relative_goal", False))
         if stored != self.config.relative_goal:
             raise ValueError(
