@@ -63,7 +63,7 @@ __all__ = [
     "TrainSummary",
     "cap_seconds",
     "check_action_cost",
-    "training_aid_mismatches",
+    "warn_training_aid_mismatches",
     "check_exploring_starts",
     "check_relative_goal",
     "goal_conditioned_space",
@@ -455,8 +455,10 @@ class ActionCost(gym.Wrapper):
 TRAINING_AIDS = ("reward_shaping", "action_cost", "exploring_starts")
 
 
-def training_aid_mismatches(meta: dict[str, Any], config: Any) -> list[str]:
-    """``"field: stored -> config"`` for each training aid a stored policy was trained without.
+def warn_training_aid_mismatches(
+    meta: dict[str, Any], config: Any, source: str, logger: logging.Logger, who: str
+) -> None:
+    """Log a warning naming each training aid a stored policy was trained without.
 
     A policy loaded from memory is used whatever the config's training aids,
     since they change how a policy is trained, not what it reads. The results
@@ -466,14 +468,20 @@ def training_aid_mismatches(meta: dict[str, Any], config: Any) -> list[str]:
     """
     stored = meta.get("recognizer_config", {})
     defaults = type(config)()
-    out = []
+    mismatches = []
     for name in TRAINING_AIDS:
         if not hasattr(config, name):
             continue
         was = stored.get(name, getattr(defaults, name))
         if was != getattr(config, name):
-            out.append(f"{name}: {was!r} -> {getattr(config, name)!r}")
-    return out
+            mismatches.append(f"{name}: {was!r} -> {getattr(config, name)!r}")
+    if mismatches:
+        logger.warning(
+            "%s: the policy in %s was trained with other training aids (%s)",
+            who,
+            source,
+            "; ".join(mismatches),
+        )
 
 
 def check_action_cost(domain: Any, action_cost: float, who: str) -> None:

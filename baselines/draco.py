@@ -54,10 +54,10 @@ from gdgr_bench.baselines.deep_common import (
     policy_from_state,
     shaped_env_factory,
     train_policy,
-    training_aid_mismatches,
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
+    warn_training_aid_mismatches,
 )
 from gdgr_bench.baselines.trpo import TRPOConfig
 
@@ -235,13 +235,7 @@ class DracoRecognizer(DistanceInference):
         if found is None:
             return False
         state, meta, source = found
-        mismatches = training_aid_mismatches(meta, self.config)
-        if mismatches:
-            _LOG.warning(
-                "draco: the policy in %s was trained with other training aids (%s)",
-                source,
-                "; ".join(mismatches),
-            )
+        warn_training_aid_mismatches(meta, self.config, source, _LOG, "draco")
         self._memory[key] = self._scorer(state)
         _LOG.info("draco: goal %s of %s loaded from %s", goal.name, key[0], source)
         return True

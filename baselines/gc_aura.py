@@ -54,11 +54,11 @@ from gdgr_bench.baselines.deep_common import (
     policy_from_state,
     shaped_env_factory,
     train_policy,
-    training_aid_mismatches,
     training_env,
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
+    warn_training_aid_mismatches,
 )
 from gdgr_bench.baselines.trpo import TRPOConfig
 
@@ -336,15 +336,9 @@ class GCAuraRecognizer(DistanceInference):
     def _check_goal_input(self, meta: dict[str, Any], source: str) -> None:
         """Raise ValueError if a stored policy reads another goal input than the config.
 
-        Training aids that differ (:func:`training_aid_mismatches`) are only logged.
+        Training aids that differ are only logged (:func:`warn_training_aid_mismatches`).
         """
-        mismatches = training_aid_mismatches(meta, self.config)
-        if mismatches:
-            _LOG.warning(
-                "gc-aura: the policy in %s was trained with other training aids (%s)",
-                source,
-                "; ".join(mismatches),
-            )
+        warn_training_aid_mismatches(meta, self.config, source, _LOG, "gc-aura")
         stored = bool(meta.get("recognizer_config", {}).get("relative_goal", False))
         if stored != self.config.relative_goal:
             raise ValueError(
