@@ -63,7 +63,6 @@ __all__ = [
     "TrainSummary",
     "cap_seconds",
     "check_action_cost",
-    "warn_training_aid_mismatches",
     "check_exploring_starts",
     "check_relative_goal",
     "goal_conditioned_space",
@@ -78,8 +77,10 @@ __all__ = [
     "training_env",
     "trimmed_state",
     "trpo_config_from_state",
+    "warn_training_aid_mismatches",
     "MemoryFiles",
     "PRESET_MINUTES",
+    "TRAINING_AIDS",
     "training_preset",
 ]
 
