@@ -1094,9 +1094,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         #   g alone (shipped before)         0.453 / 0.584
         #   offset                           0.475 / 0.566 / 0.588
         #   control cost                     0.403 (seed 0 only)
-        #   offset and control cost          0.638 / 0.725 / 0.709
+        #   offset and control cost          0.638 / 0.725 / 0.709 (seed 2: 0.494)
         # Either alone stays within the training seed's spread; together they
-        # clear it. The offset teaches the way (training success at 1024
+        # score higher on average (0.642 over four seeds), not on every seed.
+        # A cost of 0.3 (seed 0): 0.553. The offset teaches the way (training success at 1024
         # iterations 41.5% / 59% -> 81% / 80%), but the policy pushes near
         # full force (mean-force norm 1.1-1.35 at the actor's states, the
         # actor's 0.5), which the paper's distance penalises: nothing in the
