@@ -30,6 +30,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -51,16 +52,10 @@ SUITES = {"panda": "gdgr/panda-reach-aura-v0", "pointmaze": "gdgr/pointmaze-aura
 MAX_NOISE = 0.5
 
 
-def train(suite: str, seed: int, folder: Path, options: dict[str, Any]) -> dict:
-    """Train (or find) the goal-conditioned policy of one training seed.
-
-    ``options``: :class:`GCAuraConfig` fields set on top of the preset.
-    """
+def train(domain: Any, config: GCAuraConfig, seed: int, folder: Path) -> dict:
+    """Train (or find) ``domain``'s goal-conditioned policy for one training seed, into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
-    (domain,) = get_suite(SUITES[suite]).prior()
-    preset = training_preset("gc-aura", domain.family)
-    config = GCAuraConfig(**{**preset, **options, "memory_dir": str(folder)})
-    recognizer = GCAuraRecognizer(config, seed=seed)
+    recognizer = GCAuraRecognizer(replace(config, memory_dir=str(folder)), seed=seed)
     minutes = PRESET_MINUTES.get(("gc-aura", domain.family))
     recognizer.adapt_domain(domain, Budget(seconds=None if minutes is None else minutes * 60))
     summary = recognizer.trained.get((domain.domain_id, None), "loaded")
@@ -117,6 +112,7 @@ def main() -> None:
     given = {"relative_goal": args.relative_goal, "action_cost": args.action_cost}
     options = {key: value for key, value in given.items() if value is not None}
     (domain,) = get_suite(SUITES[args.suite]).prior()
+    # The preset with the options on top: what every training seed trains.
     config = GCAuraConfig(**{**training_preset("gc-aura", domain.family), **options})
     variant = args.suite + ("-relative" if config.relative_goal else "")
     variant += f"-cost{config.action_cost:g}" if config.action_cost > 0 else ""
@@ -124,7 +120,7 @@ def main() -> None:
     for seed in args.train_seeds:
         start = time.perf_counter()
         folder = args.out / variant / f"seed{seed}"
-        trained = train(args.suite, seed, folder, options)
+        trained = train(domain, config, seed, folder)
         scores = {" ".join(map(str, s)): headline(args.suite, folder, s, options) for s in sets}
         rows.append((seed, scores))
         print(
