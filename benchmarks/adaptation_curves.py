@@ -27,7 +27,8 @@ floor (0 for MiniGrid, minus the episode length for PointMaze's -1-per-step
 reward) to that final reward, the same for the meta curve's final reward as a
 common target, and the scratch/meta ratio of those iterations. On MiniGrid it
 also prints the mean episode length over the BFS shortest path at the first and
-last iterations: the reward there barely depends on the path length, so a
+last iterations, and the first iteration within 1.25x of it (plotted in a
+second row): the reward there barely depends on the path length, so a
 goal-agnostic policy that follows the walls scores about 0.96 on border goals.
 
 Usage::
@@ -275,46 +276,99 @@ def summarize(runs: list[dict], family: str, floor: float) -> list[str]:
     return lines
 
 
-def path_lines(runs: list[dict], family: str) -> list[str]:
-    """MiniGrid: mean episode length against the BFS shortest path, first and last iterations.
+#: A mean episode this close to the BFS shortest path counts as heading for the goal.
+NEAR_SHORTEST = 1.25
 
-    MiniGrid's reward ``1 - 0.9 t / T`` (``T = 324`` on 9x9) separates a 16-step
-    route from a 10-step one by 0.017, so a goal-agnostic policy that sweeps
-    along the walls scores about 0.96 on border goals; the path ratio shows
-    whether a policy heads for *its* goal. Runs saved before lengths were
-    recorded are skipped.
+
+def first_within(ratio: np.ndarray, bound: float) -> int | None:
+    """First 1-based iteration whose value is <= ``bound`` (``None``: never)."""
+    hits = np.flatnonzero(ratio <= bound)
+    return int(hits[0]) + 1 if hits.size else None
+
+
+def length_ratios(runs: list[dict], family: str) -> dict[tuple[str, str], np.ndarray]:
+    """MiniGrid: ``(goal, arm)`` -> mean episode length per iteration over the shortest path.
+
+    Empty for families without a BFS distance table. Runs saved before lengths
+    were recorded are skipped.
     """
     domain = make_domain(SETTINGS[family]["domain"])
     if not hasattr(domain, "distance_table"):
-        return []
-    lines = [
-        f"{'goal':>6} {'arm':>8} {'shortest':>8} {'first/shortest':>15} {'final/shortest':>15}"
-    ]
+        return {}
+    out = {}
     for goal in SETTINGS[family]["goals"]:
         shortest = float(domain.distance_table(goal)[domain.start_state])
         for arm in ("meta", "scratch"):
             curves = [r for r in runs if r["goal"] == goal and r["arm"] == arm and r.get("lengths")]
-            if not curves:
-                continue
-            n = min(len(c["lengths"]) for c in curves)
-            mean = np.mean([c["lengths"][:n] for c in curves], axis=0)
-            lines.append(
-                f"{goal:>6} {arm:>8} {shortest:8.0f} {mean[0] / shortest:15.2f} "
-                f"{np.mean(mean[-5:]) / shortest:15.2f}"
-            )
-    return lines if len(lines) > 1 else []
+            if curves:
+                n = min(len(c["lengths"]) for c in curves)
+                out[goal, arm] = np.mean([c["lengths"][:n] for c in curves], axis=0) / shortest
+    return out
 
 
-def plot(runs: list[dict], family: str, path: Path) -> None:
+def path_lines(ratios: dict[tuple[str, str], np.ndarray]) -> list[str]:
+    """MiniGrid: episode length over the shortest path, first and last iterations.
+
+    MiniGrid's reward ``1 - 0.9 t / T`` (``T = 324`` on 9x9) separates a 16-step
+    route from a 10-step one by 0.017, so a goal-agnostic policy that sweeps
+    along the walls scores about 0.96 on border goals; the path ratio shows
+    whether a policy heads for *its* goal, and ``it_near`` is the first
+    iteration whose mean episode is within :data:`NEAR_SHORTEST` of it.
+    """
+    if not ratios:
+        return []
+    lines = [f"{'goal':>6} {'arm':>8} {'first/shortest':>15} {'final/shortest':>15} {'it_near':>8}"]
+    near: dict[tuple[str, str], int | None] = {}
+    for (goal, arm), ratio in ratios.items():
+        near[goal, arm] = first_within(ratio, NEAR_SHORTEST)
+        shown = near[goal, arm] or f">{len(ratio)}"
+        lines.append(f"{goal:>6} {arm:>8} {ratio[0]:15.2f} {np.mean(ratio[-5:]):15.2f} {shown:>8}")
+    for goal in dict.fromkeys(g for g, _ in ratios):
+        if (goal, "meta") not in ratios or (goal, "scratch") not in ratios:
+            continue
+        meta, scratch = near[goal, "meta"], near[goal, "scratch"]
+        n_iter = len(ratios[goal, "scratch"])
+        if meta is None:
+            lines.append(f"{goal:>6} ratio scratch/meta, it_near: - (the meta arm never got there)")
+            continue
+        more = "" if scratch else f" (scratch never got there in {n_iter}: ratio >=)"
+        lines.append(
+            f"{goal:>6} ratio scratch/meta, it_near: {(scratch or n_iter) / meta:.1f}x{more}"
+        )
+    return lines
+
+
+def _tick(value: float, _: object) -> str:
+    return f"{value:g}"
+
+
+def _minor_tick(value: float, _: object) -> str:
+    """Label 2, 3 and 5 of each decade of a log axis, not all eight minor ticks."""
+    leading = round(value / 10 ** np.floor(np.log10(value)))
+    return f"{value:g}" if leading in (2, 3, 5) else ""
+
+
+def plot(
+    runs: list[dict],
+    family: str,
+    path: Path,
+    ratios: dict[tuple[str, str], np.ndarray],
+) -> None:
+    """Reward per iteration per goal (shaded over seeds); MiniGrid adds the path-length row."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     goals = SETTINGS[family]["goals"]
-    fig, axes = plt.subplots(1, len(goals), figsize=(4.2 * len(goals), 3.4), squeeze=False)
+    rows = 2 if ratios else 1
+    fig, axes = plt.subplots(
+        rows, len(goals), figsize=(4.2 * len(goals), 3.4 * rows), squeeze=False
+    )
+    colors = {"meta": "tab:orange", "scratch": "tab:blue"}
     for ax, goal in zip(axes[0], goals, strict=True):
-        for arm, color in (("meta", "tab:orange"), ("scratch", "tab:blue")):
+        for arm, color in colors.items():
             curves = [r for r in runs if r["goal"] == goal and r["arm"] == arm]
             if not curves:
                 continue
@@ -329,6 +383,19 @@ def plot(runs: list[dict], family: str, path: Path) -> None:
         ax.set_xlabel("TRPO fine-tune iteration")
         ax.set_ylabel("mean episode reward")
         ax.grid(alpha=0.3)
+    if ratios:
+        for ax, goal in zip(axes[1], goals, strict=True):
+            for arm, color in colors.items():
+                if (goal, arm) in ratios:
+                    ratio = ratios[goal, arm]
+                    ax.plot(np.arange(1, len(ratio) + 1), ratio, color=color)
+            ax.axhline(NEAR_SHORTEST, color="grey", linestyle="--", linewidth=0.8)
+            ax.set_yscale("log")
+            ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(_tick))
+            ax.yaxis.set_minor_formatter(matplotlib.ticker.FuncFormatter(_minor_tick))
+            ax.set_xlabel("TRPO fine-tune iteration")
+            ax.set_ylabel("episode length / shortest path")
+            ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -403,12 +470,16 @@ def main() -> None:
     if floor is None:  # -1 per step over a whole episode
         floor = -float(horizon or make_domain(SETTINGS[family]["domain"]).max_episode_steps)
     figure = out / f"{family}_adaptation.png"
-    plot(runs, family, figure)
+    ratios = length_ratios(runs, family)
+    plot(runs, family, figure, ratios)
     for line in summarize(runs, family, floor):
         print(line)
-    lengths = path_lines(runs, family)
+    lengths = path_lines(ratios)
     if lengths:
-        print("episode length over the shortest path (1.00: straight to the goal):")
+        print(
+            "mean episode length over the shortest path (1.00: straight to the goal; "
+            f"it_near: first iteration within {NEAR_SHORTEST}x):"
+        )
         for line in lengths:
             print(line)
     print(f"figure: {figure}")
