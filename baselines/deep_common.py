@@ -1071,6 +1071,19 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
             "success_window": 10,
             "min_iterations": 100,
         }
+    if recognizer == "gc-aura" and family == "minigrid":
+        # The config's own defaults: 600 iterations over all the room's goals
+        # on the image view (about 1-2 min here). Mean accuracy over the four
+        # cells on held-out suite seeds 10-13 / 14-17, training seeds 0 / 1 / 2
+        # (benchmarks/gc_aura_training_seeds.py --suite minigrid):
+        #   600 iterations (shipped)  0.62 / 0.50 / 0.71 and 0.62 / 0.57 / 0.68
+        #   exploring_starts=1.0      0.54 / 0.43 / 0.37 and 0.54 / 0.46 / 0.47
+        #   2000 iterations           0.63 / 0.42 / 0.72 and 0.67 / 0.43 / 0.74
+        # DRACO's shipped per-goal policies: 0.71 and 0.66. DRACO's remedy,
+        # random starts, lowers this policy's score; training on does not
+        # raise it (training seed 1 drifts, success 0.92 at iteration 120 to
+        # 0.805 at 600 and 0.705 at 2000).
+        return {"iterations": 600}
     if recognizer == "gc-aura" and family == "panda-reach":
         # Training success passes 0.97 after ~150 iterations; the paper's
         # recognition F1 peaks after 600, so train at least that long.

@@ -83,7 +83,7 @@ SUITES = {
 BASELINES = {
     "pointmaze": ["oracle", "gc-aura", "draco", "proximity", "uniform"],
     "panda": ["oracle", "gc-aura", "proximity", "uniform"],
-    "minigrid": ["oracle", "draco", "graql", "proximity", "uniform"],
+    "minigrid": ["oracle", "draco", "gc-aura", "graql", "proximity", "uniform"],
 }
 #: Monte-Carlo draws of the policy's action per observed step (a TanhNormal has
 #: no closed-form expected L1 distance). The per-step estimate's std is at most

@@ -6,22 +6,28 @@ training preset the shipped policy was trained with, into
 retrained). It then scores every policy on the same suite seeds through the
 harness and prints its headline per training seed and per set of suite seeds:
 on PandaReach the mean top-1 accuracy over noise 0.0-0.5 (the issue's), on
-PointMaze the mean over the four observability / goal-count cells. Training
-seed 0 retrains the shipped policy. ``--relative-goal`` /
-``--no-relative-goal`` trains and scores with ``relative_goal`` set (the
-goal's offset from the actor in the input), ``--action-cost C`` with
-``action_cost=C`` (a control cost in the training reward); both default to
-the preset's. The folder's name says which were on (``-relative``,
-``-cost<C>``).
+PointMaze and MiniGrid (image view, no shipped policy) the mean over the four
+observability / goal-count cells. Training seed 0 retrains the shipped
+policy. ``--relative-goal`` / ``--no-relative-goal`` trains and scores with
+``relative_goal`` set (the goal's offset from the actor in the input),
+``--action-cost C`` with ``action_cost=C`` (a control cost in the training
+reward), ``--exploring-starts S`` with ``exploring_starts=S`` (that share of
+training episodes from a random state), ``--iterations N`` with at most N
+training iterations; each defaults to the preset's. The folder's name says
+which were on or changed (``-relative``, ``-cost<C>``, ``-starts<S>``,
+``-it<N>``).
 
     python benchmarks/gc_aura_training_seeds.py --train-seeds 0 1 2 3 4 \\
         --suite-seeds 0 1 2 --suite-seeds 10 11 12 13
     python benchmarks/gc_aura_training_seeds.py --suite pointmaze \\
         --train-seeds 0 10 --suite-seeds 10 11 12 13 --suite-seeds 14 15 16 17 \\
         [--no-relative-goal] [--action-cost 0]
+    python benchmarks/gc_aura_training_seeds.py --suite minigrid \
+        --train-seeds 0 1 --suite-seeds 10 11 12 13 [--exploring-starts 1]
 
 A Panda training takes 2-2.5 min here, its scoring about 10 s a suite seed; a
-PointMaze training 25-40 min (1024 iterations), its scoring about 30 s a seed.
+PointMaze training 25-40 min (1024 iterations), its scoring about 30 s a seed;
+a MiniGrid training MINIGRID_TIME.
 """
 
 from __future__ import annotations
@@ -47,7 +53,11 @@ from gdgr_bench.harness import evaluate
 from gdgr_bench.suites import get_suite
 
 #: ``--suite`` -> suite id; its prior's one domain is the one the shipped policy was trained in.
-SUITES = {"panda": "gdgr/panda-reach-aura-v0", "pointmaze": "gdgr/pointmaze-aura-v0"}
+SUITES = {
+    "panda": "gdgr/panda-reach-aura-v0",
+    "pointmaze": "gdgr/pointmaze-aura-v0",
+    "minigrid": "gdgr/minigrid-aura-v0",
+}
 #: The Panda headline's noise levels (the issue: mean over noise 0.0-0.5).
 MAX_NOISE = 0.5
 
@@ -99,6 +109,15 @@ def main() -> None:
         "--action-cost", type=float, default=None, help="action_cost (default: the preset's)"
     )
     parser.add_argument(
+        "--exploring-starts",
+        type=float,
+        default=None,
+        help="exploring_starts (default: the preset's)",
+    )
+    parser.add_argument(
+        "--iterations", type=int, default=None, help="iterations (default: the preset's)"
+    )
+    parser.add_argument(
         "--suite-seeds",
         type=int,
         nargs="+",
@@ -109,13 +128,20 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     sets = args.suite_seeds or [[0, 1, 2], [10, 11, 12, 13]]
-    given = {"relative_goal": args.relative_goal, "action_cost": args.action_cost}
+    given = {
+        "relative_goal": args.relative_goal,
+        "action_cost": args.action_cost,
+        "exploring_starts": args.exploring_starts,
+        "iterations": args.iterations,
+    }
     options = {key: value for key, value in given.items() if value is not None}
     (domain,) = get_suite(SUITES[args.suite]).prior()
     # The preset with the options on top: what every training seed trains.
     config = GCAuraConfig(**{**training_preset("gc-aura", domain.family), **options})
     variant = args.suite + ("-relative" if config.relative_goal else "")
     variant += f"-cost{config.action_cost:g}" if config.action_cost > 0 else ""
+    variant += f"-starts{config.exploring_starts:g}" if config.exploring_starts > 0 else ""
+    variant += f"-it{config.iterations}" if args.iterations is not None else ""
     rows = []
     for seed in args.train_seeds:
         start = time.perf_counter()

@@ -9,8 +9,9 @@ each suite's headline score first (the leaderboard's):
   (paper: GC-AURA perfect F-score);
 * ``gdgr/pointmaze-aura-v0`` -- macro F1 at 1% / 3% observability by goal count
   (paper Table 3: DRACO 0.40 / 0.90 for 2 and 3 goals);
-* ``gdgr/minigrid-aura-v0`` -- DRACO on the image view, 10% / 30%
-  (paper Table 2: DRACO 1.00 / 0.90 at 10%, 1.00 / 1.00 at 30%).
+* ``gdgr/minigrid-aura-v0`` -- DRACO and GC-AURA on the image view, 10% / 30%
+  (paper Table 2: DRACO 1.00 / 0.90 at 10%, 1.00 / 1.00 at 30%; the paper
+  has no GC-AURA on MiniGrid).
 
 DRACO and GC-AURA run with the training presets of the shipped memories
 (``evaluate(..., preset=True)``, :func:`gdgr_bench.recognizers.training_preset`); ``--memory
@@ -52,7 +53,7 @@ SUITES = {
 RECOGNIZERS = {
     "panda": ["gc-aura", "oracle", "proximity", "uniform"],
     "pointmaze": ["gc-aura", "draco", "oracle", "proximity", "uniform"],
-    "minigrid": ["draco", "oracle", "proximity", "uniform"],
+    "minigrid": ["draco", "gc-aura", "oracle", "proximity", "uniform"],
 }
 #: The paper's F1 (Table 2, Table 3, PandaReach figure) keyed like our groups.
 PAPER = {

@@ -9,6 +9,7 @@ would train. Stages, in priority order::
     panda-gc         GC-AURA, PandaReach, goal-conditioned over the workspace
     pointmaze-gc     GC-AURA, PointMaze Four-Rooms 11x11, all open cells
     pointmaze-draco  DRACO, PointMaze Four-Rooms, goals 1x9 1x6 4x9 9x1 9x9
+    minigrid-gc      GC-AURA, MiniGrid Empty 9x9 (image view), all goals
 
 Usage (one core; progress goes to the log)::
 
@@ -53,6 +54,7 @@ STAGES = {
     "panda-gc": ("gc-aura", PANDA, None),
     "pointmaze-gc": ("gc-aura", FOUR_ROOMS, None),
     "pointmaze-draco": ("draco", FOUR_ROOMS, FOUR_ROOMS_GOALS),
+    "minigrid-gc": ("gc-aura", MINIGRID, None),
 }
 
 
