@@ -22,12 +22,12 @@ which were on or changed (``-relative``, ``-cost<C>``, ``-starts<S>``,
     python benchmarks/gc_aura_training_seeds.py --suite pointmaze \\
         --train-seeds 0 10 --suite-seeds 10 11 12 13 --suite-seeds 14 15 16 17 \\
         [--no-relative-goal] [--action-cost 0]
-    python benchmarks/gc_aura_training_seeds.py --suite minigrid \
+    python benchmarks/gc_aura_training_seeds.py --suite minigrid \\
         --train-seeds 0 1 --suite-seeds 10 11 12 13 [--exploring-starts 1]
 
 A Panda training takes 2-2.5 min here, its scoring about 10 s a suite seed; a
 PointMaze training 25-40 min (1024 iterations), its scoring about 30 s a seed;
-a MiniGrid training MINIGRID_TIME.
+a MiniGrid training 1-2.5 min (600 iterations), its scoring a few seconds a seed.
 """
 
 from __future__ import annotations
