@@ -1,4 +1,4 @@
-"""Meta-AURA's recognition runs: meta-aura (shipped memory) vs draco vs the oracle ceiling.
+"""Meta-AURA's recognition runs: meta-aura (shipped memory) vs draco and gc-aura vs the oracle.
 
 Runs, through the harness (``gdgr_bench.harness.evaluate``), on
 ``gdgr/minigrid-aura-v0`` and the test splits of ``gdgr/minigrid-dynamic-v0`` and
@@ -7,9 +7,13 @@ Runs, through the harness (``gdgr_bench.harness.evaluate``), on
 * ``meta-aura`` with ``memory="shipped"`` (the MAML-TRPO meta-policy of
   ``baselines/memories/meta-aura/``; InitMemory costs nothing) and
   ``--meta-iterations`` TRPO fine-tuning iterations per goal;
-* ``draco`` (if importable), TRPO from scratch per goal, ``--draco-iterations``
+* ``draco``, TRPO from scratch per goal, ``--draco-iterations``
   iterations (by default the same budget as Meta-AURA, so the table compares
   equal fine-tuning budgets, not the paper's 350 / 1000 iterations);
+* ``gc-aura`` (MiniGrid suites only, unless named in ``--recognizers``: a
+  PointMaze policy trains for 30 min a maze), cold: DomainAdaptation trains
+  one goal-conditioned policy per new domain, its preset's 600 iterations
+  (about 1 min), and every goal is zero-shot;
 * ``oracle``, the privileged Bayes ceiling (exact actor likelihood).
 
 Prints one table: F1 (macro, final guess) per observability level, the total
@@ -23,7 +27,7 @@ a run with other settings) and then submitted to the leaderboard store
 (``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated),
 replacing the earlier reference row of that suite and recognizer unless that
 row covers more seeds. Only the rows this script makes are submitted: every
-Meta-AURA row, and DRACO and the oracle on the dynamic suites
+Meta-AURA row, and DRACO, GC-AURA and the oracle on the dynamic suites
 (:func:`owns_row`); on the paper's suites their rows come from
 ``reproduce_continuous.py`` and ``reproduce_minigrid.py``.
 
@@ -32,6 +36,8 @@ Usage::
     PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites minigrid-aura minigrid-dynamic
     PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites pointmaze-dynamic \
         --seeds 0 1 --workers 2
+    PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites minigrid-dynamic \
+        --seeds 0 1 2 --workers 2 --recognizers gc-aura
 """
 
 from __future__ import annotations
@@ -61,6 +67,8 @@ SUITES = {
 #: The paper's Meta-AURA F1 per observability (Tables 2 and 3).
 PAPER = {"minigrid": {0.1: 0.90, 0.3: 1.00}, "pointmaze": {0.01: 0.90, 0.03: 1.00}}
 PHASES = ("init_memory", "adapt_domain", "adapt_goals", "update_memory")
+#: The recognizers compared, in table order.
+ARMS = ("meta-aura", "draco", "gc-aura", "oracle")
 
 
 def f1_by_observability(records: list[dict]) -> dict[float, float]:
@@ -116,8 +124,8 @@ def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path
 def owns_row(suite_key: str, name: str) -> bool:
     """Whether this script makes the reference row of ``name`` on that suite.
 
-    It makes every Meta-AURA row and the DRACO and oracle rows of the dynamic
-    suites. On the paper's suites those two rows come from
+    It makes every Meta-AURA row and the DRACO, GC-AURA and oracle rows of
+    the dynamic suites. On the paper's suites those two rows come from
     ``reproduce_continuous.py`` (DRACO's shipped policies) and
     ``reproduce_minigrid.py``; the DRACO arm here (as many fine-tune
     iterations as Meta-AURA) is a comparison, printed, not submitted: it
@@ -145,7 +153,12 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--meta-iterations", type=int, default=10)
     parser.add_argument("--draco-iterations", type=int, default=None, help="default: same")
-    parser.add_argument("--skip-draco", action="store_true")
+    parser.add_argument(
+        "--recognizers",
+        default=None,
+        help="comma list of meta-aura, draco, gc-aura, oracle (default: all four on "
+        "MiniGrid suites, all but gc-aura on PointMaze)",
+    )
     parser.add_argument(
         "--draco-memory",
         choices=("cold", "shipped"),
@@ -160,14 +173,16 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     draco_iterations = args.draco_iterations or args.meta_iterations
-    names = ["meta-aura", "oracle"]
-    if not args.skip_draco:
-        try:
-            import gdgr_bench.baselines.draco  # noqa: F401
+    wanted = args.recognizers.split(",") if args.recognizers else None
+    unknown = sorted(set(wanted or ()) - set(ARMS))
+    if unknown:
+        parser.error(f"unknown recognizer(s) {unknown}; choose from {', '.join(ARMS)}")
 
-            names.insert(1, "draco")
-        except ImportError as exc:
-            print(f"draco not available ({exc}); skipped")
+    def names_for(suite_key: str) -> list[str]:
+        if wanted is not None:
+            return [name for name in ARMS if name in wanted]
+        # A GC-AURA PointMaze policy trains for about 30 min a maze.
+        return [n for n in ARMS if n != "gc-aura" or suite_key.startswith("minigrid")]
 
     def overrides_for(name: str) -> dict:
         # This run's budgets, over the suite family's training preset that
@@ -186,12 +201,15 @@ def main() -> None:
                 "memory": args.draco_memory,
                 "exploring_starts": 0.0,
             }
+        if name == "gc-aura":
+            # Cold: its DomainAdaptation is the cost this table compares.
+            return {"memory": "cold"}
         return {}
 
     rows = []
     for key in args.suites:
         suite, split = SUITES[key]
-        for name in names:
+        for name in names_for(key):
             overrides = overrides_for(name)
             row = run_one(name, overrides, suite, split, tuple(args.seeds), out, args.workers)
             if args.leaderboard and owns_row(key, name):
@@ -202,7 +220,8 @@ def main() -> None:
     print(
         f"Meta-AURA fine-tune: {args.meta_iterations} TRPO iterations per goal (shipped "
         f"meta-policy); DRACO: {draco_iterations} iterations from scratch "
-        f"(memory {args.draco_memory}); seeds {args.seeds}"
+        f"(memory {args.draco_memory}); GC-AURA: cold, one goal-conditioned policy per "
+        f"domain, goals zero-shot; seeds {args.seeds}"
     )
     header = f"{'suite':28} {'recognizer':10} {'obs':>5} {'F1':>6} {'paper':>6} {'env steps':>11}"
     print(header)
