@@ -6,7 +6,7 @@ training preset the shipped policy was trained with, into
 retrained). It then scores every policy on the same suite seeds through the
 harness and prints its headline per training seed and per set of suite seeds:
 on PandaReach the mean top-1 accuracy over noise 0.0-0.5 (the issue's), on
-PointMaze and MiniGrid (image view, no shipped policy) the mean over the four
+PointMaze and MiniGrid (image view) the mean over the four
 observability / goal-count cells. Training seed 0 retrains the shipped
 policy. ``--relative-goal`` / ``--no-relative-goal`` trains and scores with
 ``relative_goal`` set (the goal's offset from the actor in the input),

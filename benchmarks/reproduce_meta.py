@@ -125,11 +125,11 @@ def owns_row(suite_key: str, name: str) -> bool:
     """Whether this script makes the reference row of ``name`` on that suite.
 
     It makes every Meta-AURA row and the DRACO, GC-AURA and oracle rows of
-    the dynamic suites. On the paper's suites those two rows come from
-    ``reproduce_continuous.py`` (DRACO's shipped policies) and
+    the dynamic suites. On the paper's suites those rows come from
+    ``reproduce_continuous.py`` (DRACO's and GC-AURA's shipped policies) and
     ``reproduce_minigrid.py``; the DRACO arm here (as many fine-tune
-    iterations as Meta-AURA) is a comparison, printed, not submitted: it
-    would replace the row of another config.
+    iterations as Meta-AURA) and the cold GC-AURA arm are comparisons,
+    printed, not submitted: they would replace rows of another config.
     """
     return name == "meta-aura" or suite_key.endswith("-dynamic")
 
