@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from gdgr_bench.baselines.deep_common import PACKAGE_MEMORIES, memory_stem
+from gdgr_bench.baselines.deep_common import PACKAGE_MEMORIES, memory_stem, training_preset
 from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
 from gdgr_bench.baselines.trpo import TRPOConfig
 
@@ -111,16 +111,29 @@ def test_few_shot_fine_tuning_and_goal_recall(minigrid):
     assert np.isclose(_play(rec, steps).sum(), 1.0)
 
 
-def test_shipped_panda_memory_loads_without_env_steps():
-    domain = make_domain({"family": "panda-reach"})
+@pytest.mark.parametrize(
+    ("spec", "goal_names"),
+    [
+        ({"family": "panda-reach"}, ("0.10,0.10,0.10", "-0.10,-0.10,0.20")),
+        ({"family": "minigrid"}, ("7x1", "1x7")),
+    ],
+)
+def test_shipped_memory_loads_without_env_steps(spec, goal_names):
+    domain = make_domain(spec)
     if not (PACKAGE_MEMORIES / "gc-aura" / f"{memory_stem(domain.domain_id, None)}.pt").exists():
-        pytest.skip("no shipped PandaReach memory")
-    rec = GCAuraRecognizer(GCAuraConfig(memory="shipped"))
+        pytest.skip(f"no shipped {domain.family} memory")
+    preset = training_preset("gc-aura", domain.family)
+    rec = GCAuraRecognizer(GCAuraConfig(**preset, memory="shipped"))
     rec.adapt_domain(domain, Budget())
-    goals = [domain.validate_goal(g) for g in ("0.10,0.10,0.10", "-0.10,-0.10,0.20")]
+    goals = [domain.validate_goal(g) for g in goal_names]
     rec.adapt_goals(goals, Budget())
     assert domain.env_steps == 0 and rec.grad_updates == 0
     assert np.isclose(rec.posterior().sum(), 1.0)
+    if domain.family == "minigrid":
+        # Fed a whole observed run to 7x1 or to 1x7, the shipped policy names its goal.
+        for index, goal in enumerate(goals):
+            steps = domain.generate_trajectory(goal, 0.0, seed=3).steps
+            assert int(np.argmax(_play(rec, steps))) == index, goal.name
 
 
 def test_shipped_memories_were_trained_with_the_family_presets():
