@@ -1077,6 +1077,7 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # cells on held-out suite seeds 10-13 / 14-17, training seeds 0 / 1 / 2
         # (benchmarks/gc_aura_training_seeds.py --suite minigrid):
         #   600 iterations (shipped)  0.62 / 0.50 / 0.71 and 0.62 / 0.57 / 0.68
+        #     (training seeds 3 / 4: 0.54 / 0.69 and 0.58 / 0.73)
         #   exploring_starts=1.0      0.54 / 0.43 / 0.37 and 0.54 / 0.46 / 0.47
         #   2000 iterations           0.63 / 0.42 / 0.72 and 0.67 / 0.43 / 0.74
         # DRACO's shipped per-goal policies: 0.71 and 0.66. DRACO's remedy,
