@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
 import numpy as np
+import torch
 from gdgr_bench.baselines.deep_common import (
     DistanceAccumulator,
     DistanceInference,
@@ -222,6 +223,18 @@ class DracoRecognizer(DistanceInference):
         if key not in self._memory:
             raise KeyError(f"no DRACO policy for goal {name!r} in {key[0]}")
         return self._memory[key]
+
+    def action_distribution(
+        self, observations: np.ndarray, goal: Goal | str
+    ) -> torch.distributions.Distribution:
+        """The goal's policy at observer-view observations ``(N, ...)`` (a diagnostic).
+
+        Raises:
+            KeyError: If that goal has no policy in memory.
+        """
+        views = np.asarray(observations, np.float32).reshape(len(observations), -1)
+        with torch.no_grad():
+            return self.scorer(goal).trainer.action_distribution(views)
 
     def memory_keys(self) -> list[tuple[str, str]]:
         """``(domain_id, goal name)`` of every policy in memory."""

@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
+import torch
 from gdgr_bench.baselines.deep_common import (
     DistanceAccumulator,
     DistanceInference,
@@ -247,6 +248,33 @@ class GCAuraRecognizer(DistanceInference):
                 ]
             )
         self._evidence.add(step_distances)
+
+    def action_distribution(
+        self, observations: np.ndarray, goal: Goal | str
+    ) -> torch.distributions.Distribution:
+        """``pi(. | s, goal)`` at observer-view observations ``(N, ...)`` (a diagnostic).
+
+        The policy recognition scores ``goal`` with: its fine-tuned copy if one
+        was made for the current goal set, else the domain's goal-conditioned one.
+
+        Raises:
+            RuntimeError: Before ``adapt_domain``.
+        """
+        if self._gc is None:
+            raise RuntimeError("action_distribution needs adapt_domain first")
+        target = self._domain.validate_goal(goal) if isinstance(goal, str) else goal
+        scorer = self._gc
+        for known, candidate in zip(self._goals, self._scorers, strict=True):
+            if known.name == target.name:
+                scorer = candidate
+        views = np.asarray(observations, np.float32).reshape(len(observations), -1)
+        goal_row = target.as_array()[None, :].astype(np.float32)
+        goal_part = np.concatenate(
+            [goal_inputs(self._domain, view, goal_row, self.config.relative_goal) for view in views]
+        )
+        inputs = np.concatenate([views, goal_part], axis=1)
+        with torch.no_grad():
+            return scorer.trainer.action_distribution(inputs)
 
     # ----------------------------------------------------------------- memory
     def memory_keys(self) -> list[tuple[str, str | None]]:

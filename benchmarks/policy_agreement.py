@@ -1,9 +1,10 @@
-"""How closely DRACO's MiniGrid policies follow the actor, per goal.
+"""How closely DRACO's (or GC-AURA's) MiniGrid policies follow the actor, per goal.
 
 For each goal of ``gdgr/minigrid-aura-v0``, the DRACO policy (image view) is
 asked for its action distribution at every step of 40 actor trajectories per
-goal that no suite uses (``generate_trajectory`` seeds 10000-10039, no noise).
-Printed per goal:
+goal that no suite uses (``generate_trajectory`` seeds 10000-10039, no noise);
+with ``--recognizer gc-aura``, GC-AURA's one goal-conditioned policy fed that
+goal. Printed per goal:
 
 * top-1 agreement: how often the policy's most likely action is the actor's,
   on the actor's trajectories toward the policy's own goal;
@@ -18,11 +19,13 @@ policies are right on their own routes and untrained elsewhere (a policy
 trained from the domain's one start never visits most states; see
 ``DracoConfig.exploring_starts``).
 
-    python benchmarks/policy_agreement.py [--memory-dir DIR] [--exploring-starts SHARE]
+    python benchmarks/policy_agreement.py [--recognizer gc-aura] [--memory-dir DIR] \
+        [--exploring-starts SHARE]
 
 Without ``--memory-dir`` the shipped memories are used; with it, the policies
-found there are loaded and missing ones trained (with the DRACO MiniGrid
-preset and the given share of exploring starts) and saved there.
+found there are loaded and missing ones trained (with the recognizer's
+MiniGrid preset, its exploring starts replaced by ``--exploring-starts`` if
+given) and saved there.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import numpy as np
 import torch
 from gdgr_bench.baselines.deep_common import training_preset
 from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
+from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
 
 from gdgr_bench.core import Budget
 from gdgr_bench.domains import make_domain
@@ -43,20 +47,24 @@ SEEDS = range(10_000, 10_040)
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--recognizer", choices=("draco", "gc-aura"), default="draco")
     parser.add_argument("--memory-dir", default=None)
-    parser.add_argument("--exploring-starts", type=float, default=0.0)
+    parser.add_argument("--exploring-starts", type=float, default=None)
     args = parser.parse_args()
     torch.set_num_threads(1)
     domain = make_domain({"family": "minigrid"})
+    config_cls, recognizer_cls = {
+        "draco": (DracoConfig, DracoRecognizer),
+        "gc-aura": (GCAuraConfig, GCAuraRecognizer),
+    }[args.recognizer]
+    fields = training_preset(args.recognizer, "minigrid")
     if args.memory_dir is None:
-        config = DracoConfig(memory="shipped")
+        fields["memory"] = "shipped"
     else:
-        config = DracoConfig(
-            **training_preset("draco", "minigrid"),
-            exploring_starts=args.exploring_starts,
-            memory_dir=args.memory_dir,
-        )
-    recognizer = DracoRecognizer(config, seed=0)
+        fields["memory_dir"] = args.memory_dir
+        if args.exploring_starts is not None:
+            fields["exploring_starts"] = args.exploring_starts
+    recognizer = recognizer_cls(config_cls(**fields), seed=0)
     recognizer.adapt_domain(domain, Budget())
     recognizer.adapt_goals(list(MINIGRID_AURA_GOALS), Budget())
     routes = {
@@ -66,11 +74,10 @@ def main() -> None:
 
     def figures(name: str, steps_lists: list) -> tuple[float, float]:
         goal = domain.validate_goal(name)
-        trainer = recognizer.scorer(goal).trainer
         agree, optimal = [], []
         for steps in steps_lists:
-            views = np.stack([s.observation for s in steps]).astype(np.float32)
-            probs = trainer.action_distribution(views.reshape(len(steps), -1)).probs
+            views = np.stack([s.observation for s in steps])
+            probs = recognizer.action_distribution(views, goal).probs
             states = np.array([[int(v) for v in s.state] for s in steps])
             cost = domain.distances_after(states, goal)
             best = cost == cost.min(axis=1, keepdims=True)

@@ -63,11 +63,18 @@ def test_ranks_true_goal_first_on_full_observation(trained, minigrid):
         assert int(np.argmax(posterior)) == index, (name, posterior, rec.distances())
 
 
-def test_scorer_gives_each_goals_policy(trained):
+def test_scorer_gives_each_goals_policy(trained, minigrid):
     rec, _, _ = trained
     assert rec.scorer("7x1") is not rec.scorer("1x7")
     with pytest.raises(KeyError, match="4x4"):
         rec.scorer("4x4")
+    steps = minigrid.generate_trajectory(minigrid.validate_goal("7x1"), 0.0, seed=5).steps
+    views = np.stack([s.observation for s in steps])
+    probs = rec.action_distribution(views, "7x1").probs
+    assert probs.shape == (len(steps), 3)
+    assert not np.allclose(probs, rec.action_distribution(views, "1x7").probs)
+    with pytest.raises(KeyError, match="4x4"):
+        rec.action_distribution(views, "4x4")
 
 
 def test_goal_recall_costs_no_env_step(trained, minigrid):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 from gdgr_bench.baselines.deep_common import PACKAGE_MEMORIES, memory_stem, training_preset
+from gdgr_bench.baselines.distances import kl_divergence
 from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
 from gdgr_bench.baselines.trpo import TRPOConfig
 
@@ -50,6 +51,23 @@ def test_domain_adaptation_trains_and_goals_are_zero_shot(trained, minigrid):
     rec.adapt_goals([minigrid.validate_goal(g) for g in GOALS], Budget())
     rec.adapt_goals([minigrid.validate_goal(g) for g in ("5x2", "2x5")], Budget())
     assert minigrid.env_steps == before and rec.grad_updates == grads
+
+
+def test_action_distribution_is_the_policy_recognition_scores(trained, minigrid):
+    rec, _, _ = trained
+    goals = [minigrid.validate_goal(g) for g in GOALS]
+    rec.adapt_goals(goals, Budget())
+    steps = minigrid.generate_trajectory(goals[0], 0.0, seed=1).steps
+    views = np.stack([s.observation for s in steps])
+    probs = [rec.action_distribution(views, goal).probs.numpy() for goal in goals]
+    assert probs[0].shape == (len(steps), 3) and np.allclose(probs[0].sum(axis=1), 1.0)
+    assert not np.allclose(probs[0], probs[1])  # the goal is part of the input
+    # The first step's KL from those probabilities is the distance scored.
+    rec.reset_problem()
+    rec.observe(steps[0])
+    action = [int(steps[0].action)]
+    kl = [kl_divergence(p[:1], action, rec.config.kl_smoothing) for p in probs]
+    assert np.allclose(rec.distances(), kl, atol=1e-5)
 
 
 def test_candidate_goals_are_fed_into_the_policy(trained, minigrid):
