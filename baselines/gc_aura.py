@@ -263,10 +263,8 @@ class GCAuraRecognizer(DistanceInference):
         if self._gc is None:
             raise RuntimeError("action_distribution needs adapt_domain first")
         target = self._domain.validate_goal(goal) if isinstance(goal, str) else goal
-        scorer = self._gc
-        for known, candidate in zip(self._goals, self._scorers, strict=True):
-            if known.name == target.name:
-                scorer = candidate
+        current = {g.name: s for g, s in zip(self._goals, self._scorers, strict=True)}
+        scorer = current.get(target.name, self._gc)
         views = np.asarray(observations, np.float32).reshape(len(observations), -1)
         goal_row = target.as_array()[None, :].astype(np.float32)
         goal_part = np.concatenate(
