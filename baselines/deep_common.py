@@ -1137,13 +1137,18 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # with weight 1.1 minus its success rate, a moving average over its
         # episodes shared by the 10 envs, for 1024 iterations (54 min with
         # other runs beside it). So goals stay uniform.
-        # 1024 iterations: what the first shipped policy's 40-minute cap ran
-        # on this 2-core machine. A count, not the cap, so a cold run trains
-        # the shipped policy on any machine.
+        # At most 2048 iterations, stopping at 95% training success. The cap
+        # was 1024, what the first shipped policy's 40-minute wall clock ran
+        # here, and training seed 0 was still at 73% success there. Raised to
+        # 2048 (still a count, so a cold run trains the shipped policy on any
+        # machine): seed 0 went on to 81% success and from 0.638 to 0.806
+        # (0.75 / 0.8625 on suite seeds 10-13 / 14-17); seed 1 stopped at 95%
+        # after 1860 iterations, 0.709 -> 0.697; seed 10 stops at 643 either
+        # way. The first 1024 iterations are the same run.
         return {
             "relative_goal": True,
             "action_cost": 0.1,
-            "iterations": 1024,
+            "iterations": 2048,
             "trpo": TRPOConfig(num_envs=10, max_episode_steps=300),
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "success_target": 0.95,

@@ -26,7 +26,8 @@ which were on or changed (``-relative``, ``-cost<C>``, ``-starts<S>``,
         --train-seeds 0 1 --suite-seeds 10 11 12 13 [--exploring-starts 1]
 
 A Panda training takes 2-2.5 min here, its scoring about 10 s a suite seed; a
-PointMaze training 25-40 min (1024 iterations), its scoring about 30 s a seed;
+PointMaze training 20-51 min (at most 2048 iterations, stopping at 95%
+success), its scoring about 30 s a seed;
 a MiniGrid training 1-2.5 min (600 iterations), its scoring a few seconds a seed.
 """
 
