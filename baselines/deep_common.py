@@ -1108,7 +1108,8 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         #   g alone (shipped before)         0.453 / 0.584
         #   offset                           0.475 / 0.566 / 0.588
         #   control cost                     0.403 (seed 0 only)
-        #   offset and control cost          0.638 / 0.725 / 0.709 (seed 2: 0.494)
+        #   offset and control cost          0.638 / 0.725 / 0.709 (seed 2: 0.494),
+        #     at 1024 iterations (see below for 2048)
         # Either alone stays within the training seed's spread; together they
         # score higher on average (0.642 over four seeds), not on every seed.
         # A cost of 0.3 (seed 0): 0.553. The offset teaches the way (training success at 1024
