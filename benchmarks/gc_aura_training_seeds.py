@@ -59,6 +59,8 @@ SUITES = {
     "pointmaze": "gdgr/pointmaze-aura-v0",
     "minigrid": "gdgr/minigrid-aura-v0",
 }
+#: GCAuraConfig fields given as ``--<field>`` options over the preset, with their types.
+CONFIG_OPTIONS = {"action_cost": float, "exploring_starts": float, "iterations": int}
 #: The Panda headline's noise levels (the issue: mean over noise 0.0-0.5).
 MAX_NOISE = 0.5
 
@@ -106,18 +108,13 @@ def main() -> None:
         default=None,
         help="relative_goal (default: the preset's)",
     )
-    parser.add_argument(
-        "--action-cost", type=float, default=None, help="action_cost (default: the preset's)"
-    )
-    parser.add_argument(
-        "--exploring-starts",
-        type=float,
-        default=None,
-        help="exploring_starts (default: the preset's)",
-    )
-    parser.add_argument(
-        "--iterations", type=int, default=None, help="iterations (default: the preset's)"
-    )
+    for field, kind in CONFIG_OPTIONS.items():
+        parser.add_argument(
+            "--" + field.replace("_", "-"),
+            type=kind,
+            default=None,
+            help=f"{field} (default: the preset's)",
+        )
     parser.add_argument(
         "--suite-seeds",
         type=int,
@@ -129,12 +126,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     sets = args.suite_seeds or [[0, 1, 2], [10, 11, 12, 13]]
-    given = {
-        "relative_goal": args.relative_goal,
-        "action_cost": args.action_cost,
-        "exploring_starts": args.exploring_starts,
-        "iterations": args.iterations,
-    }
+    given = {field: getattr(args, field) for field in ("relative_goal", *CONFIG_OPTIONS)}
     options = {key: value for key, value in given.items() if value is not None}
     (domain,) = get_suite(SUITES[args.suite]).prior()
     # The preset with the options on top: what every training seed trains.
