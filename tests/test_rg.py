@@ -13,10 +13,10 @@ from gdgr_bench.domains.minigrid import MiniGridDomain
 from gdgr_bench.recognizers.protocol import Recognizer
 
 try:
-    from gdgr_bench.baselines.planner import PlannerError
+    from gdgr_bench.baselines.planner import PlannerError, clear_cache
     from gdgr_bench.baselines.rg import RamirezGeffnerRecognizer, RGConfig, embeds
 except ImportError:  # source checkout, package not installed
-    from baselines.planner import PlannerError  # type: ignore[no-redef]
+    from baselines.planner import PlannerError, clear_cache  # type: ignore[no-redef]
     from baselines.rg import RamirezGeffnerRecognizer, RGConfig, embeds  # type: ignore[no-redef]
 
 GOALS = [Goal((7, 1)), Goal((1, 7)), Goal((7, 7))]
@@ -58,16 +58,28 @@ def test_posterior_follows_observations(formulation):
 
 
 def test_costs_are_the_planners_and_witnesses_change_no_cost():
-    fast, _ = adapted()
-    slow, _ = adapted(use_plan_witnesses=False)
     observed = [step(2, 3, 1, 0, 2), step(5, 6, 1, 0, 2), step(9, 7, 3, 1, 2)]
-    for s in observed:
-        fast.observe(s)
-        slow.observe(s)
-        assert np.array_equal(fast.posterior(), slow.posterior())
+    runs = {}
+    for witnesses in (True, False):
+        # Each run from an empty process cache: a shared one would serve the
+        # first run's plans to the second and hide its planner calls.
+        clear_cache()
+        rec, _ = adapted(use_plan_witnesses=witnesses)
+        posteriors = []
+        for s in observed:
+            rec.observe(s)
+            posteriors.append(rec.posterior())
+        runs[witnesses] = rec, posteriors
+    (fast, fast_posteriors), (slow, slow_posteriors) = runs[True], runs[False]
+    for p, q in zip(fast_posteriors, slow_posteriors, strict=True):
+        assert np.array_equal(p, q)
     for goal in GOALS:
         assert fast.costs(goal) == slow.costs(goal)
-    assert fast.stats["planner_calls"] < slow.stats["planner_calls"]
+    # Which of the optimal plans the planner returns (its tie-breaking, not
+    # fixed across planner versions) decides how many costs an earlier plan
+    # proves; each such cost saves exactly one call.
+    assert fast.stats["witness_hits"] > 0 and slow.stats["witness_hits"] == 0
+    assert fast.stats["planner_calls"] + fast.stats["witness_hits"] == slow.stats["planner_calls"]
     # 7x1 is reached by the straight top-row plan, which the first two steps lie on.
     c_obs, c_not = fast.costs(GOALS[0], fast._observed[:2])
     assert c_obs == 6 and c_not > 6
