@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 import torch
+from _checkout import require_this_checkout
 from gdgr_bench.baselines.deep_common import (
     PACKAGE_MEMORIES,
     PRESET_MINUTES,
@@ -122,6 +123,8 @@ def main() -> None:
     unknown = [s for s in stages if s not in STAGES]
     if unknown:
         parser.error(f"unknown stage(s) {unknown}; choose from {', '.join(STAGES)}")
+    # Before any stage deletes a memory: they must be this checkout's.
+    log.info("memories go to %s", require_this_checkout(PACKAGE_MEMORIES))
     for name in stages:
         run_stage(name, args.minutes_scale, args.keep, log)
 

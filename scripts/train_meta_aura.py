@@ -22,6 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
+from _checkout import require_this_checkout
 from gdgr_bench.baselines.deep_common import training_preset
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
@@ -64,6 +65,8 @@ def main() -> None:
         "--override", action="append", default=[], help="MAMLConfig field=JSON value (repeatable)"
     )
     args = parser.parse_args()
+    if Path(args.out).resolve() == MEMORY_DIR.resolve():  # the package's own folder
+        require_this_checkout(MEMORY_DIR)
     torch.set_num_threads(1)
 
     suite = get_suite(args.suite)

@@ -1,0 +1,50 @@
+"""The training scripts' guard against writing into another checkout's memories."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _checkout_module():
+    spec = importlib.util.spec_from_file_location("_checkout", ROOT / "scripts" / "_checkout.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_memories_inside_the_checkout_pass():
+    guard = _checkout_module()
+    folder = ROOT / "baselines" / "memories"
+    assert guard.require_this_checkout(folder) == folder.resolve()
+
+
+def test_memories_of_another_install_are_refused(tmp_path):
+    guard = _checkout_module()
+    with pytest.raises(SystemExit, match="not in this checkout.*pip install --no-deps -e"):
+        guard.require_this_checkout(tmp_path / "baselines" / "memories")
+
+
+def test_train_memories_refuses_before_deleting_anything(tmp_path):
+    # A copy of the script outside this checkout: the installed package's
+    # memories are then "another checkout's", and nothing may be deleted.
+    scripts = tmp_path / "clone" / "scripts"
+    scripts.mkdir(parents=True)
+    for name in ("_checkout.py", "train_memories.py"):
+        (scripts / name).write_text((ROOT / "scripts" / name).read_text())
+    shipped = sorted((ROOT / "baselines" / "memories").rglob("*.pt"))
+    run = subprocess.run(
+        [sys.executable, str(scripts / "train_memories.py"), "--stage", "minigrid-gc"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode != 0
+    assert "not in this checkout" in run.stderr
+    assert sorted((ROOT / "baselines" / "memories").rglob("*.pt")) == shipped
