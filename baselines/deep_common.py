@@ -1144,8 +1144,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 2048 (still a count, so a cold run trains the shipped policy on any
         # machine): seed 0 went on to 81% success and from 0.638 to 0.806
         # (0.75 / 0.8625 on suite seeds 10-13 / 14-17); seed 1 stopped at 95%
-        # after 1860 iterations, 0.709 -> 0.697; seed 10 stops at 643 either
-        # way. The first 1024 iterations are the same run.
+        # after 1860 iterations, 0.709 -> 0.697; seed 2 ran all 2048 (91.5%
+        # success), 0.494 -> 0.709 (0.744 / 0.675); seed 10 stops at 643
+        # either way. The first 1024 iterations are the same run.
         return {
             "relative_goal": True,
             "action_cost": 0.1,
@@ -1161,6 +1162,14 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # with; meta-training unshaped, as shipped (meta_reward_shaping 0):
         # meta-training with this shaping (gamma 0.99, 50 iterations) gave an
         # init from which fine-tuning never reached goal 1x9 in 30 iterations.
+        # Rerun with the shaping at the current meta gamma (0.95) for the shipped
+        # 41 iterations (scripts/train_meta_aura.py --iterations 41
+        # --meta-reward-shaping 20; 23 min, 3.92M env steps): mean accuracy
+        # 0.41 / 0.47 on held-out seeds 10-13 / 14-17 (shipped: 0.425 /
+        # 0.475), and in adaptation_curves.py --iterations 30 --seeds 0 1 the
+        # meta arm ends below scratch on all five goals (mean final return
+        # -231 / -300 / -296 / -250 / -300 on 1x9 / 1x6 / 4x9 / 9x1 / 9x9,
+        # scratch -161 / -273 / -160 / -232 / -269).
         # The shipped meta-policy's meta-training, as its sidecar records it:
         # 300-step episodes (as DRACO's) and 41 of the paper's 50 iterations,
         # where the 45-minute cap of its training run stopped it. Meta-trained
@@ -1177,6 +1186,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # goal-conditioned fine-tune per goal set instead, goal_conditioned=
         # True: 0.44 (0.68 / 0.28 / 0.57 / 0.25), 414 s of adaptation a seed
         # against ~130 s: within noise, so per-goal fine-tunes stay.)
+        # Meta-trained on to the paper's 50 iterations (the same run
+        # continued: its first 41 iterations' returns equal the shipped
+        # sidecar's; 18.7 min, 5.13M env steps), mean accuracy went from
+        # 0.425 to 0.51 on held-out seeds 10-13 (0.625 / 0.45 / 0.575 /
+        # 0.40) but from 0.475 (0.60 / 0.35 / 0.55 / 0.40) to 0.38 (0.50 /
+        # 0.275 / 0.475 / 0.275) on 14-17: no gain, so 41 stays.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,
