@@ -11,9 +11,10 @@ would train. Stages, in priority order::
     pointmaze-draco  DRACO, PointMaze Four-Rooms, goals 1x9 1x6 4x9 9x1 9x9
     minigrid-gc      GC-AURA, MiniGrid Empty 9x9 (image view), all goals
 
-Usage (one core; progress goes to the log)::
+Usage (one core; progress goes to the log), from the root of a checkout
+installed with ``pip install -e .`` (see ``_checkout.py``)::
 
-    PYTHONPATH=. nohup python3 scripts/train_memories.py --stage all \
+    nohup python3 scripts/train_memories.py --stage all \
         > logs/train_memories.log 2>&1 &
 
 ``--minutes-scale 0.01`` shrinks every time cap (a smoke run; GC-AURA PointMaze

@@ -7,9 +7,10 @@ state_dict) + ``<family>.json`` (config, suite id and hash, prior hash, seed,
 cost, per-iteration returns). The memory is rewritten every ``--checkpoint``
 iterations, so a run stopped early still leaves a usable meta-policy.
 
-Usage::
+Usage, from the root of a checkout installed with ``pip install -e .`` (the
+memory goes into that checkout's ``baselines/``; see ``_checkout.py``)::
 
-    PYTHONPATH=. nohup python3 scripts/train_meta_aura.py --suite gdgr/minigrid-dynamic-v0 \
+    nohup python3 scripts/train_meta_aura.py --suite gdgr/minigrid-dynamic-v0 \
         --minutes 40 > /tmp/meta_minigrid.log 2>&1 &
 """
 
