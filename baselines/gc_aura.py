@@ -232,11 +232,7 @@ class GCAuraRecognizer(DistanceInference):
 
     def observe(self, step: ObservationStep) -> None:
         """Score the step under ``pi(. | s, g)`` for every candidate goal ``g``."""
-        obs = np.asarray(step.observation, np.float32).reshape(1, -1)
-        goal_part = goal_inputs(
-            self._domain, step.observation, self._goal_array, self.config.relative_goal
-        )
-        inputs = np.concatenate([np.repeat(obs, len(self._goals), axis=0), goal_part], axis=1)
+        inputs = self._policy_inputs(step.observation, self._goal_array)
         if all(s is self._gc for s in self._scorers):
             # One batched forward pass: the same network, a different goal per row.
             step_distances = self._gc.distances(inputs, [step.action] * len(self._goals))
@@ -248,6 +244,12 @@ class GCAuraRecognizer(DistanceInference):
                 ]
             )
         self._evidence.add(step_distances)
+
+    def _policy_inputs(self, observation: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """``concat(view, goal part)`` of one observation, one row per goal of ``goals``."""
+        view = np.asarray(observation, np.float32).reshape(1, -1)
+        goal_part = goal_inputs(self._domain, observation, goals, self.config.relative_goal)
+        return np.concatenate([np.repeat(view, len(goals), axis=0), goal_part], axis=1)
 
     def action_distribution(
         self, observations: np.ndarray, goal: Goal | str
@@ -265,12 +267,8 @@ class GCAuraRecognizer(DistanceInference):
         target = self._domain.validate_goal(goal) if isinstance(goal, str) else goal
         current = {g.name: s for g, s in zip(self._goals, self._scorers, strict=True)}
         scorer = current.get(target.name, self._gc)
-        views = np.asarray(observations, np.float32).reshape(len(observations), -1)
         goal_row = target.as_array()[None, :].astype(np.float32)
-        goal_part = np.concatenate(
-            [goal_inputs(self._domain, view, goal_row, self.config.relative_goal) for view in views]
-        )
-        inputs = np.concatenate([views, goal_part], axis=1)
+        inputs = np.concatenate([self._policy_inputs(view, goal_row) for view in observations])
         with torch.no_grad():
             return scorer.trainer.action_distribution(inputs)
 
