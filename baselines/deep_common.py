@@ -60,6 +60,7 @@ __all__ = [
     "PolicyScorer",
     "PotentialShaping",
     "RelativeGoalObservation",
+    "SuccessWindow",
     "TrainSummary",
     "cap_seconds",
     "check_action_cost",
@@ -594,6 +595,38 @@ class RelativeGoalObservation(gym.ObservationWrapper):
 
 
 # -------------------------------------------------------------------- training
+class SuccessWindow:
+    """Success rate of the training episodes of the last ``window`` iterations.
+
+    Episodes cut by ``TRPOConfig.max_episode_steps`` end inside the trainer,
+    unseen by :class:`EpisodeMonitor`, so each iteration is added with the
+    trainer's own episode count and its unlogged episodes count as failures.
+    """
+
+    def __init__(self, window: int) -> None:
+        if window < 1:
+            raise ValueError(f"success window must be >= 1, got {window}")
+        self.window = int(window)
+        self._iterations: list[tuple[int, int]] = []  # (successes, episodes)
+
+    def add(self, successes: int, episodes: int) -> float:
+        """Record one iteration; return the rate over the last ``window`` iterations."""
+        self._iterations.append((int(successes), int(episodes)))
+        return self.rate
+
+    @property
+    def rate(self) -> float:
+        """The current rate (0 before any episode)."""
+        recent = self._iterations[-self.window :]
+        episodes = sum(n for _, n in recent)
+        return sum(s for s, _ in recent) / episodes if episodes else 0.0
+
+    @property
+    def filled(self) -> int:
+        """Iterations in the window now (at most ``window``)."""
+        return min(len(self._iterations), self.window)
+
+
 @dataclass
 class TrainSummary:
     """What one :func:`train_policy` run did.
@@ -666,19 +699,13 @@ def train_policy(
         trainer.iteration = 0
         trainer.total_frames = 0
     summary = TrainSummary()
-    per_iteration: list[tuple[int, int]] = []  # (success count, episodes) per iteration
+    window = SuccessWindow(success_window)
     start = time.perf_counter()
     try:
         for _ in range(int(iterations)):
             before = len(successes)
             stats = trainer.train_iteration()
-            new = successes[before:]
-            # Episodes cut by TRPOConfig.max_episode_steps end inside the trainer,
-            # unseen by the monitor: count every collected episode, not the logged ones.
-            per_iteration.append((sum(new), int(stats["episodes"])))
-            window = per_iteration[-success_window:]
-            episodes = sum(n for _, n in window)
-            rate = sum(s for s, _ in window) / episodes if episodes else 0.0
+            rate = window.add(sum(successes[before:]), int(stats["episodes"]))
             summary.iterations = trainer.iteration
             summary.env_steps = trainer.total_frames
             summary.seconds = time.perf_counter() - start
@@ -694,7 +721,7 @@ def train_policy(
                         trainer.iteration,
                         trainer.total_frames,
                         summary.seconds,
-                        len(window),
+                        window.filled,
                         rate,
                         stats["mean_return"],
                         stats["mean_length"],
@@ -1192,6 +1219,21 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 0.425 to 0.51 on held-out seeds 10-13 (0.625 / 0.45 / 0.575 /
         # 0.40) but from 0.475 (0.60 / 0.35 / 0.55 / 0.40) to 0.38 (0.50 /
         # 0.275 / 0.475 / 0.275) on 14-17: no gain, so 41 stays.
+        # Fine-tuned to competence instead, as the paper's recognition table
+        # (its policies after ~500 fine-tune iterations), with DRACO's rule:
+        # until 95% of the last 10 iterations' training episodes reach the goal,
+        # at most the paper's 100 (finetune_success_target=0.95; both arms
+        # under that rule: benchmarks/reproduce_meta.py --suites pointmaze-aura
+        # --recognizers meta-aura,draco --meta-iterations 100 --until-success
+        # 0.95, 26 + 10 min for four seeds). On seeds 10-13 / 14-17 mean
+        # accuracy 0.55 (0.70 / 0.45 / 0.525 / 0.525) / 0.49 (0.65 / 0.30 /
+        # 0.575 / 0.425), against 10 iterations' 0.425 / 0.475, at 1.66M /
+        # 1.58M env steps a seed against 0.28M. The meta init needs 2.1x /
+        # 1.8x the TRPO iterations of scratch to get there (57.1 / 54.7 a
+        # goal against 26.7 / 29.7), and DRACO under the same rule scores
+        # 0.675 / 0.66 at 0.69M / 0.78M env steps. Not adopted: over the
+        # issue's budget (<= 1/3 of DRACO's env steps; here 2.0-2.4x DRACO's)
+        # and below DRACO either way.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,

@@ -46,7 +46,9 @@ import torch
 from gdgr_bench.baselines.deep_common import (
     DistanceAccumulator,
     DistanceInference,
+    EpisodeMonitor,
     PolicyScorer,
+    SuccessWindow,
     check_exploring_starts,
     shaped_env_factory,
 )
@@ -107,6 +109,13 @@ class MetaAuraConfig:
         finetune_tau: GAE lambda of fine-tuning (paper: 1.0).
         finetune_max_kl: Trust region of fine-tuning (paper: 0.01).
         finetune_num_envs: Env copies stepped side by side while fine-tuning.
+        finetune_success_target: Stop a fine-tune before ``finetune_iterations``
+            once its training episodes of the last ``finetune_success_window``
+            iterations reach the goal at this rate (DRACO's stopping rule);
+            ``None``: always run ``finetune_iterations``.
+        finetune_success_window: Iterations averaged for ``finetune_success_target``.
+        finetune_min_iterations: Never stop on success before this many
+            iterations (nor before the window is full).
         goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
         recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
         reward_shaping: Potential-based shaping (steps per unit of the domain's
@@ -142,6 +151,9 @@ class MetaAuraConfig:
     finetune_tau: float = 1.0
     finetune_max_kl: float = 0.01
     finetune_num_envs: int = 20
+    finetune_success_target: float | None = None
+    finetune_success_window: int = 10
+    finetune_min_iterations: int = 0
     goal_conditioned: bool = False
     recall: bool = True
     reward_shaping: float = 0.0
@@ -160,10 +172,13 @@ class MetaAuraConfig:
             raise ValueError(f"meta_iterations must be >= 0, got {self.meta_iterations}")
         if self.meta_seconds is not None and self.meta_seconds <= 0:
             raise ValueError(f"meta_seconds must be positive, got {self.meta_seconds}")
-        for name in ("finetune_iterations",):
+        for name in ("finetune_iterations", "finetune_min_iterations"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("finetune_batch_episodes", "finetune_num_envs"):
+        target = self.finetune_success_target
+        if target is not None and not 0 < target <= 1:
+            raise ValueError(f"finetune_success_target must lie in (0, 1], got {target!r}")
+        for name in ("finetune_batch_episodes", "finetune_num_envs", "finetune_success_window"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not 0.0 <= self.finetune_gamma <= 1.0 or not 0.0 <= self.finetune_tau <= 1.0:
@@ -635,14 +650,21 @@ class MetaAuraRecognizer(DistanceInference):
         make = shaped_env_factory(
             domain, self.config.reward_shaping, cfg.gamma, self.config.exploring_starts
         )
+        successes: list[bool] = []
+
+        def logged(goal: Goal) -> gym.Env:
+            return EpisodeMonitor(make(goal), successes)
+
         if len(goals) == 1 and not self.config.goal_conditioned:
-            goal = goals[0]
-            trainer = TRPO(lambda: make(goal), cfg)
+            trainer = TRPO(lambda: logged(goals[0]), cfg)
             trainer.policy.load_state_dict(self._meta_state)
         else:
-            trainer = TRPO(lambda: CandidateGoalEnv(domain, goals, make), cfg)
+            trainer = TRPO(lambda: CandidateGoalEnv(domain, goals, logged), cfg)
             target = trainer.policy.state_dict()
             trainer.policy.load_state_dict(_widen_first_layer(self._meta_state, target))
+        window = SuccessWindow(self.config.finetune_success_window)
+        success_target = self.config.finetune_success_target
+        min_iterations = max(self.config.finetune_min_iterations, window.window)
         start = time.perf_counter()
         history: list[dict[str, float]] = []
         for _ in range(cfg.iterations):
@@ -650,7 +672,13 @@ class MetaAuraRecognizer(DistanceInference):
                 break
             if seconds is not None and time.perf_counter() - start >= seconds:
                 break
-            history.append(trainer.train_iteration())
+            before = len(successes)
+            stats = trainer.train_iteration()
+            rate = window.add(sum(successes[before:]), int(stats["episodes"]))
+            history.append({**stats, "success": rate})
+            if success_target is not None and len(history) >= min_iterations:
+                if rate >= success_target:
+                    break
         trainer.close()
         self.finetune_histories[key] = history
         self.grad_updates += len(history)

@@ -38,6 +38,9 @@ Usage::
         --seeds 0 1 --workers 2
     PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites minigrid-dynamic \
         --seeds 0 1 2 --workers 2 --recognizers gc-aura
+    PYTHONPATH=. python3 benchmarks/reproduce_meta.py --suites pointmaze-aura \
+        --seeds 10 11 12 13 --workers 2 --recognizers meta-aura,draco \
+        --meta-iterations 100 --until-success 0.95
 """
 
 from __future__ import annotations
@@ -114,6 +117,7 @@ def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path
         "f1": f1_by_observability(records),
         "f1_overall": data["aggregates"]["overall"]["f1"]["mean"],
         "env_steps": total_env_steps(data["aggregates"]),
+        "adapt_goals_iterations": data["aggregates"]["cost"]["adapt_goals"]["grad_updates"],
         "failed": data["aggregates"]["n_failed"],
         "n": data["aggregates"]["n_problems"],
         "seconds": time.perf_counter() - start,
@@ -165,6 +169,15 @@ def main() -> None:
         default="cold",
         help="cold: DRACO trains (and pays for) every goal; shipped: its stored policies",
     )
+    parser.add_argument(
+        "--until-success",
+        type=float,
+        default=None,
+        metavar="RATE",
+        help="both arms fine-tune each goal until its training episodes of the last 10 "
+        "iterations reach the goal at RATE (DRACO's PointMaze rule: 0.95), at most the "
+        "iterations above; compares what each init needs to get there (rows not submitted)",
+    )
     parser.add_argument("--workers", type=int, default=1, help="seeds run in parallel")
     parser.add_argument("--out", default="out/reproduce_meta")
     parser.add_argument("--leaderboard", default="leaderboard", help="'' to skip submitting")
@@ -173,6 +186,9 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     draco_iterations = args.draco_iterations or args.meta_iterations
+    until = args.until_success
+    if until is not None and not 0 < until <= 1:
+        parser.error(f"--until-success must lie in (0, 1], got {until}")
     wanted = args.recognizers.split(",") if args.recognizers else None
     unknown = sorted(set(wanted or ()) - set(ARMS))
     if unknown:
@@ -190,17 +206,25 @@ def main() -> None:
         # MiniGrid: random starts in meta-training, which the shipped
         # memory skips).
         if name == "meta-aura":
-            return {"memory": "shipped", "finetune_iterations": args.meta_iterations}
+            meta = {"memory": "shipped", "finetune_iterations": args.meta_iterations}
+            if until is not None:
+                meta["finetune_success_target"] = until
+            return meta
         if name == "draco":
             # No exploring starts (MiniGrid DRACO's preset at its 350
             # iterations): like the meta-policy's fine-tunes, every arm starts
             # from the domain's start. At 10 iterations random starts are not
             # learned: F1 0.27 / 0.69 against 0.63 / 0.76 on minigrid-dynamic.
-            return {
+            draco = {
                 "iterations": draco_iterations,
                 "memory": args.draco_memory,
                 "exploring_starts": 0.0,
             }
+            if until is not None:
+                # Meta-AURA's rule exactly: its minimum is the 10-iteration
+                # window (DRACO's PointMaze preset waits for 30).
+                draco |= {"success_target": until, "success_window": 10, "min_iterations": 10}
+            return draco
         if name == "gc-aura":
             # Cold: its DomainAdaptation is the cost this table compares.
             return {"memory": "cold"}
@@ -212,14 +236,15 @@ def main() -> None:
         for name in names_for(key):
             overrides = overrides_for(name)
             row = run_one(name, overrides, suite, split, tuple(args.seeds), out, args.workers)
-            if args.leaderboard and owns_row(key, name):
+            if args.leaderboard and owns_row(key, name) and until is None:
                 row["submitted"] = submit(Path(args.leaderboard), Path(row["path"]))
             rows.append(row)
             print(json.dumps(row), flush=True)
     print()
+    at_most = "" if until is None else "at most "
     print(
-        f"Meta-AURA fine-tune: {args.meta_iterations} TRPO iterations per goal (shipped "
-        f"meta-policy); DRACO: {draco_iterations} iterations from scratch "
+        f"Meta-AURA fine-tune: {at_most}{args.meta_iterations} TRPO iterations per goal "
+        f"(shipped meta-policy); DRACO: {at_most}{draco_iterations} iterations from scratch "
         f"(memory {args.draco_memory}); GC-AURA: cold, one goal-conditioned policy per "
         f"domain, goals zero-shot; seeds {args.seeds}"
     )
@@ -236,6 +261,18 @@ def main() -> None:
                 f"{p:5.2f} {f1:6.3f} {'' if paper is None else f'{paper:.2f}':>6} {steps}"
             )
     print("(paper column: Meta-AURA's published F1 at that observability, where it has one)")
+    if until is not None:
+        print(f"Each goal fine-tuned until {until:.0%} training success over 10 iterations.")
+        for suite in dict.fromkeys(row["suite"] for row in rows):
+            arm = {
+                r["recognizer"]: r["adapt_goals_iterations"] for r in rows if r["suite"] == suite
+            }
+            meta, draco = arm.get("meta-aura"), arm.get("draco")
+            if meta and draco:  # DRACO's shipped memory trains nothing: no ratio
+                print(
+                    f"{suite}: goal adaptation from the meta-policy took {meta / draco:.2f}x "
+                    f"the TRPO iterations of scratch ({meta:.1f} against {draco:.1f} a seed)"
+                )
     # The shipped memory skips InitMemory, so its one-off cost is not in the
     # env-steps column; a cold run pays it once, in its first problem.
     for family in sorted({get_suite(row["suite"]).spec.family for row in rows}):

@@ -214,6 +214,48 @@ def test_goal_conditioned_finetune_starts_as_the_meta_policy(trained, tmp_path):
     validate_posterior(tuned.posterior(), 2)
 
 
+def test_finetune_stops_on_success_like_draco(trained, tmp_path):
+    trained.save_meta_policy(tmp_path)
+    goal = HELD_OUT.validate_goal("7x1")  # straight east of the start: the meta-policy's walk
+
+    def finetune(**stop):
+        rec = MetaAuraRecognizer(
+            MetaAuraConfig(
+                memory="shipped",
+                memory_dir=str(tmp_path),
+                finetune_iterations=6,
+                finetune_batch_episodes=10,
+                finetune_num_envs=10,
+                **stop,
+            )
+        )
+        rec.init_memory(PRIOR, Budget())
+        rec.adapt_domain(HELD_OUT, Budget())
+        rec.adapt_goals((goal,), Budget())
+        return rec.finetune_histories[(HELD_OUT.domain_id, "7x1")]
+
+    def learned(history):  # what the iterations did: no timings, no windowed rate
+        return [
+            {k: v for k, v in h.items() if "seconds" not in k and k != "success"} for h in history
+        ]
+
+    full = finetune()
+    assert len(full) == 6 and min(h["success"] for h in full) > 0
+    early = finetune(
+        finetune_success_target=0.01, finetune_success_window=2, finetune_min_iterations=3
+    )
+    # Stops once past the minimum with the window at the target; the iterations
+    # it ran are the full run's, bit for bit.
+    assert len(early) == 3 and early[-1]["success"] >= 0.01
+    assert learned(early) == learned(full[:3])
+    # The window must fill before a stop: the minimum is at least the window.
+    assert len(finetune(finetune_success_target=0.01, finetune_success_window=4)) == 4
+    with pytest.raises(ValueError, match="finetune_success_target"):
+        MetaAuraConfig(finetune_success_target=0.0)
+    with pytest.raises(ValueError, match="finetune_success_window"):
+        MetaAuraConfig(finetune_success_window=0)
+
+
 def test_continuous_domain_uses_wasserstein():
     maze = [[1, 1, 1, 1, 1], [1, 0, 0, 0, 1], [1, 0, 1, 0, 1], [1, 0, 0, 0, 1], [1, 1, 1, 1, 1]]
     domain = make_domain({"family": "pointmaze", "maze_map": maze, "max_episode_steps": 30})
