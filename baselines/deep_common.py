@@ -626,6 +626,15 @@ class SuccessWindow:
         """Iterations in the window now (at most ``window``)."""
         return min(len(self._iterations), self.window)
 
+    def reached(self, target: float | None, min_iterations: int = 0) -> bool:
+        """Whether training may stop on success.
+
+        True when there is a ``target``, the rate is at it, and at least
+        ``min_iterations`` iterations were added (never before the window is full).
+        """
+        enough = len(self._iterations) >= max(min_iterations, self.window)
+        return target is not None and enough and self.rate >= target
+
 
 @dataclass
 class TrainSummary:
@@ -726,11 +735,7 @@ def train_policy(
                         stats["mean_return"],
                         stats["mean_length"],
                     )
-            if (
-                success_target is not None
-                and trainer.iteration >= max(min_iterations, success_window)
-                and rate >= success_target
-            ):
+            if window.reached(success_target, min_iterations):
                 summary.stopped = "success"
                 break
             if max_env_steps is not None and trainer.total_frames >= max_env_steps:

@@ -663,8 +663,6 @@ class MetaAuraRecognizer(DistanceInference):
             target = trainer.policy.state_dict()
             trainer.policy.load_state_dict(_widen_first_layer(self._meta_state, target))
         window = SuccessWindow(self.config.finetune_success_window)
-        success_target = self.config.finetune_success_target
-        min_iterations = max(self.config.finetune_min_iterations, window.window)
         start = time.perf_counter()
         history: list[dict[str, float]] = []
         for _ in range(cfg.iterations):
@@ -676,9 +674,10 @@ class MetaAuraRecognizer(DistanceInference):
             stats = trainer.train_iteration()
             rate = window.add(sum(successes[before:]), int(stats["episodes"]))
             history.append({**stats, "success": rate})
-            if success_target is not None and len(history) >= min_iterations:
-                if rate >= success_target:
-                    break
+            if window.reached(
+                self.config.finetune_success_target, self.config.finetune_min_iterations
+            ):
+                break
         trainer.close()
         self.finetune_histories[key] = history
         self.grad_updates += len(history)
