@@ -73,6 +73,7 @@ __all__ = [
     "memory_stem",
     "observation_box",
     "policy_from_state",
+    "reached_goal",
     "save_memory",
     "train_policy",
     "training_env",
@@ -268,11 +269,19 @@ def observation_box(domain: Any) -> gym.spaces.Box:
 
 
 # -------------------------------------------------------------------- wrappers
+def reached_goal(info: dict[str, Any], terminated: bool) -> bool:
+    """Whether an episode that just ended reached its goal.
+
+    ``info["is_success"]`` / ``info["success"]`` where the env gives it, else
+    ``terminated`` (the goal-directed envs terminate at the goal).
+    """
+    return bool(info.get("is_success", info.get("success", terminated)))
+
+
 class EpisodeMonitor(gym.Wrapper):
     """Appends ``True``/``False`` (reached the goal) to ``log`` at each episode end.
 
-    Success is ``info["is_success"]`` / ``info["success"]`` where the env gives it,
-    else ``terminated``. Episodes cut by ``TRPOConfig.max_episode_steps`` end
+    Success is :func:`reached_goal`. Episodes cut by ``TRPOConfig.max_episode_steps`` end
     inside the trainer and are not logged (:func:`train_policy` counts them as
     failures).
     """
@@ -285,8 +294,7 @@ class EpisodeMonitor(gym.Wrapper):
         """Step the env; log the episode's success when it ends."""
         obs, reward, terminated, truncated, info = self.env.step(action)
         if terminated or truncated:
-            success = info.get("is_success", info.get("success", terminated))
-            self._log.append(bool(success))
+            self._log.append(reached_goal(info, terminated))
         return obs, reward, terminated, truncated, info
 
 
@@ -1239,6 +1247,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 0.675 / 0.66 at 0.69M / 0.78M env steps. Not adopted: over the
         # issue's budget (<= 1/3 of DRACO's env steps; here 2.0-2.4x DRACO's)
         # and below DRACO either way.
+        # Why (benchmarks/maml_inner_loop.py --family pointmaze, 8 seeds):
+        # MAML's own 3-step adaptation from this meta-policy raises the share
+        # of episodes reaching the goal from 0.22 to 0.34 on 20 prior tasks
+        # (a fresh init: 0.25 to 0.29), but on the held-out Four-Rooms goals
+        # none of its episodes reaches 1x9, 1x6, 9x1 or 9x9, before or after
+        # (4x9: 0.20 to 0.15): no reward there to adapt from.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,

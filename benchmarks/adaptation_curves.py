@@ -55,7 +55,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from gdgr_bench.baselines.deep_common import training_env, training_preset
+from gdgr_bench.baselines.deep_common import reached_goal, training_env, training_preset
 from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
@@ -99,20 +99,29 @@ class DomainReturns(gym.Wrapper):
     An episode the trainer cuts at ``max_episode_steps`` ends without a
     ``truncated`` this wrapper sees: it is logged at the env's next reset, or
     by :meth:`flush` once the batch is collected (every episode of a batch
-    has ended by then).
+    has ended by then). With ``successes``, whether each logged episode
+    reached the goal is appended there too
+    (:func:`~gdgr_bench.baselines.deep_common.reached_goal`; a cut episode did
+    not).
     """
 
-    def __init__(self, env: gym.Env, log: list[float]) -> None:
+    def __init__(self, env: gym.Env, log: list[float], successes: list[bool] | None = None) -> None:
         super().__init__(env)
         self._log = log
+        self._successes = successes
         self._total = 0.0
         self._open = False  # an episode has steps that are not logged yet
+
+    def _end(self, success: bool) -> None:
+        self._log.append(self._total)
+        if self._successes is not None:
+            self._successes.append(success)
+        self._open = False
 
     def flush(self) -> None:
         """Log the episode in progress, if any (the trainer cut it)."""
         if self._open:
-            self._log.append(self._total)
-            self._open = False
+            self._end(False)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         self.flush()
@@ -124,8 +133,7 @@ class DomainReturns(gym.Wrapper):
         self._total += float(reward)
         self._open = True
         if terminated or truncated:
-            self._log.append(self._total)
-            self._open = False
+            self._end(reached_goal(info, terminated))
         return obs, reward, terminated, truncated, info
 
 
