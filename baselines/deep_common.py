@@ -1187,6 +1187,11 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # after 1860 iterations, 0.709 -> 0.697; seed 2 ran all 2048 (91.5%
         # success), 0.494 -> 0.709 (0.744 / 0.675); seed 10 stops at 643
         # either way. The first 1024 iterations are the same run.
+        # Few-shot fine-tuning of this shipped policy (fine_tune_iterations=10
+        # per goal, with the same aids; 0.21M env steps a seed): 0.78 / 0.81
+        # on suite seeds 10-13 / 14-17 (0.725 / 0.775 / 0.775 / 0.85 and
+        # 0.775 / 0.775 / 0.85 / 0.85) against zero-shot's 0.75 / 0.8625, so
+        # goal adaptation stays zero-shot.
         return {
             "relative_goal": True,
             "action_cost": 0.1,
@@ -1250,9 +1255,11 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # Why (benchmarks/maml_inner_loop.py --family pointmaze, 8 seeds):
         # MAML's own 3-step adaptation from this meta-policy raises the share
         # of episodes reaching the goal from 0.22 to 0.34 on 20 prior tasks
-        # (a fresh init: 0.25 to 0.29), but on the held-out Four-Rooms goals
-        # none of its episodes reaches 1x9, 1x6, 9x1 or 9x9, before or after
-        # (4x9: 0.20 to 0.15): no reward there to adapt from.
+        # (a fresh init: 0.25 to 0.29), but not on the 16 goals of the
+        # held-out test mazes of the prior's sizes (0.15 to 0.13; fresh 0.06
+        # to 0.08), and on Four-Rooms none of its episodes reaches 1x9, 1x6,
+        # 9x1 or 9x9, before or after (4x9: 0.20 to 0.15): no reward there to
+        # adapt from. The adaptation it learned stays on the 8 prior mazes.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,

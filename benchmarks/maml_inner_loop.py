@@ -11,11 +11,14 @@ fresh initialisation, and prints per task the share of each batch's episodes
 that reach the goal and their mean return in the domain's own reward. Batch 0
 is before adaptation; the last is MAML's validation batch, after the last step.
 
-Two sets of tasks, every episode from the domain's start:
+Three sets of tasks, every episode from the domain's start:
 
 * ``held-out``: the goals of :mod:`adaptation_curves` in the family's test
   domain (PointMaze Four-Rooms 11x11: 1x9, 1x6, 4x9, 9x1, 9x9; MiniGrid Empty
   9x9: 7x7, 7x1, 4x7), which Meta-AURA is scored on;
+* ``test``: every (domain, goal) of the test split (seed 0) of the suite the
+  meta-policy's prior comes from, other than the held-out domain (PointMaze:
+  two held-out mazes of the prior's sizes; MiniGrid: four lava layouts);
 * ``prior``: ``--prior-tasks`` tasks (domain, goal) of the prior the
   meta-policy was meta-trained on (the suite its sidecar names), drawn as
   meta-training draws them (uniform domain, then ``domain.sample_goal``) from a
@@ -28,8 +31,8 @@ otherwise; the success rates never depend on them. The fresh init is the one
 
 Usage::
 
-    python benchmarks/maml_inner_loop.py --family pointmaze --seeds 8 --prior-tasks 20
-    python benchmarks/maml_inner_loop.py --family minigrid --seeds 8 --prior-tasks 20
+    python benchmarks/maml_inner_loop.py --family pointmaze --seeds 8 --prior-tasks 20  # 15 min
+    python benchmarks/maml_inner_loop.py --family minigrid --seeds 8 --prior-tasks 20   # 5 min
 
 Results go to ``<out>/<family>_inner_loop.json``.
 """
@@ -100,14 +103,38 @@ def adapt_once(
     return success, np.asarray(returns).reshape(shape).mean(axis=1)
 
 
-def task_list(family: str, meta: dict[str, Any], prior_tasks: int) -> list[dict[str, Any]]:
-    """The held-out goals, then ``prior_tasks`` draws from the meta-training prior."""
+def task_list(
+    family: str, meta: dict[str, Any], prior_tasks: int, test_tasks: int | None
+) -> list[dict[str, Any]]:
+    """The held-out goals, the test split's other tasks, then draws from the prior.
+
+    Args:
+        family: A key of :data:`adaptation_curves.SETTINGS`.
+        meta: The meta-policy's sidecar (its ``suite_id`` names the prior).
+        prior_tasks: Tasks drawn from the prior.
+        test_tasks: At most this many (domain, goal) pairs of the suite's test
+            split (seed 0) whose domain is not the held-out one, in stream
+            order (``None``: all of them).
+    """
     test = make_domain(SETTINGS[family]["domain"])
     tasks = [
         {"set": "held-out", "domain": test, "goal": test.validate_goal(g), "name": g}
         for g in SETTINGS[family]["goals"]
     ]
-    prior = list(get_suite(meta["suite_id"]).prior())
+    suite = get_suite(meta["suite_id"])
+    seen: set[str] = set()
+    for problem, _, _ in suite.sequence(0, split="test"):
+        domain = problem.domain
+        if domain.spec == test.spec:
+            continue
+        for goal in problem.goals:
+            key = json.dumps([domain.spec, goal.name], sort_keys=True)
+            if key in seen or (test_tasks is not None and len(seen) >= test_tasks):
+                continue
+            seen.add(key)
+            name = f"test[{domain.domain_id.split('/')[1][:6]}] {goal.name}"
+            tasks.append({"set": "test", "domain": domain, "goal": goal, "name": name})
+    prior = list(suite.prior())
     rng = np.random.default_rng(0)
     for _ in range(prior_tasks):
         index = int(rng.integers(len(prior)))
@@ -127,6 +154,9 @@ def main() -> None:
     parser.add_argument("--family", choices=("minigrid", "pointmaze"), default="pointmaze")
     parser.add_argument("--seeds", type=int, default=8, help="inner loops per task and arm")
     parser.add_argument("--prior-tasks", type=int, default=20)
+    parser.add_argument(
+        "--test-tasks", type=int, default=None, help="at most this many test-split tasks"
+    )
     parser.add_argument("--arms", nargs="+", choices=ARMS, default=list(ARMS))
     parser.add_argument("--memory-dir", default=str(MEMORY_DIR))
     parser.add_argument(
@@ -143,7 +173,7 @@ def main() -> None:
     shaping = args.reward_shaping
     if shaping is None:
         shaping = float(meta.get("meta_reward_shaping") or 0.0)
-    tasks = task_list(args.family, meta, args.prior_tasks)
+    tasks = task_list(args.family, meta, args.prior_tasks, args.test_tasks)
     print(
         f"{args.family}: meta-policy of {meta.get('meta_iterations')} MAML-TRPO iterations on "
         f"{meta['suite_id']}; inner loop {config.adapt_steps} steps x {config.adapt_bsz} "
@@ -177,7 +207,7 @@ def main() -> None:
             + _row("return", returns, "8.2f")
         )
     print("mean over tasks, batch 0 (before) .. last (after adaptation):")
-    for task_set in ("held-out", "prior"):
+    for task_set in ("held-out", "test", "prior"):
         for arm in args.arms:
             rows = [r for r in results if r["set"] == task_set and r["arm"] == arm]
             if not rows:

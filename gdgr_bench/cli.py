@@ -262,12 +262,15 @@ def _load_all(files: list[Path]) -> list:
 @app.command()
 def report(
     files: Annotated[list[Path], typer.Argument(help="Results files, shown side by side.")],
+    by_domain: Annotated[
+        bool, typer.Option(help="Also a table per domain and observability (GDGR streams).")
+    ] = False,
 ) -> None:
     """Print the paper-style table of one or more results files."""
     from gdgr_bench.harness.report import render_report
 
     try:
-        text = render_report(_load_all(files))
+        text = render_report(_load_all(files), by_domain=by_domain)
     except KeyError as exc:
         raise _fail(f"a results file lacks the field {exc}; run 'validate' on it") from None
     typer.echo(text)

@@ -191,3 +191,45 @@ def test_run_starts_from_the_family_training_preset():
     assert preset_overrides("proximity", TINY) == {}
     with pytest.raises(KeyError):
         preset_overrides("draco", "gdgr/no-such-suite-v0")
+
+
+def test_report_by_domain_splits_a_stream_by_domain():
+    """``report --by-domain``: a row per (domain, observability), labelled, scored from records."""
+    from pathlib import Path
+
+    from gdgr_bench.harness.aggregates import domain_scores
+    from gdgr_bench.harness.results import Results
+
+    path = (
+        Path(__file__).parent.parent
+        / "leaderboard"
+        / "submissions"
+        / "gdgr-pointmaze-dynamic-v0__oracle__34548dc66b47.json"
+    )
+    result = runner.invoke(app, ["report", "--by-domain", str(path)], terminal_width=220)
+    assert result.exit_code == 0, result.output
+    assert "gdgr/pointmaze-dynamic-v0 [test] per domain" in result.output
+    for label in ("four-rooms-11x11 (pointmaze/c60491ae57)", "8x8 maze", "9x9 maze"):
+        assert label in result.output
+    records = Results(json.loads(path.read_text())).records
+    parts = domain_scores(records)
+    assert sum(block["n"] for block in parts.values()) == len(records)
+    assert [k[0] for k in parts][0] == records[0]["domain_id"]  # stream order
+    for (domain_id, obs), block in parts.items():
+        rows = [
+            r
+            for r in records
+            if r["domain_id"] == domain_id and str(r["tags"]["observability"]) == obs
+        ]
+        hits = [r["guess"] == r["true_index"] for r in rows]
+        assert block["n"] == len(rows)
+        assert block["accuracy"]["mean"] == pytest.approx(sum(hits) / len(hits))
+
+
+def test_domain_labels_read_the_suite_and_fall_back_to_ids():
+    from gdgr_bench.harness.report import domain_labels
+
+    labels = domain_labels("gdgr/minigrid-dynamic-v0")
+    assert "9x9, lava 3x5 6x1 6x3 7x4" in labels.values()
+    assert all(key.startswith("minigrid/") for key in labels)
+    assert domain_labels("gdgr/no-such-suite-v0") == {}  # a user's own suite: ids shown

@@ -20,6 +20,7 @@ __all__ = [
     "PHASES",
     "BOOTSTRAP_SAMPLES",
     "compute_aggregates",
+    "domain_scores",
     "group_key",
     "group_records",
     "group_tags",
@@ -242,3 +243,30 @@ def compute_aggregates(
         out["iqm_f1"] = _interval(float("nan"), float("nan"), float("nan"))
     out["cost"] = _costs(records)
     return out
+
+
+def domain_scores(
+    records: Sequence[dict[str, Any]], bootstrap_seed: int = 0
+) -> dict[tuple[str, str], dict[str, Any]]:
+    """Per (domain, observability) of the records, a block like each of ``groups``.
+
+    A GDGR stream changes domains, and a recognizer can do well on one and
+    badly on another. This splits the records by ``domain_id`` (in order of
+    first appearance) and observability tag, pooling goal counts and noise,
+    and scores each part like a group of :func:`compute_aggregates` (same
+    bootstrap). It is derived on demand: results files do not store it.
+
+    Returns:
+        ``{(domain_id, observability): block}``, each block as in ``groups``.
+    """
+    table = _Table(records)
+    parts: dict[tuple[str, str], list[int]] = {}
+    for i, record in enumerate(records):
+        key = (record["domain_id"], str(record["tags"].get("observability", "?")))
+        parts.setdefault(key, []).append(i)
+    domains = list(dict.fromkeys(key[0] for key in parts))
+    ordered = sorted(parts, key=lambda k: (domains.index(k[0]), _sort_key(f"obs={k[1]}")))
+    return {
+        key: _scores_block(table, np.asarray(parts[key], dtype=np.int64), bootstrap_seed)
+        for key in ordered
+    }

@@ -20,10 +20,18 @@ from typing import Any
 import numpy as np
 
 from gdgr_bench.harness import metrics as M
-from gdgr_bench.harness.aggregates import PHASES, group_tags
+from gdgr_bench.harness.aggregates import PHASES, domain_scores, group_tags
 from gdgr_bench.harness.results import Results
 
-__all__ = ["FLOORS", "order_results", "report_tables", "render_report", "plot_results"]
+__all__ = [
+    "FLOORS",
+    "domain_labels",
+    "domain_tables",
+    "order_results",
+    "report_tables",
+    "render_report",
+    "plot_results",
+]
 
 #: Recognizers shown as floors in reports.
 FLOORS = ("uniform", "proximity")
@@ -73,6 +81,32 @@ def _suite_metric(results: Sequence[Results]) -> M.Metric:
     return "accuracy" if metrics == {"accuracy"} else "f1"
 
 
+def _by_suite(results: Sequence[Results]) -> list[tuple[str, list[Results], M.Metric]]:
+    """``(suite_id, runs in report order, headline score)`` per suite, in first-seen order."""
+    by_suite: dict[str, list[Results]] = {}
+    for r in results:
+        by_suite.setdefault(r.data["suite"]["id"], []).append(r)
+    return [(sid, order_results(runs), M.ranking_metric(sid)) for sid, runs in by_suite.items()]
+
+
+def _suite_table(
+    suite_id: str, runs: Sequence[Results], metric: M.Metric, what: str, keys: Sequence[str]
+) -> Any:
+    """An empty table: title, the ``keys`` columns, then one column per run."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    names = [M.METRIC_NAMES[m] for m in (metric, _OTHER[metric])]
+    # Escaped: rich reads a bare "[test]" as a markup tag and drops it.
+    head = escape(f"{suite_id} [{runs[0].data['suite']['split']}]{what}")
+    table = Table(title=f"{head}: {names[0]} and {names[1]}, mean ± 95% CI half-width")
+    for key in keys:
+        table.add_column(key, justify="left" if key == "domain" else "right")
+    for r in runs:
+        table.add_column(_label(r), justify="center")
+    return table
+
+
 def _label(results: Results) -> str:
     role = _role(results)
     suffix = {"floor": " (floor)", "ceiling": " (ceiling, privileged)", "method": ""}[role]
@@ -81,25 +115,9 @@ def _label(results: Results) -> str:
 
 def report_tables(results: Sequence[Results]) -> list[Any]:
     """One :class:`rich.table.Table` per suite."""
-    from rich.table import Table
-
-    by_suite: dict[str, list[Results]] = {}
-    for r in results:
-        by_suite.setdefault(r.data["suite"]["id"], []).append(r)
     tables = []
-    for suite_id, runs in by_suite.items():
-        runs = order_results(runs)
-        split = runs[0].data["suite"]["split"]
-        metric = M.ranking_metric(suite_id)
-        names = [M.METRIC_NAMES[m] for m in (metric, _OTHER[metric])]
-        table = Table(
-            title=f"{suite_id} [{split}]: {names[0]} and {names[1]}, mean ± 95% CI half-width"
-        )
-        table.add_column("observability", justify="right")
-        table.add_column("goals", justify="right")
-        table.add_column("noise", justify="right")
-        for r in runs:
-            table.add_column(_label(r), justify="center")
+    for suite_id, runs, metric in _by_suite(results):
+        table = _suite_table(suite_id, runs, metric, "", ("observability", "goals", "noise"))
         keys: list[str] = []
         for r in runs:
             keys += [k for k in r.aggregates["groups"] if k not in keys]
@@ -133,6 +151,79 @@ def report_tables(results: Sequence[Results]) -> list[Any]:
     return tables
 
 
+def _domain_label(spec: dict[str, Any]) -> str:
+    """A short readable name of a domain spec: ``"four-rooms-11x11"``, ``"9x9, lava 3x5 6x1"``."""
+    if spec.get("maze"):
+        return str(spec["maze"])
+    if spec.get("maze_map"):
+        rows = spec["maze_map"]
+        return f"{len(rows)}x{len(rows[0])} maze"
+    if spec.get("family") == "minigrid":
+        size = spec.get("size", "?")
+        lava = " ".join(f"{x}x{y}" for x, y in spec.get("lava") or [])
+        return f"{size}x{size}, " + (f"lava {lava}" if lava else "no lava")
+    rest = [f"{k}={v}" for k, v in spec.items() if k != "family"]
+    return ", ".join([str(spec.get("family", "?")), *rest])
+
+
+def domain_labels(suite_id: str) -> dict[str, str]:
+    """``{domain_id: readable name}`` for the domains of an installed suite.
+
+    Empty when the suite is not installed (a user's own suite): reports then
+    show the ids.
+    """
+    from gdgr_bench.domains import make_domain
+    from gdgr_bench.suites import get_suite
+
+    try:
+        suite = get_suite(suite_id)
+    except KeyError:
+        return {}
+    labels: dict[str, str] = {}
+    seen: set[str] = set()
+    for split in suite.split_names:
+        for spec in suite.problem_specs(split):
+            key = repr(sorted(spec.domain.items()))
+            if key in seen:
+                continue
+            seen.add(key)
+            domain = make_domain(spec.domain)
+            labels[domain.domain_id] = _domain_label(domain.spec)
+    for domain in suite.prior():
+        labels.setdefault(domain.domain_id, _domain_label(domain.spec))
+    return labels
+
+
+def domain_tables(results: Sequence[Results]) -> list[Any]:
+    """One :class:`rich.table.Table` per suite, rows domain x observability.
+
+    The scores of :func:`~gdgr_bench.harness.aggregates.domain_scores`, derived
+    from the records; domains in the order the stream first shows them.
+    """
+    tables = []
+    for suite_id, runs, metric in _by_suite(results):
+        columns = ("domain", "observability", "problems")
+        table = _suite_table(suite_id, runs, metric, " per domain", columns)
+        scores = [domain_scores(r.records, r.aggregates["bootstrap"]["seed"]) for r in runs]
+        keys: list[tuple[str, str]] = []
+        for part in scores:
+            keys += [k for k in part if k not in keys]
+        labels = domain_labels(suite_id)
+        for key in keys:
+            domain_id, obs = key
+            label = labels.get(domain_id)
+            counts = {str(part[key]["n"]) for part in scores if key in part}
+            table.add_row(
+                f"{label} ({domain_id})" if label else domain_id,
+                obs,
+                "/".join(sorted(counts)),
+                *[_cell(part.get(key), metric) for part in scores],
+                end_section=True,
+            )
+        tables.append(table)
+    return tables
+
+
 def _isnum(part: str) -> bool:
     try:
         float(part.split("=")[1])
@@ -141,13 +232,16 @@ def _isnum(part: str) -> bool:
     return True
 
 
-def render_report(results: Sequence[Results], width: int = 160) -> str:
-    """The report tables as plain text."""
+def render_report(results: Sequence[Results], width: int = 160, by_domain: bool = False) -> str:
+    """The report tables as plain text; ``by_domain`` adds :func:`domain_tables`."""
     from rich.console import Console
 
     # Printed into memory, exported as text: no file handle to leak.
     console = Console(width=width, record=True, file=io.StringIO())
-    for table in report_tables(results):
+    tables = report_tables(results)
+    if by_domain:
+        tables += domain_tables(results)
+    for table in tables:
         console.print(table)
     return console.export_text()
 
