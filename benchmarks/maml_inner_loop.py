@@ -32,7 +32,7 @@ otherwise; the success rates never depend on them. The fresh init is the one
 Usage::
 
     python benchmarks/maml_inner_loop.py --family pointmaze --seeds 8 --prior-tasks 20  # 15 min
-    python benchmarks/maml_inner_loop.py --family minigrid --seeds 8 --prior-tasks 20   # 5 min
+    python benchmarks/maml_inner_loop.py --family minigrid --seeds 8 --prior-tasks 20   # 3 min
 
 Results go to ``<out>/<family>_inner_loop.json``.
 """
@@ -91,11 +91,11 @@ def adapt_once(
     maml = MAMLTRPO(lambda _rng: make_env, config)
     if arm == "meta":
         maml.load_policy_state_dict(state)
-    returns.clear()  # MAMLTRPO's constructor builds (and never steps) one env
-    successes.clear()
     maml.sample_task(make_env, seed)
     for monitor in monitors:
         monitor.flush()
+    # Episodes are logged batch by batch: a batch's cut episodes are flushed
+    # when the next batch resets their envs, before any of its episodes end.
     shape = (config.adapt_steps + 1, config.adapt_bsz)
     if len(returns) != shape[0] * shape[1]:
         raise RuntimeError(f"logged {len(returns)} episodes, expected {shape[0] * shape[1]}")

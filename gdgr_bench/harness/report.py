@@ -97,13 +97,14 @@ def _suite_table(
     from rich.table import Table
 
     names = [M.METRIC_NAMES[m] for m in (metric, _OTHER[metric])]
-    # Escaped: rich reads a bare "[test]" as a markup tag and drops it.
+    # Escaped, like every name from a file: rich reads a bare "[test]" as a
+    # markup tag and drops it.
     head = escape(f"{suite_id} [{runs[0].data['suite']['split']}]{what}")
     table = Table(title=f"{head}: {names[0]} and {names[1]}, mean ± 95% CI half-width")
     for key in keys:
         table.add_column(key, justify="left" if key == "domain" else "right")
     for r in runs:
-        table.add_column(_label(r), justify="center")
+        table.add_column(escape(_label(r)), justify="center")
     return table
 
 
@@ -200,6 +201,8 @@ def domain_tables(results: Sequence[Results]) -> list[Any]:
     The scores of :func:`~gdgr_bench.harness.aggregates.domain_scores`, derived
     from the records; domains in the order the stream first shows them.
     """
+    from rich.markup import escape
+
     tables = []
     for suite_id, runs, metric in _by_suite(results):
         columns = ("domain", "observability", "problems")
@@ -214,7 +217,7 @@ def domain_tables(results: Sequence[Results]) -> list[Any]:
             label = labels.get(domain_id)
             counts = {str(part[key]["n"]) for part in scores if key in part}
             table.add_row(
-                f"{label} ({domain_id})" if label else domain_id,
+                escape(f"{label} ({domain_id})" if label else domain_id),
                 obs,
                 "/".join(sorted(counts)),
                 *[_cell(part.get(key), metric) for part in scores],
