@@ -1260,6 +1260,13 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # to 0.08), and on Four-Rooms none of its episodes reaches 1x9, 1x6,
         # 9x1 or 9x9, before or after (4x9: 0.20 to 0.15): no reward there to
         # adapt from. The adaptation it learned stays on the 8 prior mazes.
+        # Meta-trained on 400 random mazes of the same kind instead
+        # (scripts/train_meta_aura.py --random-mazes 400 --iterations 41, 16
+        # min): mean accuracy 0.5125 (0.65 / 0.375 / 0.55 / 0.475) / 0.50
+        # (0.55 / 0.45 / 0.575 / 0.425) on seeds 10-13 / 14-17 against 0.425
+        # / 0.475, and Four-Rooms inner-loop success 0.003 -> 0.045. A small
+        # gain, far below DRACO, from a prior outside the suite's p_D: not
+        # shipped.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,

@@ -12,6 +12,10 @@ memory goes into that checkout's ``baselines/``; see ``_checkout.py``)::
 
     nohup python3 scripts/train_meta_aura.py --suite gdgr/minigrid-dynamic-v0 \
         --minutes 40 > /tmp/meta_minigrid.log 2>&1 &
+
+``--random-mazes N`` (PointMaze) meta-trains on N random mazes of the prior's
+kind instead of the suite's 8 (an experiment: the sidecar then records that
+prior's hash, so the recognizer notes the mismatch when it loads it).
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import torch
 from _checkout import require_this_checkout
 from gdgr_bench.baselines.deep_common import training_preset
@@ -34,7 +39,23 @@ from gdgr_bench.baselines.meta_aura import (
     save_memory,
 )
 
+from gdgr_bench.domains.pointmaze import PointMazeDomain, random_maze
 from gdgr_bench.suites import get_suite
+
+
+def random_maze_prior(count: int, seed: int) -> tuple[PointMazeDomain, ...]:
+    """``count`` random PointMaze mazes like the dynamic suite's prior, drawn from ``seed``.
+
+    Sizes 6x6 to 9x9 (walls included), obstacle density 0.2, start 1x1: a wider
+    sample of the same distribution than the suite's 8 mazes.
+    """
+    rng = np.random.default_rng([seed, 11])
+    return tuple(
+        PointMazeDomain(
+            maze=None, maze_map=random_maze(int(rng.integers(6, 10)), rng, 0.2), start=(1, 1)
+        )
+        for _ in range(count)
+    )
 
 
 def main() -> None:
@@ -65,6 +86,13 @@ def main() -> None:
     parser.add_argument(
         "--override", action="append", default=[], help="MAMLConfig field=JSON value (repeatable)"
     )
+    parser.add_argument(
+        "--random-mazes",
+        type=int,
+        default=0,
+        help="PointMaze: meta-train on this many random 6x6-9x9 mazes (from --seed) "
+        "instead of the suite's prior",
+    )
     args = parser.parse_args()
     if Path(args.out).resolve() == MEMORY_DIR.resolve():  # the package's own folder
         require_this_checkout(MEMORY_DIR)
@@ -73,6 +101,10 @@ def main() -> None:
     suite = get_suite(args.suite)
     prior = suite.sequence(seed=0).prior_domains
     family = prior[0].family
+    if args.random_mazes:
+        if family != "pointmaze":
+            parser.error(f"--random-mazes needs a PointMaze suite; {args.suite} is {family}")
+        prior = random_maze_prior(args.random_mazes, args.seed)
     # Start from the config a cold InitMemory under `gdgr-bench run` uses (the
     # family preset), so the default run retrains what is shipped; flags given
     # override it, --override items on top of the preset's meta_overrides.
@@ -106,6 +138,7 @@ def main() -> None:
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
             "prior_hash": prior_hash(prior),
+            "random_mazes": args.random_mazes,
             "meta_iterations": maml_obj.iteration,
             "meta_env_steps": maml_obj.total_frames,
             "meta_seconds": round(time.perf_counter() - start, 1),

@@ -200,12 +200,10 @@ def test_report_by_domain_splits_a_stream_by_domain():
     from gdgr_bench.harness.aggregates import domain_scores
     from gdgr_bench.harness.results import Results
 
-    path = (
-        Path(__file__).parent.parent
-        / "leaderboard"
-        / "submissions"
-        / "gdgr-pointmaze-dynamic-v0__oracle__34548dc66b47.json"
-    )
+    submissions = Path(__file__).parent.parent / "leaderboard" / "submissions"
+    shipped = sorted(submissions.glob("gdgr-pointmaze-dynamic-v0__oracle__*.json"))
+    assert shipped, "the reference PointMaze GDGR submissions are missing"
+    path = shipped[0]
     result = runner.invoke(app, ["report", "--by-domain", str(path)], terminal_width=220)
     assert result.exit_code == 0, result.output
     assert "gdgr/pointmaze-dynamic-v0 [test] per domain" in result.output
