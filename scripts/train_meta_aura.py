@@ -95,6 +95,11 @@ def main() -> None:
     )
     args = parser.parse_args()
     if Path(args.out).resolve() == MEMORY_DIR.resolve():  # the package's own folder
+        if args.random_mazes:
+            parser.error(
+                "--random-mazes is an experiment: give --out a folder of your own "
+                "(the shipped meta-policy is trained on the suite's prior)"
+            )
         require_this_checkout(MEMORY_DIR)
     torch.set_num_threads(1)
 
@@ -138,7 +143,6 @@ def main() -> None:
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
             "prior_hash": prior_hash(prior),
-            "random_mazes": args.random_mazes,
             "meta_iterations": maml_obj.iteration,
             "meta_env_steps": maml_obj.total_frames,
             "meta_seconds": round(time.perf_counter() - start, 1),
@@ -148,6 +152,8 @@ def main() -> None:
             ],
             "trained_by": "scripts/train_meta_aura.py",
         }
+        if args.random_mazes:
+            sidecar["random_mazes"] = args.random_mazes
         save_memory(args.out, family, maml_obj.policy_state_dict(), sidecar)
 
     def callback(maml_obj, stats: dict[str, float]) -> bool:

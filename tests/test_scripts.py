@@ -63,3 +63,22 @@ def test_random_maze_prior_is_seeded_and_of_the_priors_kind(monkeypatch):
     for domain in prior:
         assert domain.family == "pointmaze" and 6 <= len(domain.spec["maze_map"]) <= 9
         assert list(domain.spec["start"]) == [1, 1]
+
+
+def test_random_mazes_never_overwrite_the_shipped_meta_policy():
+    shipped = (ROOT / "baselines" / "memories" / "meta-aura" / "pointmaze.pt").read_bytes()
+    run = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "train_meta_aura.py"),
+            "--suite",
+            "gdgr/pointmaze-dynamic-v0",
+            "--random-mazes",
+            "3",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 2 and "--random-mazes is an experiment" in run.stderr
+    assert (ROOT / "baselines" / "memories" / "meta-aura" / "pointmaze.pt").read_bytes() == shipped
