@@ -1264,9 +1264,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # (scripts/train_meta_aura.py --random-mazes 400 --iterations 41, 16
         # min): mean accuracy 0.5125 (0.65 / 0.375 / 0.55 / 0.475) / 0.50
         # (0.55 / 0.45 / 0.575 / 0.425) on seeds 10-13 / 14-17 against 0.425
-        # / 0.475, and Four-Rooms inner-loop success 0.003 -> 0.045. A small
-        # gain, far below DRACO, from a prior outside the suite's p_D: not
-        # shipped.
+        # / 0.475, 0.48 (0.525 / 0.475 / 0.525 / 0.40) on 18-21 against 0.38
+        # (0.375 / 0.325 / 0.50 / 0.325), and Four-Rooms inner-loop success
+        # 0.003 -> 0.045. A small gain (one training seed), far below DRACO,
+        # from a prior outside the suite's p_D: not shipped.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,
