@@ -64,6 +64,7 @@ __all__ = [
     "MetaAuraConfig",
     "MetaAuraRecognizer",
     "CandidateGoalEnv",
+    "draw_task",
     "finetune_config",
     "load_memory",
     "maml_config_for",
@@ -269,6 +270,16 @@ def _stable_seed(*parts: object) -> int:
     return zlib.crc32("|".join(str(p) for p in parts).encode()) % (2**31 - 1)
 
 
+def draw_task(domains: Sequence[Any], rng: np.random.Generator) -> tuple[int, Goal]:
+    """One meta-training task ``(D, g)``: ``D`` uniform over ``domains``, then ``g ~ U(D)``.
+
+    Returns:
+        The domain's index in ``domains`` and the goal.
+    """
+    index = int(rng.integers(len(domains)))
+    return index, domains[index].sample_goal(rng)
+
+
 def meta_train(
     prior_domains: Sequence[Any],
     maml_config: MAMLConfig,
@@ -303,8 +314,7 @@ def meta_train(
     ]
 
     def task_fn(rng: np.random.Generator) -> Callable[[], gym.Env]:
-        index = int(rng.integers(len(domains)))
-        goal = domains[index].sample_goal(rng)
+        index, goal = draw_task(domains, rng)
         make = factories[index]
         return lambda: make(goal)
 

@@ -20,8 +20,8 @@ Three sets of tasks, every episode from the domain's start:
   meta-policy's prior comes from, other than the held-out domain (PointMaze:
   two held-out mazes of the prior's sizes; MiniGrid: four lava layouts);
 * ``prior``: ``--prior-tasks`` tasks (domain, goal) of the prior the
-  meta-policy was meta-trained on (the suite its sidecar names), drawn as
-  meta-training draws them (uniform domain, then ``domain.sample_goal``) from a
+  meta-policy was meta-trained on (the suite its sidecar names), drawn by
+  meta-training's own :func:`~gdgr_bench.baselines.meta_aura.draw_task` from a
   fixed generator.
 
 The training aids are the meta-training's (its sidecar's
@@ -54,7 +54,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from adaptation_curves import SETTINGS, DomainReturns  # noqa: E402
 from gdgr_bench.baselines.deep_common import training_env
 from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
-from gdgr_bench.baselines.meta_aura import MEMORY_DIR, load_memory
+from gdgr_bench.baselines.meta_aura import MEMORY_DIR, draw_task, load_memory
 from tqdm import tqdm
 
 from gdgr_bench.core import Goal
@@ -137,11 +137,9 @@ def task_list(
     prior = list(suite.prior())
     rng = np.random.default_rng(0)
     for _ in range(prior_tasks):
-        index = int(rng.integers(len(prior)))
-        domain = prior[index]
-        goal = domain.sample_goal(rng)
+        index, goal = draw_task(prior, rng)
         name = f"prior[{index}] {goal.name}"
-        tasks.append({"set": "prior", "domain": domain, "goal": goal, "name": name})
+        tasks.append({"set": "prior", "domain": prior[index], "goal": goal, "name": name})
     return tasks
 
 

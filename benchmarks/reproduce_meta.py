@@ -55,7 +55,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
-from gdgr_bench.baselines.meta_aura import MEMORY_DIR, load_memory  # noqa: E402
+from gdgr_bench.baselines.meta_aura import MEMORY_DIR, MetaAuraConfig, load_memory  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
@@ -72,6 +72,9 @@ PAPER = {"minigrid": {0.1: 0.90, 0.3: 1.00}, "pointmaze": {0.01: 0.90, 0.03: 1.0
 PHASES = ("init_memory", "adapt_domain", "adapt_goals", "update_memory")
 #: The recognizers compared, in table order.
 ARMS = ("meta-aura", "draco", "gc-aura", "oracle")
+#: ``--until-success``'s window, Meta-AURA's default; DRACO gets the same window
+#: and waits for it to fill, as Meta-AURA's fine-tune does.
+SUCCESS_WINDOW = MetaAuraConfig().finetune_success_window
 
 
 def f1_by_observability(records: list[dict]) -> dict[float, float]:
@@ -174,9 +177,10 @@ def main() -> None:
         type=float,
         default=None,
         metavar="RATE",
-        help="both arms fine-tune each goal until its training episodes of the last 10 "
-        "iterations reach the goal at RATE (DRACO's PointMaze rule: 0.95), at most the "
-        "iterations above; compares what each init needs to get there (rows not submitted)",
+        help="both arms fine-tune each goal until its training episodes of the last "
+        f"{SUCCESS_WINDOW} iterations reach the goal at RATE (DRACO's PointMaze rule: "
+        "0.95), at most the iterations above; compares what each init needs to get there "
+        "(rows not submitted)",
     )
     parser.add_argument("--workers", type=int, default=1, help="seeds run in parallel")
     parser.add_argument("--out", default="out/reproduce_meta")
@@ -223,7 +227,11 @@ def main() -> None:
             if until is not None:
                 # Meta-AURA's rule exactly: its minimum is the 10-iteration
                 # window (DRACO's PointMaze preset waits for 30).
-                draco |= {"success_target": until, "success_window": 10, "min_iterations": 10}
+                draco |= {
+                    "success_target": until,
+                    "success_window": SUCCESS_WINDOW,
+                    "min_iterations": SUCCESS_WINDOW,
+                }
             return draco
         if name == "gc-aura":
             # Cold: its DomainAdaptation is the cost this table compares.
@@ -262,7 +270,10 @@ def main() -> None:
             )
     print("(paper column: Meta-AURA's published F1 at that observability, where it has one)")
     if until is not None:
-        print(f"Each goal fine-tuned until {until:.0%} training success over 10 iterations.")
+        print(
+            f"Each goal fine-tuned until {until:.0%} training success over "
+            f"{SUCCESS_WINDOW} iterations."
+        )
         for suite in dict.fromkeys(row["suite"] for row in rows):
             arm = {
                 r["recognizer"]: r["adapt_goals_iterations"] for r in rows if r["suite"] == suite
