@@ -1267,7 +1267,13 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # / 0.475, 0.48 (0.525 / 0.475 / 0.525 / 0.40) on 18-21 against 0.38
         # (0.375 / 0.325 / 0.50 / 0.325), and Four-Rooms inner-loop success
         # 0.003 -> 0.045. A small gain (one training seed), far below DRACO,
-        # from a prior outside the suite's p_D: not shipped.
+        # from a prior outside the suite's p_D: not shipped. Training seeds 1
+        # and 2 of that prior (meta_random_mazes=400; the mazes drawn from the
+        # seed too): 0.4875 / 0.42 and 0.4375 / 0.47 (seed 2's meta-training
+        # collapsed: no episode of its last 8 iterations reached a goal). The
+        # suite's 8 mazes at training seed 1: 0.375 / 0.44. A fresh init
+        # (train_meta_aura.py --iterations 0, the same fine-tune): 0.46 /
+        # 0.44. So no meta-policy here recognizes better than no meta-training.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,
@@ -1293,6 +1299,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # the meta-policy is no head start for recognition here, and the
         # default stays at the issue's 10 iterations. One goal-conditioned
         # fine-tune per goal set (goal_conditioned=True, 10 iterations): 0.46.
+        # No meta-training at all (meta_iterations=0, a cold run: the same 10
+        # fine-tune iterations from a fresh init) scores 0.69 / 0.71 on
+        # minigrid-aura 10-13 / 14-17, against this meta-policy's 0.54 / 0.425.
         return {"meta_exploring_starts": 1.0, "meta_prior": _META_PRIORS["minigrid"]}
     return {}
 

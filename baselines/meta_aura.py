@@ -56,6 +56,7 @@ from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
 from gdgr_bench.core import Budget, Goal, ObservationStep
+from gdgr_bench.domains.pointmaze import random_maze_domains
 from gdgr_bench.suites import get_suite
 
 __all__ = [
@@ -101,6 +102,16 @@ class MetaAuraConfig:
             and adapts to the held-out test domain; the family presets point
             here at the dynamic suites, whose priors the shipped meta-policies
             were trained on.
+        meta_random_mazes: PointMaze: InitMemory meta-trains on this many
+            random 6x6-9x9 mazes drawn from ``seed``
+            (:func:`~gdgr_bench.domains.pointmaze.random_maze_domains`) in place
+            of the run's prior or ``meta_prior``, and a shipped memory is
+            checked against that prior. Like the meta-policy's init, the draw
+            follows the run's seed: a cold run at seed ``S`` meta-trains what
+            ``scripts/train_meta_aura.py --random-mazes N --seed S`` does. The
+            paper's prior is a distribution of such mazes, of which the dynamic
+            suite's prior holds 8; using more of it is a recognizer's choice,
+            outside the suite's ``p_D``. 0: the prior as given.
         meta_iterations: MAML-TRPO meta-iterations (``None``: 150 MiniGrid, 50 PointMaze).
         meta_seconds: Wall-clock cap of meta-training (``None``: none).
         meta_overrides: ``MAMLConfig`` fields overriding the paper's per-family values.
@@ -143,6 +154,7 @@ class MetaAuraConfig:
     memory_dir: str | None = None
     strict_prior: bool = False
     meta_prior: str | None = None
+    meta_random_mazes: int = 0
     meta_iterations: int | None = None
     meta_seconds: float | None = None
     meta_overrides: dict[str, Any] = field(default_factory=dict)
@@ -169,6 +181,9 @@ class MetaAuraConfig:
     def __post_init__(self) -> None:
         if self.memory not in ("cold", "shipped"):
             raise ValueError(f"memory must be 'cold' or 'shipped', got {self.memory!r}")
+        count = self.meta_random_mazes
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise ValueError(f"meta_random_mazes must be an integer >= 0, got {count!r}")
         if self.meta_iterations is not None and self.meta_iterations < 0:
             raise ValueError(f"meta_iterations must be >= 0, got {self.meta_iterations}")
         if self.meta_seconds is not None and self.meta_seconds <= 0:
@@ -520,7 +535,9 @@ class MetaAuraRecognizer(DistanceInference):
                 (``strict_prior``) a shipped memory of another prior.
         """
         cfg = self.config
-        if cfg.meta_prior is not None:
+        if cfg.meta_random_mazes:
+            prior_domains = self._random_maze_prior(prior_domains)
+        elif cfg.meta_prior is not None:
             prior_domains = self._meta_prior(prior_domains)
         family = _family(prior_domains)
         self._prior_hash = prior_hash(prior_domains)
@@ -559,6 +576,15 @@ class MetaAuraRecognizer(DistanceInference):
                 f"this suite's domains are {given}"
             )
         return meta_prior
+
+    def _random_maze_prior(self, run_prior: Sequence[Any]) -> tuple[Any, ...]:
+        """``meta_random_mazes`` random mazes, checked against the run's family."""
+        if run_prior and _family(run_prior) != "pointmaze":
+            raise ValueError(
+                f"meta_random_mazes draws PointMaze mazes; this suite's domains are "
+                f"{_family(run_prior)}"
+            )
+        return random_maze_domains(self.config.meta_random_mazes, self.config.seed)
 
     def _load_shipped(self, family: str, expected_hash: str | None) -> None:
         directory = self.config.memory_dir or MEMORY_DIR

@@ -14,8 +14,9 @@ memory goes into that checkout's ``baselines/``; see ``_checkout.py``)::
         --minutes 40 > /tmp/meta_minigrid.log 2>&1 &
 
 ``--random-mazes N`` (PointMaze) meta-trains on N random mazes of the prior's
-kind instead of the suite's 8 (an experiment: the sidecar then records that
-prior's hash, so the recognizer notes the mismatch when it loads it).
+kind instead of the suite's 8, as a cold run with ``meta_random_mazes=N``
+does (an experiment: the sidecar records that prior's hash, which a shipped
+run checks with the same ``meta_random_mazes``).
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import torch
 from _checkout import require_this_checkout
 from gdgr_bench.baselines.deep_common import training_preset
@@ -39,23 +39,8 @@ from gdgr_bench.baselines.meta_aura import (
     save_memory,
 )
 
-from gdgr_bench.domains.pointmaze import PointMazeDomain, random_maze
+from gdgr_bench.domains.pointmaze import random_maze_domains
 from gdgr_bench.suites import get_suite
-
-
-def random_maze_prior(count: int, seed: int) -> tuple[PointMazeDomain, ...]:
-    """``count`` random PointMaze mazes like the dynamic suite's prior, drawn from ``seed``.
-
-    Sizes 6x6 to 9x9 (walls included), obstacle density 0.2, start 1x1: a wider
-    sample of the same distribution than the suite's 8 mazes.
-    """
-    rng = np.random.default_rng([seed, 11])
-    return tuple(
-        PointMazeDomain(
-            maze=None, maze_map=random_maze(int(rng.integers(6, 10)), rng, 0.2), start=(1, 1)
-        )
-        for _ in range(count)
-    )
 
 
 def main() -> None:
@@ -90,8 +75,8 @@ def main() -> None:
         "--random-mazes",
         type=int,
         default=0,
-        help="PointMaze: meta-train on this many random 6x6-9x9 mazes (from --seed) "
-        "instead of the suite's prior",
+        help="MetaAuraConfig.meta_random_mazes (PointMaze): meta-train on this many "
+        "random 6x6-9x9 mazes (from --seed) instead of the suite's prior",
     )
     args = parser.parse_args()
     if Path(args.out).resolve() == MEMORY_DIR.resolve():  # the package's own folder
@@ -109,7 +94,7 @@ def main() -> None:
     if args.random_mazes:
         if family != "pointmaze":
             parser.error(f"--random-mazes needs a PointMaze suite; {args.suite} is {family}")
-        prior = random_maze_prior(args.random_mazes, args.seed)
+        prior = random_maze_domains(args.random_mazes, args.seed)
     # Start from the config a cold InitMemory under `gdgr-bench run` uses (the
     # family preset), so the default run retrains what is shipped; flags given
     # override it, --override items on top of the preset's meta_overrides.
@@ -122,6 +107,7 @@ def main() -> None:
         "meta_iterations": args.iterations,
         "meta_reward_shaping": args.meta_reward_shaping,
         "meta_exploring_starts": args.meta_exploring_starts,
+        "meta_random_mazes": args.random_mazes or None,
     }
     config = replace(
         preset,
@@ -152,8 +138,8 @@ def main() -> None:
             ],
             "trained_by": "scripts/train_meta_aura.py",
         }
-        if args.random_mazes:
-            sidecar["random_mazes"] = args.random_mazes
+        if config.meta_random_mazes:
+            sidecar["meta_random_mazes"] = config.meta_random_mazes
         save_memory(args.out, family, maml_obj.policy_state_dict(), sidecar)
 
     def callback(maml_obj, stats: dict[str, float]) -> bool:

@@ -15,6 +15,7 @@ from gdgr_bench.domains.pointmaze import (
     FOUR_ROOMS_11X11,
     PointMazeDomain,
     random_maze,
+    random_maze_domains,
 )
 
 torch.set_num_threads(1)
@@ -60,6 +61,18 @@ def test_bad_domains_raise() -> None:
     split = [[1, 1, 1, 1, 1], [1, 0, 1, 0, 1], [1, 1, 1, 1, 1]]
     with pytest.raises(ValueError, match="unreachable"):
         PointMazeDomain(maze_map=split)
+
+
+def test_random_maze_domains_are_seeded_and_of_the_meta_priors_kind() -> None:
+    drawn = random_maze_domains(6, seed=3)
+    assert [d.spec for d in drawn] == [d.spec for d in random_maze_domains(6, seed=3)]
+    assert [d.spec for d in drawn] != [d.spec for d in random_maze_domains(6, seed=4)]
+    for domain in drawn:
+        assert domain.family == "pointmaze" and 6 <= len(domain.spec["maze_map"]) <= 9
+        assert list(domain.spec["start"]) == [1, 1]
+    assert random_maze_domains(0, seed=3) == ()
+    with pytest.raises(ValueError, match="count"):
+        random_maze_domains(-1, seed=3)
 
 
 def test_random_maze_connected_and_bordered() -> None:

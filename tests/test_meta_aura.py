@@ -34,6 +34,7 @@ from gdgr_bench.baselines.trpo import TRPO
 
 from gdgr_bench.core import Budget, ObservationStep, validate_posterior
 from gdgr_bench.domains import make_domain
+from gdgr_bench.domains.pointmaze import random_maze_domains
 from gdgr_bench.suites import get_suite
 
 torch.set_num_threads(1)
@@ -176,6 +177,32 @@ def test_meta_prior_replaces_the_suites_prior(tmp_path):
         cold.init_memory((maze,), Budget())
     with pytest.raises(ValueError, match="meta_prior"):
         MetaAuraConfig(meta_prior="gdgr/no-such-suite-v0")
+
+
+def test_meta_random_mazes_replace_the_prior_in_a_cold_and_a_shipped_run(tmp_path):
+    # A cold run meta-trains on the drawn mazes (what train_meta_aura.py
+    # --random-mazes writes), and a shipped run checks its memory against them.
+    tiny = dict(adapt_bsz=2, meta_bsz=2, adapt_steps=1, hidden=(16,), max_episode_steps=20)
+    config = MetaAuraConfig(meta_iterations=1, meta_overrides=tiny, meta_random_mazes=3, seed=5)
+    maze = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    cold = MetaAuraRecognizer(replace(config, meta_prior="gdgr/pointmaze-dynamic-v0"))
+    cold.init_memory((maze,), Budget())
+    _, sidecar = cold.save_meta_policy(tmp_path)
+    drawn = prior_hash(random_maze_domains(3, seed=5))
+    assert json.loads(sidecar.read_text())["prior_hash"] == drawn
+    strict = MetaAuraConfig(memory="shipped", memory_dir=str(tmp_path), strict_prior=True)
+    shipped = MetaAuraRecognizer(replace(strict, meta_random_mazes=3, seed=5))
+    shipped.init_memory((maze,), Budget())
+    assert shipped.stats["memory_prior_match"] == 1.0
+    with pytest.raises(ValueError, match="strict_prior"):  # other mazes, other prior
+        MetaAuraRecognizer(replace(strict, meta_random_mazes=3, seed=6)).init_memory(
+            (maze,), Budget()
+        )
+    with pytest.raises(ValueError, match="meta_random_mazes draws PointMaze mazes"):
+        cold.init_memory((HELD_OUT,), Budget())
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="meta_random_mazes"):
+            MetaAuraConfig(meta_random_mazes=bad)
 
 
 def test_goal_conditioned_finetune_starts_as_the_meta_policy(trained, tmp_path):

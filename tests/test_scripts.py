@@ -50,21 +50,6 @@ def test_train_memories_refuses_before_deleting_anything(tmp_path):
     assert sorted((ROOT / "baselines" / "memories").rglob("*.pt")) == shipped
 
 
-def test_random_maze_prior_is_seeded_and_of_the_priors_kind(monkeypatch):
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location(
-        "train_meta_aura", ROOT / "scripts" / "train_meta_aura.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    prior = module.random_maze_prior(6, seed=3)
-    assert [d.spec for d in prior] == [d.spec for d in module.random_maze_prior(6, seed=3)]
-    assert [d.spec for d in prior] != [d.spec for d in module.random_maze_prior(6, seed=4)]
-    for domain in prior:
-        assert domain.family == "pointmaze" and 6 <= len(domain.spec["maze_map"]) <= 9
-        assert list(domain.spec["start"]) == [1, 1]
-
-
 def test_random_mazes_never_overwrite_the_shipped_meta_policy():
     shipped = (ROOT / "baselines" / "memories" / "meta-aura" / "pointmaze.pt").read_bytes()
     run = subprocess.run(

@@ -76,6 +76,7 @@ __all__ = [
     "PointMazeTaskEnv",
     "format_maze",
     "random_maze",
+    "random_maze_domains",
 ]
 
 #: Distance (m) from the goal cell centre that counts as reaching it (gymnasium-robotics).
@@ -713,6 +714,27 @@ class PointMazeDomain(Domain):
                 uniform_lp + (math.log(noise) if noise > 0 else -np.inf),
             ]
         return np.logaddexp(parts[0], parts[1])
+
+
+def random_maze_domains(count: int, seed: int) -> tuple[PointMazeDomain, ...]:
+    """``count`` random mazes of the paper's meta-training kind, drawn from ``seed``.
+
+    Sizes 6x6 to 9x9 (walls included, uniform), obstacle density 0.2
+    (:func:`random_maze`), start 1x1: a sample of the distribution of mazes
+    that Meta-AURA's prior stands for, of which a suite's prior holds a few.
+
+    Raises:
+        ValueError: For a negative ``count``.
+    """
+    if isinstance(count, bool) or int(count) != count or count < 0:
+        raise ValueError(f"count must be an integer >= 0, got {count!r}")
+    rng = np.random.default_rng([seed, 11])
+    return tuple(
+        PointMazeDomain(
+            maze=None, maze_map=random_maze(int(rng.integers(6, 10)), rng, 0.2), start=(1, 1)
+        )
+        for _ in range(int(count))
+    )
 
 
 def _check_noise(noise: float) -> None:
