@@ -593,7 +593,8 @@ class MetaAuraRecognizer(DistanceInference):
         if not match and self.config.strict_prior:
             raise ValueError(
                 f"shipped {family} memory was trained on prior {meta.get('prior_hash')}, "
-                f"this suite's prior is {expected_hash} (strict_prior=True)"
+                f"this run's prior (the suite's, meta_prior's or meta_random_mazes') is "
+                f"{expected_hash} (strict_prior=True)"
             )
         self._family = family
         self._maml_config = MAMLConfig.from_dict(meta["maml_config"])

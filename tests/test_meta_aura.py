@@ -194,7 +194,8 @@ def test_meta_random_mazes_replace_the_prior_in_a_cold_and_a_shipped_run(tmp_pat
     shipped = MetaAuraRecognizer(replace(strict, meta_random_mazes=3, seed=5))
     shipped.init_memory((maze,), Budget())
     assert shipped.stats["memory_prior_match"] == 1.0
-    with pytest.raises(ValueError, match="strict_prior"):  # other mazes, other prior
+    # Another seed draws other mazes: another prior.
+    with pytest.raises(ValueError, match="this run's prior .* is [0-9a-f]{16} .strict_prior"):
         MetaAuraRecognizer(replace(strict, meta_random_mazes=3, seed=6)).init_memory(
             (maze,), Budget()
         )
