@@ -1302,6 +1302,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # No meta-training at all (meta_iterations=0, a cold run: the same 10
         # fine-tune iterations from a fresh init) scores 0.69 / 0.71 on
         # minigrid-aura 10-13 / 14-17, against this meta-policy's 0.54 / 0.425.
+        # Its fine-tuned copies stay unsure off their routes (entropy 0.86
+        # nats) where the meta-policy's are sure and half wrong (0.29 nats,
+        # shortest-path mass 0.54): benchmarks/policy_agreement.py
+        # --recognizer meta-aura [--meta-iterations 0].
         return {"meta_exploring_starts": 1.0, "meta_prior": _META_PRIORS["minigrid"]}
     return {}
 

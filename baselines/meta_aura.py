@@ -746,6 +746,26 @@ class MetaAuraRecognizer(DistanceInference):
             step_distances[k] = scorer.distances(x.reshape(1, -1), [step.action])[0]
         self._evidence.add(step_distances)
 
+    def action_distribution(
+        self, observations: np.ndarray, goal: Goal | str
+    ) -> torch.distributions.Distribution:
+        """The goal's fine-tuned policy at observer-view observations ``(N, ...)`` (a diagnostic).
+
+        Raises:
+            RuntimeError: Before ``adapt_domain``.
+            KeyError: If that goal has no per-goal policy in this domain (a
+                goal-conditioned fine-tune keeps none).
+        """
+        if self._domain is None:
+            raise RuntimeError("action_distribution needs adapt_domain first")
+        name = goal if isinstance(goal, str) else goal.name
+        key = (self._domain.domain_id, name)
+        if key not in self._memory:
+            raise KeyError(f"no fine-tuned Meta-AURA policy for goal {name!r} in {key[0]}")
+        views = np.asarray(observations, np.float32).reshape(len(observations), -1)
+        with torch.no_grad():
+            return self._memory[key].action_distribution(views)
+
     # ---------------------------------------------------------------- memory
     @property
     def meta_policy_state(self) -> dict[str, torch.Tensor] | None:

@@ -1,10 +1,13 @@
-"""How closely DRACO's (or GC-AURA's) MiniGrid policies follow the actor, per goal.
+"""How closely DRACO's (GC-AURA's, Meta-AURA's) MiniGrid policies follow the actor, per goal.
 
 For each goal of ``gdgr/minigrid-aura-v0``, the DRACO policy (image view) is
 asked for its action distribution at every step of 40 actor trajectories per
 goal that no suite uses (``generate_trajectory`` seeds 10000-10039, no noise);
 with ``--recognizer gc-aura``, GC-AURA's one goal-conditioned policy fed that
-goal. Printed per goal:
+goal; with ``--recognizer meta-aura``, the goal's copy of the meta-policy
+after Meta-AURA's fine-tune (its MiniGrid preset, seed 0), from the shipped
+meta-policy or, with ``--meta-iterations N``, from a cold meta-training of N
+iterations (0: a fresh init). Printed per goal:
 
 * top-1 agreement: how often the policy's most likely action is the actor's,
   on the actor's trajectories toward the policy's own goal;
@@ -13,6 +16,10 @@ goal. Printed per goal:
 * off-route optimal mass: the same on the trajectories toward the *other*
   goals, the states where a recognizer compares this goal's policy with an
   actor heading elsewhere.
+* entropy: the policy's mean entropy (nats; at most ``log 3 = 1.10``) on
+  its own goal's trajectories and, off-route, on the others'. The paper's KL
+  against a one-hot pseudo-policy pays a policy for leaving ties open (see
+  :func:`~gdgr_bench.baselines.distances.kl_divergence`).
 
 High own-route figures, a low off-route one and low recognition mean the
 policies are right on their own routes and untrained elsewhere (a policy
@@ -21,11 +28,13 @@ trained from the domain's one start never visits most states; see
 
     python benchmarks/policy_agreement.py [--recognizer gc-aura] [--memory-dir DIR] \
         [--exploring-starts SHARE]
+    python benchmarks/policy_agreement.py --recognizer meta-aura [--meta-iterations 0]
 
 Without ``--memory-dir`` the shipped memories are used; with it, the policies
 found there are loaded and missing ones trained (with the recognizer's
 MiniGrid preset, its exploring starts replaced by ``--exploring-starts`` if
-given) and saved there.
+given) and saved there (DRACO and GC-AURA only: Meta-AURA fine-tunes its goals
+in the run, about 10 s each).
 """
 
 from __future__ import annotations
@@ -37,6 +46,7 @@ import torch
 from gdgr_bench.baselines.deep_common import training_preset
 from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
 from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
+from gdgr_bench.baselines.meta_aura import MetaAuraConfig, MetaAuraRecognizer
 
 from gdgr_bench.core import Budget
 from gdgr_bench.domains import make_domain
@@ -47,24 +57,41 @@ SEEDS = range(10_000, 10_040)
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--recognizer", choices=("draco", "gc-aura"), default="draco")
+    parser.add_argument("--recognizer", choices=("draco", "gc-aura", "meta-aura"), default="draco")
     parser.add_argument("--memory-dir", default=None)
     parser.add_argument("--exploring-starts", type=float, default=None)
+    parser.add_argument(
+        "--meta-iterations",
+        type=int,
+        default=None,
+        help="meta-aura: meta-train this many iterations cold (0: a fresh init) "
+        "instead of loading the shipped meta-policy",
+    )
     args = parser.parse_args()
+    meta = args.recognizer == "meta-aura"
+    if meta and (args.memory_dir is not None or args.exploring_starts is not None):
+        parser.error("--memory-dir and --exploring-starts are for draco and gc-aura")
+    if not meta and args.meta_iterations is not None:
+        parser.error("--meta-iterations is for meta-aura")
     torch.set_num_threads(1)
     domain = make_domain({"family": "minigrid"})
     config_cls, recognizer_cls = {
         "draco": (DracoConfig, DracoRecognizer),
         "gc-aura": (GCAuraConfig, GCAuraRecognizer),
+        "meta-aura": (MetaAuraConfig, MetaAuraRecognizer),
     }[args.recognizer]
     fields = training_preset(args.recognizer, "minigrid")
-    if args.memory_dir is None:
+    if meta and args.meta_iterations is not None:
+        fields["meta_iterations"] = args.meta_iterations
+    elif args.memory_dir is None:
         fields["memory"] = "shipped"
     else:
         fields["memory_dir"] = args.memory_dir
         if args.exploring_starts is not None:
             fields["exploring_starts"] = args.exploring_starts
     recognizer = recognizer_cls(config_cls(**fields), seed=0)
+    if meta:  # the preset's meta_prior replaces this empty prior
+        recognizer.init_memory((), Budget())
     recognizer.adapt_domain(domain, Budget())
     recognizer.adapt_goals(list(MINIGRID_AURA_GOALS), Budget())
     routes = {
@@ -72,26 +99,33 @@ def main() -> None:
         for name in MINIGRID_AURA_GOALS
     }
 
-    def figures(name: str, steps_lists: list) -> tuple[float, float]:
+    def figures(name: str, steps_lists: list) -> tuple[float, float, float]:
         goal = domain.validate_goal(name)
-        agree, optimal = [], []
+        agree, optimal, entropy = [], [], []
         for steps in steps_lists:
             views = np.stack([s.observation for s in steps])
-            probs = recognizer.action_distribution(views, goal).probs
+            dist = recognizer.action_distribution(views, goal)
             states = np.array([[int(v) for v in s.state] for s in steps])
             cost = domain.distances_after(states, goal)
             best = cost == cost.min(axis=1, keepdims=True)
-            p = probs.detach().numpy()
+            p = dist.probs.detach().numpy()
             agree.extend(p.argmax(axis=1) == np.array([int(s.action) for s in steps]))
             optimal.extend((p * best).sum(axis=1))
-        return float(np.mean(agree)), float(np.mean(optimal))
+            entropy.extend(dist.entropy().detach().numpy())
+        return float(np.mean(agree)), float(np.mean(optimal)), float(np.mean(entropy))
 
-    print(f"{'goal':>5} {'top-1 agreement':>16} {'optimal mass':>13} {'off-route optimal':>18}")
+    print(
+        f"{'goal':>5} {'top-1 agreement':>16} {'optimal mass':>13} {'off-route optimal':>18}"
+        f" {'entropy':>8} {'off-route entropy':>18}"
+    )
     for name in MINIGRID_AURA_GOALS:
-        agree, optimal = figures(name, routes[name])
+        agree, optimal, entropy = figures(name, routes[name])
         others = [steps for other, runs in routes.items() if other != name for steps in runs]
-        _, off_route = figures(name, others)
-        print(f"{name:>5} {agree:16.2f} {optimal:13.2f} {off_route:18.2f}")
+        _, off_route, off_entropy = figures(name, others)
+        print(
+            f"{name:>5} {agree:16.2f} {optimal:13.2f} {off_route:18.2f}"
+            f" {entropy:8.2f} {off_entropy:18.2f}"
+        )
 
 
 if __name__ == "__main__":

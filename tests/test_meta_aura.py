@@ -19,6 +19,7 @@ from gdgr_bench.baselines.deep_common import (
     PotentialShaping,
     shaped_env_factory,
 )
+from gdgr_bench.baselines.distances import kl_divergence
 from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
@@ -127,6 +128,24 @@ def test_posterior_valid_and_recall_spends_no_env_steps(trained):
     assert HELD_OUT.env_steps == before
     assert rec.stats["goals_recalled"] == recalled + 2
     assert (HELD_OUT.domain_id, "7x1") in rec.memory_keys()
+
+
+def test_action_distribution_is_the_policy_recognition_scores(trained, tmp_path):
+    trained.save_meta_policy(tmp_path)
+    rec = MetaAuraRecognizer(replace(CONFIG, memory="shipped", memory_dir=str(tmp_path)))
+    with pytest.raises(RuntimeError, match="adapt_domain"):
+        rec.action_distribution(np.zeros((1, 1)), "7x1")
+    rec.adapt_domain(HELD_OUT, Budget())
+    rec.adapt_goals((HELD_OUT.validate_goal("7x1"),), Budget())
+    steps = forward_steps(HELD_OUT, HELD_OUT.validate_goal("7x1"), 3)
+    probs = rec.action_distribution(np.stack([s.observation for s in steps]), "7x1").probs
+    assert probs.shape == (3, 3) and torch.allclose(probs.sum(dim=1), torch.ones(3))
+    # The first step's KL from those probabilities is the distance scored.
+    rec.observe(steps[0])
+    expected = kl_divergence(probs[:1].double().numpy(), [FORWARD], rec.config.kl_smoothing)
+    np.testing.assert_allclose(rec.distances(), [expected], atol=1e-6)
+    with pytest.raises(KeyError, match="no fine-tuned Meta-AURA policy for goal '3x1'"):
+        rec.action_distribution(np.stack([s.observation for s in steps]), "3x1")
 
 
 def test_memory_round_trip_with_weights_only(trained, tmp_path):
