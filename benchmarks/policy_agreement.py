@@ -34,7 +34,7 @@ Without ``--memory-dir`` the shipped memories are used; with it, the policies
 found there are loaded and missing ones trained (with the recognizer's
 MiniGrid preset, its exploring starts replaced by ``--exploring-starts`` if
 given) and saved there (DRACO and GC-AURA only: Meta-AURA fine-tunes its goals
-in the run, about 10 s each).
+in the run, about 3 s each). The last row is the mean over the goals.
 """
 
 from __future__ import annotations
@@ -118,13 +118,17 @@ def main() -> None:
         f"{'goal':>5} {'top-1 agreement':>16} {'optimal mass':>13} {'off-route optimal':>18}"
         f" {'entropy':>8} {'off-route entropy':>18}"
     )
+    rows = []
     for name in MINIGRID_AURA_GOALS:
         agree, optimal, entropy = figures(name, routes[name])
         others = [steps for other, runs in routes.items() if other != name for steps in runs]
         _, off_route, off_entropy = figures(name, others)
+        rows.append((name, agree, optimal, off_route, entropy, off_entropy))
+    rows.append(("mean", *np.mean([row[1:] for row in rows], axis=0)))
+    for name, agree, optimal, off_route, entropy, off_entropy in rows:
         print(
-            f"{name:>5} {agree:16.2f} {optimal:13.2f} {off_route:18.2f}"
-            f" {entropy:8.2f} {off_entropy:18.2f}"
+            f"{name:>5} {agree:16.3f} {optimal:13.3f} {off_route:18.3f}"
+            f" {entropy:8.3f} {off_entropy:18.3f}"
         )
 
 
