@@ -530,15 +530,12 @@ class MetaAuraRecognizer(DistanceInference):
         cap meta-training.
 
         Raises:
-            ValueError: For an empty or mixed prior, a ``meta_prior`` of
-                another family, a missing shipped memory, or
+            ValueError: For an empty or mixed prior, a ``meta_prior`` or
+                ``meta_random_mazes`` of another family, a missing shipped memory, or
                 (``strict_prior``) a shipped memory of another prior.
         """
         cfg = self.config
-        if cfg.meta_random_mazes:
-            prior_domains = self._random_maze_prior(prior_domains)
-        elif cfg.meta_prior is not None:
-            prior_domains = self._meta_prior(prior_domains)
+        prior_domains = self._training_prior(prior_domains)
         family = _family(prior_domains)
         self._prior_hash = prior_hash(prior_domains)
         if cfg.memory == "shipped":
@@ -563,28 +560,24 @@ class MetaAuraRecognizer(DistanceInference):
         self.stats["meta_seconds"] += time.perf_counter() - start
         self.grad_updates += maml.iteration
 
-    def _meta_prior(self, run_prior: Sequence[Any]) -> tuple[Any, ...]:
-        """The prior of the ``meta_prior`` suite, checked against the run's family."""
-        meta_prior = get_suite(str(self.config.meta_prior)).prior()
-        wanted = _family(meta_prior)
-        # An empty run prior is checked later: adapt_domain compares every
-        # domain's family with the memory's.
-        given = _family(run_prior) if run_prior else wanted
-        if wanted != given:
-            raise ValueError(
-                f"meta_prior {self.config.meta_prior!r} is a {wanted} prior; "
-                f"this suite's domains are {given}"
-            )
-        return meta_prior
+    def _training_prior(self, run_prior: Sequence[Any]) -> Sequence[Any]:
+        """The prior to meta-train on: ``meta_random_mazes``', ``meta_prior``'s or the run's.
 
-    def _random_maze_prior(self, run_prior: Sequence[Any]) -> tuple[Any, ...]:
-        """``meta_random_mazes`` random mazes, checked against the run's family."""
-        if run_prior and _family(run_prior) != "pointmaze":
-            raise ValueError(
-                f"meta_random_mazes draws PointMaze mazes; this suite's domains are "
-                f"{_family(run_prior)}"
-            )
-        return random_maze_domains(self.config.meta_random_mazes, self.config.seed)
+        A replacement must be of the run's family. An empty run prior is checked
+        later: adapt_domain compares every domain's family with the memory's.
+        """
+        cfg = self.config
+        if cfg.meta_random_mazes:
+            prior = random_maze_domains(cfg.meta_random_mazes, cfg.seed)
+            replaced_by = "meta_random_mazes draws PointMaze mazes"
+        elif cfg.meta_prior is not None:
+            prior = get_suite(str(cfg.meta_prior)).prior()
+            replaced_by = f"meta_prior {cfg.meta_prior!r} is a {_family(prior)} prior"
+        else:
+            return run_prior
+        if run_prior and _family(run_prior) != _family(prior):
+            raise ValueError(f"{replaced_by}; this suite's domains are {_family(run_prior)}")
+        return prior
 
     def _load_shipped(self, family: str, expected_hash: str | None) -> None:
         directory = self.config.memory_dir or MEMORY_DIR
