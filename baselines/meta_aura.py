@@ -128,6 +128,13 @@ class MetaAuraConfig:
         finetune_success_window: Iterations averaged for ``finetune_success_target``.
         finetune_min_iterations: Never stop on success before this many
             iterations (nor before the window is full).
+        finetune_init_temperature: Each fine-tune starts from the meta-policy
+            widened by this factor (:meth:`~baselines.trpo.TRPO.soften_policy`:
+            logits divided by it, or the Gaussian std multiplied by it); 1: the
+            meta-policy as meta-trained. A meta-policy that is sure of itself
+            everywhere keeps that certainty through a short fine-tune, also on
+            the routes to other goals, where recognition compares it with an
+            actor heading elsewhere (see the MiniGrid preset).
         goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
         recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
         reward_shaping: Potential-based shaping (steps per unit of the domain's
@@ -167,6 +174,7 @@ class MetaAuraConfig:
     finetune_success_target: float | None = None
     finetune_success_window: int = 10
     finetune_min_iterations: int = 0
+    finetune_init_temperature: float = 1.0
     goal_conditioned: bool = False
     recall: bool = True
     reward_shaping: float = 0.0
@@ -210,6 +218,11 @@ class MetaAuraConfig:
                 raise ValueError(f"{name} must lie in [0, 1], got {share!r}")
         if not self.temperature > 0:
             raise ValueError(f"temperature must be positive, got {self.temperature}")
+        if not self.finetune_init_temperature > 0:
+            raise ValueError(
+                "finetune_init_temperature must be positive, "
+                f"got {self.finetune_init_temperature!r}"
+            )
         if not 0.0 < self.kl_smoothing <= 1.0:
             raise ValueError(f"kl_smoothing must be in (0, 1], got {self.kl_smoothing}")
         if self.kl_direction not in ("policy_to_observed", "observed_to_policy"):
@@ -692,6 +705,8 @@ class MetaAuraRecognizer(DistanceInference):
             trainer = TRPO(lambda: CandidateGoalEnv(domain, goals, logged), cfg)
             target = trainer.policy.state_dict()
             trainer.policy.load_state_dict(_widen_first_layer(self._meta_state, target))
+        if self.config.finetune_init_temperature != 1.0:
+            trainer.soften_policy(self.config.finetune_init_temperature)
         window = SuccessWindow(self.config.finetune_success_window)
         start = time.perf_counter()
         history: list[dict[str, float]] = []

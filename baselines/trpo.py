@@ -389,6 +389,28 @@ class TRPO:
         self._ppo_optim = torch.optim.Adam(self._ppo_loss.parameters(), lr=cfg.ppo_lr)
 
     # ------------------------------------------------------------ public helpers
+    def soften_policy(self, temperature: float) -> None:
+        """Widen the policy's action distribution in place by ``temperature``.
+
+        Discrete: the logits are divided by ``temperature`` (the last layer's
+        weights and bias), so the argmax stays and the entropy grows for
+        ``temperature > 1``. Box: the state-independent std is multiplied by
+        it, the mean kept. The collection forward reads the same parameters.
+
+        Raises:
+            ValueError: If ``temperature`` is not positive.
+        """
+        if not temperature > 0:
+            raise ValueError(f"temperature must be positive, got {temperature!r}")
+        with torch.no_grad():
+            if self.discrete:
+                last = [m for m in self._policy_net if isinstance(m, nn.Linear)][-1]
+                last.weight.div_(temperature)
+                last.bias.div_(temperature)
+            else:
+                # scale_mapping="exp": the parameter is the log-std.
+                self._policy_net[1].state_independent_scale.add_(math.log(temperature))
+
     def flatten(self, obs: Any) -> np.ndarray:
         """One raw env observation as the flat policy input, shape ``(obs_dim,)``."""
         return flatten_observation(obs, self.observation_space)

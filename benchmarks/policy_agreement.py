@@ -7,7 +7,8 @@ with ``--recognizer gc-aura``, GC-AURA's one goal-conditioned policy fed that
 goal; with ``--recognizer meta-aura``, the goal's copy of the meta-policy
 after Meta-AURA's fine-tune (its MiniGrid preset, seed 0), from the shipped
 meta-policy or, with ``--meta-iterations N``, from a cold meta-training of N
-iterations (0: a fresh init). Printed per goal:
+iterations (0: a fresh init), its logits divided by ``--init-temperature``
+before the fine-tune if given. Printed per goal:
 
 * top-1 agreement: how often the policy's most likely action is the actor's,
   on the actor's trajectories toward the policy's own goal;
@@ -28,13 +29,16 @@ trained from the domain's one start never visits most states; see
 
     python benchmarks/policy_agreement.py [--recognizer gc-aura] [--memory-dir DIR] \
         [--exploring-starts SHARE]
-    python benchmarks/policy_agreement.py --recognizer meta-aura [--meta-iterations 0]
+    python benchmarks/policy_agreement.py --recognizer meta-aura \
+        [--meta-iterations 0 | --memory-dir DIR] [--init-temperature T]
 
 Without ``--memory-dir`` the shipped memories are used; with it, the policies
 found there are loaded and missing ones trained (with the recognizer's
 MiniGrid preset, its exploring starts replaced by ``--exploring-starts`` if
-given) and saved there (DRACO and GC-AURA only: Meta-AURA fine-tunes its goals
-in the run, about 3 s each). The last row is the mean over the goals.
+given) and saved there. For Meta-AURA, which fine-tunes its goals in the run
+(about 3 s each), ``--memory-dir`` names the meta-policy to start from (a
+``scripts/train_meta_aura.py --out DIR``). The last row is the mean over the
+goals.
 """
 
 from __future__ import annotations
@@ -67,12 +71,22 @@ def main() -> None:
         help="meta-aura: meta-train this many iterations cold (0: a fresh init) "
         "instead of loading the shipped meta-policy",
     )
+    parser.add_argument(
+        "--init-temperature",
+        type=float,
+        default=None,
+        help="meta-aura: MetaAuraConfig.finetune_init_temperature (each goal's "
+        "fine-tune starts from the meta-policy with its logits divided by this)",
+    )
     args = parser.parse_args()
     meta = args.recognizer == "meta-aura"
-    if meta and (args.memory_dir is not None or args.exploring_starts is not None):
-        parser.error("--memory-dir and --exploring-starts are for draco and gc-aura")
-    if not meta and args.meta_iterations is not None:
-        parser.error("--meta-iterations is for meta-aura")
+    if meta and args.exploring_starts is not None:
+        parser.error("--exploring-starts is for draco and gc-aura")
+    if args.meta_iterations is not None and args.memory_dir is not None:
+        parser.error("--meta-iterations (a cold meta-training) and --memory-dir exclude each other")
+    for flag in ("meta_iterations", "init_temperature"):
+        if not meta and getattr(args, flag) is not None:
+            parser.error(f"--{flag.replace('_', '-')} is for meta-aura")
     torch.set_num_threads(1)
     domain = make_domain({"family": "minigrid"})
     config_cls, recognizer_cls = {
@@ -83,12 +97,18 @@ def main() -> None:
     fields = training_preset(args.recognizer, "minigrid")
     if meta and args.meta_iterations is not None:
         fields["meta_iterations"] = args.meta_iterations
+    elif meta:
+        fields["memory"] = "shipped"
+        if args.memory_dir is not None:
+            fields["memory_dir"] = args.memory_dir
     elif args.memory_dir is None:
         fields["memory"] = "shipped"
     else:
         fields["memory_dir"] = args.memory_dir
         if args.exploring_starts is not None:
             fields["exploring_starts"] = args.exploring_starts
+    if args.init_temperature is not None:
+        fields["finetune_init_temperature"] = args.init_temperature
     recognizer = recognizer_cls(config_cls(**fields), seed=0)
     if meta:  # the preset's meta_prior replaces this empty prior
         recognizer.init_memory((), Budget())

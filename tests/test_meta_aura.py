@@ -261,6 +261,29 @@ def test_goal_conditioned_finetune_starts_as_the_meta_policy(trained, tmp_path):
     validate_posterior(tuned.posterior(), 2)
 
 
+def test_finetune_init_temperature_softens_each_goals_start(trained, tmp_path):
+    trained.save_meta_policy(tmp_path)
+    goal = HELD_OUT.validate_goal("7x1")
+    views = np.stack([s.observation for s in forward_steps(HELD_OUT, goal, 4)])
+    probs = {}
+    for temperature in (1.0, 3.0):
+        rec = MetaAuraRecognizer(
+            MetaAuraConfig(
+                memory="shipped",
+                memory_dir=str(tmp_path),
+                finetune_iterations=0,
+                finetune_init_temperature=temperature,
+            )
+        )
+        rec.init_memory(PRIOR, Budget())
+        rec.adapt_domain(HELD_OUT, Budget())
+        rec.adapt_goals([goal], Budget())
+        probs[temperature] = rec.action_distribution(views, goal).probs
+    # With no fine-tune iterations the goal's policy is the meta-policy, logits / 3.
+    softened = (probs[1.0].log() / 3.0).softmax(-1)
+    torch.testing.assert_close(probs[3.0], softened, rtol=1e-5, atol=1e-6)
+
+
 def test_finetune_stops_on_success_like_draco(trained, tmp_path):
     trained.save_meta_policy(tmp_path)
     goal = HELD_OUT.validate_goal("7x1")  # straight east of the start: the meta-policy's walk
@@ -363,6 +386,8 @@ def test_bad_config_and_phase_order():
         MetaAuraConfig(meta_exploring_starts=-0.5)
     with pytest.raises(ValueError, match="meta_reward_shaping"):
         MetaAuraConfig(meta_reward_shaping=-1.0)
+    with pytest.raises(ValueError, match="finetune_init_temperature"):
+        MetaAuraConfig(finetune_init_temperature=0.0)
     rec = MetaAuraRecognizer()
     assert (rec.name, rec.view, rec.privileged, rec.grad_updates) == (
         "meta-aura",

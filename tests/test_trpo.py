@@ -82,6 +82,29 @@ def test_collection_fast_forward_equals_policy_module(env_fn):
         assert torch.equal(a, b)
 
 
+@pytest.mark.parametrize("env_fn", [cartpole, pendulum], ids=["categorical", "gaussian"])
+def test_soften_policy_widens_the_distribution_and_keeps_its_mode(env_fn):
+    trainer = TRPO(env_fn, TRPOConfig(seed=2, batch_episodes=2))
+    x = torch.randn(9, trainer.obs_dim, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        before = trainer.action_distribution(x)
+        trainer.soften_policy(4.0)
+        after = trainer.action_distribution(x)
+        fast = trainer._fast_forward(x)
+    if trainer.discrete:
+        torch.testing.assert_close(after.logits.softmax(-1), (before.logits / 4).softmax(-1))
+        assert torch.equal(after.probs.argmax(-1), before.probs.argmax(-1))
+        torch.testing.assert_close(fast.softmax(-1), after.probs)
+    else:
+        torch.testing.assert_close(after.mean, before.mean)
+        torch.testing.assert_close(after.stddev, 4 * before.stddev)
+        torch.testing.assert_close(fast[1], after.stddev)
+    assert bool((after.entropy() > before.entropy()).all())
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="temperature must be positive"):
+            trainer.soften_policy(bad)
+
+
 def test_few_iterations_raise_cartpole_return():
     trainer = TRPO(cartpole, TRPOConfig(seed=0))
     history = trainer.train(8)
