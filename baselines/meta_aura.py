@@ -131,10 +131,11 @@ class MetaAuraConfig:
         finetune_init_temperature: Each fine-tune starts from the meta-policy
             widened by this factor (:meth:`~baselines.trpo.TRPO.soften_policy`:
             logits divided by it, or the Gaussian std multiplied by it); 1: the
-            meta-policy as meta-trained. A meta-policy that is sure of itself
-            everywhere keeps that certainty through a short fine-tune, also on
-            the routes to other goals, where recognition compares it with an
-            actor heading elsewhere (see the MiniGrid preset).
+            meta-policy as meta-trained. Meant to keep a short fine-tune from
+            inheriting the meta-policy's certainty on the routes to other
+            goals, where recognition compares it with an actor heading
+            elsewhere; on MiniGrid it lowers the accuracy instead (see the
+            MiniGrid preset), so it stays at 1 in every preset.
         goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
         recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
         reward_shaping: Potential-based shaping (steps per unit of the domain's

@@ -97,12 +97,12 @@ def main() -> None:
     fields = training_preset(args.recognizer, "minigrid")
     if meta and args.meta_iterations is not None:
         fields["meta_iterations"] = args.meta_iterations
-    elif meta:
+    elif meta or args.memory_dir is None:
+        # Meta-AURA's meta-policy from --memory-dir if given, else the shipped
+        # one; DRACO's and GC-AURA's shipped policies.
         fields["memory"] = "shipped"
         if args.memory_dir is not None:
             fields["memory_dir"] = args.memory_dir
-    elif args.memory_dir is None:
-        fields["memory"] = "shipped"
     else:
         fields["memory_dir"] = args.memory_dir
         if args.exploring_starts is not None:
