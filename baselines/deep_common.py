@@ -1324,6 +1324,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # meta-policy is the shaped one of training seed 0, the best of the
         # three (scripts/train_meta_aura.py --suite gdgr/minigrid-dynamic-v0,
         # 6.6 min).
+        # From the shaped meta-policies, though, logits divided by 4 raise
+        # the accuracy: training seeds 0 / 1 / 2 score 0.84 / 0.61 / 0.69 on
+        # minigrid-aura 10-13 and 0.79 / 0.575 / 0.68 on 14-17 (0.70 on
+        # average, a fresh init's level; seed 0 0.82). Found on these held-out
+        # sets with one temperature tried, so not in this preset until a third
+        # set confirms it.
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,

@@ -134,8 +134,9 @@ class MetaAuraConfig:
             meta-policy as meta-trained. Meant to keep a short fine-tune from
             inheriting the meta-policy's certainty on the routes to other
             goals, where recognition compares it with an actor heading
-            elsewhere; on MiniGrid it lowers the accuracy instead (see the
-            MiniGrid preset), so it stays at 1 in every preset.
+            elsewhere. On MiniGrid it lowers the accuracy from the unshaped
+            meta-policy and raises it from the shaped (shipped) one (see the
+            MiniGrid preset); every preset keeps 1.
         goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
         recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
         reward_shaping: Potential-based shaping (steps per unit of the domain's
