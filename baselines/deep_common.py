@@ -1306,7 +1306,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # nats) where the meta-policy's are sure and half wrong (0.29 nats,
         # shortest-path mass 0.54): benchmarks/policy_agreement.py
         # --recognizer meta-aura [--meta-iterations 0]. (Those figures, and
-        # all above, were measured with the unshaped meta-training below.)
+        # all above, were measured with the unshaped meta-training below and
+        # the logits as they are: with this preset, rerun them with
+        # finetune_init_temperature=1. On this stop's machine the fresh init
+        # scores 0.68 / 0.72, and 0.61 on 18-21.)
         # Widening that meta-policy before each fine-tune does not help:
         # logits divided by 2 / 4 / 8 (finetune_init_temperature) score 0.47 /
         # 0.475 / 0.44 on minigrid-aura 10-13 and 0.42 / 0.41 (2 / 4) on
@@ -1324,16 +1327,21 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # meta-policy is the shaped one of training seed 0, the best of the
         # three (scripts/train_meta_aura.py --suite gdgr/minigrid-dynamic-v0,
         # 6.6 min).
-        # From the shaped meta-policies, though, logits divided by 4 raise
-        # the accuracy: training seeds 0 / 1 / 2 score 0.84 / 0.61 / 0.69 on
-        # minigrid-aura 10-13 and 0.79 / 0.575 / 0.68 on 14-17 (0.70 on
-        # average, a fresh init's level; seed 0 0.82). Found on these held-out
-        # sets with one temperature tried, so not in this preset until a third
-        # set confirms it.
+        # From the shaped meta-policies, though, logits divided by 4 before
+        # each fine-tune (finetune_init_temperature=4.0) raise the accuracy:
+        # training seeds 0 / 1 / 2 score 0.84 / 0.61 / 0.69 on minigrid-aura
+        # 10-13 and 0.79 / 0.575 / 0.68 on 14-17, against 0.68 / 0.54 / 0.51
+        # and 0.66 / 0.60 / 0.56 undivided. Found on those two sets, it was
+        # confirmed on a third, 18-21: 0.76 / 0.52 / 0.67 against 0.675 /
+        # 0.525 / 0.59 (a fresh init: 0.61). Over the three sets the mean over
+        # training seeds is 0.68 against 0.59 undivided and a fresh init's
+        # 0.67. Training seed 0 on 10-13 at 1 / 2 / 4 / 8: 0.68 / 0.81 / 0.84
+        # / 0.72. Hence 4, the value tried first.
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,
             "meta_prior": _META_PRIORS["minigrid"],
+            "finetune_init_temperature": 4.0,
         }
     return {}
 

@@ -135,8 +135,8 @@ class MetaAuraConfig:
             inheriting the meta-policy's certainty on the routes to other
             goals, where recognition compares it with an actor heading
             elsewhere. On MiniGrid it lowers the accuracy from the unshaped
-            meta-policy and raises it from the shaped (shipped) one (see the
-            MiniGrid preset); every preset keeps 1.
+            meta-policy and raises it from the shaped (shipped) one, whose
+            preset sets 4 (see the MiniGrid preset).
         goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
         recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
         reward_shaping: Potential-based shaping (steps per unit of the domain's

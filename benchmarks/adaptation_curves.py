@@ -17,7 +17,9 @@ The curves show the domain's own reward (MiniGrid ``1 - 0.9 t / T`` at the
 goal, PointMaze ``-1`` per step). Both arms are fine-tuned as Meta-AURA's
 GoalsAdaptation fine-tunes: with the family preset's ``reward_shaping``
 (:func:`~gdgr_bench.baselines.deep_common.training_preset`; PointMaze 20 steps
-per cell, MiniGrid none), or with ``--reward-shaping``, and with episodes cut
+per cell, MiniGrid none), or with ``--reward-shaping``, the meta arm from the
+meta-policy widened by the preset's ``finetune_init_temperature`` (MiniGrid
+4: its logits divided by 4; PointMaze 1), and with episodes cut
 where the shipped meta-training cut them (PointMaze 300 steps, MiniGrid the
 env's limit; :func:`~gdgr_bench.baselines.meta_aura.finetune_config`).
 
@@ -142,6 +144,12 @@ def fine_tune_shaping(domain_family: str) -> float:
     return float(training_preset("meta-aura", domain_family).get("reward_shaping", 0.0))
 
 
+def fine_tune_init_temperature(domain_family: str) -> float:
+    """The ``finetune_init_temperature`` of Meta-AURA's preset for ``domain_family``."""
+    preset = training_preset("meta-aura", domain_family)
+    return float(preset.get("finetune_init_temperature", 1.0))
+
+
 def run_curve(
     family: str,
     goal: str,
@@ -150,11 +158,13 @@ def run_curve(
     iterations: int,
     memory_dir: Path,
     shaping: float,
+    init_temperature: float = 1.0,
 ) -> dict[str, object]:
     """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed.
 
     Both arms fine-tune with ``shaping`` (:func:`fine_tune_shaping` is what
-    the recognizer uses).
+    the recognizer uses); the meta arm starts from the meta-policy widened by
+    ``init_temperature`` (:func:`fine_tune_init_temperature`, likewise).
     """
     domain = make_domain(SETTINGS[family]["domain"])
     state, meta = load_memory(memory_dir, domain.family)
@@ -172,6 +182,8 @@ def run_curve(
     trainer = TRPO(make_env, cfg)
     if arm == "meta":
         trainer.policy.load_state_dict(state)
+        if init_temperature != 1.0:
+            trainer.soften_policy(init_temperature)
     start = time.perf_counter()
     returns, frames, lengths = [], [], []
     for _ in range(iterations):
@@ -194,6 +206,7 @@ def run_curve(
         "seconds": time.perf_counter() - start,
         "meta_iterations": meta.get("meta_iterations"),
         "reward_shaping": shaping,
+        "init_temperature": init_temperature,
         "max_episode_steps": cfg.max_episode_steps,
     }
 
@@ -205,14 +218,19 @@ def fine_tune_horizon(memory_dir: Path, family: str) -> int | None:
     return finetune_config(MetaAuraConfig(), maml, seed=0).max_episode_steps
 
 
-def _curve_key(run: dict) -> tuple[str, str, int, float | None, int | None]:
-    """``(goal, arm, seed, reward_shaping, max_episode_steps)``: one curve of the raw file."""
+def _curve_key(run: dict) -> tuple[str, str, int, float | None, int | None, float]:
+    """``(goal, arm, seed, reward_shaping, max_episode_steps, init_temperature)``: one curve.
+
+    Curves recorded before ``init_temperature`` existed started from the
+    meta-policy as is (1).
+    """
     return (
         run["goal"],
         run["arm"],
         run["seed"],
         run.get("reward_shaping"),
         run.get("max_episode_steps"),
+        run.get("init_temperature", 1.0),
     )
 
 
@@ -441,18 +459,26 @@ def main() -> None:
     if shaping is None:
         shaping = fine_tune_shaping(SETTINGS[family]["domain"]["family"])
     horizon = fine_tune_horizon(Path(args.memory_dir), family)
+    temperature = fine_tune_init_temperature(SETTINGS[family]["domain"]["family"])
     if not args.plot_only:
         goals = args.goals or SETTINGS[family]["goals"]
         for goal in goals:
             for seed in args.seeds:
                 for arm in args.arms:
-                    key = (goal, arm, seed, shaping, horizon)
+                    key = (goal, arm, seed, shaping, horizon, temperature)
                     same = [r for r in runs if _curve_key(r) == key]
                     if any(len(r["returns"]) >= args.iterations for r in same):
                         continue
                     runs = [r for r in runs if _curve_key(r) != key]
                     run = run_curve(
-                        family, goal, arm, seed, args.iterations, Path(args.memory_dir), shaping
+                        family,
+                        goal,
+                        arm,
+                        seed,
+                        args.iterations,
+                        Path(args.memory_dir),
+                        shaping,
+                        temperature,
                     )
                     runs.append(run)
                     raw.write_text(json.dumps(runs))
@@ -467,13 +493,9 @@ def main() -> None:
         if more.exists():
             seen = {_curve_key(r) for r in runs}
             runs += [r for r in json.loads(more.read_text()) if _curve_key(r) not in seen]
-    # Curves of another shaping or episode length stay in the raw file but are
-    # not compared.
-    runs = [
-        r
-        for r in runs
-        if r.get("reward_shaping") == shaping and r.get("max_episode_steps") == horizon
-    ]
+    # Curves of another shaping, episode length or init temperature stay in
+    # the raw file but are not compared.
+    runs = [r for r in runs if _curve_key(r)[3:] == (shaping, horizon, temperature)]
     floor = SETTINGS[family]["floor"]
     if floor is None:  # -1 per step over a whole episode
         floor = -float(horizon or make_domain(SETTINGS[family]["domain"]).max_episode_steps)

@@ -8,7 +8,7 @@ goal; with ``--recognizer meta-aura``, the goal's copy of the meta-policy
 after Meta-AURA's fine-tune (its MiniGrid preset, seed 0), from the shipped
 meta-policy or, with ``--meta-iterations N``, from a cold meta-training of N
 iterations (0: a fresh init), its logits divided by ``--init-temperature``
-before the fine-tune if given. Printed per goal:
+before the fine-tune (default: the preset's 4). Printed per goal:
 
 * top-1 agreement: how often the policy's most likely action is the actor's,
   on the actor's trajectories toward the policy's own goal;
@@ -76,7 +76,8 @@ def main() -> None:
         type=float,
         default=None,
         help="meta-aura: MetaAuraConfig.finetune_init_temperature (each goal's "
-        "fine-tune starts from the meta-policy with its logits divided by this)",
+        "fine-tune starts from the meta-policy with its logits divided by this; "
+        "default: the MiniGrid preset's, 4)",
     )
     args = parser.parse_args()
     meta = args.recognizer == "meta-aura"
