@@ -19,7 +19,8 @@ GoalsAdaptation fine-tunes: with the family preset's ``reward_shaping``
 (:func:`~gdgr_bench.baselines.deep_common.training_preset`; PointMaze 20 steps
 per cell, MiniGrid none), or with ``--reward-shaping``, the meta arm from the
 meta-policy widened by the preset's ``finetune_init_temperature`` (MiniGrid
-4: its logits divided by 4; PointMaze 1), and with episodes cut
+4: its logits divided by 4; PointMaze 1) or by ``--init-temperature``, and
+with episodes cut
 where the shipped meta-training cut them (PointMaze 300 steps, MiniGrid the
 env's limit; :func:`~gdgr_bench.baselines.meta_aura.finetune_config`).
 
@@ -443,6 +444,13 @@ def main() -> None:
         default=None,
         help="fine-tuning shaping of both arms (default: the Meta-AURA preset's)",
     )
+    parser.add_argument(
+        "--init-temperature",
+        type=float,
+        default=None,
+        help="the meta arm starts from the meta-policy's logits divided by this "
+        "(Gaussian: its std multiplied; default: the Meta-AURA preset's, MiniGrid 4)",
+    )
     parser.add_argument("--out", default="out/adaptation")
     parser.add_argument("--plot-only", action="store_true")
     parser.add_argument(
@@ -459,7 +467,11 @@ def main() -> None:
     if shaping is None:
         shaping = fine_tune_shaping(SETTINGS[family]["domain"]["family"])
     horizon = fine_tune_horizon(Path(args.memory_dir), family)
-    temperature = fine_tune_init_temperature(SETTINGS[family]["domain"]["family"])
+    temperature = args.init_temperature
+    if temperature is None:
+        temperature = fine_tune_init_temperature(SETTINGS[family]["domain"]["family"])
+    elif not temperature > 0:
+        parser.error(f"--init-temperature must be positive, got {temperature}")
     if not args.plot_only:
         goals = args.goals or SETTINGS[family]["goals"]
         for goal in goals:
