@@ -1237,6 +1237,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 0.425 to 0.51 on held-out seeds 10-13 (0.625 / 0.45 / 0.575 /
         # 0.40) but from 0.475 (0.60 / 0.35 / 0.55 / 0.40) to 0.38 (0.50 /
         # 0.275 / 0.475 / 0.275) on 14-17: no gain, so 41 stays.
+        # Each fine-tune from the meta-policy with its std doubled
+        # (finetune_init_temperature=2, the MiniGrid remedy): 0.46 / 0.475 on
+        # seeds 10-13 / 14-17 against 0.425 / 0.475, no clear gain, so 1 stays.
         # Fine-tuned to competence instead, as the paper's recognition table
         # (its policies after ~500 fine-tune iterations), with DRACO's rule:
         # until 95% of the last 10 iterations' training episodes reach the goal,
