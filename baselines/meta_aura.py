@@ -483,6 +483,22 @@ def _widen_first_layer(
     return out
 
 
+def start_from_meta_policy(
+    trainer: TRPO, meta_state: dict[str, torch.Tensor], init_temperature: float = 1.0
+) -> None:
+    """Start ``trainer``'s policy where GoalsAdaptation starts every fine-tune.
+
+    That is the meta-policy, its first layer widened with zero columns where
+    the trainer also reads the goal (:func:`_widen_first_layer`; a no-op for
+    a per-goal fine-tune), then its action distribution widened by
+    ``init_temperature`` (:meth:`TRPO.soften_policy`; 1: as meta-trained).
+    ``benchmarks/adaptation_curves.py`` starts its meta arm here too.
+    """
+    trainer.policy.load_state_dict(_widen_first_layer(meta_state, trainer.policy.state_dict()))
+    if init_temperature != 1.0:
+        trainer.soften_policy(init_temperature)
+
+
 # --------------------------------------------------------------- recognizer
 class MetaAuraRecognizer(DistanceInference):
     """Meta-AURA: MAML-TRPO meta-policy, per-goal TRPO fine-tuning, distance inference.
@@ -702,13 +718,9 @@ class MetaAuraRecognizer(DistanceInference):
 
         if len(goals) == 1 and not self.config.goal_conditioned:
             trainer = TRPO(lambda: logged(goals[0]), cfg)
-            trainer.policy.load_state_dict(self._meta_state)
         else:
             trainer = TRPO(lambda: CandidateGoalEnv(domain, goals, logged), cfg)
-            target = trainer.policy.state_dict()
-            trainer.policy.load_state_dict(_widen_first_layer(self._meta_state, target))
-        if self.config.finetune_init_temperature != 1.0:
-            trainer.soften_policy(self.config.finetune_init_temperature)
+        start_from_meta_policy(trainer, self._meta_state, self.config.finetune_init_temperature)
         window = SuccessWindow(self.config.finetune_success_window)
         start = time.perf_counter()
         history: list[dict[str, float]] = []

@@ -65,6 +65,7 @@ from gdgr_bench.baselines.meta_aura import (
     MetaAuraConfig,
     finetune_config,
     load_memory,
+    start_from_meta_policy,
 )
 from gdgr_bench.baselines.trpo import TRPO
 
@@ -140,17 +141,6 @@ class DomainReturns(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def fine_tune_shaping(domain_family: str) -> float:
-    """The ``reward_shaping`` Meta-AURA's preset fine-tunes ``domain_family`` with."""
-    return float(training_preset("meta-aura", domain_family).get("reward_shaping", 0.0))
-
-
-def fine_tune_init_temperature(domain_family: str) -> float:
-    """The ``finetune_init_temperature`` of Meta-AURA's preset for ``domain_family``."""
-    preset = training_preset("meta-aura", domain_family)
-    return float(preset.get("finetune_init_temperature", 1.0))
-
-
 def run_curve(
     family: str,
     goal: str,
@@ -163,9 +153,10 @@ def run_curve(
 ) -> dict[str, object]:
     """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed.
 
-    Both arms fine-tune with ``shaping`` (:func:`fine_tune_shaping` is what
-    the recognizer uses); the meta arm starts from the meta-policy widened by
-    ``init_temperature`` (:func:`fine_tune_init_temperature`, likewise).
+    Both arms fine-tune with ``shaping``; the meta arm starts as the
+    recognizer's fine-tunes do
+    (:func:`~gdgr_bench.baselines.meta_aura.start_from_meta_policy`), widened
+    by ``init_temperature``. ``main`` passes the Meta-AURA preset's values.
     """
     domain = make_domain(SETTINGS[family]["domain"])
     state, meta = load_memory(memory_dir, domain.family)
@@ -182,9 +173,7 @@ def run_curve(
 
     trainer = TRPO(make_env, cfg)
     if arm == "meta":
-        trainer.policy.load_state_dict(state)
-        if init_temperature != 1.0:
-            trainer.soften_policy(init_temperature)
+        start_from_meta_policy(trainer, state, init_temperature)
     start = time.perf_counter()
     returns, frames, lengths = [], [], []
     for _ in range(iterations):
@@ -463,13 +452,15 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     raw = out / f"{family}_curves.json"
     runs: list[dict] = json.loads(raw.read_text()) if raw.exists() else []
+    # Both arms fine-tune as the recognizer's preset does, unless told otherwise.
+    preset = training_preset("meta-aura", SETTINGS[family]["domain"]["family"])
     shaping = args.reward_shaping
     if shaping is None:
-        shaping = fine_tune_shaping(SETTINGS[family]["domain"]["family"])
+        shaping = float(preset.get("reward_shaping", 0.0))
     horizon = fine_tune_horizon(Path(args.memory_dir), family)
     temperature = args.init_temperature
     if temperature is None:
-        temperature = fine_tune_init_temperature(SETTINGS[family]["domain"]["family"])
+        temperature = float(preset.get("finetune_init_temperature", 1.0))
     elif not temperature > 0:
         parser.error(f"--init-temperature must be positive, got {temperature}")
     if not args.plot_only:
