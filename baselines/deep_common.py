@@ -1339,7 +1339,11 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 0.525 / 0.59 (a fresh init: 0.61). Over the three sets the mean over
         # training seeds is 0.68 against 0.59 undivided and a fresh init's
         # 0.67. Training seed 0 on 10-13 at 1 / 2 / 4 / 8: 0.68 / 0.81 / 0.84
-        # / 0.72. Hence 4, the value tried first.
+        # / 0.72. Hence 4, the value tried first. At 2, training seeds 1 and 2
+        # score 0.54 / 0.54 and 0.64 / 0.66 on 10-13 / 14-17, below 4 as well.
+        # Fine-tune lengths 3 / 5 / 10 / 20 / 30 from this meta-policy score
+        # 0.75 / 0.80 / 0.80 / 0.76 / 0.735 over 10-21 (a fresh init: at most
+        # 0.68), so 10 stays (benchmarks/recognition_budget.py).
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,

@@ -8,7 +8,8 @@ goal; with ``--recognizer meta-aura``, the goal's copy of the meta-policy
 after Meta-AURA's fine-tune (its MiniGrid preset, seed 0), from the shipped
 meta-policy or, with ``--meta-iterations N``, from a cold meta-training of N
 iterations (0: a fresh init), its logits divided by ``--init-temperature``
-before the fine-tune (default: the preset's 4). Printed per goal:
+before the fine-tune (default: the preset's 4), fine-tuned for
+``--finetune-iterations`` (default: the config's 10). Printed per goal:
 
 * top-1 agreement: how often the policy's most likely action is the actor's,
   on the actor's trajectories toward the policy's own goal;
@@ -30,7 +31,8 @@ trained from the domain's one start never visits most states; see
     python benchmarks/policy_agreement.py [--recognizer gc-aura] [--memory-dir DIR] \
         [--exploring-starts SHARE]
     python benchmarks/policy_agreement.py --recognizer meta-aura \
-        [--meta-iterations 0 | --memory-dir DIR] [--init-temperature T]
+        [--meta-iterations 0 | --memory-dir DIR] [--init-temperature T] \
+        [--finetune-iterations K]
 
 Without ``--memory-dir`` the shipped memories are used; with it, the policies
 found there are loaded and missing ones trained (with the recognizer's
@@ -79,13 +81,19 @@ def main() -> None:
         "fine-tune starts from the meta-policy with its logits divided by this; "
         "default: the MiniGrid preset's, 4)",
     )
+    parser.add_argument(
+        "--finetune-iterations",
+        type=int,
+        default=None,
+        help="meta-aura: TRPO fine-tune iterations per goal (default: the config's 10)",
+    )
     args = parser.parse_args()
     meta = args.recognizer == "meta-aura"
     if meta and args.exploring_starts is not None:
         parser.error("--exploring-starts is for draco and gc-aura")
     if args.meta_iterations is not None and args.memory_dir is not None:
         parser.error("--meta-iterations (a cold meta-training) and --memory-dir exclude each other")
-    for flag in ("meta_iterations", "init_temperature"):
+    for flag in ("meta_iterations", "init_temperature", "finetune_iterations"):
         if not meta and getattr(args, flag) is not None:
             parser.error(f"--{flag.replace('_', '-')} is for meta-aura")
     torch.set_num_threads(1)
@@ -110,6 +118,8 @@ def main() -> None:
             fields["exploring_starts"] = args.exploring_starts
     if args.init_temperature is not None:
         fields["finetune_init_temperature"] = args.init_temperature
+    if args.finetune_iterations is not None:
+        fields["finetune_iterations"] = args.finetune_iterations
     recognizer = recognizer_cls(config_cls(**fields), seed=0)
     if meta:  # the preset's meta_prior replaces this empty prior
         recognizer.init_memory((), Budget())
