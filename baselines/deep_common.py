@@ -1343,7 +1343,11 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # score 0.54 / 0.54 and 0.64 / 0.66 on 10-13 / 14-17, below 4 as well.
         # Fine-tune lengths 3 / 5 / 10 / 20 / 30 from this meta-policy score
         # 0.75 / 0.80 / 0.80 / 0.76 / 0.735 over 10-21 (a fresh init: at most
-        # 0.68), so 10 stays (benchmarks/recognition_budget.py).
+        # 0.68), so 10 stays (benchmarks/recognition_budget.py). On the
+        # minigrid-dynamic test split's held-out lava layouts, though, a fresh
+        # init scores above it at 3 / 5 / 10 / 20 iterations (0.855 against
+        # 0.72 at 10, seeds 0-2): the preset keeps the meta-policy, which is
+        # what Meta-AURA is, and the README reports the gap.
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,
