@@ -453,14 +453,14 @@ def main() -> None:
     raw = out / f"{family}_curves.json"
     runs: list[dict] = json.loads(raw.read_text()) if raw.exists() else []
     # Both arms fine-tune as the recognizer's preset does, unless told otherwise.
-    preset = training_preset("meta-aura", SETTINGS[family]["domain"]["family"])
+    preset = MetaAuraConfig(**training_preset("meta-aura", SETTINGS[family]["domain"]["family"]))
     shaping = args.reward_shaping
     if shaping is None:
-        shaping = float(preset.get("reward_shaping", 0.0))
+        shaping = preset.reward_shaping
     horizon = fine_tune_horizon(Path(args.memory_dir), family)
     temperature = args.init_temperature
     if temperature is None:
-        temperature = float(preset.get("finetune_init_temperature", 1.0))
+        temperature = preset.finetune_init_temperature
     elif not temperature > 0:
         parser.error(f"--init-temperature must be positive, got {temperature}")
     if not args.plot_only:

@@ -26,8 +26,9 @@ Three sets of tasks, every episode from the domain's start:
 
 The training aids are the meta-training's (its sidecar's
 ``meta_reward_shaping``; shipped: PointMaze none, MiniGrid 1.0) unless
-``--reward-shaping`` says otherwise; the success rates never depend on them. The fresh init is the one
-:class:`~gdgr_bench.baselines.maml.MAMLTRPO` builds from the config's seed.
+``--reward-shaping`` says otherwise; the success rates never depend on them.
+The fresh init is the one :class:`~gdgr_bench.baselines.maml.MAMLTRPO` builds
+from the config's seed.
 
 Usage::
 
