@@ -1348,6 +1348,13 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # init scores above it at 3 / 5 / 10 / 20 iterations (0.855 against
         # 0.72 at 10, seeds 0-2): the preset keeps the meta-policy, which is
         # what Meta-AURA is, and the README reports the gap.
+        # The wider prior, 400 random 9x9 layouts of 0-4 lava tiles
+        # (meta_random_layouts=400, Empty 9x9 among them), training seeds 0 /
+        # 1 / 2: 0.52 / 0.51 / 0.55 on average on minigrid-aura 10-13 / 14-17
+        # / 18-21 (this prior: 0.71 / 0.68 / 0.65) and 0.61 on the dynamic
+        # test split, seeds 0-2 (this prior: 0.74). Its meta-policies either
+        # fine-tune to near-deterministic copies or to copies that do not know
+        # the way (benchmarks/policy_agreement.py), so the prior stays.
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,

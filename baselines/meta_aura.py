@@ -56,6 +56,7 @@ from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
 from gdgr_bench.core import Budget, Goal, ObservationStep
+from gdgr_bench.domains.minigrid import random_lava_domains
 from gdgr_bench.domains.pointmaze import random_maze_domains
 from gdgr_bench.suites import get_suite
 
@@ -112,6 +113,15 @@ class MetaAuraConfig:
             paper's prior is a distribution of such mazes, of which the dynamic
             suite's prior holds 8; using more of it is a recognizer's choice,
             outside the suite's ``p_D``. 0: the prior as given.
+        meta_random_layouts: MiniGrid: the same with this many random 9x9
+            layouts of 0-4 lava tiles drawn from ``seed``
+            (:func:`~gdgr_bench.domains.minigrid.random_lava_domains`, the
+            issue's "random goal locations and 0-4 lava tiles"), never one of
+            the held-out test layouts of ``gdgr/minigrid-dynamic-v0``
+            (:data:`HELD_OUT_SUITE`). Empty 9x9, the test domain of
+            ``gdgr/minigrid-aura-v0``, is one of these layouts (0 tiles), as
+            in the paper's prior; the dynamic suite's 8 prior layouts hold
+            1-4 tiles. 0: the prior as given.
         meta_iterations: MAML-TRPO meta-iterations (``None``: 150 MiniGrid, 50 PointMaze).
         meta_seconds: Wall-clock cap of meta-training (``None``: none).
         meta_overrides: ``MAMLConfig`` fields overriding the paper's per-family values.
@@ -164,6 +174,7 @@ class MetaAuraConfig:
     strict_prior: bool = False
     meta_prior: str | None = None
     meta_random_mazes: int = 0
+    meta_random_layouts: int = 0
     meta_iterations: int | None = None
     meta_seconds: float | None = None
     meta_overrides: dict[str, Any] = field(default_factory=dict)
@@ -191,9 +202,15 @@ class MetaAuraConfig:
     def __post_init__(self) -> None:
         if self.memory not in ("cold", "shipped"):
             raise ValueError(f"memory must be 'cold' or 'shipped', got {self.memory!r}")
-        count = self.meta_random_mazes
-        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
-            raise ValueError(f"meta_random_mazes must be an integer >= 0, got {count!r}")
+        for name in ("meta_random_mazes", "meta_random_layouts"):
+            count = getattr(self, name)
+            if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {count!r}")
+        if self.meta_random_mazes and self.meta_random_layouts:
+            raise ValueError(
+                "meta_random_mazes (PointMaze) and meta_random_layouts (MiniGrid) "
+                "exclude each other"
+            )
         if self.meta_iterations is not None and self.meta_iterations < 0:
             raise ValueError(f"meta_iterations must be >= 0, got {self.meta_iterations}")
         if self.meta_seconds is not None and self.meta_seconds <= 0:
@@ -244,6 +261,25 @@ def prior_hash(prior_domains: Sequence[Any]) -> str:
     """Order-free hash (16 hex digits) of the prior domains' specs."""
     specs = sorted(json.dumps(d.spec, sort_keys=True) for d in prior_domains)
     return hashlib.sha256(json.dumps(specs).encode()).hexdigest()[:16]
+
+
+#: The suite whose held-out test layouts ``meta_random_layouts`` never draws.
+HELD_OUT_SUITE = "gdgr/minigrid-dynamic-v0"
+
+
+def random_prior(config: MetaAuraConfig) -> tuple[tuple[Any, ...], str] | None:
+    """The random prior ``meta_random_mazes`` or ``meta_random_layouts`` asks for.
+
+    Returns:
+        The drawn domains and the family they are of, or ``None`` when the
+        config asks for neither (the suite's or ``meta_prior``'s prior stands).
+    """
+    if config.meta_random_mazes:
+        return random_maze_domains(config.meta_random_mazes, config.seed), "pointmaze"
+    if config.meta_random_layouts:
+        held_out = [spec.domain["lava"] for spec in get_suite(HELD_OUT_SUITE).problem_specs("test")]
+        return random_lava_domains(config.meta_random_layouts, config.seed, held_out), "minigrid"
+    return None
 
 
 def _family(domains: Sequence[Any]) -> str:
@@ -562,7 +598,7 @@ class MetaAuraRecognizer(DistanceInference):
 
         Raises:
             ValueError: For an empty or mixed prior, a ``meta_prior`` or
-                ``meta_random_mazes`` of another family, a missing shipped memory, or
+                random prior of another family, a missing shipped memory, or
                 (``strict_prior``) a shipped memory of another prior.
         """
         cfg = self.config
@@ -592,15 +628,17 @@ class MetaAuraRecognizer(DistanceInference):
         self.grad_updates += maml.iteration
 
     def _training_prior(self, run_prior: Sequence[Any]) -> Sequence[Any]:
-        """The prior to meta-train on: ``meta_random_mazes``', ``meta_prior``'s or the run's.
+        """The prior to meta-train on: :func:`random_prior`, ``meta_prior``'s or the run's.
 
         A replacement must be of the run's family. An empty run prior is checked
         later: adapt_domain compares every domain's family with the memory's.
         """
         cfg = self.config
-        if cfg.meta_random_mazes:
-            prior = random_maze_domains(cfg.meta_random_mazes, cfg.seed)
-            replaced_by = "meta_random_mazes draws PointMaze mazes"
+        drawn = random_prior(cfg)
+        if drawn is not None:
+            prior, family = drawn
+            field_name = "meta_random_mazes" if family == "pointmaze" else "meta_random_layouts"
+            replaced_by = f"{field_name} draws {family} domains"
         elif cfg.meta_prior is not None:
             prior = get_suite(str(cfg.meta_prior)).prior()
             replaced_by = f"meta_prior {cfg.meta_prior!r} is a {_family(prior)} prior"
@@ -617,7 +655,7 @@ class MetaAuraRecognizer(DistanceInference):
         if not match and self.config.strict_prior:
             raise ValueError(
                 f"shipped {family} memory was trained on prior {meta.get('prior_hash')}, "
-                f"this run's prior (the suite's, meta_prior's or meta_random_mazes') is "
+                f"this run's prior (the suite's, meta_prior's or the random one's) is "
                 f"{expected_hash} (strict_prior=True)"
             )
         self._family = family

@@ -15,8 +15,9 @@ memory goes into that checkout's ``baselines/``; see ``_checkout.py``)::
 
 ``--random-mazes N`` (PointMaze) meta-trains on N random mazes of the prior's
 kind instead of the suite's 8, as a cold run with ``meta_random_mazes=N``
-does (an experiment: the sidecar records that prior's hash, which a shipped
-run checks with the same ``meta_random_mazes``).
+does; ``--random-layouts N`` (MiniGrid) likewise on N random 9x9 layouts of
+0-4 lava tiles (``meta_random_layouts=N``). Both are experiments: the sidecar
+records that prior's hash, which a shipped run checks with the same option.
 """
 
 from __future__ import annotations
@@ -36,10 +37,10 @@ from gdgr_bench.baselines.meta_aura import (
     maml_config_for,
     meta_train,
     prior_hash,
+    random_prior,
     save_memory,
 )
 
-from gdgr_bench.domains.pointmaze import random_maze_domains
 from gdgr_bench.suites import get_suite
 
 
@@ -78,11 +79,23 @@ def main() -> None:
         help="MetaAuraConfig.meta_random_mazes (PointMaze): meta-train on this many "
         "random 6x6-9x9 mazes (from --seed) instead of the suite's prior",
     )
+    parser.add_argument(
+        "--random-layouts",
+        type=int,
+        default=0,
+        help="MetaAuraConfig.meta_random_layouts (MiniGrid): meta-train on this many "
+        "random 9x9 layouts of 0-4 lava tiles (from --seed) instead of the suite's prior",
+    )
     args = parser.parse_args()
+    random_flag = {"pointmaze": args.random_mazes, "minigrid": args.random_layouts}
+    flag_names = {"pointmaze": "--random-mazes", "minigrid": "--random-layouts"}
+    asked = [family for family, count in random_flag.items() if count]
+    if len(asked) > 1:
+        parser.error("--random-mazes and --random-layouts exclude each other")
     if Path(args.out).resolve() == MEMORY_DIR.resolve():  # the package's own folder
-        if args.random_mazes:
+        if asked:
             parser.error(
-                "--random-mazes is an experiment: give --out a folder of your own "
+                f"{flag_names[asked[0]]} is an experiment: give --out a folder of your own "
                 "(the shipped meta-policy is trained on the suite's prior)"
             )
         require_this_checkout(MEMORY_DIR)
@@ -91,10 +104,8 @@ def main() -> None:
     suite = get_suite(args.suite)
     prior = suite.sequence(seed=0).prior_domains
     family = prior[0].family
-    if args.random_mazes:
-        if family != "pointmaze":
-            parser.error(f"--random-mazes needs a PointMaze suite; {args.suite} is {family}")
-        prior = random_maze_domains(args.random_mazes, args.seed)
+    if asked and asked[0] != family:
+        parser.error(f"{flag_names[asked[0]]} needs a {asked[0]} suite; {args.suite} is {family}")
     # Start from the config a cold InitMemory under `gdgr-bench run` uses (the
     # family preset), so the default run retrains what is shipped; flags given
     # override it, --override items on top of the preset's meta_overrides.
@@ -108,12 +119,17 @@ def main() -> None:
         "meta_reward_shaping": args.meta_reward_shaping,
         "meta_exploring_starts": args.meta_exploring_starts,
         "meta_random_mazes": args.random_mazes or None,
+        "meta_random_layouts": args.random_layouts or None,
+        "seed": args.seed,
     }
     config = replace(
         preset,
         meta_overrides=overrides,
         **{name: value for name, value in flags.items() if value is not None},
     )
+    drawn = random_prior(config)
+    if drawn is not None:
+        prior = drawn[0]
     maml_config = maml_config_for(family, config, args.seed)
     print(f"{family}: {len(prior)} prior domains, {maml_config}", flush=True)
     start = time.perf_counter()
@@ -138,8 +154,9 @@ def main() -> None:
             ],
             "trained_by": "scripts/train_meta_aura.py",
         }
-        if config.meta_random_mazes:
-            sidecar["meta_random_mazes"] = config.meta_random_mazes
+        for name in ("meta_random_mazes", "meta_random_layouts"):
+            if getattr(config, name):
+                sidecar[name] = getattr(config, name)
         save_memory(args.out, family, maml_obj.policy_state_dict(), sidecar)
 
     def callback(maml_obj, stats: dict[str, float]) -> bool:

@@ -13,7 +13,8 @@ from gymnasium.utils.env_checker import check_env
 
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains import make_domain
-from gdgr_bench.domains.minigrid import MiniGridDomain
+from gdgr_bench.domains.layouts import random_lava_layout
+from gdgr_bench.domains.minigrid import MiniGridDomain, random_lava_domains
 
 torch.set_num_threads(1)
 
@@ -252,3 +253,24 @@ def test_torchrl_actor_module(lava: MiniGridDomain) -> None:
 def test_to_pddl(lava: MiniGridDomain) -> None:
     domain_text, problem_text = lava.to_pddl(Goal((7, 7)))
     assert isinstance(domain_text, str) and isinstance(problem_text, str)
+
+
+def test_random_lava_domains_are_seeded_of_the_priors_kind_and_skip_excluded() -> None:
+    drawn = random_lava_domains(40, seed=3)
+    assert [d.spec for d in drawn] == [d.spec for d in random_lava_domains(40, seed=3)]
+    assert [d.spec for d in drawn] != [d.spec for d in random_lava_domains(40, seed=4)]
+    counts = {len(d.lava) for d in drawn}
+    assert counts == {0, 1, 2, 3, 4}  # the 0-4 tiles, the empty room included
+    for domain in drawn:
+        free = {(x, y) for x in range(1, 8) for y in range(1, 8)} - set(domain.lava)
+        assert set(g.name for g in domain.all_goals()) == {f"{x}x{y}" for x, y in free} - {"1x1"}
+    # An excluded layout (cells in any order) is redrawn, not dropped.
+    target = next(d for d in drawn if len(d.lava) >= 2)
+    excluded = [list(c) for c in reversed(target.lava)]
+    again = random_lava_domains(40, seed=3, exclude=[excluded])
+    assert len(again) == 40 and all(set(d.lava) != set(target.lava) for d in again)
+    assert random_lava_domains(0, seed=3) == ()
+    with pytest.raises(ValueError, match="count"):
+        random_lava_domains(-1, seed=3)
+    with pytest.raises(ValueError, match="lava_counts"):
+        random_lava_layout(np.random.default_rng(0), lava_counts=(3, 2))

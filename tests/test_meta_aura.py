@@ -22,6 +22,7 @@ from gdgr_bench.baselines.deep_common import (
 from gdgr_bench.baselines.distances import kl_divergence
 from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
+    HELD_OUT_SUITE,
     MEMORY_DIR,
     CandidateGoalEnv,
     MetaAuraConfig,
@@ -30,11 +31,13 @@ from gdgr_bench.baselines.meta_aura import (
     load_memory,
     maml_config_for,
     prior_hash,
+    random_prior,
 )
 from gdgr_bench.baselines.trpo import TRPO
 
 from gdgr_bench.core import Budget, ObservationStep, validate_posterior
 from gdgr_bench.domains import make_domain
+from gdgr_bench.domains.minigrid import random_lava_domains
 from gdgr_bench.domains.pointmaze import random_maze_domains
 from gdgr_bench.suites import get_suite
 
@@ -218,11 +221,36 @@ def test_meta_random_mazes_replace_the_prior_in_a_cold_and_a_shipped_run(tmp_pat
         MetaAuraRecognizer(replace(strict, meta_random_mazes=3, seed=6)).init_memory(
             (maze,), Budget()
         )
-    with pytest.raises(ValueError, match="meta_random_mazes draws PointMaze mazes"):
+    with pytest.raises(ValueError, match="meta_random_mazes draws pointmaze domains"):
         cold.init_memory((HELD_OUT,), Budget())
     for bad in (-1, 2.5, True):
         with pytest.raises(ValueError, match="meta_random_mazes"):
             MetaAuraConfig(meta_random_mazes=bad)
+
+
+def test_meta_random_layouts_replace_the_prior_and_keep_the_held_out_layouts_out(tmp_path):
+    tiny = dict(adapt_bsz=2, meta_bsz=2, adapt_steps=1, hidden=(16,), max_episode_steps=20)
+    config = MetaAuraConfig(meta_iterations=1, meta_overrides=tiny, meta_random_layouts=3, seed=5)
+    cold = MetaAuraRecognizer(config)
+    cold.init_memory((HELD_OUT,), Budget())
+    _, sidecar = cold.save_meta_policy(tmp_path)
+    held_out = [s.domain["lava"] for s in get_suite(HELD_OUT_SUITE).problem_specs("test")]
+    expected = random_lava_domains(3, seed=5, exclude=held_out)
+    assert json.loads(sidecar.read_text())["prior_hash"] == prior_hash(expected)
+    # Never a held-out test layout, over a draw large enough to hold many repeats.
+    drawn, family = random_prior(replace(config, meta_random_layouts=300))
+    assert family == "minigrid" and len(drawn) == 300
+    assert not {frozenset(d.lava) for d in drawn} & {
+        frozenset(map(tuple, lava)) for lava in held_out
+    }
+    maze = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    with pytest.raises(ValueError, match="meta_random_layouts draws minigrid domains"):
+        cold.init_memory((maze,), Budget())
+    with pytest.raises(ValueError, match="exclude each other"):
+        MetaAuraConfig(meta_random_layouts=3, meta_random_mazes=3)
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="meta_random_layouts"):
+            MetaAuraConfig(meta_random_layouts=bad)
 
 
 def test_goal_conditioned_finetune_starts_as_the_meta_policy(trained, tmp_path):

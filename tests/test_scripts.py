@@ -50,20 +50,21 @@ def test_train_memories_refuses_before_deleting_anything(tmp_path):
     assert sorted((ROOT / "baselines" / "memories").rglob("*.pt")) == shipped
 
 
-def test_random_mazes_never_overwrite_the_shipped_meta_policy():
-    shipped = (ROOT / "baselines" / "memories" / "meta-aura" / "pointmaze.pt").read_bytes()
+@pytest.mark.parametrize(
+    ("suite", "flag", "family"),
+    [
+        ("gdgr/pointmaze-dynamic-v0", "--random-mazes", "pointmaze"),
+        ("gdgr/minigrid-dynamic-v0", "--random-layouts", "minigrid"),
+    ],
+)
+def test_random_priors_never_overwrite_the_shipped_meta_policy(suite, flag, family):
+    weights = ROOT / "baselines" / "memories" / "meta-aura" / f"{family}.pt"
+    shipped = weights.read_bytes()
     run = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "scripts" / "train_meta_aura.py"),
-            "--suite",
-            "gdgr/pointmaze-dynamic-v0",
-            "--random-mazes",
-            "3",
-        ],
+        [sys.executable, str(ROOT / "scripts" / "train_meta_aura.py"), "--suite", suite, flag, "3"],
         capture_output=True,
         text=True,
         timeout=120,
     )
-    assert run.returncode == 2 and "--random-mazes is an experiment" in run.stderr
-    assert (ROOT / "baselines" / "memories" / "meta-aura" / "pointmaze.pt").read_bytes() == shipped
+    assert run.returncode == 2 and f"{flag} is an experiment" in run.stderr
+    assert weights.read_bytes() == shipped

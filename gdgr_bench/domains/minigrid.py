@@ -53,7 +53,7 @@ action is uniformly random.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -65,8 +65,9 @@ from minigrid.minigrid_env import MiniGridEnv
 
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains.base import Domain, Trajectory, View
+from gdgr_bench.domains.layouts import random_lava_layout
 
-__all__ = ["MiniGridDomain", "MiniGridGoalEnv", "DIR_TO_VEC"]
+__all__ = ["MiniGridDomain", "MiniGridGoalEnv", "DIR_TO_VEC", "random_lava_domains"]
 
 #: minigrid's direction vectors: 0 right, 1 down, 2 left, 3 up.
 DIR_TO_VEC: tuple[tuple[int, int], ...] = ((1, 0), (0, 1), (-1, 0), (0, -1))
@@ -815,6 +816,34 @@ class MiniGridDomain(Domain):
             start_dir=self._start_dir,
             goal=(int(goal.coords[0]), int(goal.coords[1])),
         )
+
+
+def random_lava_domains(
+    count: int, seed: int, exclude: Collection[Sequence[Sequence[int]]] = ()
+) -> tuple[MiniGridDomain, ...]:
+    """``count`` random 9x9 rooms of the paper's meta-training kind, drawn from ``seed``.
+
+    Each has 0-4 lava tiles (uniform; :func:`~gdgr_bench.domains.layouts.random_lava_layout`),
+    start 1x1 facing right, every free cell reachable: a sample of the
+    distribution of layouts that Meta-AURA's MiniGrid prior stands for ("9x9
+    with random goal locations and 0-4 lava tiles"), of which a suite's prior
+    holds a few. Draws are independent, so the empty room (0 tiles) comes up
+    about one time in five. A draw equal to a layout of ``exclude`` (lists of
+    ``[x, y]`` cells, in any order) is redrawn, so held-out layouts stay out.
+
+    Raises:
+        ValueError: For a negative ``count``.
+    """
+    if isinstance(count, bool) or int(count) != count or count < 0:
+        raise ValueError(f"count must be an integer >= 0, got {count!r}")
+    banned = {frozenset(tuple(int(v) for v in cell) for cell in layout) for layout in exclude}
+    rng = np.random.default_rng([seed, 13])
+    layouts: list[list[list[int]]] = []
+    while len(layouts) < count:
+        layout = random_lava_layout(rng, lava_counts=(0, 4))
+        if frozenset(tuple(cell) for cell in layout) not in banned:
+            layouts.append(layout)
+    return tuple(MiniGridDomain(lava=layout) for layout in layouts)
 
 
 def _propagate(

@@ -16,13 +16,13 @@ Suites:
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from gdgr_bench.core import goal_name
+from gdgr_bench.domains.layouts import random_lava_layout, reachable_cells
 from gdgr_bench.suites.base import ProblemSpec, SuiteSpec
 
 __all__ = ["BUILDERS", "FOUR_ROOMS_GOALS", "MINIGRID_AURA_GOALS"]
@@ -182,33 +182,6 @@ def panda_reach_aura_v0() -> SuiteSpec:
 
 
 # ------------------------------------------------------------------ dynamic
-def _reachable(open_cells: set[tuple[int, int]], start: tuple[int, int]) -> set[tuple[int, int]]:
-    """Cells reachable from ``start`` through ``open_cells`` (4-connected)."""
-    seen = {start}
-    queue = deque([start])
-    while queue:
-        a, b = queue.popleft()
-        for cell in ((a + 1, b), (a - 1, b), (a, b + 1), (a, b - 1)):
-            if cell in open_cells and cell not in seen:
-                seen.add(cell)
-                queue.append(cell)
-    return seen
-
-
-def _lava_layout(rng: np.random.Generator, size: int = 9) -> list[list[int]]:
-    """1-4 lava cells in the interior that keep every free cell reachable."""
-    interior = [(x, y) for x in range(1, size - 1) for y in range(1, size - 1)]
-    protected = {(1, 1), (2, 1), (1, 2)}  # keep the start and its exits free
-    while True:
-        count = int(rng.integers(1, 5))
-        candidates = [c for c in interior if c not in protected]
-        picks = rng.choice(len(candidates), size=count, replace=False)
-        lava = sorted(candidates[int(i)] for i in picks)
-        free = set(interior) - set(lava)
-        if _reachable(free, (1, 1)) == free:
-            return [list(c) for c in lava]
-
-
 def _free_goals_minigrid(lava: list[list[int]], size: int = 9) -> list[str]:
     lava_set = {tuple(c) for c in lava}
     return [
@@ -266,7 +239,7 @@ def minigrid_dynamic_v0() -> SuiteSpec:
     rng = np.random.default_rng(20240604)
     layouts: list[list[list[int]]] = []
     while len(layouts) < 12:
-        layout = _lava_layout(rng)
+        layout = random_lava_layout(rng)
         if layout not in layouts:
             layouts.append(layout)
     train = [{"family": "minigrid", "lava": lava} for lava in layouts[:8]]
@@ -304,7 +277,8 @@ def _random_maze(rng: np.random.Generator, size: int, density: float) -> list[li
         grid[1:-1, 1:-1] = (rng.random((size - 2, size - 2)) < density).astype(int)
         grid[1, 1] = 0
         open_cells = {(r, c) for r in range(size) for c in range(size) if grid[r, c] == 0}
-        if _reachable(open_cells, (1, 1)) == open_cells and len(open_cells) >= (size - 2) ** 2 // 2:
+        connected = reachable_cells(open_cells, (1, 1)) == open_cells
+        if connected and len(open_cells) >= (size - 2) ** 2 // 2:
             return grid.tolist()
 
 
