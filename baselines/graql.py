@@ -21,13 +21,17 @@ implicit; read literally, one action's term alone is not a divergence: it can
 be negative and is not monotone in ``pi_g(a_i|s_i)``). Here
 
 * ``pi_g(.|s) = softmax(Q_g(s, .) / policy_temperature)``;
-* ``pi_O(.|s_i)`` is the pseudo-policy of the observation: ``1 - obs_epsilon``
-  on the observed action and ``obs_epsilon / (|A| - 1)`` on each other action
-  (the smoothing keeps the logarithm finite);
+* ``pi_O(.|s_i)`` is the pseudo-policy of the observation,
+  :func:`~gdgr_bench.baselines.distances.pseudo_policy`: the one-hot of the
+  observed action with ``kl_smoothing`` spread uniformly over the ``|A|``
+  actions (0.95 on the observed action, 0.025 on each other one by default; the
+  smoothing keeps the logarithm finite);
 * the posterior is ``softmax(-D_g / posterior_temperature)`` over the goals.
 
-``kl_direction="obs_policy"`` scores ``D_KL(pi_O || pi_g)`` instead (what the
-original GRAQL code computes), which is the cross-entropy of the observed
+The divergence is :func:`~gdgr_bench.baselines.distances.kl_divergence`, the one
+DRACO, GC-AURA and Meta-AURA score with, under the same option names.
+``kl_direction="observed_to_policy"`` scores ``D_KL(pi_O || pi_g)`` instead (what
+the original GRAQL code computes), which is the cross-entropy of the observed
 action under ``pi_g`` up to a constant.
 
 Defaults. MiniGrid pays ``1 - 0.9 t / T`` at the goal, so the reward depends
@@ -65,10 +69,11 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
+from gdgr_bench.baselines.distances import kl_divergence
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
 
-__all__ = ["GRAQLConfig", "GRAQLRecognizer", "q_learning", "softmax_policy", "kl_score"]
+__all__ = ["GRAQLConfig", "GRAQLRecognizer", "q_learning", "softmax_policy"]
 
 
 @dataclass(frozen=True)
@@ -90,10 +95,11 @@ class GRAQLConfig:
         policy_scale: ``"value"``: ``pi_g ~ exp(Q / T)``; ``"log"``:
             ``pi_g ~ exp(log Q / T) = Q^(1/T)``, a preference in steps-to-go
             that does not flatten with the goal's distance (module docstring).
-        obs_epsilon: Smoothing of the observation pseudo-policy ``pi_O``.
+        kl_smoothing: Mass of the observation pseudo-policy ``pi_O`` spread
+            uniformly over the actions (as DRACO's, GC-AURA's and Meta-AURA's).
         posterior_temperature: Temperature of ``softmax(-D / T)`` over goals.
-        kl_direction: ``"policy_obs"`` for the paper's ``D_KL(pi_g || pi_O)``,
-            ``"obs_policy"`` for ``D_KL(pi_O || pi_g)``.
+        kl_direction: ``"policy_to_observed"`` for the paper's
+            ``D_KL(pi_g || pi_O)``, ``"observed_to_policy"`` for ``D_KL(pi_O || pi_g)``.
         recall: Reuse a Q-table learned earlier for the same (domain, goal).
         seed: Seed of exploration (each goal derives its own stream from it).
     """
@@ -112,9 +118,11 @@ class GRAQLConfig:
     q_init: float = 0.0
     policy_temperature: float = 0.05
     policy_scale: Literal["value", "log"] = "value"
-    obs_epsilon: float = 0.05
+    # 0.075 over MiniGrid's 3 actions: pi_O gives the observed action 0.95 and
+    # each other action 0.025, GRAQL's pseudo-policy of its first releases.
+    kl_smoothing: float = 0.075
     posterior_temperature: float = 1.0
-    kl_direction: Literal["policy_obs", "obs_policy"] = "policy_obs"
+    kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
     recall: bool = True
     seed: int = 0
 
@@ -131,13 +139,14 @@ class GRAQLConfig:
         for name in ("policy_temperature", "posterior_temperature"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if not 0.0 < self.obs_epsilon < 1.0:
-            raise ValueError(f"obs_epsilon must be in (0, 1), got {self.obs_epsilon}")
+        if not 0.0 < self.kl_smoothing <= 1.0:
+            raise ValueError(f"kl_smoothing must be in (0, 1], got {self.kl_smoothing}")
         if self.policy_scale not in ("value", "log"):
             raise ValueError(f"policy_scale {self.policy_scale!r} is not 'value' or 'log'")
-        if self.kl_direction not in ("policy_obs", "obs_policy"):
+        if self.kl_direction not in ("policy_to_observed", "observed_to_policy"):
             raise ValueError(
-                f"kl_direction {self.kl_direction!r} is not 'policy_obs' or 'obs_policy'"
+                f"kl_direction {self.kl_direction!r} is not 'policy_to_observed' or "
+                "'observed_to_policy'"
             )
 
 
@@ -234,34 +243,6 @@ def softmax_policy(
     z = z - z.max(axis=-1, keepdims=True)
     e = np.exp(z)
     return e / e.sum(axis=-1, keepdims=True)
-
-
-def kl_score(
-    policy: np.ndarray,
-    action: int,
-    obs_epsilon: float,
-    direction: Literal["policy_obs", "obs_policy"] = "policy_obs",
-) -> float:
-    """KL divergence between a goal policy and one observation's pseudo-policy.
-
-    Args:
-        policy: ``pi_g(.|s)``, shape ``(num_actions,)``.
-        action: The observed action ``a_i``.
-        obs_epsilon: Mass of ``pi_O`` spread over the other actions.
-        direction: ``"policy_obs"``: ``KL(pi_g || pi_O)``; ``"obs_policy"``:
-            ``KL(pi_O || pi_g)``.
-
-    Returns:
-        The divergence (nats, ``>= 0``).
-    """
-    n = policy.shape[-1]
-    pseudo = np.full(n, obs_epsilon / (n - 1))
-    pseudo[int(action)] = 1.0 - obs_epsilon
-    # Clip so a policy that puts ~0 on an action stays finite in either direction.
-    pol = np.clip(policy, 1e-12, 1.0)
-    if direction == "policy_obs":
-        return float(np.sum(pol * (np.log(pol) - np.log(pseudo))))
-    return float(np.sum(pseudo * (np.log(pseudo) - np.log(pol))))
 
 
 class GRAQLRecognizer:
@@ -407,8 +388,15 @@ class GRAQLRecognizer:
                 raise ValueError(f"state {state} is outside the Q-table {policy.shape[:-1]}")
             if not 0 <= action < policy.shape[-1]:
                 raise ValueError(f"action {action} is outside 0..{policy.shape[-1] - 1}")
-            self._divergence[k] += kl_score(
-                policy[state], action, self.config.obs_epsilon, self.config.kl_direction
+            # Floored as the original GRAQL code does: a tabular softmax can
+            # underflow to exactly 0 (policy_scale="log" on an unvisited state),
+            # where observed_to_policy would be infinite for every goal.
+            self._divergence[k] += kl_divergence(
+                np.clip(policy[state], 1e-12, 1.0)[None, :],
+                [action],
+                self.config.kl_smoothing,
+                reduction="sum",
+                direction=self.config.kl_direction,
             )
 
     def posterior(self) -> np.ndarray:

@@ -10,9 +10,11 @@ from gdgr_bench.domains.minigrid import MiniGridDomain
 from gdgr_bench.recognizers.protocol import Recognizer
 
 try:
-    from gdgr_bench.baselines.graql import GRAQLConfig, GRAQLRecognizer, kl_score, softmax_policy
+    from gdgr_bench.baselines.distances import kl_divergence
+    from gdgr_bench.baselines.graql import GRAQLConfig, GRAQLRecognizer, softmax_policy
 except ImportError:  # source checkout, package not installed
-    from baselines.graql import GRAQLConfig, GRAQLRecognizer, kl_score, softmax_policy  # type: ignore[no-redef]
+    from baselines.distances import kl_divergence  # type: ignore[no-redef]
+    from baselines.graql import GRAQLConfig, GRAQLRecognizer, softmax_policy  # type: ignore[no-redef]
 
 STEPS = 15_000  # per goal: about 0.2 s of CPU each
 EAST, WEST = Goal((7, 1)), Goal((1, 7))
@@ -101,15 +103,26 @@ def test_same_seed_same_tables_and_posterior():
     assert np.array_equal(first.posterior(), second.posterior())
 
 
-def test_kl_score_matches_formula():
-    policy = np.array([0.2, 0.3, 0.5])
-    pseudo = np.array([0.025, 0.025, 0.95])
-    expected = float(np.sum(policy * np.log(policy / pseudo)))
-    assert np.isclose(kl_score(policy, 2, 0.05), expected)
-    reverse = float(np.sum(pseudo * np.log(pseudo / policy)))
-    assert np.isclose(kl_score(policy, 2, 0.05, "obs_policy"), reverse)
-    # The divergence is smallest for the policy that prefers the observed action.
-    assert kl_score(np.array([0.05, 0.05, 0.9]), 2, 0.05) < kl_score(policy, 2, 0.05)
+@pytest.mark.parametrize("direction", ["policy_to_observed", "observed_to_policy"])
+def test_divergence_is_the_shared_kl_of_the_deep_recognizers(direction):
+    rec = GRAQLRecognizer(GRAQLConfig(env_steps=STEPS, kl_direction=direction))
+    rec.adapt_domain(MiniGridDomain(), Budget())
+    rec.adapt_goals([EAST, WEST], Budget())
+    for s in heading_east():
+        rec.observe(s)
+    expected = [
+        sum(
+            kl_divergence(policy[tuple(s.state)][None, :], [s.action], 0.075, direction=direction)
+            for s in heading_east()
+        )
+        for policy in rec._policies
+    ]
+    assert np.allclose(rec.divergences(), expected, rtol=0, atol=1e-12)
+    assert np.argmax(rec.posterior()) == 0
+    with pytest.raises(ValueError, match="'policy_to_observed' or 'observed_to_policy'"):
+        GRAQLConfig(kl_direction="policy_obs")
+    with pytest.raises(ValueError, match="kl_smoothing"):
+        GRAQLConfig(kl_smoothing=0.0)
 
 
 def test_log_policy_scale_does_not_flatten_with_distance():
