@@ -119,7 +119,8 @@ class GRAQLConfig:
     policy_temperature: float = 0.05
     policy_scale: Literal["value", "log"] = "value"
     # 0.075 over MiniGrid's 3 actions: pi_O gives the observed action 0.95 and
-    # each other action 0.025, GRAQL's pseudo-policy of its first releases.
+    # each other action 0.025, the pseudo-policy this recognizer scored with
+    # before it shared distances.pseudo_policy, so its results stand.
     kl_smoothing: float = 0.075
     posterior_temperature: float = 1.0
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
@@ -388,9 +389,9 @@ class GRAQLRecognizer:
                 raise ValueError(f"state {state} is outside the Q-table {policy.shape[:-1]}")
             if not 0 <= action < policy.shape[-1]:
                 raise ValueError(f"action {action} is outside 0..{policy.shape[-1] - 1}")
-            # Floored as the original GRAQL code does: a tabular softmax can
-            # underflow to exactly 0 (policy_scale="log" on an unvisited state),
-            # where observed_to_policy would be infinite for every goal.
+            # Floored at 1e-12, as this module's own KL was: a tabular softmax
+            # can underflow to exactly 0 (policy_scale="log" on an unvisited
+            # state), where observed_to_policy would be infinite for every goal.
             self._divergence[k] += kl_divergence(
                 np.clip(policy[state], 1e-12, 1.0)[None, :],
                 [action],

@@ -237,7 +237,8 @@ def test_meta_random_layouts_replace_the_prior_and_keep_the_held_out_layouts_out
     held_out = [s.domain["lava"] for s in get_suite(HELD_OUT_SUITE).problem_specs("test")]
     expected = random_lava_domains(3, seed=5, exclude=held_out)
     assert json.loads(sidecar.read_text())["prior_hash"] == prior_hash(expected)
-    # Never a held-out test layout, over a draw large enough to hold many repeats.
+    # The draw is told to leave the held-out test layouts out (the redraw
+    # itself is tested with the domain: test_domain_minigrid.py).
     drawn, family = random_prior(replace(config, meta_random_layouts=300))
     assert family == "minigrid" and len(drawn) == 300
     assert not {frozenset(d.lava) for d in drawn} & {

@@ -1,9 +1,9 @@
 """Seeded grid layouts, kept free of simulator imports.
 
-The suites draw their MiniGrid lava layouts and PointMaze mazes here at import
-time of :mod:`gdgr_bench`, which must not import minigrid or MuJoCo; the domain
-modules build on the same recipes (e.g.
-:func:`gdgr_bench.domains.minigrid.random_lava_domains`).
+The suites draw their MiniGrid lava layouts here, and check their PointMaze
+mazes with :func:`reachable_cells`, when :mod:`gdgr_bench` is imported, which
+must not import minigrid or MuJoCo. :func:`gdgr_bench.domains.minigrid.random_lava_domains`
+draws Meta-AURA's wider prior with the same recipe.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def random_lava_layout(
     a draw that walls any free cell off from the start is redrawn.
 
     Raises:
-        ValueError: For a count range outside ``0..`` the interior's free cells.
+        ValueError: Unless ``0 <= low <= high <=`` the number of cells lava may take.
     """
     low, high = (int(c) for c in lava_counts)
     interior = [(x, y) for x in range(1, size - 1) for y in range(1, size - 1)]
