@@ -1355,6 +1355,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # test split, seeds 0-2 (this prior: 0.74). Its meta-policies either
         # fine-tune to near-deterministic copies or to copies that do not know
         # the way (benchmarks/policy_agreement.py), so the prior stays.
+        # One goal-conditioned fine-tune per goal set (goal_conditioned=True)
+        # from this preset: 0.55 / 0.64 on minigrid-aura 10-13 / 14-17 at
+        # 0.33M env steps a seed (per goal: 0.84 / 0.79 at 0.11M), 0.43 on the
+        # dynamic test split, seeds 0-2 (per goal: 0.72).
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,
