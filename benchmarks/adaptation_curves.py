@@ -70,6 +70,7 @@ from gdgr_bench.baselines.meta_aura import (
 from gdgr_bench.baselines.trpo import TRPO
 
 from gdgr_bench.domains import make_domain
+from gdgr_bench.harness.report import save_figure
 
 SETTINGS = {
     "minigrid": {
@@ -413,10 +414,7 @@ def plot(
             ax.set_ylabel("episode length / shortest path")
             ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main() -> None:

@@ -41,10 +41,10 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _reference import per_problem_f1  # noqa: E402
 from reproduce_meta import SUITES, run_one  # noqa: E402
 
 from gdgr_bench.harness import Results  # noqa: E402
+from gdgr_bench.harness.report import save_figure  # noqa: E402
 
 #: The two starts compared, as Meta-AURA config overrides over the family preset.
 ARMS: dict[str, dict[str, Any]] = {
@@ -53,15 +53,18 @@ ARMS: dict[str, dict[str, Any]] = {
 }
 
 
-def cell(record: dict[str, Any]) -> tuple[float, int]:
-    """A problem's cell: (observability, goal count)."""
-    return float(record["tags"]["observability"]), len(record["goals"])
-
-
 def summarize(row: dict[str, Any]) -> dict[str, Any]:
-    """``run_one``'s row plus the top-1 accuracy per cell (a failed problem counts wrong)."""
-    scores = per_problem_f1(Results.load(row["path"]), cell)
-    cells = {c: float(np.mean(scores[c])) for c in sorted(scores)}
+    """``run_one``'s row plus the top-1 accuracy per cell and their mean.
+
+    The cells are the harness's own groups of the results file, one per
+    (observability, goal count) on these suites' single noise level; a
+    failed problem counts wrong there.
+    """
+    by_cell = {}
+    for group in Results.load(row["path"]).aggregates["groups"].values():
+        tags = group["tags"]
+        by_cell[float(tags["observability"]), int(tags["goal_count"])] = group["accuracy"]["mean"]
+    cells = dict(sorted(by_cell.items()))
     return {**row, "cells": cells, "accuracy": float(np.mean(list(cells.values())))}
 
 
@@ -116,10 +119,7 @@ def plot(rows: list[dict[str, Any]], oracle: dict[str, Any], title: str, path: P
     ax.set_title(title, fontsize=10)
     ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:.0f}k"))
     ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main() -> None:

@@ -31,6 +31,7 @@ __all__ = [
     "report_tables",
     "render_report",
     "plot_results",
+    "save_figure",
 ]
 
 #: Recognizers shown as floors in reports.
@@ -265,6 +266,20 @@ def _score_by(
     return xs, ys
 
 
+def save_figure(fig: Any, path: Path) -> Path:
+    """Lay ``fig`` out, write it to ``path`` as a 120-dpi PNG (folders made) and close it.
+
+    The one way the package's and the benchmark scripts' figures are saved.
+    """
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write PNG figures (matplotlib Agg) and return their paths.
 
@@ -303,10 +318,7 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
         ax.set_ylim(-0.02, 1.02)
         ax.legend(fontsize=8)
         ax.set_title(f"{M.METRIC_NAMES[metric]} vs {tag}")
-        paths.append(out / f"f1_vs_{tag}.png")
-        fig.tight_layout()
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        paths.append(save_figure(fig, out / f"f1_vs_{tag}.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for r in runs:
@@ -318,10 +330,7 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     ax.set_ylim(-0.02, 1.02)
     ax.legend(fontsize=8)
     ax.set_title("Online convergence")
-    paths.append(out / "online_accuracy.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(save_figure(fig, out / "online_accuracy.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for r in runs:
@@ -335,8 +344,5 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     ax.set_ylabel(M.METRIC_NAMES[metric])
     ax.set_ylim(-0.02, 1.02)
     ax.set_title(f"{M.METRIC_NAMES[metric]} vs adaptation cost")
-    paths.append(out / "f1_vs_adaptation_cost.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    paths.append(save_figure(fig, out / "f1_vs_adaptation_cost.png"))
     return paths
