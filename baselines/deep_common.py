@@ -1073,7 +1073,37 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 0.54 on 10-13). Potential-based shaping on top, with the BFS action
         # distance (reward_shaping=1.0: one unit a step), lowered it on 10-13
         # to 0.60 (0.60 / 0.48 / 0.68 / 0.65), so the domain's reward stays.
-        return {"iterations": 350, "trpo": TRPOConfig(num_envs=10), "exploring_starts": 1.0}
+        #
+        # The paper's pi_g is "a goal-dependent softmax policy", and its KL
+        # needs one: with Boltzmann policies over exact values, softmax(gamma^d
+        # / T), it reaches the oracle on seeds 0-2 (0.95 at gamma 0.9 or 0.99,
+        # T 0.003-0.05), where uniform over the shortest-path actions reaches
+        # 0.73 (benchmarks/distance_ceiling.py, "boltzmann"). On the paper's
+        # surrogate TRPO converges to a deterministic policy (entropy 0.02 /
+        # 0.04 nats on own / other routes). With an entropy bonus c
+        # (TRPOConfig.entropy_coeff, reward units) it heads for pi ~ exp(A / c)
+        # instead. Mean accuracy on held-out suite seeds 10-13 / 14-17,
+        # training seed 0 (python benchmarks/draco_training_seeds.py
+        # --train-seeds 0 --gamma G --entropy-coeff C):
+        #   gamma 0.99, c 0 (shipped before)      0.71 / 0.66
+        #   gamma 0.99, c 0.01 / 0.2              0.71 / - and 0.83 / 0.86
+        #   gamma 0.9,  c 0 / 0.05 / 0.1          0.69 / - , 0.79 / - , 0.82 / 0.88
+        #   gamma 0.9,  c 0.2                     0.875 / 0.88
+        #   gamma 0.9,  c 0.3                     0.79 / 0.81 (training success
+        #                                          down to 0.755: it wanders)
+        # gamma 0.9 is GRAQL's: it makes a near goal's advantages larger than a
+        # far one's, the bias that breaks ties between goals whose routes share
+        # the observed actions. Training seeds 1 / 2 at gamma 0.9, c 0.2: 0.85 /
+        # 0.84 / 0.825 and 0.88 / 0.88 / 0.85 on 10-13 / 14-17 / 18-21. The
+        # cost: episodes wander more, 3.7-3.8M env steps for the 8 goals
+        # against 0.64M, 7.6-8.2 min here (two trainings side by side).
+        # GC-AURA's one goal-conditioned policy does not gain from it (see
+        # its MiniGrid preset).
+        return {
+            "iterations": 350,
+            "trpo": TRPOConfig(num_envs=10, gamma=0.9, entropy_coeff=0.2),
+            "exploring_starts": 1.0,
+        }
     if recognizer == "draco" and family == "pointmaze":
         # No exploring starts: on suite seeds 10-13 they lowered accuracy from
         # 0.65 / 0.62 / 0.72 / 0.75 to 0.55 / 0.38 / 0.50 / 0.38 (share 1.0) and
@@ -1359,6 +1389,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # from this preset: 0.55 / 0.64 on minigrid-aura 10-13 / 14-17 at
         # 0.33M env steps a seed (per goal: 0.84 / 0.79 at 0.11M), 0.43 on the
         # dynamic test split, seeds 0-2 (per goal: 0.72).
+        # DRACO's entropy bonus (finetune_entropy_coeff, with finetune_gamma
+        # 0.9) does not carry over: its Boltzmann fixed point takes DRACO's 350
+        # iterations, and a short fine-tune only wanders more. On 10-13: c 0.1
+        # 0.71 (logits / 4) and 0.76 (undivided), c 0.2 over 30 iterations
+        # (undivided) 0.60, against 0.84, at 0.19-0.72M env steps a seed
+        # against 0.11M.
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,

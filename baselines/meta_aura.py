@@ -147,6 +147,11 @@ class MetaAuraConfig:
             elsewhere. On MiniGrid it lowers the accuracy from the unshaped
             meta-policy and raises it from the shaped (shipped) one, whose
             preset sets 4 (see the MiniGrid preset).
+        finetune_entropy_coeff: Weight of the policy's mean entropy in each
+            fine-tune's TRPO surrogate, in reward units
+            (:attr:`~baselines.trpo.TRPOConfig.entropy_coeff`): the fine-tune
+            then heads for a Boltzmann policy over its advantages instead of a
+            deterministic one. 0: the paper's surrogate.
         goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
         recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
         reward_shaping: Potential-based shaping (steps per unit of the domain's
@@ -188,6 +193,7 @@ class MetaAuraConfig:
     finetune_success_window: int = 10
     finetune_min_iterations: int = 0
     finetune_init_temperature: float = 1.0
+    finetune_entropy_coeff: float = 0.0
     goal_conditioned: bool = False
     recall: bool = True
     reward_shaping: float = 0.0
@@ -228,6 +234,10 @@ class MetaAuraConfig:
             raise ValueError("finetune_gamma and finetune_tau must lie in [0, 1]")
         if self.finetune_max_kl <= 0:
             raise ValueError(f"finetune_max_kl must be positive, got {self.finetune_max_kl}")
+        if not self.finetune_entropy_coeff >= 0:
+            raise ValueError(
+                f"finetune_entropy_coeff must be >= 0, got {self.finetune_entropy_coeff}"
+            )
         for name in ("reward_shaping", "meta_reward_shaping"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -320,6 +330,7 @@ def finetune_config(config: MetaAuraConfig, maml: MAMLConfig, seed: int) -> TRPO
         gamma=config.finetune_gamma,
         gae_lambda=config.finetune_tau,
         max_kl=config.finetune_max_kl,
+        entropy_coeff=config.finetune_entropy_coeff,
         backtrack_ratio=0.5,
         line_search_steps=15,
         hidden=maml.hidden,

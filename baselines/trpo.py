@@ -110,6 +110,12 @@ class TRPOConfig:
     """Initial std of the Gaussian policy (paper: ``log_std = log(1)``)."""
     normalize_advantage: bool = True
     """Standardise advantages over the batch before the update."""
+    entropy_coeff: float = 0.0
+    """TRPO only: weight ``c`` of the policy's mean entropy in the surrogate,
+    ``E[ratio A] + c E[H(pi(.|s))]``, in reward units (when advantages are
+    normalised, ``c`` is divided by the same standard deviation). Its fixed
+    point is a Boltzmann policy over the advantages, ``pi(a|s) ~ exp(A(s, a) / c)``,
+    where the paper's surrogate (``c = 0``) converges to a deterministic one."""
     value_lr: float = 1e-3
     """Adam learning rate of the critic fit."""
     value_epochs: int = 5
@@ -164,6 +170,7 @@ class TRPOConfig:
             ("num_envs", self.num_envs >= 1),
             ("max_episode_steps", self.max_episode_steps is None or self.max_episode_steps >= 1),
             ("iterations", self.iterations >= 0),
+            ("entropy_coeff", self.entropy_coeff >= 0),
             ("algorithm", self.algorithm in ("trpo", "ppo")),
         ]
         for name, ok in checks:
@@ -646,9 +653,15 @@ class TRPO:
         new = self.policy.get_dist(td)
         return torch.distributions.kl_divergence(old, new).mean()
 
-    def _surrogate(self, td: TensorDict, old_logp: torch.Tensor, adv: torch.Tensor) -> torch.Tensor:
-        logp = self.policy.get_dist(td).log_prob(td["action"])
-        return (torch.exp(logp - old_logp) * adv).mean()
+    def _surrogate(
+        self, td: TensorDict, old_logp: torch.Tensor, adv: torch.Tensor, entropy_weight: float
+    ) -> torch.Tensor:
+        dist = self.policy.get_dist(td)
+        surrogate = (torch.exp(dist.log_prob(td["action"]) - old_logp) * adv).mean()
+        if entropy_weight > 0:
+            # Only when asked, so the paper's surrogate stays bit for bit.
+            surrogate = surrogate + entropy_weight * dist.entropy().mean()
+        return surrogate
 
     def _old_distribution(self, td: TensorDict) -> torch.distributions.Distribution:
         with torch.no_grad():
@@ -657,12 +670,17 @@ class TRPO:
             return torch.distributions.Categorical(logits=dist.logits.detach())
         return IndependentNormal(dist.base_dist.loc.detach(), dist.base_dist.scale.detach())
 
-    def trpo_step(self, td: TensorDict, advantage: torch.Tensor) -> dict[str, float]:
+    def trpo_step(
+        self, td: TensorDict, advantage: torch.Tensor, entropy_weight: float = 0.0
+    ) -> dict[str, float]:
         """One natural-gradient step with backtracking line search.
 
         Args:
             td: Batch with ``observation`` ``(N, d)`` and ``action``.
             advantage: Advantages ``(N,)`` (already normalised if configured).
+            entropy_weight: Weight of the mean entropy in the surrogate, in the
+                units of ``advantage`` (``config.entropy_coeff`` over the
+                normalising standard deviation).
 
         Returns:
             Stats: ``kl`` (mean KL old->new after the step, 0 if rejected),
@@ -676,7 +694,7 @@ class TRPO:
         with torch.no_grad():
             old_logp = old.log_prob(obs_td["action"])
 
-        surr = self._surrogate(obs_td, old_logp, advantage)
+        surr = self._surrogate(obs_td, old_logp, advantage, entropy_weight)
         g = _flat(torch.autograd.grad(surr, params))
         kl = self._kl(old, obs_td)
         grad_kl = _flat(torch.autograd.grad(kl, params, create_graph=True))
@@ -705,7 +723,7 @@ class TRPO:
         with torch.no_grad():
             for _ in range(cfg.line_search_steps):
                 torch.nn.utils.vector_to_parameters(old_params + fraction * full_step, params)
-                new_surr = float(self._surrogate(obs_td, old_logp, advantage))
+                new_surr = float(self._surrogate(obs_td, old_logp, advantage, entropy_weight))
                 new_kl = float(self._kl(old, obs_td))
                 improvement = new_surr - base
                 if math.isfinite(new_kl) and new_kl <= cfg.max_kl and improvement > 0:
@@ -790,9 +808,13 @@ class TRPO:
                 ).detach()
             )
         else:
+            entropy_weight = self.config.entropy_coeff
             if self.config.normalize_advantage and adv.numel() > 1:
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-            step = self.trpo_step(td, adv.detach())
+                scale = adv.std() + 1e-8
+                adv = (adv - adv.mean()) / scale
+                # The same division keeps c a temperature in reward units.
+                entropy_weight = entropy_weight / float(scale)
+            step = self.trpo_step(td, adv.detach(), entropy_weight)
             value_loss = self._fit_critic(td)
         t2 = time.perf_counter()
         frames = int(td.shape[0])

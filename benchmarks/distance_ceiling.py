@@ -18,7 +18,12 @@ likelihood. This script measures both bounds without training anything.
   goal-conditioned policy trained to convergence on that reward would do.
 * On MiniGrid, ``shortest-uniform-distance`` uses the reward-optimal policy
   that breaks no tie (uniform over the shortest-path actions,
-  :func:`shortest_uniform_probs`).
+  :func:`shortest_uniform_probs`), and ``boltzmann-<gamma>-<T>-distance`` the
+  paper's "goal-dependent softmax policy" over exact values,
+  ``softmax(gamma^d / T)`` with ``d`` the steps to go after each action
+  (:func:`boltzmann_probs`; by default GRAQL's ``gamma = 0.9, T = 0.05``;
+  ``--boltzmann GAMMA,T`` adds others): what a policy trained to the
+  Boltzmann fixed point of an entropy bonus would reach.
 * On PointMaze, ``actor-wide-distance`` keeps the actor's mean force but
   draws around it with the spread of DRACO's learned policies
   (:data:`LEARNED_STD`): what their exploration noise alone costs. Two more
@@ -39,6 +44,8 @@ top-1 accuracy (the paper's F-score) per cell, one column each:
     python benchmarks/distance_ceiling.py --suites pointmaze panda minigrid --seeds 0 1 2
     python benchmarks/distance_ceiling.py --suites pointmaze --seeds 10 11 12 13 \
         --cruise-speeds 1.5 2.5 3.5 4.5
+    python benchmarks/distance_ceiling.py --suites minigrid --seeds 0 1 2 \
+        --boltzmann 0.9,0.05 0.99,0.01 0.99,0.003
 """
 
 from __future__ import annotations
@@ -183,6 +190,20 @@ def shortest_uniform_probs(domain: MiniGridDomain, states: np.ndarray, goal: Goa
     return best / best.sum(axis=1, keepdims=True)
 
 
+def boltzmann_probs(
+    domain: MiniGridDomain, states: np.ndarray, goal: Goal, gamma: float, temperature: float
+) -> np.ndarray:
+    """MiniGrid: ``softmax(gamma^d / T)`` at ``states`` ``(N, 3)``, ``(N, 3)``.
+
+    ``gamma^d`` is the discounted value of arriving ``d`` steps after each
+    action (the shortest path's length then), so a wasted step costs a near
+    goal more value than a far one, as in GRAQL's softmax over its Q-table.
+    """
+    logits = gamma ** domain.distances_after(states, goal).astype(np.float64) / temperature
+    weights = np.exp(logits - logits.max(axis=1, keepdims=True))
+    return weights / weights.sum(axis=1, keepdims=True)
+
+
 #: The continuous policies the privileged recognizer can score with.
 POLICIES: dict[str, PreTanh] = {
     "actor": actor_pre_tanh,
@@ -194,8 +215,10 @@ POLICIES: dict[str, PreTanh] = {
 FAMILY_POLICIES = {
     "pointmaze": ["actor", "actor-wide", "cruise", "velocity-blind"],
     "panda-reach": ["actor", "reward-greedy"],
-    "minigrid": ["actor", "shortest-uniform"],
+    "minigrid": ["actor", "shortest-uniform", "boltzmann"],
 }
+#: ``(gamma, T)`` of the default ``"boltzmann"`` policy: GRAQL's defaults.
+BOLTZMANN_DEFAULT = (0.9, 0.05)
 
 
 @dataclass
@@ -206,26 +229,39 @@ class PolicyDistanceConfig:
         (:func:`actor_wide_pre_tanh`), ``"cruise"`` / ``"velocity-blind"``
         (:func:`controller_pre_tanh`), on PandaReach ``"reward-greedy"``
         (:func:`reward_greedy_pre_tanh`), on MiniGrid ``"shortest-uniform"``
-        (:func:`shortest_uniform_probs`).
+        (:func:`shortest_uniform_probs`) and ``"boltzmann"``
+        (:func:`boltzmann_probs`).
     cruise_speed: The constant speed (m/s) of ``"cruise"``.
+    boltzmann: ``(gamma, T)`` of ``"boltzmann"``.
     temperature: ``T`` of ``softmax(-d / T)``, DRACO's and GC-AURA's default.
     kl_smoothing: Pseudo-policy smoothing of the KL, DRACO's default.
     num_samples: Monte-Carlo draws per step for the Wasserstein distance.
     """
 
     policy: Literal[
-        "actor", "actor-wide", "cruise", "velocity-blind", "reward-greedy", "shortest-uniform"
+        "actor",
+        "actor-wide",
+        "cruise",
+        "velocity-blind",
+        "reward-greedy",
+        "shortest-uniform",
+        "boltzmann",
     ] = "actor"
     cruise_speed: float = EXPERT_TOP_SPEED
+    boltzmann: tuple[float, float] = BOLTZMANN_DEFAULT
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     num_samples: int = NUM_SAMPLES
 
 
 def policy_label(config: PolicyDistanceConfig) -> str:
-    """The policy's name in tables: its key, with the speed for ``"cruise"``."""
+    """The policy's name in tables: its key, with the speed for ``"cruise"``, ``(gamma, T)``
+    for ``"boltzmann"``."""
     if config.policy == "cruise":
         return f"cruise-{config.cruise_speed:g}"
+    if config.policy == "boltzmann":
+        gamma, temperature = config.boltzmann
+        return f"boltzmann-{gamma:g}-{temperature:g}"
     return config.policy
 
 
@@ -293,6 +329,11 @@ class PolicyDistanceRecognizer:
             x, y, d = (int(v) for v in step.state)
             if self.config.policy == "shortest-uniform":
                 probs = shortest_uniform_probs(self._domain, np.array([[x, y, d]]), goal)
+            elif self.config.policy == "boltzmann":
+                gamma, temperature = self.config.boltzmann
+                probs = boltzmann_probs(
+                    self._domain, np.array([[x, y, d]]), goal, gamma, temperature
+                )
             else:
                 probs = self._domain.policy_table(goal)[x, y, d][None]
             return kl_divergence(probs, [int(step.action)], self.config.kl_smoothing)
@@ -339,18 +380,33 @@ def _label(cell: tuple[float, ...]) -> str:
 
 
 def run_suite(
-    suite_key: str, seeds: list[int], workers: int, cruise_speeds: Sequence[float] = ()
+    suite_key: str,
+    seeds: list[int],
+    workers: int,
+    cruise_speeds: Sequence[float] = (),
+    boltzmann: Sequence[tuple[float, float]] = (),
 ) -> dict[str, dict]:
     """Accuracy per cell of every recognizer on one suite, each on the same problems.
 
     ``cruise_speeds``: the speeds of the PointMaze ``"cruise"`` policy (default: the actor's top).
+    ``boltzmann``: the ``(gamma, T)`` of the MiniGrid ``"boltzmann"`` policy (default GRAQL's).
     """
     table = {}
     family = get_suite(SUITES[suite_key]).spec.family
     configs = []
     for policy in FAMILY_POLICIES[family]:
-        speeds = (cruise_speeds or [EXPERT_TOP_SPEED]) if policy == "cruise" else [EXPERT_TOP_SPEED]
-        configs += [PolicyDistanceConfig(policy=policy, cruise_speed=v) for v in speeds]  # type: ignore[arg-type]
+        if policy == "cruise":
+            configs += [
+                PolicyDistanceConfig(policy="cruise", cruise_speed=v)
+                for v in (cruise_speeds or [EXPERT_TOP_SPEED])
+            ]
+        elif policy == "boltzmann":
+            configs += [
+                PolicyDistanceConfig(policy="boltzmann", boltzmann=(float(g), float(t)))
+                for g, t in (boltzmann or [BOLTZMANN_DEFAULT])
+            ]
+        else:
+            configs.append(PolicyDistanceConfig(policy=policy))  # type: ignore[arg-type]
     runs: list[tuple[str, Any]] = [
         (policy_label(c) + "-distance", partial(PolicyDistanceRecognizer, c)) for c in configs
     ]
@@ -388,6 +444,19 @@ def print_table(suite_key: str, table: dict[str, dict]) -> None:
     print(f"| {title} | " + " | ".join(f"{m:.3f}" for m in means) + " |", flush=True)
 
 
+def _gamma_temperature(text: str) -> tuple[float, float]:
+    """``"GAMMA,T"`` -> ``(gamma, T)``, with gamma in (0, 1] and T > 0."""
+    try:
+        gamma, temperature = (float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected GAMMA,T such as 0.9,0.05, got {text!r}"
+        ) from None
+    if not (0 < gamma <= 1 and temperature > 0):
+        raise argparse.ArgumentTypeError(f"need 0 < GAMMA <= 1 and T > 0, got {text!r}")
+    return gamma, temperature
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suites", nargs="+", choices=sorted(SUITES), default=["pointmaze"])
@@ -400,10 +469,19 @@ def main() -> None:
         default=[],
         help=f"PointMaze: speeds (m/s) of the cruise policy (default {EXPERT_TOP_SPEED:g})",
     )
+    parser.add_argument(
+        "--boltzmann",
+        nargs="+",
+        type=_gamma_temperature,
+        default=[],
+        metavar="GAMMA,T",
+        help="MiniGrid: (gamma, T) of the Boltzmann policy, softmax(gamma^d / T) "
+        f"(default {BOLTZMANN_DEFAULT[0]:g},{BOLTZMANN_DEFAULT[1]:g})",
+    )
     args = parser.parse_args()
     for suite_key in args.suites:
         print(f"{SUITES[suite_key]}, seeds {args.seeds}", flush=True)
-        table = run_suite(suite_key, args.seeds, args.workers, args.cruise_speeds)
+        table = run_suite(suite_key, args.seeds, args.workers, args.cruise_speeds, args.boltzmann)
         print_table(suite_key, table)
 
 

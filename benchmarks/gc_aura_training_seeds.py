@@ -13,9 +13,11 @@ policy. ``--relative-goal`` / ``--no-relative-goal`` trains and scores with
 ``--action-cost C`` with ``action_cost=C`` (a control cost in the training
 reward), ``--exploring-starts S`` with ``exploring_starts=S`` (that share of
 training episodes from a random state), ``--iterations N`` with at most N
-training iterations; each defaults to the preset's. The folder's name says
-which were on or changed (``-relative``, ``-cost<C>``, ``-starts<S>``,
-``-it<N>``).
+training iterations, ``--gamma G`` / ``--entropy-coeff C`` with those
+``TRPOConfig`` fields (the discount; an entropy bonus in the surrogate, in
+reward units); each defaults to the preset's. The folder's name says which
+were on or changed (``-relative``, ``-cost<C>``, ``-starts<S>``, ``-it<N>``,
+``-gamma<G>``, ``-ent<C>``).
 
     python benchmarks/gc_aura_training_seeds.py --train-seeds 0 1 2 3 4 \\
         --suite-seeds 0 1 2 --suite-seeds 10 11 12 13
@@ -48,6 +50,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from distance_ceiling import cell_accuracy  # noqa: E402
 from gdgr_bench.baselines.deep_common import PRESET_MINUTES, training_preset
 from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
+from gdgr_bench.baselines.trpo import TRPOConfig
 
 from gdgr_bench.core import Budget
 from gdgr_bench.harness import evaluate
@@ -61,8 +64,28 @@ SUITES = {
 }
 #: GCAuraConfig fields given as ``--<field>`` options over the preset, with their types.
 CONFIG_OPTIONS = {"action_cost": float, "exploring_starts": float, "iterations": int}
+#: TRPOConfig fields given as ``--<field>`` options over the preset's ``trpo``.
+TRPO_OPTIONS = {"gamma": "gamma", "entropy_coeff": "ent"}
 #: The Panda headline's noise levels (the issue: mean over noise 0.0-0.5).
 MAX_NOISE = 0.5
+
+
+def add_trpo_options(parser: argparse.ArgumentParser) -> None:
+    """``--gamma`` and ``--entropy-coeff``: :data:`TRPO_OPTIONS` over the preset's ``trpo``."""
+    for field in TRPO_OPTIONS:
+        parser.add_argument(
+            "--" + field.replace("_", "-"),
+            type=float,
+            default=None,
+            help=f"TRPOConfig.{field} (default: the preset's)",
+        )
+
+
+def trpo_from_options(trpo: TRPOConfig, args: argparse.Namespace) -> tuple[TRPOConfig, str]:
+    """``trpo`` with the options given, and the folder-name suffix that says which."""
+    given = {f: getattr(args, f) for f in TRPO_OPTIONS if getattr(args, f) is not None}
+    trpo = replace(trpo, **given)
+    return trpo, "".join(f"-{TRPO_OPTIONS[f]}{getattr(trpo, f):g}" for f in given)
 
 
 def train(domain: Any, config: GCAuraConfig, seed: int, folder: Path) -> dict:
@@ -78,10 +101,12 @@ def train(domain: Any, config: GCAuraConfig, seed: int, folder: Path) -> dict:
     return {"policy": summary}
 
 
-def headline(suite: str, folder: Path, suite_seeds: list[int], options: dict[str, Any]) -> float:
-    """The suite's headline accuracy of the policy in ``folder`` (see the module doc)."""
-    results = evaluate(
-        "gc-aura",
+def score(
+    recognizer: str, suite: str, folder: Path, suite_seeds: list[int], options: dict[str, Any]
+) -> Any:
+    """The harness's results of ``recognizer`` with the policies in ``folder`` (preset + ``options``)."""
+    return evaluate(
+        recognizer,
         SUITES[suite],
         seeds=tuple(suite_seeds),
         progress=False,
@@ -92,6 +117,11 @@ def headline(suite: str, folder: Path, suite_seeds: list[int], options: dict[str
         },
         preset=True,
     )
+
+
+def headline(suite: str, folder: Path, suite_seeds: list[int], options: dict[str, Any]) -> float:
+    """The suite's headline accuracy of the policy in ``folder`` (see the module doc)."""
+    results = score("gc-aura", suite, folder, suite_seeds, options)
     per_cell = cell_accuracy(results, suite)  # Panda {(noise,): acc}, else {(obs, goals): acc}
     if suite == "panda":
         return float(np.mean([acc for (noise,), acc in per_cell.items() if noise <= MAX_NOISE]))
@@ -115,6 +145,7 @@ def main() -> None:
             default=None,
             help=f"{field} (default: the preset's)",
         )
+    add_trpo_options(parser)
     parser.add_argument(
         "--suite-seeds",
         type=int,
@@ -129,12 +160,17 @@ def main() -> None:
     given = {field: getattr(args, field) for field in ("relative_goal", *CONFIG_OPTIONS)}
     options = {key: value for key, value in given.items() if value is not None}
     (domain,) = get_suite(SUITES[args.suite]).prior()
+    preset = training_preset("gc-aura", domain.family)
+    trpo, trpo_suffix = trpo_from_options(GCAuraConfig(**preset).trpo, args)
+    if trpo_suffix:
+        options["trpo"] = trpo
     # The preset with the options on top: what every training seed trains.
-    config = GCAuraConfig(**{**training_preset("gc-aura", domain.family), **options})
+    config = GCAuraConfig(**{**preset, **options})
     variant = args.suite + ("-relative" if config.relative_goal else "")
     variant += f"-cost{config.action_cost:g}" if config.action_cost > 0 else ""
     variant += f"-starts{config.exploring_starts:g}" if config.exploring_starts > 0 else ""
     variant += f"-it{config.iterations}" if args.iterations is not None else ""
+    variant += trpo_suffix
     rows = []
     for seed in args.train_seeds:
         start = time.perf_counter()

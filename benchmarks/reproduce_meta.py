@@ -56,6 +56,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
 from gdgr_bench.baselines.meta_aura import MEMORY_DIR, MetaAuraConfig, load_memory  # noqa: E402
+from gdgr_bench.baselines.trpo import TRPOConfig  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
@@ -204,7 +205,7 @@ def main() -> None:
         # A GC-AURA PointMaze policy trains for about 30 min a maze.
         return [n for n in ARMS if n != "gc-aura" or suite_key.startswith("minigrid")]
 
-    def overrides_for(name: str) -> dict:
+    def overrides_for(name: str, suite_key: str) -> dict:
         # This run's budgets, over the suite family's training preset that
         # run_one starts from (PointMaze: reward shaping in fine-tuning;
         # MiniGrid: random starts in meta-training, which the shipped
@@ -224,6 +225,12 @@ def main() -> None:
                 "memory": args.draco_memory,
                 "exploring_starts": 0.0,
             }
+            if suite_key.startswith("minigrid"):
+                # The paper's TRPO objective, the one Meta-AURA's fine-tunes
+                # use, so the two arms differ in their start only. (The
+                # preset's entropy bonus and gamma 0.9 are for DRACO's 350
+                # iterations: the Boltzmann fixed point takes that long.)
+                draco["trpo"] = TRPOConfig(num_envs=10)
             if until is not None:
                 # Meta-AURA's rule exactly: its minimum is the 10-iteration
                 # window (DRACO's PointMaze preset waits for 30).
@@ -242,7 +249,7 @@ def main() -> None:
     for key in args.suites:
         suite, split = SUITES[key]
         for name in names_for(key):
-            overrides = overrides_for(name)
+            overrides = overrides_for(name, key)
             row = run_one(name, overrides, suite, split, tuple(args.seeds), out, args.workers)
             if args.leaderboard and owns_row(key, name) and until is None:
                 row["submitted"] = submit(Path(args.leaderboard), Path(row["path"]))

@@ -158,7 +158,9 @@ def test_shipped_memories_were_trained_with_the_family_presets():
     # A cold DRACO or GC-AURA run with the preset must retrain what is shipped:
     # each sidecar's recorded config agrees with the preset on every preset
     # field, and no shipped training was stopped by the wall clock (a cap
-    # stops at a machine-dependent iteration).
+    # stops at a machine-dependent iteration). The recorded config is read
+    # back through the config class, so a field added since (a TRPOConfig
+    # field, say) takes its default, which keeps the old behaviour.
     from dataclasses import asdict
 
     from gdgr_bench.baselines.deep_common import training_preset
@@ -173,8 +175,10 @@ def test_shipped_memories_were_trained_with_the_family_presets():
         cls = DracoConfig if name == "draco" else GCAuraConfig
         preset = training_preset(name, family)
         want = json.loads(json.dumps(asdict(cls(**preset))))
+        recorded = {field: meta["recognizer_config"][field] for field in preset}
+        got = json.loads(json.dumps(asdict(cls(**recorded))))
         for field in preset:
-            assert meta["recognizer_config"][field] == want[field], (path.name, field)
+            assert got[field] == want[field], (path.name, field)
         assert meta["training"]["stopped"] != "seconds", path.name
 
 

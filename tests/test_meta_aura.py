@@ -462,3 +462,12 @@ def test_fine_tuning_cuts_episodes_where_meta_training_did() -> None:
     shipped = MAMLConfig.from_dict(load_memory(MEMORY_DIR, "pointmaze")[1]["maml_config"])
     assert finetune_config(MetaAuraConfig(), shipped, seed=0).max_episode_steps == 300
     assert finetune_config(MetaAuraConfig(), MAMLConfig.minigrid(), 0).max_episode_steps is None
+
+
+def test_fine_tune_entropy_bonus_reaches_trpo_and_is_checked() -> None:
+    minigrid = MAMLConfig.minigrid()
+    assert finetune_config(MetaAuraConfig(), minigrid, 0).entropy_coeff == 0.0  # the paper's
+    bonus = finetune_config(MetaAuraConfig(finetune_entropy_coeff=0.2), minigrid, 0)
+    assert bonus.entropy_coeff == 0.2
+    with pytest.raises(ValueError, match="finetune_entropy_coeff"):
+        MetaAuraConfig(finetune_entropy_coeff=-0.1)

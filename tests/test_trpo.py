@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import io
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -26,6 +27,24 @@ def cartpole():
 
 def pendulum():
     return gym.make("Pendulum-v1")
+
+
+#: Rewards of the three arms of :class:`Bandit`.
+BANDIT_REWARDS = np.array([1.0, 0.9, 0.0])
+
+
+class Bandit(gym.Env):
+    """One step, three actions, rewards :data:`BANDIT_REWARDS`: advantages known exactly."""
+
+    observation_space = gym.spaces.Box(0.0, 1.0, (1,), np.float32)
+    action_space = gym.spaces.Discrete(3)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        return np.zeros(1, np.float32), float(BANDIT_REWARDS[int(action)]), True, False, {}
 
 
 def test_conjugate_gradient_solves_spd_system():
@@ -176,6 +195,23 @@ def test_goal_conditioned_dict_observation_and_state_dict_roundtrip():
         trainer.action_log_prob(torch.zeros(3, 5), torch.zeros(3, 2))
 
 
+@pytest.mark.parametrize("normalize", [True, False])
+def test_entropy_bonus_converges_to_the_boltzmann_policy(normalize):
+    # entropy_coeff c is a temperature in reward units whether or not advantages
+    # are normalised: the fixed point is softmax(r / c), not the greedy arm.
+    c = 0.1
+    cfg = TRPOConfig(seed=0, batch_episodes=100, num_envs=20, max_kl=0.05)
+    x = torch.zeros(1, 1)
+    greedy = TRPO(Bandit, cfg)
+    greedy.train(60)
+    assert float(torch.softmax(greedy.action_distribution(x).logits, -1)[0, 0]) > 0.99
+    trainer = TRPO(Bandit, replace(cfg, entropy_coeff=c, normalize_advantage=normalize))
+    trainer.train(60)
+    probs = torch.softmax(trainer.action_distribution(x).logits, -1)[0].detach().numpy()
+    boltzmann = np.exp(BANDIT_REWARDS / c) / np.exp(BANDIT_REWARDS / c).sum()
+    np.testing.assert_allclose(probs, boltzmann, atol=0.04)
+
+
 def test_ppo_option_runs_and_learns_a_little():
     trainer = TRPO(cartpole, TRPOConfig(seed=0, algorithm="ppo", ppo_epochs=4))
     history = trainer.train(5)
@@ -187,3 +223,5 @@ def test_bad_config_raises():
         TRPO(cartpole, TRPOConfig(max_kl=0.0))
     with pytest.raises(ValueError, match="algorithm"):
         TRPOConfig(algorithm="sac").validate()  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="entropy_coeff"):
+        TRPOConfig(entropy_coeff=-0.1).validate()

@@ -1,0 +1,117 @@
+"""DRACO's MiniGrid policies over training seeds, and under other TRPO objectives.
+
+Trains DRACO's 8 per-goal policies of Empty 9x9 (the goals of
+``gdgr/minigrid-aura-v0``) once per training seed, with the training preset
+the shipped policies were trained with, into
+``--out/<variant>/seed<k>/`` (policies already there are reused, not
+retrained). It then scores them on the same suite seeds through the harness
+and prints, per training seed and per set of suite seeds, the mean top-1
+accuracy over the four observability / goal-count cells, the macro F1 and
+the env steps the training took. Training seed 0 retrains the shipped
+policies.
+
+``--gamma G`` trains with ``TRPOConfig.gamma=G`` and ``--entropy-coeff C``
+with ``TRPOConfig.entropy_coeff=C`` (an entropy bonus in the surrogate, in
+reward units: the policy heads for ``pi ~ exp(A / C)``); each defaults to the
+preset's. The folder's name says which were set (``-gamma<G>``, ``-ent<C>``).
+
+    python benchmarks/draco_training_seeds.py --train-seeds 0 1 2 \\
+        --suite-seeds 10 11 12 13 --suite-seeds 14 15 16 17
+    python benchmarks/draco_training_seeds.py --train-seeds 0 \\
+        --gamma 0.99 --entropy-coeff 0 --suite-seeds 0 1 2
+
+One training takes 2-8 min here (8 goals of 350 iterations; the entropy
+bonus lengthens the episodes), its scoring a few seconds a suite seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from distance_ceiling import cell_accuracy  # noqa: E402
+from gc_aura_training_seeds import add_trpo_options, score, trpo_from_options  # noqa: E402
+from gdgr_bench.baselines.deep_common import PRESET_MINUTES, training_preset
+from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
+
+from gdgr_bench.core import Budget
+from gdgr_bench.domains import make_domain
+from gdgr_bench.suites.standard import MINIGRID_AURA_GOALS
+
+
+def train(config: DracoConfig, seed: int, folder: Path) -> int:
+    """Train (or find) the 8 goals' policies for one training seed; env steps it took."""
+    domain = make_domain({"family": "minigrid"})
+    minutes = PRESET_MINUTES.get(("draco", domain.family))
+    steps = 0
+    for goal in MINIGRID_AURA_GOALS:  # one goal at a time: the preset's cap is per goal
+        recognizer = DracoRecognizer(replace(config, memory_dir=str(folder)), seed=seed)
+        recognizer.adapt_domain(domain, Budget())
+        recognizer.adapt_goals([goal], Budget(seconds=None if minutes is None else minutes * 60))
+        summary = recognizer.trained.get((domain.domain_id, goal))
+        steps += int(summary["env_steps"]) if isinstance(summary, dict) else 0
+    return steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2])
+    add_trpo_options(parser)
+    parser.add_argument(
+        "--suite-seeds",
+        type=int,
+        nargs="+",
+        action="append",
+        help="a set of suite seeds, scored together (repeat for more sets)",
+    )
+    parser.add_argument("--out", type=Path, default=Path("out/draco_training_seeds"))
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    sets = args.suite_seeds or [[10, 11, 12, 13], [14, 15, 16, 17]]
+    preset = training_preset("draco", "minigrid")
+    trpo, suffix = trpo_from_options(preset["trpo"], args)
+    options = {"trpo": trpo}
+    config = DracoConfig(**{**preset, **options})
+    variant = "minigrid" + suffix
+    rows = []
+    for seed in args.train_seeds:
+        start = time.perf_counter()
+        folder = args.out / variant / f"seed{seed}"
+        folder.mkdir(parents=True, exist_ok=True)
+        steps = train(config, seed, folder)
+        scores = {}
+        for suite_seeds in sets:
+            results = score("draco", "minigrid", folder, suite_seeds, options)
+            accuracy = float(np.mean(list(cell_accuracy(results, "minigrid").values())))
+            f1 = float(results.aggregates["overall"]["f1"]["mean"])
+            scores[" ".join(map(str, suite_seeds))] = (accuracy, f1)
+        rows.append((seed, scores))
+        print(
+            json.dumps({"train_seed": seed, "training_env_steps": steps, "accuracy, f1": scores})
+            + f"  ({time.perf_counter() - start:.0f} s)",
+            flush=True,
+        )
+    labels = [" ".join(map(str, s)) for s in sets]
+    print(
+        f"\ngdgr/minigrid-aura-v0: DRACO ({variant}: gamma {trpo.gamma:g}, entropy_coeff "
+        f"{trpo.entropy_coeff:g}) mean accuracy over the cells / macro F1 per training seed"
+    )
+    print("| training seed | " + " | ".join(f"suite seeds {label}" for label in labels) + " |")
+    print("|---" * (len(labels) + 1) + "|")
+    for seed, scores in rows:
+        cells = [f"{scores[label][0]:.3f} / {scores[label][1]:.3f}" for label in labels]
+        print(f"| {seed} | " + " | ".join(cells) + " |")
+    means = [np.mean([scores[label] for _, scores in rows], axis=0) for label in labels]
+    print("| mean | " + " | ".join(f"{a:.3f} / {f:.3f}" for a, f in means) + " |")
+
+
+if __name__ == "__main__":
+    main()
