@@ -1086,13 +1086,14 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # training seed 0 (python benchmarks/draco_training_seeds.py
         # --train-seeds 0 --gamma G --entropy-coeff C):
         #   gamma 0.99, c 0 (shipped before)      0.71 / 0.66
-        #   gamma 0.99, c 0.01 / 0.2              0.71 / - and 0.83 / 0.86
-        #   gamma 0.9,  c 0 / 0.05 / 0.1          0.69 / - , 0.79 / - , 0.82 / 0.88
+        #   gamma 0.99, c 0.01 / 0.2              0.76 / 0.74 and 0.83 / 0.86
+        #   gamma 0.9,  c 0 / 0.05 / 0.1          0.66 / 0.72, 0.82 / 0.825, 0.82 / 0.88
         #   gamma 0.9,  c 0.2                     0.875 / 0.88
         #   gamma 0.9,  c 0.3                     0.79 / 0.81 (training success
         #                                          down to 0.755: it wanders)
-        # gamma 0.9 is GRAQL's: it makes a near goal's advantages larger than a
-        # far one's, the bias that breaks ties between goals whose routes share
+        # The bonus does it; gamma 0.9 (GRAQL's) alone does not, but with the
+        # bonus it scores above 0.99: it makes a near goal's advantages larger
+        # than a far one's, which breaks ties between goals whose routes share
         # the observed actions. Training seeds 1 / 2 at gamma 0.9, c 0.2: 0.85 /
         # 0.84 / 0.825 and 0.88 / 0.88 / 0.85 on 10-13 / 14-17 / 18-21. The
         # cost: episodes wander more, 3.7-3.8M env steps for the 8 goals
@@ -1150,7 +1151,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         #     (training seeds 3 / 4: 0.54 / 0.69 and 0.58 / 0.73)
         #   exploring_starts=1.0      0.54 / 0.43 / 0.37 and 0.54 / 0.46 / 0.47
         #   2000 iterations           0.63 / 0.42 / 0.72 and 0.67 / 0.43 / 0.74
-        # DRACO's shipped per-goal policies: 0.71 and 0.66. DRACO's remedy,
+        #   gamma 0.9 and an entropy bonus of 0.2 (DRACO's preset; --gamma 0.9
+        #   --entropy-coeff 0.2), training seed 0 only: 0.58 and 0.56
+        # DRACO's per-goal policies on the paper's surrogate: 0.71 and 0.66
+        # (with the bonus, shipped: 0.875 and 0.88). DRACO's remedy,
         # random starts, lowers this policy's score; training on does not
         # raise it (training seed 1 drifts, success 0.92 at iteration 120 to
         # 0.805 at 600 and 0.705 at 2000).

@@ -201,15 +201,20 @@ def test_entropy_bonus_converges_to_the_boltzmann_policy(normalize):
     # are normalised: the fixed point is softmax(r / c), not the greedy arm.
     c = 0.1
     cfg = TRPOConfig(seed=0, batch_episodes=100, num_envs=20, max_kl=0.05)
-    x = torch.zeros(1, 1)
+
+    def probs(trainer: TRPO) -> np.ndarray:
+        with torch.no_grad():
+            return torch.softmax(trainer.action_distribution(torch.zeros(1, 1)).logits, -1)[
+                0
+            ].numpy()
+
     greedy = TRPO(Bandit, cfg)
     greedy.train(60)
-    assert float(torch.softmax(greedy.action_distribution(x).logits, -1)[0, 0]) > 0.99
+    assert probs(greedy)[0] > 0.99
     trainer = TRPO(Bandit, replace(cfg, entropy_coeff=c, normalize_advantage=normalize))
     trainer.train(60)
-    probs = torch.softmax(trainer.action_distribution(x).logits, -1)[0].detach().numpy()
     boltzmann = np.exp(BANDIT_REWARDS / c) / np.exp(BANDIT_REWARDS / c).sum()
-    np.testing.assert_allclose(probs, boltzmann, atol=0.04)
+    np.testing.assert_allclose(probs(trainer), boltzmann, atol=0.04)
 
 
 def test_ppo_option_runs_and_learns_a_little():
