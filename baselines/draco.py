@@ -18,7 +18,12 @@ Methods"), averaged over the steps seen so far:
   closed form for TRPO's Gaussian *clipped to the action bounds* (what the
   policy executes), never as ``||a - mean||_1``;
 * discrete actions (MiniGrid image view): ``D_KL(pi_g || pi_O)`` with a
-  smoothed one-hot pseudo-policy ``pi_O`` of the observed actions.
+  smoothed one-hot pseudo-policy ``pi_O`` of the observed actions. The
+  paper's ``pi_g`` is "a goal-dependent softmax policy"; on the paper's
+  surrogate TRPO drives it to a deterministic one, so the MiniGrid preset
+  trains with an entropy bonus (``TRPOConfig.entropy_coeff``), whose fixed
+  point is the Boltzmann policy ``pi_g ~ exp(A_g / c)`` (see the preset in
+  :mod:`gdgr_bench.baselines.deep_common`).
 
 The posterior is ``softmax(-d / temperature)``. The default temperature 0.1 is
 in the distance's units: for continuous actions in ``[-1, 1]^k`` a goal whose

@@ -170,7 +170,12 @@ class TRPOConfig:
             ("num_envs", self.num_envs >= 1),
             ("max_episode_steps", self.max_episode_steps is None or self.max_episode_steps >= 1),
             ("iterations", self.iterations >= 0),
-            ("entropy_coeff", self.entropy_coeff >= 0),
+            # PPO has its own bonus (ppo_entropy_coeff); a TRPO-only field must
+            # not be set there and silently do nothing.
+            (
+                "entropy_coeff",
+                self.entropy_coeff == 0 or (self.entropy_coeff > 0 and self.algorithm == "trpo"),
+            ),
             ("algorithm", self.algorithm in ("trpo", "ppo")),
         ]
         for name, ok in checks:

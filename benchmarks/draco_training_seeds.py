@@ -39,7 +39,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from distance_ceiling import cell_accuracy  # noqa: E402
 from gc_aura_training_seeds import add_trpo_options, score, trpo_from_options  # noqa: E402
-from gdgr_bench.baselines.deep_common import PRESET_MINUTES, training_preset
+from gdgr_bench.baselines.deep_common import PRESET_MINUTES, memory_stem, training_preset
 from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
 
 from gdgr_bench.core import Budget
@@ -48,7 +48,11 @@ from gdgr_bench.suites.standard import MINIGRID_AURA_GOALS
 
 
 def train(config: DracoConfig, seed: int, folder: Path) -> int:
-    """Train (or find) the 8 goals' policies for one training seed; env steps it took."""
+    """Train (or find) the 8 goals' policies for one training seed; the env steps they took.
+
+    The steps are read from the policies' sidecars, so policies found in
+    ``folder`` report what their training took too.
+    """
     domain = make_domain({"family": "minigrid"})
     minutes = PRESET_MINUTES.get(("draco", domain.family))
     steps = 0
@@ -56,8 +60,8 @@ def train(config: DracoConfig, seed: int, folder: Path) -> int:
         recognizer = DracoRecognizer(replace(config, memory_dir=str(folder)), seed=seed)
         recognizer.adapt_domain(domain, Budget())
         recognizer.adapt_goals([goal], Budget(seconds=None if minutes is None else minutes * 60))
-        summary = recognizer.trained.get((domain.domain_id, goal))
-        steps += int(summary["env_steps"]) if isinstance(summary, dict) else 0
+        sidecar = folder / f"{memory_stem(domain.domain_id, goal)}.json"
+        steps += int(json.loads(sidecar.read_text())["training"]["env_steps"])
     return steps
 
 

@@ -226,10 +226,11 @@ def main() -> None:
                 "exploring_starts": 0.0,
             }
             if suite_key.startswith("minigrid"):
-                # The paper's TRPO objective, the one Meta-AURA's fine-tunes
-                # use, so the two arms differ in their start only. (The
-                # preset's entropy bonus and gamma 0.9 are for DRACO's 350
-                # iterations: the Boltzmann fixed point takes that long.)
+                # The paper's surrogate and discount, as in Meta-AURA's
+                # fine-tunes (and the MiniGrid preset's TRPO before its
+                # entropy bonus, so this arm's leaderboard row stands). The
+                # preset's bonus and gamma 0.9 are for DRACO's 350
+                # iterations: the Boltzmann fixed point takes that long.
                 draco["trpo"] = TRPOConfig(num_envs=10)
             if until is not None:
                 # Meta-AURA's rule exactly: its minimum is the 10-iteration

@@ -230,3 +230,5 @@ def test_bad_config_raises():
         TRPOConfig(algorithm="sac").validate()  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="entropy_coeff"):
         TRPOConfig(entropy_coeff=-0.1).validate()
+    with pytest.raises(ValueError, match="entropy_coeff"):  # PPO's is ppo_entropy_coeff
+        TRPOConfig(entropy_coeff=0.1, algorithm="ppo").validate()
