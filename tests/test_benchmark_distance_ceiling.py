@@ -1,0 +1,65 @@
+"""benchmarks/distance_ceiling.py: the MiniGrid Boltzmann policy the paper's KL is scored with."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+from gdgr_bench.baselines.distances import kl_divergence
+
+from gdgr_bench.core import Goal
+from gdgr_bench.domains import make_domain
+from gdgr_bench.harness import evaluate
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _script():
+    sys.path.insert(0, str(BENCHMARKS))  # the script imports its neighbours by name
+    spec = importlib.util.spec_from_file_location(
+        "distance_ceiling", BENCHMARKS / "distance_ceiling.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses resolve their annotations there
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_boltzmann_policy_grades_actions_and_favours_the_nearer_goal():
+    script = _script()
+    domain = make_domain({"family": "minigrid"})
+    near, far = Goal((3, 1), discrete=True), Goal((7, 1), discrete=True)
+    state = np.array([[1, 1, 0]])  # top-left corner, facing east: "forward" serves both goals
+    forward = 2
+    for goal in (near, far):
+        probs = script.boltzmann_probs(domain, state, goal, gamma=0.9, temperature=0.05)
+        np.testing.assert_allclose(probs.sum(axis=1), 1.0)
+        assert int(np.argmax(probs)) == forward
+        best = domain.distances_after(state, goal)
+        assert np.all(best[0, forward] <= best[0])  # a shortest-path action
+    # A wasted step costs the near goal more value, so its policy is surer of
+    # the shared action and scores the lower divergence.
+    kl = {
+        goal.name: kl_divergence(
+            script.boltzmann_probs(domain, state, goal, 0.9, 0.05), [forward], 1e-3
+        )
+        for goal in (near, far)
+    }
+    assert kl["3x1"] < kl["7x1"], kl
+
+
+def test_boltzmann_recognizer_runs_through_the_harness():
+    script = _script()
+    config = script.PolicyDistanceConfig(policy="boltzmann", boltzmann=(0.9, 0.05))
+    assert script.policy_label(config) == "boltzmann-0.9-0.05"
+    results = evaluate(
+        partial(script.PolicyDistanceRecognizer, config),
+        "gdgr/minigrid-tiny-v0",
+        seeds=(0,),
+        progress=False,
+    )
+    assert results.aggregates["n_failed"] == 0
+    assert results.aggregates["overall"]["accuracy"]["mean"] >= 0.5
