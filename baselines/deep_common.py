@@ -1076,9 +1076,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         #
         # The paper's pi_g is "a goal-dependent softmax policy", and its KL
         # needs one: with Boltzmann policies over exact values, softmax(gamma^d
-        # / T), it reaches the oracle on seeds 0-2 (0.95 at gamma 0.9 or 0.99,
-        # T 0.003-0.05), where uniform over the shortest-path actions reaches
-        # 0.73 (benchmarks/distance_ceiling.py, "boltzmann"). On the paper's
+        # / T), it reaches the oracle on seeds 0-2 (0.95 at (gamma, T) = (0.9,
+        # 0.05), (0.99, 0.01) and (0.99, 0.003) alike), where uniform over the
+        # shortest-path actions reaches 0.73 (benchmarks/distance_ceiling.py
+        # --boltzmann). On the paper's
         # surrogate TRPO converges to a deterministic policy (entropy 0.02 /
         # 0.04 nats on own / other routes). With an entropy bonus c
         # (TRPOConfig.entropy_coeff, reward units) it heads for pi ~ exp(A / c)
@@ -1092,8 +1093,8 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         #   gamma 0.9,  c 0.3                     0.79 / 0.81 (training success
         #                                          down to 0.755: it wanders)
         # The bonus does it; gamma 0.9 (GRAQL's) alone does not, but with the
-        # bonus it scores above 0.99: it makes a near goal's advantages larger
-        # than a far one's, which breaks ties between goals whose routes share
+        # bonus it scores above gamma 0.99: it makes a near goal's advantages
+        # larger than a far one's, which breaks ties between goals whose routes share
         # the observed actions. Training seeds 1 / 2 at gamma 0.9, c 0.2: 0.85 /
         # 0.84 / 0.825 and 0.88 / 0.88 / 0.85 on 10-13 / 14-17 / 18-21. The
         # cost: episodes wander more, 3.7-3.8M env steps for the 8 goals
