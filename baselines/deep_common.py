@@ -1079,9 +1079,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # / T), it reaches the oracle on seeds 0-2 (0.95 at (gamma, T) = (0.9,
         # 0.05), (0.99, 0.01) and (0.99, 0.003) alike), where uniform over the
         # shortest-path actions reaches 0.73 (benchmarks/distance_ceiling.py
-        # --boltzmann). On the paper's
-        # surrogate TRPO converges to a deterministic policy (entropy 0.02 /
-        # 0.04 nats on own / other routes). With an entropy bonus c
+        # --boltzmann). On the paper's surrogate TRPO converges to a
+        # deterministic policy (entropy 0.02 / 0.04 nats on own / other
+        # routes). With an entropy bonus c
         # (TRPOConfig.entropy_coeff, reward units) it heads for pi ~ exp(A / c)
         # instead. Mean accuracy on held-out suite seeds 10-13 / 14-17,
         # training seed 0 (python benchmarks/draco_training_seeds.py
@@ -1094,11 +1094,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         #                                          down to 0.755: it wanders)
         # The bonus does it; gamma 0.9 (GRAQL's) alone does not, but with the
         # bonus it scores above gamma 0.99: it makes a near goal's advantages
-        # larger than a far one's, which breaks ties between goals whose routes share
-        # the observed actions. Training seeds 1 / 2 at gamma 0.9, c 0.2: 0.85 /
-        # 0.84 / 0.825 and 0.88 / 0.88 / 0.85 on 10-13 / 14-17 / 18-21. The
-        # cost: episodes wander more, 3.7-3.8M env steps for the 8 goals
-        # against 0.64M, 7.6-8.2 min here (two trainings side by side).
+        # larger than a far one's, which breaks ties between goals whose
+        # routes share the observed actions. Training seeds 1 / 2 at gamma
+        # 0.9, c 0.2: 0.85 / 0.84 / 0.825 and 0.88 / 0.88 / 0.85 on 10-13 /
+        # 14-17 / 18-21. The cost: episodes wander more, 3.7-3.8M env steps
+        # for the 8 goals against 0.64M, 7.6-8.2 min here (two trainings side
+        # by side).
         # GC-AURA's one goal-conditioned policy does not gain from it (see
         # its MiniGrid preset).
         return {

@@ -402,8 +402,8 @@ def run_suite(
             ]
         elif policy == "boltzmann":
             configs += [
-                PolicyDistanceConfig(policy="boltzmann", boltzmann=(float(g), float(t)))
-                for g, t in (boltzmann or [BOLTZMANN_DEFAULT])
+                PolicyDistanceConfig(policy="boltzmann", boltzmann=pair)
+                for pair in (boltzmann or [BOLTZMANN_DEFAULT])
             ]
         else:
             configs.append(PolicyDistanceConfig(policy=policy))  # type: ignore[arg-type]

@@ -38,7 +38,13 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from distance_ceiling import cell_accuracy  # noqa: E402
-from gc_aura_training_seeds import add_trpo_options, score, trpo_from_options  # noqa: E402
+from gc_aura_training_seeds import (  # noqa: E402
+    add_scoring_options,
+    add_trpo_options,
+    print_seed_table,
+    score,
+    trpo_from_options,
+)
 from gdgr_bench.baselines.deep_common import PRESET_MINUTES, memory_stem, training_preset
 from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
 
@@ -69,14 +75,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2])
     add_trpo_options(parser)
-    parser.add_argument(
-        "--suite-seeds",
-        type=int,
-        nargs="+",
-        action="append",
-        help="a set of suite seeds, scored together (repeat for more sets)",
-    )
-    parser.add_argument("--out", type=Path, default=Path("out/draco_training_seeds"))
+    add_scoring_options(parser, Path("out/draco_training_seeds"))
     args = parser.parse_args()
     torch.set_num_threads(1)
     sets = args.suite_seeds or [[10, 11, 12, 13], [14, 15, 16, 17]]
@@ -104,17 +103,11 @@ def main() -> None:
             flush=True,
         )
     labels = [" ".join(map(str, s)) for s in sets]
-    print(
-        f"\ngdgr/minigrid-aura-v0: DRACO ({variant}: gamma {trpo.gamma:g}, entropy_coeff "
+    title = (
+        f"gdgr/minigrid-aura-v0: DRACO ({variant}: gamma {trpo.gamma:g}, entropy_coeff "
         f"{trpo.entropy_coeff:g}) mean accuracy over the cells / macro F1 per training seed"
     )
-    print("| training seed | " + " | ".join(f"suite seeds {label}" for label in labels) + " |")
-    print("|---" * (len(labels) + 1) + "|")
-    for seed, scores in rows:
-        cells = [f"{scores[label][0]:.3f} / {scores[label][1]:.3f}" for label in labels]
-        print(f"| {seed} | " + " | ".join(cells) + " |")
-    means = [np.mean([scores[label] for _, scores in rows], axis=0) for label in labels]
-    print("| mean | " + " | ".join(f"{a:.3f} / {f:.3f}" for a, f in means) + " |")
+    print_seed_table(title, labels, rows, lambda score: f"{score[0]:.3f} / {score[1]:.3f}")
 
 
 if __name__ == "__main__":

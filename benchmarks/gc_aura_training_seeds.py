@@ -39,6 +39,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -79,6 +80,38 @@ def add_trpo_options(parser: argparse.ArgumentParser) -> None:
             default=None,
             help=f"TRPOConfig.{field} (default: the preset's)",
         )
+
+
+def add_scoring_options(parser: argparse.ArgumentParser, out: Path) -> None:
+    """``--suite-seeds`` (repeatable: one set of suite seeds per use) and ``--out``."""
+    parser.add_argument(
+        "--suite-seeds",
+        type=int,
+        nargs="+",
+        action="append",
+        help="a set of suite seeds, scored together (repeat for more sets)",
+    )
+    parser.add_argument("--out", type=Path, default=out)
+
+
+def print_seed_table(
+    title: str,
+    labels: list[str],
+    rows: list[tuple[int, dict[str, Any]]],
+    cell: Callable[[Any], str],
+) -> None:
+    """``title``, then one markdown row per training seed and the mean row.
+
+    ``rows`` holds ``(training seed, {label: score})``; a score is a number or
+    a tuple of numbers (averaged element-wise), printed by ``cell``.
+    """
+    print(f"\n{title}")
+    print("| training seed | " + " | ".join(f"suite seeds {label}" for label in labels) + " |")
+    print("|---" * (len(labels) + 1) + "|")
+    for seed, scores in rows:
+        print(f"| {seed} | " + " | ".join(cell(scores[label]) for label in labels) + " |")
+    means = [np.mean([scores[label] for _, scores in rows], axis=0) for label in labels]
+    print("| mean | " + " | ".join(cell(m) for m in means) + " |")
 
 
 def trpo_from_options(trpo: TRPOConfig, args: argparse.Namespace) -> tuple[TRPOConfig, str]:
@@ -146,14 +179,7 @@ def main() -> None:
             help=f"{field} (default: the preset's)",
         )
     add_trpo_options(parser)
-    parser.add_argument(
-        "--suite-seeds",
-        type=int,
-        nargs="+",
-        action="append",
-        help="a set of suite seeds, scored together (repeat for more sets)",
-    )
-    parser.add_argument("--out", type=Path, default=Path("out/gc_aura_training_seeds"))
+    add_scoring_options(parser, Path("out/gc_aura_training_seeds"))
     args = parser.parse_args()
     torch.set_num_threads(1)
     sets = args.suite_seeds or [[0, 1, 2], [10, 11, 12, 13]]
@@ -185,13 +211,8 @@ def main() -> None:
         )
     labels = [" ".join(map(str, s)) for s in sets]
     what = f"over noise 0.0-{MAX_NOISE}" if args.suite == "panda" else "over the cells"
-    print(f"\n{SUITES[args.suite]}: GC-AURA ({variant}) mean accuracy {what} per training seed")
-    print("| training seed | " + " | ".join(f"suite seeds {label}" for label in labels) + " |")
-    print("|---" * (len(labels) + 1) + "|")
-    for seed, scores in rows:
-        print(f"| {seed} | " + " | ".join(f"{scores[label]:.3f}" for label in labels) + " |")
-    means = [np.mean([scores[label] for _, scores in rows]) for label in labels]
-    print("| mean | " + " | ".join(f"{m:.3f}" for m in means) + " |")
+    title = f"{SUITES[args.suite]}: GC-AURA ({variant}) mean accuracy {what} per training seed"
+    print_seed_table(title, labels, rows, lambda score: f"{score:.3f}")
 
 
 if __name__ == "__main__":
