@@ -1383,7 +1383,7 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # minigrid-dynamic test split's held-out lava layouts, though, a fresh
         # init scores above it at 3 / 5 / 10 / 20 iterations (0.855 against
         # 0.72 at 10, seeds 0-2): the preset keeps the meta-policy, which is
-        # what Meta-AURA is, and the README reports the gap.
+        # what Meta-AURA is, and docs/results.md reports the gap.
         # The wider prior, 400 random 9x9 layouts of 0-4 lava tiles
         # (meta_random_layouts=400, Empty 9x9 among them), training seeds 0 /
         # 1 / 2: 0.52 / 0.51 / 0.55 on average on minigrid-aura 10-13 / 14-17
