@@ -1400,7 +1400,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # iterations, and a short fine-tune only wanders more. On 10-13: c 0.1
         # 0.71 (logits / 4) and 0.76 (undivided), c 0.2 over 30 iterations
         # (undivided) 0.60, against 0.84, at 0.19-0.72M env steps a seed
-        # against 0.11M.
+        # against 0.11M. DRACO's whole recipe for 100 iterations a goal
+        # (finetune_gamma=0.9 finetune_entropy_coeff=0.2 exploring_starts=1.0
+        # finetune_num_envs=10 finetune_iterations=100
+        # finetune_init_temperature=1): 0.74 / 0.67 on 10-13 / 14-17 against
+        # 0.84 / 0.79, at 2.1M env steps a seed; from a fresh init
+        # (memory=cold meta_iterations=0) 0.71 on 10-13 at 1.8M.
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,
