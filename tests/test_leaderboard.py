@@ -291,3 +291,20 @@ def test_one_board_per_suite(synthetic, store, tmp_path):
     assert 'id="board-0"' in result.html and 'id="board-1"' in result.html
     assert result.markdown.count("## gdgr/") == 2
     assert "no floor or ceiling submitted" in result.markdown
+
+
+def test_the_repositorys_leaderboard_is_valid_and_up_to_date() -> None:
+    """Every shipped submission still validates against the registered suites, and the
+    committed LEADERBOARD.md and site page are what a build renders from them.
+
+    A change to a suite (its content hash), to the scoring or to the renderer
+    that is not followed by regenerated rows and a rebuild fails here, not on
+    a contributor's first submission.
+    """
+    root = Path(__file__).resolve().parents[1] / "leaderboard"
+    result = runner.invoke(app, ["build", "--check", "--root", str(root)])
+    assert result.exit_code == 0, result.output
+    submissions = sorted((root / "submissions").glob("*.json"))
+    assert submissions, "the reference submissions are missing"
+    # one row per submission: none left out
+    assert f", {len(submissions)} row(s)" in result.output, result.output
