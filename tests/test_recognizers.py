@@ -56,6 +56,18 @@ def test_make_recognizer_names_paths_overrides():
         parse_overrides(["oops"])
 
 
+def test_a_dict_field_takes_a_json_object_from_the_cli():
+    items = parse_overrides(['meta_overrides={"entropy_coeff": 0.5, "hidden": [32]}'])
+    rec = make_recognizer("meta-aura", items)
+    assert rec.config.meta_overrides == {"entropy_coeff": 0.5, "hidden": [32]}
+    for bad in ("entropy_coeff=0.5", "[1, 2]", '{"entropy_coeff": }'):
+        with pytest.raises(ValueError, match="'meta_overrides' expects a JSON object"):
+            make_recognizer("meta-aura", {"meta_overrides": bad})
+    # The object's keys are still checked against MAMLConfig's fields.
+    with pytest.raises(ValueError, match="unknown MAMLConfig fields"):
+        make_recognizer("meta-aura", {"meta_overrides": '{"entropy": 0.5}'})
+
+
 def test_softmax_neg_handles_unreachable_goals():
     assert softmax_neg(np.array([1.0, np.inf]), 1.0).tolist() == [1.0, 0.0]
     assert softmax_neg(np.array([np.inf, np.inf]), 1.0).tolist() == [0.5, 0.5]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import json
 import types
 import typing
 from typing import Any
@@ -73,10 +74,23 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
     """Turn a CLI string into the field's type (bool, int, float, str, tuple, Optional).
 
     A dict for a field whose default is a dataclass (a nested config, as a
-    results file records it) rebuilds that dataclass from the default.
+    results file records it) rebuilds that dataclass from the default. A
+    string for a dict field (``meta_overrides='{"entropy_coeff": 0.5}'``) is
+    read as a JSON object.
     """
     if isinstance(value, dict) and dataclasses.is_dataclass(default):
         return _apply_overrides(default, value, f"config field {name!r}")
+    if isinstance(value, str) and isinstance(default, dict):
+        try:
+            parsed = json.loads(value)
+        except json.JSONDecodeError:
+            parsed = None
+        if not isinstance(parsed, dict):
+            raise ValueError(
+                f"config field {name!r} expects a JSON object such as "
+                f"'{{\"key\": 1}}', got {value!r}"
+            )
+        return parsed
     if isinstance(value, list) and isinstance(default, tuple):
         return tuple(value)  # JSON has no tuples
     if not isinstance(value, str):
