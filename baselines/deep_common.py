@@ -1406,6 +1406,24 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # finetune_init_temperature=1): 0.74 / 0.67 on 10-13 / 14-17 against
         # 0.84 / 0.79, at 2.1M env steps a seed; from a fresh init
         # (memory=cold meta_iterations=0) 0.71 on 10-13 at 1.8M.
+        # The bonus in meta-training instead (meta_overrides={"entropy_coeff":
+        # 0.5}, MAML's inner and outer objectives, in the shaped reward's
+        # units; scripts/train_meta_aura.py --override entropy_coeff=0.5, 11
+        # min), each fine-tune from the undivided meta-policy
+        # (finetune_init_temperature=1): training seeds 0 / 1 / 2 score 0.77 /
+        # 0.78 / 0.77 on minigrid-aura 10-13, 0.74 / 0.80 / 0.76 on 14-17 and
+        # 0.70 / 0.70 / 0.77 on 18-21 (0.75 on average, against this recipe's
+        # 0.68 over its three training seeds and its seed 0's 0.80), and on
+        # the minigrid-dynamic test split's held-out seeds 10-12 0.84 / 0.85
+        # / 0.81 against this meta-policy's 0.79 (a fresh init: 0.83). Logits
+        # divided by 4 as well: 0.72 / 0.72 / 0.66 on 10-13; c 2.0 (seed 0):
+        # 0.47 undivided, 0.59 divided by 4. Training seed 0
+        # on the rows' seeds 0-2: macro F1 0.60 / 0.76 on minigrid-aura (this
+        # meta-policy: 0.64 / 0.75; accuracy 0.72 against 0.79) and 0.58 /
+        # 0.70 on the dynamic split (0.42 / 0.51; accuracy 0.83 against 0.72;
+        # DRACO-10: 0.61 / 0.70), at 0.18M and 0.42M env steps a seed. Better
+        # on new layouts, steadier over training seeds, below this meta-policy
+        # on Empty 9x9: not shipped (docs/results.md).
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,

@@ -12,6 +12,8 @@ its ``maml_trpo`` recipe directly with :func:`torch.func.functional_call`:
   ``L_A2C = -mean(log pi(a|s) * A)``. Advantages come from GAE (``tau``) on a
   linear feature baseline refit on each batch (the paper's value function).
   After the last step ``adapt_bsz`` validation episodes are collected.
+  ``entropy_coeff`` (default 0, the paper's) adds the policy's mean entropy,
+  in reward units, to this objective and to the outer surrogate.
 * **Outer loop** (TRPO on the meta-surrogate). The adaptation is replayed on
   the stored batches from the meta-parameters with ``create_graph=True``
   (second-order MAML), the surrogate
@@ -59,6 +61,9 @@ __all__ = [
     "linear_baseline_advantages",
 ]
 
+#: Below this advantage std a batch counts as carrying no reward signal.
+_MIN_ADVANTAGE_STD = 1e-6
+
 #: ``task_fn(rng) -> env_fn``: draws a task, returns a zero-argument env factory.
 TaskFn = Callable[[np.random.Generator], Callable[[], gym.Env]]
 Params = dict[str, torch.Tensor]
@@ -82,6 +87,13 @@ class MAMLConfig:
         cg_iterations: Conjugate-gradient iterations of the outer step.
         cg_damping: Damping added to the Fisher-vector product.
         first_order: Drop the second-order terms (FOMAML; for ablations only).
+        entropy_coeff: Weight ``c`` of the policy's mean entropy, added to both
+            the inner A2C objective and the outer surrogate, in reward units
+            like :attr:`~gdgr_bench.baselines.trpo.TRPOConfig.entropy_coeff`
+            (divided by each batch's advantage std, since advantages are
+            normalised); 0: the paper's objectives. With it the meta-policy
+            is meta-trained for the adaptation a fine-tune with the same bonus
+            performs.
         baseline_reg: Ridge coefficient of the linear feature baseline.
         hidden: Hidden widths of the policy MLP (as :class:`TRPOConfig`).
         activation: Hidden activation.
@@ -106,6 +118,7 @@ class MAMLConfig:
     cg_iterations: int = 10
     cg_damping: float = 1e-5
     first_order: bool = False
+    entropy_coeff: float = 0.0
     baseline_reg: float = 1e-2
     hidden: tuple[int, ...] = (100, 100)
     activation: Literal["relu", "tanh"] = "relu"
@@ -129,6 +142,7 @@ class MAMLConfig:
             ("meta_lr", self.meta_lr > 0),
             ("cg_iterations", self.cg_iterations >= 1),
             ("cg_damping", self.cg_damping >= 0),
+            ("entropy_coeff", self.entropy_coeff >= 0),
             ("baseline_reg", self.baseline_reg > 0),
             ("num_envs", self.num_envs >= 1),
             ("max_episode_steps", self.max_episode_steps is None or self.max_episode_steps >= 1),
@@ -169,12 +183,16 @@ class Replay:
         action: Actions, int64 ``(N,)`` or float32 ``(N, action_dim)``.
         advantage: Normalised GAE advantages, float32 ``(N,)`` (no grad).
         mean_return: Mean undiscounted episode return of the batch.
+        advantage_scale: The std the advantages were divided by, so an
+            entropy weight in reward units can follow them (1: a batch of one
+            step, or of constant advantages).
     """
 
     observation: torch.Tensor
     action: torch.Tensor
     advantage: torch.Tensor
     mean_return: float
+    advantage_scale: float = 1.0
 
 
 # ------------------------------------------------------------------ baseline
@@ -312,10 +330,21 @@ class MAMLTRPO:
         loc, scale = out
         return torch.distributions.Independent(torch.distributions.Normal(loc, scale), 1)
 
+    def _entropy_weight(self, replay: Replay) -> float:
+        # c is in reward units; the batch's advantages were divided by their std.
+        return self.config.entropy_coeff / replay.advantage_scale
+
     def inner_loss(self, params: Params, replay: Replay) -> torch.Tensor:
-        """The inner-loop (A2C) loss ``-mean(log pi(a|s) * A)`` of one batch."""
-        logp = self.distribution(params, replay.observation).log_prob(replay.action)
-        return -(logp * replay.advantage).mean()
+        """The inner-loop (A2C) loss ``-mean(log pi(a|s) * A)`` of one batch.
+
+        With ``entropy_coeff`` the policy's mean entropy, weighted in the
+        advantages' units, is subtracted.
+        """
+        dist = self.distribution(params, replay.observation)
+        loss = -(dist.log_prob(replay.action) * replay.advantage).mean()
+        if self.config.entropy_coeff > 0:
+            loss = loss - self._entropy_weight(replay) * dist.entropy().mean()
+        return loss
 
     def adapt(self, params: Params, replay: Replay, create_graph: bool) -> Params:
         """One inner SGD step ``theta - adapt_lr * grad inner_loss``.
@@ -342,14 +371,21 @@ class MAMLTRPO:
         adv = linear_baseline_advantages(
             batch, self.config.gamma, self.config.tau, self.config.baseline_reg
         )
+        scale = 1.0
         if adv.size > 1:
-            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            std = adv.std()
+            adv = (adv - adv.mean()) / (std + 1e-8)
+            # A batch with no reward signal (constant advantages) has no scale
+            # for an entropy weight to follow; dividing c by ~1e-8 would blow
+            # up the inner SGD step, which no trust region bounds.
+            scale = float(std + 1e-8) if std > _MIN_ADVANTAGE_STD else 1.0
         action = batch["action"]
         replay = Replay(
             observation=batch["observation"],
             action=action.long() if self.discrete else action.float(),
             advantage=torch.as_tensor(adv, dtype=torch.float32),
             mean_return=float(np.mean(returns)),
+            advantage_scale=scale,
         )
         return replay, int(batch.shape[0])
 
@@ -404,6 +440,8 @@ class MAMLTRPO:
             new = self.distribution(adapted, valid.observation)
             ratio = torch.exp(new.log_prob(valid.action) - old_logp)
             loss = loss - (ratio * valid.advantage).mean()
+            if self.config.entropy_coeff > 0:
+                loss = loss - self._entropy_weight(valid) * new.entropy().mean()
             kl = kl + torch.distributions.kl_divergence(old, new).mean()
         return loss / len(tasks), kl / len(tasks)
 

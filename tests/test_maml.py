@@ -163,3 +163,58 @@ def test_config_presets_and_validation():
         MAMLConfig(max_kl=0.0)
     with pytest.raises(ValueError, match="unknown"):
         MAMLConfig.from_dict({"nope": 1})
+
+
+def test_entropy_coeff_weights_the_entropy_in_reward_units_in_both_objectives():
+    maml = MAMLTRPO(task_fn_for(tiny_domains()), tiny_config(entropy_coeff=0.3))
+    plain = MAMLTRPO(task_fn_for(tiny_domains()), tiny_config())
+    plain.load_policy_state_dict(maml.policy_state_dict())
+    tasks = maml.sample_tasks()
+    params = maml.parameters_dict()
+    replay = tasks[0][0][0]
+    assert replay.advantage_scale > 0
+    with torch.no_grad():
+        entropy = maml.distribution(params, replay.observation).entropy().mean()
+    expected = plain.inner_loss(params, replay).detach() - 0.3 / replay.advantage_scale * entropy
+    actual = maml.inner_loss(params, replay).detach()
+    assert float(actual) == pytest.approx(float(expected), rel=1e-6)
+    # The outer surrogate carries the bonus at the adapted policy on the validation batch.
+    loss, _ = maml.meta_surrogate(params, tasks, create_graph=False)
+    plain_loss, _ = plain.meta_surrogate(params, tasks, create_graph=False)
+    assert float(loss.detach()) < float(plain_loss.detach())
+
+
+def test_entropy_bonus_meta_step_raises_the_meta_policys_entropy():
+    maml = MAMLTRPO(task_fn_for(tiny_domains()), tiny_config(entropy_coeff=5.0))
+    tasks = maml.sample_tasks()
+    obs = torch.cat([replays[-1].observation for replays, _ in tasks])
+
+    def entropy() -> float:
+        return float(maml.distribution(maml.parameters_dict(), obs).entropy().mean().detach())
+
+    before = entropy()
+    assert maml.meta_step(tasks)["accepted"] == 1.0
+    assert entropy() > before
+
+
+def test_constant_advantages_leave_the_entropy_weight_unscaled():
+    """A batch that never reaches the goal has no advantage scale: c is used as is."""
+    domain = make_domain({"family": "minigrid", "size": 6, "lava": []})
+    far_goal = domain.validate_goal("4x4")  # 6 actions from the start: out of reach in 2
+    maml = MAMLTRPO(
+        lambda rng: lambda: domain.make_env(far_goal),
+        tiny_config(entropy_coeff=0.5, max_episode_steps=2),
+    )
+    trainer = TRPO(lambda: domain.make_env(far_goal), maml._trpo_config(4, 4, 0))
+    try:
+        replay, _ = maml._collect(trainer, maml.parameters_dict())
+    finally:
+        trainer.close()
+    assert replay.mean_return == 0.0 and torch.all(replay.advantage == 0)
+    assert replay.advantage_scale == 1.0
+    assert maml._entropy_weight(replay) == 0.5
+
+
+def test_negative_entropy_coeff_is_refused():
+    with pytest.raises(ValueError, match="entropy_coeff"):
+        MAMLConfig(entropy_coeff=-0.1)
