@@ -1415,7 +1415,8 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 0.70 / 0.70 / 0.77 on 18-21 (0.75 on average, against this recipe's
         # 0.68 over its three training seeds and its seed 0's 0.80), and on
         # the minigrid-dynamic test split's held-out seeds 10-12 0.84 / 0.85
-        # / 0.81 against this meta-policy's 0.79 (a fresh init: 0.83). Logits
+        # / 0.81 against this meta-policy's 0.79 (this recipe's training seeds
+        # 1 / 2: 0.67 / 0.82; a fresh init: 0.83). Logits
         # divided by 4 as well: 0.72 / 0.72 / 0.66 on 10-13; c 2.0 (seed 0):
         # 0.47 undivided, 0.59 divided by 4. Training seed 0
         # on the rows' seeds 0-2: macro F1 0.60 / 0.76 on minigrid-aura (this
