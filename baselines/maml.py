@@ -91,9 +91,9 @@ class MAMLConfig:
             the inner A2C objective and the outer surrogate, in reward units
             like :attr:`~gdgr_bench.baselines.trpo.TRPOConfig.entropy_coeff`
             (divided by each batch's advantage std, since advantages are
-            normalised); 0: the paper's objectives. With it the meta-policy
-            is meta-trained for the adaptation a fine-tune with the same bonus
-            performs.
+            normalised); 0: the paper's objectives. The inner steps then
+            adapt toward softmax policies over the advantages, not toward
+            deterministic ones, and the meta-policy is trained for that.
         baseline_reg: Ridge coefficient of the linear feature baseline.
         hidden: Hidden widths of the policy MLP (as :class:`TRPOConfig`).
         activation: Hidden activation.

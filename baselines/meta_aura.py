@@ -125,6 +125,9 @@ class MetaAuraConfig:
         meta_iterations: MAML-TRPO meta-iterations (``None``: 150 MiniGrid, 50 PointMaze).
         meta_seconds: Wall-clock cap of meta-training (``None``: none).
         meta_overrides: ``MAMLConfig`` fields overriding the paper's per-family values.
+            Like every ``meta_*`` field it shapes a cold InitMemory; a shipped
+            memory keeps the config it was trained with (its sidecar's
+            ``maml_config``).
         finetune_iterations: TRPO fine-tuning iterations per goal (or per goal set).
         finetune_batch_episodes: Episodes per fine-tuning iteration (paper: 20).
         finetune_gamma: Discount of fine-tuning (paper: 0.99).
