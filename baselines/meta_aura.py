@@ -34,6 +34,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+import warnings
 import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -68,6 +69,7 @@ __all__ = [
     "CandidateGoalEnv",
     "draw_task",
     "finetune_config",
+    "memory_config_differences",
     "load_memory",
     "maml_config_for",
     "meta_train",
@@ -127,7 +129,8 @@ class MetaAuraConfig:
         meta_overrides: ``MAMLConfig`` fields overriding the paper's per-family values.
             Like every ``meta_*`` field it shapes a cold InitMemory; a shipped
             memory keeps the config it was trained with (its sidecar's
-            ``maml_config``).
+            ``maml_config``), and loading it warns of every setting that
+            differs (:func:`memory_config_differences`).
         finetune_iterations: TRPO fine-tuning iterations per goal (or per goal set).
         finetune_batch_episodes: Episodes per fine-tuning iteration (paper: 20).
         finetune_gamma: Discount of fine-tuning (paper: 0.99).
@@ -317,6 +320,37 @@ def maml_config_for(family: str, config: MetaAuraConfig, seed: int) -> MAMLConfi
     if family == "pointmaze" or family == "panda-reach":
         return MAMLConfig.pointmaze(**overrides)
     return MAMLConfig.minigrid(**overrides)
+
+
+def memory_config_differences(
+    config: MetaAuraConfig, family: str, sidecar: dict[str, Any]
+) -> dict[str, tuple[Any, Any]]:
+    """The InitMemory settings ``config`` asks for that a memory was not trained with.
+
+    A shipped memory is loaded as trained, so these settings do nothing in a
+    shipped run. Compared: the MAML-TRPO config (:func:`maml_config_for`, its
+    seed aside: the memory's own is used), the meta-iterations the memory ran,
+    and its meta-training shaping and exploring starts where the sidecar
+    records them.
+
+    Returns:
+        ``{setting: (the memory's value, the config's)}``; MAML fields are
+        named ``meta_overrides.<field>``. Empty when they agree.
+    """
+    asked = asdict(maml_config_for(family, config, int(sidecar.get("seed", 0))))
+    trained = asdict(MAMLConfig.from_dict(sidecar["maml_config"]))
+    # "iterations" is the count planned; the sidecar's meta_iterations is the count run.
+    out = {
+        f"meta_overrides.{name}": (trained[name], value)
+        for name, value in asked.items()
+        if name not in ("seed", "iterations") and value != trained[name]
+    }
+    if "meta_iterations" in sidecar and int(sidecar["meta_iterations"]) != asked["iterations"]:
+        out["meta_iterations"] = (int(sidecar["meta_iterations"]), asked["iterations"])
+    for name in ("meta_reward_shaping", "meta_exploring_starts"):
+        if name in sidecar and float(sidecar[name]) != float(getattr(config, name)):
+            out[name] = (sidecar[name], getattr(config, name))
+    return out
 
 
 def finetune_config(config: MetaAuraConfig, maml: MAMLConfig, seed: int) -> TRPOConfig:
@@ -565,7 +599,8 @@ class MetaAuraRecognizer(DistanceInference):
             TRPO fine-tuning iterations); 0 for a shipped memory before GoalsAdaptation.
         stats: ``meta_iterations``, ``meta_env_steps``, ``meta_seconds``,
             ``finetune_iterations``, ``finetune_env_steps``, ``goals_learned``,
-            ``goals_recalled``, ``memory_prior_match`` (shipped: 1.0 / 0.0).
+            ``goals_recalled``, ``memory_prior_match`` and ``memory_config_match``
+            (shipped: 1.0 / 0.0; see :func:`memory_config_differences`).
         meta_history: Per-iteration MAML stats of a cold InitMemory.
         finetune_histories: ``(domain_id, key) -> per-iteration TRPO stats``.
     """
@@ -672,10 +707,22 @@ class MetaAuraRecognizer(DistanceInference):
                 f"this run's prior (the suite's, meta_prior's or the random one's) is "
                 f"{expected_hash} (strict_prior=True)"
             )
+        differences = memory_config_differences(self.config, family, meta)
+        if differences:
+            listed = "; ".join(f"{k}: {a!r} there, {b!r} here" for k, (a, b) in differences.items())
+            warnings.warn(
+                f"the shipped Meta-AURA {family} memory in {directory} was meta-trained "
+                f"otherwise than this config asks ({listed}). A shipped memory is used "
+                "as trained: the meta_* settings shape a cold InitMemory only "
+                "(memory='cold' meta-trains with them).",
+                UserWarning,
+                stacklevel=2,
+            )
         self._family = family
         self._maml_config = MAMLConfig.from_dict(meta["maml_config"])
         self._meta_state = state
         self.stats["memory_prior_match"] = 1.0 if match else 0.0
+        self.stats["memory_config_match"] = 0.0 if differences else 1.0
 
     # --------------------------------------------------------- DomainAdaptation
     def adapt_domain(self, domain: Any, budget: Budget) -> None:

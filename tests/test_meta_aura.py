@@ -9,6 +9,7 @@ the lava -- a behaviour a fresh policy must still find.
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -30,6 +31,7 @@ from gdgr_bench.baselines.meta_aura import (
     finetune_config,
     load_memory,
     maml_config_for,
+    memory_config_differences,
     prior_hash,
     random_prior,
 )
@@ -176,6 +178,34 @@ def test_memory_round_trip_with_weights_only(trained, tmp_path):
     assert lax.stats["memory_prior_match"] == 0.0
     with pytest.raises(ValueError, match="no shipped Meta-AURA memory"):
         load_memory(tmp_path, "pointmaze")
+
+
+def test_a_shipped_memory_warns_of_meta_settings_it_was_not_trained_with(trained, tmp_path):
+    """meta_* settings shape a cold InitMemory; a shipped run says when it cannot honour them."""
+    trained.save_meta_policy(tmp_path)
+    as_trained = replace(CONFIG, memory="shipped", memory_dir=str(tmp_path))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the memory's own settings: no warning
+        same = MetaAuraRecognizer(as_trained)
+        same.init_memory(PRIOR, Budget())
+    assert same.stats["memory_config_match"] == 1.0
+    asked = replace(
+        as_trained,
+        meta_overrides={**CONFIG.meta_overrides, "entropy_coeff": 0.5},
+        meta_iterations=7,
+    )
+    other = MetaAuraRecognizer(asked)
+    with pytest.warns(UserWarning, match=r"meta_overrides.entropy_coeff: 0.0 there, 0.5 here"):
+        other.init_memory(PRIOR, Budget())
+    assert other.stats["memory_config_match"] == 0.0
+    # It still runs on the shipped meta-policy, as trained.
+    for key, value in trained.meta_policy_state.items():
+        assert torch.equal(other.meta_policy_state[key], value)
+    sidecar = json.loads((tmp_path / "minigrid.json").read_text())
+    assert memory_config_differences(asked, "minigrid", sidecar) == {
+        "meta_overrides.entropy_coeff": (0.0, 0.5),
+        "meta_iterations": (5, 7),
+    }
 
 
 def test_meta_prior_replaces_the_suites_prior(tmp_path):
