@@ -255,8 +255,7 @@ class PolicyDistanceConfig:
 
 
 def policy_label(config: PolicyDistanceConfig) -> str:
-    """The policy's name in tables: its key, with the speed for ``"cruise"``, ``(gamma, T)``
-    for ``"boltzmann"``."""
+    """The policy's name in tables: its key, with ``"cruise"``'s speed or ``"boltzmann"``'s (gamma, T)."""
     if config.policy == "cruise":
         return f"cruise-{config.cruise_speed:g}"
     if config.policy == "boltzmann":

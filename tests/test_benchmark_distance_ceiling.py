@@ -2,30 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from functools import partial
-from pathlib import Path
 
 import numpy as np
+from _loader import load_module
 from gdgr_bench.baselines.distances import kl_divergence
 
 from gdgr_bench.core import Goal
 from gdgr_bench.domains import make_domain
 from gdgr_bench.harness import evaluate
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-
 
 def _script():
-    sys.path.insert(0, str(BENCHMARKS))  # the script imports its neighbours by name
-    spec = importlib.util.spec_from_file_location(
-        "distance_ceiling", BENCHMARKS / "distance_ceiling.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses resolve their annotations there
-    spec.loader.exec_module(module)
-    return module
+    return load_module("benchmarks/distance_ceiling.py")
 
 
 def test_boltzmann_policy_grades_actions_and_favours_the_nearer_goal():

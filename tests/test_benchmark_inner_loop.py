@@ -2,24 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import torch
+from _loader import load_module
 from gdgr_bench.baselines.maml import MAMLConfig
 
 from gdgr_bench.domains import make_domain
 
 torch.set_num_threads(1)
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "maml_inner_loop.py"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("maml_inner_loop", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module("benchmarks/maml_inner_loop.py")
 
 
 def _config(**overrides) -> MAMLConfig:

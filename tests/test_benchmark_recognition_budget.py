@@ -2,26 +2,20 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
+from _loader import load_module
 from gdgr_bench.baselines.deep_common import training_preset
 from gdgr_bench.baselines.meta_aura import MetaAuraConfig
 
 from gdgr_bench.harness import Results
 
 REPO = Path(__file__).resolve().parents[1]
-BENCHMARKS = REPO / "benchmarks"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location(
-        "recognition_budget", BENCHMARKS / "recognition_budget.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module("benchmarks/recognition_budget.py")
 
 
 def test_cell_accuracies_agree_with_the_harness_groups():

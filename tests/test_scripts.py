@@ -2,21 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from _loader import load_module
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _checkout_module():
-    spec = importlib.util.spec_from_file_location("_checkout", ROOT / "scripts" / "_checkout.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module("scripts/_checkout.py")
 
 
 def test_memories_inside_the_checkout_pass():
