@@ -70,6 +70,7 @@ __all__ = [
     "goal_inputs",
     "goal_seed",
     "load_memory",
+    "loaded_file",
     "memory_stem",
     "observation_box",
     "policy_from_state",
@@ -125,15 +126,23 @@ def trimmed_state(trainer: TRPO) -> dict[str, Any]:
 
 
 def save_memory(
-    directory: str | Path, stem: str, state: dict[str, Any], meta: dict[str, Any]
+    directory: str | Path,
+    stem: str,
+    state: dict[str, Any],
+    meta: dict[str, Any],
+    file_format: str = MEMORY_FORMAT,
 ) -> Path:
     """Write ``<directory>/<stem>.pt`` (torch) and ``<stem>.json`` (sidecar).
+
+    The sidecar records the weights' SHA-256, which :func:`load_memory` checks
+    and a results file cites (:attr:`MemoryFiles.loaded`).
 
     Args:
         directory: Folder (created if missing).
         stem: From :func:`memory_stem`.
         state: Tensors and plain values only (:func:`trimmed_state`).
         meta: JSON-able description (domain spec, goal, configs, seed, summary).
+        file_format: The sidecar's ``format`` (Meta-AURA's meta-policies have their own).
 
     Returns:
         The path of the ``.pt`` file.
@@ -143,12 +152,14 @@ def save_memory(
     weights = folder / f"{stem}.pt"
     torch.save(state, weights)
     digest = hashlib.sha256(weights.read_bytes()).hexdigest()
-    sidecar = {"format": MEMORY_FORMAT, **meta, "weights": weights.name, "sha256": digest}
+    sidecar = {"format": file_format, **meta, "weights": weights.name, "sha256": digest}
     (folder / f"{stem}.json").write_text(json.dumps(sidecar, indent=1, sort_keys=True) + "\n")
     return weights
 
 
-def load_memory(directory: str | Path, stem: str) -> tuple[dict[str, Any], dict[str, Any]] | None:
+def load_memory(
+    directory: str | Path, stem: str, file_format: str = MEMORY_FORMAT
+) -> tuple[dict[str, Any], dict[str, Any]] | None:
     """Read a memory written by :func:`save_memory`; ``None`` when it is absent.
 
     The weights are loaded with ``torch.load(weights_only=True)`` (no arbitrary
@@ -158,17 +169,24 @@ def load_memory(directory: str | Path, stem: str) -> tuple[dict[str, Any], dict[
         ``(state, meta)``, or ``None`` if either file is missing.
 
     Raises:
-        ValueError: If the sidecar has another format or the digest differs.
+        ValueError: If the sidecar has another format, records no SHA-256, or
+            the digest differs.
     """
     folder = Path(directory)
     sidecar, weights = folder / f"{stem}.json", folder / f"{stem}.pt"
     if not (sidecar.is_file() and weights.is_file()):
         return None
     meta = json.loads(sidecar.read_text())
-    if meta.get("format") != MEMORY_FORMAT:
-        raise ValueError(f"{sidecar} has format {meta.get('format')!r}, expected {MEMORY_FORMAT}")
+    if meta.get("format") != file_format:
+        raise ValueError(f"{sidecar} has format {meta.get('format')!r}, expected {file_format}")
+    if "sha256" not in meta:
+        raise ValueError(
+            f"{sidecar} records no 'sha256' of {weights.name} (written before memories were "
+            "checked): retrain it, or add the digest of weights you trust "
+            f'(`sha256sum {weights}`) to the sidecar as "sha256"'
+        )
     blob = weights.read_bytes()
-    if hashlib.sha256(blob).hexdigest() != meta.get("sha256"):
+    if hashlib.sha256(blob).hexdigest() != meta["sha256"]:
         raise ValueError(f"{weights} does not match the SHA-256 recorded in {sidecar.name}")
     state = torch.load(weights, map_location="cpu", weights_only=True)
     return state, meta
@@ -916,6 +934,16 @@ class DistanceInference:
 MemoryMode = Literal["cold", "shipped"]
 
 
+def loaded_file(source: str, meta: dict[str, Any]) -> dict[str, str]:
+    """A results record's entry for a memory read: ``{"name", "sha256"}`` of its weights.
+
+    ``name`` is ``"shipped:<recognizer>/<stem>"`` for a file of the package, or
+    the path of a ``memory_dir`` file; ``sha256`` is the digest its sidecar
+    records (checked on load), so a result names the exact weights it used.
+    """
+    return {"name": source, "sha256": str(meta["sha256"])}
+
+
 class MemoryFiles:
     """Where a recognizer finds and keeps its memory files.
 
@@ -928,6 +956,11 @@ class MemoryFiles:
         mode: ``"cold"`` (never read shipped files) or ``"shipped"``.
         memory_dir: Extra folder to read first and to write trained memories to.
         logger: Where the fallback line goes.
+
+    Attributes:
+        loaded: One :func:`loaded_file` entry per memory read so far, in order:
+            the recognizer's ``artifacts``, which the harness writes into each
+            problem's results record.
     """
 
     def __init__(
@@ -943,6 +976,7 @@ class MemoryFiles:
         self.mode = mode
         self.memory_dir = None if memory_dir is None else Path(memory_dir)
         self.shipped_dir = PACKAGE_MEMORIES / recognizer
+        self.loaded: list[dict[str, str]] = []
         self._logger = logger
 
     def find(
@@ -954,11 +988,11 @@ class MemoryFiles:
         if self.memory_dir is not None:
             found = load_memory(self.memory_dir, stem)
             if found is not None:
-                return (*found, str(self.memory_dir / stem))
+                return self._loaded(*found, str(self.memory_dir / stem))
         if self.mode == "shipped":
             found = load_memory(self.shipped_dir, stem)
             if found is not None:
-                return (*found, f"shipped:{self.recognizer}/{stem}")
+                return self._loaded(*found, f"shipped:{self.recognizer}/{stem}")
             self._logger.warning(
                 "%s: no shipped memory for %s in %s (%s); training it instead",
                 self.recognizer,
@@ -967,6 +1001,12 @@ class MemoryFiles:
                 self.shipped_dir / f"{stem}.pt",
             )
         return None
+
+    def _loaded(
+        self, state: dict[str, Any], meta: dict[str, Any], source: str
+    ) -> tuple[dict[str, Any], dict[str, Any], str]:
+        self.loaded.append(loaded_file(source, meta))
+        return state, meta, source
 
     def keep(
         self, domain_id: str, goal_name: str | None, state: dict[str, Any], meta: dict[str, Any]

@@ -151,6 +151,9 @@ class DracoRecognizer(DistanceInference):
         grad_updates: TRPO policy updates (iterations) run so far, all goals.
         trained: ``(domain_id, goal name) -> TrainSummary`` dict of each
             policy trained by this instance (for reports).
+        artifacts: Every stored memory read, as ``{"name", "sha256"}``
+            (:attr:`MemoryFiles.loaded`); the harness writes them into the
+            results records.
     """
 
     name = "draco"
@@ -168,6 +171,11 @@ class DracoRecognizer(DistanceInference):
         self._goals: tuple[Goal, ...] = ()
         self._scorers: list[PolicyScorer] = []
         self._evidence = DistanceAccumulator()
+
+    @property
+    def artifacts(self) -> list[dict[str, str]]:
+        """The stored memories read so far (see the class docstring)."""
+        return self._files.loaded
 
     # ------------------------------------------------------------------ phases
     def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:

@@ -149,6 +149,9 @@ class GCAuraRecognizer(DistanceInference):
         grad_updates: TRPO policy updates (iterations) run so far.
         trained: ``(domain_id, goal name or None) -> TrainSummary`` dict of
             every policy this instance trained.
+        artifacts: Every stored memory read, as ``{"name", "sha256"}``
+            (:attr:`MemoryFiles.loaded`); the harness writes them into the
+            results records.
     """
 
     name = "gc-aura"
@@ -170,6 +173,11 @@ class GCAuraRecognizer(DistanceInference):
         self._goal_array = np.zeros((0, 0), np.float32)
         self._scorers: list[PolicyScorer] = []
         self._evidence = DistanceAccumulator()
+
+    @property
+    def artifacts(self) -> list[dict[str, str]]:
+        """The stored memories read so far (see the class docstring)."""
+        return self._files.loaded
 
     # ------------------------------------------------------------------ phases
     def init_memory(self, prior_domains: Sequence[Any], budget: Budget) -> None:

@@ -51,8 +51,11 @@ from gdgr_bench.baselines.deep_common import (
     PolicyScorer,
     SuccessWindow,
     check_exploring_starts,
+    loaded_file,
     shaped_env_factory,
 )
+from gdgr_bench.baselines.deep_common import load_memory as load_memory_file
+from gdgr_bench.baselines.deep_common import save_memory as save_memory_file
 from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
@@ -446,40 +449,43 @@ def save_memory(
 ) -> tuple[Path, Path]:
     """Write ``<family>.pt`` (tensors only) and ``<family>.json`` into ``directory``.
 
+    The sidecar records the weights' SHA-256, as DRACO's and GC-AURA's
+    memories do (:func:`~gdgr_bench.baselines.deep_common.save_memory`).
+
     Returns:
         The two paths.
     """
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    weights, meta = directory / f"{family}.pt", directory / f"{family}.json"
-    torch.save({k: v.detach().clone().contiguous() for k, v in policy_state.items()}, weights)
-    data = {"format": MEMORY_FORMAT, "family": family, **sidecar}
-    meta.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    return weights, meta
+    tensors = {k: v.detach().clone().contiguous() for k, v in policy_state.items()}
+    meta = {"family": family, **sidecar}
+    weights = save_memory_file(directory, family, tensors, meta, file_format=MEMORY_FORMAT)
+    return weights, weights.with_suffix(".json")
 
 
 def load_memory(
     directory: str | Path, family: str
 ) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
-    """Read a memory written by :func:`save_memory` (``weights_only=True``).
+    """Read a memory written by :func:`save_memory` (SHA-256 checked, ``weights_only=True``).
 
     Raises:
-        ValueError: If a file is missing or the sidecar has another format/family.
+        ValueError: If a file is missing, the sidecar has another format or
+            family, or the weights do not match the digest it records.
     """
     directory = Path(directory)
-    weights, meta = directory / f"{family}.pt", directory / f"{family}.json"
-    if not weights.is_file() or not meta.is_file():
+    found = load_memory_file(directory, family, file_format=MEMORY_FORMAT)
+    if found is None:
         raise ValueError(
             f"no shipped Meta-AURA memory for family {family!r} in {directory} "
-            f"(expected {weights.name} and {meta.name}); run scripts/train_meta_aura.py "
+            f"(expected {family}.pt and {family}.json); run scripts/train_meta_aura.py "
             "or use memory='cold'"
         )
-    data = json.loads(meta.read_text())
-    if data.get("format") != MEMORY_FORMAT or data.get("family") != family:
-        raise ValueError(f"{meta} is not a {MEMORY_FORMAT} memory of family {family!r}")
-    state = torch.load(weights, map_location="cpu", weights_only=True)
+    state, data = found
+    if data.get("family") != family:
+        raise ValueError(
+            f"{directory / (family + '.json')} is not a {MEMORY_FORMAT} memory of family "
+            f"{family!r} (it names {data.get('family')!r})"
+        )
     if not isinstance(state, dict) or not all(torch.is_tensor(v) for v in state.values()):
-        raise ValueError(f"{weights} does not hold a state_dict of tensors")
+        raise ValueError(f"{directory / (family + '.pt')} does not hold a state_dict of tensors")
     return state, data
 
 
@@ -602,6 +608,9 @@ class MetaAuraRecognizer(DistanceInference):
             ``goals_recalled``, ``memory_prior_match`` and ``memory_config_match``
             (shipped: 1.0 / 0.0; see :func:`memory_config_differences`).
         meta_history: Per-iteration MAML stats of a cold InitMemory.
+        artifacts: The stored meta-policy read, if any, as ``{"name", "sha256"}``
+            (:func:`~gdgr_bench.baselines.deep_common.loaded_file`); the
+            harness writes it into the results record.
         finetune_histories: ``(domain_id, key) -> per-iteration TRPO stats``.
     """
 
@@ -625,6 +634,7 @@ class MetaAuraRecognizer(DistanceInference):
             "goals_recalled": 0,
         }
         self.meta_history: list[dict[str, float]] = []
+        self.artifacts: list[dict[str, str]] = []
         self.finetune_histories: dict[tuple[str, str], list[dict[str, float]]] = {}
         self._family: str | None = None
         self._prior_hash: str | None = None
@@ -700,6 +710,9 @@ class MetaAuraRecognizer(DistanceInference):
     def _load_shipped(self, family: str, expected_hash: str | None) -> None:
         directory = self.config.memory_dir or MEMORY_DIR
         state, meta = load_memory(directory, family)
+        shipped = Path(directory).resolve() == MEMORY_DIR.resolve()
+        source = f"shipped:{self.name}/{family}" if shipped else str(Path(directory) / family)
+        self.artifacts.append(loaded_file(source, meta))
         match = expected_hash is None or meta.get("prior_hash") == expected_hash
         if not match and self.config.strict_prior:
             raise ValueError(

@@ -18,8 +18,9 @@ to it.
 
 from __future__ import annotations
 
+import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -119,6 +120,43 @@ class _PhaseError(Exception):
         self.phase = phase
         self.kind = kind
         self.message = message
+
+
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+def _artifact_count(recognizer: Any) -> int:
+    """How many entries the recognizer's optional ``artifacts`` holds (0 if unreadable)."""
+    try:
+        return len(recognizer.artifacts)
+    except Exception:  # noqa: BLE001 - a broken attribute is reported by _new_artifacts
+        return 0
+
+
+def _new_artifacts(recognizer: Any, before: int) -> tuple[list[dict[str, str]], str | None]:
+    """The ``artifacts`` entries added since ``before``, and what is wrong with them, if anything.
+
+    ``artifacts`` (optional) lists every stored file the recognizer has read,
+    in order, as ``{"name": str, "sha256": hex digest}``: the weights a result
+    rests on, named in its record so that a rerun with other files says so.
+    """
+    try:
+        value = recognizer.artifacts
+        if isinstance(value, str | bytes) or not isinstance(value, Sequence):
+            return [], f"artifacts must be a sequence of dicts, got {type(value).__name__}"
+        entries = list(value)[before:]
+    except Exception as exc:  # noqa: BLE001 - a recognizer error is a failure record
+        return [], f"reading artifacts failed: {_describe(exc)}"
+    checked = []
+    for i, entry in enumerate(entries, start=before):
+        name = entry.get("name") if isinstance(entry, Mapping) else None
+        digest = entry.get("sha256") if isinstance(entry, Mapping) else None
+        if not (isinstance(name, str) and name and isinstance(digest, str)):
+            return checked, f"artifacts[{i}] must be {{'name': str, 'sha256': str}}, got {entry!r}"
+        if not _SHA256.fullmatch(digest):
+            return checked, f"artifacts[{i}]['sha256'] is not 64 lowercase hex digits: {digest!r}"
+        checked.append({"name": name, "sha256": digest})
+    return checked, None
 
 
 def _describe(exc: BaseException) -> str:
@@ -225,6 +263,8 @@ class SeedRunner:
         posteriors: list[list[float]] = []
         latencies: list[float] = []
         failure: dict[str, str] | None = None
+        has_artifacts = hasattr(rec, "artifacts")
+        artifacts_before = _artifact_count(rec) if has_artifacts else 0
         try:
             if not self.initialized:
                 init = getattr(rec, "init_memory", None)
@@ -264,6 +304,11 @@ class SeedRunner:
             self._phase(index, "update_memory", lambda: rec.update_memory(outcome), costs)
         except _PhaseError as err:
             failure = {"phase": err.phase, "kind": err.kind, "message": err.message}
+        artifacts: list[dict[str, str]] = []
+        if has_artifacts:
+            artifacts, wrong = _new_artifacts(rec, artifacts_before)
+            if wrong is not None and failure is None:
+                failure = {"phase": "artifacts", "kind": "exception", "message": wrong}
         ok = failure is None
         record = {
             **stub,
@@ -276,6 +321,10 @@ class SeedRunner:
             "latency_s": latencies,
             "phases": costs,
         }
+        if has_artifacts:
+            # Only for recognizers that have the attribute: the records of the
+            # others stay as they were, content hashes included.
+            record["artifacts"] = artifacts
         if not replay:
             self.emit(("record", self.seed, record))
             if ok:

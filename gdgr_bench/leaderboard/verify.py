@@ -89,11 +89,42 @@ def _rerun_seed(
     runner = SeedRunner(recognizer, sequence, lambda _msg: None)
     wanted = set(indices)
     reruns: dict[int, dict[str, Any]] = {}
+    read: list[dict[str, str]] = []
     for problem, key, spec in list(sequence)[: max(wanted) + 1]:
         rerun = runner.run_problem(problem, key, spec)
+        read.extend(rerun.get("artifacts", []))
         if problem.index in wanted:
-            reruns[problem.index] = rerun
+            # The files read up to this problem, earlier problems' included:
+            # a memory loaded once serves the problems after it.
+            reruns[problem.index] = {**rerun, "artifacts_so_far": list(read)}
     return reruns
+
+
+def _artifacts_so_far(doc: dict[str, Any], run_seed: int, index: int) -> list[dict[str, str]]:
+    """The files a submission's records of ``run_seed`` read up to problem ``index``."""
+    records = sorted(
+        (r for r in doc["records"] if int(r["seed"]) == run_seed and int(r["index"]) <= index),
+        key=lambda r: int(r["index"]),
+    )
+    return [a for r in records for a in r.get("artifacts", [])]
+
+
+def _artifact_differences(recorded: list[dict[str, str]], rerun: list[dict[str, str]]) -> str:
+    """Which stored files the rerun read otherwise than the submission's run, or ``""``."""
+    before = {a["name"]: a["sha256"] for a in recorded}
+    after = {a["name"]: a["sha256"] for a in rerun}
+    notes = []
+    for name in sorted(before.keys() | after.keys()):
+        if name not in after:
+            notes.append(f"the submission's run read {name}, the rerun did not (it trained)")
+        elif name not in before:
+            notes.append(f"the rerun read {name}, the submission's run did not")
+        elif before[name] != after[name]:
+            notes.append(
+                f"{name} has SHA-256 {after[name][:12]}... here, "
+                f"{before[name][:12]}... in the submission's run"
+            )
+    return "; ".join(notes)
 
 
 def verify_submission(
@@ -187,12 +218,19 @@ def verify_submission(
         reruns = {s: _rerun_seed(*job) for s, job in jobs.items()}
     for run_seed, rows in wanted.items():
         for index, i in sorted(rows.items()):
-            ok, diff, why = _compare(doc["records"][i], reruns[run_seed][index])
+            rerun = reruns[run_seed][index]
+            ok, diff, why = _compare(doc["records"][i], rerun)
             max_diff = max(max_diff, diff)
             if ok:
                 agreed += 1
-            else:
-                mismatches.append(f"records[{i}] (seed {run_seed}, problem {index}): {why}")
+                continue
+            if any("artifacts" in r for r in doc["records"]):
+                files = _artifact_differences(
+                    _artifacts_so_far(doc, run_seed, index), rerun["artifacts_so_far"]
+                )
+                if files:
+                    why += f" (stored files differ: {files})"
+            mismatches.append(f"records[{i}] (seed {run_seed}, problem {index}): {why}")
     agreement = agreed / len(chosen) if chosen else 0.0
     return {
         "verified": bool(chosen) and agreement >= min_agreement,

@@ -48,6 +48,12 @@ class Recognizer(Protocol):
         config: A dataclass instance with every parameter (written to results).
         privileged: ``True`` only for ceilings such as ``oracle`` that read the
             suite's actor model; such results are never ranked.
+
+    Optional attributes the harness reads when present: ``grad_updates`` (an
+    int, billed per phase), ``artifacts`` (every stored file read so far, in
+    order, as ``{"name": str, "sha256": hex}``; each results record lists the
+    ones read during its problem), and ``get_state`` / ``set_state`` (a
+    JSON-able state, for resuming a run).
     """
 
     name: str

@@ -1,0 +1,141 @@
+"""Stored files a result rests on: their SHA-256 checked on load, named in each record.
+
+A recognizer that reads trained memories (DRACO, GC-AURA, Meta-AURA, or a
+user's with an ``artifacts`` attribute) gets them listed in every results
+record as ``{"name", "sha256"}``; ``leaderboard verify`` names the file when a
+rerun with other weights disagrees.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import torch
+from gdgr_bench.baselines.deep_common import load_memory, save_memory
+from gdgr_bench.baselines.meta_aura import MEMORY_DIR, MetaAuraConfig, MetaAuraRecognizer
+from gdgr_bench.baselines.meta_aura import load_memory as load_meta_memory
+
+from gdgr_bench.core import Budget
+from gdgr_bench.harness import evaluate, validate_results
+from gdgr_bench.leaderboard.verify import verify_submission
+from gdgr_bench.recognizers import training_preset
+from gdgr_bench.recognizers.floors import UniformRecognizer
+from gdgr_bench.suites import get_suite
+
+TINY = "gdgr/minigrid-tiny-v0"
+torch.set_num_threads(1)
+
+
+def _tiny_draco(folder: Path) -> dict:
+    trpo = {"batch_episodes": 4, "num_envs": 2, "max_episode_steps": 40}
+    return {"memory_dir": str(folder), "iterations": 2, "trpo": trpo}
+
+
+@pytest.fixture(scope="module")
+def draco_runs(tmp_path_factory):
+    """A cold DRACO run that writes its memories, then one that reads them."""
+    folder = tmp_path_factory.mktemp("draco-artifacts")
+    overrides = _tiny_draco(folder / "memory")
+    run = {"seeds": (0,), "config_overrides": overrides, "preset": True, "progress": False}
+    cold = evaluate("draco", TINY, **run)
+    out = folder / "warm.json"
+    warm = evaluate("draco", TINY, out=out, **run)
+    return cold, warm, out, folder / "memory"
+
+
+def test_records_name_every_memory_read_with_its_digest(draco_runs):
+    cold, warm, out, memory = draco_runs
+    assert all(r["artifacts"] == [] for r in cold.records)  # trained, nothing read
+    read = [a for r in warm.records for a in r["artifacts"]]
+    assert read, "the second run reads the first run's memories"
+    for entry in read:
+        stem = Path(entry["name"]).name
+        sidecar = json.loads((memory / f"{stem}.json").read_text())
+        weights = (memory / f"{stem}.pt").read_bytes()
+        assert entry["sha256"] == sidecar["sha256"] == hashlib.sha256(weights).hexdigest()
+    # One entry per goal, when the goal is first met: recalled goals read nothing.
+    assert len(read) == len({a["name"] for a in read})
+    assert validate_results(out) == []
+    assert [r["posteriors"] for r in warm.records] == [r["posteriors"] for r in cold.records]
+
+
+def test_verify_names_the_memory_whose_weights_changed(draco_runs):
+    _, warm, out, memory = draco_runs
+    doc = json.loads(out.read_text())
+    assert verify_submission(doc, sample=4)["verified"]
+    # Replace every stored policy's weights by other ones, with a matching sidecar.
+    for sidecar_path in sorted(memory.glob("*.json")):
+        stem = sidecar_path.stem
+        state, meta = load_memory(memory, stem)
+        state["policy"] = {k: torch.zeros_like(v) for k, v in state["policy"].items()}
+        meta = {k: v for k, v in meta.items() if k not in ("format", "weights", "sha256")}
+        save_memory(memory, stem, state, meta)
+    report = verify_submission(doc, sample=4)
+    assert not report["verified"]
+    assert any("stored files differ" in m and "has SHA-256" in m for m in report["mismatches"])
+
+
+def test_a_bad_artifacts_entry_fails_the_problem_and_keeps_the_rest(tmp_path):
+    class Reader(UniformRecognizer):
+        name = "reader"
+
+        def __init__(self, config=None, seed=0):
+            super().__init__(config, seed)
+            self.artifacts: list = []
+
+        def adapt_goals(self, goals, budget):
+            super().adapt_goals(goals, budget)
+            digest = hashlib.sha256(goals[0].name.encode()).hexdigest()
+            bad = len(self.artifacts) == 2
+            self.artifacts.append({"name": goals[0].name, "sha256": "xyz" if bad else digest})
+
+    out = tmp_path / "reader.json"
+    results = evaluate(Reader, TINY, seeds=(0,), progress=False, out=out)
+    statuses = [r["status"] for r in results.records]
+    failure = results.records[2]["failure"]
+    assert statuses == ["ok", "ok", "failed", "ok"], statuses
+    assert failure["phase"] == "artifacts"
+    assert "artifacts[2]['sha256'] is not 64 lowercase hex digits" in failure["message"]
+    assert [len(r["artifacts"]) for r in results.records] == [1, 1, 0, 1]
+    assert validate_results(out) == []
+
+
+def test_a_recognizer_without_artifacts_writes_records_as_before():
+    results = evaluate("uniform", TINY, seeds=(0,), progress=False)
+    assert all("artifacts" not in r for r in results.records)
+
+
+def test_a_memory_without_a_digest_or_with_other_weights_is_refused(tmp_path):
+    save_memory(tmp_path, "m", {"w": torch.ones(2)}, {"note": "test"})
+    sidecar = tmp_path / "m.json"
+    meta = json.loads(sidecar.read_text())
+    (tmp_path / "m.pt").write_bytes(b"not the weights")
+    with pytest.raises(ValueError, match="does not match the SHA-256"):
+        load_memory(tmp_path, "m")
+    del meta["sha256"]
+    sidecar.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="records no 'sha256'.*sha256sum"):
+        load_memory(tmp_path, "m")
+
+
+def test_the_shipped_meta_policy_is_checked_and_named(tmp_path):
+    _, meta = load_meta_memory(MEMORY_DIR, "minigrid")
+    weights = (MEMORY_DIR / "minigrid.pt").read_bytes()
+    assert meta["sha256"] == hashlib.sha256(weights).hexdigest()
+    config = MetaAuraConfig(memory="shipped", **training_preset("meta-aura", "minigrid"))
+    rec = MetaAuraRecognizer(config)
+    rec.init_memory(get_suite("gdgr/minigrid-dynamic-v0").prior(), Budget())
+    assert rec.artifacts == [{"name": "shipped:meta-aura/minigrid", "sha256": meta["sha256"]}]
+    # A copy elsewhere is named by its path; tampered weights are refused.
+    for name in ("minigrid.pt", "minigrid.json"):
+        (tmp_path / name).write_bytes((MEMORY_DIR / name).read_bytes())
+    copy = MetaAuraRecognizer(replace(config, memory_dir=str(tmp_path)))
+    copy.init_memory(get_suite("gdgr/minigrid-dynamic-v0").prior(), Budget())
+    assert copy.artifacts == [{"name": str(tmp_path / "minigrid"), "sha256": meta["sha256"]}]
+    (tmp_path / "minigrid.pt").write_bytes(weights[:-1] + bytes([weights[-1] ^ 1]))
+    with pytest.raises(ValueError, match="does not match the SHA-256"):
+        load_meta_memory(tmp_path, "minigrid")
