@@ -179,6 +179,21 @@ def test_build_ranks_shows_references_and_is_deterministic(real, synthetic, stor
     assert check.exit_code == 1 and "out of date" in check.output
 
 
+def test_a_row_says_which_stored_memories_it_read(synthetic, store, tmp_path):
+    doc = copy.deepcopy(synthetic)
+    files = [{"name": f"shipped:graql/g{i}", "sha256": f"{i + 10:064x}"} for i in range(2)]
+    for r in doc["records"]:  # both read once, then recalled
+        r["artifacts"] = files if r is doc["records"][0] else []
+    store.submit(corpus.write(tmp_path / "stored.json", doc))
+    (board,) = build(store).boards
+    (row,) = board.rows
+    assert row.provenance.stored_files == tuple((f["name"], f["sha256"]) for f in files)
+    assert "| 1 | graql · 2 stored memories read |" in (store.root / "LEADERBOARD.md").read_text()
+    page = (store.root / "site" / "index.html").read_text()
+    assert '<span class="tag">2 stored memories read</span>' in page
+    assert f"shipped:graql/g1 (SHA-256 {11:064x})" in page
+
+
 def test_hostile_strings_are_escaped(synthetic, store, tmp_path):
     doc = copy.deepcopy(synthetic)
     doc["recognizer"]["config"] = {"note": "<script>alert(1)</script>", "x": "a|b`c`"}

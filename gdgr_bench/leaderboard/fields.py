@@ -36,6 +36,10 @@ class Provenance:
         privileged: Whether the recognizer reads privileged information (ceilings).
         seeds: Seeds evaluated.
         hardware: Free-form hardware description.
+        stored_files: ``(name, sha256)`` of every stored file (trained memory)
+            the records say the recognizer read, each once, in the order first
+            read; empty when it read none or the records predate the field.
+            Their training is not part of the row's adaptation cost.
     """
 
     package_version: str
@@ -47,6 +51,7 @@ class Provenance:
     privileged: bool
     seeds: tuple[int, ...]
     hardware: dict[str, Any]
+    stored_files: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -104,6 +109,13 @@ def provenance(doc: dict[str, Any]) -> Provenance:
         privileged=bool(rec.get("privileged", False)),
         seeds=tuple(int(s) for s in doc["seeds"]),
         hardware=dict(doc.get("hardware") or {}),
+        stored_files=tuple(
+            dict.fromkeys(
+                (str(a["name"]), str(a["sha256"]))
+                for r in doc["records"]
+                for a in r.get("artifacts", ())
+            )
+        ),
     )
 
 

@@ -55,6 +55,11 @@ def _label(row: Row) -> str:
     return row.provenance.recognizer
 
 
+def _stored_label(row: Row) -> str:
+    count = len(row.provenance.stored_files)
+    return f"{count} stored memor{'y' if count == 1 else 'ies'} read"
+
+
 def _tag(row: Row) -> str:
     if row.kind == "ceiling":
         return "ceiling: privileged, not ranked"
@@ -79,7 +84,9 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
         "grid cells, accuracy (the paper's F-score) where the goal space is continuous and "
         "nearly every goal is a label of its own. Adaptation cost is the mean over seeds of "
         "the env steps and wall seconds spent in init_memory, adapt_domain, adapt_goals and "
-        "update_memory over the whole sequence. The *oracle* ceiling is privileged: shown, "
+        "update_memory over the whole sequence; a row that read stored memories (trained "
+        "beforehand, such as the shipped ones) says how many, and their training is not in "
+        "that cost. The *oracle* ceiling is privileged: shown, "
         "never ranked. See `leaderboard/site/index.html` for sortable tables, the score-vs-cost "
         "plot and per-submission provenance.",
         "",
@@ -109,6 +116,8 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
             name = md_escape(_label(row))
             if row.kind != "ranked":
                 name += f" ({md_escape(_tag(row))})"
+            if row.provenance.stored_files:
+                name += f" · {_stored_label(row)}"
             cells = [
                 "–" if row.rank is None else str(row.rank),
                 name,
@@ -317,6 +326,8 @@ def _html_table(board: SuiteBoard, table_id: str) -> str:
             tag = '<span class="tag ceiling">ceiling · privileged · not ranked</span>'
         elif row.kind == "floor":
             tag = '<span class="tag">floor</span>'
+        if row.provenance.stored_files:
+            tag += f'<span class="tag">{_e(_stored_label(row))}</span>'
         status_cls = {"verified": "verified", "verification failed": "failed"}.get(row.status, "")
         cells = [
             f'<td data-v="{"" if row.rank is None else row.rank}">'
@@ -368,6 +379,9 @@ def _detail(row: Row) -> str:
         ("Problems scored", f"{row.num_problems} ({row.failures} failed)"),
         ("Status", row.status),
     ]
+    if p.stored_files:
+        files = "; ".join(f"{name} (SHA-256 {digest})" for name, digest in p.stored_files)
+        items.append(("Stored memories read", files))
     dl = "".join(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in items)
     config = json.dumps(p.config, indent=2, sort_keys=True, ensure_ascii=True)
     hardware = json.dumps(p.hardware, indent=2, sort_keys=True, ensure_ascii=True)
