@@ -104,6 +104,19 @@ def test_a_bad_artifacts_entry_fails_the_problem_and_keeps_the_rest(tmp_path):
     assert validate_results(out) == []
 
 
+def test_an_artifacts_property_that_raises_fails_each_problem_not_the_run():
+    class Broken(UniformRecognizer):
+        name = "broken"
+
+        @property
+        def artifacts(self):
+            raise RuntimeError("no files today")
+
+    results = evaluate(Broken, TINY, seeds=(0,), progress=False)
+    assert [r["status"] for r in results.records] == ["failed"] * 4
+    assert all("no files today" in r["failure"]["message"] for r in results.records)
+
+
 def test_a_recognizer_without_artifacts_writes_records_as_before():
     results = evaluate("uniform", TINY, seeds=(0,), progress=False)
     assert all("artifacts" not in r for r in results.records)

@@ -125,11 +125,21 @@ class _PhaseError(Exception):
 _SHA256 = re.compile(r"[0-9a-f]{64}")
 
 
-def _artifact_count(recognizer: Any) -> int:
-    """How many entries the recognizer's optional ``artifacts`` holds (0 if unreadable)."""
+def _artifact_count(recognizer: Any) -> int | None:
+    """How many entries the optional ``artifacts`` holds: ``None`` without one, 0 if unreadable.
+
+    Not ``hasattr``: a property that raises something else than AttributeError
+    would escape it and stop the run, where it must fail one problem.
+    """
     try:
-        return len(recognizer.artifacts)
+        value = recognizer.artifacts
+    except AttributeError:
+        return None
     except Exception:  # noqa: BLE001 - a broken attribute is reported by _new_artifacts
+        return 0
+    try:
+        return len(value)
+    except Exception:  # noqa: BLE001 - likewise
         return 0
 
 
@@ -263,8 +273,7 @@ class SeedRunner:
         posteriors: list[list[float]] = []
         latencies: list[float] = []
         failure: dict[str, str] | None = None
-        has_artifacts = hasattr(rec, "artifacts")
-        artifacts_before = _artifact_count(rec) if has_artifacts else 0
+        artifacts_before = _artifact_count(rec)
         try:
             if not self.initialized:
                 init = getattr(rec, "init_memory", None)
@@ -305,7 +314,7 @@ class SeedRunner:
         except _PhaseError as err:
             failure = {"phase": err.phase, "kind": err.kind, "message": err.message}
         artifacts: list[dict[str, str]] = []
-        if has_artifacts:
+        if artifacts_before is not None:
             artifacts, wrong = _new_artifacts(rec, artifacts_before)
             if wrong is not None and failure is None:
                 failure = {"phase": "artifacts", "kind": "exception", "message": wrong}
@@ -321,7 +330,7 @@ class SeedRunner:
             "latency_s": latencies,
             "phases": costs,
         }
-        if has_artifacts:
+        if artifacts_before is not None:
             # Only for recognizers that have the attribute: the records of the
             # others stay as they were, content hashes included.
             record["artifacts"] = artifacts

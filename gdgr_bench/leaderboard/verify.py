@@ -6,7 +6,10 @@ problems ``0..k-1`` of that seed. For each sampled seed the rerun therefore
 replays the prefix of its sequence up to the last sampled problem with the
 harness's own :class:`~gdgr_bench.harness.loop.SeedRunner` and a fresh
 recognizer built from the registry with the submission's config overrides;
-only the sampled problems are compared.
+only the sampled problems are compared. When a rerun disagrees and the
+submission's records name the stored memories they read (``artifacts``), the
+mismatch line also names any file the rerun read with another SHA-256, or
+read where the submission's run did not (or the other way round).
 """
 
 from __future__ import annotations
@@ -116,7 +119,7 @@ def _artifact_differences(recorded: list[dict[str, str]], rerun: list[dict[str, 
     notes = []
     for name in sorted(before.keys() | after.keys()):
         if name not in after:
-            notes.append(f"the submission's run read {name}, the rerun did not (it trained)")
+            notes.append(f"the submission's run read {name}, the rerun did not")
         elif name not in before:
             notes.append(f"the rerun read {name}, the submission's run did not")
         elif before[name] != after[name]:
