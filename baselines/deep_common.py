@@ -1458,7 +1458,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # / 0.81 against this meta-policy's 0.79 (this recipe's training seeds
         # 1 / 2: 0.67 / 0.82; a fresh init: 0.83). Logits
         # divided by 4 as well: 0.72 / 0.72 / 0.66 on 10-13; c 2.0 (seed 0):
-        # 0.47 undivided, 0.59 divided by 4. Training seed 0
+        # 0.47 undivided, 0.59 divided by 4; c 0.25 / 1.0 (seed 0,
+        # undivided): 0.66 / 0.65 / 0.69 and 0.52 / 0.44 / 0.55 on 10-13 /
+        # 14-17 / 18-21, 0.75 and 0.64 on the dynamic split. Training seed 0
         # on the rows' seeds 0-2: macro F1 0.60 / 0.76 on minigrid-aura (this
         # meta-policy: 0.64 / 0.75; accuracy 0.72 against 0.79) and 0.58 /
         # 0.70 on the dynamic split (0.42 / 0.51; accuracy 0.83 against 0.72;
