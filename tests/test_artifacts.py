@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from gdgr_bench.baselines.meta_aura import load_memory as load_meta_memory
 
 from gdgr_bench.core import Budget
 from gdgr_bench.harness import evaluate, validate_results
+from gdgr_bench.harness.report import render_report
 from gdgr_bench.leaderboard.verify import verify_submission
 from gdgr_bench.recognizers import training_preset
 from gdgr_bench.recognizers.floors import UniformRecognizer
@@ -61,6 +63,9 @@ def test_records_name_every_memory_read_with_its_digest(draco_runs):
     assert len(read) == len({a["name"] for a in read})
     assert validate_results(out) == []
     assert [r["posteriors"] for r in warm.records] == [r["posteriors"] for r in cold.records]
+    # The report says so beside the cost, which no longer holds their training.
+    assert re.search(rf"│ +memories │[ │]+{len(read)} read +│", render_report([warm]))
+    assert "memories" not in render_report([cold])
 
 
 def test_verify_names_the_memory_whose_weights_changed(draco_runs):

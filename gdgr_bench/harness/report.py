@@ -115,6 +115,12 @@ def _label(results: Results) -> str:
     return results.recognizer_name + suffix
 
 
+def _stored_memories(results: Results) -> str:
+    """``"8 read"``: distinct stored files the records name (``artifacts``), or ``""``."""
+    files = {(a["name"], a["sha256"]) for r in results.records for a in r.get("artifacts", ())}
+    return f"{len(files)} read" if files else ""
+
+
 def report_tables(results: Sequence[Results]) -> list[Any]:
     """One :class:`rich.table.Table` per suite."""
     tables = []
@@ -149,6 +155,9 @@ def report_tables(results: Sequence[Results]) -> list[Any]:
             lat = c["latency_s"]["median"]
             cost.append(f"adapt {wall:.1f} s/seed\ninfer {1e3 * (lat or 0):.2f} ms/obs")
         table.add_row("cost", "", "", *cost)
+        stored = [_stored_memories(r) for r in runs]
+        if any(stored):  # trained beforehand: their cost is not in the row above
+            table.add_row("memories", "", "", *[s or "–" for s in stored])
         tables.append(table)
     return tables
 
