@@ -71,6 +71,7 @@ __all__ = [
     "goal_seed",
     "load_memory",
     "loaded_file",
+    "memory_source",
     "memory_stem",
     "observation_box",
     "policy_from_state",
@@ -934,12 +935,24 @@ class DistanceInference:
 MemoryMode = Literal["cold", "shipped"]
 
 
+def memory_source(recognizer: str, directory: str | Path, stem: str) -> str:
+    """How results name a memory: ``"shipped:<recognizer>/<stem>"`` or its path.
+
+    A file of the package's ``memories/<recognizer>/`` gets the portable name,
+    whatever path reached it; any other is named by its path.
+    """
+    folder = Path(directory)
+    if folder.resolve() == (PACKAGE_MEMORIES / recognizer).resolve():
+        return f"shipped:{recognizer}/{stem}"
+    return str(folder / stem)
+
+
 def loaded_file(source: str, meta: dict[str, Any]) -> dict[str, str]:
     """A results record's entry for a memory read: ``{"name", "sha256"}`` of its weights.
 
-    ``name`` is ``"shipped:<recognizer>/<stem>"`` for a file of the package, or
-    the path of a ``memory_dir`` file; ``sha256`` is the digest its sidecar
-    records (checked on load), so a result names the exact weights it used.
+    ``source`` is :func:`memory_source`'s name; ``sha256`` is the digest its
+    sidecar records (checked on load), so a result names the exact weights it
+    used.
     """
     return {"name": source, "sha256": str(meta["sha256"])}
 
@@ -988,11 +1001,11 @@ class MemoryFiles:
         if self.memory_dir is not None:
             found = load_memory(self.memory_dir, stem)
             if found is not None:
-                return self._loaded(*found, str(self.memory_dir / stem))
+                return self._loaded(*found, self.memory_dir, stem)
         if self.mode == "shipped":
             found = load_memory(self.shipped_dir, stem)
             if found is not None:
-                return self._loaded(*found, f"shipped:{self.recognizer}/{stem}")
+                return self._loaded(*found, self.shipped_dir, stem)
             self._logger.warning(
                 "%s: no shipped memory for %s in %s (%s); training it instead",
                 self.recognizer,
@@ -1003,8 +1016,9 @@ class MemoryFiles:
         return None
 
     def _loaded(
-        self, state: dict[str, Any], meta: dict[str, Any], source: str
+        self, state: dict[str, Any], meta: dict[str, Any], folder: Path, stem: str
     ) -> tuple[dict[str, Any], dict[str, Any], str]:
+        source = memory_source(self.recognizer, folder, stem)
         self.loaded.append(loaded_file(source, meta))
         return state, meta, source
 

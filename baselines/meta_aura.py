@@ -52,6 +52,7 @@ from gdgr_bench.baselines.deep_common import (
     SuccessWindow,
     check_exploring_starts,
     loaded_file,
+    memory_source,
     shaped_env_factory,
 )
 from gdgr_bench.baselines.deep_common import load_memory as load_memory_file
@@ -710,9 +711,7 @@ class MetaAuraRecognizer(DistanceInference):
     def _load_shipped(self, family: str, expected_hash: str | None) -> None:
         directory = self.config.memory_dir or MEMORY_DIR
         state, meta = load_memory(directory, family)
-        shipped = Path(directory).resolve() == MEMORY_DIR.resolve()
-        source = f"shipped:{self.name}/{family}" if shipped else str(Path(directory) / family)
-        self.artifacts.append(loaded_file(source, meta))
+        self.artifacts.append(loaded_file(memory_source(self.name, directory, family), meta))
         match = expected_hash is None or meta.get("prior_hash") == expected_hash
         if not match and self.config.strict_prior:
             raise ValueError(

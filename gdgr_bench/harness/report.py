@@ -21,7 +21,7 @@ import numpy as np
 
 from gdgr_bench.harness import metrics as M
 from gdgr_bench.harness.aggregates import PHASES, domain_scores, group_tags
-from gdgr_bench.harness.results import Results
+from gdgr_bench.harness.results import Results, stored_files
 
 __all__ = [
     "FLOORS",
@@ -117,7 +117,7 @@ def _label(results: Results) -> str:
 
 def _stored_memories(results: Results) -> str:
     """``"8 read"``: distinct stored files the records name (``artifacts``), or ``""``."""
-    files = {(a["name"], a["sha256"]) for r in results.records for a in r.get("artifacts", ())}
+    files = stored_files(results.records)
     return f"{len(files)} read" if files else ""
 
 

@@ -36,6 +36,7 @@ __all__ = [
     "load_results",
     "results_schema",
     "run_key",
+    "stored_files",
     "strip_timings",
     "validate_results",
 ]
@@ -291,6 +292,19 @@ class Results:
             f"Results({self.data['recognizer']['name']!r} on {self.data['suite']['id']!r}, "
             f"{len(self.records)} problems, F1={f1})"
         )
+
+
+def stored_files(records: Sequence[dict[str, Any]]) -> tuple[tuple[str, str], ...]:
+    """``(name, sha256)`` of every stored file the records say was read (``artifacts``).
+
+    Each file once, in the order first read; empty when none was, or the
+    records predate the field.
+    """
+    return tuple(
+        dict.fromkeys(
+            (str(a["name"]), str(a["sha256"])) for r in records for a in r.get("artifacts", ())
+        )
+    )
 
 
 def strip_timings(obj: Any) -> Any:

@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from gdgr_bench.harness.results import stored_files
+
 __all__ = [
     "PHASES_ADAPT",
     "Provenance",
@@ -36,10 +38,9 @@ class Provenance:
         privileged: Whether the recognizer reads privileged information (ceilings).
         seeds: Seeds evaluated.
         hardware: Free-form hardware description.
-        stored_files: ``(name, sha256)`` of every stored file (trained memory)
-            the records say the recognizer read, each once, in the order first
-            read; empty when it read none or the records predate the field.
-            Their training is not part of the row's adaptation cost.
+        stored_files: The trained memories the records say the recognizer
+            read (:func:`~gdgr_bench.harness.results.stored_files`); their
+            training is not part of the row's adaptation cost.
     """
 
     package_version: str
@@ -109,13 +110,7 @@ def provenance(doc: dict[str, Any]) -> Provenance:
         privileged=bool(rec.get("privileged", False)),
         seeds=tuple(int(s) for s in doc["seeds"]),
         hardware=dict(doc.get("hardware") or {}),
-        stored_files=tuple(
-            dict.fromkeys(
-                (str(a["name"]), str(a["sha256"]))
-                for r in doc["records"]
-                for a in r.get("artifacts", ())
-            )
-        ),
+        stored_files=stored_files(doc["records"]),
     )
 
 

@@ -219,6 +219,7 @@ def verify_submission(
             reruns = {s: futures[s].result() for s in jobs}
     else:
         reruns = {s: _rerun_seed(*job) for s, job in jobs.items()}
+    names_files = any("artifacts" in r for r in doc["records"])
     for run_seed, rows in wanted.items():
         for index, i in sorted(rows.items()):
             rerun = reruns[run_seed][index]
@@ -227,7 +228,7 @@ def verify_submission(
             if ok:
                 agreed += 1
                 continue
-            if any("artifacts" in r for r in doc["records"]):
+            if names_files:
                 files = _artifact_differences(
                     _artifacts_so_far(doc, run_seed, index), rerun["artifacts_so_far"]
                 )
