@@ -3,7 +3,7 @@
 A recognizer that reads trained memories (DRACO, GC-AURA, Meta-AURA, or a
 user's with an ``artifacts`` attribute) gets them listed in every results
 record as ``{"name", "sha256"}``; ``leaderboard verify`` names the file when a
-rerun with other weights disagrees.
+rerun reads other weights, and marks the mismatch when it then disagrees.
 """
 
 from __future__ import annotations
@@ -71,14 +71,26 @@ def test_records_name_every_memory_read_with_its_digest(draco_runs):
 def test_verify_names_the_memory_whose_weights_changed(draco_runs):
     _, warm, out, memory = draco_runs
     doc = json.loads(out.read_text())
-    assert verify_submission(doc, sample=4)["verified"]
-    # Replace every stored policy's weights by other ones, with a matching sidecar.
-    for sidecar_path in sorted(memory.glob("*.json")):
-        stem = sidecar_path.stem
-        state, meta = load_memory(memory, stem)
-        state["policy"] = {k: torch.zeros_like(v) for k, v in state["policy"].items()}
-        meta = {k: v for k, v in meta.items() if k not in ("format", "weights", "sha256")}
-        save_memory(memory, stem, state, meta)
+    report = verify_submission(doc, sample=4)
+    assert report["verified"] and report["stored_file_differences"] == []
+
+    def zero_weights(network: str) -> None:
+        """Every stored memory's ``network`` zeroed, with a matching sidecar."""
+        for sidecar_path in sorted(memory.glob("*.json")):
+            stem = sidecar_path.stem
+            state, meta = load_memory(memory, stem)
+            state[network] = {k: torch.zeros_like(v) for k, v in state[network].items()}
+            meta = {k: v for k, v in meta.items() if k not in ("format", "weights", "sha256")}
+            save_memory(memory, stem, state, meta)
+
+    # Other critics: recognition reads only the policies, so the rerun agrees,
+    # and the report still says that it read other files.
+    zero_weights("critic")
+    report = verify_submission(doc, sample=4)
+    assert report["verified"] and report["mismatches"] == []
+    assert report["stored_file_differences"]
+    assert all("has SHA-256" in line for line in report["stored_file_differences"])
+    zero_weights("policy")
     report = verify_submission(doc, sample=4)
     assert not report["verified"]
     assert any("stored files differ" in m and "has SHA-256" in m for m in report["mismatches"])

@@ -237,9 +237,17 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     args = ["verify", str(sub.path), "--root", str(store.root), "--sample", "3"]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
-    assert "3/3 sampled problems agree" in result.output and "-> verified" in result.output
+    n = len(json.loads(sub.path.read_text())["records"])
+    assert f"3/3 sampled problems (of {n}) agree" in result.output
+    assert "-> verified" in result.output
     record = json.loads((store.verifications_dir / f"{sub.name}.json").read_text())
     assert record["verified"] and record["content_hash"] == sub.content_hash
+    # --all replays each seed's whole sequence and compares every record.
+    result = runner.invoke(app, [*args, "--all", "--no-record"])
+    assert result.exit_code == 0, result.output
+    assert f"{n}/{n} sampled problems (of {n}) agree" in result.output
+    with pytest.raises(ValueError, match="sample must be at least 1"):
+        verify_submission(json.loads(sub.path.read_text()), sample=0)
 
     # A forged but self-consistent file: better guesses, aggregates recomputed.
     doc = json.loads(real["proximity"].read_text())

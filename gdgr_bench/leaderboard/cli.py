@@ -97,6 +97,13 @@ def verify(
     file: Annotated[Path, typer.Argument(help="A stored submission (or any results file).")],
     root: RootOption = None,
     sample: Annotated[int, typer.Option(min=1, help="Problems to rerun.")] = 4,
+    every: Annotated[
+        bool,
+        typer.Option(
+            "--all",
+            help="Rerun every problem, each seed's whole sequence (in place of --sample).",
+        ),
+    ] = False,
     seed: Annotated[int, typer.Option(help="Seed of the sample draw.")] = 0,
     min_agreement: Annotated[
         float, typer.Option(min=0.0, max=1.0, help="Guess agreement needed to mark it verified.")
@@ -108,7 +115,7 @@ def verify(
         int, typer.Option(min=1, help="Sampled seeds replayed in parallel processes.")
     ] = 1,
 ) -> None:
-    """Rerun a sample of a submission's problems with its registered recognizer and config."""
+    """Rerun a sample of a submission's problems, or all, with its registered recognizer."""
     from gdgr_bench.leaderboard.verify import verify_submission
 
     store = _store(root)
@@ -119,19 +126,26 @@ def verify(
         return
     try:
         report = verify_submission(
-            sub.doc, sample=sample, seed=seed, min_agreement=min_agreement, workers=workers
+            sub.doc,
+            sample=None if every else sample,
+            seed=seed,
+            min_agreement=min_agreement,
+            workers=workers,
         )
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(1) from None
     typer.echo(
-        f"{file}: {report['agreed']}/{report['sampled']} sampled problems agree "
+        f"{file}: {report['agreed']}/{report['sampled']} sampled problems "
+        f"(of {report['record_count']}) agree "
         f"(agreement {report['agreement']:.3f}, max |posterior diff| "
         f"{report['max_posterior_diff']:.2e}) -> "
         + ("verified" if report["verified"] else "NOT verified (stays self-reported)")
     )
     for line in report["mismatches"]:
         typer.echo(f"  mismatch: {line}")
+    for line in report["stored_file_differences"]:
+        typer.echo(f"  stored file: {line}")
     if record and sub.stored:
         path = store.record_verification(sub, report)
         typer.echo(f"recorded: {path}")

@@ -1,4 +1,4 @@
-"""``verify``: rerun a sample of a submission's problems and compare.
+"""``verify``: rerun a sample of a submission's problems (or all of them) and compare.
 
 A recognizer carries memory from problem to problem (``update_memory``, the
 adaptation phases), so problem ``k`` of a seed is only reproducible after
@@ -9,7 +9,8 @@ recognizer built from the registry with the submission's config overrides;
 only the sampled problems are compared. When a rerun disagrees and the
 submission's records name the stored memories they read (``artifacts``), the
 mismatch line also names any file the rerun read with another SHA-256, or
-read where the submission's run did not (or the other way round).
+read where the submission's run did not (or the other way round); the report
+lists such files even where the records agree.
 """
 
 from __future__ import annotations
@@ -26,8 +27,10 @@ __all__ = ["POSTERIOR_ATOL", "verify_submission"]
 POSTERIOR_ATOL = 1e-6
 
 
-def _sample(doc: dict[str, Any], sample: int, seed: int) -> list[int]:
+def _sample(doc: dict[str, Any], sample: int | None, seed: int) -> list[int]:
     n = len(doc["records"])
+    if sample is None:
+        return list(range(n))
     rng = np.random.default_rng(seed)
     return sorted(rng.choice(n, size=min(sample, n), replace=False).tolist())
 
@@ -112,8 +115,8 @@ def _artifacts_so_far(doc: dict[str, Any], run_seed: int, index: int) -> list[di
     return [a for r in records for a in r.get("artifacts", [])]
 
 
-def _artifact_differences(recorded: list[dict[str, str]], rerun: list[dict[str, str]]) -> str:
-    """Which stored files the rerun read otherwise than the submission's run, or ``""``."""
+def _artifact_differences(recorded: list[dict[str, str]], rerun: list[dict[str, str]]) -> list[str]:
+    """Which stored files the rerun read otherwise than the submission's run (one line each)."""
     before = {a["name"]: a["sha256"] for a in recorded}
     after = {a["name"]: a["sha256"] for a in rerun}
     notes = []
@@ -127,12 +130,12 @@ def _artifact_differences(recorded: list[dict[str, str]], rerun: list[dict[str, 
                 f"{name} has SHA-256 {after[name][:12]}... here, "
                 f"{before[name][:12]}... in the submission's run"
             )
-    return "; ".join(notes)
+    return notes
 
 
 def verify_submission(
     doc: dict[str, Any],
-    sample: int = 4,
+    sample: int | None = 4,
     seed: int = 0,
     min_agreement: float = 1.0,
     workers: int = 1,
@@ -141,7 +144,8 @@ def verify_submission(
 
     Args:
         doc: A results document that passed :func:`~gdgr_bench.leaderboard.checks.check_document`.
-        sample: How many (seed, problem) records to rerun.
+        sample: How many (seed, problem) records to rerun; ``None``: every
+            record, the whole run replayed (each seed's sequence to its end).
         seed: Seed of the draw of the sample.
         min_agreement: Fraction of sampled problems whose status, guesses and
             final posterior (within :data:`POSTERIOR_ATOL`) must match.
@@ -150,9 +154,13 @@ def verify_submission(
 
     Returns:
         A JSON-able report: ``verified``, ``agreement``, ``agreed``,
-        ``sampled``, ``records`` (indices into ``records``),
-        ``max_posterior_diff``, ``mismatches`` (one line each), the package
-        version that reran them and the draw seed.
+        ``sampled``, ``record_count`` (the submission's), ``records``
+        (indices into ``records``),
+        ``max_posterior_diff``, ``mismatches`` (one line each),
+        ``stored_file_differences`` (every stored file the reruns read
+        otherwise than the submission's run, whether or not their records
+        agree: other weights can reproduce a row), the package version that
+        reran them and the draw seed.
 
     Raises:
         ValueError: If the recognizer is not registered, or its registered
@@ -164,6 +172,8 @@ def verify_submission(
 
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
+    if sample is not None and sample < 1:
+        raise ValueError(f"sample must be at least 1 (None: every record), got {sample}")
     rec_meta = doc["recognizer"]
     threads = (doc.get("hardware") or {}).get("torch_threads")
     _match_torch_threads(threads)
@@ -220,20 +230,23 @@ def verify_submission(
     else:
         reruns = {s: _rerun_seed(*job) for s, job in jobs.items()}
     names_files = any("artifacts" in r for r in doc["records"])
+    file_differences: set[str] = set()
     for run_seed, rows in wanted.items():
         for index, i in sorted(rows.items()):
             rerun = reruns[run_seed][index]
             ok, diff, why = _compare(doc["records"][i], rerun)
             max_diff = max(max_diff, diff)
-            if ok:
-                agreed += 1
-                continue
+            files = []
             if names_files:
                 files = _artifact_differences(
                     _artifacts_so_far(doc, run_seed, index), rerun["artifacts_so_far"]
                 )
-                if files:
-                    why += f" (stored files differ: {files})"
+                file_differences.update(files)
+            if ok:
+                agreed += 1
+                continue
+            if files:
+                why += f" (stored files differ: {'; '.join(files)})"
             mismatches.append(f"records[{i}] (seed {run_seed}, problem {index}): {why}")
     agreement = agreed / len(chosen) if chosen else 0.0
     return {
@@ -241,10 +254,12 @@ def verify_submission(
         "agreement": agreement,
         "agreed": agreed,
         "sampled": len(chosen),
+        "record_count": len(doc["records"]),
         "records": chosen,
         "min_agreement": min_agreement,
         "max_posterior_diff": max_diff,
         "mismatches": mismatches,
+        "stored_file_differences": sorted(file_differences),
         "sample_seed": seed,
         "rerun_package_version": __version__,
     }
