@@ -261,6 +261,10 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
 
     board = build(store).boards[0]
     assert {r.provenance.recognizer: r.status for r in board.rows} == {"uniform": "verified"}
+    # The page says how much of the row the stored verification reran.
+    (row,) = board.rows
+    assert row.status_label == f"verified (3 of {n} rerun)"
+    assert f"| verified (3 of {n} rerun) |" in (store.root / "LEADERBOARD.md").read_text()
 
 
 def test_verify_in_parallel_gives_the_same_report(real):

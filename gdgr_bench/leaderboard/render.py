@@ -130,7 +130,7 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
                 _fmt_steps(row.adapt_env_steps),
                 _fmt_secs(row.adapt_seconds),
                 f"{row.num_problems}" + (f" ({row.failures} failed)" if row.failures else ""),
-                md_escape(row.status),
+                md_escape(row.status_label),
             ]
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
@@ -347,7 +347,7 @@ def _html_table(board: SuiteBoard, table_id: str) -> str:
             + (f' <span class="warn">({row.failures} failed)</span>' if row.failures else "")
             + "</td>",
             f'<td data-v="{_e(row.status)}"><span class="tag {status_cls}">'
-            f"{_e(row.status)}</span></td>",
+            f"{_e(row.status_label)}</span></td>",
         ]
         body.append(
             f'<tr class="{row.kind}" data-name="{_e(row.name)}" '
@@ -377,7 +377,7 @@ def _detail(row: Row) -> str:
         ("Package version", p.package_version),
         ("Seeds", ", ".join(str(s) for s in p.seeds)),
         ("Problems scored", f"{row.num_problems} ({row.failures} failed)"),
-        ("Status", row.status),
+        ("Status", row.status_label),
     ]
     if p.stored_files:
         files = "; ".join(f"{name} (SHA-256 {digest})" for name, digest in p.stored_files)

@@ -109,6 +109,17 @@ class Row:
     content_hash: str
     verification: dict[str, Any] | None = field(default=None, repr=False)
 
+    @property
+    def status_label(self) -> str:
+        """The status as the page shows it: with how many problems a verification reran.
+
+        ``verify`` reruns a sample by default and every problem with ``--all``;
+        a reader should see which backs the word.
+        """
+        if self.verification is None or "sampled" not in self.verification:
+            return self.status
+        return f"{self.status} ({self.verification['sampled']} of {self.num_problems} rerun)"
+
 
 @dataclass(frozen=True)
 class SuiteBoard:
