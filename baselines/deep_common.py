@@ -1330,6 +1330,8 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # Each fine-tune from the meta-policy with its std doubled
         # (finetune_init_temperature=2, the MiniGrid remedy): 0.46 / 0.475 on
         # seeds 10-13 / 14-17 against 0.425 / 0.475, no clear gain, so 1 stays.
+        # Its std divided by 4 instead (finetune_init_temperature=0.25, about
+        # GC-AURA's spread): 0.41 on 10-13.
         # Fine-tuned to competence instead, as the paper's recognition table
         # (its policies after ~500 fine-tune iterations), with DRACO's rule:
         # until 95% of the last 10 iterations' training episodes reach the goal,
@@ -1367,6 +1369,15 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # suite's 8 mazes at training seed 1: 0.375 / 0.44. A fresh init
         # (train_meta_aura.py --iterations 0, the same fine-tune): 0.46 /
         # 0.44. So no meta-policy here recognizes better than no meta-training.
+        # GC-AURA's control cost (0.1 ||a||^2 a step; scripts/train_meta_aura.py
+        # --meta-action-cost 0.1, 41 iterations, 19 min) in meta-training
+        # (meta_action_cost), the fine-tunes (action_cost) or both: mean
+        # accuracy on seeds 10-13 0.45 (meta-training only) / 0.39 (both) /
+        # 0.38 (fine-tunes only, from the shipped meta-policy) against 0.425,
+        # training seed 0. It narrows the meta-policy (std 1.0 -> 0.6) but
+        # does not turn its fine-tuned copies toward the actor's force
+        # (benchmarks/policy_force.py: median cosine 0.09 against 0.16), so
+        # both stay 0.
         return {
             "reward_shaping": POINTMAZE_STEPS_PER_CELL,
             "meta_iterations": 41,

@@ -50,6 +50,7 @@ from gdgr_bench.baselines.deep_common import (
     EpisodeMonitor,
     PolicyScorer,
     SuccessWindow,
+    check_action_cost,
     check_exploring_starts,
     loaded_file,
     memory_source,
@@ -178,6 +179,15 @@ class MetaAuraConfig:
         meta_exploring_starts: The same share for the meta-training envs of
             InitMemory: from random starts the meta-policy cannot settle on
             one sweep from the domain's start (see the MiniGrid preset).
+        action_cost: Control cost ``c * ||a||^2`` subtracted from the reward
+            of every fine-tuning env
+            (:class:`~gdgr_bench.baselines.deep_common.ActionCost`, GC-AURA's
+            PointMaze aid: the domain's reward spares no force, and the paper's
+            distance compares the force with the actor's); continuous actions
+            only. 0: the domain's reward.
+        meta_action_cost: The same for the meta-training envs of InitMemory,
+            so that the init the fine-tunes start from pushes as the
+            fine-tunes' reward asks.
         temperature: Posterior temperature ``T`` of ``softmax(-d / T)``.
         kl_smoothing: Smoothing of the observation pseudo-policy (discrete).
         kl_direction: ``"policy_to_observed"`` (the paper's) or ``"observed_to_policy"``.
@@ -210,6 +220,8 @@ class MetaAuraConfig:
     exploring_starts: float = 0.0
     meta_exploring_starts: float = 0.0
     meta_reward_shaping: float = 0.0
+    action_cost: float = 0.0
+    meta_action_cost: float = 0.0
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
@@ -248,7 +260,7 @@ class MetaAuraConfig:
             raise ValueError(
                 f"finetune_entropy_coeff must be >= 0, got {self.finetune_entropy_coeff}"
             )
-        for name in ("reward_shaping", "meta_reward_shaping"):
+        for name in ("reward_shaping", "meta_reward_shaping", "action_cost", "meta_action_cost"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         for name in ("exploring_starts", "meta_exploring_starts"):
@@ -334,8 +346,9 @@ def memory_config_differences(
     A shipped memory is loaded as trained, so these settings do nothing in a
     shipped run. Compared: the MAML-TRPO config (:func:`maml_config_for`, its
     seed aside: the memory's own is used), the meta-iterations the memory ran,
-    and its meta-training shaping and exploring starts where the sidecar
-    records them.
+    and its meta-training shaping, exploring starts and control cost where
+    the sidecar records them (a sidecar without ``meta_action_cost`` predates
+    the field: its memory was meta-trained without a control cost).
 
     Returns:
         ``{setting: (the memory's value, the config's)}``; MAML fields are
@@ -351,9 +364,10 @@ def memory_config_differences(
     }
     if "meta_iterations" in sidecar and int(sidecar["meta_iterations"]) != asked["iterations"]:
         out["meta_iterations"] = (int(sidecar["meta_iterations"]), asked["iterations"])
-    for name in ("meta_reward_shaping", "meta_exploring_starts"):
-        if name in sidecar and float(sidecar[name]) != float(getattr(config, name)):
-            out[name] = (sidecar[name], getattr(config, name))
+    recorded = {"meta_action_cost": 0.0, **sidecar}
+    for name in ("meta_reward_shaping", "meta_exploring_starts", "meta_action_cost"):
+        if name in recorded and float(recorded[name]) != float(getattr(config, name)):
+            out[name] = (recorded[name], getattr(config, name))
     return out
 
 
@@ -406,6 +420,7 @@ def meta_train(
     callback: Callable[[MAMLTRPO, dict[str, float]], bool | None] | None = None,
     reward_shaping: float = 0.0,
     exploring_starts: float = 0.0,
+    action_cost: float = 0.0,
 ) -> MAMLTRPO:
     """MAML-TRPO over tasks ``(D ~ U(prior), g ~ U(goals of D))``.
 
@@ -419,6 +434,7 @@ def meta_train(
         reward_shaping: See :attr:`MetaAuraConfig.meta_reward_shaping` (discounted
             with the meta-training ``gamma``).
         exploring_starts: See :attr:`MetaAuraConfig.meta_exploring_starts`.
+        action_cost: See :attr:`MetaAuraConfig.meta_action_cost`.
 
     Returns:
         The trained :class:`MAMLTRPO` (its ``policy`` is the meta-policy).
@@ -427,8 +443,10 @@ def meta_train(
     domains = list(prior_domains)
     for domain in domains:
         check_exploring_starts(domain, exploring_starts, "meta-aura")
+        check_action_cost(domain, action_cost, "meta-aura")
     factories = [
-        shaped_env_factory(d, reward_shaping, maml_config.gamma, exploring_starts) for d in domains
+        shaped_env_factory(d, reward_shaping, maml_config.gamma, exploring_starts, action_cost)
+        for d in domains
     ]
 
     def task_fn(rng: np.random.Generator) -> Callable[[], gym.Env]:
@@ -678,6 +696,7 @@ class MetaAuraRecognizer(DistanceInference):
             budget.env_steps,
             reward_shaping=self.config.meta_reward_shaping,
             exploring_starts=self.config.meta_exploring_starts,
+            action_cost=self.config.meta_action_cost,
         )
         self.meta_history = list(maml.history)
         self._family = family
@@ -754,6 +773,7 @@ class MetaAuraRecognizer(DistanceInference):
                 f"Meta-AURA memory is for {self._family!r} domains, got {domain.family!r}"
             )
         check_exploring_starts(domain, self.config.exploring_starts, self.name)
+        check_action_cost(domain, self.config.action_cost, self.name)
         self._domain = domain
         self._goals = ()
         self._policies = []
@@ -820,7 +840,11 @@ class MetaAuraRecognizer(DistanceInference):
         seed = _stable_seed(self.config.seed, *key)
         cfg = finetune_config(self.config, self._maml_config, seed)
         make = shaped_env_factory(
-            domain, self.config.reward_shaping, cfg.gamma, self.config.exploring_starts
+            domain,
+            self.config.reward_shaping,
+            cfg.gamma,
+            self.config.exploring_starts,
+            self.config.action_cost,
         )
         successes: list[bool] = []
 

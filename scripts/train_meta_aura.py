@@ -70,6 +70,13 @@ def main() -> None:
         help="MetaAuraConfig.meta_exploring_starts (default: the family's training preset)",
     )
     parser.add_argument(
+        "--meta-action-cost",
+        type=float,
+        default=None,
+        help="MetaAuraConfig.meta_action_cost (continuous actions; default: the family's "
+        "training preset)",
+    )
+    parser.add_argument(
         "--override", action="append", default=[], help="MAMLConfig field=JSON value (repeatable)"
     )
     parser.add_argument(
@@ -118,6 +125,7 @@ def main() -> None:
         "meta_iterations": args.iterations,
         "meta_reward_shaping": args.meta_reward_shaping,
         "meta_exploring_starts": args.meta_exploring_starts,
+        "meta_action_cost": args.meta_action_cost,
         "meta_random_mazes": args.random_mazes or None,
         "meta_random_layouts": args.random_layouts or None,
         "seed": args.seed,
@@ -142,6 +150,7 @@ def main() -> None:
             "seed": args.seed,
             "meta_reward_shaping": config.meta_reward_shaping,
             "meta_exploring_starts": config.meta_exploring_starts,
+            "meta_action_cost": config.meta_action_cost,
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
             "prior_hash": prior_hash(prior),
@@ -180,6 +189,7 @@ def main() -> None:
         callback=callback,
         reward_shaping=config.meta_reward_shaping,
         exploring_starts=config.meta_exploring_starts,
+        action_cost=config.meta_action_cost,
     )
     save(maml)
     print(

@@ -19,6 +19,7 @@ from gdgr_bench.baselines.deep_common import (
     ExploringStarts,
     PotentialShaping,
     shaped_env_factory,
+    training_preset,
 )
 from gdgr_bench.baselines.distances import kl_divergence
 from gdgr_bench.baselines.maml import MAMLConfig
@@ -432,6 +433,52 @@ def test_reward_shaping_wraps_every_task_env():
         MetaAuraConfig(reward_shaping=-1.0)
 
 
+def test_control_cost_reaches_meta_training_and_each_fine_tune():
+    # Same seed, so the first batches are the same episodes: only the reward
+    # differs, by the cost of the force applied.
+    maze = [[1, 1, 1, 1, 1], [1, 0, 0, 0, 1], [1, 0, 1, 0, 1], [1, 0, 0, 0, 1], [1, 1, 1, 1, 1]]
+    domain = make_domain({"family": "pointmaze", "maze_map": maze, "max_episode_steps": 20})
+    goal = domain.validate_goal("1x3")
+    tiny = MetaAuraConfig(
+        meta_iterations=1,
+        meta_overrides=dict(adapt_bsz=2, meta_bsz=1, adapt_steps=1, hidden=(16,), num_envs=2),
+        finetune_iterations=1,
+        finetune_batch_episodes=2,
+        finetune_num_envs=1,
+    )
+    returns = {}
+    for cost in (0.0, 0.5):
+        rec = MetaAuraRecognizer(replace(tiny, action_cost=cost, meta_action_cost=cost))
+        rec.init_memory((domain,), Budget())
+        rec.adapt_domain(domain, Budget())
+        rec.adapt_goals((goal,), Budget())
+        (history,) = rec.finetune_histories.values()
+        returns[cost] = (rec.meta_history[0]["pre_return"], history[0]["mean_return"])
+    assert returns[0.5][0] < returns[0.0][0]  # meta-training's tasks
+    assert returns[0.5][1] < returns[0.0][1]  # the goal's fine-tune
+    # Discrete actions have no force to charge: refused, in both phases.
+    with pytest.raises(ValueError, match="action_cost=0.1.*not continuous"):
+        MetaAuraRecognizer(replace(CONFIG, meta_action_cost=0.1)).init_memory(PRIOR, Budget())
+    minigrid = MetaAuraRecognizer(replace(CONFIG, action_cost=0.1, meta_iterations=0))
+    minigrid.init_memory(PRIOR, Budget())
+    with pytest.raises(ValueError, match="action_cost=0.1.*not continuous"):
+        minigrid.adapt_domain(HELD_OUT, Budget())
+    for name in ("action_cost", "meta_action_cost"):
+        with pytest.raises(ValueError, match=name):
+            MetaAuraConfig(**{name: -0.1})
+
+
+def test_a_memory_without_a_recorded_control_cost_was_meta_trained_without_one():
+    sidecar = load_memory(MEMORY_DIR, "pointmaze")[1]
+    assert "meta_action_cost" not in sidecar  # shipped before the field existed
+    preset = MetaAuraConfig(**training_preset("meta-aura", "pointmaze"))
+    assert memory_config_differences(preset, "pointmaze", sidecar) == {}
+    asked = replace(preset, meta_action_cost=0.1)
+    assert memory_config_differences(asked, "pointmaze", sidecar) == {
+        "meta_action_cost": (0.0, 0.1)
+    }
+
+
 def test_bad_config_and_phase_order():
     with pytest.raises(ValueError, match="memory"):
         MetaAuraConfig(memory="warm")
@@ -467,15 +514,13 @@ def test_bad_config_and_phase_order():
 
 def test_shipped_meta_policies_were_trained_with_the_family_presets():
     # A cold run with the preset must meta-train what is shipped: the sidecar
-    # records the meta-training envs' random starts and shaping, the MAML-TRPO
-    # config and the iterations run (a wall-clock cap may have cut them short
-    # of the config's).
-    from gdgr_bench.baselines.deep_common import training_preset
-
+    # records the meta-training envs' random starts, shaping and control cost
+    # (absent: none), the MAML-TRPO config and the iterations run (a
+    # wall-clock cap may have cut them short of the config's).
     for family in ("minigrid", "pointmaze"):
         _, sidecar = load_memory(MEMORY_DIR, family)
         preset = training_preset("meta-aura", family)
-        for field in ("meta_exploring_starts", "meta_reward_shaping"):
+        for field in ("meta_exploring_starts", "meta_reward_shaping", "meta_action_cost"):
             assert sidecar.get(field, 0.0) == preset.get(field, 0.0), (family, field)
         # ... on the prior the preset names, not the paper's suite's one-domain prior
         assert preset["meta_prior"] == sidecar["suite_id"], family

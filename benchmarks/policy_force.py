@@ -1,0 +1,104 @@
+"""How DRACO's, GC-AURA's and Meta-AURA's PointMaze policies push, beside the actor.
+
+The continuous counterpart of ``policy_agreement.py``. For each goal of
+``gdgr/pointmaze-aura-v0`` (Four-Rooms 11x11), the goal's policy is asked for
+its action distribution at every step of 10 actor trajectories toward that
+goal that no suite uses (``generate_trajectory`` seeds 10000-10009, no
+noise). Printed per goal, and as the mean over goals in the last row:
+
+* force: the norm of the policy's mean action clipped to the action box, as
+  the simulator clips it, beside the actor's own ``|a|``;
+* std: the policy's mean action standard deviation;
+* median cosine between that clipped mean and the actor's action.
+
+The paper's Wasserstein distance compares each observed action with the
+policy's samples, so a policy that pushes harder than the actor, or
+elsewhere, is far from it whatever its goal (see "What the paper's
+distances allow" in ``docs/results.md``).
+
+    python benchmarks/policy_force.py --recognizer draco      # shipped policies
+    python benchmarks/policy_force.py --recognizer gc-aura
+    python benchmarks/policy_force.py --recognizer meta-aura [--memory-dir DIR] \\
+        [--config meta_action_cost=0.1 action_cost=0.1]
+
+DRACO and GC-AURA read their shipped memories (``--memory-dir`` for others,
+which must hold every goal's policy: nothing is trained). Meta-AURA
+fine-tunes each goal as its PointMaze preset does (10 TRPO iterations, about
+1 min for the five goals) from the shipped meta-policy or the one in
+``--memory-dir`` (a ``scripts/train_meta_aura.py --out DIR``). ``--config``
+items (``field=JSON``) override the preset's config fields.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import torch
+from gdgr_bench.baselines.deep_common import training_preset
+from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
+from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
+from gdgr_bench.baselines.meta_aura import MetaAuraConfig, MetaAuraRecognizer
+
+from gdgr_bench.core import Budget
+from gdgr_bench.domains import make_domain
+from gdgr_bench.suites.standard import FOUR_ROOMS_GOALS
+
+SEEDS = range(10000, 10010)
+RECOGNIZERS = {
+    "draco": (DracoConfig, DracoRecognizer),
+    "gc-aura": (GCAuraConfig, GCAuraRecognizer),
+    "meta-aura": (MetaAuraConfig, MetaAuraRecognizer),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--recognizer", choices=sorted(RECOGNIZERS), default="draco")
+    parser.add_argument("--memory-dir", default=None)
+    parser.add_argument(
+        "--config", nargs="*", default=[], metavar="FIELD=JSON", help="config fields to override"
+    )
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    fields = training_preset(args.recognizer, "pointmaze")
+    fields["memory"] = "shipped"
+    if args.memory_dir is not None:
+        fields["memory_dir"] = args.memory_dir
+    for item in args.config:
+        name, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--config items are FIELD=JSON, got {item!r}")
+        fields[name] = json.loads(value)
+    config_cls, recognizer_cls = RECOGNIZERS[args.recognizer]
+    recognizer = recognizer_cls(config_cls(**fields), seed=0)
+    domain = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    goals = [domain.validate_goal(name) for name in FOUR_ROOMS_GOALS]
+    # Meta-AURA's preset names its meta-training prior, which replaces this empty one.
+    recognizer.init_memory((), Budget())
+    recognizer.adapt_domain(domain, Budget())
+    recognizer.adapt_goals(goals, Budget())
+    low = np.asarray(domain.action_space.low, np.float32)
+    high = np.asarray(domain.action_space.high, np.float32)
+
+    print(f"{'goal':>6} {'force':>6} {'actor':>6} {'std':>5} {'cos':>6}")
+    rows = []
+    for goal in goals:
+        steps = [s for seed in SEEDS for s in domain.generate_trajectory(goal, 0.0, seed).steps]
+        views = np.stack([np.asarray(s.observation, np.float32).reshape(-1) for s in steps])
+        actions = np.stack([np.asarray(s.action, np.float32) for s in steps])
+        dist = recognizer.action_distribution(views, goal)
+        mean = np.clip(dist.mean.numpy(), low, high)
+        std = float(dist.stddev.numpy().mean())
+        norms = np.linalg.norm(mean, axis=1)
+        cosine = (mean * actions).sum(1) / (norms * np.linalg.norm(actions, axis=1) + 1e-9)
+        row = (float(norms.mean()), float(np.linalg.norm(actions, axis=1).mean()), std)
+        rows.append((*row, float(np.median(cosine))))
+        print(f"{goal.name:>6} {rows[-1][0]:6.2f} {row[1]:6.2f} {std:5.2f} {rows[-1][3]:6.2f}")
+    means = np.mean(rows, axis=0)
+    print(f"{'mean':>6} {means[0]:6.2f} {means[1]:6.2f} {means[2]:5.2f} {means[3]:6.2f}")
+
+
+if __name__ == "__main__":
+    main()
