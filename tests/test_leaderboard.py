@@ -289,6 +289,24 @@ def test_verify_accepts_a_config_field_added_later_at_its_default():
     assert _comparable_config(changed, older) != older
 
 
+def test_verify_accepts_a_nested_config_field_added_later_at_its_default():
+    # The minigrid-dynamic DRACO row was made before TRPOConfig.entropy_coeff.
+    from gdgr_bench.baselines.draco import DracoConfig
+    from gdgr_bench.baselines.trpo import TRPOConfig
+
+    from gdgr_bench.leaderboard.verify import _comparable_config
+
+    built = DracoConfig()
+    older = json.loads(json.dumps(dataclasses.asdict(built)))
+    del older["trpo"]["entropy_coeff"]
+    assert _comparable_config(built, older) == older
+    changed = DracoConfig(trpo=TRPOConfig(entropy_coeff=0.2))
+    assert _comparable_config(changed, older) != older
+    # A whole nested config added later, at its default, is dropped too.
+    del older["trpo"]
+    assert _comparable_config(built, older) == older
+
+
 def test_verify_unregistered_recognizer_stays_self_reported(synthetic, store, tmp_path):
     doc = copy.deepcopy(synthetic)
     doc["recognizer"]["name"] = doc["recognizer"]["target"] = "my-recognizer"

@@ -40,14 +40,25 @@ def _comparable_config(built: Any, submitted: Any) -> Any:
 
     A config field the submitted config lacks is dropped when the rebuilt
     value is that field's default: a field added later with a default that
-    keeps the old behaviour (the way configs grow here). Any other
-    difference is kept and fails the comparison.
+    keeps the old behaviour (the way configs grow here). Nested configs (a
+    DRACO config's ``trpo``) are compared the same way, field by field. Any
+    other difference is kept and fails the comparison.
     """
     config = json.loads(json.dumps(dataclasses.asdict(built), default=str))
+    return _without_later_defaults(built, config, submitted)
+
+
+def _without_later_defaults(built: Any, config: Any, submitted: Any) -> Any:
+    """``config`` (``built`` as JSON) less the fields that ``submitted`` lacks at their default."""
     if not isinstance(submitted, dict) or not dataclasses.is_dataclass(built):
         return config
     for f in dataclasses.fields(built):
-        if f.name in submitted or f.name not in config:
+        if f.name not in config:
+            continue
+        if f.name in submitted:
+            config[f.name] = _without_later_defaults(
+                getattr(built, f.name), config[f.name], submitted[f.name]
+            )
             continue
         if f.default is not dataclasses.MISSING:
             default = f.default
@@ -55,9 +66,13 @@ def _comparable_config(built: Any, submitted: Any) -> Any:
             default = f.default_factory()
         else:
             continue
-        if config[f.name] == json.loads(json.dumps(default, default=str)):
+        if config[f.name] == json.loads(json.dumps(_as_json(default), default=str)):
             del config[f.name]
     return config
+
+
+def _as_json(value: Any) -> Any:
+    return dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
 
 
 def _match_torch_threads(threads: Any) -> None:
