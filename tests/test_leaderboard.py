@@ -265,6 +265,13 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     (row,) = board.rows
     assert row.status_label == f"verified (3 of {n} rerun)"
     assert f"| verified (3 of {n} rerun) |" in (store.root / "LEADERBOARD.md").read_text()
+    # Verified on every problem, the row says so, and its detail view does not
+    # list every index.
+    assert runner.invoke(app, [*args, "--all"]).exit_code == 0
+    build(store)
+    assert f"| verified ({n} of {n} rerun) |" in (store.root / "LEADERBOARD.md").read_text()
+    page = (store.root / "site" / "index.html").read_text()
+    assert f"&quot;records&quot;: &quot;all {n}&quot;" in page
 
 
 def test_verify_in_parallel_gives_the_same_report(real):

@@ -388,6 +388,9 @@ def _detail(row: Row) -> str:
     verification = ""
     if row.verification is not None:
         v = {k: row.verification[k] for k in sorted(row.verification) if k != "content_hash"}
+        if v.get("records") == list(range(row.num_problems)):
+            # verify --all: the indices are every record's; listing them says nothing.
+            v["records"] = f"all {row.num_problems}"
         verification = (
             "<h4>Verification</h4><pre>"
             f"{_e(json.dumps(v, indent=2, sort_keys=True, ensure_ascii=True))}</pre>"
