@@ -338,6 +338,11 @@ def maml_config_for(family: str, config: MetaAuraConfig, seed: int) -> MAMLConfi
     return MAMLConfig.minigrid(**overrides)
 
 
+#: The meta-training envs' aids: a memory's sidecar records them, and a config
+#: that asks other values of a shipped memory is warned (absent: 0, none).
+META_TRAINING_AIDS = ("meta_reward_shaping", "meta_exploring_starts", "meta_action_cost")
+
+
 def memory_config_differences(
     config: MetaAuraConfig, family: str, sidecar: dict[str, Any]
 ) -> dict[str, tuple[Any, Any]]:
@@ -365,7 +370,7 @@ def memory_config_differences(
     if "meta_iterations" in sidecar and int(sidecar["meta_iterations"]) != asked["iterations"]:
         out["meta_iterations"] = (int(sidecar["meta_iterations"]), asked["iterations"])
     recorded = {"meta_action_cost": 0.0, **sidecar}
-    for name in ("meta_reward_shaping", "meta_exploring_starts", "meta_action_cost"):
+    for name in META_TRAINING_AIDS:
         if name in recorded and float(recorded[name]) != float(getattr(config, name)):
             out[name] = (recorded[name], getattr(config, name))
     return out
@@ -659,6 +664,8 @@ class MetaAuraRecognizer(DistanceInference):
         self._prior_hash: str | None = None
         self._maml_config: MAMLConfig | None = None
         self._meta_state: dict[str, torch.Tensor] | None = None
+        # META_TRAINING_AIDS the meta-policy was trained with, for its sidecar.
+        self._meta_aids: dict[str, float] = {}
         self._memory: dict[tuple[str, str], TRPO] = {}
         self._domain: Any = None
         self._goals: tuple[Goal, ...] = ()
@@ -701,6 +708,7 @@ class MetaAuraRecognizer(DistanceInference):
         self.meta_history = list(maml.history)
         self._family = family
         self._meta_state = maml.policy_state_dict()
+        self._meta_aids = {name: float(getattr(cfg, name)) for name in META_TRAINING_AIDS}
         self.stats["meta_iterations"] += maml.iteration
         self.stats["meta_env_steps"] += maml.total_frames
         self.stats["meta_seconds"] += time.perf_counter() - start
@@ -752,6 +760,7 @@ class MetaAuraRecognizer(DistanceInference):
         self._family = family
         self._maml_config = MAMLConfig.from_dict(meta["maml_config"])
         self._meta_state = state
+        self._meta_aids = {name: float(meta[name]) for name in META_TRAINING_AIDS if name in meta}
         self.stats["memory_prior_match"] = 1.0 if match else 0.0
         self.stats["memory_config_match"] = 0.0 if differences else 1.0
 
@@ -938,6 +947,11 @@ class MetaAuraRecognizer(DistanceInference):
     ) -> tuple[Path, Path]:
         """Write the meta-policy as a shippable memory (see :func:`save_memory`).
 
+        The sidecar records the aids it was meta-trained with
+        (:data:`META_TRAINING_AIDS`: the config's after a cold InitMemory, the
+        loaded sidecar's after a shipped one), so that loading it warns of a
+        config that asks for others, as for the shipped memories.
+
         Raises:
             ValueError: Before InitMemory.
         """
@@ -952,6 +966,7 @@ class MetaAuraRecognizer(DistanceInference):
             "meta_iterations": int(self.stats["meta_iterations"]),
             "meta_env_steps": int(self.stats["meta_env_steps"]),
             "meta_seconds": round(float(self.stats["meta_seconds"]), 1),
+            **self._meta_aids,
             **(extra or {}),
         }
         return save_memory(directory, self._family, self._meta_state, sidecar)

@@ -33,6 +33,7 @@ from _checkout import require_this_checkout
 from gdgr_bench.baselines.deep_common import training_preset
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
+    META_TRAINING_AIDS,
     MetaAuraConfig,
     maml_config_for,
     meta_train,
@@ -148,9 +149,7 @@ def main() -> None:
         sidecar = {
             "maml_config": data,
             "seed": args.seed,
-            "meta_reward_shaping": config.meta_reward_shaping,
-            "meta_exploring_starts": config.meta_exploring_starts,
-            "meta_action_cost": config.meta_action_cost,
+            **{name: getattr(config, name) for name in META_TRAINING_AIDS},
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
             "prior_hash": prior_hash(prior),

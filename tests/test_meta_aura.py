@@ -26,6 +26,7 @@ from gdgr_bench.baselines.maml import MAMLConfig
 from gdgr_bench.baselines.meta_aura import (
     HELD_OUT_SUITE,
     MEMORY_DIR,
+    META_TRAINING_AIDS,
     CandidateGoalEnv,
     MetaAuraConfig,
     MetaAuraRecognizer,
@@ -206,6 +207,12 @@ def test_a_shipped_memory_warns_of_meta_settings_it_was_not_trained_with(trained
     assert memory_config_differences(asked, "minigrid", sidecar) == {
         "meta_overrides.entropy_coeff": (0.0, 0.5),
         "meta_iterations": (5, 7),
+    }
+    # The sidecar records the meta-training's aids, so other ones are noticed.
+    assert {k: sidecar[k] for k in META_TRAINING_AIDS} == dict.fromkeys(META_TRAINING_AIDS, 0.0)
+    starts = replace(as_trained, meta_exploring_starts=0.5)
+    assert memory_config_differences(starts, "minigrid", sidecar) == {
+        "meta_exploring_starts": (0.0, 0.5)
     }
 
 
