@@ -26,53 +26,43 @@ which must hold every goal's policy: nothing is trained). Meta-AURA
 fine-tunes each goal as its PointMaze preset does (10 TRPO iterations, about
 1 min for the five goals) from the shipped meta-policy or the one in
 ``--memory-dir`` (a ``scripts/train_meta_aura.py --out DIR``). ``--config``
-items (``field=JSON``) override the preset's config fields.
+items (``key=value``, as ``gdgr-bench run --config`` takes them) override the
+preset's config fields.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 import torch
-from gdgr_bench.baselines.deep_common import training_preset
-from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
-from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
-from gdgr_bench.baselines.meta_aura import MetaAuraConfig, MetaAuraRecognizer
 
 from gdgr_bench.core import Budget
 from gdgr_bench.domains import make_domain
+from gdgr_bench.recognizers import make_recognizer, parse_overrides, training_preset
 from gdgr_bench.suites.standard import FOUR_ROOMS_GOALS
 
 SEEDS = range(10000, 10010)
-RECOGNIZERS = {
-    "draco": (DracoConfig, DracoRecognizer),
-    "gc-aura": (GCAuraConfig, GCAuraRecognizer),
-    "meta-aura": (MetaAuraConfig, MetaAuraRecognizer),
-}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--recognizer", choices=sorted(RECOGNIZERS), default="draco")
+    parser.add_argument("--recognizer", choices=("draco", "gc-aura", "meta-aura"), default="draco")
     parser.add_argument("--memory-dir", default=None)
     parser.add_argument(
-        "--config", nargs="*", default=[], metavar="FIELD=JSON", help="config fields to override"
+        "--config", nargs="*", default=[], metavar="KEY=VALUE", help="config fields to override"
     )
     args = parser.parse_args()
+    try:
+        overrides = parse_overrides(args.config)
+    except ValueError as exc:
+        parser.error(str(exc))
     torch.set_num_threads(1)
     fields = training_preset(args.recognizer, "pointmaze")
     fields["memory"] = "shipped"
     if args.memory_dir is not None:
         fields["memory_dir"] = args.memory_dir
-    for item in args.config:
-        name, sep, value = item.partition("=")
-        if not sep:
-            parser.error(f"--config items are FIELD=JSON, got {item!r}")
-        fields[name] = json.loads(value)
-    config_cls, recognizer_cls = RECOGNIZERS[args.recognizer]
-    recognizer = recognizer_cls(config_cls(**fields), seed=0)
+    recognizer = make_recognizer(args.recognizer, {**fields, **overrides}, seed=0)
     domain = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
     goals = [domain.validate_goal(name) for name in FOUR_ROOMS_GOALS]
     # Meta-AURA's preset names its meta-training prior, which replaces this empty one.
@@ -90,14 +80,24 @@ def main() -> None:
         actions = np.stack([np.asarray(s.action, np.float32) for s in steps])
         dist = recognizer.action_distribution(views, goal)
         mean = np.clip(dist.mean.numpy(), low, high)
-        std = float(dist.stddev.numpy().mean())
-        norms = np.linalg.norm(mean, axis=1)
-        cosine = (mean * actions).sum(1) / (norms * np.linalg.norm(actions, axis=1) + 1e-9)
-        row = (float(norms.mean()), float(np.linalg.norm(actions, axis=1).mean()), std)
-        rows.append((*row, float(np.median(cosine))))
-        print(f"{goal.name:>6} {rows[-1][0]:6.2f} {row[1]:6.2f} {std:5.2f} {rows[-1][3]:6.2f}")
-    means = np.mean(rows, axis=0)
-    print(f"{'mean':>6} {means[0]:6.2f} {means[1]:6.2f} {means[2]:5.2f} {means[3]:6.2f}")
+        force = np.linalg.norm(mean, axis=1)
+        actor = np.linalg.norm(actions, axis=1)
+        cosine = (mean * actions).sum(1) / (force * actor + 1e-9)
+        rows.append(
+            (
+                float(force.mean()),
+                float(actor.mean()),
+                float(dist.stddev.numpy().mean()),
+                float(np.median(cosine)),
+            )
+        )
+        print(_line(goal.name, rows[-1]))
+    print(_line("mean", tuple(np.mean(rows, axis=0))))
+
+
+def _line(label: str, figures: tuple[float, ...]) -> str:
+    force, actor, std, cosine = figures
+    return f"{label:>6} {force:6.2f} {actor:6.2f} {std:5.2f} {cosine:6.2f}"
 
 
 if __name__ == "__main__":

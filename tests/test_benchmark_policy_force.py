@@ -23,7 +23,7 @@ def test_prints_each_goals_force_spread_and_direction(monkeypatch, capsys):
         assert std > 0 and -1 <= cosine <= 1
 
 
-def test_config_items_must_be_field_equals_json(monkeypatch):
+def test_config_items_must_be_key_equals_value(monkeypatch):
     script = load_module("benchmarks/policy_force.py")
     monkeypatch.setattr(sys, "argv", ["policy_force.py", "--config", "action_cost"])
     with pytest.raises(SystemExit):

@@ -44,8 +44,7 @@ def _comparable_config(built: Any, submitted: Any) -> Any:
     DRACO config's ``trpo``) are compared the same way, field by field. Any
     other difference is kept and fails the comparison.
     """
-    config = json.loads(json.dumps(dataclasses.asdict(built), default=str))
-    return _without_later_defaults(built, config, submitted)
+    return _without_later_defaults(built, _as_json(built), submitted)
 
 
 def _without_later_defaults(built: Any, config: Any, submitted: Any) -> Any:
@@ -66,13 +65,15 @@ def _without_later_defaults(built: Any, config: Any, submitted: Any) -> Any:
             default = f.default_factory()
         else:
             continue
-        if config[f.name] == json.loads(json.dumps(_as_json(default), default=str)):
+        if config[f.name] == _as_json(default):
             del config[f.name]
     return config
 
 
 def _as_json(value: Any) -> Any:
-    return dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
+    """``value`` (a config, or one of its fields' values) as JSON would give it back."""
+    plain = dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
+    return json.loads(json.dumps(plain, default=str))
 
 
 def _match_torch_threads(threads: Any) -> None:
@@ -251,7 +252,7 @@ def verify_submission(
             rerun = reruns[run_seed][index]
             ok, diff, why = _compare(doc["records"][i], rerun)
             max_diff = max(max_diff, diff)
-            files = []
+            files: list[str] = []
             if names_files:
                 files = _artifact_differences(
                     _artifacts_so_far(doc, run_seed, index), rerun["artifacts_so_far"]
