@@ -1374,7 +1374,7 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # (meta_action_cost), the fine-tunes (action_cost) or both: mean
         # accuracy on seeds 10-13 0.45 (meta-training only) / 0.39 (both) /
         # 0.38 (fine-tunes only, from the shipped meta-policy) against 0.425,
-        # training seed 0. It narrows the meta-policy (std 1.0 -> 0.6) but
+        # training seed 0 (meta-training only, on 14-17: 0.46 against 0.475). It narrows the meta-policy (std 1.0 -> 0.6) but
         # does not turn its fine-tuned copies toward the actor's force
         # (benchmarks/policy_force.py: median cosine 0.09 against 0.16), so
         # both stay 0.
