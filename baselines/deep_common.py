@@ -65,6 +65,7 @@ __all__ = [
     "cap_seconds",
     "check_action_cost",
     "check_exploring_starts",
+    "check_training_aids",
     "check_relative_goal",
     "goal_conditioned_space",
     "goal_inputs",
@@ -524,6 +525,22 @@ def check_action_cost(domain: Any, action_cost: float, who: str) -> None:
             f"{who}: action_cost={action_cost}, but {domain.family} actions are "
             f"{domain.action_space}, not continuous; set action_cost=0"
         )
+
+
+def check_training_aids(
+    domain: Any, who: str, exploring_starts: float = 0.0, action_cost: float = 0.0
+) -> None:
+    """Raise if ``domain`` cannot take the training aids asked of it.
+
+    :func:`check_exploring_starts` and :func:`check_action_cost` together:
+    what each learner checks before it trains in a domain, so a bad config
+    fails before any env step is spent.
+
+    Raises:
+        ValueError: Naming the recognizer, the aid and the domain family.
+    """
+    check_exploring_starts(domain, exploring_starts, who)
+    check_action_cost(domain, action_cost, who)
 
 
 def training_env(
@@ -1374,8 +1391,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # (meta_action_cost), the fine-tunes (action_cost) or both: mean
         # accuracy on seeds 10-13 0.45 (meta-training only) / 0.39 (both) /
         # 0.38 (fine-tunes only, from the shipped meta-policy) against 0.425,
-        # training seed 0 (meta-training only, on 14-17: 0.46 against 0.475). It narrows the meta-policy (std 1.0 -> 0.6) but
-        # does not turn its fine-tuned copies toward the actor's force
+        # training seed 0 (meta-training only, on 14-17: 0.46 against 0.475).
+        # It narrows the meta-policy (std 1.0 -> 0.6) but does not turn its
+        # fine-tuned copies toward the actor's force
         # (benchmarks/policy_force.py: median cosine 0.09 against 0.16), so
         # both stay 0.
         return {

@@ -53,8 +53,7 @@ from gdgr_bench.baselines.deep_common import (
     MemoryFiles,
     PolicyScorer,
     cap_seconds,
-    check_action_cost,
-    check_exploring_starts,
+    check_training_aids,
     goal_seed,
     observation_box,
     policy_from_state,
@@ -188,8 +187,9 @@ class DracoRecognizer(DistanceInference):
             ValueError: If the config asks for exploring starts the domain lacks,
                 or for a control cost on discrete actions.
         """
-        check_exploring_starts(domain, self.config.exploring_starts, self.name)
-        check_action_cost(domain, self.config.action_cost, self.name)
+        check_training_aids(
+            domain, self.name, self.config.exploring_starts, self.config.action_cost
+        )
         self._domain = domain
         self._goals = ()
         self._scorers = []

@@ -46,9 +46,8 @@ from gdgr_bench.baselines.deep_common import (
     PolicyScorer,
     RelativeGoalObservation,
     cap_seconds,
-    check_action_cost,
-    check_exploring_starts,
     check_relative_goal,
+    check_training_aids,
     goal_conditioned_space,
     goal_inputs,
     goal_seed,
@@ -191,8 +190,9 @@ class GCAuraRecognizer(DistanceInference):
                 goal input the domain lacks, or a control cost on discrete
                 actions, or a stored policy reads the other goal input.
         """
-        check_exploring_starts(domain, self.config.exploring_starts, self.name)
-        check_action_cost(domain, self.config.action_cost, self.name)
+        check_training_aids(
+            domain, self.name, self.config.exploring_starts, self.config.action_cost
+        )
         check_relative_goal(domain, self.config.relative_goal, self.name)
         self._domain = domain
         self._goals = ()

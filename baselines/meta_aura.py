@@ -50,8 +50,7 @@ from gdgr_bench.baselines.deep_common import (
     EpisodeMonitor,
     PolicyScorer,
     SuccessWindow,
-    check_action_cost,
-    check_exploring_starts,
+    check_training_aids,
     loaded_file,
     memory_source,
     shaped_env_factory,
@@ -447,8 +446,7 @@ def meta_train(
     _family(prior_domains)
     domains = list(prior_domains)
     for domain in domains:
-        check_exploring_starts(domain, exploring_starts, "meta-aura")
-        check_action_cost(domain, action_cost, "meta-aura")
+        check_training_aids(domain, "meta-aura", exploring_starts, action_cost)
     factories = [
         shaped_env_factory(d, reward_shaping, maml_config.gamma, exploring_starts, action_cost)
         for d in domains
@@ -781,8 +779,9 @@ class MetaAuraRecognizer(DistanceInference):
             raise ValueError(
                 f"Meta-AURA memory is for {self._family!r} domains, got {domain.family!r}"
             )
-        check_exploring_starts(domain, self.config.exploring_starts, self.name)
-        check_action_cost(domain, self.config.action_cost, self.name)
+        check_training_aids(
+            domain, self.name, self.config.exploring_starts, self.config.action_cost
+        )
         self._domain = domain
         self._goals = ()
         self._policies = []
