@@ -350,9 +350,11 @@ def memory_config_differences(
     A shipped memory is loaded as trained, so these settings do nothing in a
     shipped run. Compared: the MAML-TRPO config (:func:`maml_config_for`, its
     seed aside: the memory's own is used), the meta-iterations the memory ran,
-    and its meta-training shaping, exploring starts and control cost where
-    the sidecar records them (a sidecar without ``meta_action_cost`` predates
-    the field: its memory was meta-trained without a control cost).
+    and its meta-training shaping, exploring starts and control cost. A
+    sidecar without one of these predates the field (the shipped PointMaze
+    memory records none of them): its memory was meta-trained at the field's
+    default, as :func:`~gdgr_bench.baselines.deep_common.warn_training_aid_mismatches`
+    reads DRACO's and GC-AURA's sidecars.
 
     Returns:
         ``{setting: (the memory's value, the config's)}``; MAML fields are
@@ -368,11 +370,19 @@ def memory_config_differences(
     }
     if "meta_iterations" in sidecar and int(sidecar["meta_iterations"]) != asked["iterations"]:
         out["meta_iterations"] = (int(sidecar["meta_iterations"]), asked["iterations"])
-    recorded = {"meta_action_cost": 0.0, **sidecar}
-    for name in META_TRAINING_AIDS:
-        if name in recorded and float(recorded[name]) != float(getattr(config, name)):
-            out[name] = (recorded[name], getattr(config, name))
+    for name, trained_with in meta_training_aids(sidecar).items():
+        if trained_with != float(getattr(config, name)):
+            out[name] = (trained_with, getattr(config, name))
     return out
+
+
+def meta_training_aids(sidecar: dict[str, Any]) -> dict[str, float]:
+    """The :data:`META_TRAINING_AIDS` a memory was meta-trained with, by its sidecar.
+
+    A sidecar written before a field existed counts as that field's default.
+    """
+    defaults = MetaAuraConfig()
+    return {name: float(sidecar.get(name, getattr(defaults, name))) for name in META_TRAINING_AIDS}
 
 
 def finetune_config(config: MetaAuraConfig, maml: MAMLConfig, seed: int) -> TRPOConfig:
@@ -758,7 +768,7 @@ class MetaAuraRecognizer(DistanceInference):
         self._family = family
         self._maml_config = MAMLConfig.from_dict(meta["maml_config"])
         self._meta_state = state
-        self._meta_aids = {name: float(meta[name]) for name in META_TRAINING_AIDS if name in meta}
+        self._meta_aids = meta_training_aids(meta)
         self.stats["memory_prior_match"] = 1.0 if match else 0.0
         self.stats["memory_config_match"] = 0.0 if differences else 1.0
 

@@ -34,6 +34,7 @@ from gdgr_bench.baselines.meta_aura import (
     load_memory,
     maml_config_for,
     memory_config_differences,
+    meta_training_aids,
     prior_hash,
     random_prior,
 )
@@ -475,7 +476,7 @@ def test_control_cost_reaches_meta_training_and_each_fine_tune():
             MetaAuraConfig(**{name: -0.1})
 
 
-def test_a_memory_without_a_recorded_control_cost_was_meta_trained_without_one():
+def test_a_memory_without_a_recorded_aid_was_meta_trained_without_it():
     sidecar = load_memory(MEMORY_DIR, "pointmaze")[1]
     assert "meta_action_cost" not in sidecar  # shipped before the field existed
     preset = MetaAuraConfig(**training_preset("meta-aura", "pointmaze"))
@@ -484,6 +485,14 @@ def test_a_memory_without_a_recorded_control_cost_was_meta_trained_without_one()
     assert memory_config_differences(asked, "pointmaze", sidecar) == {
         "meta_action_cost": (0.0, 0.1)
     }
+    # It records no shaping or exploring starts either: meta-trained without them.
+    assert "meta_reward_shaping" not in sidecar and "meta_exploring_starts" not in sidecar
+    shaped = replace(preset, meta_reward_shaping=20.0, meta_exploring_starts=1.0)
+    assert memory_config_differences(shaped, "pointmaze", sidecar) == {
+        "meta_reward_shaping": (0.0, 20.0),
+        "meta_exploring_starts": (0.0, 1.0),
+    }
+    assert meta_training_aids(sidecar) == dict.fromkeys(META_TRAINING_AIDS, 0.0)
 
 
 def test_bad_config_and_phase_order():
