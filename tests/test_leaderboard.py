@@ -242,6 +242,12 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     assert "-> verified" in result.output
     record = json.loads((store.verifications_dir / f"{sub.name}.json").read_text())
     assert record["verified"] and record["content_hash"] == sub.content_hash
+    # It says what reran it, where and when: reruns can differ between CPUs.
+    from gdgr_bench.harness.results import hardware_info, package_info
+
+    assert record["rerun_git_revision"] == package_info()["git_revision"]
+    assert record["rerun_hardware"]["cpu_model"] == hardware_info()["cpu_model"]
+    assert record["recorded_at"].endswith("+00:00")
     # --all replays each seed's whole sequence and compares every record.
     result = runner.invoke(app, [*args, "--all", "--no-record"])
     assert result.exit_code == 0, result.output

@@ -140,6 +140,16 @@ def hardware_info() -> dict[str, Any]:
     }
 
 
+def package_info() -> dict[str, Any]:
+    """The package that runs: name, version, git revision, whether tracked files differ."""
+    return {
+        "name": "gdgr-bench",
+        "version": _package_version(),
+        "git_revision": _git_revision(),
+        "git_dirty": _git_dirty(),
+    }
+
+
 def _config_dict(recognizer: Any) -> dict[str, Any]:
     config = getattr(recognizer, "config", None)
     if not dataclasses.is_dataclass(config) or isinstance(config, type):
@@ -193,12 +203,7 @@ def build_meta(
     return {
         "format": FORMAT,
         "schema_version": SCHEMA_VERSION,
-        "package": {
-            "name": "gdgr-bench",
-            "version": _package_version(),
-            "git_revision": _git_revision(),
-            "git_dirty": _git_dirty(),
-        },
+        "package": package_info(),
         "suite": {"id": suite.suite_id, "content_hash": suite.content_hash, "split": split},
         "recognizer": {
             **key["recognizer"],

@@ -13,6 +13,7 @@ a half-written or replaced submission behind.
 
 from __future__ import annotations
 
+import datetime as _dt
 import json
 import os
 import re
@@ -270,8 +271,14 @@ class Store:
         return record
 
     def record_verification(self, submission: Submission, report: dict[str, Any]) -> Path:
-        """Store a verification report beside the submission (atomically)."""
+        """Store a verification report beside the submission (atomically), with when."""
         path = self.verifications_dir / f"{submission.name}.json"
-        body = dict(report, content_hash=submission.content_hash, submission=submission.name)
+        recorded_at = _dt.datetime.now(tz=_dt.UTC).isoformat(timespec="seconds")
+        body = dict(
+            report,
+            content_hash=submission.content_hash,
+            submission=submission.name,
+            recorded_at=recorded_at,
+        )
         atomic_write(path, (json.dumps(body, indent=2, sort_keys=True) + "\n").encode())
         return path

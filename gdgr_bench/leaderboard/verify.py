@@ -175,14 +175,16 @@ def verify_submission(
         ``max_posterior_diff``, ``mismatches`` (one line each),
         ``stored_file_differences`` (every stored file the reruns read
         otherwise than the submission's run, whether or not their records
-        agree: other weights can reproduce a row), the package version that
-        reran them and the draw seed.
+        agree: other weights can reproduce a row), the draw seed, and what
+        reran them: the package's version, git revision and whether its
+        tracked files differed from it, and the hardware (a rerun can differ
+        from one CPU to the next).
 
     Raises:
         ValueError: If the recognizer is not registered, or its registered
             config does not reproduce the submission's.
     """
-    from gdgr_bench import __version__
+    from gdgr_bench.harness.results import hardware_info, package_info
     from gdgr_bench.recognizers import RECOGNIZERS, make_recognizer
     from gdgr_bench.suites import get_suite
 
@@ -265,6 +267,7 @@ def verify_submission(
                 why += f" (stored files differ: {'; '.join(files)})"
             mismatches.append(f"records[{i}] (seed {run_seed}, problem {index}): {why}")
     agreement = agreed / len(chosen) if chosen else 0.0
+    package = package_info()
     return {
         "verified": bool(chosen) and agreement >= min_agreement,
         "agreement": agreement,
@@ -277,7 +280,10 @@ def verify_submission(
         "mismatches": mismatches,
         "stored_file_differences": sorted(file_differences),
         "sample_seed": seed,
-        "rerun_package_version": __version__,
+        "rerun_package_version": package["version"],
+        "rerun_git_revision": package["git_revision"],
+        "rerun_git_dirty": package["git_dirty"],
+        "rerun_hardware": hardware_info(),
     }
 
 
