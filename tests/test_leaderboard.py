@@ -251,7 +251,8 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     # --all replays each seed's whole sequence and compares every record.
     result = runner.invoke(app, [*args, "--all", "--no-record"])
     assert result.exit_code == 0, result.output
-    assert f"{n}/{n} sampled problems (of {n}) agree" in result.output
+    assert f"{n}/{n} problems (all of them) agree" in result.output
+    assert f"rerun by gdgr-bench {record['rerun_package_version']}" in result.output
     with pytest.raises(ValueError, match="sample must be at least 1"):
         verify_submission(json.loads(sub.path.read_text()), sample=0)
 

@@ -135,9 +135,14 @@ def verify(
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(1) from None
+    if every:
+        rerun = f"{report['agreed']}/{report['sampled']} problems (all of them)"
+    else:
+        rerun = (
+            f"{report['agreed']}/{report['sampled']} sampled problems (of {report['record_count']})"
+        )
     typer.echo(
-        f"{file}: {report['agreed']}/{report['sampled']} sampled problems "
-        f"(of {report['record_count']}) agree "
+        f"{file}: {rerun} agree "
         f"(agreement {report['agreement']:.3f}, max |posterior diff| "
         f"{report['max_posterior_diff']:.2e}) -> "
         + ("verified" if report["verified"] else "NOT verified (stays self-reported)")
@@ -146,6 +151,13 @@ def verify(
         typer.echo(f"  mismatch: {line}")
     for line in report["stored_file_differences"]:
         typer.echo(f"  stored file: {line}")
+    revision = report["rerun_git_revision"]
+    typer.echo(
+        f"rerun by gdgr-bench {report['rerun_package_version']}"
+        + ("" if revision is None else f" at {revision[:12]}")
+        + (" (tracked files changed)" if report["rerun_git_dirty"] else "")
+        + f" on {report['rerun_hardware']['cpu_model']}"
+    )
     if record and sub.stored:
         path = store.record_verification(sub, report)
         typer.echo(f"recorded: {path}")
