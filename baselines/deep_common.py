@@ -1171,6 +1171,12 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 14-17 / 18-21. The cost: episodes wander more, 3.7-3.8M env steps
         # for the 8 goals against 0.64M, 7.6-8.2 min here (two trainings side
         # by side).
+        # Trained on to 700 iterations (draco_training_seeds.py --iterations
+        # 700, training seed 0: the same runs continued, their first 350
+        # iterations equal to the shipped policies' curves): 0.875 / 0.875
+        # against 0.875 / 0.88, at 10% / 3 goals 0.775 / 0.80 against 0.725 /
+        # 0.825, for 5.6M env steps against 3.7M. The policies are at their
+        # fixed point by 350, so the paper's count stays.
         # GC-AURA's one goal-conditioned policy does not gain from it (see
         # its MiniGrid preset).
         return {

@@ -12,8 +12,11 @@ policies.
 
 ``--gamma G`` trains with ``TRPOConfig.gamma=G`` and ``--entropy-coeff C``
 with ``TRPOConfig.entropy_coeff=C`` (an entropy bonus in the surrogate, in
-reward units: the policy heads for ``pi ~ exp(A / C)``); each defaults to the
-preset's. The folder's name says which were set (``-gamma<G>``, ``-ent<C>``).
+reward units: the policy heads for ``pi ~ exp(A / C)``), and ``--iterations N``
+with N TRPO iterations a goal instead of the paper's 350 (the preset's
+per-goal wall-clock cap grows in proportion, so that it still only guards
+against a stall); each defaults to the preset's. The folder's name says which
+were set (``-gamma<G>``, ``-ent<C>``, ``-it<N>``).
 
     python benchmarks/draco_training_seeds.py --train-seeds 0 1 2 \\
         --suite-seeds 10 11 12 13 --suite-seeds 14 15 16 17
@@ -53,14 +56,14 @@ from gdgr_bench.domains import make_domain
 from gdgr_bench.suites.standard import MINIGRID_AURA_GOALS
 
 
-def train(config: DracoConfig, seed: int, folder: Path) -> int:
+def train(config: DracoConfig, seed: int, folder: Path, minutes: float | None) -> int:
     """Train (or find) the 8 goals' policies for one training seed; the env steps they took.
 
     The steps are read from the policies' sidecars, so policies found in
-    ``folder`` report what their training took too.
+    ``folder`` report what their training took too. ``minutes`` caps each
+    goal's training (``None``: no cap).
     """
     domain = make_domain({"family": "minigrid"})
-    minutes = PRESET_MINUTES.get(("draco", domain.family))
     steps = 0
     for goal in MINIGRID_AURA_GOALS:  # one goal at a time: the preset's cap is per goal
         recognizer = DracoRecognizer(replace(config, memory_dir=str(folder)), seed=seed)
@@ -74,6 +77,7 @@ def train(config: DracoConfig, seed: int, folder: Path) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--iterations", type=int, default=None)
     add_trpo_options(parser)
     add_scoring_options(parser, Path("out/draco_training_seeds"))
     args = parser.parse_args()
@@ -81,7 +85,15 @@ def main() -> None:
     sets = args.suite_seeds or [[10, 11, 12, 13], [14, 15, 16, 17]]
     preset = training_preset("draco", "minigrid")
     trpo, suffix = trpo_from_options(preset["trpo"], args)
-    options = {"trpo": trpo}
+    options: dict = {"trpo": trpo}
+    minutes = PRESET_MINUTES.get(("draco", "minigrid"))
+    if args.iterations is not None:
+        if args.iterations < 1:
+            parser.error(f"--iterations must be at least 1, got {args.iterations}")
+        options["iterations"] = args.iterations
+        suffix += f"-it{args.iterations}"
+        if minutes is not None:
+            minutes *= args.iterations / preset["iterations"]
     config = DracoConfig(**{**preset, **options})
     variant = "minigrid" + suffix
     rows = []
@@ -89,7 +101,7 @@ def main() -> None:
         start = time.perf_counter()
         folder = args.out / variant / f"seed{seed}"
         folder.mkdir(parents=True, exist_ok=True)
-        steps = train(config, seed, folder)
+        steps = train(config, seed, folder, minutes)
         scores = {}
         for suite_seeds in sets:
             results = score("draco", "minigrid", folder, suite_seeds, options)
@@ -104,8 +116,9 @@ def main() -> None:
         )
     labels = [" ".join(map(str, s)) for s in sets]
     title = (
-        f"gdgr/minigrid-aura-v0: DRACO ({variant}: gamma {trpo.gamma:g}, entropy_coeff "
-        f"{trpo.entropy_coeff:g}) mean accuracy over the cells / macro F1 per training seed"
+        f"gdgr/minigrid-aura-v0: DRACO ({variant}: {config.iterations} iterations, gamma "
+        f"{trpo.gamma:g}, entropy_coeff {trpo.entropy_coeff:g}) mean accuracy over the "
+        "cells / macro F1 per training seed"
     )
     print_seed_table(title, labels, rows, lambda score: f"{score[0]:.3f} / {score[1]:.3f}")
 
