@@ -77,6 +77,7 @@ __all__ = [
     "maml_config_for",
     "memory_config_differences",
     "meta_train",
+    "meta_training_aids",
     "prior_hash",
     "save_memory",
 ]

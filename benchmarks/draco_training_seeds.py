@@ -35,6 +35,7 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -77,7 +78,9 @@ def train(config: DracoConfig, seed: int, folder: Path, minutes: float | None) -
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--iterations", type=int, default=None)
+    parser.add_argument(
+        "--iterations", type=int, default=None, help="TRPO iterations a goal (preset: 350)"
+    )
     add_trpo_options(parser)
     add_scoring_options(parser, Path("out/draco_training_seeds"))
     args = parser.parse_args()
@@ -85,7 +88,7 @@ def main() -> None:
     sets = args.suite_seeds or [[10, 11, 12, 13], [14, 15, 16, 17]]
     preset = training_preset("draco", "minigrid")
     trpo, suffix = trpo_from_options(preset["trpo"], args)
-    options: dict = {"trpo": trpo}
+    options: dict[str, Any] = {"trpo": trpo}
     minutes = PRESET_MINUTES.get(("draco", "minigrid"))
     if args.iterations is not None:
         if args.iterations < 1:

@@ -34,6 +34,7 @@ __all__ = [
     "build_meta",
     "hardware_info",
     "load_results",
+    "package_info",
     "results_schema",
     "run_key",
     "stored_files",

@@ -271,7 +271,7 @@ class Store:
         return record
 
     def record_verification(self, submission: Submission, report: dict[str, Any]) -> Path:
-        """Store a verification report beside the submission (atomically), with when."""
+        """Store a verification report beside the submission (atomically), with its time."""
         path = self.verifications_dir / f"{submission.name}.json"
         recorded_at = _dt.datetime.now(tz=_dt.UTC).isoformat(timespec="seconds")
         body = dict(
