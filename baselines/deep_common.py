@@ -63,8 +63,6 @@ __all__ = [
     "SuccessWindow",
     "TrainSummary",
     "cap_seconds",
-    "check_action_cost",
-    "check_exploring_starts",
     "check_training_aids",
     "check_relative_goal",
     "goal_conditioned_space",
@@ -431,19 +429,6 @@ class ExploringStarts(gym.Wrapper):
         return self.env.reset(seed=seed, options=options)
 
 
-def check_exploring_starts(domain: Any, exploring_starts: float, who: str) -> None:
-    """Raise if exploring starts are asked of a domain whose envs cannot do them.
-
-    Raises:
-        ValueError: Naming the recognizer and the domain family.
-    """
-    if exploring_starts > 0 and not getattr(domain, "supports_random_start", False):
-        raise ValueError(
-            f"{who}: exploring_starts={exploring_starts}, but {domain.family} envs have no "
-            "random start states (supports_random_start is False); set exploring_starts=0"
-        )
-
-
 class ActionCost(gym.Wrapper):
     """Training reward minus ``coef * ||a||^2`` of the action the env applies.
 
@@ -514,33 +499,28 @@ def warn_training_aid_mismatches(
         )
 
 
-def check_action_cost(domain: Any, action_cost: float, who: str) -> None:
-    """Raise if a control cost is asked of a domain with discrete actions.
-
-    Raises:
-        ValueError: Naming the recognizer and the domain family.
-    """
-    if action_cost > 0 and not isinstance(domain.action_space, gym.spaces.Box):
-        raise ValueError(
-            f"{who}: action_cost={action_cost}, but {domain.family} actions are "
-            f"{domain.action_space}, not continuous; set action_cost=0"
-        )
-
-
 def check_training_aids(
     domain: Any, who: str, exploring_starts: float = 0.0, action_cost: float = 0.0
 ) -> None:
     """Raise if ``domain`` cannot take the training aids asked of it.
 
-    :func:`check_exploring_starts` and :func:`check_action_cost` together:
-    what each learner checks before it trains in a domain, so a bad config
-    fails before any env step is spent.
+    What each learner checks before it trains in a domain, so a bad config
+    fails before any env step is spent: exploring starts need envs with
+    random start states, a control cost needs continuous actions.
 
     Raises:
         ValueError: Naming the recognizer, the aid and the domain family.
     """
-    check_exploring_starts(domain, exploring_starts, who)
-    check_action_cost(domain, action_cost, who)
+    if exploring_starts > 0 and not getattr(domain, "supports_random_start", False):
+        raise ValueError(
+            f"{who}: exploring_starts={exploring_starts}, but {domain.family} envs have no "
+            "random start states (supports_random_start is False); set exploring_starts=0"
+        )
+    if action_cost > 0 and not isinstance(domain.action_space, gym.spaces.Box):
+        raise ValueError(
+            f"{who}: action_cost={action_cost}, but {domain.family} actions are "
+            f"{domain.action_space}, not continuous; set action_cost=0"
+        )
 
 
 def training_env(
