@@ -45,6 +45,7 @@ from distance_ceiling import cell_accuracy  # noqa: E402
 from gc_aura_training_seeds import (  # noqa: E402
     add_scoring_options,
     add_trpo_options,
+    log_training_progress,
     print_seed_table,
     score,
     trpo_from_options,
@@ -85,6 +86,7 @@ def main() -> None:
     add_scoring_options(parser, Path("out/draco_training_seeds"))
     args = parser.parse_args()
     torch.set_num_threads(1)
+    log_training_progress()
     sets = args.suite_seeds or [[10, 11, 12, 13], [14, 15, 16, 17]]
     preset = training_preset("draco", "minigrid")
     trpo, suffix = trpo_from_options(preset["trpo"], args)

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 import time
 from collections.abc import Callable
@@ -92,6 +93,17 @@ def add_scoring_options(parser: argparse.ArgumentParser, out: Path) -> None:
         help="a set of suite seeds, scored together (repeat for more sets)",
     )
     parser.add_argument("--out", type=Path, default=out)
+
+
+def log_training_progress() -> None:
+    """Training progress to stderr: the recognizers' log lines, every 10 TRPO iterations.
+
+    A PointMaze training runs for an hour or more; without these lines it
+    shows nothing until it ends.
+    """
+    logging.basicConfig(
+        level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S", stream=sys.stderr
+    )
 
 
 def print_seed_table(
@@ -182,6 +194,7 @@ def main() -> None:
     add_scoring_options(parser, Path("out/gc_aura_training_seeds"))
     args = parser.parse_args()
     torch.set_num_threads(1)
+    log_training_progress()
     sets = args.suite_seeds or [[0, 1, 2], [10, 11, 12, 13]]
     given = {field: getattr(args, field) for field in ("relative_goal", *CONFIG_OPTIONS)}
     options = {key: value for key, value in given.items() if value is not None}
