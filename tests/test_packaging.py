@@ -1,0 +1,67 @@
+"""The built wheel: what a ``pip install gdgr-bench`` user gets.
+
+The editable install the tests run on reads every file from the checkout, so
+a shipped memory or actor missing from ``[tool.setuptools.package-data]``
+would pass every other test and still be absent from the wheel.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Checkout folder -> the folder it installs as (pyproject's ``package-dir``).
+INSTALLED_AS = {"gdgr_bench": "gdgr_bench", "baselines": "gdgr_bench/baselines"}
+
+
+def _tracked_files() -> list[str]:
+    listing = subprocess.run(
+        ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True, text=True
+    )
+    return [name for name in listing.stdout.split("\0") if name]
+
+
+def _build_wheel(source: Path, out: Path) -> Path:
+    """Build a wheel of ``source`` into ``out`` with pip, as an sdist-less install does."""
+    command = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(source)]
+    # Without isolation the build needs no registry: fine wherever the
+    # environment's setuptools is new enough for pyproject's build-system.
+    major = int(importlib.metadata.version("setuptools").split(".")[0])
+    if major >= 70:  # 70.1 ships bdist_wheel itself
+        command.insert(4, "--no-build-isolation")
+    subprocess.run(command, check=True, capture_output=True, text=True)
+    (wheel,) = out.glob("gdgr_bench-*.whl")
+    return wheel
+
+
+def test_the_wheel_holds_every_tracked_package_file_and_nothing_else(tmp_path):
+    # Build from a copy of the tracked files: what a clean checkout holds, and
+    # the build's own by-products stay out of this one.
+    source = tmp_path / "source"
+    for name in _tracked_files():
+        if (ROOT / name).is_file():  # a tracked file deleted in the working tree is skipped
+            (source / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, source / name)
+    wheel = _build_wheel(source, tmp_path / "dist")
+
+    with zipfile.ZipFile(wheel) as archive:
+        names = set(archive.namelist())
+        entry_points = archive.read(next(n for n in names if n.endswith("entry_points.txt")))
+    expected = {
+        INSTALLED_AS[name.split("/", 1)[0]] + "/" + name.split("/", 1)[1]
+        for name in _tracked_files()
+        if name.split("/", 1)[0] in INSTALLED_AS and (ROOT / name).is_file()
+    }
+    missing = sorted(expected - names)
+    assert not missing, f"tracked package files missing from the wheel: {missing}"
+    untracked = sorted({n for n in names if ".dist-info/" not in n} - expected)
+    assert not untracked, f"files in the wheel that are not tracked: {untracked}"
+    # The shipped weights the recognizers and actors load are among them.
+    assert any(n.startswith("gdgr_bench/baselines/memories/meta-aura/") for n in names)
+    assert any(n.startswith("gdgr_bench/actors/weights/") for n in names)
+    assert b"gdgr-bench = gdgr_bench.cli:app" in entry_points
