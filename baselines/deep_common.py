@@ -1481,6 +1481,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # finetune_init_temperature=1): 0.74 / 0.67 on 10-13 / 14-17 against
         # 0.84 / 0.79, at 2.1M env steps a seed; from a fresh init
         # (memory=cold meta_iterations=0) 0.71 on 10-13 at 1.8M.
+        # Random starts in the fine-tunes alone (exploring_starts 0.5 / 1.0,
+        # 10 iterations, logits / 4): 0.76 / 0.54 on 10-13 and 0.76 / 0.57 on
+        # 14-17, against 0.84 / 0.79 without.
         # The bonus in meta-training instead (meta_overrides={"entropy_coeff":
         # 0.5}, MAML's inner and outer objectives, in the shaped reward's
         # units; scripts/train_meta_aura.py --override entropy_coeff=0.5, 11
