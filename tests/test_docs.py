@@ -1,8 +1,9 @@
-"""The project's Markdown pages link only to files and headings that exist.
+"""The project's Markdown pages: their links resolve, and the README's examples run.
 
 The README points into ``docs/results.md`` by section anchors, and the pages
 point at each other and at scripts; a renamed heading or a moved file would
-otherwise leave a dead link that nothing notices.
+otherwise leave a dead link that nothing notices. Likewise a renamed keyword
+or env id would leave a README example that no longer runs.
 """
 
 from __future__ import annotations
@@ -71,3 +72,24 @@ def test_readme_points_at_the_results_page() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "docs/results.md" in readme
     assert (ROOT / "docs" / "results.md").exists()
+
+
+#: A ``python`` block holding one of these is a sketch for the reader to fill
+#: in (the Protocol's method bodies are ``...``, its config the reader's own).
+SKETCHES = ("class MyRecognizer",)
+
+
+def test_readme_python_examples_run() -> None:
+    # The README's examples are what a new user runs first: run them, in
+    # order and in one namespace, as a reader pasting them into one session.
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"^```python\n(.*?)^```", readme, re.DOTALL | re.MULTILINE)
+    runnable = [block for block in blocks if not any(mark in block for mark in SKETCHES)]
+    assert len(runnable) >= 3, "the README's Python examples were not found"
+    namespace: dict = {}
+    for number, block in enumerate(runnable, 1):
+        exec(compile(block, f"README.md python example {number}", "exec"), namespace)
+    # The envs ran to the end of a problem, and the adapter played the recognizer.
+    assert namespace["done"] is True
+    assert "true_goal" in namespace["info"]
+    assert namespace["outcomes"]
