@@ -34,7 +34,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -308,7 +308,7 @@ class EpisodeMonitor(gym.Wrapper):
         super().__init__(env)
         self._log = log
 
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Step the env; log the episode's success when it ends."""
         obs, reward, terminated, truncated, info = self.env.step(action)
         if terminated or truncated:

@@ -241,7 +241,7 @@ class GCAuraRecognizer(DistanceInference):
     def observe(self, step: ObservationStep) -> None:
         """Score the step under ``pi(. | s, g)`` for every candidate goal ``g``."""
         inputs = self._policy_inputs(step.observation, self._goal_array)
-        if all(s is self._gc for s in self._scorers):
+        if self._gc is not None and all(s is self._gc for s in self._scorers):
             # One batched forward pass: the same network, a different goal per row.
             step_distances = self._gc.distances(inputs, [step.action] * len(self._goals))
         else:

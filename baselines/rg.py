@@ -296,6 +296,8 @@ class RamirezGeffnerRecognizer:
             previous = (known.base_cost, known.base_cost)
         base = known.base_cost
         # c(G, O_k): infeasible once a prefix is; else bounded below by c(G, O_{k-1}).
+        c_obs: float | None
+        c_not: float | None
         if not math.isfinite(previous[0]):
             c_obs = math.inf
         else:

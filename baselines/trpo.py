@@ -55,7 +55,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 import gymnasium as gym
 import numpy as np
@@ -65,6 +65,9 @@ from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
 from torch import nn
 from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, ValueOperator
 from torchrl.objectives.value import GAE
+
+if TYPE_CHECKING:  # imported where PPO is built: TRPO runs never load it
+    from torchrl.objectives import ClipPPOLoss
 
 __all__ = [
     "TRPOConfig",
@@ -267,6 +270,11 @@ def conjugate_gradient(
     return x
 
 
+def _linear_op(layer: nn.Linear) -> Callable[[torch.Tensor], torch.Tensor]:
+    """``layer``'s forward as a plain ``F.linear`` on its own (live) parameters."""
+    return lambda h: torch.nn.functional.linear(h, layer.weight, layer.bias)
+
+
 def _flat(tensors: Sequence[torch.Tensor]) -> torch.Tensor:
     return torch.cat([t.reshape(-1) for t in tensors])
 
@@ -343,15 +351,17 @@ class TRPO:
         # how many actions were drawn.
         self._action_rng = np.random.default_rng([cfg.seed, 1])
         self._value_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.value_lr)
-        self._ppo_loss = None
-        self._ppo_optim = None
+        self._ppo_loss: ClipPPOLoss | None = None
+        self._ppo_optim: torch.optim.Optimizer | None = None
         if cfg.algorithm == "ppo":
             self._setup_ppo()
         self.iteration = 0
         self.total_frames = 0
 
     # ------------------------------------------------------------ construction
-    def _build_policy(self, activation: type[nn.Module]) -> tuple[ProbabilisticActor, nn.Module]:
+    def _build_policy(
+        self, activation: type[nn.Module]
+    ) -> tuple[ProbabilisticActor, nn.Sequential]:
         cfg = self.config
         mlp = MLP(
             in_features=self.obs_dim,
@@ -421,7 +431,8 @@ class TRPO:
                 last.bias.div_(temperature)
             else:
                 # scale_mapping="exp": the parameter is the log-std.
-                self._policy_net[1].state_independent_scale.add_(math.log(temperature))
+                scale = cast(AddStateIndependentNormalScale, self._policy_net[1])
+                scale.state_independent_scale.add_(math.log(temperature))
 
     def flatten(self, obs: Any) -> np.ndarray:
         """One raw env observation as the flat policy input, shape ``(obs_dim,)``."""
@@ -487,11 +498,11 @@ class TRPO:
         CartPole step at the batch sizes of collection. Falls back to the
         module call for any other layer.
         """
-        mlp = self._policy_net if self.discrete else self._policy_net[0]
+        mlp = self._policy_net if self.discrete else cast(nn.Sequential, self._policy_net[0])
         ops: list[Callable[[torch.Tensor], torch.Tensor]] = []
         for layer in mlp:
             if isinstance(layer, nn.Linear):
-                ops.append(lambda h, m=layer: torch.nn.functional.linear(h, m.weight, m.bias))
+                ops.append(_linear_op(layer))
             elif isinstance(layer, nn.ReLU):
                 ops.append(torch.relu)
             elif isinstance(layer, nn.Tanh):

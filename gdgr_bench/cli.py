@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, cast
 
 import typer
 from rich.console import Console
@@ -213,22 +213,22 @@ def demo(
 
     from gdgr_bench.envs import OBSERVER_ENV_IDS
     from gdgr_bench.envs.adapter import RecognizerAgent
+    from gdgr_bench.envs.observer import ObserverEnv
     from gdgr_bench.recognizers import make_recognizer
 
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
     for env_id in OBSERVER_ENV_IDS:
         env = gym.make(env_id)
+        observer = cast(ObserverEnv, env.unwrapped)
         obs, info = env.reset(seed=seed)
-        _console.rule(
-            f"{env_id}  (problem {info['problem_index']} of {env.unwrapped.suite.suite_id})"
-        )
+        _console.rule(f"{env_id}  (problem {info['problem_index']} of {observer.suite.suite_id})")
         typer.echo(
             f"domain {info['domain'].domain_id}, candidate goals {list(info['goal_names'])}, "
             f"observability {info['observability']:.0%}, noise {info['noise']}: "
             f"{info['num_observations']} actor steps observed"
         )
         agent = RecognizerAgent(make_recognizer(recognizer, seed=seed), seed=seed)
-        agent.begin(info, env.unwrapped.problem)
+        agent.begin(info, observer.problem)
         done = False
         while not done:
             view = obs["observation"] if obs["observation"].size <= 8 else obs["observation"][-1:]

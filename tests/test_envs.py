@@ -96,6 +96,17 @@ def test_episode_is_one_problem_and_info_walks_sequence(env_id: str) -> None:
     assert info2["problem_index"] == 1 and not info2["domain_changed"]
 
 
+def test_problem_and_num_problems_need_a_reset() -> None:
+    observer = gym.make("GDGR-MiniGrid-v0").unwrapped
+    with pytest.raises(RuntimeError, match="call reset"):
+        _ = observer.num_problems
+    with pytest.raises(RuntimeError, match="call reset"):
+        _ = observer.problem
+    observer.reset(seed=0)
+    assert observer.num_problems == len(observer.suite.sequence(seed=0, progress=False))
+    assert observer.problem.index == 0
+
+
 def test_invalid_guess_raises() -> None:
     env = gym.make("GDGR-MiniGrid-v0")
     _, info = env.reset(seed=0)

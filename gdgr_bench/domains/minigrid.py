@@ -54,7 +54,7 @@ action is uniformly random.
 from __future__ import annotations
 
 from collections.abc import Collection, Sequence
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -115,11 +115,11 @@ class MiniGridGoalEnv(MiniGridEnv):
         render_mode: str | None = None,
     ) -> None:
         self._lava_cells = tuple(tuple(c) for c in lava)
-        self._start = tuple(start)
+        self._start = (int(start[0]), int(start[1]))
         self._start_dir = int(start_dir)
         self._fixed_goal = None if goal is None else (int(goal[0]), int(goal[1]))
-        self._goal_cells = tuple(tuple(c) for c in goal_cells)
-        self._goal = self._fixed_goal
+        self._goal_cells = tuple((int(c[0]), int(c[1])) for c in goal_cells)
+        self._goal: tuple[int, int] | None = self._fixed_goal
         self._random_start = False
         self._view = view
         # The grid is static (no pick-up / drop / toggle), so the egocentric
@@ -555,9 +555,9 @@ class MiniGridDomain(Domain):
         into_lava = self._lava_mask[self._next[..., 0], self._next[..., 1]].reshape(num, 3)
         flat_next = np.where(into_lava, num, flat_next)  # index ``num`` holds inf
         valid = np.repeat(~(self._wall_mask | self._lava_mask).reshape(-1), 4)
-        is_goal = np.zeros((n, n, 4), dtype=bool)
-        is_goal[goal] = True
-        is_goal = is_goal.reshape(-1)
+        goal_states = np.zeros((n, n, 4), dtype=bool)
+        goal_states[goal] = True
+        is_goal = goal_states.reshape(-1)
         dist = np.full(num + 1, np.inf)
         dist[:num][is_goal] = 0.0
         update = valid & ~is_goal
@@ -586,7 +586,7 @@ class MiniGridDomain(Domain):
 
     def env_state(self, env: gym.Env) -> tuple[int, int, int]:
         """The ``(x, y, direction)`` of an env this domain built."""
-        inner = env.unwrapped
+        inner = cast(MiniGridGoalEnv, env.unwrapped)
         x, y = inner.agent_pos
         return (int(x), int(y), int(inner.agent_dir))
 
@@ -658,7 +658,7 @@ class MiniGridDomain(Domain):
         rng = np.random.default_rng(seed)
         env = self._rollout_env
         if env is None:
-            env = self._rollout_env = self._build_env(goal, "observation")  # type: ignore[assignment]
+            env = self._rollout_env = cast(MiniGridGoalEnv, self._build_env(goal, "observation"))
         env._set_goal(cell)
         obs, _ = env.reset(seed=int(seed))
         steps: list[ObservationStep] = []

@@ -33,7 +33,7 @@ import math
 import os
 import sys
 from collections.abc import Iterator, Sequence
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -216,7 +216,7 @@ class PandaReachGoalEnv(gym.Env):
         return {"init_kwargs": self._init_kwargs}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(**state["init_kwargs"])
+        type(self).__init__(self, **state["init_kwargs"])
 
     @property
     def goal(self) -> np.ndarray:
@@ -397,6 +397,7 @@ class PandaReachDomain(Domain):
             ValueError: Naming the goal, for a wrong dimension, a discrete goal,
                 an unparsable name or a point outside the workspace.
         """
+        coords: Sequence[float]
         if isinstance(goal, Goal):
             if goal.discrete:
                 raise ValueError(
@@ -439,7 +440,7 @@ class PandaReachDomain(Domain):
         # One uncounted goal-conditioned env reused for every rollout: building a
         # PyBullet scene costs far more than an episode.
         if self._rollout_env is None:
-            self._rollout_env = self._build_env(None, "observation")
+            self._rollout_env = cast(PandaReachGoalEnv, self._build_env(None, "observation"))
         return self._rollout_env
 
     def actor(self) -> Any:

@@ -371,8 +371,8 @@ class PointMazeTaskEnv(gym.Env):
         self,
         maze_map: Sequence[Sequence[int]],
         start: Sequence[int],
-        goal: Sequence[int] | None = None,
-        goals: Sequence[Sequence[int]] = (),
+        goal: Sequence[float] | None = None,
+        goals: Sequence[Sequence[float]] = (),
         max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
     ) -> None:
         # Imported here so that importing the domain module does not load MuJoCo.
@@ -423,7 +423,7 @@ class PointMazeTaskEnv(gym.Env):
         return dict(self._init_kwargs)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(**state)
+        type(self).__init__(self, **state)
 
     def _obs(self, raw: dict[str, np.ndarray]) -> np.ndarray | dict[str, np.ndarray]:
         obs = np.asarray(raw["observation"], dtype=np.float32)
@@ -524,7 +524,7 @@ class PointMazeDomain(Domain):
         if maze_map is None:
             if maze not in MAZES:
                 raise ValueError(f"unknown maze {maze!r}; named mazes: {', '.join(sorted(MAZES))}")
-            grid = MAZES[maze]
+            grid: Sequence[Sequence[int]] = MAZES[maze]
             self._maze_name: str | None = maze
         else:
             grid = maze_map

@@ -13,12 +13,13 @@ guesses that ``gdgr_bench.harness.evaluate`` records for it.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Budget, ObservationStep, ProblemOutcome, validate_posterior
+from gdgr_bench.envs.observer import ObserverEnv
 
 __all__ = ["RecognizerAgent", "play", "step_from_observation"]
 
@@ -106,13 +107,14 @@ def play(
         ``correct`` and ``guesses`` (one per observed step).
     """
     agent = RecognizerAgent(recognizer, seed=seed)
+    observer = cast(ObserverEnv, env.unwrapped)
     obs, info = env.reset(seed=seed)
-    total = len(env.unwrapped._sequence) if episodes is None else episodes  # noqa: SLF001
+    total = observer.num_problems if episodes is None else episodes
     outcomes = []
     for episode in range(total):
         if episode:
             obs, info = env.reset()
-        problem = env.unwrapped.problem
+        problem = observer.problem
         agent.begin(info, problem)
         done = False
         while not done:

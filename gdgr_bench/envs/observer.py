@@ -118,7 +118,7 @@ class ObserverEnv(gym.Env):
         self.suite = get_suite(suite)
         self.split = split or self.suite.spec.default_split
         self.suite.problem_specs(self.split)  # validates the split name early
-        self._overrides = {
+        self._overrides: dict[str, Any] = {
             "observability": observability,
             "noise": noise,
             "consecutive": consecutive,
@@ -201,6 +201,13 @@ class ObserverEnv(gym.Env):
         if self._sequence is None or self._position < 0:
             raise RuntimeError("call reset() first")
         return self._sequence.problems[self._position]
+
+    @property
+    def num_problems(self) -> int:
+        """How many GR problems the sequence of the last seeded reset holds."""
+        if self._sequence is None:
+            raise RuntimeError("call reset() first")
+        return len(self._sequence)
 
     def _observation(self) -> dict[str, Any]:
         packed = self._packed[self._position]

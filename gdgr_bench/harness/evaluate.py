@@ -631,22 +631,22 @@ def _run_children(
                         timeout = min(timeout, max(left, 0.0))
             ready = wait([w.conn for w in busy], timeout=timeout)
             for conn in ready:
-                worker = next((w for w in pool if w.conn is conn), None)
-                if worker is None or worker.task is None:
+                sender = next((w for w in pool if w.conn is conn), None)
+                if sender is None or sender.task is None:
                     continue
                 try:
-                    msg = conn.recv()
+                    msg = sender.conn.recv()
                 except (EOFError, OSError):
-                    worker.process.join(5)
-                    code = worker.process.exitcode
+                    sender.process.join(5)
+                    code = sender.process.exitcode
                     reason = f"the recognizer process died (exit code {code})"
-                    restart_after(worker, "crash", reason)
+                    restart_after(sender, "crash", reason)
                     continue
                 if msg[0] == "start":
-                    worker.started = True
+                    sender.started = True
                 run.handle(msg)
                 if msg[0] == "done":
-                    worker.task = None
+                    sender.task = None
             if problem_timeout is not None:
                 now = time.monotonic()
                 for worker in list(pool):

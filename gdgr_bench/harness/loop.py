@@ -157,7 +157,7 @@ def _new_artifacts(recognizer: Any, before: int) -> tuple[list[dict[str, str]], 
         entries = list(value)[before:]
     except Exception as exc:  # noqa: BLE001 - a recognizer error is a failure record
         return [], f"reading artifacts failed: {_describe(exc)}"
-    checked = []
+    checked: list[dict[str, str]] = []
     for i, entry in enumerate(entries, start=before):
         name = entry.get("name") if isinstance(entry, Mapping) else None
         digest = entry.get("sha256") if isinstance(entry, Mapping) else None

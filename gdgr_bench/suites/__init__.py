@@ -123,8 +123,9 @@ class Suite:
         for name, value in (("observability", observability), ("noise", noise)):
             if value is None:
                 continue
-            values = [float(value)] if np.isscalar(value) else [float(v) for v in value]
-            specs = [replace(s, **{name: v}) for s in specs for v in values]
+            values = [float(v) for v in np.atleast_1d(value)]  # a scalar or a sequence
+            changes: list[dict[str, Any]] = [{name: v} for v in values]
+            specs = [replace(s, **change) for s in specs for change in changes]
         if consecutive is not None:
             specs = [replace(s, consecutive=bool(consecutive)) for s in specs]
         return tuple(specs)

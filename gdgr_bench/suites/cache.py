@@ -54,7 +54,8 @@ def save_arrays(path: Path, arrays: dict[str, np.ndarray], stamp: str) -> None:
     payload["__stamp__"] = np.array(stamp)
     payload["__checksum__"] = np.array(_checksum(arrays))
     buffer = io.BytesIO()
-    np.savez(buffer, **payload)
+    # numpy's stubs read **payload as if it could fill savez's allow_pickle.
+    np.savez(buffer, **payload)  # type: ignore[arg-type]
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as handle:

@@ -244,17 +244,11 @@ def minigrid_dynamic_v0() -> SuiteSpec:
             layouts.append(layout)
     train = [{"family": "minigrid", "lava": lava} for lava in layouts[:8]]
     test = [{"family": "minigrid", "lava": lava} for lava in layouts[8:]]
+    train_goals = [_free_goals_minigrid(lava) for lava in layouts[:8]]
+    test_goals = [_free_goals_minigrid(lava) for lava in layouts[8:]]
     splits = {
-        "test": tuple(
-            _dynamic_stream(
-                test, [_free_goals_minigrid(d["lava"]) for d in test], 4, (0.1, 0.3), rng, True
-            )
-        ),
-        "train": tuple(
-            _dynamic_stream(
-                train, [_free_goals_minigrid(d["lava"]) for d in train], 2, (0.1, 0.3), rng, False
-            )
-        ),
+        "test": tuple(_dynamic_stream(test, test_goals, 4, (0.1, 0.3), rng, True)),
+        "train": tuple(_dynamic_stream(train, train_goals, 2, (0.1, 0.3), rng, False)),
     }
     return SuiteSpec(
         suite_id="gdgr/minigrid-dynamic-v0",
