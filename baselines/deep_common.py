@@ -1484,6 +1484,11 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # Random starts in the fine-tunes alone (exploring_starts 0.5 / 1.0,
         # 10 iterations, logits / 4): 0.76 / 0.54 on 10-13 and 0.76 / 0.57 on
         # 14-17, against 0.84 / 0.79 without.
+        # Fine-tune batches of 40 episodes instead of the paper's 20: 0.84 /
+        # 0.85 / 0.77 on 10-13 / 14-17 / 18-21 (0.20M env steps a seed against
+        # 0.11M), but training seeds 1 and 2 score 0.56 / 0.62 and 0.76 / 0.63
+        # on 10-13 / 14-17 against 0.61 / 0.575 and 0.69 / 0.68: 0.71 against
+        # 0.70 over the three, so the batch stays.
         # The bonus in meta-training instead (meta_overrides={"entropy_coeff":
         # 0.5}, MAML's inner and outer objectives, in the shaped reward's
         # units; scripts/train_meta_aura.py --override entropy_coeff=0.5, 11
