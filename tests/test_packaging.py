@@ -14,6 +14,8 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Checkout folder -> the folder it installs as (pyproject's ``package-dir``).
 INSTALLED_AS = {"gdgr_bench": "gdgr_bench", "baselines": "gdgr_bench/baselines"}
@@ -40,6 +42,8 @@ def _build_wheel(source: Path, out: Path) -> Path:
 
 
 def test_the_wheel_holds_every_tracked_package_file_and_nothing_else(tmp_path):
+    if not (ROOT / ".git").exists():
+        pytest.skip("needs a git checkout: the wheel is compared with the tracked files")
     # Build from a copy of the tracked files: what a clean checkout holds, and
     # the build's own by-products stay out of this one.
     source = tmp_path / "source"
