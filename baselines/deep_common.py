@@ -1283,9 +1283,10 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # On a later machine training seed 0 leaves the shipped run at
         # iteration 60: 74% success at 2048, 0.5625 / 0.6125 / 0.569 on suite
         # seeds 10-13 / 14-17 / 18-21 (shipped: 0.75 / 0.8625 / 0.769); seed
-        # 2 stops at 95.5% after 725 iterations, 0.75 / 0.706. Continued to
-        # 4096 iterations, seed 0 scores 0.644 / 0.669 / 0.637 (+0.07 on each
-        # set; 2 h 4 min): one run, so 2048 stays (docs/results.md).
+        # 2 stops at 95.5% after 725 iterations, 0.75 / 0.706; seed 1 runs all
+        # 2048 (84.5% success), 0.631 / 0.65 / 0.631. Continued to 4096
+        # iterations, seed 0 scores 0.644 / 0.669 / 0.637 (+0.07 on each set;
+        # 2 h 4 min): one run, so 2048 stays (docs/results.md).
         # Few-shot fine-tuning of this shipped policy (fine_tune_iterations=10
         # per goal, with the same aids; 0.21M env steps a seed): 0.78 / 0.81
         # on suite seeds 10-13 / 14-17 (0.725 / 0.775 / 0.775 / 0.85 and
