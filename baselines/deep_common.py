@@ -1341,7 +1341,8 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # (finetune_init_temperature=2, the MiniGrid remedy): 0.46 / 0.475 on
         # seeds 10-13 / 14-17 against 0.425 / 0.475, no clear gain, so 1 stays.
         # Its std divided by 4 instead (finetune_init_temperature=0.25, about
-        # GC-AURA's spread): 0.41 on 10-13.
+        # GC-AURA's spread): 0.41 on 10-13. Fine-tune batches of 40 episodes
+        # instead of the paper's 20: 0.41 / 0.51 at 0.56M env steps a seed.
         # Fine-tuned to competence instead, as the paper's recognition table
         # (its policies after ~500 fine-tune iterations), with DRACO's rule:
         # until 95% of the last 10 iterations' training episodes reach the goal,
