@@ -24,6 +24,9 @@ PAGES = [
 LINK = re.compile(r"(?<!!)\[[^\]]*\]\(([^)\s]+)\)")
 FENCE = re.compile(r"^```.*?^```", re.DOTALL | re.MULTILINE)
 CODE_SPAN = re.compile(r"`[^`\n]*`")
+#: A ``python`` block holding one of these is a sketch for the reader to fill
+#: in (the Protocol's method bodies are ``...``, its config the reader's own).
+SKETCHES = ("class MyRecognizer",)
 
 
 def github_slug(heading: str) -> str:
@@ -72,11 +75,6 @@ def test_readme_points_at_the_results_page() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "docs/results.md" in readme
     assert (ROOT / "docs" / "results.md").exists()
-
-
-#: A ``python`` block holding one of these is a sketch for the reader to fill
-#: in (the Protocol's method bodies are ``...``, its config the reader's own).
-SKETCHES = ("class MyRecognizer",)
 
 
 def test_readme_python_examples_run() -> None:

@@ -22,19 +22,20 @@ INSTALLED_AS = {"gdgr_bench": "gdgr_bench", "baselines": "gdgr_bench/baselines"}
 
 
 def _tracked_files() -> list[str]:
+    """The checkout's tracked files that exist in the working tree (relative paths)."""
     listing = subprocess.run(
         ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True, text=True
     )
-    return [name for name in listing.stdout.split("\0") if name]
+    return [name for name in listing.stdout.split("\0") if name and (ROOT / name).is_file()]
 
 
 def _build_wheel(source: Path, out: Path) -> Path:
-    """Build a wheel of ``source`` into ``out`` with pip, as an sdist-less install does."""
+    """Build a wheel of ``source`` into ``out`` with pip, as ``pip install .`` builds it."""
     command = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(source)]
     # Without isolation the build needs no registry: fine wherever the
-    # environment's setuptools is new enough for pyproject's build-system.
-    major = int(importlib.metadata.version("setuptools").split(".")[0])
-    if major >= 70:  # 70.1 ships bdist_wheel itself
+    # environment's setuptools builds wheels itself (70.1 and later).
+    release = importlib.metadata.version("setuptools").split(".")
+    if (int(release[0]), int(release[1])) >= (70, 1):
         command.insert(4, "--no-build-isolation")
     subprocess.run(command, check=True, capture_output=True, text=True)
     (wheel,) = out.glob("gdgr_bench-*.whl")
@@ -47,10 +48,10 @@ def test_the_wheel_holds_every_tracked_package_file_and_nothing_else(tmp_path):
     # Build from a copy of the tracked files: what a clean checkout holds, and
     # the build's own by-products stay out of this one.
     source = tmp_path / "source"
-    for name in _tracked_files():
-        if (ROOT / name).is_file():  # a tracked file deleted in the working tree is skipped
-            (source / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ROOT / name, source / name)
+    tracked = _tracked_files()
+    for name in tracked:
+        (source / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, source / name)
     wheel = _build_wheel(source, tmp_path / "dist")
 
     with zipfile.ZipFile(wheel) as archive:
@@ -58,8 +59,8 @@ def test_the_wheel_holds_every_tracked_package_file_and_nothing_else(tmp_path):
         entry_points = archive.read(next(n for n in names if n.endswith("entry_points.txt")))
     expected = {
         INSTALLED_AS[name.split("/", 1)[0]] + "/" + name.split("/", 1)[1]
-        for name in _tracked_files()
-        if name.split("/", 1)[0] in INSTALLED_AS and (ROOT / name).is_file()
+        for name in tracked
+        if name.split("/", 1)[0] in INSTALLED_AS
     }
     missing = sorted(expected - names)
     assert not missing, f"tracked package files missing from the wheel: {missing}"

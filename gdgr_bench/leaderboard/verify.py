@@ -72,8 +72,8 @@ def _without_later_defaults(built: Any, config: Any, submitted: Any) -> Any:
 
 def _as_json(value: Any) -> Any:
     """``value`` (a config, or one of its fields' values) as JSON would give it back."""
-    is_instance = dataclasses.is_dataclass(value) and not isinstance(value, type)
-    plain = dataclasses.asdict(value) if is_instance else value
+    dataclass_instance = dataclasses.is_dataclass(value) and not isinstance(value, type)
+    plain = dataclasses.asdict(value) if dataclass_instance else value
     return json.loads(json.dumps(plain, default=str))
 
 
