@@ -33,6 +33,7 @@ __all__ = [
     "Results",
     "build_meta",
     "hardware_info",
+    "json_value",
     "load_results",
     "package_info",
     "results_schema",
@@ -151,6 +152,19 @@ def package_info() -> dict[str, Any]:
     }
 
 
+def json_value(value: Any) -> Any:
+    """``value`` as a results file holds it, read back from JSON.
+
+    A dataclass instance becomes its dict, and a value JSON has no type for
+    its ``str``. It is the one transform for recognizer configs: results
+    write them with it, and ``leaderboard verify`` compares a rebuilt config
+    with a submitted one by it.
+    """
+    is_instance = dataclasses.is_dataclass(value) and not isinstance(value, type)
+    plain = dataclasses.asdict(value) if is_instance else value
+    return json.loads(json.dumps(plain, default=str))
+
+
 def _config_dict(recognizer: Any) -> dict[str, Any]:
     config = getattr(recognizer, "config", None)
     if not dataclasses.is_dataclass(config) or isinstance(config, type):
@@ -158,7 +172,7 @@ def _config_dict(recognizer: Any) -> dict[str, Any]:
             f"recognizer {getattr(recognizer, 'name', recognizer)!r} has config "
             f"{config!r}; it must be a dataclass instance (it is written to results)"
         )
-    return json.loads(json.dumps(dataclasses.asdict(config), default=str))
+    return json_value(config)
 
 
 def run_key(

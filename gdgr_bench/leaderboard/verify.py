@@ -16,7 +16,6 @@ lists such files even where the records agree.
 from __future__ import annotations
 
 import dataclasses
-import json
 from typing import Any
 
 import numpy as np
@@ -44,11 +43,15 @@ def _comparable_config(built: Any, submitted: Any) -> Any:
     DRACO config's ``trpo``) are compared the same way, field by field. Any
     other difference is kept and fails the comparison.
     """
-    return _without_later_defaults(built, _as_json(built), submitted)
+    from gdgr_bench.harness.results import json_value
+
+    return _without_later_defaults(built, json_value(built), submitted)
 
 
 def _without_later_defaults(built: Any, config: Any, submitted: Any) -> Any:
     """``config`` (``built`` as JSON) less the fields that ``submitted`` lacks at their default."""
+    from gdgr_bench.harness.results import json_value
+
     if not isinstance(submitted, dict) or not dataclasses.is_dataclass(built):
         return config
     for f in dataclasses.fields(built):
@@ -65,16 +68,9 @@ def _without_later_defaults(built: Any, config: Any, submitted: Any) -> Any:
             default = f.default_factory()
         else:
             continue
-        if config[f.name] == _as_json(default):
+        if config[f.name] == json_value(default):
             del config[f.name]
     return config
-
-
-def _as_json(value: Any) -> Any:
-    """``value`` (a config, or one of its fields' values) as JSON would give it back."""
-    dataclass_instance = dataclasses.is_dataclass(value) and not isinstance(value, type)
-    plain = dataclasses.asdict(value) if dataclass_instance else value
-    return json.loads(json.dumps(plain, default=str))
 
 
 def _match_torch_threads(threads: Any) -> None:
