@@ -15,6 +15,8 @@ import time
 import torch
 
 from gdgr_bench.domains import make_domain
+from gdgr_bench.domains.minigrid import MiniGridDomain
+from gdgr_bench.domains.pointmaze import PointMazeDomain
 
 torch.set_num_threads(1)
 
@@ -28,12 +30,12 @@ def main() -> None:
 
     from gdgr_bench.actors.minigrid import evaluate_actor as minigrid_eval
 
-    for label, spec in [
-        ("MiniGrid Empty 9x9", {"family": "minigrid"}),
-        ("MiniGrid 9x9, 3 lava", {"family": "minigrid", "lava": [[3, 3], [4, 5], [6, 2]]}),
+    for label, grid in [
+        ("MiniGrid Empty 9x9", MiniGridDomain()),
+        ("MiniGrid 9x9, 3 lava", MiniGridDomain(lava=[[3, 3], [4, 5], [6, 2]])),
     ]:
         start = time.perf_counter()
-        stats = minigrid_eval(make_domain(spec), seeds=seeds)
+        stats = minigrid_eval(grid, seeds=seeds)
         ok = stats["success_rate"] >= 0.99 and stats["mean_path_ratio"] <= 1.2
         rows.append(
             (
@@ -50,7 +52,7 @@ def main() -> None:
     from gdgr_bench.actors.pointmaze import evaluate_actor as maze_eval
 
     start = time.perf_counter()
-    maze = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    maze = PointMazeDomain(maze="four-rooms-11x11")
     stats = maze_eval(maze, seeds=seeds)
     rows.append(
         (

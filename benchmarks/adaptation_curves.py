@@ -53,7 +53,7 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, SupportsFloat, TypedDict
 
 import gymnasium as gym
 import numpy as np
@@ -70,9 +70,22 @@ from gdgr_bench.baselines.meta_aura import (
 from gdgr_bench.baselines.trpo import TRPO
 
 from gdgr_bench.domains import make_domain
+from gdgr_bench.domains.minigrid import MiniGridDomain
+from gdgr_bench.domains.pointmaze import PointMazeDomain
 from gdgr_bench.harness.report import save_figure
 
-SETTINGS = {
+
+class CurveSetting(TypedDict):
+    """One family's curves: the test domain, its label, the goals and the plot floor."""
+
+    domain: dict[str, Any]
+    label: str
+    goals: tuple[str, ...]
+    #: The lowest return an episode can have (``None``: minus the episode length).
+    floor: float | None
+
+
+SETTINGS: dict[str, CurveSetting] = {
     "minigrid": {
         "domain": {"family": "minigrid"},
         "label": "MiniGrid Empty 9x9",
@@ -133,7 +146,7 @@ class DomainReturns(gym.Wrapper):
         self._total = 0.0
         return self.env.reset(**kwargs)
 
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._total += float(reward)
         self._open = True
@@ -151,7 +164,7 @@ def run_curve(
     memory_dir: Path,
     shaping: float,
     init_temperature: float = 1.0,
-) -> dict[str, object]:
+) -> dict[str, Any]:
     """Train one arm (``"meta"`` or ``"scratch"``) for one goal and seed.
 
     Both arms fine-tune with ``shaping``; the meta arm starts as the
@@ -310,7 +323,7 @@ def length_ratios(runs: list[dict], family: str) -> dict[tuple[str, str], np.nda
     were recorded are skipped.
     """
     domain = make_domain(SETTINGS[family]["domain"])
-    if not hasattr(domain, "distance_table"):
+    if not isinstance(domain, MiniGridDomain):
         return {}
     out = {}
     for goal in SETTINGS[family]["goals"]:
@@ -498,8 +511,10 @@ def main() -> None:
     # the raw file but are not compared.
     runs = [r for r in runs if _curve_key(r)[3:] == (shaping, horizon, temperature)]
     floor = SETTINGS[family]["floor"]
-    if floor is None:  # -1 per step over a whole episode
-        floor = -float(horizon or make_domain(SETTINGS[family]["domain"]).max_episode_steps)
+    if floor is None:  # -1 per step over a whole episode (PointMaze's reward)
+        maze = make_domain(SETTINGS[family]["domain"])
+        assert isinstance(maze, PointMazeDomain), family
+        floor = -float(horizon or maze.max_episode_steps)
     figure = out / f"{family}_adaptation.png"
     ratios = length_ratios(runs, family)
     plot(runs, family, figure, ratios)

@@ -325,7 +325,7 @@ class PolicyDistanceRecognizer:
 
     def _distance(self, step: ObservationStep, goal: Goal) -> float:
         if isinstance(self._domain, MiniGridDomain):
-            x, y, d = (int(v) for v in step.state)
+            x, y, d = self._domain.step_state(step)
             if self.config.policy == "shortest-uniform":
                 probs = shortest_uniform_probs(self._domain, np.array([[x, y, d]]), goal)
             elif self.config.policy == "boltzmann":

@@ -16,6 +16,7 @@ import torch
 
 import gdgr_bench  # noqa: F401  (registers the envs)
 from gdgr_bench.envs import OBSERVER_ENV_IDS
+from gdgr_bench.envs.observer import ObserverEnv
 
 torch.set_num_threads(1)
 DURATION = 2.0
@@ -54,7 +55,8 @@ def steps_per_second(env: gym.Env, action_fn) -> float:
 
 
 def main() -> None:
-    gym.register("Bench-BareStream-v0", entry_point=BareStreamEnv)
+    # The same "module:Class" entry point the package's envs register with.
+    gym.register("Bench-BareStream-v0", entry_point=f"{__name__}:BareStreamEnv")
     bare = steps_per_second(gym.make("Bench-BareStream-v0"), lambda: 0)
     print(f"{'env':22s} {'observer steps/s':>16s} {'raw domain steps/s':>18s} {'ratio':>7s}")
     print(f"{'bare stream (ref)':22s} {bare:16,.0f}")
@@ -62,9 +64,10 @@ def main() -> None:
         env = gym.make(env_id)
         env.reset(seed=0)  # generate/load the cache outside the timing
         observer = steps_per_second(env, lambda: 0)
-        domain = env.unwrapped.problem.domain
-        goal = env.unwrapped.problem.goals[0]
-        raw_env = domain.make_env(goal)
+        observer_env = env.unwrapped
+        assert isinstance(observer_env, ObserverEnv), observer_env
+        problem = observer_env.problem
+        raw_env = problem.domain.make_env(problem.goals[0])
         raw_env.action_space.seed(0)
         action = raw_env.action_space.sample()
         raw = steps_per_second(raw_env, lambda a=action: a)

@@ -56,6 +56,7 @@ from gdgr_bench.baselines.meta_aura import MetaAuraConfig, MetaAuraRecognizer
 
 from gdgr_bench.core import Budget
 from gdgr_bench.domains import make_domain
+from gdgr_bench.domains.minigrid import MiniGridDomain
 from gdgr_bench.suites.standard import MINIGRID_AURA_GOALS
 
 SEEDS = range(10_000, 10_040)
@@ -98,6 +99,7 @@ def main() -> None:
             parser.error(f"--{flag.replace('_', '-')} is for meta-aura")
     torch.set_num_threads(1)
     domain = make_domain({"family": "minigrid"})
+    assert isinstance(domain, MiniGridDomain)
     config_cls, recognizer_cls = {
         "draco": (DracoConfig, DracoRecognizer),
         "gc-aura": (GCAuraConfig, GCAuraRecognizer),
@@ -136,7 +138,7 @@ def main() -> None:
         for steps in steps_lists:
             views = np.stack([s.observation for s in steps])
             dist = recognizer.action_distribution(views, goal)
-            states = np.array([[int(v) for v in s.state] for s in steps])
+            states = np.array([domain.step_state(s) for s in steps])
             cost = domain.distances_after(states, goal)
             best = cost == cost.min(axis=1, keepdims=True)
             p = dist.probs.detach().numpy()

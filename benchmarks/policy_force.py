@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 
+import gymnasium as gym
 import numpy as np
 import torch
 
@@ -69,8 +70,10 @@ def main() -> None:
     recognizer.init_memory((), Budget())
     recognizer.adapt_domain(domain, Budget())
     recognizer.adapt_goals(goals, Budget())
-    low = np.asarray(domain.action_space.low, np.float32)
-    high = np.asarray(domain.action_space.high, np.float32)
+    space = domain.action_space
+    assert isinstance(space, gym.spaces.Box), space
+    low = np.asarray(space.low, np.float32)
+    high = np.asarray(space.high, np.float32)
 
     print(f"{'goal':>6} {'force':>6} {'actor':>6} {'std':>5} {'cos':>6}")
     rows = []

@@ -158,11 +158,11 @@ def print_table(suite_key: str, rows: dict[str, dict]) -> None:
         for name, r in rows.items():
             keys = [f"noise={n / 10:g}" for n in range(6)]
             low = [r["groups"][k] for k in keys if k in r["groups"]]
-            paper = " | 1.00" if name == "gc-aura" else ""
+            paper_text = " | 1.00" if name == "gc-aura" else ""
             text = "n/a"
             if low:
                 text = cell(tuple(sum(v[i] for v in low) / len(low) for i in (0, 1)))
-            line += f"{text + paper:>22s}"
+            line += f"{text + paper_text:>22s}"
         print(line)
     line = f"{'overall ' + names[0]:22s}" + "".join(
         f"{r['overall'][headline]:>22.2f}" for r in rows.values()

@@ -36,6 +36,7 @@ from _reference import (  # noqa: E402
     submit_reference,
 )
 
+from gdgr_bench.domains.minigrid import MiniGridDomain  # noqa: E402
 from gdgr_bench.harness import evaluate  # noqa: E402
 from gdgr_bench.harness.report import plot_results  # noqa: E402
 from gdgr_bench.suites import get_suite  # noqa: E402
@@ -61,7 +62,8 @@ def action_optimality_ceiling(seeds: list[int]) -> dict[tuple[float, int], list[
     for seed in seeds:
         for problem, key, _ in get_suite(SUITE).sequence(seed=seed):
             domain = problem.domain
-            states = np.array([[int(v) for v in o.state] for o in problem.observations])
+            assert isinstance(domain, MiniGridDomain), domain
+            states = np.array([domain.step_state(o) for o in problem.observations])
             actions = np.array([int(o.action) for o in problem.observations])
             consistent = []
             for goal in problem.goals:

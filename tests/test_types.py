@@ -1,7 +1,8 @@
-"""The package type-checks: ``gdgr_bench`` ships ``py.typed``, so its annotations are API.
+"""The code type-checks: ``gdgr_bench`` ships ``py.typed``, so its annotations are API,
+and ``benchmarks/`` and ``scripts/`` print the figures we publish.
 
 mypy runs with the settings of ``[tool.mypy]`` in pyproject.toml, as
-``python -m mypy`` from the checkout does. About 25 s cold, 1 s with its cache.
+``python -m mypy`` from the checkout does. About 35 s cold, 2 s with its cache.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_gdgr_bench_and_baselines_type_check():
+def test_package_benchmarks_and_scripts_type_check():
     run = subprocess.run(
         [sys.executable, "-m", "mypy"], cwd=ROOT, capture_output=True, text=True, check=False
     )

@@ -447,7 +447,7 @@ class MiniGridDomain(Domain):
         Raises:
             ValueError: If the step carries no state.
         """
-        state = self._step_state(step)
+        state = self.step_state(step)
         return np.asarray(state[:2], dtype=np.float32)
 
     def goal_distance(self, step: ObservationStep, goal: Goal) -> float:
@@ -455,10 +455,15 @@ class MiniGridDomain(Domain):
 
         ``inf`` where the goal cannot be reached (the state is in lava).
         """
-        x, y, d = self._step_state(step)
+        x, y, d = self.step_state(step)
         return float(self.distance_table(goal)[x, y, d])
 
-    def _step_state(self, step: ObservationStep) -> tuple[int, int, int]:
+    def step_state(self, step: ObservationStep) -> tuple[int, int, int]:
+        """The step's symbolic ``(x, y, direction)``, checked against this grid.
+
+        Raises:
+            ValueError: If the step has no such state, or it is outside the grid.
+        """
         if step.state is None or len(step.state) != 3:
             raise ValueError(f"step t={step.t} has no (x, y, direction) state: {step.state!r}")
         x, y, d = (int(s) for s in step.state)
@@ -691,7 +696,7 @@ class MiniGridDomain(Domain):
         table = self.policy_table(goal)
         out = np.empty(len(steps), dtype=np.float64)
         for i, step in enumerate(steps):
-            x, y, d = self._step_state(step)
+            x, y, d = self.step_state(step)
             a = int(step.action)  # type: ignore[arg-type]
             if not 0 <= a < 3:
                 raise ValueError(f"step t={step.t} action {step.action!r} is not 0, 1 or 2")
@@ -743,7 +748,7 @@ class MiniGridDomain(Domain):
         belief[(x * n + y) * 4 + d] = 1.0
         log_p, t = 0.0, 0
         for step in sorted(steps, key=lambda s: s.t):
-            sx, sy, sd = self._step_state(step)
+            sx, sy, sd = self.step_state(step)
             while t < step.t:  # unobserved steps: propagate
                 belief = _propagate(belief, policy, next_index, keep)
                 t += 1
