@@ -164,9 +164,15 @@ class MAMLConfig:
         base = dict(adapt_bsz=10, adapt_lr=0.1, meta_bsz=10, gamma=0.95, num_envs=1)
         return cls(**{**base, **overrides})
 
+    def to_dict(self) -> dict[str, Any]:
+        """The config as JSON-able data (:meth:`from_dict` rebuilds it)."""
+        data = asdict(self)
+        data["hidden"] = list(data["hidden"])
+        return data
+
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> MAMLConfig:
-        """Rebuild from :func:`dataclasses.asdict` output (unknown keys rejected)."""
+        """Rebuild from :meth:`to_dict` (or `asdict`) output; unknown keys are rejected."""
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:
@@ -583,9 +589,3 @@ class MAMLTRPO:
     def load_policy_state_dict(self, state: dict[str, torch.Tensor]) -> None:
         """Load weights saved by :meth:`policy_state_dict`."""
         self.policy.load_state_dict(state)
-
-    def config_dict(self) -> dict[str, Any]:
-        """The config as JSON-able data."""
-        data = asdict(self.config)
-        data["hidden"] = list(data["hidden"])
-        return data

@@ -76,6 +76,7 @@ __all__ = [
     "load_memory",
     "maml_config_for",
     "memory_config_differences",
+    "meta_policy_sidecar",
     "meta_train",
     "meta_training_aids",
     "prior_hash",
@@ -341,6 +342,35 @@ def maml_config_for(family: str, config: MetaAuraConfig, seed: int) -> MAMLConfi
 #: The meta-training envs' aids: a memory's sidecar records them, and a config
 #: that asks other values of a shipped memory is warned (absent: 0, none).
 META_TRAINING_AIDS = ("meta_reward_shaping", "meta_exploring_starts", "meta_action_cost")
+
+
+def meta_policy_sidecar(
+    maml_config: MAMLConfig,
+    *,
+    seed: int,
+    prior_hash: str,
+    aids: dict[str, Any],
+    iterations: int,
+    env_steps: int,
+    seconds: float,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The sidecar of a meta-policy memory (see :func:`save_memory`).
+
+    It holds what loading the memory checks a config against (the MAML-TRPO
+    config, the prior's hash, the :data:`META_TRAINING_AIDS` ``aids``), the
+    seed, and InitMemory's cost; ``extra`` keys are added as they are.
+    """
+    return {
+        "maml_config": maml_config.to_dict(),
+        "seed": seed,
+        "prior_hash": prior_hash,
+        "meta_iterations": int(iterations),
+        "meta_env_steps": int(env_steps),
+        "meta_seconds": round(float(seconds), 1),
+        **aids,
+        **(extra or {}),
+    }
 
 
 def memory_config_differences(
@@ -957,28 +987,32 @@ class MetaAuraRecognizer(DistanceInference):
     ) -> tuple[Path, Path]:
         """Write the meta-policy as a shippable memory (see :func:`save_memory`).
 
-        The sidecar records the aids it was meta-trained with
-        (:data:`META_TRAINING_AIDS`: the config's after a cold InitMemory, the
-        loaded sidecar's after a shipped one), so that loading it warns of a
-        config that asks for others, as for the shipped memories.
+        The sidecar (:func:`meta_policy_sidecar`, ``extra`` added) records the
+        aids it was meta-trained with (:data:`META_TRAINING_AIDS`: the config's
+        after a cold InitMemory, the loaded sidecar's after a shipped one), so
+        that loading it warns of a config that asks for others, as for the
+        shipped memories.
 
         Raises:
             ValueError: Before InitMemory.
         """
-        if self._meta_state is None or self._maml_config is None or self._family is None:
+        if (
+            self._meta_state is None
+            or self._maml_config is None
+            or self._family is None
+            or self._prior_hash is None
+        ):
             raise ValueError("no meta-policy yet: call init_memory first")
-        maml = asdict(self._maml_config)
-        maml["hidden"] = list(maml["hidden"])
-        sidecar = {
-            "maml_config": maml,
-            "seed": self.config.seed,
-            "prior_hash": self._prior_hash,
-            "meta_iterations": int(self.stats["meta_iterations"]),
-            "meta_env_steps": int(self.stats["meta_env_steps"]),
-            "meta_seconds": round(float(self.stats["meta_seconds"]), 1),
-            **self._meta_aids,
-            **(extra or {}),
-        }
+        sidecar = meta_policy_sidecar(
+            self._maml_config,
+            seed=self.config.seed,
+            prior_hash=self._prior_hash,
+            aids=self._meta_aids,
+            iterations=int(self.stats["meta_iterations"]),
+            env_steps=int(self.stats["meta_env_steps"]),
+            seconds=float(self.stats["meta_seconds"]),
+            extra=extra,
+        )
         return save_memory(directory, self._family, self._meta_state, sidecar)
 
     def __repr__(self) -> str:

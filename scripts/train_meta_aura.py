@@ -31,11 +31,13 @@ from pathlib import Path
 import torch
 from _checkout import require_this_checkout
 from gdgr_bench.baselines.deep_common import training_preset
+from gdgr_bench.baselines.maml import MAMLTRPO
 from gdgr_bench.baselines.meta_aura import (
     MEMORY_DIR,
     META_TRAINING_AIDS,
     MetaAuraConfig,
     maml_config_for,
+    meta_policy_sidecar,
     meta_train,
     prior_hash,
     random_prior,
@@ -144,18 +146,10 @@ def main() -> None:
     start = time.perf_counter()
     history: list[dict[str, float]] = []
 
-    def save(maml_obj) -> None:
-        data = maml_obj.config_dict()
-        sidecar = {
-            "maml_config": data,
-            "seed": args.seed,
-            **{name: getattr(config, name) for name in META_TRAINING_AIDS},
+    def save(maml_obj: MAMLTRPO) -> None:
+        extra = {
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
-            "prior_hash": prior_hash(prior),
-            "meta_iterations": maml_obj.iteration,
-            "meta_env_steps": maml_obj.total_frames,
-            "meta_seconds": round(time.perf_counter() - start, 1),
             "history": [
                 {k: round(h[k], 4) for k in ("iteration", "pre_return", "post_return", "accepted")}
                 for h in history
@@ -164,10 +158,20 @@ def main() -> None:
         }
         for name in ("meta_random_mazes", "meta_random_layouts"):
             if getattr(config, name):
-                sidecar[name] = getattr(config, name)
+                extra[name] = getattr(config, name)
+        sidecar = meta_policy_sidecar(
+            maml_obj.config,
+            seed=args.seed,
+            prior_hash=prior_hash(prior),
+            aids={name: getattr(config, name) for name in META_TRAINING_AIDS},
+            iterations=maml_obj.iteration,
+            env_steps=maml_obj.total_frames,
+            seconds=time.perf_counter() - start,
+            extra=extra,
+        )
         save_memory(args.out, family, maml_obj.policy_state_dict(), sidecar)
 
-    def callback(maml_obj, stats: dict[str, float]) -> bool:
+    def callback(maml_obj: MAMLTRPO, stats: dict[str, float]) -> bool:
         history.append(stats)
         print(
             f"it {int(stats['iteration']):4d}  pre {stats['pre_return']:9.4f}  "
