@@ -31,6 +31,7 @@ import logging
 import math
 import re
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -80,6 +81,7 @@ __all__ = [
     "training_env",
     "trimmed_state",
     "trpo_config_from_state",
+    "MemoryMismatchWarning",
     "warn_training_aid_mismatches",
     "MemoryFiles",
     "PRESET_MINUTES",
@@ -470,10 +472,18 @@ class ActionCost(gym.Wrapper):
 TRAINING_AIDS = ("reward_shaping", "action_cost", "exploring_starts")
 
 
-def warn_training_aid_mismatches(
-    meta: dict[str, Any], config: Any, source: str, logger: logging.Logger, who: str
-) -> None:
-    """Log a warning naming each training aid a stored policy was trained without.
+class MemoryMismatchWarning(UserWarning):
+    """A memory loaded as trained was trained otherwise than the config asks.
+
+    A warning, not a log line, because the caller can remove it: by asking
+    for what the memory was trained with, or by training cold
+    (``memory="cold"``). Every recognizer that loads memories warns with it,
+    so one filter silences (or raises) them all.
+    """
+
+
+def warn_training_aid_mismatches(meta: dict[str, Any], config: Any, source: str, who: str) -> None:
+    """Warn (:class:`MemoryMismatchWarning`) where a stored policy's training aids differ.
 
     A policy loaded from memory is used whatever the config's training aids,
     since they change how a policy is trained, not what it reads. The results
@@ -491,11 +501,11 @@ def warn_training_aid_mismatches(
         if was != getattr(config, name):
             mismatches.append(f"{name}: {was!r} -> {getattr(config, name)!r}")
     if mismatches:
-        logger.warning(
-            "%s: the policy in %s was trained with other training aids (%s)",
-            who,
-            source,
-            "; ".join(mismatches),
+        warnings.warn(
+            f"{who}: the policy in {source} was trained with other training aids "
+            f"({'; '.join(mismatches)})",
+            MemoryMismatchWarning,
+            stacklevel=2,
         )
 
 

@@ -261,7 +261,7 @@ class DracoRecognizer(DistanceInference):
         if found is None:
             return False
         state, meta, source = found
-        warn_training_aid_mismatches(meta, self.config, source, _LOG, "draco")
+        warn_training_aid_mismatches(meta, self.config, source, "draco")
         self._memory[key] = self._scorer(state)
         _LOG.info("draco: goal %s of %s loaded from %s", goal.name, key[0], source)
         return True

@@ -368,9 +368,9 @@ class GCAuraRecognizer(DistanceInference):
     def _check_goal_input(self, meta: dict[str, Any], source: str) -> None:
         """Raise ValueError if a stored policy reads another goal input than the config.
 
-        Training aids that differ are only logged (:func:`warn_training_aid_mismatches`).
+        Training aids that differ are only warned of (:func:`warn_training_aid_mismatches`).
         """
-        warn_training_aid_mismatches(meta, self.config, source, _LOG, "gc-aura")
+        warn_training_aid_mismatches(meta, self.config, source, "gc-aura")
         stored = bool(meta.get("recognizer_config", {}).get("relative_goal", False))
         if stored != self.config.relative_goal:
             raise ValueError(

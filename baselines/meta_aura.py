@@ -48,6 +48,7 @@ from gdgr_bench.baselines.deep_common import (
     DistanceAccumulator,
     DistanceInference,
     EpisodeMonitor,
+    MemoryMismatchWarning,
     PolicyScorer,
     SuccessWindow,
     check_training_aids,
@@ -793,7 +794,7 @@ class MetaAuraRecognizer(DistanceInference):
                 f"otherwise than this config asks ({listed}). A shipped memory is used "
                 "as trained: the meta_* settings shape a cold InitMemory only "
                 "(memory='cold' meta-trains with them).",
-                UserWarning,
+                MemoryMismatchWarning,
                 stacklevel=2,
             )
         self._family = family

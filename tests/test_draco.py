@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import json
 import logging
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -10,6 +11,7 @@ import torch
 from gdgr_bench.baselines.deep_common import (
     ActionCost,
     ExploringStarts,
+    MemoryMismatchWarning,
     PolicyScorer,
     PotentialShaping,
     _SpacesEnv,
@@ -106,21 +108,21 @@ def test_memory_files_round_trip(trained, minigrid):
     np.testing.assert_array_equal(_play(again, steps), _play(rec, steps))
 
 
-def test_a_stored_policy_trained_with_other_aids_is_used_with_a_warning(trained, minigrid, caplog):
+def test_a_stored_policy_trained_with_other_aids_is_used_with_a_warning(trained, minigrid):
     _, _, folder = trained
     again = DracoRecognizer(tiny(memory_dir=str(folder), reward_shaping=1.0), seed=3)
     again.adapt_domain(minigrid, Budget())
     before = minigrid.env_steps
-    with caplog.at_level(logging.WARNING, logger="gdgr_bench.baselines.draco"):
+    with pytest.warns(MemoryMismatchWarning) as caught:
         again.adapt_goals([minigrid.validate_goal("7x1")], Budget())
     assert minigrid.env_steps == before  # loaded, not retrained
-    assert "trained with other training aids (reward_shaping: 0.0 -> 1.0)" in caplog.text
-    caplog.clear()
+    messages = " ".join(str(w.message) for w in caught)
+    assert "trained with other training aids (reward_shaping: 0.0 -> 1.0)" in messages
     same = DracoRecognizer(tiny(memory_dir=str(folder)), seed=3)
     same.adapt_domain(minigrid, Budget())
-    with caplog.at_level(logging.WARNING, logger="gdgr_bench.baselines.draco"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MemoryMismatchWarning)
         same.adapt_goals([minigrid.validate_goal("7x1")], Budget())
-    assert "training aids" not in caplog.text
 
 
 def test_shipped_memory_missing_falls_back_to_training(caplog):

@@ -17,6 +17,7 @@ import pytest
 import torch
 from gdgr_bench.baselines.deep_common import (
     ExploringStarts,
+    MemoryMismatchWarning,
     PotentialShaping,
     shaped_env_factory,
     training_preset,
@@ -198,7 +199,8 @@ def test_a_shipped_memory_warns_of_meta_settings_it_was_not_trained_with(trained
         meta_iterations=7,
     )
     other = MetaAuraRecognizer(asked)
-    with pytest.warns(UserWarning, match=r"meta_overrides.entropy_coeff: 0.0 there, 0.5 here"):
+    mismatch = r"meta_overrides.entropy_coeff: 0.0 there, 0.5 here"
+    with pytest.warns(MemoryMismatchWarning, match=mismatch):
         other.init_memory(PRIOR, Budget())
     assert other.stats["memory_config_match"] == 0.0
     # It still runs on the shipped meta-policy, as trained.
