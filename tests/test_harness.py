@@ -20,6 +20,7 @@ from gdgr_bench.harness import (
     load_results,
     validate_results,
 )
+from gdgr_bench.harness.results import tracked_changes
 from gdgr_bench.recognizers.floors import UniformRecognizer
 from gdgr_bench.suites import get_suite
 
@@ -191,6 +192,29 @@ def test_evaluate_uniform_records_and_validates(tmp_path):
     # Provenance: the revision and whether tracked files differed from it.
     assert package["git_dirty"] in (True, False, None)
     assert (package["git_revision"] is None) == (package["git_dirty"] is None)
+
+
+def test_leaderboard_files_do_not_make_a_checkout_dirty(tmp_path):
+    # A real repository: a recorded verification writes into leaderboard/,
+    # and the runs after it must not call the unchanged code dirty.
+    def git(*args: str) -> None:
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    (tmp_path / "gdgr_bench").mkdir()
+    (tmp_path / "leaderboard" / "verifications").mkdir(parents=True)
+    code = tmp_path / "gdgr_bench" / "core.py"
+    report = tmp_path / "leaderboard" / "verifications" / "row.json"
+    code.write_text("x = 1\n")
+    report.write_text("{}\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "start")
+    assert tracked_changes(tmp_path) is False
+    report.write_text('{"verified": true}\n')
+    assert tracked_changes(tmp_path) is False
+    code.write_text("x = 2\n")
+    assert tracked_changes(tmp_path) is True
+    assert tracked_changes(tmp_path / "missing") is None  # no checkout there
 
 
 def test_oracle_is_marked_privileged():

@@ -85,9 +85,16 @@ def _package_version() -> str:
         return "0+unknown"
 
 
-def _git(*args: str) -> str | None:
-    """``git -C <repo> args`` stdout, or ``None`` outside a checkout / without git."""
-    root = Path(__file__).resolve().parents[2]
+#: The checkout this package runs from, when it runs from one.
+_CHECKOUT = Path(__file__).resolve().parents[2]
+#: Tracked paths the package writes and no run reads (submissions,
+#: verifications, the built board): changing them leaves what a revision
+#: reruns as it is, so they do not make a run ``git_dirty``.
+OUTPUT_PATHS = ("leaderboard",)
+
+
+def _git(*args: str, root: Path = _CHECKOUT) -> str | None:
+    """``git -C <root> args`` stdout, or ``None`` outside a checkout / without git."""
     try:
         out = subprocess.run(
             ["git", "-C", str(root), *args],
@@ -107,13 +114,24 @@ def _git_revision() -> str | None:
     return text if re.fullmatch(r"[0-9a-f]{40}", text) else None
 
 
+def tracked_changes(root: Path = _CHECKOUT) -> bool | None:
+    """Whether tracked files under ``root`` differ from ``HEAD``, :data:`OUTPUT_PATHS` aside.
+
+    ``None`` outside a checkout or without git. Recording a verification
+    writes into ``leaderboard/``; without the exclusion every later run of
+    the same checkout would call itself dirty.
+    """
+    excluded = [f":(top,exclude){path}" for path in OUTPUT_PATHS]
+    status = _git("status", "--porcelain", "--untracked-files=no", "--", ":/", *excluded, root=root)
+    return None if status is None else bool(status.strip())
+
+
 @cache
 def _git_dirty() -> bool | None:
-    """Whether tracked files differ from ``HEAD``: the revision alone would not rebuild the run."""
+    """Whether the revision alone would not rebuild the run (:func:`tracked_changes`)."""
     if _git_revision() is None:
         return None
-    status = _git("status", "--porcelain", "--untracked-files=no")
-    return None if status is None else bool(status.strip())
+    return tracked_changes()
 
 
 def _cpu_model() -> str:
