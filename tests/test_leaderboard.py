@@ -281,6 +281,22 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     assert f"&quot;records&quot;: &quot;all {n}&quot;" in page
 
 
+def test_a_report_that_fails_is_not_written_over_one_that_verified(real, store):
+    # Another CPU can rerun a trained recognizer otherwise: the report that
+    # verified the row on the submitter's machine is kept unless replaced.
+    sub = store.submit(real["uniform"])
+    passed = verify_submission(sub.doc, sample=2)
+    assert passed["verified"] and store.record_verification(sub, passed) is not None
+    failed = {**passed, "verified": False, "agreement": 0.5}
+    assert store.record_verification(sub, failed) is None
+    assert store.verification(sub)["verified"]
+    assert store.record_verification(sub, failed, replace=True) is not None
+    assert store.verification(sub)["verified"] is False
+    # A report that verifies is always recorded.
+    assert store.record_verification(sub, passed) is not None
+    assert store.verification(sub)["verified"]
+
+
 def test_verify_in_parallel_gives_the_same_report(real):
     """Seeds replayed in spawned workers: the same report as one process."""
     doc = json.loads(real["proximity"].read_text())

@@ -114,6 +114,12 @@ def verify(
     workers: Annotated[
         int, typer.Option(min=1, help="Sampled seeds replayed in parallel processes.")
     ] = 1,
+    replace: Annotated[
+        bool,
+        typer.Option(
+            "--replace", help="Record a report that does not verify over a stored one that does."
+        ),
+    ] = False,
 ) -> None:
     """Rerun a sample of a submission's problems, or all, with its registered recognizer."""
     from gdgr_bench.leaderboard.verify import verify_submission
@@ -152,15 +158,28 @@ def verify(
     for line in report["stored_file_differences"]:
         typer.echo(f"  stored file: {line}")
     revision = report["rerun_git_revision"]
+    rerun_cpu = report["rerun_hardware"]["cpu_model"]
     typer.echo(
         f"rerun by gdgr-bench {report['rerun_package_version']}"
         + ("" if revision is None else f" at {revision[:12]}")
         + (" (tracked files changed)" if report["rerun_git_dirty"] else "")
-        + f" on {report['rerun_hardware']['cpu_model']}"
+        + f" on {rerun_cpu}"
     )
+    submitted_cpu = (sub.doc.get("hardware") or {}).get("cpu_model")
+    if not report["verified"] and submitted_cpu not in (None, rerun_cpu):
+        typer.echo(
+            f"note: the submission ran on {submitted_cpu}. Trained recognizers can differ "
+            "from one CPU to another, so a rerun there is the stricter check."
+        )
     if record and sub.stored:
-        path = store.record_verification(sub, report)
-        typer.echo(f"recorded: {path}")
+        path = store.record_verification(sub, report, replace=replace)
+        if path is None:
+            typer.echo(
+                "not recorded: the stored report verifies this row and is kept "
+                "(--replace records this one over it)"
+            )
+        else:
+            typer.echo(f"recorded: {path}")
     raise typer.Exit(0 if report["verified"] else 1)
 
 

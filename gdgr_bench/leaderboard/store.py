@@ -270,8 +270,21 @@ class Store:
             return None
         return record
 
-    def record_verification(self, submission: Submission, report: dict[str, Any]) -> Path:
-        """Store a verification report beside the submission (atomically), with its time."""
+    def record_verification(
+        self, submission: Submission, report: dict[str, Any], *, replace: bool = False
+    ) -> Path | None:
+        """Store a verification report beside the submission (atomically), with its time.
+
+        A report that does not verify the row is not written over a stored one
+        that does, unless ``replace``: a rerun on another CPU can differ where
+        the submitter's machine reran it exactly, and that report is kept.
+
+        Returns:
+            The report's path, or ``None`` where the stored report was kept.
+        """
+        kept = self.verification(submission)
+        if kept is not None and kept.get("verified") and not report["verified"] and not replace:
+            return None
         path = self.verifications_dir / f"{submission.name}.json"
         recorded_at = _dt.datetime.now(tz=_dt.UTC).isoformat(timespec="seconds")
         body = dict(
