@@ -240,6 +240,7 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     n = len(json.loads(sub.path.read_text())["records"])
     assert f"3/3 sampled problems (of {n}) agree" in result.output
     assert "-> verified" in result.output
+    assert "verify uniform on gdgr/" in result.output  # the bar of problems replayed
     record = json.loads((store.verifications_dir / f"{sub.name}.json").read_text())
     assert record["verified"] and record["content_hash"] == sub.content_hash
     # It says what reran it, where and when: reruns can differ between CPUs.

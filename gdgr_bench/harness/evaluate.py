@@ -450,23 +450,9 @@ def evaluate(
     bar = None
     task_id = None
     if progress:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+        from gdgr_bench.harness.progress import problem_bar
 
-        bar = Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            transient=False,
-        )
+        bar = problem_bar()
         task_id = bar.add_task(
             f"{key['recognizer']['name']} on {suite.suite_id}",
             total=num_problems * len(seeds),

@@ -137,6 +137,7 @@ def verify(
             seed=seed,
             min_agreement=min_agreement,
             workers=workers,
+            progress=True,
         )
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)

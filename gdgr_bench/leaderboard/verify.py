@@ -16,6 +16,7 @@ lists such files even where the records agree.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -93,10 +94,12 @@ def _rerun_seed(
     run_seed: int,
     indices: list[int],
     threads: Any,
+    on_problem: Callable[[], None] | None = None,
 ) -> dict[int, dict[str, Any]]:
     """Replay one seed's sequence up to its last wanted problem: ``{index: rerun record}``.
 
     A module-level function so that a process pool can run one seed per worker.
+    ``on_problem`` is called after each problem replayed (in-process only).
     """
     from gdgr_bench.harness.loop import SeedRunner
     from gdgr_bench.recognizers import make_recognizer
@@ -116,7 +119,35 @@ def _rerun_seed(
             # The files read up to this problem, earlier problems' included:
             # a memory loaded once serves the problems after it.
             reruns[problem.index] = {**rerun, "artifacts_so_far": list(read)}
+        if on_problem is not None:
+            on_problem()
     return reruns
+
+
+class _ReplayBar:
+    """A bar of the ``total`` problems a verification replays; without ``show``, silent."""
+
+    def __init__(self, show: bool, description: str, total: int) -> None:
+        self._bar = None
+        if show:
+            from gdgr_bench.harness.progress import problem_bar
+
+            self._bar = problem_bar()
+            self._task = self._bar.add_task(description, total=total)
+
+    def __enter__(self) -> _ReplayBar:
+        if self._bar is not None:
+            self._bar.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+    def advance(self, problems: int = 1) -> None:
+        """Count ``problems`` more replayed."""
+        if self._bar is not None:
+            self._bar.advance(self._task, problems)
 
 
 def _artifacts_so_far(doc: dict[str, Any], run_seed: int, index: int) -> list[dict[str, str]]:
@@ -152,6 +183,7 @@ def verify_submission(
     seed: int = 0,
     min_agreement: float = 1.0,
     workers: int = 1,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Rerun ``sample`` random problems of a validated results document.
 
@@ -164,6 +196,8 @@ def verify_submission(
             final posterior (within :data:`POSTERIOR_ATOL`) must match.
         workers: Sampled seeds replayed side by side in spawned processes
             (each seed's replay is independent; the report is the same).
+        progress: Show a bar of the problems replayed (with ``workers``, a
+            seed's count as its replay ends).
 
     Returns:
         A JSON-able report: ``verified``, ``agreement``, ``agreed``,
@@ -232,18 +266,26 @@ def verify_submission(
         run_seed: (name, overrides, suite.suite_id, split, run_seed, sorted(rows), threads)
         for run_seed, rows in wanted.items()
     }
+    # Each seed replays its sequence up to its last wanted problem.
+    replayed = {run_seed: max(rows) + 1 for run_seed, rows in wanted.items()}
+    bar = _ReplayBar(progress, f"verify {name} on {suite.suite_id}", sum(replayed.values()))
     if workers > 1 and len(jobs) > 1:
         import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         # Longest replay first, so that the last seed to start is a short one.
-        longest_first = sorted(jobs, key=lambda s: -max(wanted[s]))
+        longest_first = sorted(jobs, key=lambda s: -replayed[s])
         pool_size = min(workers, len(jobs))
-        with ProcessPoolExecutor(pool_size, mp_context=mp.get_context("spawn")) as pool:
-            futures = {s: pool.submit(_rerun_seed, *jobs[s]) for s in longest_first}
-            reruns = {s: futures[s].result() for s in jobs}
+        with bar, ProcessPoolExecutor(pool_size, mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(_rerun_seed, *jobs[s]): s for s in longest_first}
+            done: dict[int, dict[int, dict[str, Any]]] = {}
+            for future in as_completed(futures):
+                done[futures[future]] = future.result()
+                bar.advance(replayed[futures[future]])
+        reruns = {s: done[s] for s in jobs}
     else:
-        reruns = {s: _rerun_seed(*job) for s, job in jobs.items()}
+        with bar:
+            reruns = {s: _rerun_seed(*job, on_problem=bar.advance) for s, job in jobs.items()}
     names_files = any("artifacts" in r for r in doc["records"])
     file_differences: set[str] = set()
     for run_seed, rows in wanted.items():
