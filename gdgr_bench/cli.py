@@ -43,6 +43,26 @@ DEFAULT_SUITE = "gdgr/minigrid-aura-v0"
 DEFAULT_RECOGNIZER = "graql"
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from gdgr_bench import __version__
+
+        typer.echo(f"gdgr-bench {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_print_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
+    """Options before the command (the app's help is the Typer's)."""
+
+
 def _fail(message: str, code: int = 2) -> typer.Exit:
     _err.print(f"[red]error:[/red] {message}", highlight=False)
     return typer.Exit(code)

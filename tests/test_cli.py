@@ -11,6 +11,13 @@ TINY = "gdgr/minigrid-tiny-v0"
 runner = CliRunner()
 
 
+def test_version():
+    import gdgr_bench
+
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0 and result.output == f"gdgr-bench {gdgr_bench.__version__}\n"
+
+
 def test_list():
     result = runner.invoke(app, ["list"])
     assert result.exit_code == 0, result.output
