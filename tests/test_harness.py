@@ -20,7 +20,8 @@ from gdgr_bench.harness import (
     load_results,
     validate_results,
 )
-from gdgr_bench.harness.results import tracked_changes
+from gdgr_bench.harness.numerics import NUMERICS_ENV, numerics_differences
+from gdgr_bench.harness.results import hardware_info, tracked_changes
 from gdgr_bench.recognizers.floors import UniformRecognizer
 from gdgr_bench.suites import get_suite
 
@@ -192,6 +193,25 @@ def test_evaluate_uniform_records_and_validates(tmp_path):
     # Provenance: the revision and whether tracked files differed from it.
     assert package["git_dirty"] in (True, False, None)
     assert (package["git_revision"] is None) == (package["git_dirty"] is None)
+    # And the floating-point paths, which decide whether another CPU reruns it.
+    assert set(results.data["hardware"]["numerics"]["env"]) == set(NUMERICS_ENV)
+
+
+def test_hardware_records_the_floating_point_paths(monkeypatch):
+    import torch
+
+    monkeypatch.setenv("MKL_CBWR", "COMPATIBLE")
+    monkeypatch.delenv("ATEN_CPU_CAPABILITY", raising=False)
+    info = hardware_info()["numerics"]
+    assert info["env"]["MKL_CBWR"] == "COMPATIBLE" and info["env"]["ATEN_CPU_CAPABILITY"] is None
+    assert info["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    assert numerics_differences(None, info) == []  # an older file: nothing known to differ
+    assert numerics_differences(info, info) == []
+    other = {**info, "cpu_vendor": "OtherVendor", "env": {**info["env"], "MKL_CBWR": None}}
+    assert numerics_differences(other, info) == [
+        f"cpu_vendor: OtherVendor -> {info['cpu_vendor']}",
+        "MKL_CBWR: None -> COMPATIBLE",
+    ]
 
 
 def test_leaderboard_files_do_not_make_a_checkout_dirty(tmp_path):

@@ -282,6 +282,30 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     assert f"&quot;records&quot;: &quot;all {n}&quot;" in page
 
 
+def test_a_failing_rerun_names_the_cpu_and_floating_point_paths_that_differ(real, store, tmp_path):
+    doc = json.loads(real["proximity"].read_text())
+    for r in doc["records"]:  # forged: every guess right
+        r["guess"] = r["true_index"]
+        r["guesses"] = [r["true_index"]] * len(r["guesses"])
+    doc["aggregates"] = json.loads(json.dumps(compute_aggregates(doc["records"])))
+    numerics = doc["hardware"]["numerics"]
+    doc["hardware"]["cpu_model"] = "Another CPU"
+    doc["hardware"]["numerics"] = {
+        **numerics,
+        "cpu_vendor": "OtherVendor",
+        "env": {**numerics["env"], "MKL_CBWR": "AVX512"},
+    }
+    path = tmp_path / "forged.json"
+    path.write_text(json.dumps(doc))
+    args = ["verify", str(path), "--root", str(store.root), "--sample", "8", "--no-record"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 1, result.output
+    assert "note: the submission ran on Another CPU" in result.output
+    assert f"cpu_vendor: OtherVendor -> {numerics['cpu_vendor']}" in result.output
+    assert f"MKL_CBWR: AVX512 -> {numerics['env']['MKL_CBWR']}" in result.output
+    assert "MKL_CBWR=COMPATIBLE ATEN_CPU_CAPABILITY=avx2" in result.output
+
+
 def test_a_report_that_fails_is_not_written_over_one_that_verified(real, store):
     # Another CPU can rerun a trained recognizer otherwise: the report that
     # verified the row on the submitter's machine is kept unless replaced.

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from gdgr_bench.harness.aggregates import compute_aggregates
+from gdgr_bench.harness.numerics import numerics_info
 
 __all__ = [
     "FORMAT",
@@ -145,7 +146,12 @@ def _cpu_model() -> str:
 
 
 def hardware_info() -> dict[str, Any]:
-    """CPU model, core count, torch threads (``None`` without torch loaded), platform."""
+    """CPU model, core count, torch threads (``None`` without torch loaded), platform.
+
+    ``numerics`` is :func:`~gdgr_bench.harness.numerics.numerics_info`: the
+    floating-point paths, which decide whether another CPU reruns a trained
+    recognizer bit for bit.
+    """
     import sys
 
     torch_threads = None
@@ -157,6 +163,7 @@ def hardware_info() -> dict[str, Any]:
         "torch_threads": torch_threads,
         "platform": platform.platform(),
         "python": platform.python_version(),
+        "numerics": numerics_info(),
     }
 
 

@@ -8,7 +8,7 @@ Exit codes: 0 success, 1 rejected or failed, 2 usage error.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -92,6 +92,26 @@ def submit(
     typer.echo("next: `gdgr-bench leaderboard build`, then open a pull request (see README.md).")
 
 
+def _explain_cross_cpu(submitted: dict[str, Any], rerun: dict[str, Any]) -> None:
+    """Say where a failing rerun ran otherwise than the submission: CPU, floating-point paths."""
+    from gdgr_bench.harness.numerics import PORTABLE_ENV, numerics_differences
+
+    if submitted.get("cpu_model") not in (None, rerun["cpu_model"]):
+        typer.echo(
+            f"note: the submission ran on {submitted['cpu_model']}. Trained recognizers can "
+            "differ from one CPU to another, so a rerun there is the stricter check."
+        )
+    differences = numerics_differences(submitted.get("numerics"), rerun.get("numerics") or {})
+    if differences:
+        portable = " ".join(f"{k}={v}" for k, v in PORTABLE_ENV.items())
+        typer.echo(
+            "note: floating-point paths differ from the submission's ("
+            + "; ".join(differences)
+            + f"). A row made and rerun with {portable} in the environment takes "
+            "oneMKL's vendor-neutral branch and one set of torch kernels on both."
+        )
+
+
 @app.command()
 def verify(
     file: Annotated[Path, typer.Argument(help="A stored submission (or any results file).")],
@@ -166,12 +186,8 @@ def verify(
         + (" (tracked files changed)" if report["rerun_git_dirty"] else "")
         + f" on {rerun_cpu}"
     )
-    submitted_cpu = (sub.doc.get("hardware") or {}).get("cpu_model")
-    if not report["verified"] and submitted_cpu not in (None, rerun_cpu):
-        typer.echo(
-            f"note: the submission ran on {submitted_cpu}. Trained recognizers can differ "
-            "from one CPU to another, so a rerun there is the stricter check."
-        )
+    if not report["verified"]:
+        _explain_cross_cpu(sub.doc.get("hardware") or {}, report["rerun_hardware"])
     if record and sub.stored:
         path = store.record_verification(sub, report, replace=replace)
         if path is None:
