@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -293,6 +294,7 @@ def test_a_failing_rerun_names_the_cpu_and_floating_point_paths_that_differ(real
     doc["hardware"]["numerics"] = {
         **numerics,
         "cpu_vendor": "OtherVendor",
+        "torch_cpu_capability": "OTHER",
         "env": {**numerics["env"], "MKL_CBWR": "AVX512"},
     }
     path = tmp_path / "forged.json"
@@ -302,8 +304,42 @@ def test_a_failing_rerun_names_the_cpu_and_floating_point_paths_that_differ(real
     assert result.exit_code == 1, result.output
     assert "note: the submission ran on Another CPU" in result.output
     assert f"cpu_vendor: OtherVendor -> {numerics['cpu_vendor']}" in result.output
-    assert f"MKL_CBWR: AVX512 -> {numerics['env']['MKL_CBWR']}" in result.output
+    assert f"torch_cpu_capability: OTHER -> {numerics['torch_cpu_capability']}" in result.output
+    # The settings it can match, it matches: the replay ran with the submission's.
+    assert "started with the submission's MKL_CBWR=AVX512" in result.output
+    assert "MKL_CBWR: AVX512 ->" not in result.output
     assert "MKL_CBWR=COMPATIBLE ATEN_CPU_CAPABILITY=avx2" in result.output
+
+
+def test_verify_replays_under_the_submissions_floating_point_settings(
+    real, store, tmp_path, monkeypatch
+):
+    # oneMKL and torch read them once per process: the replay runs in a fresh
+    # process started with them, and this process's environment is left as it was.
+    monkeypatch.delenv("MKL_CBWR", raising=False)
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Haswell")
+    doc = json.loads(real["uniform"].read_text())
+    assert doc["hardware"]["numerics"]["env"]["OPENBLAS_CORETYPE"] is None
+    doc["hardware"]["numerics"]["env"]["MKL_CBWR"] = "COMPATIBLE"
+    report = verify_submission(doc, sample=2)
+    assert report["verified"]
+    assert report["rerun_matched_settings"] == {"MKL_CBWR": "COMPATIBLE", "OPENBLAS_CORETYPE": None}
+    env = report["rerun_hardware"]["numerics"]["env"]
+    assert env["MKL_CBWR"] == "COMPATIBLE" and env["OPENBLAS_CORETYPE"] is None
+    assert "MKL_CBWR" not in os.environ and os.environ["OPENBLAS_CORETYPE"] == "Haswell"
+    path = tmp_path / "compatible.json"
+    path.write_text(json.dumps(doc))
+    args = ["verify", str(path), "--root", str(store.root), "--sample", "2", "--no-record"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert (
+        "replayed in fresh processes started with the submission's MKL_CBWR=COMPATIBLE, "
+        "OPENBLAS_CORETYPE unset" in result.output
+    )
+    # Settings as the submission's: replayed here, as before.
+    monkeypatch.setenv("MKL_CBWR", "COMPATIBLE")
+    monkeypatch.delenv("OPENBLAS_CORETYPE")
+    assert verify_submission(doc, sample=2)["rerun_matched_settings"] == {}
 
 
 def test_a_report_that_fails_is_not_written_over_one_that_verified(real, store):

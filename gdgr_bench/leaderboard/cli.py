@@ -186,6 +186,12 @@ def verify(
         + (" (tracked files changed)" if report["rerun_git_dirty"] else "")
         + f" on {rerun_cpu}"
     )
+    if report["rerun_matched_settings"]:
+        settings = ", ".join(
+            f"{k} unset" if v is None else f"{k}={v}"
+            for k, v in report["rerun_matched_settings"].items()
+        )
+        typer.echo(f"replayed in fresh processes started with the submission's {settings}")
     if not report["verified"]:
         _explain_cross_cpu(sub.doc.get("hardware") or {}, report["rerun_hardware"])
     if record and sub.stored:

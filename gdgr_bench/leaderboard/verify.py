@@ -11,12 +11,20 @@ submission's records name the stored memories they read (``artifacts``), the
 mismatch line also names any file the rerun read with another SHA-256, or
 read where the submission's run did not (or the other way round); the report
 lists such files even where the records agree.
+
+The rerun uses the submission's torch thread count and, where the submission
+recorded them (``hardware.numerics``), its floating-point settings
+(:data:`~gdgr_bench.harness.numerics.NUMERICS_ENV`). Those are read once per
+process, so where this process's differ the seeds are replayed in fresh
+processes started with the submission's.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -95,13 +103,18 @@ def _rerun_seed(
     indices: list[int],
     threads: Any,
     on_problem: Callable[[], None] | None = None,
-) -> dict[int, dict[str, Any]]:
-    """Replay one seed's sequence up to its last wanted problem: ``{index: rerun record}``.
+) -> tuple[dict[int, dict[str, Any]], dict[str, Any]]:
+    """Replay one seed's sequence up to its last wanted problem.
 
     A module-level function so that a process pool can run one seed per worker.
     ``on_problem`` is called after each problem replayed (in-process only).
+
+    Returns:
+        ``{index: rerun record}``, and the floating-point paths the replay
+        took (:func:`~gdgr_bench.harness.numerics.numerics_info`).
     """
     from gdgr_bench.harness.loop import SeedRunner
+    from gdgr_bench.harness.numerics import numerics_info
     from gdgr_bench.recognizers import make_recognizer
     from gdgr_bench.suites import get_suite
 
@@ -121,7 +134,43 @@ def _rerun_seed(
             reruns[problem.index] = {**rerun, "artifacts_so_far": list(read)}
         if on_problem is not None:
             on_problem()
-    return reruns
+    return reruns, numerics_info()
+
+
+def _settings_to_match(doc: dict[str, Any]) -> dict[str, str | None]:
+    """The submission's floating-point settings that this process's differ from.
+
+    ``{name: value}``, ``None`` for a setting the submission ran without;
+    ``{}`` where there are none, or the submission recorded none (a file
+    made before they were recorded).
+    """
+    from gdgr_bench.harness.numerics import NUMERICS_ENV
+
+    recorded = ((doc.get("hardware") or {}).get("numerics") or {}).get("env")
+    if not isinstance(recorded, dict):
+        return {}
+    wanted = {name: recorded.get(name) for name in NUMERICS_ENV}
+    return {name: value for name, value in wanted.items() if os.environ.get(name) != value}
+
+
+@contextlib.contextmanager
+def _environment(settings: dict[str, str | None]) -> Iterator[None]:
+    """``settings`` in ``os.environ`` (``None``: unset) for processes started inside."""
+    before = {name: os.environ.get(name) for name in settings}
+    try:
+        for name, value in settings.items():
+            _set_env(name, value)
+        yield
+    finally:
+        for name, value in before.items():
+            _set_env(name, value)
+
+
+def _set_env(name: str, value: str | None) -> None:
+    if value is None:
+        os.environ.pop(name, None)
+    else:
+        os.environ[name] = value
 
 
 class _ReplayBar:
@@ -209,7 +258,9 @@ def verify_submission(
         agree: other weights can reproduce a row), the draw seed, and what
         reran them: the package's version, git revision and whether its
         tracked files differed from it, and the hardware (a rerun can differ
-        from one CPU to the next).
+        from one CPU to the next) with the floating-point paths the replays
+        took, and ``rerun_matched_settings``: the submission's settings the
+        replays were started with, where this process's differed.
 
     Raises:
         ValueError: If the recognizer is not registered, or its registered
@@ -269,23 +320,29 @@ def verify_submission(
     # Each seed replays its sequence up to its last wanted problem.
     replayed = {run_seed: max(rows) + 1 for run_seed, rows in wanted.items()}
     bar = _ReplayBar(progress, f"verify {name} on {suite.suite_id}", sum(replayed.values()))
-    if workers > 1 and len(jobs) > 1:
+    matched = _settings_to_match(doc)
+    if matched or (workers > 1 and len(jobs) > 1):
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         # Longest replay first, so that the last seed to start is a short one.
         longest_first = sorted(jobs, key=lambda s: -replayed[s])
         pool_size = min(workers, len(jobs))
-        with bar, ProcessPoolExecutor(pool_size, mp_context=mp.get_context("spawn")) as pool:
+        spawn = mp.get_context("spawn")
+        # The workers start inside _environment: with the submission's settings.
+        with bar, _environment(matched), ProcessPoolExecutor(pool_size, mp_context=spawn) as pool:
             futures = {pool.submit(_rerun_seed, *jobs[s]): s for s in longest_first}
-            done: dict[int, dict[int, dict[str, Any]]] = {}
+            done: dict[int, tuple[dict[int, dict[str, Any]], dict[str, Any]]] = {}
             for future in as_completed(futures):
                 done[futures[future]] = future.result()
                 bar.advance(replayed[futures[future]])
-        reruns = {s: done[s] for s in jobs}
+        replays = {s: done[s] for s in jobs}
     else:
         with bar:
-            reruns = {s: _rerun_seed(*job, on_problem=bar.advance) for s, job in jobs.items()}
+            replays = {s: _rerun_seed(*job, on_problem=bar.advance) for s, job in jobs.items()}
+    reruns = {s: records for s, (records, _) in replays.items()}
+    # Every replay ran under the same settings: the first says which paths.
+    rerun_numerics = next(iter(replays.values()))[1] if replays else None
     names_files = any("artifacts" in r for r in doc["records"])
     file_differences: set[str] = set()
     for run_seed, rows in wanted.items():
@@ -322,7 +379,11 @@ def verify_submission(
         "rerun_package_version": package["version"],
         "rerun_git_revision": package["git_revision"],
         "rerun_git_dirty": package["git_dirty"],
-        "rerun_hardware": hardware_info(),
+        "rerun_hardware": {
+            **hardware_info(),
+            **({"numerics": rerun_numerics} if rerun_numerics else {}),
+        },
+        "rerun_matched_settings": matched,
     }
 
 
