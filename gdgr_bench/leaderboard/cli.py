@@ -107,8 +107,8 @@ def _explain_cross_cpu(submitted: dict[str, Any], rerun: dict[str, Any]) -> None
         typer.echo(
             "note: floating-point paths differ from the submission's ("
             + "; ".join(differences)
-            + f"). A row made and rerun with {portable} in the environment takes "
-            "oneMKL's vendor-neutral branch and one set of torch kernels on both."
+            + f"). A row made with {portable} in the environment (verify replays "
+            "it so) takes oneMKL's vendor-neutral branch and one set of torch kernels."
         )
 
 
