@@ -18,8 +18,9 @@ and ``merged_from`` keeps every part's package and run details.
 A merge is refused, with the reason, unless every part is a valid results
 file of the same suite (id, content hash, split), the same recognizer (name,
 target, config, overrides, view) and package version, the same hardware
-(costs are read against one hardware record, and the thread count decides
-bit-for-bit reproducibility) and problem time-out, with no seed in two parts.
+(costs are read against one hardware record, and the thread count and
+floating-point settings, ``hardware.numerics``, decide bit-for-bit
+reproducibility) and problem time-out, with no seed in two parts.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ _SHARED_FIELDS: tuple[tuple[str, str], ...] = (
     ("package.version", "another gdgr-bench version"),
     ("suite", "another suite, suite version or split"),
     ("recognizer", "another recognizer, config or overrides"),
-    ("hardware", "other hardware or torch thread count"),
+    ("hardware", "other hardware, torch thread count or floating-point settings"),
     ("run.problem_timeout", "another per-problem time-out"),
     ("aggregates.bootstrap", "other bootstrap settings"),
 )
