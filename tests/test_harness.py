@@ -212,6 +212,8 @@ def test_hardware_records_the_floating_point_paths(monkeypatch):
         f"cpu_vendor: OtherVendor -> {info['cpu_vendor']}",
         "MKL_CBWR: None -> COMPATIBLE",
     ]
+    # A run without torch loaded knows no kernel set: not a difference.
+    assert numerics_differences({**info, "torch_cpu_capability": None}, info) == []
 
 
 def test_leaderboard_files_do_not_make_a_checkout_dirty(tmp_path):

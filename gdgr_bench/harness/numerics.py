@@ -72,13 +72,17 @@ def numerics_differences(submitted: dict[str, Any] | None, rerun: dict[str, Any]
     """``"name: submitted -> rerun"`` for each path that differs.
 
     A submission made before these were recorded has none, and ``[]`` is
-    returned: nothing is known to differ.
+    returned: nothing is known to differ. A vendor or kernel set that one
+    side does not know (``None``: torch was not loaded) is not a difference;
+    an unset setting is.
     """
     if not submitted:
         return []
     before, after = _paths(submitted), _paths(rerun)
+    known = ("cpu_vendor", "torch_cpu_capability")
     return [
         f"{name}: {before.get(name)} -> {after.get(name)}"
-        for name in ("cpu_vendor", "torch_cpu_capability", *NUMERICS_ENV)
+        for name in (*known, *NUMERICS_ENV)
         if before.get(name) != after.get(name)
+        and (name not in known or None not in (before.get(name), after.get(name)))
     ]
