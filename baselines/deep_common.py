@@ -1298,7 +1298,7 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # iterations, seed 0 scores 0.644 / 0.669 / 0.637 (+0.07 on each set;
         # 2 h 4 min): one run, so 2048 stays (docs/results.md). On an AMD
         # EPYC seed 1 stops at 95% after 1308 iterations: 0.694 / 0.6875 /
-        # 0.70.
+        # 0.70; seed 0 runs all 2048 (50% success): 0.475 / 0.4375 / 0.494.
         # Few-shot fine-tuning of this shipped policy (fine_tune_iterations=10
         # per goal, with the same aids; 0.21M env steps a seed): 0.78 / 0.81
         # on suite seeds 10-13 / 14-17 (0.725 / 0.775 / 0.775 / 0.85 and
