@@ -24,7 +24,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["NUMERICS_ENV", "PORTABLE_ENV", "numerics_differences", "numerics_info"]
+__all__ = [
+    "NUMERICS_ENV",
+    "PORTABLE_ENV",
+    "cpuinfo_field",
+    "numerics_differences",
+    "numerics_info",
+]
 
 #: The settings that pick the paths: oneMKL's branch, torch's kernels and the
 #: kernels of numpy's OpenBLAS. Each library reads its setting once.
@@ -38,13 +44,16 @@ NUMERICS_ENV = ("MKL_CBWR", "ATEN_CPU_CAPABILITY", "OPENBLAS_CORETYPE")
 PORTABLE_ENV = {"MKL_CBWR": "COMPATIBLE", "ATEN_CPU_CAPABILITY": "avx2"}
 
 
-def _cpu_vendor() -> str | None:
+def cpuinfo_field(key: str) -> str | None:
+    """The first ``key`` value of ``/proc/cpuinfo`` (key matched case-blind); ``None`` if absent."""
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("vendor_id"):
-                return line.split(":", 1)[1].strip()
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
-        pass
+        return None
+    for line in lines:
+        name, sep, value = line.partition(":")
+        if sep and name.strip().lower() == key:
+            return value.strip()
     return None
 
 
@@ -54,7 +63,7 @@ def numerics_info() -> dict[str, Any]:
     if "torch" in sys.modules:
         capability = str(sys.modules["torch"].backends.cpu.get_cpu_capability())
     return {
-        "cpu_vendor": _cpu_vendor(),
+        "cpu_vendor": cpuinfo_field("vendor_id"),
         "torch_cpu_capability": capability,
         "env": {name: os.environ.get(name) for name in NUMERICS_ENV},
     }

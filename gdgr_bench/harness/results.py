@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from gdgr_bench.harness.aggregates import compute_aggregates
-from gdgr_bench.harness.numerics import numerics_info
+from gdgr_bench.harness.numerics import cpuinfo_field, numerics_info
 
 __all__ = [
     "FORMAT",
@@ -136,12 +136,9 @@ def _git_dirty() -> bool | None:
 
 
 def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
+    model = cpuinfo_field("model name")
+    if model is not None:
+        return model
     return platform.processor() or platform.machine() or "unknown"
 
 

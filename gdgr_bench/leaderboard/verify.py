@@ -364,6 +364,9 @@ def verify_submission(
             mismatches.append(f"records[{i}] (seed {run_seed}, problem {index}): {why}")
     agreement = agreed / len(chosen) if chosen else 0.0
     package = package_info()
+    hardware = hardware_info()
+    if rerun_numerics is not None:
+        hardware["numerics"] = rerun_numerics
     return {
         "verified": bool(chosen) and agreement >= min_agreement,
         "agreement": agreement,
@@ -379,10 +382,7 @@ def verify_submission(
         "rerun_package_version": package["version"],
         "rerun_git_revision": package["git_revision"],
         "rerun_git_dirty": package["git_dirty"],
-        "rerun_hardware": {
-            **hardware_info(),
-            **({"numerics": rerun_numerics} if rerun_numerics else {}),
-        },
+        "rerun_hardware": hardware,
         "rerun_matched_settings": matched,
     }
 
