@@ -17,7 +17,8 @@
   :class:`RelativeGoalObservation` (the goal input with the goal's offset from
   the actor's position appended, :func:`goal_inputs`).
 * :func:`train_policy` -- a TRPO run with env-step / time budgets, early stop
-  on training success and progress logs.
+  on training success, progress logs and, optionally, a checkpoint to resume
+  it from (:mod:`~gdgr_bench.baselines.checkpoint`).
 * :class:`PolicyScorer` -- per-step recognition distances of one policy on
   observed steps: the paper's KL divergence (discrete actions) or Wasserstein
   ``E ||a - a~||_1`` in closed form for the clipped Gaussian (continuous).
@@ -40,6 +41,7 @@ from typing import Any, Literal, SupportsFloat
 import gymnasium as gym
 import numpy as np
 import torch
+from gdgr_bench.baselines.checkpoint import TrainingCheckpoint
 from gdgr_bench.baselines.distances import (
     kl_divergence,
     posterior_from_distances,
@@ -79,6 +81,8 @@ __all__ = [
     "save_memory",
     "train_policy",
     "training_env",
+    "training_fingerprint",
+    "CHECKPOINT_SUFFIX",
     "trimmed_state",
     "trpo_config_from_state",
     "MemoryMismatchWarning",
@@ -470,6 +474,8 @@ class ActionCost(gym.Wrapper):
 
 #: Config fields that shape how a stored policy was trained but not what it reads.
 TRAINING_AIDS = ("reward_shaping", "action_cost", "exploring_starts")
+#: A training checkpoint's file name after its memory's stem (:meth:`MemoryFiles.checkpoint`).
+CHECKPOINT_SUFFIX = ".checkpoint.pt"
 
 
 class MemoryMismatchWarning(UserWarning):
@@ -655,6 +661,14 @@ class SuccessWindow:
         episodes = sum(n for _, n in recent)
         return sum(s for s, _ in recent) / episodes if episodes else 0.0
 
+    def state(self) -> list[list[int]]:
+        """The iterations recorded so far, for a checkpoint (:meth:`restore` reads it back)."""
+        return [[s, n] for s, n in self._iterations]
+
+    def restore(self, iterations: Sequence[Sequence[int]]) -> None:
+        """Replace the recorded iterations with :meth:`state`'s output."""
+        self._iterations = [(int(s), int(n)) for s, n in iterations]
+
     @property
     def filled(self) -> int:
         """Iterations in the window now (at most ``window``)."""
@@ -684,6 +698,12 @@ class TrainSummary:
         stopped: Why training stopped: ``"iterations"``, ``"success"``,
             ``"env_steps"`` or ``"seconds"``.
         curve: ``(iteration, success rate, mean return)`` every ``log_every`` iterations.
+        resumed_at: The iteration a checkpoint resumed the run at (0: it ran
+            from the start in this process). ``iterations``, ``env_steps``
+            and ``seconds`` count the whole run.
+        resumed_env_steps: The env steps of those first ``resumed_at``
+            iterations, taken by an earlier process (the caller bills them
+            with :meth:`~gdgr_bench.domains.base.Domain.bill_env_steps`).
     """
 
     iterations: int = 0
@@ -693,10 +713,19 @@ class TrainSummary:
     mean_return: float = 0.0
     stopped: str = "iterations"
     curve: list[tuple[int, float, float]] = field(default_factory=list)
+    resumed_at: int = 0
+    resumed_env_steps: int = 0
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-able copy."""
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> TrainSummary:
+        """Inverse of :meth:`as_dict` (the curve's points back to tuples)."""
+        known = {k: v for k, v in values.items() if k in cls.__dataclass_fields__}
+        known["curve"] = [tuple(point) for point in known.get("curve", [])]
+        return cls(**known)
 
 
 def train_policy(
@@ -713,6 +742,7 @@ def train_policy(
     logger: logging.Logger | None = None,
     label: str = "",
     log_every: int = 10,
+    checkpoint: TrainingCheckpoint | None = None,
 ) -> tuple[TRPO, TrainSummary]:
     """Train a TRPO policy with budgets and early stopping.
 
@@ -731,10 +761,22 @@ def train_policy(
         logger: Progress every ``log_every`` iterations (``None``: silent).
         label: Prefix of the log lines.
         log_every: Log period in iterations.
+        checkpoint: Save the run every ``checkpoint.every`` iterations, and
+            resume from the checkpoint stored there, if any (a training from
+            scratch only: not with ``init_state``). The caller bills
+            ``summary.resumed_env_steps`` to the domain and discards the
+            checkpoint once the trained policy is kept.
 
     Returns:
         The trainer (envs closed) and a :class:`TrainSummary`.
+
+    Raises:
+        ValueError: If ``checkpoint`` holds another run's or an unreadable
+            checkpoint (see :class:`TrainingCheckpoint`), or comes with ``init_state``.
     """
+    if checkpoint is not None and init_state is not None:
+        raise ValueError("a checkpoint resumes a training from scratch, not a fine-tune")
+    saved = None if checkpoint is None else checkpoint.load()
     successes: list[bool] = []
     trainer = TRPO(lambda: env_fn(successes), config)
     if init_state is not None:
@@ -743,15 +785,33 @@ def train_policy(
         trainer.total_frames = 0
     summary = TrainSummary()
     window = SuccessWindow(success_window)
+    if saved is not None:
+        trainer.load_state_dict(saved["trainer"])
+        window.restore(saved["progress"]["window"])
+        summary = TrainSummary.from_dict(saved["progress"]["summary"])
+        summary.resumed_at = trainer.iteration
+        summary.resumed_env_steps = trainer.total_frames
+        # A warning, silent logger or not: the metered wall time of a resumed
+        # run leaves out the part trained before.
+        logging.getLogger(__name__).warning(
+            "%s resumed at iteration %d from %s (%d env steps, %.0f s trained before: "
+            "the steps are billed to this run, the seconds are not)",
+            label or "training",
+            trainer.iteration,
+            checkpoint.path if checkpoint is not None else "",
+            trainer.total_frames,
+            summary.seconds,
+        )
+    seconds_before = summary.seconds
     start = time.perf_counter()
     try:
-        for _ in range(int(iterations)):
+        while trainer.iteration < int(iterations):
             before = len(successes)
             stats = trainer.train_iteration()
             rate = window.add(sum(successes[before:]), int(stats["episodes"]))
             summary.iterations = trainer.iteration
             summary.env_steps = trainer.total_frames
-            summary.seconds = time.perf_counter() - start
+            summary.seconds = seconds_before + time.perf_counter() - start
             summary.success = rate
             summary.mean_return = float(stats["mean_return"])
             if trainer.iteration % log_every == 0 or trainer.iteration == 1:
@@ -778,6 +838,9 @@ def train_policy(
             if max_seconds is not None and summary.seconds >= max_seconds:
                 summary.stopped = "seconds"
                 break
+            if checkpoint is not None and trainer.iteration % checkpoint.every == 0:
+                progress = {"window": window.state(), "summary": summary.as_dict()}
+                checkpoint.save(trainer.state_dict(), progress)
     finally:
         trainer.close()
     if logger is not None:
@@ -791,6 +854,29 @@ def train_policy(
             summary.stopped,
         )
     return trainer, summary
+
+
+def training_fingerprint(
+    recognizer: str, domain: Any, goal_name: str | None, trpo: TRPOConfig, config: Any
+) -> dict[str, Any]:
+    """What decides a training's course, for its :class:`TrainingCheckpoint`.
+
+    The TRPO config (with its seed), the domain, the goal (``None``: the goal
+    space) and the config's training aids and goal input. Budgets and stopping
+    rules are left out, so a resumed run may be given a larger cap.
+    """
+    aids = {
+        name: getattr(config, name)
+        for name in (*TRAINING_AIDS, "relative_goal")
+        if hasattr(config, name)
+    }
+    return {
+        "recognizer": recognizer,
+        "domain_spec": domain.spec,
+        "goal": goal_name,
+        "trpo": asdict(trpo),
+        "training_aids": aids,
+    }
 
 
 def cap_seconds(seconds: float | None, minutes: float | None) -> float | None:
@@ -1032,10 +1118,31 @@ class MemoryFiles:
     def keep(
         self, domain_id: str, goal_name: str | None, state: dict[str, Any], meta: dict[str, Any]
     ) -> Path | None:
-        """Write a trained memory to ``memory_dir`` (no-op without one)."""
+        """Write a trained memory to ``memory_dir`` (no-op without one).
+
+        The training's checkpoint (:meth:`checkpoint`), if any, goes once the
+        memory is written: it has nothing left to resume.
+        """
         if self.memory_dir is None:
             return None
-        return save_memory(self.memory_dir, memory_stem(domain_id, goal_name), state, meta)
+        stem = memory_stem(domain_id, goal_name)
+        weights = save_memory(self.memory_dir, stem, state, meta)
+        (self.memory_dir / f"{stem}{CHECKPOINT_SUFFIX}").unlink(missing_ok=True)
+        return weights
+
+    def checkpoint(
+        self, domain_id: str, goal_name: str | None, every: int, fingerprint: dict[str, Any]
+    ) -> TrainingCheckpoint | None:
+        """Where the training of ``(domain_id, goal_name)`` saves its progress.
+
+        ``<memory_dir>/<stem>.checkpoint.pt`` beside the memory it will become,
+        every ``every`` iterations; ``None`` (no checkpoint) when ``every`` is 0
+        or there is no ``memory_dir``.
+        """
+        if every == 0 or self.memory_dir is None:
+            return None
+        path = self.memory_dir / f"{memory_stem(domain_id, goal_name)}{CHECKPOINT_SUFFIX}"
+        return TrainingCheckpoint(path, every, fingerprint)
 
 
 def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()) -> None:
@@ -1069,12 +1176,21 @@ def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()
         *extra,
         ("memory", config.memory in ("cold", "shipped")),
         ("log_every", config.log_every >= 1),
+        (
+            "checkpoint_every",
+            not isinstance(config.checkpoint_every, bool) and config.checkpoint_every >= 0,
+        ),
     ]
     for name, ok in checks:
         if not ok:
             raise ValueError(
                 f"{type(config).__name__}.{name} has an invalid value: {getattr(config, name)!r}"
             )
+    if config.checkpoint_every and config.memory_dir is None:
+        raise ValueError(
+            f"{type(config).__name__}.checkpoint_every={config.checkpoint_every} needs a "
+            "memory_dir to keep the checkpoint in"
+        )
     config.trpo.validate()
 
 

@@ -59,6 +59,7 @@ from gdgr_bench.baselines.deep_common import (
     policy_from_state,
     shaped_env_factory,
     train_policy,
+    training_fingerprint,
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
@@ -116,6 +117,10 @@ class DracoConfig:
             package's memory files, train what is missing).
         memory_dir: Folder read before training and written after it.
         log_every: Training progress log period (iterations; INFO level).
+        checkpoint_every: Save a training from scratch every this many
+            iterations to ``memory_dir`` and resume it from there after an
+            interruption, bit for bit (0: never;
+            :mod:`~gdgr_bench.baselines.checkpoint`). Needs ``memory_dir``.
     """
 
     iterations: int = 300
@@ -134,6 +139,7 @@ class DracoConfig:
     memory: str = "cold"
     memory_dir: str | None = None
     log_every: int = 10
+    checkpoint_every: int = 0
 
     def __post_init__(self) -> None:
         validate_training_config(self)
@@ -297,7 +303,14 @@ class DracoRecognizer(DistanceInference):
             logger=_LOG,
             label=f"draco {goal.name}",
             log_every=cfg.log_every,
+            checkpoint=self._files.checkpoint(
+                domain.domain_id,
+                goal.name,
+                cfg.checkpoint_every,
+                training_fingerprint(self.name, domain, goal.name, trpo, cfg),
+            ),
         )
+        domain.bill_env_steps(summary.resumed_env_steps)
         self.grad_updates += summary.iterations
         self.trained[(domain.domain_id, goal.name)] = summary.as_dict()
         state = trimmed_state(trainer)

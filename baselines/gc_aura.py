@@ -55,6 +55,7 @@ from gdgr_bench.baselines.deep_common import (
     shaped_env_factory,
     train_policy,
     training_env,
+    training_fingerprint,
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
@@ -112,6 +113,10 @@ class GCAuraConfig:
         memory: ``"cold"`` or ``"shipped"`` (load the package's memories).
         memory_dir: Folder read before training and written after it.
         log_every: Training progress log period (iterations; INFO level).
+        checkpoint_every: Save a training from scratch every this many
+            iterations to ``memory_dir`` and resume it from there after an
+            interruption, bit for bit (0: never;
+            :mod:`~gdgr_bench.baselines.checkpoint`). Needs ``memory_dir``.
     """
 
     iterations: int = 600
@@ -132,6 +137,7 @@ class GCAuraConfig:
     memory: str = "cold"
     memory_dir: str | None = None
     log_every: int = 10
+    checkpoint_every: int = 0
 
     def __post_init__(self) -> None:
         validate_training_config(self, [("fine_tune_iterations", self.fine_tune_iterations >= 0)])
@@ -345,7 +351,14 @@ class GCAuraRecognizer(DistanceInference):
             logger=_LOG,
             label=f"gc-aura {domain.family}",
             log_every=cfg.log_every,
+            checkpoint=self._files.checkpoint(
+                domain.domain_id,
+                None,
+                cfg.checkpoint_every,
+                training_fingerprint(self.name, domain, None, trpo, cfg),
+            ),
         )
+        domain.bill_env_steps(summary.resumed_env_steps)
         self.grad_updates += summary.iterations
         self.trained[(domain.domain_id, None)] = summary.as_dict()
         state = trimmed_state(trainer)

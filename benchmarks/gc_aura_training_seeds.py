@@ -17,7 +17,9 @@ training iterations, ``--gamma G`` / ``--entropy-coeff C`` with those
 ``TRPOConfig`` fields (the discount; an entropy bonus in the surrogate, in
 reward units); each defaults to the preset's. The folder's name says which
 were on or changed (``-relative``, ``-cost<C>``, ``-starts<S>``, ``-it<N>``,
-``-gamma<G>``, ``-ent<C>``).
+``-gamma<G>``, ``-ent<C>``). ``--checkpoint-every N`` saves each training
+there every N iterations, and the same command resumes an interrupted one
+where it stopped, to the same policy bit for bit.
 
     python benchmarks/gc_aura_training_seeds.py --train-seeds 0 1 2 3 4 \\
         --suite-seeds 0 1 2 --suite-seeds 10 11 12 13
@@ -133,15 +135,22 @@ def trpo_from_options(trpo: TRPOConfig, args: argparse.Namespace) -> tuple[TRPOC
     return trpo, "".join(f"-{TRPO_OPTIONS[f]}{getattr(trpo, f):g}" for f in given)
 
 
-def train(domain: Any, config: GCAuraConfig, seed: int, folder: Path) -> dict:
-    """Train (or find) ``domain``'s goal-conditioned policy for one training seed, into ``folder``."""
+def train(
+    domain: Any, config: GCAuraConfig, seed: int, folder: Path, checkpoint_every: int = 0
+) -> dict:
+    """Train (or find) ``domain``'s goal-conditioned policy for one training seed, into ``folder``.
+
+    With ``checkpoint_every`` > 0 the training saves itself there that often
+    and an interrupted one resumes (``GCAuraConfig.checkpoint_every``).
+    """
     folder.mkdir(parents=True, exist_ok=True)
-    recognizer = GCAuraRecognizer(replace(config, memory_dir=str(folder)), seed=seed)
+    config = replace(config, memory_dir=str(folder), checkpoint_every=checkpoint_every)
+    recognizer = GCAuraRecognizer(config, seed=seed)
     minutes = PRESET_MINUTES.get(("gc-aura", domain.family))
     recognizer.adapt_domain(domain, Budget(seconds=None if minutes is None else minutes * 60))
     summary = recognizer.trained.get((domain.domain_id, None), "loaded")
     if isinstance(summary, dict):
-        keys = ("iterations", "env_steps", "seconds", "success", "stopped")
+        keys = ("iterations", "env_steps", "seconds", "success", "stopped", "resumed_at")
         return {k: summary[k] for k in keys}
     return {"policy": summary}
 
@@ -190,6 +199,12 @@ def main() -> None:
             default=None,
             help=f"{field} (default: the preset's)",
         )
+    parser.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=0,
+        help="save each training every N iterations and resume an interrupted one (0: never)",
+    )
     add_trpo_options(parser)
     add_scoring_options(parser, Path("out/gc_aura_training_seeds"))
     args = parser.parse_args()
@@ -214,7 +229,7 @@ def main() -> None:
     for seed in args.train_seeds:
         start = time.perf_counter()
         folder = args.out / variant / f"seed{seed}"
-        trained = train(domain, config, seed, folder)
+        trained = train(domain, config, seed, folder, args.checkpoint_every)
         scores = {" ".join(map(str, s)): headline(args.suite, folder, s, options) for s in sets}
         rows.append((seed, scores))
         print(

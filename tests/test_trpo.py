@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import io
 from dataclasses import replace
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -158,7 +159,10 @@ def test_goal_conditioned_dict_observation_and_state_dict_roundtrip():
     gym.register_envs(gymnasium_robotics)
 
     def maze():
-        return gym.make("PointMaze_UMaze-v3", max_episode_steps=20)
+        env = gym.make("PointMaze_UMaze-v3", max_episode_steps=20)
+        # gymnasium-robotics leaves its maze's MJCF in the temp folder; compiled, it can go.
+        Path(env.unwrapped.tmp_xml_file_path).unlink(missing_ok=True)
+        return env
 
     cfg = TRPOConfig(seed=5, batch_episodes=2, num_envs=2)
     trainer = TRPO(maze, cfg)

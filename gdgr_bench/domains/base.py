@@ -110,6 +110,19 @@ class Domain(ABC):
     def __init__(self) -> None:
         self.env_steps = 0
 
+    def bill_env_steps(self, steps: int) -> None:
+        """Count ``steps`` env steps that an earlier process took for this domain.
+
+        A training resumed from a checkpoint (:mod:`~gdgr_bench.baselines.checkpoint`)
+        calls it with the steps trained before, so the harness bills a resumed
+        run what an uninterrupted one costs (its wall time aside).
+        """
+        global _process_env_steps
+        if isinstance(steps, bool) or int(steps) < 0:
+            raise ValueError(f"env steps to bill must be >= 0, got {steps!r}")
+        _process_env_steps += int(steps)
+        self.env_steps += int(steps)
+
     # ----------------------------------------------------------------- identity
     @property
     @abstractmethod

@@ -1,0 +1,129 @@
+"""Resumable training: a TRPO run's whole state on disk every few iterations.
+
+A long training (GC-AURA's PointMaze policy runs up to 2048 TRPO iterations,
+1-2 h here) that is interrupted would otherwise start again from iteration 0.
+With a :class:`TrainingCheckpoint`,
+:func:`~gdgr_bench.baselines.deep_common.train_policy` writes the trainer's
+state (policy, critic, critic optimiser, its three RNGs, counters) and its own
+(success window, training curve, seconds so far) every ``every`` iterations,
+and a later run of the same training resumes from it. Every episode of a TRPO
+batch starts from a reset seed drawn from the trainer's generator, so nothing
+else carries over from one iteration to the next, and a resumed run is the
+uninterrupted run, bit for bit (``tests/test_checkpoint.py`` checks it).
+
+The file is torch, read with ``torch.load(weights_only=True)`` (tensors and
+plain values only), and written atomically (a temporary file, then
+``os.replace``): a kill mid-write leaves the previous checkpoint whole.
+
+It records a fingerprint of what decides the run's course (the TRPO config
+with its seed, the domain, the goal, the training aids). A checkpoint with
+another fingerprint is refused with an error naming what differs, and is left
+where it is. The iteration cap, the time and env-step budgets and the success
+target are not part of it: resumed with a larger cap, the same run goes on.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+__all__ = ["CHECKPOINT_FORMAT", "TrainingCheckpoint"]
+
+#: The ``format`` field of a checkpoint file.
+CHECKPOINT_FORMAT = "gdgr_bench.train_checkpoint/1"
+
+
+def _canonical(fingerprint: dict[str, Any]) -> dict[str, Any]:
+    """``fingerprint`` as JSON reads it back (tuples become lists), for comparing."""
+    return json.loads(json.dumps(fingerprint, sort_keys=True))
+
+
+def _differences(stored: dict[str, Any], current: dict[str, Any], prefix: str = "") -> list[str]:
+    """``"key: stored -> current"`` for every leaf that differs (nested dicts by dotted key)."""
+    out = []
+    for key in sorted(set(stored) | set(current)):
+        was, now = stored.get(key), current.get(key)
+        if isinstance(was, dict) and isinstance(now, dict):
+            out += _differences(was, now, f"{prefix}{key}.")
+        elif was != now:
+            out.append(f"{prefix}{key}: {was!r} -> {now!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class TrainingCheckpoint:
+    """Where and how often one training run saves its state.
+
+    Attributes:
+        path: The checkpoint file (its folder is created on the first save).
+        every: Save after every ``every``-th iteration.
+        fingerprint: JSON-able description of the run's course (see the
+            module docstring); a stored checkpoint resumes only a run with an
+            equal one.
+    """
+
+    path: Path
+    every: int
+    fingerprint: dict[str, Any]
+
+    def __post_init__(self) -> None:
+        if isinstance(self.every, bool) or int(self.every) < 1:
+            raise ValueError(f"a checkpoint period must be >= 1 iteration, got {self.every!r}")
+
+    def load(self) -> dict[str, Any] | None:
+        """The stored checkpoint, or ``None`` if there is none.
+
+        Returns:
+            ``{"trainer": TRPO.state_dict(), "progress": {...}}`` as saved.
+
+        Raises:
+            ValueError: If the file cannot be read as a checkpoint, or is one of
+                another run (the message names the fields that differ). The
+                file is left in place either way.
+        """
+        if not self.path.exists():
+            return None
+        try:
+            data = torch.load(self.path, weights_only=True)
+        except Exception as exc:  # a torn or foreign file: say which, keep it
+            raise ValueError(
+                f"training checkpoint {self.path} cannot be read ({type(exc).__name__}: {exc}); "
+                "move it away to train from the start"
+            ) from exc
+        if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+            found = data.get("format") if isinstance(data, dict) else type(data).__name__
+            raise ValueError(
+                f"{self.path} is not a training checkpoint (format {found!r}, "
+                f"expected {CHECKPOINT_FORMAT!r})"
+            )
+        stored = json.loads(str(data["fingerprint"]))
+        differences = _differences(stored, _canonical(self.fingerprint))
+        if differences:
+            raise ValueError(
+                f"training checkpoint {self.path} is of another training run "
+                f"({'; '.join(differences)}); delete it to train this one from the start, "
+                "or resume it with the settings it records"
+            )
+        return {"trainer": data["trainer"], "progress": data["progress"]}
+
+    def save(self, trainer_state: dict[str, Any], progress: dict[str, Any]) -> None:
+        """Write ``trainer_state`` and ``progress`` atomically over any earlier checkpoint."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        payload = {
+            "format": CHECKPOINT_FORMAT,
+            "fingerprint": json.dumps(self.fingerprint, sort_keys=True),
+            "trainer": trainer_state,
+            "progress": progress,
+        }
+        partial = self.path.with_name(self.path.name + ".partial")
+        torch.save(payload, partial)
+        os.replace(partial, self.path)
+
+    def discard(self) -> None:
+        """Remove the checkpoint (once the trained policy is safely kept)."""
+        self.path.unlink(missing_ok=True)
