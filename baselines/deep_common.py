@@ -791,11 +791,10 @@ def train_policy(
         summary = TrainSummary.from_dict(saved["progress"]["summary"])
         summary.resumed_at = trainer.iteration
         summary.resumed_env_steps = trainer.total_frames
-        # A warning, silent logger or not: the metered wall time of a resumed
-        # run leaves out the part trained before.
+        # A warning, silent logger or not: a resumed run's metered wall time
+        # leaves out the part trained before (its env steps are billed).
         logging.getLogger(__name__).warning(
-            "%s resumed at iteration %d from %s (%d env steps, %.0f s trained before: "
-            "the steps are billed to this run, the seconds are not)",
+            "%s resumed at iteration %d from %s (%d env steps and %.0f s trained before)",
             label or "training",
             trainer.iteration,
             checkpoint.path if checkpoint is not None else "",

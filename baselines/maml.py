@@ -282,6 +282,9 @@ class MAMLTRPO:
         iteration: Meta-iterations done.
         total_frames: Env steps taken by meta-training so far.
         history: Per-iteration stats (see :meth:`meta_iteration`).
+        resumed_at: The iteration :meth:`load_state_dict` resumed at (0: none).
+        resumed_env_steps: The env steps of those iterations, taken by an
+            earlier process.
     """
 
     def __init__(self, task_fn: TaskFn, config: MAMLConfig | None = None) -> None:
@@ -303,6 +306,8 @@ class MAMLTRPO:
         self.iteration = 0
         self.total_frames = 0
         self.history: list[dict[str, float]] = []
+        self.resumed_at = 0
+        self.resumed_env_steps = 0
 
     # ------------------------------------------------------------ pieces
     def _trpo_config(self, batch: int, num_envs: int, seed: int) -> TRPOConfig:
@@ -589,3 +594,26 @@ class MAMLTRPO:
     def load_policy_state_dict(self, state: dict[str, torch.Tensor]) -> None:
         """Load weights saved by :meth:`policy_state_dict`."""
         self.policy.load_state_dict(state)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything a resumed meta-training needs (for a training checkpoint).
+
+        The meta-policy, the task generator's state, the counters and the
+        history. Each task's inner loop starts from a seed drawn from that
+        generator, so nothing else carries over between meta-iterations.
+        """
+        return {
+            "policy": self.policy_state_dict(),
+            "rng": self._rng.bit_generator.state,
+            "iteration": self.iteration,
+            "total_frames": self.total_frames,
+            "history": [dict(stats) for stats in self.history],
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Resume from :meth:`state_dict` output; sets the two ``resumed_*`` counters."""
+        self.load_policy_state_dict(state["policy"])
+        self._rng.bit_generator.state = state["rng"]
+        self.iteration = self.resumed_at = int(state["iteration"])
+        self.total_frames = self.resumed_env_steps = int(state["total_frames"])
+        self.history = [dict(stats) for stats in state["history"]]

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import time
 import warnings
 import zlib
@@ -44,7 +45,9 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 import torch
+from gdgr_bench.baselines.checkpoint import TrainingCheckpoint
 from gdgr_bench.baselines.deep_common import (
+    CHECKPOINT_SUFFIX,
     DistanceAccumulator,
     DistanceInference,
     EpisodeMonitor,
@@ -76,6 +79,7 @@ __all__ = [
     "finetune_config",
     "load_memory",
     "maml_config_for",
+    "meta_training_checkpoint",
     "memory_config_differences",
     "meta_policy_sidecar",
     "meta_train",
@@ -83,6 +87,8 @@ __all__ = [
     "prior_hash",
     "save_memory",
 ]
+
+_LOG = logging.getLogger(__name__)
 
 #: Where the shipped meta-policies live (``<family>.pt`` + ``<family>.json``).
 MEMORY_DIR = Path(__file__).resolve().parent / "memories" / "meta-aura"
@@ -99,7 +105,8 @@ class MetaAuraConfig:
     Attributes:
         memory: ``"cold"`` meta-trains in InitMemory (everything measured);
             ``"shipped"`` loads the meta-policy from ``memory_dir``.
-        memory_dir: Directory of shipped memories (``None``: :data:`MEMORY_DIR`).
+        memory_dir: Directory of shipped memories (``None``: :data:`MEMORY_DIR`);
+            with ``checkpoint_every``, a cold InitMemory's checkpoint goes there.
         strict_prior: With ``memory="shipped"``, raise ``ValueError`` when the
             suite's prior differs from the one the memory was trained on
             (otherwise the family's meta-policy is used and the mismatch noted
@@ -194,6 +201,14 @@ class MetaAuraConfig:
         kl_smoothing: Smoothing of the observation pseudo-policy (discrete).
         kl_direction: ``"policy_to_observed"`` (the paper's) or ``"observed_to_policy"``.
         seed: Seed of meta-training and of every fine-tune.
+        checkpoint_every: A cold InitMemory saves its meta-training every this
+            many meta-iterations and at its end, to
+            ``<memory_dir>/<family>.checkpoint.pt``, and resumes from it: an
+            interrupted one where it stopped, a finished one at its end
+            (billing its env steps, not meta-training again), to the
+            uninterrupted meta-policy bit for bit
+            (:mod:`~gdgr_bench.baselines.checkpoint`). 0: never. Needs
+            ``memory_dir``.
     """
 
     memory: Literal["cold", "shipped"] = "cold"
@@ -228,10 +243,18 @@ class MetaAuraConfig:
     kl_smoothing: float = 1e-3
     kl_direction: Literal["policy_to_observed", "observed_to_policy"] = "policy_to_observed"
     seed: int = 0
+    checkpoint_every: int = 0
 
     def __post_init__(self) -> None:
         if self.memory not in ("cold", "shipped"):
             raise ValueError(f"memory must be 'cold' or 'shipped', got {self.memory!r}")
+        every = self.checkpoint_every
+        if isinstance(every, bool) or not isinstance(every, int) or every < 0:
+            raise ValueError(f"checkpoint_every must be an integer >= 0, got {every!r}")
+        if every and self.memory_dir is None:
+            raise ValueError(
+                f"checkpoint_every={every} needs a memory_dir to keep the checkpoint in"
+            )
         for name in ("meta_random_mazes", "meta_random_layouts"):
             count = getattr(self, name)
             if isinstance(count, bool) or not isinstance(count, int) or count < 0:
@@ -458,6 +481,32 @@ def draw_task(domains: Sequence[Any], rng: np.random.Generator) -> tuple[int, Go
     return index, domains[index].sample_goal(rng)
 
 
+def meta_training_checkpoint(
+    directory: str | Path,
+    family: str,
+    prior: str,
+    maml_config: MAMLConfig,
+    config: MetaAuraConfig,
+    every: int,
+) -> TrainingCheckpoint:
+    """The checkpoint ``<directory>/<family>.checkpoint.pt`` of one meta-training.
+
+    Its fingerprint: the family, the prior's hash (:func:`prior_hash`), the
+    MAML-TRPO config but its iteration cap (a larger cap goes on with the
+    same run) and the meta-training aids of ``config``.
+    """
+    maml = maml_config.to_dict()
+    maml.pop("iterations")
+    fingerprint = {
+        "recognizer": "meta-aura",
+        "family": family,
+        "prior_hash": prior,
+        "maml": maml,
+        "training_aids": {name: float(getattr(config, name)) for name in META_TRAINING_AIDS},
+    }
+    return TrainingCheckpoint(Path(directory) / f"{family}{CHECKPOINT_SUFFIX}", every, fingerprint)
+
+
 def meta_train(
     prior_domains: Sequence[Any],
     maml_config: MAMLConfig,
@@ -467,6 +516,7 @@ def meta_train(
     reward_shaping: float = 0.0,
     exploring_starts: float = 0.0,
     action_cost: float = 0.0,
+    checkpoint: TrainingCheckpoint | None = None,
 ) -> MAMLTRPO:
     """MAML-TRPO over tasks ``(D ~ U(prior), g ~ U(goals of D))``.
 
@@ -481,9 +531,18 @@ def meta_train(
             with the meta-training ``gamma``).
         exploring_starts: See :attr:`MetaAuraConfig.meta_exploring_starts`.
         action_cost: See :attr:`MetaAuraConfig.meta_action_cost`.
+        checkpoint: Save the meta-training every ``checkpoint.every``
+            meta-iterations and at its end, and resume from the checkpoint
+            stored there, if any (:mod:`~gdgr_bench.baselines.checkpoint`):
+            to the uninterrupted meta-policy, bit for bit. The caps count the
+            iterations, env steps and seconds trained before it.
 
     Returns:
-        The trained :class:`MAMLTRPO` (its ``policy`` is the meta-policy).
+        The trained :class:`MAMLTRPO` (its ``policy`` is the meta-policy;
+        ``resumed_env_steps`` are the steps an earlier process took).
+
+    Raises:
+        ValueError: If ``checkpoint`` holds another run's or an unreadable checkpoint.
     """
     _family(prior_domains)
     domains = list(prior_domains)
@@ -500,8 +559,33 @@ def meta_train(
         return lambda: make(goal)
 
     maml = MAMLTRPO(task_fn, maml_config)
-    hook = None if callback is None else (lambda stats: callback(maml, stats))
-    maml.train(callback=hook, seconds=seconds, env_steps=env_steps)
+    saved = None if checkpoint is None else checkpoint.load()
+    seconds_before = 0.0
+    if checkpoint is not None and saved is not None:
+        maml.load_state_dict(saved["trainer"])
+        seconds_before = sum(float(stats["seconds"]) for stats in maml.history)
+        _LOG.warning(
+            "meta-aura: meta-training resumed at iteration %d from %s "
+            "(%d env steps and %.0f s trained before)",
+            maml.iteration,
+            checkpoint.path,
+            maml.total_frames,
+            seconds_before,
+        )
+
+    def hook(stats: dict[str, float]) -> bool | None:
+        if checkpoint is not None and maml.iteration % checkpoint.every == 0:
+            checkpoint.save(maml.state_dict(), {})
+        return None if callback is None else callback(maml, stats)
+
+    maml.train(
+        iterations=max(maml_config.iterations - maml.iteration, 0),
+        callback=hook,
+        seconds=None if seconds is None else seconds - seconds_before,
+        env_steps=None if env_steps is None else env_steps - maml.resumed_env_steps,
+    )
+    if checkpoint is not None:
+        checkpoint.save(maml.state_dict(), {})
     return maml
 
 
@@ -744,7 +828,10 @@ class MetaAuraRecognizer(DistanceInference):
             reward_shaping=self.config.meta_reward_shaping,
             exploring_starts=self.config.meta_exploring_starts,
             action_cost=self.config.meta_action_cost,
+            checkpoint=self._checkpoint(family),
         )
+        # Steps an earlier process took are this run's cost too (harness: process-wide).
+        prior_domains[0].bill_env_steps(maml.resumed_env_steps)
         self.meta_history = list(maml.history)
         self._family = family
         self._meta_state = maml.policy_state_dict()
@@ -753,6 +840,16 @@ class MetaAuraRecognizer(DistanceInference):
         self.stats["meta_env_steps"] += maml.total_frames
         self.stats["meta_seconds"] += time.perf_counter() - start
         self.grad_updates += maml.iteration
+
+    def _checkpoint(self, family: str) -> TrainingCheckpoint | None:
+        """Where a cold InitMemory saves itself (``None`` without ``checkpoint_every``)."""
+        cfg = self.config
+        if not cfg.checkpoint_every or cfg.memory_dir is None:
+            return None
+        assert self._maml_config is not None and self._prior_hash is not None
+        return meta_training_checkpoint(
+            cfg.memory_dir, family, self._prior_hash, self._maml_config, cfg, cfg.checkpoint_every
+        )
 
     def _training_prior(self, run_prior: Sequence[Any]) -> Sequence[Any]:
         """The prior to meta-train on: :func:`random_prior`, ``meta_prior``'s or the run's.

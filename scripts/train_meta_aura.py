@@ -5,7 +5,10 @@ Runs exactly what a cold ``MetaAuraRecognizer.init_memory`` runs (same
 prior domains, and writes ``baselines/memories/meta-aura/<family>.pt`` (a torch
 state_dict) + ``<family>.json`` (config, suite id and hash, prior hash, seed,
 cost, per-iteration returns). The memory is rewritten every ``--checkpoint``
-iterations, so a run stopped early still leaves a usable meta-policy.
+iterations, so a run stopped early still leaves a usable meta-policy, and a
+training checkpoint beside it (``<family>.checkpoint.pt``) lets the same
+command resume an interrupted run where it stopped, to the uninterrupted
+meta-policy bit for bit; it is removed once the run is done.
 
 Usage, from the root of a checkout installed with ``pip install -e .`` (the
 memory goes into that checkout's ``baselines/``; see ``_checkout.py``)::
@@ -39,6 +42,7 @@ from gdgr_bench.baselines.meta_aura import (
     maml_config_for,
     meta_policy_sidecar,
     meta_train,
+    meta_training_checkpoint,
     prior_hash,
     random_prior,
     save_memory,
@@ -144,15 +148,18 @@ def main() -> None:
     maml_config = maml_config_for(family, config, args.seed)
     print(f"{family}: {len(prior)} prior domains, {maml_config}", flush=True)
     start = time.perf_counter()
-    history: list[dict[str, float]] = []
+    checkpoint = meta_training_checkpoint(
+        args.out, family, prior_hash(prior), maml_config, config, args.checkpoint
+    )
 
     def save(maml_obj: MAMLTRPO) -> None:
+        before = sum(h["seconds"] for h in maml_obj.history[: maml_obj.resumed_at])
         extra = {
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
             "history": [
                 {k: round(h[k], 4) for k in ("iteration", "pre_return", "post_return", "accepted")}
-                for h in history
+                for h in maml_obj.history
             ],
             "trained_by": "scripts/train_meta_aura.py",
         }
@@ -166,13 +173,12 @@ def main() -> None:
             aids={name: getattr(config, name) for name in META_TRAINING_AIDS},
             iterations=maml_obj.iteration,
             env_steps=maml_obj.total_frames,
-            seconds=time.perf_counter() - start,
+            seconds=before + time.perf_counter() - start,
             extra=extra,
         )
         save_memory(args.out, family, maml_obj.policy_state_dict(), sidecar)
 
     def callback(maml_obj: MAMLTRPO, stats: dict[str, float]) -> bool:
-        history.append(stats)
         print(
             f"it {int(stats['iteration']):4d}  pre {stats['pre_return']:9.4f}  "
             f"post {stats['post_return']:9.4f}  acc {stats['accepted']:.0f} "
@@ -193,8 +199,10 @@ def main() -> None:
         reward_shaping=config.meta_reward_shaping,
         exploring_starts=config.meta_exploring_starts,
         action_cost=config.meta_action_cost,
+        checkpoint=checkpoint,
     )
     save(maml)
+    checkpoint.discard()  # the memory is the product; nothing left to resume
     print(
         f"done: {maml.iteration} iterations, {maml.total_frames} env steps, "
         f"{(time.perf_counter() - start) / 60:.1f} min -> {Path(args.out) / family}.pt",

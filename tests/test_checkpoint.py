@@ -1,4 +1,4 @@
-"""Resumable training: a run killed mid-iteration resumes from its checkpoint, bit for bit."""
+"""Resumable training: DRACO, GC-AURA and Meta-AURA resume from their checkpoints, bit for bit."""
 
 from __future__ import annotations
 
@@ -19,10 +19,12 @@ from gdgr_bench.baselines.deep_common import (
 )
 from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
 from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
+from gdgr_bench.baselines.meta_aura import MetaAuraConfig, MetaAuraRecognizer
 from gdgr_bench.baselines.trpo import TRPOConfig
 
 from gdgr_bench.core import Budget
 from gdgr_bench.domains import make_domain
+from gdgr_bench.domains.base import process_env_steps
 
 torch.set_num_threads(1)
 
@@ -160,3 +162,54 @@ def test_checkpoint_settings_are_checked():
             init_state={},
             checkpoint=TrainingCheckpoint(Path("x"), 1, {}),
         )
+
+
+#: A tiny cold Meta-AURA meta-training (MiniGrid corridors), as in test_meta_aura.
+META = {
+    "meta_overrides": {
+        "adapt_bsz": 4,
+        "meta_bsz": 2,
+        "adapt_steps": 1,
+        "max_kl": 0.05,
+        "hidden": (16,),
+        "num_envs": 4,
+    },
+    "checkpoint_every": 2,
+}
+META_PRIOR = tuple(
+    make_domain({"family": "minigrid", "size": 9, "lava": [[x, 2] for x in range(1, k)]})
+    for k in (7, 8)
+)
+
+
+def _meta_train(folder, iterations: int) -> tuple[MetaAuraRecognizer, int]:
+    """A cold InitMemory of ``iterations`` meta-iterations, and the env steps billed for it."""
+    rec = MetaAuraRecognizer(
+        MetaAuraConfig(**META, meta_iterations=iterations, memory_dir=str(folder))
+    )
+    before = process_env_steps()
+    rec.init_memory(META_PRIOR, Budget())
+    return rec, process_env_steps() - before
+
+
+def test_meta_training_resumes_to_the_uninterrupted_meta_policy(tmp_path):
+    _meta_train(tmp_path / "resumed", 2)
+    checkpoint = tmp_path / "resumed" / f"minigrid{CHECKPOINT_SUFFIX}"
+    assert checkpoint.is_file()
+    resumed, resumed_billed = _meta_train(tmp_path / "resumed", 5)
+    straight, straight_billed = _meta_train(tmp_path / "straight", 5)
+    for key, value in straight.meta_policy_state.items():
+        assert torch.equal(resumed.meta_policy_state[key], value), key
+    assert resumed_billed == straight_billed == straight.stats["meta_env_steps"]
+    assert resumed.grad_updates == straight.grad_updates == 5
+    drop_time = [{k: v for k, v in h.items() if k != "seconds"} for h in straight.meta_history]
+    assert [{k: v for k, v in h.items() if k != "seconds"} for h in resumed.meta_history] == (
+        drop_time
+    )
+    # A finished meta-training's checkpoint stays: the same cold run picks it up at its end.
+    again, again_billed = _meta_train(tmp_path / "straight", 5)
+    assert again_billed == straight_billed and len(again.meta_history) == 5
+    for key, value in straight.meta_policy_state.items():
+        assert torch.equal(again.meta_policy_state[key], value), key
+    with pytest.raises(ValueError, match="needs a memory_dir"):
+        MetaAuraConfig(checkpoint_every=3)
