@@ -1124,10 +1124,13 @@ class MemoryFiles:
         """
         if self.memory_dir is None:
             return None
-        stem = memory_stem(domain_id, goal_name)
-        weights = save_memory(self.memory_dir, stem, state, meta)
-        (self.memory_dir / f"{stem}{CHECKPOINT_SUFFIX}").unlink(missing_ok=True)
+        weights = save_memory(self.memory_dir, memory_stem(domain_id, goal_name), state, meta)
+        self._checkpoint_path(domain_id, goal_name).unlink(missing_ok=True)
         return weights
+
+    def _checkpoint_path(self, domain_id: str, goal_name: str | None) -> Path:
+        assert self.memory_dir is not None
+        return self.memory_dir / f"{memory_stem(domain_id, goal_name)}{CHECKPOINT_SUFFIX}"
 
     def checkpoint(
         self, domain_id: str, goal_name: str | None, every: int, fingerprint: dict[str, Any]
@@ -1140,8 +1143,7 @@ class MemoryFiles:
         """
         if every == 0 or self.memory_dir is None:
             return None
-        path = self.memory_dir / f"{memory_stem(domain_id, goal_name)}{CHECKPOINT_SUFFIX}"
-        return TrainingCheckpoint(path, every, fingerprint)
+        return TrainingCheckpoint(self._checkpoint_path(domain_id, goal_name), every, fingerprint)
 
 
 def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()) -> None:
@@ -1177,7 +1179,7 @@ def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()
         ("log_every", config.log_every >= 1),
         (
             "checkpoint_every",
-            not isinstance(config.checkpoint_every, bool) and config.checkpoint_every >= 0,
+            type(config.checkpoint_every) is int and config.checkpoint_every >= 0,
         ),
     ]
     for name, ok in checks:
