@@ -50,6 +50,7 @@ from gdgr_bench.baselines.distances import (
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
 from gdgr_bench.core import Goal, ObservationStep, ProblemOutcome
+from gdgr_bench.status import report_status
 
 __all__ = [
     "ActionCost",
@@ -813,6 +814,9 @@ def train_policy(
             summary.seconds = seconds_before + time.perf_counter() - start
             summary.success = rate
             summary.mean_return = float(stats["mean_return"])
+            report_status(
+                f"it {trainer.iteration}/{int(iterations)} success {rate:.2f} {label}".rstrip()
+            )
             if trainer.iteration % log_every == 0 or trainer.iteration == 1:
                 point = (trainer.iteration, round(rate, 4), round(summary.mean_return, 4))
                 summary.curve.append(point)

@@ -67,6 +67,7 @@ from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 from gdgr_bench.core import Budget, Goal, ObservationStep
 from gdgr_bench.domains.minigrid import random_lava_domains
 from gdgr_bench.domains.pointmaze import random_maze_domains
+from gdgr_bench.status import report_status
 from gdgr_bench.suites import get_suite
 
 __all__ = [
@@ -574,6 +575,7 @@ def meta_train(
         )
 
     def hook(stats: dict[str, float]) -> bool | None:
+        report_status(f"it {maml.iteration}/{maml_config.iterations} meta-training")
         if checkpoint is not None and maml.iteration % checkpoint.every == 0:
             checkpoint.save(maml.state_dict(), {})
         return None if callback is None else callback(maml, stats)
@@ -1015,6 +1017,7 @@ class MetaAuraRecognizer(DistanceInference):
             stats = trainer.train_iteration()
             rate = window.add(sum(successes[before:]), int(stats["episodes"]))
             history.append({**stats, "success": rate})
+            report_status(f"it {len(history)}/{cfg.iterations} fine-tune {key[1]}")
             if window.reached(
                 self.config.finetune_success_target, self.config.finetune_min_iterations
             ):

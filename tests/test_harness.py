@@ -20,9 +20,12 @@ from gdgr_bench.harness import (
     load_results,
     validate_results,
 )
+from gdgr_bench.harness.evaluate import RecognizerSource, _Run, _run_task, _Task
 from gdgr_bench.harness.numerics import NUMERICS_ENV, numerics_differences
+from gdgr_bench.harness.progress import problem_bar
 from gdgr_bench.harness.results import hardware_info, tracked_changes
 from gdgr_bench.recognizers.floors import UniformRecognizer
+from gdgr_bench.status import report_status
 from gdgr_bench.suites import get_suite
 
 TINY = "gdgr/minigrid-tiny-v0"
@@ -149,6 +152,37 @@ class PlanningRecognizer(UniformRecognizer):
 
 
 # ------------------------------------------------------------------- tests
+class ReportingRecognizer(UniformRecognizer):
+    """Says where its goal adaptation is, as a long training would."""
+
+    def adapt_goals(self, goals, budget):
+        super().adapt_goals(goals, budget)
+        report_status(f"learning {len(goals)} goals")
+
+
+def test_a_long_phase_says_where_it_is_in_the_bar():
+    messages: list[tuple] = []
+    task = _Task(
+        RecognizerSource.of(ReportingRecognizer), get_suite(TINY), "test", 0, 0, 0, None, None
+    )
+    _run_task(task, messages.append)
+    statuses = [m for m in messages if m[0] == "status"]
+    # Every problem adapts its goals, but the sink sends at most one line per half second.
+    problems = sum(m[0] == "record" for m in messages)
+    assert 1 <= len(statuses) < problems
+    first = messages.index(statuses[0])
+    bar = problem_bar()
+    run = _Run(None, bar, bar.add_task("uniform", total=problems))
+    for message in messages[: first + 1]:
+        run.handle(message)
+    goals = statuses[0][2].split()[1]
+    assert bar.tasks[0].description == "seed 0 problem 0: adapt_goals"
+    assert bar.tasks[0].fields["status"] == f"learning {goals} goals"
+    run.handle(messages[first + 1])  # the next phase: the line goes
+    assert bar.tasks[0].fields["status"] == ""
+    report_status("nobody listens")  # outside a run: a no-op
+
+
 def test_steps_in_a_domain_the_recognizer_built_are_billed_too():
     # A recognizer cannot escape the cost accounting by practising in a domain
     # of its own making: the harness counts every env a domain built.

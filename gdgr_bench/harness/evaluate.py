@@ -65,6 +65,7 @@ from gdgr_bench.harness.results import (
     build_meta,
     run_key,
 )
+from gdgr_bench.status import status_sink
 
 __all__ = ["PresetWarning", "RecognizerSource", "evaluate", "journal_path"]
 
@@ -182,11 +183,33 @@ def _run_task(task: _Task, emit: Callable[[tuple[Any, ...]], None]) -> None:
     if task.state is not None:
         runner.restore(task.state)
     items = list(sequence)
-    for problem, key, spec in items[task.replay_from : task.start]:
-        runner.run_problem(problem, key, spec, replay=True)
-    for problem, key, spec in items[task.start :]:
-        runner.run_problem(problem, key, spec)
+    with status_sink(_throttled_status(task.seed, emit)):
+        for problem, key, spec in items[task.replay_from : task.start]:
+            runner.run_problem(problem, key, spec, replay=True)
+        for problem, key, spec in items[task.start :]:
+            runner.run_problem(problem, key, spec)
     emit(("done", task.seed))
+
+
+def _throttled_status(
+    seed: int, emit: Callable[[tuple[Any, ...]], None], period: float = 0.5
+) -> Callable[[str], None]:
+    """A :func:`~gdgr_bench.status.report_status` sink that emits ``("status", seed, text)``.
+
+    At most one message every ``period`` seconds: a fast training loop would
+    otherwise send the parent a message per iteration for a bar it redraws a
+    few times a second.
+    """
+    last = -period
+
+    def sink(text: str) -> None:
+        nonlocal last
+        now = time.monotonic()
+        if now - last >= period:
+            last = now
+            emit(("status", seed, text))
+
+    return sink
 
 
 def _child_main(conn: Connection) -> None:
@@ -240,6 +263,9 @@ class _Run:
                 i, t0, stub, _ = self.current[seed]
                 self.current[seed] = (i, t0, stub, phase)
             self._show(seed, index, phase)
+        elif kind == "status":
+            if self.progress is not None:
+                self.progress.update(self.task_id, status=msg[2])
         elif kind == "record":
             self.add_record(msg[2])
         elif kind == "state":
@@ -267,7 +293,8 @@ class _Run:
 
     def _show(self, seed: int, index: int, phase: str) -> None:
         if self.progress is not None:
-            self.progress.update(self.task_id, description=f"seed {seed} problem {index}: {phase}")
+            description = f"seed {seed} problem {index}: {phase}"
+            self.progress.update(self.task_id, description=description, status="")
 
 
 def _plan(

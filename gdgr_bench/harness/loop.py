@@ -9,7 +9,10 @@ whose messages are plain tuples of JSON-able values:
   time-outs; ``stub`` is the harness-side part of its record);
 * ``("phase", seed, index, phase)``: a phase begins (progress display);
 * ``("record", seed, record)``: a problem is finished (journaled);
-* ``("state", seed, index, payload)``: recognizer state after a problem.
+* ``("state", seed, index, payload)``: recognizer state after a problem;
+* ``("status", seed, text)``: what a long phase is at, from
+  :func:`~gdgr_bench.status.report_status` (progress display; sent by
+  :mod:`~gdgr_bench.harness.evaluate`'s task runner, at most twice a second).
 
 The true goal (:class:`~gdgr_bench.core.ProblemKey`) is read only to fill the
 record, after the recognizer has produced its posteriors, and is never handed
