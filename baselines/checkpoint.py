@@ -43,6 +43,12 @@ def _canonical(fingerprint: dict[str, Any]) -> dict[str, Any]:
     return json.loads(json.dumps(fingerprint, sort_keys=True))
 
 
+def _short(value: Any, width: int = 60) -> str:
+    """``repr(value)``, cut at ``width`` characters (a whole config dict is no help in an error)."""
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
 def _differences(stored: dict[str, Any], current: dict[str, Any], prefix: str = "") -> list[str]:
     """``"key: stored -> current"`` for every leaf that differs (nested dicts by dotted key)."""
     out = []
@@ -51,7 +57,7 @@ def _differences(stored: dict[str, Any], current: dict[str, Any], prefix: str = 
         if isinstance(was, dict) and isinstance(now, dict):
             out += _differences(was, now, f"{prefix}{key}.")
         elif was != now:
-            out.append(f"{prefix}{key}: {was!r} -> {now!r}")
+            out.append(f"{prefix}{key}: {_short(was)} -> {_short(now)}")
     return out
 
 
@@ -104,10 +110,13 @@ class TrainingCheckpoint:
         stored = json.loads(str(data["fingerprint"]))
         differences = _differences(stored, _canonical(self.fingerprint))
         if differences:
+            listed = "; ".join(differences[:6])
+            if len(differences) > 6:
+                listed += f"; {len(differences) - 6} more"
             raise ValueError(
-                f"training checkpoint {self.path} is of another training run "
-                f"({'; '.join(differences)}); delete it to train this one from the start, "
-                "or resume it with the settings it records"
+                f"training checkpoint {self.path} is of another training run ({listed}); "
+                "delete it to train this one from the start, or resume it with the "
+                "settings it records"
             )
         return {"trainer": data["trainer"], "progress": data["progress"]}
 

@@ -219,7 +219,35 @@ def run(
     except (KeyError, ValueError) as exc:
         raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
     typer.echo(render_report([results]))
+    for i, line in enumerate(failure_summary(results.records)):
+        _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + line, highlight=False)
     _console.print(f"wrote {out}")
+
+
+def failure_summary(records: list[dict[str, Any]], width: int = 400) -> list[str]:
+    """Lines that say how many problems failed and why, one per distinct failure.
+
+    The report's ``failed`` row only counts them; a run whose every problem
+    failed (a recognizer that cannot start) should say why without the
+    reader opening the results file. Messages are cut at ``width`` characters.
+    """
+    failed = [r for r in records if r.get("failure")]
+    if not failed:
+        return []
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for record in failed:
+        failure = record["failure"]
+        key = (str(failure.get("phase")), str(failure.get("kind")), str(failure.get("message")))
+        groups.setdefault(key, []).append(record)
+    lines = [f"{len(failed)} of {len(records)} problems failed (records[].failure has each):"]
+    for (phase, kind, message), members in sorted(groups.items(), key=lambda g: -len(g[1])):
+        first = members[0]
+        text = message if len(message) <= width else message[: width - 1] + "…"
+        lines.append(
+            f"  {len(members)} x {phase} ({kind}), first seed {first['seed']} problem "
+            f"{first['index']}: {text}"
+        )
+    return lines
 
 
 @app.command()

@@ -238,3 +238,19 @@ def test_domain_labels_read_the_suite_and_fall_back_to_ids():
     assert "9x9, lava 3x5 6x1 6x3 7x4" in labels.values()
     assert all(key.startswith("minigrid/") for key in labels)
     assert domain_labels("gdgr/no-such-suite-v0") == {}  # a user's own suite: ids shown
+
+
+def test_run_says_why_problems_failed(tmp_path):
+    out = tmp_path / "faulty.json"
+    result = runner.invoke(
+        app,
+        ["run", "--suite", TINY, "--recognizer", "test_harness:FaultyRecognizer"]
+        + ["--config", "faults=ok,raise", "--out", str(out), "--no-progress"],
+    )
+    assert result.exit_code == 0, result.output
+    records = json.loads(out.read_text())["records"]
+    failed = sum(bool(r["failure"]) for r in records)
+    assert 0 < failed < len(records)
+    assert f"warning: {failed} of {len(records)} problems failed" in result.output
+    assert f"{failed} x inference (exception)" in result.output
+    assert "RuntimeError: boom in observe" in result.output
