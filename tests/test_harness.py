@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import functools
+import io
 import json
 import os
 import signal
@@ -22,7 +23,7 @@ from gdgr_bench.harness import (
 )
 from gdgr_bench.harness.evaluate import RecognizerSource, _Run, _run_task, _Task
 from gdgr_bench.harness.numerics import NUMERICS_ENV, numerics_differences
-from gdgr_bench.harness.progress import problem_bar
+from gdgr_bench.harness.progress import LineProgress, problem_bar
 from gdgr_bench.harness.results import hardware_info, tracked_changes
 from gdgr_bench.recognizers.floors import UniformRecognizer
 from gdgr_bench.status import report_status
@@ -171,7 +172,7 @@ def test_a_long_phase_says_where_it_is_in_the_bar():
     problems = sum(m[0] == "record" for m in messages)
     assert 1 <= len(statuses) < problems
     first = messages.index(statuses[0])
-    bar = problem_bar()
+    bar = problem_bar(plain=False)
     run = _Run(None, bar, bar.add_task("uniform", total=problems))
     for message in messages[: first + 1]:
         run.handle(message)
@@ -181,6 +182,24 @@ def test_a_long_phase_says_where_it_is_in_the_bar():
     run.handle(messages[first + 1])  # the next phase: the line goes
     assert bar.tasks[0].fields["status"] == ""
     report_status("nobody listens")  # outside a run: a no-op
+
+
+def test_a_log_gets_progress_lines_not_one_line_per_iteration():
+    log = io.StringIO()
+    lines = LineProgress(log, every=0.0, quiet=3600.0)
+    task = lines.add_task("seed 0 problem 0: adapt_domain", total=4)
+    lines.start()
+    for i in range(100):  # a training's statuses: none written within `quiet`
+        lines.update(task, status=f"it {i}/100")
+    lines.advance(task)  # a problem done: a line
+    lines.update(task, description="seed 0 problem 1: inference", status="")
+    lines.stop()
+    written = log.getvalue().splitlines()
+    assert len(written) == 3, written
+    assert written[0].endswith("0/4 seed 0 problem 0: adapt_domain · it 0/100")
+    assert written[1].endswith("1/4 seed 0 problem 0: adapt_domain · it 99/100")
+    assert written[2].endswith("1/4 seed 0 problem 1: inference")
+    assert isinstance(problem_bar(plain=True), LineProgress)
 
 
 def test_steps_in_a_domain_the_recognizer_built_are_billed_too():

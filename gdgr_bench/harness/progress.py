@@ -1,20 +1,39 @@
-"""The progress bar of long runs: problems done of all, time elapsed and left."""
+"""The progress display of long runs: problems done of all, time elapsed and left.
+
+On a terminal it is a rich bar. Where stderr is not one (``nohup ... > log``,
+a batch job), rich draws its bar only once, at the end, so a run of hours
+would leave its log empty until it finished; there :class:`LineProgress`
+writes a plain line now and then instead.
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import math
+import sys
+import time
+from typing import IO, TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from rich.progress import Progress
 
+__all__ = ["LineProgress", "problem_bar"]
 
-def problem_bar() -> Progress:
-    """A rich bar (not started) that counts problems, as ``run`` and ``verify`` show it.
+
+def problem_bar(plain: bool | None = None) -> Progress | LineProgress:
+    """A progress display (not started) that counts problems, as ``run`` and ``verify`` show it.
 
     After the times comes the task's ``status`` field, if any: where a long
     phase is (:func:`gdgr_bench.status.report_status`), last so that a long
     line is cut rather than the bar squeezed.
+
+    Args:
+        plain: :class:`LineProgress` instead of a rich bar; ``None``: when
+            stderr is not a terminal.
     """
+    if plain is None:
+        plain = not sys.stderr.isatty()
+    if plain:
+        return LineProgress()
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -40,3 +59,73 @@ def problem_bar() -> Progress:
         StatusColumn(),
         transient=False,
     )
+
+
+class LineProgress:
+    """Progress as plain lines for a log: the part of rich's ``Progress`` the harness uses.
+
+    A line (elapsed time, problems done of all, description, status) is
+    written when a problem is done, at most every ``every`` seconds, and at
+    :meth:`stop`; a long phase's status changes alone write one at most every
+    ``quiet`` seconds, so a training of hours leaves a line a minute, not one
+    an iteration.
+
+    Args:
+        stream: Where the lines go (default: stderr).
+        every: Least seconds between two lines when problems finish.
+        quiet: Least seconds between two lines while none finishes.
+    """
+
+    def __init__(self, stream: IO[str] | None = None, every: float = 10.0, quiet: float = 60.0):
+        self._stream = stream
+        self._every = float(every)
+        self._quiet = float(quiet)
+        self._tasks: list[dict[str, Any]] = []
+        self._start = time.monotonic()
+        self._last = -math.inf
+
+    def add_task(self, description: str, total: float | None = None, completed: int = 0) -> int:
+        """A counter of ``total`` problems, ``completed`` of them done already; its id."""
+        self._tasks.append(
+            {"description": description, "total": total, "completed": completed, "status": ""}
+        )
+        return len(self._tasks) - 1
+
+    def start(self) -> None:
+        """Start the clock."""
+        self._start = time.monotonic()
+
+    def stop(self) -> None:
+        """Write every task's final line."""
+        for task_id in range(len(self._tasks)):
+            self._write(task_id)
+
+    def update(
+        self, task_id: int, *, description: str | None = None, status: str | None = None
+    ) -> None:
+        """Change the description or the status line; maybe write a line."""
+        task = self._tasks[task_id]
+        if description is not None:
+            task["description"] = description
+        if status is not None:
+            task["status"] = status
+        self._maybe_write(task_id, self._quiet)
+
+    def advance(self, task_id: int, advance: float = 1) -> None:
+        """Count ``advance`` more problems done; maybe write a line."""
+        self._tasks[task_id]["completed"] += advance
+        self._maybe_write(task_id, self._every)
+
+    def _maybe_write(self, task_id: int, wait: float) -> None:
+        if time.monotonic() - self._last >= wait:
+            self._write(task_id)
+
+    def _write(self, task_id: int) -> None:
+        task = self._tasks[task_id]
+        elapsed = int(time.monotonic() - self._start)
+        clock = f"{elapsed // 3600}:{elapsed // 60 % 60:02d}:{elapsed % 60:02d}"
+        total = "?" if task["total"] is None else f"{task['total']:g}"
+        status = f" · {task['status']}" if task["status"] else ""
+        line = f"[{clock}] {task['completed']:g}/{total} {task['description']}{status}"
+        print(line, file=self._stream or sys.stderr, flush=True)
+        self._last = time.monotonic()

@@ -182,7 +182,7 @@ class _ReplayBar:
             from gdgr_bench.harness.progress import problem_bar
 
             self._bar = problem_bar()
-            self._task = self._bar.add_task(description, total=total)
+            self._task: Any = self._bar.add_task(description, total=total)  # rich's TaskID or int
 
     def __enter__(self) -> _ReplayBar:
         if self._bar is not None:
