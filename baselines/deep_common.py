@@ -84,6 +84,8 @@ __all__ = [
     "training_env",
     "training_fingerprint",
     "CHECKPOINT_SUFFIX",
+    "OPERATIONAL_FIELDS",
+    "sidecar_config",
     "trimmed_state",
     "trpo_config_from_state",
     "MemoryMismatchWarning",
@@ -477,6 +479,20 @@ class ActionCost(gym.Wrapper):
 TRAINING_AIDS = ("reward_shaping", "action_cost", "exploring_starts")
 #: A training checkpoint's file name after its memory's stem (:meth:`MemoryFiles.checkpoint`).
 CHECKPOINT_SUFFIX = ".checkpoint.pt"
+#: Config fields that say where and how a training runs, not what it learns.
+OPERATIONAL_FIELDS = ("memory_dir", "checkpoint_every")
+
+
+def sidecar_config(config: Any) -> dict[str, Any]:
+    """A DRACO / GC-AURA config as a memory's sidecar records it (no :data:`OPERATIONAL_FIELDS`).
+
+    A local path or a checkpoint period is not part of what was learned, and
+    a memory trained with a checkpoint is the one trained without.
+    """
+    values = asdict(config)
+    for name in OPERATIONAL_FIELDS:
+        values.pop(name, None)
+    return values
 
 
 class MemoryMismatchWarning(UserWarning):

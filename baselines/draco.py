@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -58,6 +58,7 @@ from gdgr_bench.baselines.deep_common import (
     observation_box,
     policy_from_state,
     shaped_env_factory,
+    sidecar_config,
     train_policy,
     training_fingerprint,
     trimmed_state,
@@ -322,7 +323,7 @@ class DracoRecognizer(DistanceInference):
             "goal": goal.name,
             "seed": self.seed,
             "trpo_seed": trpo.seed,
-            "recognizer_config": _jsonable_config(cfg),
+            "recognizer_config": sidecar_config(cfg),
             "training": summary.as_dict(),
         }
         self._files.keep(domain.domain_id, goal.name, state, meta)
@@ -336,9 +337,3 @@ def _with_seed(config: TRPOConfig, seed: int) -> TRPOConfig:
     from dataclasses import replace
 
     return replace(config, seed=int(seed))
-
-
-def _jsonable_config(config: Any) -> dict[str, Any]:
-    values = asdict(config)
-    values.pop("memory_dir", None)  # a local path, not part of what was learned
-    return values

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -53,6 +53,7 @@ from gdgr_bench.baselines.deep_common import (
     goal_seed,
     policy_from_state,
     shaped_env_factory,
+    sidecar_config,
     train_policy,
     training_env,
     training_fingerprint,
@@ -303,8 +304,7 @@ class GCAuraRecognizer(DistanceInference):
         return PolicyScorer(trainer, self.config.kl_smoothing, self.config.kl_direction)
 
     def _meta(self, domain: Any, goal: Goal | None, trpo: TRPOConfig, summary: Any) -> dict:
-        values = asdict(self.config)
-        values.pop("memory_dir", None)
+        values = sidecar_config(self.config)
         meta: dict[str, Any] = {
             "recognizer": self.name,
             "kind": "goal-conditioned" if goal is None else "goal-conditioned-fine-tuned",
