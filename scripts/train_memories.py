@@ -20,6 +20,10 @@ installed with ``pip install -e .`` (see ``_checkout.py``)::
 ``--minutes-scale 0.01`` shrinks every time cap (a smoke run; GC-AURA PointMaze
 has none: its preset fixes the iterations); existing
 memory files of a stage are deleted first unless ``--keep`` is given.
+``--checkpoint-every N`` saves each training every N iterations
+(``checkpoint_every``), so the same command resumes a killed stage where it
+stopped, to the same memory bit for bit (its checkpoint is not deleted
+with the memory files).
 """
 
 from __future__ import annotations
@@ -60,10 +64,13 @@ STAGES = {
 }
 
 
-def stage_config(recognizer: str, family: str, folder: Path) -> DracoConfig | GCAuraConfig:
+def stage_config(
+    recognizer: str, family: str, folder: Path, checkpoint_every: int = 0
+) -> DracoConfig | GCAuraConfig:
     """The recognizer config of a stage: the shared preset, writing into ``folder``."""
     cls = DracoConfig if recognizer == "draco" else GCAuraConfig
-    return cls(**training_preset(recognizer, family), memory_dir=str(folder))
+    preset = training_preset(recognizer, family)
+    return cls(**preset, memory_dir=str(folder), checkpoint_every=checkpoint_every)
 
 
 def _clear(folder: Path, stems: list[str]) -> None:
@@ -72,14 +79,16 @@ def _clear(folder: Path, stems: list[str]) -> None:
             (folder / f"{stem}{suffix}").unlink(missing_ok=True)
 
 
-def run_stage(name: str, scale: float, keep: bool, log: logging.Logger) -> dict:
+def run_stage(
+    name: str, scale: float, keep: bool, log: logging.Logger, checkpoint_every: int = 0
+) -> dict:
     recognizer, spec, goals = STAGES[name]
     domain = make_domain(spec)
     # No cap where the preset fixes the iterations instead (GC-AURA PointMaze).
     minutes = PRESET_MINUTES.get((recognizer, domain.family))
     seconds = None if minutes is None else minutes * scale * 60
     folder = PACKAGE_MEMORIES / recognizer
-    config = stage_config(recognizer, domain.family, folder)
+    config = stage_config(recognizer, domain.family, folder, checkpoint_every)
     start = time.perf_counter()
     if goals is not None:
         if not keep:
@@ -114,6 +123,12 @@ def main() -> None:
     )
     parser.add_argument("--minutes-scale", type=float, default=1.0)
     parser.add_argument("--keep", action="store_true", help="keep existing memory files")
+    parser.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=0,
+        help="save each training every N iterations; a killed stage resumes (0: never)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     logging.basicConfig(
@@ -127,7 +142,7 @@ def main() -> None:
     # Before any stage deletes a memory: they must be this checkout's.
     log.info("memories go to %s", require_this_checkout(PACKAGE_MEMORIES))
     for name in stages:
-        run_stage(name, args.minutes_scale, args.keep, log)
+        run_stage(name, args.minutes_scale, args.keep, log, args.checkpoint_every)
 
 
 if __name__ == "__main__":
