@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from gdgr_bench.status import status_sink
+
 __all__ = ["POSTERIOR_ATOL", "verify_submission"]
 
 #: Largest difference between recorded and rerun posteriors that still agrees.
@@ -103,11 +105,14 @@ def _rerun_seed(
     indices: list[int],
     threads: Any,
     on_problem: Callable[[], None] | None = None,
+    on_status: Callable[[str], None] | None = None,
 ) -> tuple[dict[int, dict[str, Any]], dict[str, Any]]:
     """Replay one seed's sequence up to its last wanted problem.
 
     A module-level function so that a process pool can run one seed per worker.
-    ``on_problem`` is called after each problem replayed (in-process only).
+    ``on_problem`` is called after each problem replayed, ``on_status`` with
+    what a long phase reports (:func:`~gdgr_bench.status.report_status`; both
+    in-process only).
 
     Returns:
         ``{index: rerun record}``, and the floating-point paths the replay
@@ -125,15 +130,17 @@ def _rerun_seed(
     wanted = set(indices)
     reruns: dict[int, dict[str, Any]] = {}
     read: list[dict[str, str]] = []
-    for problem, key, spec in list(sequence)[: max(wanted) + 1]:
-        rerun = runner.run_problem(problem, key, spec)
-        read.extend(rerun.get("artifacts", []))
-        if problem.index in wanted:
-            # The files read up to this problem, earlier problems' included:
-            # a memory loaded once serves the problems after it.
-            reruns[problem.index] = {**rerun, "artifacts_so_far": list(read)}
-        if on_problem is not None:
-            on_problem()
+    statuses = contextlib.nullcontext() if on_status is None else status_sink(on_status)
+    with statuses:
+        for problem, key, spec in list(sequence)[: max(wanted) + 1]:
+            rerun = runner.run_problem(problem, key, spec)
+            read.extend(rerun.get("artifacts", []))
+            if problem.index in wanted:
+                # The files read up to this problem, earlier problems' included:
+                # a memory loaded once serves the problems after it.
+                reruns[problem.index] = {**rerun, "artifacts_so_far": list(read)}
+            if on_problem is not None:
+                on_problem()
     return reruns, numerics_info()
 
 
@@ -197,6 +204,11 @@ class _ReplayBar:
         """Count ``problems`` more replayed."""
         if self._bar is not None:
             self._bar.advance(self._task, problems)
+
+    def status(self, text: str) -> None:
+        """Show where the replay's long phase is (a training's iteration)."""
+        if self._bar is not None:
+            self._bar.update(self._task, status=text)
 
 
 def _artifacts_so_far(doc: dict[str, Any], run_seed: int, index: int) -> list[dict[str, str]]:
@@ -339,7 +351,10 @@ def verify_submission(
         replays = {s: done[s] for s in jobs}
     else:
         with bar:
-            replays = {s: _rerun_seed(*job, on_problem=bar.advance) for s, job in jobs.items()}
+            replays = {
+                s: _rerun_seed(*job, on_problem=bar.advance, on_status=bar.status)
+                for s, job in jobs.items()
+            }
     reruns = {s: records for s, (records, _) in replays.items()}
     # Every replay ran under the same settings: the first says which paths.
     rerun_numerics = next(iter(replays.values()))[1] if replays else None
