@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -71,11 +72,16 @@ class TrainingCheckpoint:
         fingerprint: JSON-able description of the run's course (see the
             module docstring); a stored checkpoint resumes only a run with an
             equal one.
+        bill: Called, on resume, with the env steps the earlier process
+            trained (:meth:`~gdgr_bench.domains.base.Domain.bill_env_steps`
+            of the training's domain), so that a resumed run costs what an
+            uninterrupted one does; ``None``: nobody meters them.
     """
 
     path: Path
     every: int
     fingerprint: dict[str, Any]
+    bill: Callable[[int], None] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.every, bool) or int(self.every) < 1:
@@ -119,6 +125,11 @@ class TrainingCheckpoint:
                 "settings it records"
             )
         return {"trainer": data["trainer"], "progress": data["progress"]}
+
+    def resumed(self, env_steps: int) -> None:
+        """Bill the ``env_steps`` an earlier process trained (see :attr:`bill`)."""
+        if self.bill is not None:
+            self.bill(env_steps)
 
     def save(self, trainer_state: dict[str, Any], progress: dict[str, Any]) -> None:
         """Write ``trainer_state`` and ``progress`` atomically over any earlier checkpoint."""

@@ -719,8 +719,8 @@ class TrainSummary:
             from the start in this process). ``iterations``, ``env_steps``
             and ``seconds`` count the whole run.
         resumed_env_steps: The env steps of those first ``resumed_at``
-            iterations, taken by an earlier process (the caller bills them
-            with :meth:`~gdgr_bench.domains.base.Domain.bill_env_steps`).
+            iterations, taken by an earlier process (billed on resume, see
+            :attr:`TrainingCheckpoint.bill`).
     """
 
     iterations: int = 0
@@ -780,9 +780,9 @@ def train_policy(
         log_every: Log period in iterations.
         checkpoint: Save the run every ``checkpoint.every`` iterations, and
             resume from the checkpoint stored there, if any (a training from
-            scratch only: not with ``init_state``). The caller bills
-            ``summary.resumed_env_steps`` to the domain and discards the
-            checkpoint once the trained policy is kept.
+            scratch only: not with ``init_state``); a resume bills the steps
+            trained before through ``checkpoint.bill``. The caller discards
+            the checkpoint once the trained policy is kept.
 
     Returns:
         The trainer (envs closed) and a :class:`TrainSummary`.
@@ -793,7 +793,7 @@ def train_policy(
     """
     if checkpoint is not None and init_state is not None:
         raise ValueError("a checkpoint resumes a training from scratch, not a fine-tune")
-    saved = None if checkpoint is None else checkpoint.load()
+    saved = checkpoint.load() if checkpoint is not None else None
     successes: list[bool] = []
     trainer = TRPO(lambda: env_fn(successes), config)
     if init_state is not None:
@@ -802,19 +802,20 @@ def train_policy(
         trainer.total_frames = 0
     summary = TrainSummary()
     window = SuccessWindow(success_window)
-    if saved is not None:
+    if checkpoint is not None and saved is not None:
         trainer.load_state_dict(saved["trainer"])
         window.restore(saved["progress"]["window"])
         summary = TrainSummary.from_dict(saved["progress"]["summary"])
         summary.resumed_at = trainer.iteration
         summary.resumed_env_steps = trainer.total_frames
+        checkpoint.resumed(trainer.total_frames)
         # A warning, silent logger or not: a resumed run's metered wall time
         # leaves out the part trained before (its env steps are billed).
         logging.getLogger(__name__).warning(
             "%s resumed at iteration %d from %s (%d env steps and %.0f s trained before)",
             label or "training",
             trainer.iteration,
-            checkpoint.path if checkpoint is not None else "",
+            checkpoint.path,
             trainer.total_frames,
             summary.seconds,
         )
@@ -1153,17 +1154,23 @@ class MemoryFiles:
         return self.memory_dir / f"{memory_stem(domain_id, goal_name)}{CHECKPOINT_SUFFIX}"
 
     def checkpoint(
-        self, domain_id: str, goal_name: str | None, every: int, fingerprint: dict[str, Any]
+        self, domain: Any, goal_name: str | None, trpo: TRPOConfig, config: Any
     ) -> TrainingCheckpoint | None:
-        """Where the training of ``(domain_id, goal_name)`` saves its progress.
+        """Where the training of ``goal_name`` (``None``: the goal space) saves itself.
 
         ``<memory_dir>/<stem>.checkpoint.pt`` beside the memory it will become,
-        every ``every`` iterations; ``None`` (no checkpoint) when ``every`` is 0
-        or there is no ``memory_dir``.
+        every ``config.checkpoint_every`` iterations, with the run's
+        :func:`training_fingerprint`; a resume bills the domain. ``None`` (no
+        checkpoint) when ``checkpoint_every`` is 0 or there is no ``memory_dir``.
         """
-        if every == 0 or self.memory_dir is None:
+        if config.checkpoint_every == 0 or self.memory_dir is None:
             return None
-        return TrainingCheckpoint(self._checkpoint_path(domain_id, goal_name), every, fingerprint)
+        return TrainingCheckpoint(
+            self._checkpoint_path(domain.domain_id, goal_name),
+            config.checkpoint_every,
+            training_fingerprint(self.recognizer, domain, goal_name, trpo, config),
+            bill=domain.bill_env_steps,
+        )
 
 
 def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()) -> None:

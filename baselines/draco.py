@@ -60,7 +60,6 @@ from gdgr_bench.baselines.deep_common import (
     shaped_env_factory,
     sidecar_config,
     train_policy,
-    training_fingerprint,
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
@@ -304,14 +303,8 @@ class DracoRecognizer(DistanceInference):
             logger=_LOG,
             label=f"draco {goal.name}",
             log_every=cfg.log_every,
-            checkpoint=self._files.checkpoint(
-                domain.domain_id,
-                goal.name,
-                cfg.checkpoint_every,
-                training_fingerprint(self.name, domain, goal.name, trpo, cfg),
-            ),
+            checkpoint=self._files.checkpoint(domain, goal.name, trpo, cfg),
         )
-        domain.bill_env_steps(summary.resumed_env_steps)
         self.grad_updates += summary.iterations
         self.trained[(domain.domain_id, goal.name)] = summary.as_dict()
         state = trimmed_state(trainer)

@@ -56,7 +56,6 @@ from gdgr_bench.baselines.deep_common import (
     sidecar_config,
     train_policy,
     training_env,
-    training_fingerprint,
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
@@ -351,14 +350,8 @@ class GCAuraRecognizer(DistanceInference):
             logger=_LOG,
             label=f"gc-aura {domain.family}",
             log_every=cfg.log_every,
-            checkpoint=self._files.checkpoint(
-                domain.domain_id,
-                None,
-                cfg.checkpoint_every,
-                training_fingerprint(self.name, domain, None, trpo, cfg),
-            ),
+            checkpoint=self._files.checkpoint(domain, None, trpo, cfg),
         )
-        domain.bill_env_steps(summary.resumed_env_steps)
         self.grad_updates += summary.iterations
         self.trained[(domain.domain_id, None)] = summary.as_dict()
         state = trimmed_state(trainer)

@@ -285,6 +285,7 @@ class MAMLTRPO:
         resumed_at: The iteration :meth:`load_state_dict` resumed at (0: none).
         resumed_env_steps: The env steps of those iterations, taken by an
             earlier process.
+        resumed_seconds: The seconds those iterations took (their history's).
     """
 
     def __init__(self, task_fn: TaskFn, config: MAMLConfig | None = None) -> None:
@@ -308,6 +309,7 @@ class MAMLTRPO:
         self.history: list[dict[str, float]] = []
         self.resumed_at = 0
         self.resumed_env_steps = 0
+        self.resumed_seconds = 0.0
 
     # ------------------------------------------------------------ pieces
     def _trpo_config(self, batch: int, num_envs: int, seed: int) -> TRPOConfig:
@@ -611,9 +613,10 @@ class MAMLTRPO:
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Resume from :meth:`state_dict` output; sets the two ``resumed_*`` counters."""
+        """Resume from :meth:`state_dict` output; sets the three ``resumed_*`` counters."""
         self.load_policy_state_dict(state["policy"])
         self._rng.bit_generator.state = state["rng"]
         self.iteration = self.resumed_at = int(state["iteration"])
         self.total_frames = self.resumed_env_steps = int(state["total_frames"])
         self.history = [dict(stats) for stats in state["history"]]
+        self.resumed_seconds = sum(float(stats["seconds"]) for stats in self.history)

@@ -489,12 +489,14 @@ def meta_training_checkpoint(
     maml_config: MAMLConfig,
     config: MetaAuraConfig,
     every: int,
+    bill: Callable[[int], None] | None = None,
 ) -> TrainingCheckpoint:
     """The checkpoint ``<directory>/<family>.checkpoint.pt`` of one meta-training.
 
     Its fingerprint: the family, the prior's hash (:func:`prior_hash`), the
     MAML-TRPO config but its iteration cap (a larger cap goes on with the
-    same run) and the meta-training aids of ``config``.
+    same run) and the meta-training aids of ``config``. ``bill``: see
+    :attr:`TrainingCheckpoint.bill`.
     """
     maml = maml_config.to_dict()
     maml.pop("iterations")
@@ -505,7 +507,8 @@ def meta_training_checkpoint(
         "maml": maml,
         "training_aids": {name: float(getattr(config, name)) for name in META_TRAINING_AIDS},
     }
-    return TrainingCheckpoint(Path(directory) / f"{family}{CHECKPOINT_SUFFIX}", every, fingerprint)
+    path = Path(directory) / f"{family}{CHECKPOINT_SUFFIX}"
+    return TrainingCheckpoint(path, every, fingerprint, bill=bill)
 
 
 def meta_train(
@@ -540,7 +543,8 @@ def meta_train(
 
     Returns:
         The trained :class:`MAMLTRPO` (its ``policy`` is the meta-policy;
-        ``resumed_env_steps`` are the steps an earlier process took).
+        ``resumed_env_steps`` are the steps an earlier process took, billed
+        through ``checkpoint.bill``).
 
     Raises:
         ValueError: If ``checkpoint`` holds another run's or an unreadable checkpoint.
@@ -560,18 +564,17 @@ def meta_train(
         return lambda: make(goal)
 
     maml = MAMLTRPO(task_fn, maml_config)
-    saved = None if checkpoint is None else checkpoint.load()
-    seconds_before = 0.0
+    saved = checkpoint.load() if checkpoint is not None else None
     if checkpoint is not None and saved is not None:
         maml.load_state_dict(saved["trainer"])
-        seconds_before = sum(float(stats["seconds"]) for stats in maml.history)
+        checkpoint.resumed(maml.resumed_env_steps)
         _LOG.warning(
             "meta-aura: meta-training resumed at iteration %d from %s "
             "(%d env steps and %.0f s trained before)",
             maml.iteration,
             checkpoint.path,
             maml.total_frames,
-            seconds_before,
+            maml.resumed_seconds,
         )
 
     def hook(stats: dict[str, float]) -> bool | None:
@@ -583,7 +586,7 @@ def meta_train(
     maml.train(
         iterations=max(maml_config.iterations - maml.iteration, 0),
         callback=hook,
-        seconds=None if seconds is None else seconds - seconds_before,
+        seconds=None if seconds is None else seconds - maml.resumed_seconds,
         env_steps=None if env_steps is None else env_steps - maml.resumed_env_steps,
     )
     if checkpoint is not None:
@@ -830,10 +833,8 @@ class MetaAuraRecognizer(DistanceInference):
             reward_shaping=self.config.meta_reward_shaping,
             exploring_starts=self.config.meta_exploring_starts,
             action_cost=self.config.meta_action_cost,
-            checkpoint=self._checkpoint(family),
+            checkpoint=self._checkpoint(family, prior_domains[0]),
         )
-        # Steps an earlier process took are this run's cost too (harness: process-wide).
-        prior_domains[0].bill_env_steps(maml.resumed_env_steps)
         self.meta_history = list(maml.history)
         self._family = family
         self._meta_state = maml.policy_state_dict()
@@ -843,14 +844,24 @@ class MetaAuraRecognizer(DistanceInference):
         self.stats["meta_seconds"] += time.perf_counter() - start
         self.grad_updates += maml.iteration
 
-    def _checkpoint(self, family: str) -> TrainingCheckpoint | None:
-        """Where a cold InitMemory saves itself (``None`` without ``checkpoint_every``)."""
+    def _checkpoint(self, family: str, billed: Any) -> TrainingCheckpoint | None:
+        """Where a cold InitMemory saves itself (``None`` without ``checkpoint_every``).
+
+        A resume bills the earlier process's env steps to the domain ``billed``
+        (the harness meters them process-wide, so any prior domain will do).
+        """
         cfg = self.config
         if not cfg.checkpoint_every or cfg.memory_dir is None:
             return None
         assert self._maml_config is not None and self._prior_hash is not None
         return meta_training_checkpoint(
-            cfg.memory_dir, family, self._prior_hash, self._maml_config, cfg, cfg.checkpoint_every
+            cfg.memory_dir,
+            family,
+            self._prior_hash,
+            self._maml_config,
+            cfg,
+            cfg.checkpoint_every,
+            bill=billed.bill_env_steps,
         )
 
     def _training_prior(self, run_prior: Sequence[Any]) -> Sequence[Any]:

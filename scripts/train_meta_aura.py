@@ -153,7 +153,6 @@ def main() -> None:
     )
 
     def save(maml_obj: MAMLTRPO) -> None:
-        before = sum(h["seconds"] for h in maml_obj.history[: maml_obj.resumed_at])
         extra = {
             "suite_id": suite.suite_id,
             "suite_hash": suite.content_hash,
@@ -173,7 +172,7 @@ def main() -> None:
             aids={name: getattr(config, name) for name in META_TRAINING_AIDS},
             iterations=maml_obj.iteration,
             env_steps=maml_obj.total_frames,
-            seconds=before + time.perf_counter() - start,
+            seconds=maml_obj.resumed_seconds + time.perf_counter() - start,
             extra=extra,
         )
         save_memory(args.out, family, maml_obj.policy_state_dict(), sidecar)
