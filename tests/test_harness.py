@@ -184,6 +184,18 @@ def test_a_long_phase_says_where_it_is_in_the_bar():
     report_status("nobody listens")  # outside a run: a no-op
 
 
+def test_with_two_workers_a_status_is_shown_beside_its_own_seed():
+    bar = problem_bar(plain=False)
+    run = _Run(None, bar, bar.add_task("uniform", total=4))
+    run.handle(("start", 0, 3, False, {}))
+    run.handle(("phase", 0, 3, "adapt_domain"))
+    run.handle(("start", 1, 5, False, {}))
+    run.handle(("phase", 1, 5, "inference"))  # seed 1 spoke last
+    run.handle(("status", 0, "it 340/2048"))
+    assert bar.tasks[0].description == "seed 0 problem 3: adapt_domain"
+    assert bar.tasks[0].fields["status"] == "it 340/2048"
+
+
 def test_a_log_gets_progress_lines_not_one_line_per_iteration():
     log = io.StringIO()
     lines = LineProgress(log, every=0.0, quiet=3600.0)

@@ -264,8 +264,7 @@ class _Run:
                 self.current[seed] = (i, t0, stub, phase)
             self._show(seed, index, phase)
         elif kind == "status":
-            if self.progress is not None:
-                self.progress.update(self.task_id, status=msg[2])
+            self._show_status(seed, msg[2])
         elif kind == "record":
             self.add_record(msg[2])
         elif kind == "state":
@@ -295,6 +294,22 @@ class _Run:
         if self.progress is not None:
             description = f"seed {seed} problem {index}: {phase}"
             self.progress.update(self.task_id, description=description, status="")
+
+    def _show_status(self, seed: int, text: str) -> None:
+        """Show ``text`` beside its own seed's problem and phase.
+
+        With ``--workers`` > 1 the one bar shows whichever seed spoke last;
+        a status names that seed's problem again, so that it is never read
+        as another seed's.
+        """
+        if self.progress is None:
+            return
+        if seed in self.current:
+            index, _, _, phase = self.current[seed]
+            description = f"seed {seed} problem {index}: {phase}"
+            self.progress.update(self.task_id, description=description, status=text)
+        else:
+            self.progress.update(self.task_id, status=text)
 
 
 def _plan(
