@@ -1665,14 +1665,20 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # on the rows' seeds 0-2: macro F1 0.60 / 0.76 on minigrid-aura (this
         # meta-policy: 0.64 / 0.75; accuracy 0.72 against 0.79) and 0.58 /
         # 0.70 on the dynamic split (0.42 / 0.51; accuracy 0.83 against 0.72;
-        # DRACO-10: 0.61 / 0.70), at 0.18M and 0.42M env steps a seed. Better
-        # on new layouts, steadier over training seeds, below this meta-policy
-        # on Empty 9x9: not shipped (docs/results.md).
+        # DRACO-10: 0.61 / 0.70), at 0.18M and 0.42M env steps a seed.
+        # Hence the bonus, undivided, is the preset since stop 36: a recipe
+        # is chosen by its mean over training seeds on held-out suite seeds,
+        # as the logits / 4 were, and by that the bonus is ahead on both
+        # suites (0.75 against 0.68 on minigrid-aura 10-21, 0.83 against
+        # 0.76 on the dynamic split 10-12). What kept the recipe before it was
+        # its training seed 0, a favourable draw (the best of its three by
+        # 0.12), and a recipe is not kept for a seed. The shipped meta-policy
+        # is the new recipe's training seed 0 (docs/results.md).
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,
             "meta_prior": _META_PRIORS["minigrid"],
-            "finetune_init_temperature": 4.0,
+            "meta_overrides": {"entropy_coeff": 0.5},
         }
     return {}
 
