@@ -1673,7 +1673,13 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 0.76 on the dynamic split 10-12). What kept the recipe before it was
         # its training seed 0, a favourable draw (the best of its three by
         # 0.12), and a recipe is not kept for a seed. The shipped meta-policy
-        # is the new recipe's training seed 0 (docs/results.md).
+        # is the new recipe's training seed 0, meta-trained on an AMD EPYC
+        # (15.4 min, 1.25M env steps). There, against the earlier seed 0 on
+        # the same machine: 0.66 / 0.79 / 0.77 on minigrid-aura 10-13 / 14-17
+        # / 18-21 against 0.76 / 0.825 / 0.79, and 0.825 against 0.77 on the
+        # dynamic split 10-12; on the rows' seeds 0-2 macro F1 0.60 / 0.71
+        # (accuracy 0.72) and 0.55 / 0.61 (0.80) on the dynamic split
+        # (docs/results.md).
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,
