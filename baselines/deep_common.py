@@ -1440,9 +1440,15 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 2 stops at 95.5% after 725 iterations, 0.75 / 0.706; seed 1 runs all
         # 2048 (84.5% success), 0.631 / 0.65 / 0.631. Continued to 4096
         # iterations, seed 0 scores 0.644 / 0.669 / 0.637 (+0.07 on each set;
-        # 2 h 4 min): one run, so 2048 stays (docs/results.md). On an AMD
-        # EPYC seed 1 stops at 95% after 1308 iterations: 0.694 / 0.6875 /
-        # 0.70; seed 0 runs all 2048 (50% success): 0.475 / 0.4375 / 0.494.
+        # 2 h 4 min). On an AMD EPYC seed 1 stops at 95% after 1308
+        # iterations: 0.694 / 0.6875 / 0.70; seed 0 runs all 2048 (50%
+        # success): 0.475 / 0.4375 / 0.494, and continued to 4096 (56%
+        # success, 4 h 0 min) 0.606 / 0.594 / 0.581 (+0.09 to +0.15); seed
+        # 2 stops at 95.5% after 3363 iterations: 0.631 / 0.5875 / 0.644.
+        # Continuing an unconverged run helps (2 of 2), but 2048 stays this
+        # stop with the shipped policy: a 4096 cap means shipping a 4096-cap
+        # policy, and seed 0's from the AMD machine scores 0.58-0.61 against
+        # the shipped 0.75-0.86 (docs/results.md).
         # Few-shot fine-tuning of this shipped policy (fine_tune_iterations=10
         # per goal, with the same aids; 0.21M env steps a seed): 0.78 / 0.81
         # on suite seeds 10-13 / 14-17 (0.725 / 0.775 / 0.775 / 0.85 and
