@@ -292,7 +292,7 @@ class _Run:
 
     def _show(self, seed: int, index: int, phase: str) -> None:
         if self.progress is not None:
-            description = f"seed {seed} problem {index}: {phase}"
+            description = _description(seed, index, phase)
             self.progress.update(self.task_id, description=description, status="")
 
     def _show_status(self, seed: int, text: str) -> None:
@@ -306,10 +306,15 @@ class _Run:
             return
         if seed in self.current:
             index, _, _, phase = self.current[seed]
-            description = f"seed {seed} problem {index}: {phase}"
+            description = _description(seed, index, phase)
             self.progress.update(self.task_id, description=description, status=text)
         else:
             self.progress.update(self.task_id, status=text)
+
+
+def _description(seed: int, index: int, phase: str) -> str:
+    """The bar's description of one seed's running problem."""
+    return f"seed {seed} problem {index}: {phase}"
 
 
 def _plan(
