@@ -18,8 +18,9 @@ goal, PointMaze ``-1`` per step). Both arms are fine-tuned as Meta-AURA's
 GoalsAdaptation fine-tunes: with the family preset's ``reward_shaping``
 (:func:`~gdgr_bench.baselines.deep_common.training_preset`; PointMaze 20 steps
 per cell, MiniGrid none), or with ``--reward-shaping``, the meta arm from the
-meta-policy widened by the preset's ``finetune_init_temperature`` (MiniGrid
-4: its logits divided by 4; PointMaze 1) or by ``--init-temperature``, and
+meta-policy widened by the preset's ``finetune_init_temperature`` (1 for
+both families since the MiniGrid preset's entropy-bonus meta-training: the
+meta-policy as it is) or by ``--init-temperature``, and
 with episodes cut
 where the shipped meta-training cut them (PointMaze 300 steps, MiniGrid the
 env's limit; :func:`~gdgr_bench.baselines.meta_aura.finetune_config`).
@@ -449,7 +450,7 @@ def main() -> None:
         type=float,
         default=None,
         help="the meta arm starts from the meta-policy's logits divided by this "
-        "(Gaussian: its std multiplied; default: the Meta-AURA preset's, MiniGrid 4)",
+        "(Gaussian: its std multiplied; default: the Meta-AURA preset's, 1)",
     )
     parser.add_argument("--out", default="out/adaptation")
     parser.add_argument("--plot-only", action="store_true")

@@ -8,7 +8,7 @@ goal; with ``--recognizer meta-aura``, the goal's copy of the meta-policy
 after Meta-AURA's fine-tune (its MiniGrid preset, seed 0), from the shipped
 meta-policy or, with ``--meta-iterations N``, from a cold meta-training of N
 iterations (0: a fresh init), its logits divided by ``--init-temperature``
-before the fine-tune (default: the preset's 4), fine-tuned for
+before the fine-tune (default: the preset's, 1), fine-tuned for
 ``--finetune-iterations`` (default: the config's 10). Printed per goal:
 
 * top-1 agreement: how often the policy's most likely action is the actor's,
@@ -80,7 +80,7 @@ def main() -> None:
         default=None,
         help="meta-aura: MetaAuraConfig.finetune_init_temperature (each goal's "
         "fine-tune starts from the meta-policy with its logits divided by this; "
-        "default: the MiniGrid preset's, 4)",
+        "default: the MiniGrid preset's, 1)",
     )
     parser.add_argument(
         "--finetune-iterations",
