@@ -84,6 +84,7 @@ __all__ = [
     "training_env",
     "training_fingerprint",
     "CHECKPOINT_SUFFIX",
+    "checkpoint_path",
     "OPERATIONAL_FIELDS",
     "sidecar_config",
     "trimmed_state",
@@ -481,6 +482,11 @@ TRAINING_AIDS = ("reward_shaping", "action_cost", "exploring_starts")
 CHECKPOINT_SUFFIX = ".checkpoint.pt"
 #: Config fields that say where and how a training runs, not what it learns.
 OPERATIONAL_FIELDS = ("memory_dir", "checkpoint_every")
+
+
+def checkpoint_path(folder: str | Path, domain_id: str, goal_name: str | None) -> Path:
+    """Where the training of ``(domain_id, goal_name)`` keeps its checkpoint in ``folder``."""
+    return Path(folder) / f"{memory_stem(domain_id, goal_name)}{CHECKPOINT_SUFFIX}"
 
 
 def sidecar_config(config: Any) -> dict[str, Any]:
@@ -1146,12 +1152,8 @@ class MemoryFiles:
         if self.memory_dir is None:
             return None
         weights = save_memory(self.memory_dir, memory_stem(domain_id, goal_name), state, meta)
-        self._checkpoint_path(domain_id, goal_name).unlink(missing_ok=True)
+        checkpoint_path(self.memory_dir, domain_id, goal_name).unlink(missing_ok=True)
         return weights
-
-    def _checkpoint_path(self, domain_id: str, goal_name: str | None) -> Path:
-        assert self.memory_dir is not None
-        return self.memory_dir / f"{memory_stem(domain_id, goal_name)}{CHECKPOINT_SUFFIX}"
 
     def checkpoint(
         self, domain: Any, goal_name: str | None, trpo: TRPOConfig, config: Any
@@ -1166,7 +1168,7 @@ class MemoryFiles:
         if config.checkpoint_every == 0 or self.memory_dir is None:
             return None
         return TrainingCheckpoint(
-            self._checkpoint_path(domain.domain_id, goal_name),
+            checkpoint_path(self.memory_dir, domain.domain_id, goal_name),
             config.checkpoint_every,
             training_fingerprint(self.recognizer, domain, goal_name, trpo, config),
             bill=domain.bill_env_steps,

@@ -833,7 +833,7 @@ class MetaAuraRecognizer(DistanceInference):
             reward_shaping=self.config.meta_reward_shaping,
             exploring_starts=self.config.meta_exploring_starts,
             action_cost=self.config.meta_action_cost,
-            checkpoint=self._checkpoint(family, prior_domains[0]),
+            checkpoint=self._checkpoint(prior_domains[0]),
         )
         self.meta_history = list(maml.history)
         self._family = family
@@ -844,11 +844,12 @@ class MetaAuraRecognizer(DistanceInference):
         self.stats["meta_seconds"] += time.perf_counter() - start
         self.grad_updates += maml.iteration
 
-    def _checkpoint(self, family: str, billed: Any) -> TrainingCheckpoint | None:
+    def _checkpoint(self, prior_domain: Any) -> TrainingCheckpoint | None:
         """Where a cold InitMemory saves itself (``None`` without ``checkpoint_every``).
 
-        A resume bills the earlier process's env steps to the domain ``billed``
-        (the harness meters them process-wide, so any prior domain will do).
+        ``prior_domain``, any of the prior's (they share one family), names the
+        family, and a resume bills the earlier process's env steps to it (the
+        harness meters them process-wide, so any prior domain will do).
         """
         cfg = self.config
         if not cfg.checkpoint_every or cfg.memory_dir is None:
@@ -856,12 +857,12 @@ class MetaAuraRecognizer(DistanceInference):
         assert self._maml_config is not None and self._prior_hash is not None
         return meta_training_checkpoint(
             cfg.memory_dir,
-            family,
+            prior_domain.family,
             self._prior_hash,
             self._maml_config,
             cfg,
             cfg.checkpoint_every,
-            bill=billed.bill_env_steps,
+            bill=prior_domain.bill_env_steps,
         )
 
     def _training_prior(self, run_prior: Sequence[Any]) -> Sequence[Any]:
