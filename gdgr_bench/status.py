@@ -2,9 +2,10 @@
 
 A recognizer's adaptation can run for an hour (GC-AURA's PointMaze training:
 up to 2048 TRPO iterations), during which the harness's bar only says which
-phase is running. :func:`report_status` puts a short line after it::
+phase is running. :func:`report_status` puts a short line below it::
 
-    seed 0 problem 0: adapt_domain ━━━━━━ 0/40 0:12:31 -:--:-- it 340/2048 success 0.45 gc-a…
+    seed 0 problem 0: adapt_domain ━━━━━━━━━━━━━━━━━━━━ 0/40 0:12:31 -:--:--
+      it 340/2048 success 0.45 gc-aura pointmaze
 
 Any recognizer may call it, the shipped ones from their training loops.
 Outside a harness run it does nothing, so calling it costs nothing to a

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rich.console import Console
 
 from gdgr_bench.harness import (
     Results,
@@ -194,6 +195,21 @@ def test_with_two_workers_a_status_is_shown_beside_its_own_seed():
     run.handle(("status", 0, "it 340/2048"))
     assert bar.tasks[0].description == "seed 0 problem 3: adapt_domain"
     assert bar.tasks[0].fields["status"] == "it 340/2048"
+
+
+def test_a_status_has_a_line_of_its_own_on_an_80_column_terminal():
+    bar = problem_bar(plain=False)
+    task = bar.add_task("seed 10 problem 39: adapt_domain", total=40)
+    status = "it 1340/2048 success 0.45 pointmaze goal space"
+    bar.update(task, status=status)
+    console = Console(file=io.StringIO(), width=80, color_system=None)
+    for renderable in bar.get_renderables():
+        console.print(renderable)
+    lines = console.file.getvalue().splitlines()
+    assert lines[0].startswith("seed 10 problem 39: adapt_domain") and "0/40" in lines[0]
+    assert lines[1].strip() == status  # whole: beside the bar it was cut to 14 characters
+    bar.update(task, status="")
+    assert len(list(bar.get_renderables())) == 1
 
 
 def test_a_log_gets_progress_lines_not_one_line_per_iteration():

@@ -11,9 +11,11 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Iterator
 from typing import IO, TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from rich.console import RenderableType
     from rich.progress import Progress
 
 __all__ = ["LineProgress", "problem_bar"]
@@ -22,9 +24,8 @@ __all__ = ["LineProgress", "problem_bar"]
 def problem_bar(plain: bool | None = None) -> Progress | LineProgress:
     """A progress display (not started) that counts problems, as ``run`` and ``verify`` show it.
 
-    After the times comes the task's ``status`` field, if any: where a long
-    phase is (:func:`gdgr_bench.status.report_status`), last so that a long
-    line is cut rather than the bar squeezed.
+    Below the bar comes the task's ``status`` field, if any, on a line of its
+    own: where a long phase is (:func:`gdgr_bench.status.report_status`).
 
     Args:
         plain: :class:`LineProgress` instead of a rich bar; ``None``: when
@@ -38,25 +39,35 @@ def problem_bar(plain: bool | None = None) -> Progress | LineProgress:
         BarColumn,
         MofNCompleteColumn,
         Progress,
-        ProgressColumn,
-        Task,
         TextColumn,
         TimeElapsedColumn,
         TimeRemainingColumn,
     )
     from rich.text import Text
 
-    class StatusColumn(ProgressColumn):
-        def render(self, task: Task) -> Text:
-            return Text(str(task.fields.get("status", "")), overflow="ellipsis", no_wrap=True)
+    class StatusProgress(Progress):
+        """A rich bar with each task's status on a line of its own below it.
 
-    return Progress(
+        Beside the bar a status had what the description and the times left
+        of the line: about 14 characters on an 80-column terminal, where
+        ``it 340/2048 success 0.45`` was cut to ``it 340/2048 s…``.
+        """
+
+        def get_renderables(self) -> Iterator[RenderableType]:
+            for task in self.tasks:  # a table a task, so that its status follows its own row
+                if not task.visible:
+                    continue
+                yield self.make_tasks_table([task])
+                status = str(task.fields.get("status", ""))
+                if status:
+                    yield Text(f"  {status}", overflow="ellipsis", no_wrap=True)
+
+    return StatusProgress(
         TextColumn("{task.description}"),
-        BarColumn(bar_width=20),  # leaves the status room on an 80-column terminal
+        BarColumn(bar_width=20),
         MofNCompleteColumn(),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
-        StatusColumn(),
         transient=False,
     )
 
