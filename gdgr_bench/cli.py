@@ -325,6 +325,33 @@ def report(
 
 
 @app.command()
+def compare(
+    a: Annotated[Path, typer.Argument(help="Results file of recognizer A.")],
+    b: Annotated[Path, typer.Argument(help="Results file of recognizer B, same suite.")],
+    where: Annotated[
+        list[str] | None,
+        typer.Option(help="Count only problems where TAG OP VALUE, e.g. --where 'noise<=0.5'."),
+    ] = None,
+    within: Annotated[
+        float | None, typer.Option(help="Also say whether A - B >= -WITHIN (e.g. 0.05).")
+    ] = None,
+    resample: Annotated[
+        str, typer.Option(help="'problems' (within seeds, as results files) or 'seeds'.")
+    ] = "problems",
+    by_seed: Annotated[bool, typer.Option(help="Also each seed's accuracies.")] = False,
+) -> None:
+    """A - B on the problems both files hold: paired differences with bootstrap intervals."""
+    from gdgr_bench.harness.compare import compare_results, render_comparison
+
+    try:
+        comparison = compare_results(a, b, where=where or (), resample=cast(Any, resample))
+        text = render_comparison(comparison, within=within, by_seed=by_seed)
+    except ValueError as exc:
+        raise _fail(str(exc)) from None
+    typer.echo(text)
+
+
+@app.command()
 def plot(
     files: Annotated[list[Path], typer.Argument(help="Results files.")],
     out: Annotated[Path, typer.Option(help="Folder for the PNG figures.")],

@@ -1,0 +1,426 @@
+"""Paired comparison of two recognizers on the same problems (``gdgr-bench compare``).
+
+Two results files of one suite (same id, content hash and split) hold records
+of the same GR problems, keyed by ``(seed, problem index)``. Their scores on the
+problems both hold are compared as a *paired* difference, ``A - B``: every
+bootstrap replicate draws the same problems for both recognizers, so the
+problems' own difficulty, which both share, does not widen the interval. A
+side-by-side table of two 95% intervals cannot say as much: two intervals that
+overlap can still hold a difference that is clear of zero.
+
+Two resampling schemes:
+
+* ``"problems"`` (default), the scheme of every interval in a results file
+  (:func:`~gdgr_bench.harness.metrics.stratified_bootstrap_ci`): seeds are
+  strata, problems are resampled within each. It asks how sure the difference
+  is *on these seeds' problems*.
+* ``"seeds"``: whole seeds are resampled (a cluster bootstrap). It asks whether
+  the difference holds *on other seeds of the suite*, and it is wider where
+  seeds differ in difficulty for one recognizer more than for the other. It
+  needs many seeds (ten or more) to mean anything.
+
+``within`` reads the interval against a margin, as the issues' targets are
+phrased ("within 0.05 of the oracle"): ``A - B >= -within`` holds when the
+whole interval is above ``-within``, fails when the whole interval is below
+it, and is undecided otherwise.
+
+>>> from gdgr_bench.harness.compare import compare_results, render_comparison
+>>> comparison = compare_results("gc.json", "oracle.json", where=["noise<=0.5"])  # doctest: +SKIP
+>>> print(render_comparison(comparison, within=0.05))  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import operator
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from gdgr_bench.harness import metrics as M
+from gdgr_bench.harness.aggregates import (
+    BOOTSTRAP_METHOD,
+    BOOTSTRAP_SAMPLES,
+    group_records,
+    group_tags,
+)
+from gdgr_bench.harness.results import Results
+
+__all__ = [
+    "Comparison",
+    "ComparisonRow",
+    "Difference",
+    "SeedRow",
+    "compare_results",
+    "parse_condition",
+    "render_comparison",
+]
+
+Resample = Literal["problems", "seeds"]
+
+#: Record tags a condition may name, with the short names of the table's cells.
+_TAG_NAMES = {
+    "observability": "observability",
+    "obs": "observability",
+    "goals": "goal_count",
+    "goal_count": "goal_count",
+    "noise": "noise",
+    "episode": "episode",
+}
+_OPERATORS: dict[str, Callable[[Any, Any], bool]] = {
+    "<=": operator.le,
+    ">=": operator.ge,
+    "!=": operator.ne,
+    "==": operator.eq,
+    "=": operator.eq,
+    "<": operator.lt,
+    ">": operator.gt,
+}
+_CONDITION = re.compile(r"^\s*([A-Za-z_]+)\s*(<=|>=|!=|==|=|<|>)\s*(\S+)\s*$")
+
+Condition = Callable[[dict[str, Any]], bool]
+
+
+def parse_condition(text: str) -> Condition:
+    """A record filter from ``"tag OP value"``: ``"noise<=0.5"``, ``"goals=3"``.
+
+    Tags: ``observability`` (or ``obs``), ``goals`` (or ``goal_count``),
+    ``noise``, ``episode``; operators ``< <= = == != >= >``. Numbers compare
+    as numbers, anything else as text (``=`` and ``!=`` only).
+
+    Raises:
+        ValueError: For a condition that is not of that form, naming it.
+    """
+    match = _CONDITION.match(text)
+    if match is None:
+        raise ValueError(f"condition {text!r} is not 'tag OP value' (e.g. 'noise<=0.5')")
+    name, op, raw = match.groups()
+    tag = _TAG_NAMES.get(name)
+    if tag is None:
+        raise ValueError(
+            f"condition {text!r} names the tag {name!r}; the tags are {sorted(_TAG_NAMES)}"
+        )
+    compare = _OPERATORS[op]
+    try:
+        value: float | str = float(raw)
+    except ValueError:
+        if op not in ("=", "==", "!="):
+            raise ValueError(f"condition {text!r} orders {raw!r}, which is not a number") from None
+        value = raw
+
+    def holds(record: dict[str, Any]) -> bool:
+        recorded = record["tags"].get(tag)
+        if recorded is None:
+            return False
+        if isinstance(value, float):
+            try:
+                return bool(compare(float(recorded), value))
+            except ValueError:
+                return False
+        return bool(compare(str(recorded), value))
+
+    return holds
+
+
+@dataclass(frozen=True)
+class Difference:
+    """``A - B`` of one score over a set of problems, with its bootstrap interval."""
+
+    a: float
+    b: float
+    mean: float
+    low: float
+    high: float
+
+    def verdict(self, within: float) -> str:
+        """``"yes"``, ``"no"`` or ``"undecided"``: is ``A - B >= -within``?"""
+        if self.low >= -within:
+            return "yes"
+        if self.high < -within:
+            return "no"
+        return "undecided"
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    """One cell (or all problems, ``cell == "all"``): its size and a difference a score."""
+
+    cell: str
+    n: int
+    scores: dict[str, Difference]
+
+
+@dataclass(frozen=True)
+class SeedRow:
+    """One seed's accuracies over the compared problems (no interval: a seed is one draw)."""
+
+    seed: int
+    n: int
+    a: float
+    b: float
+
+
+@dataclass
+class Comparison:
+    """What :func:`compare_results` found; :func:`render_comparison` prints it."""
+
+    suite: str
+    split: str
+    a_name: str
+    b_name: str
+    metrics: tuple[M.Metric, ...]
+    resample: Resample
+    conditions: tuple[str, ...]
+    rows: list[ComparisonRow]
+    seeds: list[SeedRow]
+    left_out: dict[str, int] = field(default_factory=dict)
+    confidence: float = 0.95
+
+
+class _Pairs:
+    """The paired problems' codes, for both recognizers, over one code book."""
+
+    def __init__(self, a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) -> None:
+        true = [r["true_goal"] for r in a]
+        guesses = [_guess_name(r) for r in a] + [_guess_name(r) for r in b]
+        t, g, self.num_labels = M.encode_labels(true + true, guesses)
+        n = len(a)
+        self.t, self.ga, self.gb = t[:n], g[:n], g[n:]
+        self.seed = np.array([r["seed"] for r in a], dtype=np.int64)
+
+    def scores(self, rows: np.ndarray) -> np.ndarray:
+        """``[acc A, acc B, acc A - B, F1 A, F1 B, F1 A - B]`` over ``rows``."""
+        t = self.t[rows]
+        acc_a = float(np.mean(t == self.ga[rows]))
+        acc_b = float(np.mean(t == self.gb[rows]))
+        f1_a = M.macro_prf_codes(t, self.ga[rows], self.num_labels)[2]
+        f1_b = M.macro_prf_codes(t, self.gb[rows], self.num_labels)[2]
+        return np.array([acc_a, acc_b, acc_a - acc_b, f1_a, f1_b, f1_a - f1_b])
+
+
+def _guess_name(record: dict[str, Any]) -> str | None:
+    if record["status"] != "ok" or record["guess"] is None:
+        return None  # a failed problem is wrong (see metrics)
+    return str(record["goals"][record["guess"]])
+
+
+def _results(source: str | Any) -> Results:
+    if isinstance(source, Results):
+        return source
+    if isinstance(source, dict):
+        return Results(source)
+    return Results.load(source)
+
+
+def _pair_records(
+    a: Results, b: Results
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[str, int]]:
+    """The records of the problems both files hold, in ``a``'s order; counts of the rest."""
+    suite_a, suite_b = a.data["suite"], b.data["suite"]
+    for key, what in (("id", "suites"), ("content_hash", "suite versions"), ("split", "splits")):
+        if suite_a.get(key) != suite_b.get(key):
+            raise ValueError(
+                f"the files are of other {what}: {suite_a.get(key)!r} and {suite_b.get(key)!r}; "
+                "a paired comparison needs the same problems"
+            )
+    by_key = {(r["seed"], r["index"]): r for r in b.records}
+    first, second = [], []
+    for record in a.records:
+        other = by_key.pop((record["seed"], record["index"]), None)
+        if other is None:
+            continue
+        if (record["goals"], record["true_goal"]) != (other["goals"], other["true_goal"]):
+            raise ValueError(
+                f"seed {record['seed']} problem {record['index']} has other goals or another "
+                "true goal in the two files, though their suite hashes agree"
+            )
+        first.append(record)
+        second.append(other)
+    left_out = {"only in A": len(a.records) - len(first), "only in B": len(by_key)}
+    if not first:
+        seeds_a = sorted({r["seed"] for r in a.records})
+        seeds_b = sorted({r["seed"] for r in b.records})
+        raise ValueError(f"the files share no problem (seeds {seeds_a} and {seeds_b})")
+    return first, second, left_out
+
+
+def _interval(
+    pairs: _Pairs, rows: np.ndarray, resample: Resample, n_boot: int, seed: int, confidence: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Point, low, high of :meth:`_Pairs.scores` over ``rows``."""
+    if resample == "problems":
+        return M.stratified_bootstrap_ci(
+            lambda local: pairs.scores(rows[local]),
+            pairs.seed[rows],
+            n_boot=n_boot,
+            confidence=confidence,
+            seed=seed,
+            method=BOOTSTRAP_METHOD,
+        )
+    point = pairs.scores(rows)
+    seeds = pairs.seed[rows]
+    clusters = [rows[seeds == s] for s in np.unique(seeds)]
+    rng = np.random.default_rng(seed)
+    values = np.empty((n_boot, point.size))
+    for i in range(n_boot):
+        drawn = rng.integers(0, len(clusters), len(clusters))
+        values[i] = pairs.scores(np.concatenate([clusters[j] for j in drawn]))
+    alpha = (1.0 - confidence) / 2.0
+    q_low, q_high = np.quantile(values, [alpha, 1.0 - alpha], axis=0)
+    return point, 2.0 * point - q_high, 2.0 * point - q_low  # basic, as the results files'
+
+
+def compare_results(
+    a: str | Any,
+    b: str | Any,
+    where: Sequence[str] = (),
+    resample: Resample = "problems",
+    n_boot: int = BOOTSTRAP_SAMPLES,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> Comparison:
+    """Compare recognizer A with B on the problems both results files hold.
+
+    Args:
+        a: Results file (path, dict or :class:`Results`) of recognizer A.
+        b: The same for B, on the same suite, suite version and split.
+        where: Conditions a problem must meet to count (:func:`parse_condition`),
+            all of them: ``["noise<=0.5"]`` for the PandaReach target's cells.
+        resample: ``"problems"`` or ``"seeds"`` (see the module docstring).
+        n_boot: Bootstrap replicates.
+        seed: Seed of the replicate RNG (fixed: the same figures every time).
+        confidence: Interval coverage.
+
+    Raises:
+        ValueError: For files of other suites, versions or splits, files that
+            share no problem (or none that meets ``where``), a record lacking
+            a field, or a bad condition; each names the problem.
+    """
+    if resample not in ("problems", "seeds"):
+        raise ValueError(f"resample must be 'problems' or 'seeds', got {resample!r}")
+    conditions = [parse_condition(c) for c in where]
+    first, second = _results(a), _results(b)
+    try:
+        rec_a, rec_b, left_out = _pair_records(first, second)
+        kept = [i for i, r in enumerate(rec_a) if all(c(r) for c in conditions)]
+        if not kept:
+            raise ValueError(f"no shared problem meets {' and '.join(where)}")
+        left_out["not meeting the conditions"] = len(rec_a) - len(kept)
+        rec_a, rec_b = [rec_a[i] for i in kept], [rec_b[i] for i in kept]
+        pairs = _Pairs(rec_a, rec_b)
+        names = (first.recognizer_name, second.recognizer_name)
+    except KeyError as exc:
+        raise ValueError(f"a results file lacks the field {exc}; run 'validate' on it") from None
+
+    # Macro F1 is a continuous suite's second score only where its goals recur:
+    # each PandaReach problem draws its own goal points, so there it is not read.
+    suite_id = str(first.data["suite"]["id"])
+    metrics: tuple[M.Metric, ...] = ("accuracy",)
+    if M.ranking_metric(suite_id) == "f1":
+        metrics = ("accuracy", "f1")
+    rows = []
+    cells = {"all": list(range(len(rec_a)))} | group_records(rec_a)
+    for index, (cell, members) in enumerate(cells.items()):
+        point, low, high = _interval(
+            pairs, np.asarray(members), resample, n_boot, seed + index, confidence
+        )
+        diffs: dict[str, Difference] = {
+            metric: Difference(
+                *(float(x) for x in (point[k], point[k + 1], point[k + 2], low[k + 2], high[k + 2]))
+            )
+            for metric, k in (("accuracy", 0), ("f1", 3))
+            if metric in metrics
+        }
+        rows.append(ComparisonRow(cell, len(members), diffs))
+    seeds = []
+    for s in sorted(set(pairs.seed.tolist())):
+        of_seed = np.flatnonzero(pairs.seed == s)
+        score = pairs.scores(of_seed)
+        seeds.append(SeedRow(int(s), int(of_seed.size), float(score[0]), float(score[1])))
+    return Comparison(
+        suite=suite_id,
+        split=str(first.data["suite"].get("split")),
+        a_name=names[0],
+        b_name=names[1],
+        metrics=metrics,
+        resample=resample,
+        conditions=tuple(where),
+        rows=rows,
+        seeds=seeds,
+        left_out={k: v for k, v in left_out.items() if v},
+        confidence=confidence,
+    )
+
+
+_SHORT = {"accuracy": "acc", "f1": "F1"}
+
+
+def _cell_label(cell: str) -> str:
+    if cell == "all":
+        return "all"
+    tags = group_tags(cell)
+    return f"{tags.get('obs')} / {tags.get('goals')} / {tags.get('noise')}"
+
+
+def _signed(x: float) -> str:
+    return "nan" if not math.isfinite(x) else f"{x:+.3f}"
+
+
+def render_comparison(
+    comparison: Comparison, within: float | None = None, by_seed: bool = False, width: int = 160
+) -> str:
+    """The comparison as text: a row per cell, ``all`` first; with ``by_seed``, a row per seed."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    c = comparison
+    level = f"{round(100 * c.confidence)}%"
+    title = (
+        f"{c.suite} [{c.split}]: A = {c.a_name}, B = {c.b_name}; A - B, paired, "
+        f"{level} bootstrap over {c.resample}"
+    )
+    if c.conditions:
+        title += f"; where {' and '.join(c.conditions)}"
+    table = Table(title=escape(title))
+    table.add_column("obs / goals / noise", justify="right")
+    table.add_column("n", justify="right")
+    for metric in c.metrics:
+        short = _SHORT[metric]
+        for name in (f"{short} A", f"{short} B", f"{short} A - B"):
+            table.add_column(name, justify="right", no_wrap=True)
+        if within is not None:
+            table.add_column(f">= -{within:g}?", justify="right")
+    for row in c.rows:
+        cells = [_cell_label(row.cell), str(row.n)]
+        for metric in c.metrics:
+            d = row.scores[metric]
+            cells += [f"{d.a:.3f}", f"{d.b:.3f}"]
+            cells.append(f"{_signed(d.mean)} [{_signed(d.low)}, {_signed(d.high)}]")
+            if within is not None:
+                cells.append(d.verdict(within))
+        table.add_row(*cells, end_section=row.cell == "all")
+
+    buffer = io.StringIO()
+    console = Console(file=buffer, width=width, color_system=None)
+    console.print(table)
+    if by_seed:
+        seeds = Table(title="accuracy per seed")
+        for name in ("seed", "n", "acc A", "acc B", "A - B"):
+            seeds.add_column(name, justify="right")
+        for s in c.seeds:
+            seeds.add_row(str(s.seed), str(s.n), f"{s.a:.3f}", f"{s.b:.3f}", _signed(s.a - s.b))
+        console.print(seeds)
+    if c.left_out:
+        console.print(
+            "left out: " + ", ".join(f"{v} {k}" for k, v in c.left_out.items()), markup=False
+        )
+    if c.resample == "seeds" and len(c.seeds) < 10:
+        console.print(
+            f"note: {len(c.seeds)} seeds; a bootstrap over seeds needs ten or more to mean much"
+        )
+    return buffer.getvalue()

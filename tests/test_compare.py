@@ -1,0 +1,118 @@
+"""``gdgr-bench compare``: paired differences of two results files on their shared problems."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from gdgr_bench.cli import app
+from gdgr_bench.harness import evaluate
+from gdgr_bench.harness.compare import compare_results, parse_condition, render_comparison
+
+TINY = "gdgr/minigrid-tiny-v0"
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("compare")
+    out = {}
+    for name, seeds in (("proximity", (0, 1, 2)), ("oracle", (0, 1, 2)), ("uniform", (2, 3))):
+        out[name] = folder / f"{name}.json"
+        evaluate(name, TINY, seeds=seeds, out=out[name], progress=False)
+    return out
+
+
+def _accuracy(records, seeds=None):
+    chosen = [r for r in records if seeds is None or r["seed"] in seeds]
+    return np.mean([r["guess"] == r["true_index"] for r in chosen])
+
+
+def test_the_difference_is_of_the_shared_problems_and_paired(files):
+    comparison = compare_results(files["proximity"], files["oracle"])
+    overall = comparison.rows[0]
+    assert overall.cell == "all"
+    prox = json.loads(files["proximity"].read_text())["records"]
+    oracle = json.loads(files["oracle"].read_text())["records"]
+    acc = overall.scores["accuracy"]
+    assert acc.a == pytest.approx(_accuracy(prox)) and acc.b == pytest.approx(_accuracy(oracle))
+    assert acc.mean == pytest.approx(acc.a - acc.b)
+    assert acc.low <= acc.mean <= acc.high
+    assert sum(row.n for row in comparison.rows[1:]) == overall.n == len(prox)
+    assert "f1" in overall.scores  # a grid suite: its goals recur, so macro F1 is read too
+    # Same inputs, same figures: the replicate RNG is seeded.
+    assert compare_results(files["proximity"], files["oracle"]).rows == comparison.rows
+
+
+def test_a_file_against_itself_differs_by_nothing(files):
+    comparison = compare_results(files["proximity"], files["proximity"], resample="seeds")
+    for row in comparison.rows:
+        for d in row.scores.values():
+            assert (d.mean, d.low, d.high) == (0.0, 0.0, 0.0)
+            assert d.verdict(0.0) == "yes"
+
+
+def test_only_the_problems_both_hold_and_meet_the_conditions_count(files):
+    comparison = compare_results(files["proximity"], files["uniform"])
+    assert [s.seed for s in comparison.seeds] == [2]
+    prox = json.loads(files["proximity"].read_text())["records"]
+    uniform = json.loads(files["uniform"].read_text())["records"]
+    per_seed = sum(r["seed"] == 2 for r in prox)
+    assert comparison.rows[0].n == per_seed
+    assert comparison.left_out == {
+        "only in A": len(prox) - per_seed,
+        "only in B": len(uniform) - per_seed,
+    }
+    acc = comparison.rows[0].scores["accuracy"]
+    assert acc.a == pytest.approx(_accuracy(prox, {2}))
+
+    observabilities = sorted({float(r["tags"]["observability"]) for r in prox})
+    low = observabilities[0]
+    filtered = compare_results(files["proximity"], files["oracle"], where=[f"obs<={low}"])
+    assert filtered.rows[0].n == sum(float(r["tags"]["observability"]) <= low for r in prox)
+    assert filtered.left_out["not meeting the conditions"] == len(prox) - filtered.rows[0].n
+    text = render_comparison(filtered, within=0.05, by_seed=True)
+    assert f"where obs<={low}" in text and "accuracy per seed" in text and "[test]" in text
+
+
+def test_a_margin_is_read_against_the_whole_interval():
+    from gdgr_bench.harness.compare import Difference
+
+    assert Difference(0.9, 0.92, -0.02, -0.04, -0.01).verdict(0.05) == "yes"
+    assert Difference(0.8, 0.9, -0.10, -0.14, -0.07).verdict(0.05) == "no"
+    assert Difference(0.85, 0.9, -0.05, -0.06, -0.04).verdict(0.05) == "undecided"
+
+
+def test_bad_input_is_named(files, tmp_path):
+    with pytest.raises(ValueError, match="'speed'"):
+        parse_condition("speed<1")
+    with pytest.raises(ValueError, match="not 'tag OP value'"):
+        parse_condition("noise")
+    with pytest.raises(ValueError, match="not a number"):
+        parse_condition("noise<high")
+    other = json.loads(files["uniform"].read_text())
+    other["suite"]["id"] = "gdgr/minigrid-aura-v0"
+    with pytest.raises(ValueError, match="other suites"):
+        compare_results(files["uniform"], other)
+    disjoint = json.loads(files["uniform"].read_text())
+    for record in disjoint["records"]:
+        record["seed"] += 100
+    with pytest.raises(ValueError, match="share no problem"):
+        compare_results(files["uniform"], disjoint)
+    with pytest.raises(ValueError, match="no shared problem meets noise>5"):
+        compare_results(files["proximity"], files["oracle"], where=["noise>5"])
+    with pytest.raises(ValueError, match="resample"):
+        compare_results(files["proximity"], files["oracle"], resample="goals")  # type: ignore[arg-type]
+
+
+def test_the_cli_prints_the_table_and_names_a_bad_file(files, tmp_path):
+    runner = CliRunner()
+    args = ["compare", str(files["proximity"]), str(files["oracle"]), "--within", "0.1"]
+    result = runner.invoke(app, [*args, "--where", "goals=2", "--by-seed"])
+    assert result.exit_code == 0, result.output
+    assert "A = proximity, B = oracle" in result.output and ">= -0.1?" in result.output
+    missing = tmp_path / "missing.json"
+    result = runner.invoke(app, ["compare", str(files["proximity"]), str(missing)])
+    assert result.exit_code != 0 and "missing.json" in result.output
