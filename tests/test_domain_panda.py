@@ -1,7 +1,10 @@
 from __future__ import annotations
 
 import gc
+import os
 import pickle
+import subprocess
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -164,6 +167,26 @@ def test_pybullet_clients_are_freed() -> None:
     gc.collect()
     for client in clients:
         assert not pybullet.getConnectionInfo(physicsClientId=client)["isConnected"]
+
+
+def test_an_env_still_open_at_exit_is_closed_without_a_teardown_error() -> None:
+    # With MuJoCo imported (MUJOCO_GL=egl, as the README runs it), pybullet_utils'
+    # BulletClient.__del__ used to run during interpreter teardown and print
+    # "Exception ignored ... TypeError" after every cold PandaReach run.
+    script = (
+        "import mujoco\n"
+        "from gdgr_bench.domains import make_domain\n"
+        "domain = make_domain('panda-reach')\n"
+        "env = domain.make_env([0.1, 0.0, 0.1])\n"
+        "env.reset(seed=0)\n"
+        "domain.generate_trajectory(domain.validate_goal([0.1, 0.0, 0.1]), 0.0, 0)\n"
+    )
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert "Exception ignored" not in done.stderr, done.stderr
 
 
 def test_no_goal_leak(domain: PandaReachDomain) -> None:

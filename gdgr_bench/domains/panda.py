@@ -28,10 +28,13 @@ Nothing in panda-gym is patched globally.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import gc
 import math
 import os
 import sys
+import weakref
 from collections.abc import Iterator, Sequence
 from typing import Any, cast
 
@@ -55,6 +58,21 @@ _GRID_HIGH = np.rint(GOAL_HIGH * _GRID).astype(np.int64)
 _TOLERANCE = 1e-9
 _OBS_BOUND = 10.0  # panda-gym's own observation bound
 _REWARD_TYPES = ("dense", "sparse")
+
+
+#: The envs whose PyBullet client is still connected. An env still alive at
+#: exit (a domain's rollout env, say) is closed by :func:`_close_open_envs`
+#: while pybullet is still importable: left to interpreter teardown,
+#: ``pybullet_utils``' ``BulletClient.__del__`` finds its module torn down and
+#: prints "Exception ignored ... TypeError" after a run has finished cleanly.
+_OPEN_ENVS: weakref.WeakSet[PandaReachGoalEnv] = weakref.WeakSet()
+
+
+@atexit.register
+def _close_open_envs() -> None:
+    for env in list(_OPEN_ENVS):
+        env.close()
+    gc.collect()  # the closed simulators' objects go now, not during teardown
 
 
 @contextlib.contextmanager
@@ -185,6 +203,7 @@ class PandaReachGoalEnv(gym.Env):
             from panda_gym.envs.panda_tasks import PandaReachEnv
 
             self._panda = PandaReachEnv(reward_type=reward_type, control_type="ee")
+        _OPEN_ENVS.add(self)
         self._panda.task.distance_threshold = self.distance_threshold
         # The target sphere is a "ghost" (no collision shape), yet PyBullet still
         # puts it in the broadphase: where it sits changes the arm's overlapping
@@ -285,6 +304,7 @@ class PandaReachGoalEnv(gym.Env):
         if panda is not None:
             panda.close()
             self._panda = None
+            _OPEN_ENVS.discard(self)
 
     def __del__(self) -> None:
         # A garbage-collected env must not leave its PyBullet client connected.
