@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -58,8 +60,13 @@ def test_sequence_deterministic_and_cached() -> None:
     assert suite.content_hash == get_suite("gdgr/minigrid-tiny-v0").content_hash
 
 
-def test_generation_progress_bar_can_be_hidden(capsys: pytest.CaptureFixture[str]) -> None:
+def test_generation_progress_bar_shows_on_a_terminal_unless_hidden(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     suite = get_suite("gdgr/minigrid-tiny-v0")
+    suite.sequence(seed=8, use_cache=False)  # stderr is not a terminal (a log): no bar
+    assert "generating problems" not in capsys.readouterr().err
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
     suite.sequence(seed=8, use_cache=False, progress=False)
     assert "generating problems" not in capsys.readouterr().err
     suite.sequence(seed=8, use_cache=False)

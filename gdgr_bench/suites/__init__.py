@@ -144,7 +144,8 @@ class Suite:
 
         Deterministic in ``seed`` (and the shipped actor weights). Loaded from
         the on-disk cache when a valid file exists, generated and cached
-        otherwise; ``progress=False`` hides the generation's progress bar.
+        otherwise. The generation shows a progress bar where stderr is a
+        terminal; ``progress=False`` hides it there too.
         """
         split = split or self.spec.default_split
         specs = self.problem_specs(split, observability, noise, consecutive)
@@ -202,7 +203,9 @@ def _generate(
     times: list[np.ndarray] = []
     counts, lengths, successes = [], [], []
     for index, spec in enumerate(
-        tqdm(specs, desc="generating problems", leave=False, disable=not progress)
+        # disable=None: no bar where stderr is not a terminal (a log would get its
+        # carriage returns); LineProgress speaks there.
+        tqdm(specs, desc="generating problems", leave=False, disable=None if progress else True)
     ):
         domain = domains.get(spec.domain)
         key = _trajectory_key(spec)
