@@ -2,6 +2,8 @@ from __future__ import annotations
 
 import os
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -26,6 +28,20 @@ PAPER_GOALS = ("1x9", "1x6", "4x9", "9x1", "9x9")
 @pytest.fixture(scope="module")
 def domain() -> PointMazeDomain:
     return PointMazeDomain()
+
+
+def test_building_an_env_prints_no_upstream_notice() -> None:
+    # gymnasium-robotics prints a notice about its Adroit envs on import; a fresh
+    # process (as every worker of a run is) must not pass it on.
+    script = (
+        "from gdgr_bench.domains import make_domain\n"
+        "make_domain('pointmaze').make_env((1, 9)).reset(seed=0)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert "Adroit" not in done.stderr, done.stderr
 
 
 def test_four_rooms_layout(domain: PointMazeDomain) -> None:

@@ -53,8 +53,11 @@ Version History:
 
 from __future__ import annotations
 
+import contextlib
 import heapq
+import io
 import math
+import sys
 from collections import deque
 from collections.abc import Sequence
 from pathlib import Path
@@ -349,6 +352,36 @@ class MazePlanner:
 
 
 # ------------------------------------------------------------------------ env
+
+
+def _point_maze_env_class() -> Any:
+    """gymnasium-robotics' ``PointMazeEnv``, imported without its Adroit notice.
+
+    Imported here, not at the top, so that importing the domain module does
+    not load MuJoCo. gymnasium-robotics 1.4.2 prints a farama-notifications
+    notice on import, about the reward functions of three Adroit hand envs
+    that this package never builds, and every worker process of a PointMaze
+    run printed it again. Anything else the import writes to stderr passes.
+    """
+    if "gymnasium_robotics" in sys.modules:
+        from gymnasium_robotics.envs.maze.point_maze import PointMazeEnv
+
+        return PointMazeEnv
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            from gymnasium_robotics.envs.maze.point_maze import PointMazeEnv
+    finally:
+        text = captured.getvalue()
+        with contextlib.suppress(Exception):  # the notices are a courtesy; never fail on them
+            from farama_notifications import notifications
+
+            for notice in set(notifications.get("gymnasium_robotics", {}).values()):
+                text = text.replace(f"{notice}\n", "")
+        sys.stderr.write(text)
+    return PointMazeEnv
+
+
 class PointMazeTaskEnv(gym.Env):
     """Episodic PointMaze task over a gymnasium-robotics ``PointMazeEnv``.
 
@@ -375,9 +408,7 @@ class PointMazeTaskEnv(gym.Env):
         goals: Sequence[Sequence[float]] = (),
         max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
     ) -> None:
-        # Imported here so that importing the domain module does not load MuJoCo.
-        from gymnasium_robotics.envs.maze.point_maze import PointMazeEnv
-
+        PointMazeEnv = _point_maze_env_class()
         self._init_kwargs = {
             "maze_map": [list(map(int, row)) for row in maze_map],
             "start": [int(v) for v in start],
