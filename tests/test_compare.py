@@ -115,4 +115,4 @@ def test_the_cli_prints_the_table_and_names_a_bad_file(files, tmp_path):
     assert "A = proximity, B = oracle" in result.output and ">= -0.1?" in result.output
     missing = tmp_path / "missing.json"
     result = runner.invoke(app, ["compare", str(files["proximity"]), str(missing)])
-    assert result.exit_code != 0 and "missing.json" in result.output
+    assert result.exit_code != 0 and "missing.json" in result.output.replace("\n", "")
