@@ -261,17 +261,17 @@ def _interval(
             seed=seed,
             method=BOOTSTRAP_METHOD,
         )
-    point = pairs.scores(rows)
+    # Whole seeds: the units are the seeds' blocks of rows, all in one stratum.
     seeds = pairs.seed[rows]
-    clusters = [rows[seeds == s] for s in np.unique(seeds)]
-    rng = np.random.default_rng(seed)
-    values = np.empty((n_boot, point.size))
-    for i in range(n_boot):
-        drawn = rng.integers(0, len(clusters), len(clusters))
-        values[i] = pairs.scores(np.concatenate([clusters[j] for j in drawn]))
-    alpha = (1.0 - confidence) / 2.0
-    q_low, q_high = np.quantile(values, [alpha, 1.0 - alpha], axis=0)
-    return point, 2.0 * point - q_high, 2.0 * point - q_low  # basic, as the results files'
+    blocks = [rows[seeds == s] for s in np.unique(seeds)]
+    return M.stratified_bootstrap_ci(
+        lambda picked: pairs.scores(np.concatenate([blocks[j] for j in picked])),
+        np.zeros(len(blocks), dtype=np.int64),
+        n_boot=n_boot,
+        confidence=confidence,
+        seed=seed,
+        method=BOOTSTRAP_METHOD,
+    )
 
 
 def compare_results(
