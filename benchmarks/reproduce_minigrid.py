@@ -22,6 +22,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -51,6 +52,24 @@ PAPER = {
 }
 
 
+def action_consistent(problem: Any) -> list[bool]:
+    """Per candidate goal: is every observed action a shortest-path action for it?
+
+    Read from the domain's BFS distance table at each observed state; the
+    states themselves are not asked whether they lie on a route to the goal.
+    """
+    domain = problem.domain
+    assert isinstance(domain, MiniGridDomain), domain
+    states = np.array([domain.step_state(o) for o in problem.observations])
+    actions = np.array([int(o.action) for o in problem.observations])
+    consistent = []
+    for goal in problem.goals:
+        cost = domain.distances_after(states, goal)
+        chosen = cost[np.arange(len(actions)), actions]
+        consistent.append(bool(np.all(chosen <= cost.min(axis=1))))
+    return consistent
+
+
 def action_optimality_ceiling(seeds: list[int]) -> dict[tuple[float, int], list[float]]:
     """Per (observability, goal count): ``1/|C|`` per problem if the true goal is in ``C``.
 
@@ -61,15 +80,7 @@ def action_optimality_ceiling(seeds: list[int]) -> dict[tuple[float, int], list[
     ceiling: dict[tuple[float, int], list[float]] = {}
     for seed in seeds:
         for problem, key, _ in get_suite(SUITE).sequence(seed=seed):
-            domain = problem.domain
-            assert isinstance(domain, MiniGridDomain), domain
-            states = np.array([domain.step_state(o) for o in problem.observations])
-            actions = np.array([int(o.action) for o in problem.observations])
-            consistent = []
-            for goal in problem.goals:
-                cost = domain.distances_after(states, goal)
-                chosen = cost[np.arange(len(actions)), actions]
-                consistent.append(bool(np.all(chosen <= cost.min(axis=1))))
+            consistent = action_consistent(problem)
             score = 1.0 / sum(consistent) if consistent[key.true_index] else 0.0
             cell = (problem.observability, len(problem.goals))
             ceiling.setdefault(cell, []).append(score)
