@@ -40,7 +40,7 @@ MiniGrid preset, its exploring starts replaced by ``--exploring-starts`` if
 given) and saved there. For Meta-AURA, which fine-tunes its goals in the run
 (about 3 s each), ``--memory-dir`` names the meta-policy to start from (a
 ``scripts/train_meta_aura.py --out DIR``). The last row is the mean over the
-goals.
+goals. For Meta-AURA each goal's fine-tune success per iteration follows.
 """
 
 from __future__ import annotations
@@ -163,6 +163,18 @@ def main() -> None:
             f"{name:>5} {agree:16.3f} {optimal:13.3f} {off_route:18.3f}"
             f" {entropy:8.3f} {off_entropy:18.3f}"
         )
+    if meta:
+        # A copy whose episodes reach its goal from the first iteration has
+        # little for its few TRPO steps to sharpen: it stays as unsure as the
+        # meta-policy it started from.
+        assert isinstance(recognizer, MetaAuraRecognizer)
+        window = recognizer.config.finetune_success_window
+        print(
+            "\nfine-tune success per iteration (share of the episodes of the last "
+            f"{window} iterations that reached the goal)"
+        )
+        for key, history in recognizer.finetune_histories.items():
+            print(f"{key[1]:>5} " + " ".join(f"{point['success']:.2f}" for point in history))
 
 
 if __name__ == "__main__":
