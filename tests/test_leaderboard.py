@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import math
 import os
 import re
 import sys
@@ -178,6 +179,35 @@ def test_build_ranks_shows_references_and_is_deterministic(real, synthetic, stor
     (store.root / "LEADERBOARD.md").write_text("edited by hand")
     check = runner.invoke(app, ["build", "--check", "--root", str(store.root)])
     assert check.exit_code == 1 and "out of date" in check.output
+
+
+def test_each_row_shows_its_paired_gap_to_the_ceiling(real):
+    from gdgr_bench.harness.compare import compare_results
+    from gdgr_bench.leaderboard.scoring import build_boards
+
+    docs = {name: json.loads(real[name].read_text()) for name in real}
+    rows = [score_submission(name, doc, content_hash(doc)) for name, doc in docs.items()]
+    (board,) = build_boards(rows)
+    by_name = {r.name: r for r in board.rows}
+    assert by_name["oracle"].gap_to_ceiling is None  # the ceiling itself
+    for name in ("uniform", "proximity"):
+        gap = by_name[name].gap_to_ceiling
+        assert gap is not None and gap.low <= gap.point <= gap.high
+        # The point is the difference of the two rows' scores (same problems),
+        # and the interval is the one `gdgr-bench compare` gives over all problems.
+        assert gap.point == pytest.approx(by_name[name].score.point - by_name["oracle"].score.point)
+        overall = compare_results(docs[name], docs["oracle"]).rows[0].scores["f1"]
+        assert (gap.point, gap.low, gap.high) == pytest.approx(
+            (overall.mean, overall.low, overall.high)
+        )
+    # A row that shares no problem with the ceiling gets no gap, not a wrong one.
+    apart = json.loads(real["uniform"].read_text())
+    for record in apart["records"]:
+        record["seed"] += 100
+    lone = score_submission("apart", apart, content_hash(apart))
+    (board,) = build_boards([*rows, lone])
+    gap = next(r for r in board.rows if r.name == "apart").gap_to_ceiling
+    assert gap is not None and math.isnan(gap.point) and gap.fmt(signed=True) == "–"
 
 
 def test_a_row_says_which_stored_memories_it_read(synthetic, store, tmp_path):

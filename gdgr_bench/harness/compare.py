@@ -193,13 +193,8 @@ class _Pairs:
         self.seed = np.array([r["seed"] for r in a], dtype=np.int64)
 
     def scores(self, rows: np.ndarray) -> np.ndarray:
-        """``[acc A, acc B, acc A - B, F1 A, F1 B, F1 A - B]`` over ``rows``."""
-        t = self.t[rows]
-        acc_a = float(np.mean(t == self.ga[rows]))
-        acc_b = float(np.mean(t == self.gb[rows]))
-        f1_a = M.macro_prf_codes(t, self.ga[rows], self.num_labels)[2]
-        f1_b = M.macro_prf_codes(t, self.gb[rows], self.num_labels)[2]
-        return np.array([acc_a, acc_b, acc_a - acc_b, f1_a, f1_b, f1_a - f1_b])
+        """:func:`~gdgr_bench.harness.metrics.paired_scores` over ``rows``."""
+        return M.paired_scores(self.t[rows], self.ga[rows], self.gb[rows], self.num_labels)
 
 
 def _guess_name(record: dict[str, Any]) -> str | None:

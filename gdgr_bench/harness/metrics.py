@@ -37,6 +37,7 @@ __all__ = [
     "guesses_at_fractions",
     "online_accuracy",
     "iqm",
+    "paired_scores",
     "stratified_bootstrap_ci",
     "bootstrap_iqm_ci",
     "ranking_metric",
@@ -275,6 +276,26 @@ def online_accuracy(at_fractions: np.ndarray, true_index: np.ndarray) -> np.ndar
     if a.shape[0] == 0:
         return np.full(a.shape[1], np.nan)
     return np.mean(a == t[:, None], axis=0)
+
+
+def paired_scores(t: np.ndarray, g_a: np.ndarray, g_b: np.ndarray, num_labels: int) -> np.ndarray:
+    """Two recognizers' scores on the same problems, and their differences.
+
+    Args:
+        t: True label codes of the problems, shape ``(n,)``.
+        g_a: Recognizer A's guessed codes on them (``-1``: failed), shape ``(n,)``.
+        g_b: Recognizer B's, on the same problems in the same order.
+        num_labels: Size of the one code book both use (:func:`encode_labels`).
+
+    Returns:
+        ``[accuracy A, accuracy B, A - B, macro F1 A, macro F1 B, A - B]``;
+        the statistic of a paired bootstrap, which draws the same rows for both.
+    """
+    acc_a = float(np.mean(t == g_a)) if t.size else float("nan")
+    acc_b = float(np.mean(t == g_b)) if t.size else float("nan")
+    f1_a = macro_prf_codes(t, g_a, num_labels)[2]
+    f1_b = macro_prf_codes(t, g_b, num_labels)[2]
+    return np.array([acc_a, acc_b, acc_a - acc_b, f1_a, f1_b, f1_a - f1_b])
 
 
 def iqm(scores: np.ndarray) -> float:

@@ -87,8 +87,10 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
         "update_memory over the whole sequence; a row that read stored memories (trained "
         "beforehand, such as the shipped ones) says how many, and their training is not in "
         "that cost. The *oracle* ceiling is privileged: shown, "
-        "never ranked. See `leaderboard/site/index.html` for sortable tables, the score-vs-cost "
-        "plot and per-submission provenance.",
+        "never ranked. *vs ceiling* is a row's score less the ceiling's on the problems both "
+        "rows hold, with a paired interval (each bootstrap replicate draws the same problems "
+        "for both; `gdgr-bench compare` gives it per cell). See `leaderboard/site/index.html` "
+        "for sortable tables, the score-vs-cost plot and per-submission provenance.",
         "",
     ]
     if not boards:
@@ -103,6 +105,7 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
             "Rank",
             "Recognizer",
             f"{metric} [95% CI]",
+            "vs ceiling [95% CI]",
             *obs_cols,
             "Accuracy",
             "Adapt env steps",
@@ -122,6 +125,7 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
                 "–" if row.rank is None else str(row.rank),
                 name,
                 row.score.fmt(),
+                _gap(row).fmt(signed=True),
                 *[
                     row.per_observability.get(p, Interval(math.nan, 0, 0)).fmt(2)
                     for p in board.observabilities
@@ -135,6 +139,11 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)
+
+
+def _gap(row: Row) -> Interval:
+    """The row's paired gap to the ceiling; undefined (``–``) for a ceiling or where none is."""
+    return row.gap_to_ceiling or Interval(math.nan, math.nan, math.nan)
 
 
 def _md_reference_line(board: SuiteBoard) -> list[str]:
@@ -303,6 +312,7 @@ def _html_table(board: SuiteBoard, table_id: str) -> str:
         ("rank", "Rank", "asc"),
         ("recognizer", "Recognizer", "asc"),
         ("score", f"{board.metric_label} [95% CI]", "desc"),
+        ("gap", "vs ceiling [95% CI]", "desc"),
     ]
     cols += [
         (f"score_p{_fmt_obs(p)}", f"{board.metric_label} p={_fmt_obs(p)}", "desc")
@@ -335,6 +345,7 @@ def _html_table(board: SuiteBoard, table_id: str) -> str:
             f'<td data-v="{_e(_label(row))}"><a href="#{_anchor(row.name)}">'
             f"{_e(_label(row))}</a>{tag}</td>",
             f'<td data-v="{_num(row.score.point)}">{_interval_html(row.score)}</td>',
+            f'<td data-v="{_num(_gap(row).point)}">{_interval_html(_gap(row), signed=True)}</td>',
         ]
         for p in board.observabilities:
             iv = row.per_observability.get(p, Interval(math.nan, math.nan, math.nan))
@@ -359,12 +370,11 @@ def _html_table(board: SuiteBoard, table_id: str) -> str:
     )
 
 
-def _interval_html(iv: Interval, digits: int = 3) -> str:
+def _interval_html(iv: Interval, digits: int = 3, signed: bool = False) -> str:
     if math.isnan(iv.point):
         return "–"
-    return (
-        f'{iv.point:.{digits}f} <span class="ci">[{iv.low:.{digits}f}, {iv.high:.{digits}f}]</span>'
-    )
+    spec = f"+.{digits}f" if signed else f".{digits}f"
+    return f'{iv.point:{spec}} <span class="ci">[{iv.low:{spec}}, {iv.high:{spec}}]</span>'
 
 
 def _detail(row: Row) -> str:

@@ -27,6 +27,7 @@ from gdgr_bench.harness.metrics import (
     accuracy,
     encode_labels,
     macro_prf_codes,
+    paired_scores,
     ranking_metric,
     stratified_bootstrap_ci,
 )
@@ -64,11 +65,12 @@ class Interval:
     low: float
     high: float
 
-    def fmt(self, digits: int = 3) -> str:
-        """``"0.812 [0.790, 0.835]"`` (``"–"`` when undefined)."""
+    def fmt(self, digits: int = 3, signed: bool = False) -> str:
+        """``"0.812 [0.790, 0.835]"`` (``"–"`` when undefined); ``signed``: ``"-0.05 [...]"``."""
         if math.isnan(self.point):
             return "–"
-        return f"{self.point:.{digits}f} [{self.low:.{digits}f}, {self.high:.{digits}f}]"
+        spec = f"+.{digits}f" if signed else f".{digits}f"
+        return f"{self.point:{spec}} [{self.low:{spec}}, {self.high:{spec}}]"
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,10 @@ class Row:
         provenance: Who ran what.
         content_hash: SHA-256 of the submission's canonical JSON.
         verification: The stored verification report, if any.
+        gap_to_ceiling: The score less the suite ceiling's on the problems
+            both rows hold, with a paired interval (:func:`build_boards`;
+            ``None`` for a ceiling or where there is none).
+        records: The scored records (kept to pair rows on their problems).
     """
 
     name: str
@@ -108,6 +114,8 @@ class Row:
     provenance: Provenance
     content_hash: str
     verification: dict[str, Any] | None = field(default=None, repr=False)
+    gap_to_ceiling: Interval | None = None
+    records: tuple[Record, ...] = field(default=(), repr=False, compare=False)
 
     @property
     def status_label(self) -> str:
@@ -216,6 +224,7 @@ def score_submission(
         provenance=prov,
         content_hash=digest,
         verification=verification,
+        records=tuple(recs),
     )
 
 
@@ -236,13 +245,58 @@ def _rank(rows: list[Row]) -> list[Row]:
     return ceilings + ranked
 
 
+def _paired_gap(a: Sequence[Record], b: Sequence[Record], metric: Metric) -> Interval:
+    """``a``'s score less ``b``'s on the problems both hold, with a paired interval.
+
+    Each bootstrap replicate draws the same problems for both (seeds as
+    strata), so what the problems share cancels; the difference is unbounded
+    (no clipping to ``[0, 1]``). Undefined (``nan``) without a shared problem.
+    """
+    theirs = {(r.seed, r.index): r for r in b}
+    pairs = [
+        (r, theirs[(r.seed, r.index)])
+        for r in a
+        if (r.seed, r.index) in theirs
+        and (theirs[(r.seed, r.index)].goals, theirs[(r.seed, r.index)].true_index)
+        == (r.goals, r.true_index)
+    ]
+    if not pairs:
+        return Interval(math.nan, math.nan, math.nan)
+    true = [mine.true_goal for mine, _ in pairs]
+    guesses = [mine.guess_goal for mine, _ in pairs] + [other.guess_goal for _, other in pairs]
+    codes, guessed, num_labels = encode_labels(true + true, guesses)
+    n = len(pairs)
+    t, g_a, g_b = codes[:n], guessed[:n], guessed[n:]
+    column = 2 if metric == "accuracy" else 5  # the difference (see paired_scores)
+    point, low, high = stratified_bootstrap_ci(
+        lambda rows: paired_scores(t[rows], g_a[rows], g_b[rows], num_labels)[column],
+        np.array([mine.seed for mine, _ in pairs], dtype=np.int64),
+        n_boot=N_BOOT,
+        seed=BOOT_SEED,
+        method=BOOTSTRAP_METHOD,
+    )
+    return Interval(*(float(np.asarray(x).reshape(-1)[0]) for x in (point, low, high)))
+
+
 def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
-    """Group scored rows by suite (id and hash) and rank each group."""
+    """Group scored rows by suite (id and hash), rank each group, pair each row with the ceiling."""
     groups: dict[tuple[str, str], list[Row]] = {}
     for row in rows:
         groups.setdefault((row.provenance.suite_id, row.provenance.suite_hash), []).append(row)
     boards = []
     for (suite_id, suite_hash), group in sorted(groups.items()):
         levels = sorted({p for r in group for p in r.per_observability})
-        boards.append(SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group))))
+        board = SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group)))
+        ceiling = board.ceiling
+        if ceiling is not None:
+            paired = tuple(
+                row
+                if row.kind == "ceiling"
+                else replace(
+                    row, gap_to_ceiling=_paired_gap(row.records, ceiling.records, row.metric)
+                )
+                for row in board.rows
+            )
+            board = replace(board, rows=paired)
+        boards.append(board)
     return boards
