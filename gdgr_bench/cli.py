@@ -339,9 +339,12 @@ def compare(
         str, typer.Option(help="'problems' (within seeds, as results files) or 'seeds'.")
     ] = "problems",
     by_seed: Annotated[bool, typer.Option(help="Also each seed's accuracies.")] = False,
+    plot: Annotated[
+        Path | None, typer.Option(help="Also a forest plot of the differences (PNG).")
+    ] = None,
 ) -> None:
     """A - B on the problems both files hold: paired differences with bootstrap intervals."""
-    from gdgr_bench.harness.compare import compare_results, render_comparison
+    from gdgr_bench.harness.compare import compare_results, plot_comparison, render_comparison
 
     try:
         comparison = compare_results(a, b, where=where or (), resample=cast(Any, resample))
@@ -349,6 +352,8 @@ def compare(
     except ValueError as exc:
         raise _fail(str(exc)) from None
     typer.echo(text)
+    if plot is not None:
+        _console.print(f"wrote {plot_comparison(comparison, plot, within=within)}")
 
 
 @app.command()

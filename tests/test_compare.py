@@ -110,9 +110,11 @@ def test_bad_input_is_named(files, tmp_path):
 def test_the_cli_prints_the_table_and_names_a_bad_file(files, tmp_path):
     runner = CliRunner()
     args = ["compare", str(files["proximity"]), str(files["oracle"]), "--within", "0.1"]
-    result = runner.invoke(app, [*args, "--where", "goals=2", "--by-seed"])
+    figure = tmp_path / "figs" / "gap.png"
+    result = runner.invoke(app, [*args, "--where", "goals=2", "--by-seed", "--plot", str(figure)])
     assert result.exit_code == 0, result.output
     assert "A = proximity, B = oracle" in result.output and ">= -0.1?" in result.output
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     missing = tmp_path / "missing.json"
     result = runner.invoke(app, ["compare", str(files["proximity"]), str(missing)])
     assert result.exit_code != 0 and "missing.json" in result.output.replace("\n", "")

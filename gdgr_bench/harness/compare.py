@@ -37,6 +37,7 @@ import operator
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -57,6 +58,7 @@ __all__ = [
     "SeedRow",
     "compare_results",
     "parse_condition",
+    "plot_comparison",
     "render_comparison",
 ]
 
@@ -419,3 +421,42 @@ def render_comparison(
             f"note: {len(c.seeds)} seeds; a bootstrap over seeds needs ten or more to mean much"
         )
     return buffer.getvalue()
+
+
+def plot_comparison(comparison: Comparison, path: str | Path, within: float | None = None) -> Path:
+    """A forest plot of ``A - B`` per cell (``all`` on top), a panel a score, as a PNG.
+
+    Each row is the paired difference with its interval; the solid line is no
+    difference, the dashed one ``-within`` when given.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gdgr_bench.harness.report import save_figure
+
+    c = comparison
+    labels = [_cell_label(row.cell) for row in c.rows]
+    y = np.arange(len(c.rows))[::-1]
+    fig, axes = plt.subplots(
+        1, len(c.metrics), figsize=(4.2 * len(c.metrics) + 1.0, 0.45 * len(c.rows) + 1.6)
+    )
+    for ax, metric in zip(np.atleast_1d(axes), c.metrics, strict=True):
+        diffs = [row.scores[metric] for row in c.rows]
+        means = np.array([d.mean for d in diffs])
+        errors = np.array([[d.mean - d.low, d.high - d.mean] for d in diffs]).T
+        ax.errorbar(means, y, xerr=errors, fmt="o", color="tab:blue", capsize=3)
+        ax.axvline(0.0, color="black", linewidth=0.8)
+        if within is not None:
+            ax.axvline(-within, color="tab:red", linestyle="--", linewidth=0.8)
+            ax.text(-within, y.max() + 0.6, f"-{within:g}", color="tab:red", ha="center")
+        ax.set_yticks(y, labels)
+        ax.set_ylim(-0.7, y.max() + 1.0)
+        ax.set_xlabel(f"{M.METRIC_NAMES[metric]}, A - B")
+    np.atleast_1d(axes)[0].set_ylabel("obs / goals / noise")
+    level = f"{round(100 * c.confidence)}%"
+    fig.suptitle(
+        f"{c.suite}: {c.a_name} - {c.b_name}, paired, {level} over {c.resample}", fontsize=10
+    )
+    return save_figure(fig, Path(path))
