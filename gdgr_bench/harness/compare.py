@@ -8,6 +8,9 @@ problems' own difficulty, which both share, does not widen the interval. A
 side-by-side table of two 95% intervals cannot say as much: two intervals that
 overlap can still hold a difference that is clear of zero.
 
+The scores are accuracy and, where goals are grid cells that recur (the
+suites ranked by macro F1, :func:`~gdgr_bench.harness.metrics.ranking_metric`),
+macro F1; the intervals are basic bootstrap intervals, as in results files.
 Two resampling schemes:
 
 * ``"problems"`` (default), the scheme of every interval in a results file
