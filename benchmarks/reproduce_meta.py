@@ -59,6 +59,7 @@ from gdgr_bench.baselines.meta_aura import MEMORY_DIR, MetaAuraConfig, load_memo
 from gdgr_bench.baselines.trpo import TRPOConfig  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
+from gdgr_bench.harness.compare import compare_results  # noqa: E402
 from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
 from gdgr_bench.suites import get_suite  # noqa: E402
 
@@ -153,6 +154,25 @@ def submit(root: Path, path: Path) -> str:
         return str(submit_reference(path, root))
     except SubmissionError as exc:
         return f"not submitted: {exc}"
+
+
+def paired_lines(rows: list[dict]) -> list[str]:
+    """Per suite, each other recognizer's difference from Meta-AURA on the same problems.
+
+    Macro F1 over all problems, ``meta-aura - other``, with the paired interval
+    of ``gdgr-bench compare`` (the same problems drawn for both).
+    """
+    lines = []
+    for suite in dict.fromkeys(row["suite"] for row in rows):
+        arms = {r["recognizer"]: r["path"] for r in rows if r["suite"] == suite}
+        meta = arms.pop("meta-aura", None)
+        for name, path in arms.items() if meta else ():
+            d = compare_results(meta, path).rows[0].scores["f1"]
+            lines.append(
+                f"{suite}: meta-aura - {name}, macro F1 on the same problems: "
+                f"{d.mean:+.3f} [{d.low:+.3f}, {d.high:+.3f}] (paired 95%)"
+            )
+    return lines
 
 
 def main() -> None:
@@ -277,6 +297,8 @@ def main() -> None:
                 f"{p:5.2f} {f1:6.3f} {'' if paper is None else f'{paper:.2f}':>6} {steps}"
             )
     print("(paper column: Meta-AURA's published F1 at that observability, where it has one)")
+    for line in paired_lines(rows):
+        print(line)
     if until is not None:
         print(
             f"Each goal fine-tuned until {until:.0%} training success over "
