@@ -45,6 +45,7 @@ import torch
 torch.set_num_threads(1)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from reproduce_continuous import PAPER as DEEP_PAPERS  # noqa: E402
 from reproduce_minigrid import PAPER as TABLE2  # noqa: E402
 
 from gdgr_bench.harness import Results, evaluate  # noqa: E402
@@ -53,6 +54,8 @@ from gdgr_bench.harness.aggregates import BOOTSTRAP_METHOD, BOOTSTRAP_SAMPLES  #
 from gdgr_bench.harness.compare import compare_results, parse_condition  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
+#: The paper's DRACO on MiniGrid, as reproduce_continuous.py prints it.
+DRACO_MINIGRID = DEEP_PAPERS[("minigrid", "draco")]
 
 
 @dataclass(frozen=True)
@@ -90,9 +93,14 @@ TARGETS: dict[str, Target] = {
         "#5",
         "draco",
         "gdgr/minigrid-aura-v0",
-        (
-            Cells("0.1 / 2", ("obs=0.1", "goals=2"), 1.00),
-            Cells("0.1 / 3", ("obs=0.1", "goals=3"), 0.90),
+        # The target cells: 10% only.
+        tuple(
+            Cells(
+                f"0.1 / {goals}",
+                ("obs=0.1", f"goals={goals}"),
+                DRACO_MINIGRID[f"obs=0.1|goals={goals}"],
+            )
+            for goals in (2, 3)
         ),
         0.05,
         shipped=True,
@@ -113,6 +121,7 @@ TARGETS: dict[str, Target] = {
         "#5",
         "gc-aura",
         "gdgr/panda-reach-aura-v0",
+        # The value (the paper's figure shows 1.00 after 600 iterations).
         (Cells("noise 0.0-0.5", ("noise<=0.5",), 0.95),),
         0.05,
         shipped=True,

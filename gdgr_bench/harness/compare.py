@@ -316,8 +316,8 @@ def compare_results(
     except KeyError as exc:
         raise ValueError(f"a results file lacks the field {exc}; run 'validate' on it") from None
 
-    # Macro F1 is a continuous suite's second score only where its goals recur:
-    # each PandaReach problem draws its own goal points, so there it is not read.
+    # Macro F1 is read only where goals are grid cells that recur: each
+    # PandaReach problem draws its own goal points, so there it says little.
     suite_id = str(first.data["suite"]["id"])
     metrics: tuple[M.Metric, ...] = ("accuracy",)
     if M.ranking_metric(suite_id) == "f1":
