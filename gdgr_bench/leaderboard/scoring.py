@@ -253,13 +253,11 @@ def _paired_gap(a: Sequence[Record], b: Sequence[Record], metric: Metric) -> Int
     (no clipping to ``[0, 1]``). Undefined (``nan``) without a shared problem.
     """
     theirs = {(r.seed, r.index): r for r in b}
-    pairs = [
-        (r, theirs[(r.seed, r.index)])
-        for r in a
-        if (r.seed, r.index) in theirs
-        and (theirs[(r.seed, r.index)].goals, theirs[(r.seed, r.index)].true_index)
-        == (r.goals, r.true_index)
-    ]
+    pairs = []
+    for mine in a:
+        other = theirs.get((mine.seed, mine.index))
+        if other is not None and (other.goals, other.true_index) == (mine.goals, mine.true_index):
+            pairs.append((mine, other))
     if not pairs:
         return Interval(math.nan, math.nan, math.nan)
     true = [mine.true_goal for mine, _ in pairs]
