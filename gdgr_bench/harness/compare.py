@@ -37,6 +37,7 @@ from __future__ import annotations
 import io
 import math
 import operator
+import os
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -208,14 +209,6 @@ def _guess_name(record: dict[str, Any]) -> str | None:
     return str(record["goals"][record["guess"]])
 
 
-def _results(source: str | Any) -> Results:
-    if isinstance(source, Results):
-        return source
-    if isinstance(source, dict):
-        return Results(source)
-    return Results.load(source)
-
-
 def _pair_records(
     a: Results, b: Results
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[str, int]]:
@@ -275,8 +268,8 @@ def _interval(
 
 
 def compare_results(
-    a: str | Any,
-    b: str | Any,
+    a: str | os.PathLike[str] | dict[str, Any] | Results,
+    b: str | os.PathLike[str] | dict[str, Any] | Results,
     where: Sequence[str] = (),
     resample: Resample = "problems",
     n_boot: int = BOOTSTRAP_SAMPLES,
@@ -303,7 +296,7 @@ def compare_results(
     if resample not in ("problems", "seeds"):
         raise ValueError(f"resample must be 'problems' or 'seeds', got {resample!r}")
     conditions = [parse_condition(c) for c in where]
-    first, second = _results(a), _results(b)
+    first, second = Results.of(a), Results.of(b)
     try:
         rec_a, rec_b, left_out = _pair_records(first, second)
         kept = [i for i, r in enumerate(rec_a) if all(c(r) for c in conditions)]

@@ -31,7 +31,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from gdgr_bench.harness.aggregates import compute_aggregates
-from gdgr_bench.harness.results import Results, load_results, validate_results
+from gdgr_bench.harness.results import Results, validate_results
 
 __all__ = ["merge_results"]
 
@@ -59,12 +59,7 @@ def _get(doc: dict[str, Any], dotted: str) -> Any:
 
 
 def _load_part(part: Part, label: str, check_suite: bool) -> dict[str, Any]:
-    if isinstance(part, Results):
-        doc = part.data
-    elif isinstance(part, dict):
-        doc = part
-    else:
-        doc = load_results(part)
+    doc = Results.of(part).data
     errors = validate_results(doc, check_suite=check_suite)
     if errors:
         more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""

@@ -327,6 +327,19 @@ class Results:
         """Read a results file (see :func:`load_results`)."""
         return cls(load_results(path))
 
+    @classmethod
+    def of(cls, source: str | os.PathLike[str] | dict[str, Any] | Results) -> Results:
+        """``source`` as a :class:`Results`: a path is read, a dict wrapped, a Results kept.
+
+        Raises:
+            ValueError: For a path :func:`load_results` refuses.
+        """
+        if isinstance(source, Results):
+            return source
+        if isinstance(source, dict):
+            return cls(source)
+        return cls.load(source)
+
     def __repr__(self) -> str:
         agg = self.data.get("aggregates", {}).get("overall", {})
         f1 = (agg.get("f1") or {}).get("mean")
@@ -453,15 +466,10 @@ def validate_results(
         Messages that start with the JSON path of the field at fault
         (``aggregates.overall.f1.mean: recorded 0.9 but ...``).
     """
-    if isinstance(results, Results):
-        data: Any = results.data
-    elif isinstance(results, dict):
-        data = results
-    else:
-        try:
-            data = load_results(results)
-        except ValueError as exc:
-            return [f"(file): {exc}"]
+    try:
+        data: Any = Results.of(results).data
+    except ValueError as exc:
+        return [f"(file): {exc}"]
     import jsonschema
 
     validator = jsonschema.Draft202012Validator(results_schema())
