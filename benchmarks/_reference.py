@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from gdgr_bench.harness import Results
+from gdgr_bench.harness.aggregates import guess_label
 from gdgr_bench.harness.metrics import macro_prf
 
 REPO = Path(__file__).resolve().parent.parent
@@ -25,10 +26,7 @@ def f1_per_seed(results: Results, key: Callable[[dict[str, Any]], Any]) -> dict[
     for record in results.records:
         per_seed = groups[key(record)].setdefault(record["seed"], ([], []))
         per_seed[0].append(record["true_goal"])
-        guess = record["guess"]
-        per_seed[1].append(
-            record["goals"][guess] if record["status"] == "ok" and guess is not None else None
-        )
+        per_seed[1].append(guess_label(record))
     return {
         group: [macro_prf(t, g)[2] for _, (t, g) in sorted(seeds.items())]
         for group, seeds in groups.items()

@@ -24,6 +24,7 @@ __all__ = [
     "group_key",
     "group_records",
     "group_tags",
+    "guess_label",
 ]
 
 #: Phases whose cost every record reports, in call order.
@@ -79,6 +80,13 @@ def _sort_key(key: str) -> tuple[Any, ...]:
     return tuple(parts)
 
 
+def guess_label(record: dict[str, Any]) -> Any:
+    """The goal a record's final guess names; ``None`` for a failed problem (it is wrong)."""
+    if record["status"] != "ok" or record["guess"] is None:
+        return None
+    return record["goals"][record["guess"]]
+
+
 def group_records(records: Sequence[dict[str, Any]]) -> dict[str, list[int]]:
     """Row indices of each group, groups in numeric order of their tags."""
     groups: dict[str, list[int]] = {}
@@ -96,10 +104,7 @@ class _Table:
         self.ok = np.array([r["status"] == "ok" for r in records], dtype=bool)
         self.seed = np.array([r["seed"] for r in records], dtype=np.int64)
         true_names = [r["true_goal"] for r in records]
-        guess_names = [
-            r["goals"][r["guess"]] if r["status"] == "ok" and r["guess"] is not None else None
-            for r in records
-        ]
+        guess_names = [guess_label(r) for r in records]
         self.t, self.g, self.num_labels = M.encode_labels(true_names, guess_names)
         self.true_index = np.array([r["true_index"] for r in records], dtype=np.int64)
         width = max((len(r["goals"]) for r in records), default=1)

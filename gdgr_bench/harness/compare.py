@@ -52,6 +52,7 @@ from gdgr_bench.harness.aggregates import (
     BOOTSTRAP_SAMPLES,
     group_records,
     group_tags,
+    guess_label,
 )
 from gdgr_bench.harness.results import Results
 
@@ -191,22 +192,14 @@ class _Pairs:
     """The paired problems' codes, for both recognizers, over one code book."""
 
     def __init__(self, a: Sequence[dict[str, Any]], b: Sequence[dict[str, Any]]) -> None:
-        true = [r["true_goal"] for r in a]
-        guesses = [_guess_name(r) for r in a] + [_guess_name(r) for r in b]
-        t, g, self.num_labels = M.encode_labels(true + true, guesses)
-        n = len(a)
-        self.t, self.ga, self.gb = t[:n], g[:n], g[n:]
+        self.t, self.ga, self.gb, self.num_labels = M.encode_paired_labels(
+            [r["true_goal"] for r in a], [guess_label(r) for r in a], [guess_label(r) for r in b]
+        )
         self.seed = np.array([r["seed"] for r in a], dtype=np.int64)
 
     def scores(self, rows: np.ndarray) -> np.ndarray:
         """:func:`~gdgr_bench.harness.metrics.paired_scores` over ``rows``."""
         return M.paired_scores(self.t[rows], self.ga[rows], self.gb[rows], self.num_labels)
-
-
-def _guess_name(record: dict[str, Any]) -> str | None:
-    if record["status"] != "ok" or record["guess"] is None:
-        return None  # a failed problem is wrong (see metrics)
-    return str(record["goals"][record["guess"]])
 
 
 def _pair_records(

@@ -32,6 +32,7 @@ __all__ = [
     "macro_prf",
     "macro_prf_codes",
     "encode_labels",
+    "encode_paired_labels",
     "top_k_accuracy",
     "log_loss",
     "guesses_at_fractions",
@@ -103,6 +104,20 @@ def encode_labels(true: Sequence[Any], guess: Sequence[Any]) -> tuple[np.ndarray
         count=len(guess_list),
     )
     return t, g, len(labels)
+
+
+def encode_paired_labels(
+    true: Sequence[Any], guess_a: Sequence[Any], guess_b: Sequence[Any]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Codes of two recognizers' guesses on the same problems, over one code book.
+
+    Returns:
+        ``(t, g_a, g_b, L)`` as :func:`encode_labels` gives them, for
+        :func:`paired_scores`.
+    """
+    n = len(true)
+    t, g, num_labels = encode_labels([*true, *true], [*guess_a, *guess_b])
+    return t[:n], g[:n], g[n:], num_labels
 
 
 def accuracy(true: Sequence[Any], guess: Sequence[Any]) -> float:

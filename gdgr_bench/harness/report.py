@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from gdgr_bench.harness import metrics as M
-from gdgr_bench.harness.aggregates import PHASES, domain_scores, group_tags
+from gdgr_bench.harness.aggregates import PHASES, domain_scores, group_tags, guess_label
 from gdgr_bench.harness.results import Results, stored_files
 
 __all__ = [
@@ -269,7 +269,7 @@ def _score_by(
     for x in sorted(values):
         rows = [records[i] for i in values[x]]
         true = [r["true_goal"] for r in rows]
-        guess = [r["goals"][r["guess"]] if r["status"] == "ok" else None for r in rows]
+        guess = [guess_label(r) for r in rows]
         xs.append(x)
         ys.append(M.macro_prf(true, guess)[2] if metric == "f1" else M.accuracy(true, guess))
     return xs, ys

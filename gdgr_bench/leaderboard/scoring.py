@@ -26,6 +26,7 @@ from gdgr_bench.harness.metrics import (
     Metric,
     accuracy,
     encode_labels,
+    encode_paired_labels,
     macro_prf_codes,
     paired_scores,
     ranking_metric,
@@ -168,6 +169,11 @@ class SuiteBoard:
         return max(ceilings, key=lambda r: r.score.point) if ceilings else None
 
 
+def _first_interval(ci: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Interval:
+    """The :class:`Interval` of a scalar statistic's ``(point, low, high)`` arrays."""
+    return Interval(*(float(np.asarray(x).reshape(-1)[0]) for x in ci))
+
+
 def _interval(recs: Sequence[Record], metric: Metric) -> Interval:
     """Macro F1 or accuracy of the records; stratified bootstrap interval (seeds as strata)."""
     t, g, num_labels = encode_labels([r.true_goal for r in recs], [r.guess_goal for r in recs])
@@ -178,10 +184,11 @@ def _interval(recs: Sequence[Record], metric: Metric) -> Interval:
             return float(np.mean(t[rows] == g[rows]))
         return macro_prf_codes(t[rows], g[rows], num_labels)[2]
 
-    point, low, high = stratified_bootstrap_ci(
-        stat, seeds, n_boot=N_BOOT, seed=BOOT_SEED, method=BOOTSTRAP_METHOD, bounds=(0.0, 1.0)
+    return _first_interval(
+        stratified_bootstrap_ci(
+            stat, seeds, n_boot=N_BOOT, seed=BOOT_SEED, method=BOOTSTRAP_METHOD, bounds=(0.0, 1.0)
+        )
     )
-    return Interval(*(float(np.asarray(x).reshape(-1)[0]) for x in (point, low, high)))
 
 
 def score_submission(
@@ -260,20 +267,21 @@ def _paired_gap(a: Sequence[Record], b: Sequence[Record], metric: Metric) -> Int
             pairs.append((mine, other))
     if not pairs:
         return Interval(math.nan, math.nan, math.nan)
-    true = [mine.true_goal for mine, _ in pairs]
-    guesses = [mine.guess_goal for mine, _ in pairs] + [other.guess_goal for _, other in pairs]
-    codes, guessed, num_labels = encode_labels(true + true, guesses)
-    n = len(pairs)
-    t, g_a, g_b = codes[:n], guessed[:n], guessed[n:]
-    column = 2 if metric == "accuracy" else 5  # the difference (see paired_scores)
-    point, low, high = stratified_bootstrap_ci(
-        lambda rows: paired_scores(t[rows], g_a[rows], g_b[rows], num_labels)[column],
-        np.array([mine.seed for mine, _ in pairs], dtype=np.int64),
-        n_boot=N_BOOT,
-        seed=BOOT_SEED,
-        method=BOOTSTRAP_METHOD,
+    t, g_a, g_b, num_labels = encode_paired_labels(
+        [mine.true_goal for mine, _ in pairs],
+        [mine.guess_goal for mine, _ in pairs],
+        [other.guess_goal for _, other in pairs],
     )
-    return Interval(*(float(np.asarray(x).reshape(-1)[0]) for x in (point, low, high)))
+    column = 2 if metric == "accuracy" else 5  # the difference (see paired_scores)
+    return _first_interval(
+        stratified_bootstrap_ci(
+            lambda rows: paired_scores(t[rows], g_a[rows], g_b[rows], num_labels)[column],
+            np.array([mine.seed for mine, _ in pairs], dtype=np.int64),
+            n_boot=N_BOOT,
+            seed=BOOT_SEED,
+            method=BOOTSTRAP_METHOD,
+        )
+    )
 
 
 def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
