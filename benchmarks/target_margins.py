@@ -39,7 +39,6 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 
 torch.set_num_threads(1)
@@ -49,9 +48,7 @@ from reproduce_continuous import PAPER as DEEP_PAPERS  # noqa: E402
 from reproduce_minigrid import PAPER as TABLE2  # noqa: E402
 
 from gdgr_bench.harness import Results, evaluate  # noqa: E402
-from gdgr_bench.harness import metrics as M  # noqa: E402
-from gdgr_bench.harness.aggregates import BOOTSTRAP_METHOD, BOOTSTRAP_SAMPLES  # noqa: E402
-from gdgr_bench.harness.compare import compare_results, parse_condition  # noqa: E402
+from gdgr_bench.harness.compare import compare_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The paper's DRACO on MiniGrid, as reproduce_continuous.py prints it.
@@ -147,21 +144,6 @@ def _run(name: str, suite: str, seeds: list[int], workers: int, out: Path, shipp
     return path
 
 
-def _own_interval(path: Path, where: tuple[str, ...]) -> tuple[float, float, float]:
-    """Accuracy over the problems that meet ``where``, with the results files' interval."""
-    conditions = [parse_condition(c) for c in where]
-    records = [r for r in Results.load(path).records if all(c(r) for c in conditions)]
-    right = np.array([r["status"] == "ok" and r["guess"] == r["true_index"] for r in records])
-    point, low, high = M.stratified_bootstrap_ci(
-        lambda rows: float(np.mean(right[rows])),
-        np.array([r["seed"] for r in records]),
-        n_boot=BOOTSTRAP_SAMPLES,
-        method=BOOTSTRAP_METHOD,
-        bounds=(0.0, 1.0),
-    )
-    return float(point[0]), float(low[0]), float(high[0])
-
-
 def _against(value: float, low: float, high: float) -> str:
     return "yes" if low >= value else "no" if high < value else "undecided"
 
@@ -170,8 +152,8 @@ def verdict_rows(target: Target, ours: Path, oracle: Path) -> list[list[str]]:
     """One table row per cell group of ``target``."""
     rows = []
     for cells in target.cells:
-        point, low, high = _own_interval(ours, cells.where)
         diff = compare_results(ours, oracle, where=cells.where).rows[0].scores["accuracy"]
+        point, low, high = diff.a, diff.a_low, diff.a_high
         by_oracle = target.margin is not None and (cells.paper is None or diff.b < cells.paper)
         if by_oracle:
             assert target.margin is not None

@@ -135,13 +135,19 @@ def parse_condition(text: str) -> Condition:
 
 @dataclass(frozen=True)
 class Difference:
-    """``A - B`` of one score over a set of problems, with its bootstrap interval."""
+    """``A - B`` of one score over a set of problems, with its bootstrap interval.
+
+    ``a_low`` and ``a_high`` bound A's own score, from the same replicates,
+    clipped to ``[0, 1]`` as the results files' intervals are.
+    """
 
     a: float
     b: float
     mean: float
     low: float
     high: float
+    a_low: float = math.nan
+    a_high: float = math.nan
 
     def verdict(self, within: float) -> str:
         """``"yes"``, ``"no"`` or ``"undecided"``: is ``A - B >= -within``?"""
@@ -314,9 +320,16 @@ def compare_results(
         point, low, high = _interval(
             pairs, np.asarray(members), resample, n_boot, seed + index, confidence
         )
+        own_low, own_high = np.clip(low, 0.0, 1.0), np.clip(high, 0.0, 1.0)
         diffs: dict[str, Difference] = {
             metric: Difference(
-                *(float(x) for x in (point[k], point[k + 1], point[k + 2], low[k + 2], high[k + 2]))
+                a=float(point[k]),
+                b=float(point[k + 1]),
+                mean=float(point[k + 2]),
+                low=float(low[k + 2]),
+                high=float(high[k + 2]),
+                a_low=float(own_low[k]),
+                a_high=float(own_high[k]),
             )
             for metric, k in (("accuracy", 0), ("f1", 3))
             if metric in metrics
