@@ -166,7 +166,9 @@ def paired_lines(rows: list[dict]) -> list[str]:
     for suite in dict.fromkeys(row["suite"] for row in rows):
         arms = {r["recognizer"]: r["path"] for r in rows if r["suite"] == suite}
         meta = arms.pop("meta-aura", None)
-        for name, path in arms.items() if meta else ():
+        if meta is None:
+            continue
+        for name, path in arms.items():
             d = compare_results(meta, path).rows[0].scores["f1"]
             lines.append(
                 f"{suite}: meta-aura - {name}, macro F1 on the same problems: "

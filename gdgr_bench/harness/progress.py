@@ -64,7 +64,7 @@ def problem_bar(plain: bool | None = None) -> Progress | LineProgress:
 
     return StatusProgress(
         TextColumn("{task.description}"),
-        BarColumn(bar_width=20),
+        BarColumn(bar_width=20),  # the description and the times fit 80 columns beside it
         MofNCompleteColumn(),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
