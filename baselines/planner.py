@@ -18,9 +18,15 @@ The default search ``astar(blind())`` is optimal and supports conditional
 effects (which the observation compilation needs and ``lmcut`` does not); on
 a MiniGrid task (a few hundred states) it takes milliseconds.
 
+:func:`translate` gives the translator's SAS+ task of a PDDL task and
+:func:`plan_sas` searches a SAS+ task directly: R&G compiles its observations
+into a goal's translated task (:mod:`gdgr_bench.baselines.sas`), so it pays
+the translator once per goal instead of once per call.
+
 Results are cached within the process by (domain hash, problem hash, search,
-backend). A failure or a time-out raises :class:`PlannerError`; a task proven
-unsolvable is a result (cost ``inf``), not an error.
+backend), translations by (domain hash, problem hash) and SAS+ results by the
+task's hash. A failure or a time-out raises :class:`PlannerError`; a task
+proven unsolvable is a result (cost ``inf``), not an error.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -45,6 +52,8 @@ __all__ = [
     "PlannerError",
     "Backend",
     "plan",
+    "plan_sas",
+    "translate",
     "available_backend",
     "fast_downward_root",
     "clear_cache",
@@ -106,12 +115,15 @@ class PlanResult:
 
 
 _CACHE: dict[tuple[str, str, str, str], PlanResult] = {}
+# (domain digest, problem digest) -> the translator's SAS+ text.
+_TRANSLATIONS: dict[tuple[str, str], str] = {}
 _STATS = {"hits": 0, "misses": 0}
 
 
 def clear_cache() -> None:
-    """Forget every cached plan of this process."""
+    """Forget every cached plan and translation of this process."""
     _CACHE.clear()
+    _TRANSLATIONS.clear()
     _STATS.update(hits=0, misses=0)
 
 
@@ -155,6 +167,33 @@ def _digest(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def _validate(time_limit: float, backend: str) -> str:
+    """The resolved backend; raises on a bad time limit or backend."""
+    if not time_limit > 0:
+        raise ValueError(f"time_limit must be positive, got {time_limit}")
+    if backend == "auto":
+        backend = available_backend()
+    if backend not in ("fd", "fd-driver", "pyperplan"):
+        raise ValueError(f"unknown planner backend {backend!r}: use auto, fd, fd-driver, pyperplan")
+    return backend
+
+
+def _cached(
+    key: tuple[str, str, str, str], solve: Callable[[], tuple[float, tuple[str, ...]]], backend: str
+) -> PlanResult:
+    """The cached result under ``key``, or ``solve()``'s, timed and cached."""
+    cached = _CACHE.get(key)
+    if cached is not None:
+        _STATS["hits"] += 1
+        return cached
+    _STATS["misses"] += 1
+    start = time.perf_counter()
+    cost, steps = solve()
+    result = PlanResult(cost, steps, time.perf_counter() - start, backend)
+    _CACHE[key] = result
+    return result
+
+
 def plan(
     domain_text: str,
     problem_text: str,
@@ -180,32 +219,72 @@ def plan(
         ValueError: If ``time_limit`` is not positive or the backend is unknown.
         PlannerError: If the planner fails or exceeds ``time_limit``.
     """
-    if not time_limit > 0:
-        raise ValueError(f"time_limit must be positive, got {time_limit}")
-    if backend == "auto":
-        backend = available_backend()  # type: ignore[assignment]
-    if backend not in ("fd", "fd-driver", "pyperplan"):
-        raise ValueError(f"unknown planner backend {backend!r}: use auto, fd, fd-driver, pyperplan")
-    key = (_digest(domain_text), _digest(problem_text), search, backend)
-    cached = _CACHE.get(key)
-    if cached is not None:
-        _STATS["hits"] += 1
-        return cached
-    _STATS["misses"] += 1
-    start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="gdgr-plan-") as tmp:
-        work = Path(tmp)
-        (work / "domain.pddl").write_text(domain_text)
-        (work / "problem.pddl").write_text(problem_text)
-        if backend == "fd":
-            cost, steps = _run_fd_inprocess(work, time_limit, search)
-        elif backend == "fd-driver":
-            cost, steps = _run_fd_driver(work, time_limit, search)
-        else:
-            cost, steps = _run_pyperplan(work, time_limit)
-    result = PlanResult(cost, steps, time.perf_counter() - start, backend)
-    _CACHE[key] = result
-    return result
+    resolved = _validate(time_limit, backend)
+
+    def solve() -> tuple[float, tuple[str, ...]]:
+        if resolved == "fd":
+            start = time.perf_counter()
+            sas_text = translate(domain_text, problem_text, time_limit=time_limit)
+            return _search(sas_text, time_limit - (time.perf_counter() - start), search)
+        with tempfile.TemporaryDirectory(prefix="gdgr-plan-") as tmp:
+            work = Path(tmp)
+            (work / "domain.pddl").write_text(domain_text)
+            (work / "problem.pddl").write_text(problem_text)
+            if resolved == "fd-driver":
+                return _run_fd_driver(work, time_limit, search)
+            return _run_pyperplan(work, time_limit)
+
+    key = (_digest(domain_text), _digest(problem_text), search, resolved)
+    return _cached(key, solve, resolved)
+
+
+def translate(domain_text: str, problem_text: str, *, time_limit: float = 10.0) -> str:
+    """Fast Downward's SAS+ translation of a PDDL task (cached within the process).
+
+    :func:`plan` with the ``"fd"`` backend translates through this cache, so the
+    task of a goal planned once is here for
+    :func:`gdgr_bench.baselines.sas.compile_observations_sas` at no cost.
+
+    Raises:
+        ValueError: If ``time_limit`` is not positive.
+        PlannerError: If Fast Downward is absent, or the translator fails or
+            exceeds ``time_limit``.
+    """
+    _validate(time_limit, "fd")
+    key = (_digest(domain_text), _digest(problem_text))
+    sas_text = _TRANSLATIONS.get(key)
+    if sas_text is None:
+        with tempfile.TemporaryDirectory(prefix="gdgr-plan-") as tmp:
+            work = Path(tmp)
+            (work / "domain.pddl").write_text(domain_text)
+            (work / "problem.pddl").write_text(problem_text)
+            _translate_inprocess(work, time_limit)
+            sas_text = (work / "output.sas").read_text()
+        _TRANSLATIONS[key] = sas_text
+    return sas_text
+
+
+def plan_sas(
+    sas_text: str, *, time_limit: float = 10.0, search: str = DEFAULT_SEARCH
+) -> PlanResult:
+    """Solve a translated SAS+ task optimally with Fast Downward's search (cached).
+
+    Args:
+        sas_text: The task in the translator's output format.
+        time_limit: Wall seconds for the search.
+        search: Fast Downward search configuration.
+
+    Returns:
+        The plan and its cost, as :func:`plan` gives them.
+
+    Raises:
+        ValueError: If ``time_limit`` is not positive.
+        PlannerError: If Fast Downward is absent, or the search fails or
+            exceeds ``time_limit``.
+    """
+    _validate(time_limit, "fd")
+    key = ("sas", _digest(sas_text), search, "fd")
+    return _cached(key, lambda: _search(sas_text, time_limit, search), "fd")
 
 
 # ------------------------------------------------------------------ plan files
@@ -251,15 +330,20 @@ def _translator_main():  # noqa: ANN202 - returns Fast Downward's modules
     return fd_main, fd_options, pddl_parser
 
 
-def _run_fd_inprocess(work: Path, time_limit: float, search: str) -> tuple[float, tuple[str, ...]]:
+def _translate_inprocess(work: Path, time_limit: float) -> float:
+    """Translate ``work/domain.pddl`` + ``problem.pddl`` to ``work/output.sas``; its seconds."""
     fd_main, fd_options, pddl_parser = _translator_main()
     start = time.perf_counter()
     log = io.StringIO()
-    sas = work / "output.sas"
     try:
         with contextlib.redirect_stdout(log):
             fd_options.set_options(
-                [str(work / "domain.pddl"), str(work / "problem.pddl"), "--sas-file", str(sas)]
+                [
+                    str(work / "domain.pddl"),
+                    str(work / "problem.pddl"),
+                    "--sas-file",
+                    str(work / "output.sas"),
+                ]
             )
             fd_main.main()
     except pddl_parser.ParseError as exc:
@@ -275,27 +359,34 @@ def _run_fd_inprocess(work: Path, time_limit: float, search: str) -> tuple[float
         raise PlannerError(
             f"Fast Downward translator exceeded the time limit of {time_limit} s ({elapsed:.2f} s)"
         )
+    return elapsed
+
+
+def _search(sas_text: str, time_limit: float, search: str) -> tuple[float, tuple[str, ...]]:
+    """Run Fast Downward's search binary on a SAS+ task, in a temporary directory."""
     root = fast_downward_root()
-    assert root is not None
+    if root is None:
+        raise PlannerError("Fast Downward not found (package up-fast-downward)")
     binary = root / "builds" / "release" / "bin" / "downward"
-    plan_file = work / "sas_plan"
-    try:
-        with sas.open("rb") as stdin:
+    with tempfile.TemporaryDirectory(prefix="gdgr-plan-") as tmp:
+        work = Path(tmp)
+        plan_file = work / "sas_plan"
+        try:
             proc = subprocess.run(
                 [str(binary), "--search", search, "--internal-plan-file", str(plan_file)],
-                stdin=stdin,
+                input=sas_text,
                 capture_output=True,
                 text=True,
-                timeout=max(time_limit - elapsed, 0.05),
+                timeout=max(time_limit, 0.05),
                 check=False,
                 cwd=work,
             )
-    except subprocess.TimeoutExpired:
-        raise PlannerError(
-            f"Fast Downward search exceeded the time limit of {time_limit} s"
-        ) from None
-    if proc.returncode == 0:
-        return _read_plan(plan_file)
+        except subprocess.TimeoutExpired:
+            raise PlannerError(
+                f"Fast Downward search exceeded the time limit of {time_limit} s"
+            ) from None
+        if proc.returncode == 0:
+            return _read_plan(plan_file)
     if proc.returncode in _UNSOLVABLE_CODES:
         return math.inf, ()
     raise _fail(proc.returncode, proc.stdout + proc.stderr)

@@ -42,13 +42,19 @@ are bounded below by ``c(G)`` (and ``c(G, O_k) >= c(G, O_{k-1})``), so a
 returned plan of that lower-bound cost that embeds ``O_k`` gives
 ``c(G, O_k)``, and one that does not gives ``c(G, \bar O_k)``. The figures
 are therefore the planner's exact optimal costs either way; only calls whose
-answer is already known are skipped.
+answer is already known are skipped. With Fast Downward's in-process backend
+(the default) the observations are compiled into each goal's *translated*
+task (:func:`gdgr_bench.baselines.sas.compile_observations_sas`), so Fast
+Downward's Python translator runs once per goal, not once per call; it was
+about 80% of a call's time on a 9x9 grid. The compiled task is the same, and
+so are the costs (tested against the PDDL compilation, which ``fd-driver``
+and an observed action the translator dropped still use).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
@@ -58,14 +64,27 @@ from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
 from gdgr_bench.domains.minigrid_pddl import compile_observations, ground_observation
 
 try:  # installed: baselines/ is the package gdgr_bench.baselines
-    from gdgr_bench.baselines.planner import PlannerError, PlanResult, cache_info, plan
+    from gdgr_bench.baselines.planner import (
+        PlannerError,
+        PlanResult,
+        available_backend,
+        cache_info,
+        plan,
+        plan_sas,
+        translate,
+    )
+    from gdgr_bench.baselines.sas import compile_observations_sas
 except ImportError:  # source checkout: baselines/ is a top-level package
     from baselines.planner import (  # type: ignore[no-redef]
         PlannerError,
         PlanResult,
+        available_backend,
         cache_info,
         plan,
+        plan_sas,
+        translate,
     )
+    from baselines.sas import compile_observations_sas  # type: ignore[no-redef]
 
 __all__ = ["RGConfig", "RamirezGeffnerRecognizer", "PlannerError", "embeds"]
 
@@ -209,14 +228,20 @@ class RamirezGeffnerRecognizer:
         return (self._domain.domain_id, goal.name)
 
     def _plan(self, domain_text: str, problem_text: str) -> PlanResult:
-        misses = cache_info()["misses"]
-        result = plan(
-            domain_text,
-            problem_text,
-            time_limit=self.config.planner_time_limit,
-            search=self.config.search,
-            backend=self.config.backend,
+        return self._counted(
+            lambda: plan(
+                domain_text,
+                problem_text,
+                time_limit=self.config.planner_time_limit,
+                search=self.config.search,
+                backend=self.config.backend,
+            )
         )
+
+    def _counted(self, call: Callable[[], PlanResult]) -> PlanResult:
+        """``call()``, counted in :attr:`stats` as a planner call or a cache hit."""
+        misses = cache_info()["misses"]
+        result = call()
         if cache_info()["misses"] > misses:  # the planner ran (not the process cache)
             self.stats["planner_calls"] += 1
             self.stats["planner_seconds"] += result.seconds
@@ -328,13 +353,37 @@ class RamirezGeffnerRecognizer:
         return None
 
     def _compiled_cost(self, known: _GoalCosts, obs: tuple[str, ...], negate: bool) -> float:
-        domain_text, problem_text = compile_observations(
-            known.domain_text, known.problem_text, obs, negate=negate
-        )
-        result = self._plan(domain_text, problem_text)
+        result = self._plan_compiled_sas(known, obs, negate)
+        if result is None:
+            domain_text, problem_text = compile_observations(
+                known.domain_text, known.problem_text, obs, negate=negate
+            )
+            result = self._plan(domain_text, problem_text)
         if result.solvable:
             known.plans.append(result)
         return result.cost
+
+    def _plan_compiled_sas(
+        self, known: _GoalCosts, obs: tuple[str, ...], negate: bool
+    ) -> PlanResult | None:
+        """The compiled task solved from the goal's translated task; ``None`` if it cannot be.
+
+        Only Fast Downward's in-process backend has a translated task to compile
+        into (``fd-driver`` and pyperplan compile the PDDL), and only observed
+        actions the translation kept can be compiled there
+        (:mod:`gdgr_bench.baselines.sas`).
+        """
+        backend = self.config.backend
+        if (available_backend() if backend == "auto" else backend) != "fd":
+            return None
+        limit = self.config.planner_time_limit
+        sas_text = translate(known.domain_text, known.problem_text, time_limit=limit)
+        compiled = compile_observations_sas(sas_text, obs, negate=negate)
+        if compiled is None:
+            return None
+        return self._counted(
+            lambda: plan_sas(compiled, time_limit=limit, search=self.config.search)
+        )
 
     def posterior(self) -> np.ndarray:
         """``P(G | O)`` over the goals, shape ``(len(goals),)`` (uniform before any step).

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -13,9 +12,11 @@ from gdgr_bench.domains.minigrid import MiniGridDomain
 from gdgr_bench.recognizers.protocol import Recognizer
 
 try:
+    from gdgr_bench.baselines import planner as planner_module
     from gdgr_bench.baselines.planner import PlannerError, clear_cache
     from gdgr_bench.baselines.rg import RamirezGeffnerRecognizer, RGConfig, embeds
 except ImportError:  # source checkout, package not installed
+    from baselines import planner as planner_module  # type: ignore[no-redef]
     from baselines.planner import PlannerError, clear_cache  # type: ignore[no-redef]
     from baselines.rg import RamirezGeffnerRecognizer, RGConfig, embeds  # type: ignore[no-redef]
 
@@ -85,18 +86,28 @@ def test_costs_are_the_planners_and_witnesses_change_no_cost():
     assert c_obs == 6 and c_not > 6
 
 
-def test_inference_time_per_problem():
+def test_inference_translates_each_goal_once(monkeypatch):
+    # Inference time is the translator's: grounding a compiled PDDL task costs
+    # 0.1-0.3 s of Python, its search about 0.03 s. The observations are compiled
+    # into each goal's translated task instead, so the translator runs once per
+    # goal however many planner calls follow (benchmarks/reproduce_minigrid.py
+    # prints the seconds per problem).
+    translations = []
+    real = planner_module._translate_inprocess
+    monkeypatch.setattr(
+        planner_module,
+        "_translate_inprocess",
+        lambda work, limit: translations.append(work) or real(work, limit),
+    )
+    clear_cache()
     rec, domain = adapted()
     trajectory = domain.generate_trajectory(GOALS[2], noise=0.0, seed=0)
-    kept = trajectory.steps[1::4]  # ~30 % observability, non-consecutive
-    start = time.perf_counter()
-    rec.posterior()
-    for s in kept:
+    for s in trajectory.steps[1::4]:  # ~30 % observability, non-consecutive
         rec.observe(s)
         p = rec.posterior()
-    elapsed = time.perf_counter() - start
     assert np.argmax(p) == 2
-    assert elapsed < 3.0, elapsed  # ~0.3 s on an idle core; slack for a shared machine
+    assert rec.stats["planner_calls"] > len(GOALS)
+    assert len(translations) == len(GOALS)
 
 
 def test_impossible_observation_gives_zero_and_uniform_fallback():
