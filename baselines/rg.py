@@ -47,8 +47,9 @@ answer is already known are skipped. With Fast Downward's in-process backend
 task (:func:`gdgr_bench.baselines.sas.compile_observations_sas`), so Fast
 Downward's Python translator runs once per goal, not once per call; it was
 about 80% of a call's time on a 9x9 grid. The compiled task is the same, and
-so are the costs (tested against the PDDL compilation, which ``fd-driver``
-and an observed action the translator dropped still use).
+so are the costs (tested against the PDDL compilation, which
+``compile_into="pddl"``, ``fd-driver`` and an observed action the translator
+dropped still use).
 """
 
 from __future__ import annotations
@@ -104,6 +105,11 @@ class RGConfig:
         backend: Planner backend (see :func:`gdgr_bench.baselines.planner.plan`).
         use_plan_witnesses: Skip a planner call when a plan already returned
             proves the cost (exact; see the module docstring).
+        compile_into: ``"sas"``: compile the observations into each goal's
+            translated task (with the ``fd`` backend; the PDDL text where that
+            cannot be, see the module docstring); ``"pddl"``: into the PDDL
+            text on every call, translated anew each time. The costs are the
+            same; ``"sas"`` is about four times faster on a 9x9 grid.
         seed: Unused (R&G is deterministic); kept for the common constructor.
     """
 
@@ -113,6 +119,7 @@ class RGConfig:
     search: str = "astar(blind())"
     backend: Literal["auto", "fd", "fd-driver", "pyperplan"] = "auto"
     use_plan_witnesses: bool = True
+    compile_into: Literal["sas", "pddl"] = "sas"
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -122,6 +129,8 @@ class RGConfig:
             raise ValueError(f"formulation must be 2009 or 2010, got {self.formulation!r}")
         if not self.planner_time_limit > 0:
             raise ValueError(f"planner_time_limit must be positive, got {self.planner_time_limit}")
+        if self.compile_into not in ("sas", "pddl"):
+            raise ValueError(f"compile_into must be 'sas' or 'pddl', got {self.compile_into!r}")
 
 
 def embeds(plan_steps: Sequence[str], observed: Sequence[str]) -> bool:
@@ -374,6 +383,8 @@ class RamirezGeffnerRecognizer:
         (:mod:`gdgr_bench.baselines.sas`).
         """
         backend = self.config.backend
+        if self.config.compile_into != "sas":
+            return None
         if (available_backend() if backend == "auto" else backend) != "fd":
             return None
         limit = self.config.planner_time_limit

@@ -80,14 +80,17 @@ def test_rg_posteriors_are_the_same_by_either_compilation():
     goals = [Goal((7, 1)), Goal((1, 7)), Goal((7, 7))]
     steps = domain.generate_trajectory(goals[2], noise=0.0, seed=0).steps[1::4]
     posteriors = {}
-    for backend in ("fd", "fd-driver"):
+    for route in ("sas", "pddl"):
         planner.clear_cache()
-        rec = RamirezGeffnerRecognizer(RGConfig(backend=backend))
+        rec = RamirezGeffnerRecognizer(RGConfig(compile_into=route))
         rec.adapt_domain(domain, Budget())
         rec.adapt_goals(goals, Budget())
-        posteriors[backend] = []
+        posteriors[route] = []
         for s in steps:
             rec.observe(s)
-            posteriors[backend].append(rec.posterior())
-    for a, b in zip(posteriors["fd"], posteriors["fd-driver"], strict=True):
+            posteriors[route].append(rec.posterior())
+        assert rec.stats["planner_calls"] > len(goals)
+    for a, b in zip(posteriors["sas"], posteriors["pddl"], strict=True):
         assert np.array_equal(a, b)
+    with pytest.raises(ValueError, match="compile_into"):
+        RGConfig(compile_into="strips")
