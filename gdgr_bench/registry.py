@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import difflib
 import importlib
+import os
+import sys
 from collections.abc import Callable, Iterator
 from typing import Generic, TypeVar
 
@@ -18,8 +20,38 @@ T = TypeVar("T")
 __all__ = ["Registry", "load_target"]
 
 
+def _import_module(module_name: str) -> object:
+    """Import a module, also from the working directory when nothing else has it.
+
+    ``python -m`` and ``python -c`` search the working directory, but a console
+    script such as ``gdgr-bench`` does not, so ``gdgr-bench run --recognizer
+    my_recognizer:Mine`` beside ``my_recognizer.py`` would not find it. The
+    directory is *appended* to ``sys.path``, so it never shadows an installed
+    module, and only once the target's own top-level module is what is missing
+    (an import error inside the user's module is reported as it is). Spawned
+    worker processes inherit ``sys.path``.
+    """
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        cwd = os.getcwd()
+        if exc.name != module_name.partition(".")[0] or "" in sys.path or cwd in sys.path:
+            raise
+        sys.path.append(cwd)
+        try:
+            return importlib.import_module(module_name)
+        except ModuleNotFoundError as again:
+            if again.name == exc.name:  # not in the working directory either
+                sys.path.remove(cwd)
+                raise exc from None
+            raise
+
+
 def load_target(target: str) -> object:
     """Import ``"package.module:attr"`` (``attr`` may be dotted) and return it.
+
+    The module may also be a file of the working directory
+    (``my_recognizer:Mine`` for ``./my_recognizer.py``), as under ``python -m``.
 
     Raises:
         ValueError: If the text has no ``:`` or the module/attribute is missing.
@@ -28,7 +60,7 @@ def load_target(target: str) -> object:
     if not sep or not module_name or not attr:
         raise ValueError(f"{target!r} is not an import path of the form 'module:attr'")
     try:
-        obj: object = importlib.import_module(module_name)
+        obj: object = _import_module(module_name)
     except ImportError as exc:
         raise ValueError(f"cannot import module {module_name!r} from {target!r}: {exc}") from exc
     for part in attr.split("."):

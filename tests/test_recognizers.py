@@ -1,8 +1,11 @@
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+import sysconfig
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +20,7 @@ from gdgr_bench.recognizers import (
 )
 from gdgr_bench.recognizers.floors import ProximityRecognizer, UniformRecognizer, softmax_neg
 from gdgr_bench.recognizers.oracle import OracleRecognizer
+from gdgr_bench.registry import load_target
 from gdgr_bench.suites import get_suite
 
 TINY = "gdgr/minigrid-tiny-v0"
@@ -54,6 +58,47 @@ def test_make_recognizer_names_paths_overrides():
     assert parse_overrides(["a=1", "b = x"]) == {"a": "1", "b": "x"}
     with pytest.raises(ValueError, match="key=value"):
         parse_overrides(["oops"])
+
+
+USER_MODULE = """
+from gdgr_bench.recognizers.floors import ProximityRecognizer
+
+
+class NearestGoal(ProximityRecognizer):
+    name = "nearest-goal"
+"""
+
+
+def test_the_cli_finds_a_users_recognizer_file_in_the_working_directory(tmp_path):
+    # A console script, unlike `python -m`, does not search the working
+    # directory: run the installed `gdgr-bench` itself.
+    script = Path(sysconfig.get_path("scripts")) / "gdgr-bench"
+    if not script.exists():
+        pytest.skip(f"no installed console script at {script}")
+    (tmp_path / "my_recognizer.py").write_text(USER_MODULE)
+    done = subprocess.run(
+        [str(script), "run", "--suite", TINY, "--recognizer", "my_recognizer:NearestGoal"]
+        + ["--no-progress", "--out", "r.json"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / "r.json").read_text())["recognizer"]["name"] == "nearest-goal"
+
+
+def test_a_working_directory_module_never_shadows_and_its_own_errors_show(tmp_path, monkeypatch):
+    (tmp_path / "my_recognizer.py").write_text(USER_MODULE)
+    (tmp_path / "broken_recognizer.py").write_text("import no_such_dependency\n")
+    (tmp_path / "colorsys.py").write_text("raise RuntimeError('shadowed')\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(tmp_path))])
+    assert make_recognizer("my_recognizer:NearestGoal").name == "nearest-goal"
+    assert sys.path[-1] == str(tmp_path)  # appended: installed modules come first
+    assert load_target("colorsys:rgb_to_hsv")(1, 0, 0) == (0, 1, 1)  # the standard library's
+    with pytest.raises(ValueError, match="no_such_dependency"):
+        make_recognizer("broken_recognizer:X")
 
 
 def test_a_dict_field_takes_a_json_object_from_the_cli():
