@@ -250,6 +250,11 @@ def failure_summary(records: list[dict[str, Any]], width: int = 400) -> list[str
     return lines
 
 
+def _count(n: int, noun: str) -> str:
+    """``"1 actor step"``, ``"4 actor steps"``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 @app.command()
 def demo(
     seed: Annotated[int, typer.Option(help="Sequence instance of each suite.")] = 0,
@@ -273,7 +278,7 @@ def demo(
         typer.echo(
             f"domain {info['domain'].domain_id}, candidate goals {list(info['goal_names'])}, "
             f"observability {info['observability']:.0%}, noise {info['noise']}: "
-            f"{info['num_observations']} actor steps observed"
+            f"{_count(info['num_observations'], 'actor step')} observed"
         )
         agent = RecognizerAgent(make_recognizer(recognizer, seed=seed), seed=seed)
         agent.begin(info, observer.problem)
@@ -289,8 +294,8 @@ def demo(
             obs, reward, done, _, step_info = env.step(guess)
         verdict = "right" if step_info["correct"] else "wrong"
         typer.echo(
-            f"  true goal {step_info['true_goal']} after {step_info['trajectory_length']} "
-            f"actor steps: the final guess was {verdict}"
+            f"  true goal {step_info['true_goal']} after "
+            f"{_count(step_info['trajectory_length'], 'actor step')}: the final guess was {verdict}"
         )
         env.close()
 
