@@ -89,7 +89,8 @@ def submit(
         _reject(exc)
         return
     typer.echo(f"accepted: {sub.path} (content hash {sub.content_hash[:12]})")
-    typer.echo("next: `gdgr-bench leaderboard build`, then open a pull request (see README.md).")
+    build = "gdgr-bench leaderboard build" + (f" --root {root}" if root is not None else "")
+    typer.echo(f"next: `{build}`, then open a pull request (see README.md).")
 
 
 def _explain_cross_cpu(submitted: dict[str, Any], rerun: dict[str, Any]) -> None:
