@@ -224,7 +224,7 @@ def plan(
     def solve() -> tuple[float, tuple[str, ...]]:
         if resolved == "fd":
             start = time.perf_counter()
-            sas_text = translate(domain_text, problem_text, time_limit=time_limit)
+            sas_text = _translated(domain_text, problem_text, time_limit)
             return _search(sas_text, time_limit - (time.perf_counter() - start), search)
         with tempfile.TemporaryDirectory(prefix="gdgr-plan-") as tmp:
             work = Path(tmp)
@@ -241,9 +241,10 @@ def plan(
 def translate(domain_text: str, problem_text: str, *, time_limit: float = 10.0) -> str:
     """Fast Downward's SAS+ translation of a PDDL task (cached within the process).
 
-    :func:`plan` with the ``"fd"`` backend translates through this cache, so the
-    task of a goal planned once is here for
-    :func:`gdgr_bench.baselines.sas.compile_observations_sas` at no cost.
+    For :func:`gdgr_bench.baselines.sas.compile_observations_sas`: a goal's task
+    is translated once, then compiled and searched (:func:`plan_sas`) per call.
+    :func:`plan` does not fill this cache (the compiled PDDL tasks it gets would
+    only take memory).
 
     Raises:
         ValueError: If ``time_limit`` is not positive.
@@ -254,14 +255,19 @@ def translate(domain_text: str, problem_text: str, *, time_limit: float = 10.0) 
     key = (_digest(domain_text), _digest(problem_text))
     sas_text = _TRANSLATIONS.get(key)
     if sas_text is None:
-        with tempfile.TemporaryDirectory(prefix="gdgr-plan-") as tmp:
-            work = Path(tmp)
-            (work / "domain.pddl").write_text(domain_text)
-            (work / "problem.pddl").write_text(problem_text)
-            _translate_inprocess(work, time_limit)
-            sas_text = (work / "output.sas").read_text()
+        sas_text = _translated(domain_text, problem_text, time_limit)
         _TRANSLATIONS[key] = sas_text
     return sas_text
+
+
+def _translated(domain_text: str, problem_text: str, time_limit: float) -> str:
+    """The translator's SAS+ text of a PDDL task, run in this process."""
+    with tempfile.TemporaryDirectory(prefix="gdgr-plan-") as tmp:
+        work = Path(tmp)
+        (work / "domain.pddl").write_text(domain_text)
+        (work / "problem.pddl").write_text(problem_text)
+        _translate_inprocess(work, time_limit)
+        return (work / "output.sas").read_text()
 
 
 def plan_sas(

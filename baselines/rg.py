@@ -263,7 +263,11 @@ class RamirezGeffnerRecognizer:
         known = self._known.get(key)
         if known is None:
             domain_text, problem_text = self._domain.to_pddl(goal)
-            base = self._plan(domain_text, problem_text)
+            if self._compiles_into_sas():
+                # Translated once here; the observations are compiled into it.
+                base = self._plan_sas(self._translation(domain_text, problem_text))
+            else:
+                base = self._plan(domain_text, problem_text)
             known = _GoalCosts(domain_text, problem_text, base.cost, [base], {})
             self._known[key] = known
         return known
@@ -372,6 +376,12 @@ class RamirezGeffnerRecognizer:
             known.plans.append(result)
         return result.cost
 
+    def _compiles_into_sas(self) -> bool:
+        """Whether observations go into the goals' translated tasks (see ``compile_into``)."""
+        backend = self.config.backend
+        resolved = available_backend() if backend == "auto" else backend
+        return self.config.compile_into == "sas" and resolved == "fd"
+
     def _plan_compiled_sas(
         self, known: _GoalCosts, obs: tuple[str, ...], negate: bool
     ) -> PlanResult | None:
@@ -382,18 +392,21 @@ class RamirezGeffnerRecognizer:
         actions the translation kept can be compiled there
         (:mod:`gdgr_bench.baselines.sas`).
         """
-        backend = self.config.backend
-        if self.config.compile_into != "sas":
+        if not self._compiles_into_sas():
             return None
-        if (available_backend() if backend == "auto" else backend) != "fd":
-            return None
-        limit = self.config.planner_time_limit
-        sas_text = translate(known.domain_text, known.problem_text, time_limit=limit)
+        sas_text = self._translation(known.domain_text, known.problem_text)
         compiled = compile_observations_sas(sas_text, obs, negate=negate)
-        if compiled is None:
-            return None
+        return None if compiled is None else self._plan_sas(compiled)
+
+    def _translation(self, domain_text: str, problem_text: str) -> str:
+        """The goal's translated task (the planner module caches it)."""
+        return translate(domain_text, problem_text, time_limit=self.config.planner_time_limit)
+
+    def _plan_sas(self, sas_text: str) -> PlanResult:
         return self._counted(
-            lambda: plan_sas(compiled, time_limit=limit, search=self.config.search)
+            lambda: plan_sas(
+                sas_text, time_limit=self.config.planner_time_limit, search=self.config.search
+            )
         )
 
     def posterior(self) -> np.ndarray:

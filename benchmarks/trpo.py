@@ -76,6 +76,9 @@ def main() -> None:
 
     env_ids = ["CartPole-v1"]
     try:
+        from gdgr_bench.domains.pointmaze import _point_maze_env_class
+
+        _point_maze_env_class()  # imports gymnasium_robotics without its Adroit notice
         import gymnasium_robotics
 
         gym.register_envs(gymnasium_robotics)
