@@ -65,27 +65,11 @@ from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
 from gdgr_bench.domains.minigrid_pddl import compile_observations, ground_observation
 
 try:  # installed: baselines/ is the package gdgr_bench.baselines
-    from gdgr_bench.baselines.planner import (
-        PlannerError,
-        PlanResult,
-        available_backend,
-        cache_info,
-        plan,
-        plan_sas,
-        translate,
-    )
-    from gdgr_bench.baselines.sas import compile_observations_sas
+    from gdgr_bench.baselines import planner, sas
 except ImportError:  # source checkout: baselines/ is a top-level package
-    from baselines.planner import (  # type: ignore[no-redef]
-        PlannerError,
-        PlanResult,
-        available_backend,
-        cache_info,
-        plan,
-        plan_sas,
-        translate,
-    )
-    from baselines.sas import compile_observations_sas  # type: ignore[no-redef]
+    from baselines import planner, sas  # type: ignore[no-redef]
+
+PlannerError = planner.PlannerError
 
 __all__ = ["RGConfig", "RamirezGeffnerRecognizer", "PlannerError", "embeds"]
 
@@ -153,7 +137,7 @@ class _GoalCosts:
     domain_text: str
     problem_text: str
     base_cost: float
-    plans: list[PlanResult]
+    plans: list[planner.PlanResult]
     # observation prefix -> (c(G, O), c(G, not O)); the latter is nan under 2009.
     by_prefix: dict[tuple[str, ...], tuple[float, float]]
 
@@ -236,9 +220,9 @@ class RamirezGeffnerRecognizer:
     def _key(self, goal: Goal) -> tuple[str, str]:
         return (self._domain.domain_id, goal.name)
 
-    def _plan(self, domain_text: str, problem_text: str) -> PlanResult:
+    def _plan(self, domain_text: str, problem_text: str) -> planner.PlanResult:
         return self._counted(
-            lambda: plan(
+            lambda: planner.plan(
                 domain_text,
                 problem_text,
                 time_limit=self.config.planner_time_limit,
@@ -247,11 +231,11 @@ class RamirezGeffnerRecognizer:
             )
         )
 
-    def _counted(self, call: Callable[[], PlanResult]) -> PlanResult:
+    def _counted(self, call: Callable[[], planner.PlanResult]) -> planner.PlanResult:
         """``call()``, counted in :attr:`stats` as a planner call or a cache hit."""
-        misses = cache_info()["misses"]
+        misses = planner.cache_info()["misses"]
         result = call()
-        if cache_info()["misses"] > misses:  # the planner ran (not the process cache)
+        if planner.cache_info()["misses"] > misses:  # the planner ran (not the process cache)
             self.stats["planner_calls"] += 1
             self.stats["planner_seconds"] += result.seconds
         else:
@@ -379,12 +363,12 @@ class RamirezGeffnerRecognizer:
     def _compiles_into_sas(self) -> bool:
         """Whether observations go into the goals' translated tasks (see ``compile_into``)."""
         backend = self.config.backend
-        resolved = available_backend() if backend == "auto" else backend
+        resolved = planner.available_backend() if backend == "auto" else backend
         return self.config.compile_into == "sas" and resolved == "fd"
 
     def _plan_compiled_sas(
         self, known: _GoalCosts, obs: tuple[str, ...], negate: bool
-    ) -> PlanResult | None:
+    ) -> planner.PlanResult | None:
         """The compiled task solved from the goal's translated task; ``None`` if it cannot be.
 
         Only Fast Downward's in-process backend has a translated task to compile
@@ -395,16 +379,18 @@ class RamirezGeffnerRecognizer:
         if not self._compiles_into_sas():
             return None
         sas_text = self._translation(known.domain_text, known.problem_text)
-        compiled = compile_observations_sas(sas_text, obs, negate=negate)
+        compiled = sas.compile_observations_sas(sas_text, obs, negate=negate)
         return None if compiled is None else self._plan_sas(compiled)
 
     def _translation(self, domain_text: str, problem_text: str) -> str:
         """The goal's translated task (the planner module caches it)."""
-        return translate(domain_text, problem_text, time_limit=self.config.planner_time_limit)
+        return planner.translate(
+            domain_text, problem_text, time_limit=self.config.planner_time_limit
+        )
 
-    def _plan_sas(self, sas_text: str) -> PlanResult:
+    def _plan_sas(self, sas_text: str) -> planner.PlanResult:
         return self._counted(
-            lambda: plan_sas(
+            lambda: planner.plan_sas(
                 sas_text, time_limit=self.config.planner_time_limit, search=self.config.search
             )
         )
