@@ -219,11 +219,14 @@ def validate_posterior(posterior: Any, num_goals: int) -> np.ndarray:
         raise ValueError(f"posterior is not a numeric vector: {exc}") from None
     if array.shape != (num_goals,):
         raise ValueError(f"posterior has length {array.size}, expected {num_goals} (one per goal)")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"posterior holds NaN or inf: {array.tolist()}")
-    if np.any(array < 0):
-        raise ValueError(f"posterior holds negative values: {array.tolist()}")
-    total = float(array.sum())
+    # Plain Python over the few values: three numpy reductions on a vector
+    # this short cost more than everything else the harness does per step.
+    values = array.tolist()
+    if not all(map(math.isfinite, values)):
+        raise ValueError(f"posterior holds NaN or inf: {values}")
+    if any(v < 0 for v in values):
+        raise ValueError(f"posterior holds negative values: {values}")
+    total = math.fsum(values)
     if not math.isclose(total, 1.0, abs_tol=1e-4):
         raise ValueError(f"posterior sums to {total:.6f}, not 1")
     return array

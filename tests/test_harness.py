@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from rich.console import Console
 
+from gdgr_bench.core import validate_posterior
 from gdgr_bench.harness import (
     Results,
     evaluate,
@@ -318,6 +319,21 @@ def test_leaderboard_files_do_not_make_a_checkout_dirty(tmp_path):
     code.write_text("x = 2\n")
     assert tracked_changes(tmp_path) is True
     assert tracked_changes(tmp_path / "missing") is None  # no checkout there
+
+
+def test_a_posterior_is_checked_before_it_is_scored():
+    checked = validate_posterior([0.25, 0.75], 2)
+    assert checked.dtype == np.float64 and checked.tolist() == [0.25, 0.75]
+    assert validate_posterior(np.array([[1.0, 0.0, 0.0]]), 3).shape == (3,)
+    for bad, message in [
+        ([1.0], "length 1, expected 2"),
+        ([0.5, float("nan")], "NaN or inf"),
+        ([1.2, -0.2], "negative"),
+        ([0.5, 0.4], "sums to 0.900000"),
+        (["a", "b"], "not a numeric vector"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            validate_posterior(bad, 2)
 
 
 def test_oracle_is_marked_privileged():
