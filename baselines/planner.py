@@ -32,6 +32,7 @@ proven unsolvable is a result (cost ``inf``), not an error.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import importlib.util
 import io
@@ -132,11 +133,14 @@ def cache_info() -> dict[str, int]:
     return {**_STATS, "size": len(_CACHE)}
 
 
+@functools.cache
 def fast_downward_root() -> Path | None:
     """Directory of Fast Downward inside ``up_fast_downward`` (``None`` if absent).
 
     The package is located without importing it: its ``__init__`` imports
-    ``unified_planning``, which this project does not need.
+    ``unified_planning``, which this project does not need. Looked up once per
+    process (about 0.1 ms of file-system calls, which every planner call and
+    every R&G cost asked for again).
     """
     try:
         spec = importlib.util.find_spec("up_fast_downward")

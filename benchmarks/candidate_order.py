@@ -31,7 +31,7 @@ def order_table(suite_id: str, split: str) -> tuple[dict[int, Counter[int]], flo
     Returns:
         ``(settings, fixed_position_accuracy, uniform_accuracy, problems)``.
     """
-    specs = get_suite(suite_id).spec.splits[split]
+    specs = get_suite(suite_id).problem_specs(split)
     settings: dict[int, Counter[int]] = defaultdict(Counter)
     seen: set[tuple[str, tuple[str, ...]]] = set()
     records: dict[int, Counter[int]] = defaultdict(Counter)
