@@ -329,7 +329,7 @@ class GRAQLRecognizer:
             key = (domain_id, goal.name)
             if goal in missing:
                 cpu = time.process_time()
-                table = self._learn(goal, per_goal, per_seconds)
+                table = self.learn_table(self._domain, goal, per_goal, per_seconds)
                 self.stats["train_cpu_seconds"] += time.process_time() - cpu
                 self.stats["goals_learned"] += 1
                 self._memory[key] = table
@@ -345,8 +345,23 @@ class GRAQLRecognizer:
         ]
         self.reset_problem()
 
-    def _learn(self, goal: Goal, steps: int, seconds: float | None) -> np.ndarray:
-        domain = self._domain
+    def learn_table(self, domain: Any, goal: Goal, steps: int, seconds: float | None) -> np.ndarray:
+        """Learn one goal's Q-table by :func:`q_learning` in its env, billing its env steps.
+
+        The one place a table comes from, so a subclass can score the same
+        rule with other tables: ``benchmarks/minigrid_misses.py --exact``
+        supplies the exact values ``gamma^d`` to tell the rule's misses from
+        the learning's.
+
+        Args:
+            domain: The adapted domain.
+            goal: One of its goals (validated).
+            steps: Env steps of Q-learning.
+            seconds: Optional wall-clock cap.
+
+        Returns:
+            The Q-table, shaped ``(*state_shape, num_actions)``.
+        """
         env = domain.make_env(goal, view="symbolic")
         try:
             shape = tuple(int(n) for n in np.asarray(env.observation_space.nvec).reshape(-1))
@@ -369,6 +384,13 @@ class GRAQLRecognizer:
     def reset_problem(self) -> None:
         """Clear the accumulated divergences."""
         self._divergence = np.zeros(len(self._goals))
+
+    def action_probabilities(self, state: Sequence[int]) -> np.ndarray:
+        """``pi_g(. | state)`` of every candidate goal, ``(len(goals), num_actions)`` (a copy)."""
+        if not self._policies:
+            raise ValueError("action_probabilities called before adapt_goals")
+        key = tuple(int(v) for v in state)
+        return np.stack([policy[key] for policy in self._policies])
 
     def observe(self, step: ObservationStep) -> None:
         """Add one observed step's KL divergence to every goal's score.

@@ -24,6 +24,13 @@ likelihood. This script measures both bounds without training anything.
   (:func:`boltzmann_probs`; by default GRAQL's ``gamma = 0.9, T = 0.05``;
   ``--boltzmann GAMMA,T`` adds others): what a policy trained to the
   Boltzmann fixed point of an entropy bonus would reach.
+  ``pg-entropy-<gamma>-<c>-distance`` is the fixed point that DRACO's own
+  objective heads for instead, TRPO's surrogate with an entropy bonus ``c``
+  (:func:`pg_entropy_fixed_point`; by default DRACO's MiniGrid ``gamma = 0.9,
+  c = 0.2``; ``--pg-entropy GAMMA,C`` adds others): ``pi = softmax(Q^pi /
+  c)``, the values those of ``pi`` itself, not the optimal ones. What a
+  DRACO policy trained to convergence, with no error of its network, would
+  reach.
 * On PointMaze, ``actor-wide-distance`` keeps the actor's mean force but
   draws around it with the spread of DRACO's learned policies
   (:data:`LEARNED_STD`): what their exploration noise alone costs. Two more
@@ -46,6 +53,8 @@ top-1 accuracy (the paper's F-score) per cell, one column each:
         --cruise-speeds 1.5 2.5 3.5 4.5
     python benchmarks/distance_ceiling.py --suites minigrid --seeds 0 1 2 \
         --boltzmann 0.9,0.05 0.99,0.01 0.99,0.003
+    python benchmarks/distance_ceiling.py --suites minigrid --seeds 0 1 2 \
+        --pg-entropy 0.9,0.2 0.9,0.05
 """
 
 from __future__ import annotations
@@ -204,6 +213,60 @@ def boltzmann_probs(
     return weights / weights.sum(axis=1, keepdims=True)
 
 
+def pg_entropy_fixed_point(
+    domain: MiniGridDomain,
+    goal: Goal,
+    gamma: float,
+    coeff: float,
+    step: float = 0.5,
+    tol: float = 1e-10,
+    max_iterations: int = 20_000,
+) -> np.ndarray:
+    """MiniGrid: the policy ``pi = softmax(Q^pi / c)`` at every state, ``(size, size, 4, 3)``.
+
+    Where TRPO's surrogate plus ``c`` times the policy's entropy stops moving
+    a tabular policy: at each state ``sum_a pi(a) A^pi(a) + c H(pi)`` is
+    largest at ``pi ~ exp(Q^pi / c)``. ``Q^pi`` is the value of ``pi`` itself
+    (the bonus is in the surrogate, not in the return, as in
+    :class:`~gdgr_bench.baselines.trpo.TRPO`), for a reward of 1 on reaching
+    the goal (MiniGrid pays ``1 - 0.9 t / T``, a little less) and 0 in lava,
+    both of which end the episode. Found by damped iteration from the
+    uniform policy (each step moves ``step`` of the way to
+    ``softmax(Q^pi / c)``, ``Q^pi`` solved exactly), to ``tol``.
+
+    Raises:
+        ValueError: If ``gamma`` is not below 1 (a policy's undiscounted
+            values need not be finite where it may never stop).
+        RuntimeError: If it does not settle within ``max_iterations``.
+    """
+    if not 0 < gamma < 1:
+        raise ValueError(f"pg-entropy needs 0 < gamma < 1, got {gamma}")
+    dist = domain.distance_table(goal)
+    shape = dist.shape
+    states = np.indices(shape).reshape(len(shape), -1).T
+    nxt = domain.next_states(states)
+    flat_next = np.ravel_multi_index(tuple(nxt[..., i] for i in range(len(shape))), shape)
+    n, num_actions = flat_next.shape
+    d_next = dist.reshape(-1)[flat_next]
+    reward = (d_next == 0).astype(np.float64)
+    # Lava (inf: walls are never entered) and the goal end the episode.
+    goes_on = np.isfinite(d_next) & (d_next > 0)
+    rows = np.repeat(np.arange(n), num_actions)
+    pi = np.full((n, num_actions), 1.0 / num_actions)
+    for _ in range(max_iterations):
+        transition = np.zeros((n, n))
+        np.add.at(transition, (rows, flat_next.reshape(-1)), (pi * goes_on).reshape(-1))
+        value = np.linalg.solve(np.eye(n) - gamma * transition, (pi * reward).sum(axis=1))
+        q = reward + gamma * goes_on * value[flat_next]
+        z = (q - q.max(axis=1, keepdims=True)) / coeff
+        target = np.exp(z) / np.exp(z).sum(axis=1, keepdims=True)
+        moved = (1.0 - step) * pi + step * target
+        if np.max(np.abs(moved - pi)) < tol:
+            return moved.reshape(*shape, num_actions)
+        pi = moved
+    raise RuntimeError(f"pi = softmax(Q^pi / {coeff:g}) did not settle in {max_iterations} steps")
+
+
 #: The continuous policies the privileged recognizer can score with.
 POLICIES: dict[str, PreTanh] = {
     "actor": actor_pre_tanh,
@@ -215,10 +278,12 @@ POLICIES: dict[str, PreTanh] = {
 FAMILY_POLICIES = {
     "pointmaze": ["actor", "actor-wide", "cruise", "velocity-blind"],
     "panda-reach": ["actor", "reward-greedy"],
-    "minigrid": ["actor", "shortest-uniform", "boltzmann"],
+    "minigrid": ["actor", "shortest-uniform", "boltzmann", "pg-entropy"],
 }
 #: ``(gamma, T)`` of the default ``"boltzmann"`` policy: GRAQL's defaults.
 BOLTZMANN_DEFAULT = (0.9, 0.05)
+#: ``(gamma, c)`` of the default ``"pg-entropy"`` policy: DRACO's MiniGrid preset.
+PG_ENTROPY_DEFAULT = (0.9, 0.2)
 
 
 @dataclass
@@ -229,10 +294,12 @@ class PolicyDistanceConfig:
         (:func:`actor_wide_pre_tanh`), ``"cruise"`` / ``"velocity-blind"``
         (:func:`controller_pre_tanh`), on PandaReach ``"reward-greedy"``
         (:func:`reward_greedy_pre_tanh`), on MiniGrid ``"shortest-uniform"``
-        (:func:`shortest_uniform_probs`) and ``"boltzmann"``
-        (:func:`boltzmann_probs`).
+        (:func:`shortest_uniform_probs`), ``"boltzmann"``
+        (:func:`boltzmann_probs`) and ``"pg-entropy"``
+        (:func:`pg_entropy_fixed_point`).
     cruise_speed: The constant speed (m/s) of ``"cruise"``.
     boltzmann: ``(gamma, T)`` of ``"boltzmann"``.
+    pg_entropy: ``(gamma, c)`` of ``"pg-entropy"``.
     temperature: ``T`` of ``softmax(-d / T)``, DRACO's and GC-AURA's default.
     kl_smoothing: Pseudo-policy smoothing of the KL, DRACO's default.
     num_samples: Monte-Carlo draws per step for the Wasserstein distance.
@@ -246,21 +313,23 @@ class PolicyDistanceConfig:
         "reward-greedy",
         "shortest-uniform",
         "boltzmann",
+        "pg-entropy",
     ] = "actor"
     cruise_speed: float = EXPERT_TOP_SPEED
     boltzmann: tuple[float, float] = BOLTZMANN_DEFAULT
+    pg_entropy: tuple[float, float] = PG_ENTROPY_DEFAULT
     temperature: float = 0.1
     kl_smoothing: float = 1e-3
     num_samples: int = NUM_SAMPLES
 
 
 def policy_label(config: PolicyDistanceConfig) -> str:
-    """The policy's name in tables: its key, with ``"cruise"``'s speed or ``"boltzmann"``'s (gamma, T)."""
+    """The policy's name in tables: its key, with its speed or its (gamma, T or c)."""
     if config.policy == "cruise":
         return f"cruise-{config.cruise_speed:g}"
-    if config.policy == "boltzmann":
-        gamma, temperature = config.boltzmann
-        return f"boltzmann-{gamma:g}-{temperature:g}"
+    if config.policy in ("boltzmann", "pg-entropy"):
+        gamma, temperature = config.boltzmann if config.policy == "boltzmann" else config.pg_entropy
+        return f"{config.policy}-{gamma:g}-{temperature:g}"
     return config.policy
 
 
@@ -288,6 +357,8 @@ class PolicyDistanceRecognizer:
             self._policy = partial(controller_pre_tanh, cruise_speed=self.config.cruise_speed)
         self._domain: Any = None
         self._goals: tuple[Goal, ...] = ()
+        # "pg-entropy" tables, solved once per goal of the adapted domain.
+        self._tables: dict[str, np.ndarray] = {}
         self._evidence = DistanceAccumulator()
 
     def bind_problem(self, problem: GRProblem) -> None:
@@ -309,6 +380,7 @@ class PolicyDistanceRecognizer:
                 f"policy {self.config.policy!r} is not one of {domain.family}'s: {allowed}"
             )
         self._domain = domain
+        self._tables = {}
 
     def adapt_goals(self, goals: Sequence[Goal], budget: Budget) -> None:
         """Keep the candidate goals."""
@@ -333,6 +405,13 @@ class PolicyDistanceRecognizer:
                 probs = boltzmann_probs(
                     self._domain, np.array([[x, y, d]]), goal, gamma, temperature
                 )
+            elif self.config.policy == "pg-entropy":
+                table = self._tables.get(goal.name)
+                if table is None:
+                    gamma, coeff = self.config.pg_entropy
+                    table = pg_entropy_fixed_point(self._domain, goal, gamma, coeff)
+                    self._tables[goal.name] = table
+                probs = table[x, y, d][None]
             else:
                 probs = self._domain.policy_table(goal)[x, y, d][None]
             return kl_divergence(probs, [int(step.action)], self.config.kl_smoothing)
@@ -384,11 +463,13 @@ def run_suite(
     workers: int,
     cruise_speeds: Sequence[float] = (),
     boltzmann: Sequence[tuple[float, float]] = (),
+    pg_entropy: Sequence[tuple[float, float]] = (),
 ) -> dict[str, dict]:
     """Accuracy per cell of every recognizer on one suite, each on the same problems.
 
     ``cruise_speeds``: the speeds of the PointMaze ``"cruise"`` policy (default: the actor's top).
     ``boltzmann``: the ``(gamma, T)`` of the MiniGrid ``"boltzmann"`` policy (default GRAQL's).
+    ``pg_entropy``: the ``(gamma, c)`` of its ``"pg-entropy"`` policy (default DRACO's).
     """
     table = {}
     family = get_suite(SUITES[suite_key]).spec.family
@@ -403,6 +484,11 @@ def run_suite(
             configs += [
                 PolicyDistanceConfig(policy="boltzmann", boltzmann=pair)
                 for pair in (boltzmann or [BOLTZMANN_DEFAULT])
+            ]
+        elif policy == "pg-entropy":
+            configs += [
+                PolicyDistanceConfig(policy="pg-entropy", pg_entropy=pair)
+                for pair in (pg_entropy or [PG_ENTROPY_DEFAULT])
             ]
         else:
             configs.append(PolicyDistanceConfig(policy=policy))  # type: ignore[arg-type]
@@ -477,10 +563,26 @@ def main() -> None:
         help="MiniGrid: (gamma, T) of the Boltzmann policy, softmax(gamma^d / T) "
         f"(default {BOLTZMANN_DEFAULT[0]:g},{BOLTZMANN_DEFAULT[1]:g})",
     )
+    parser.add_argument(
+        "--pg-entropy",
+        nargs="+",
+        type=_gamma_temperature,
+        default=[],
+        metavar="GAMMA,C",
+        help="MiniGrid: (gamma, c) of the fixed point pi = softmax(Q^pi / c) "
+        f"(default {PG_ENTROPY_DEFAULT[0]:g},{PG_ENTROPY_DEFAULT[1]:g}, DRACO's)",
+    )
     args = parser.parse_args()
     for suite_key in args.suites:
         print(f"{SUITES[suite_key]}, seeds {args.seeds}", flush=True)
-        table = run_suite(suite_key, args.seeds, args.workers, args.cruise_speeds, args.boltzmann)
+        table = run_suite(
+            suite_key,
+            args.seeds,
+            args.workers,
+            args.cruise_speeds,
+            args.boltzmann,
+            args.pg_entropy,
+        )
         print_table(suite_key, table)
 
 
