@@ -12,11 +12,13 @@ policies.
 
 ``--gamma G`` trains with ``TRPOConfig.gamma=G`` and ``--entropy-coeff C``
 with ``TRPOConfig.entropy_coeff=C`` (an entropy bonus in the surrogate, in
-reward units: the policy heads for ``pi ~ exp(A / C)``), and ``--iterations N``
+reward units: the policy heads for ``pi ~ exp(A / C)``), ``--batch-episodes
+B`` with B episodes an iteration (the paper's 20), and ``--iterations N``
 with N TRPO iterations a goal instead of the paper's 350 (the preset's
-per-goal wall-clock cap grows in proportion, so that it still only guards
-against a stall); each defaults to the preset's. The folder's name says which
-were set (``-gamma<G>``, ``-ent<C>``, ``-it<N>``).
+per-goal wall-clock cap grows with the iterations and the batch, so that it
+still only guards against a stall); each defaults to the preset's. The
+folder's name says which were set (``-gamma<G>``, ``-ent<C>``,
+``-batch<B>``, ``-it<N>``).
 
     python benchmarks/draco_training_seeds.py --train-seeds 0 1 2 \\
         --suite-seeds 10 11 12 13 --suite-seeds 14 15 16 17
@@ -99,6 +101,9 @@ def main() -> None:
         suffix += f"-it{args.iterations}"
         if minutes is not None:
             minutes *= args.iterations / preset["iterations"]
+    if minutes is not None:
+        # Larger batches lengthen each iteration; the cap only guards a stall.
+        minutes *= trpo.batch_episodes / preset["trpo"].batch_episodes
     config = DracoConfig(**{**preset, **options})
     variant = "minigrid" + suffix
     rows = []

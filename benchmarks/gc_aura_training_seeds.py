@@ -69,17 +69,21 @@ SUITES = {
 #: GCAuraConfig fields given as ``--<field>`` options over the preset, with their types.
 CONFIG_OPTIONS = {"action_cost": float, "exploring_starts": float, "iterations": int}
 #: TRPOConfig fields given as ``--<field>`` options over the preset's ``trpo``.
-TRPO_OPTIONS = {"gamma": "gamma", "entropy_coeff": "ent"}
+TRPO_OPTIONS: dict[str, tuple[str, type]] = {
+    "gamma": ("gamma", float),
+    "entropy_coeff": ("ent", float),
+    "batch_episodes": ("batch", int),
+}
 #: The Panda headline's noise levels (the issue: mean over noise 0.0-0.5).
 MAX_NOISE = 0.5
 
 
 def add_trpo_options(parser: argparse.ArgumentParser) -> None:
-    """``--gamma`` and ``--entropy-coeff``: :data:`TRPO_OPTIONS` over the preset's ``trpo``."""
-    for field in TRPO_OPTIONS:
+    """``--gamma``, ``--entropy-coeff``, ``--batch-episodes``: :data:`TRPO_OPTIONS` over the preset's ``trpo``."""
+    for field, (_, kind) in TRPO_OPTIONS.items():
         parser.add_argument(
             "--" + field.replace("_", "-"),
-            type=float,
+            type=kind,
             default=None,
             help=f"TRPOConfig.{field} (default: the preset's)",
         )
@@ -132,7 +136,7 @@ def trpo_from_options(trpo: TRPOConfig, args: argparse.Namespace) -> tuple[TRPOC
     """``trpo`` with the options given, and the folder-name suffix that says which."""
     given = {f: getattr(args, f) for f in TRPO_OPTIONS if getattr(args, f) is not None}
     trpo = replace(trpo, **given)
-    return trpo, "".join(f"-{TRPO_OPTIONS[f]}{getattr(trpo, f):g}" for f in given)
+    return trpo, "".join(f"-{TRPO_OPTIONS[f][0]}{getattr(trpo, f):g}" for f in given)
 
 
 def train(

@@ -34,6 +34,13 @@ trained from the domain's one start never visits most states; see
         [--meta-iterations 0 | --memory-dir DIR] [--init-temperature T] \
         [--finetune-iterations K]
 
+``--fixed-point`` (DRACO, GC-AURA) adds the same figures for the policies
+DRACO's objective converges to, ``pi = softmax(Q^pi / c)`` with the preset's
+gamma and entropy bonus ``c`` (``distance_ceiling.pg_entropy_fixed_point``,
+solved on the symbolic grid), and per goal the mean ``KL(learned || fixed
+point)`` on own and other routes: how far the training is from its own
+target.
+
 Without ``--memory-dir`` the shipped memories are used; with it, the policies
 found there are loaded and missing ones trained (with the recognizer's
 MiniGrid preset, its exploring starts replaced by ``--exploring-starts`` if
@@ -46,6 +53,9 @@ goals. For Meta-AURA each goal's fine-tune success per iteration follows.
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -59,7 +69,71 @@ from gdgr_bench.domains import make_domain
 from gdgr_bench.domains.minigrid import MiniGridDomain
 from gdgr_bench.suites.standard import MINIGRID_AURA_GOALS
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from distance_ceiling import pg_entropy_fixed_point  # noqa: E402
+
 SEEDS = range(10_000, 10_040)
+#: ``probs(goal name, steps) -> (N, 3)``: a policy's action probabilities along steps.
+ProbsOf = Callable[[str, list], np.ndarray]
+
+
+def route_figures(
+    domain: MiniGridDomain, name: str, steps_lists: list, probs_of: ProbsOf
+) -> tuple[float, float, float]:
+    """Top-1 agreement with the actor, shortest-path mass and entropy along the runs."""
+    goal = domain.validate_goal(name)
+    agree, optimal, entropy = [], [], []
+    for steps in steps_lists:
+        states = np.array([domain.step_state(s) for s in steps])
+        cost = domain.distances_after(states, goal)
+        best = cost == cost.min(axis=1, keepdims=True)
+        p = probs_of(name, steps)
+        agree.extend(p.argmax(axis=1) == np.array([int(s.action) for s in steps]))
+        optimal.extend((p * best).sum(axis=1))
+        entropy.extend(-(p * np.log(np.clip(p, 1e-30, 1.0))).sum(axis=1))
+    return float(np.mean(agree)), float(np.mean(optimal)), float(np.mean(entropy))
+
+
+def print_table(domain: MiniGridDomain, routes: dict[str, list], probs_of: ProbsOf) -> None:
+    """One row per goal (own and off-route figures), then the mean row."""
+    print(
+        f"{'goal':>5} {'top-1 agreement':>16} {'optimal mass':>13} {'off-route optimal':>18}"
+        f" {'entropy':>8} {'off-route entropy':>18}"
+    )
+    rows = []
+    for name in MINIGRID_AURA_GOALS:
+        agree, optimal, entropy = route_figures(domain, name, routes[name], probs_of)
+        others = [steps for other, runs in routes.items() if other != name for steps in runs]
+        _, off_route, off_entropy = route_figures(domain, name, others, probs_of)
+        rows.append((name, agree, optimal, off_route, entropy, off_entropy))
+    rows.append(("mean", *np.mean([row[1:] for row in rows], axis=0)))
+    for name, agree, optimal, off_route, entropy, off_entropy in rows:
+        print(
+            f"{name:>5} {agree:16.3f} {optimal:13.3f} {off_route:18.3f}"
+            f" {entropy:8.3f} {off_entropy:18.3f}"
+        )
+
+
+def print_distance_to(
+    routes: dict[str, list], learned: ProbsOf, target: ProbsOf, label: str
+) -> None:
+    """Per goal, the mean ``KL(learned || target)`` on own and other goals' routes."""
+    print(f"\n{'goal':>5} {'KL(learned || ' + label + ')':>34} {'off-route':>10}")
+    rows: list[tuple[str, float, float]] = []
+    for name in MINIGRID_AURA_GOALS:
+        means = []
+        others = [steps for other, runs in routes.items() if other != name for steps in runs]
+        for steps_lists in (routes[name], others):
+            kl = []
+            for steps in steps_lists:
+                p, q = learned(name, steps), target(name, steps)
+                kl.extend((p * np.log(np.clip(p, 1e-30, 1.0) / q)).sum(axis=1))
+            means.append(float(np.mean(kl)))
+        rows.append((name, means[0], means[1]))
+    own_mean, off_mean = np.mean([row[1:] for row in rows], axis=0)
+    rows.append(("mean", float(own_mean), float(off_mean)))
+    for name, own, off in rows:
+        print(f"{name:>5} {own:34.4f} {off:10.4f}")
 
 
 def main() -> None:
@@ -88,6 +162,12 @@ def main() -> None:
         default=None,
         help="meta-aura: TRPO fine-tune iterations per goal (default: the config's 10)",
     )
+    parser.add_argument(
+        "--fixed-point",
+        action="store_true",
+        help="draco, gc-aura: also the fixed point pi = softmax(Q^pi / c) of the "
+        "preset's objective, and each policy's KL from it",
+    )
     args = parser.parse_args()
     meta = args.recognizer == "meta-aura"
     if meta and args.exploring_starts is not None:
@@ -97,6 +177,8 @@ def main() -> None:
     for flag in ("meta_iterations", "init_temperature", "finetune_iterations"):
         if not meta and getattr(args, flag) is not None:
             parser.error(f"--{flag.replace('_', '-')} is for meta-aura")
+    if meta and args.fixed_point:
+        parser.error("--fixed-point is for draco and gc-aura")
     torch.set_num_threads(1)
     domain = make_domain({"family": "minigrid"})
     assert isinstance(domain, MiniGridDomain)
@@ -132,37 +214,29 @@ def main() -> None:
         for name in MINIGRID_AURA_GOALS
     }
 
-    def figures(name: str, steps_lists: list) -> tuple[float, float, float]:
-        goal = domain.validate_goal(name)
-        agree, optimal, entropy = [], [], []
-        for steps in steps_lists:
-            views = np.stack([s.observation for s in steps])
-            dist = recognizer.action_distribution(views, goal)
-            states = np.array([domain.step_state(s) for s in steps])
-            cost = domain.distances_after(states, goal)
-            best = cost == cost.min(axis=1, keepdims=True)
-            p = dist.probs.detach().numpy()
-            agree.extend(p.argmax(axis=1) == np.array([int(s.action) for s in steps]))
-            optimal.extend((p * best).sum(axis=1))
-            entropy.extend(dist.entropy().detach().numpy())
-        return float(np.mean(agree)), float(np.mean(optimal)), float(np.mean(entropy))
+    def learned(name: str, steps: list) -> np.ndarray:
+        views = np.stack([s.observation for s in steps])
+        dist = recognizer.action_distribution(views, domain.validate_goal(name))
+        return dist.probs.detach().numpy().astype(np.float64)
 
-    print(
-        f"{'goal':>5} {'top-1 agreement':>16} {'optimal mass':>13} {'off-route optimal':>18}"
-        f" {'entropy':>8} {'off-route entropy':>18}"
-    )
-    rows = []
-    for name in MINIGRID_AURA_GOALS:
-        agree, optimal, entropy = figures(name, routes[name])
-        others = [steps for other, runs in routes.items() if other != name for steps in runs]
-        _, off_route, off_entropy = figures(name, others)
-        rows.append((name, agree, optimal, off_route, entropy, off_entropy))
-    rows.append(("mean", *np.mean([row[1:] for row in rows], axis=0)))
-    for name, agree, optimal, off_route, entropy, off_entropy in rows:
-        print(
-            f"{name:>5} {agree:16.3f} {optimal:13.3f} {off_route:18.3f}"
-            f" {entropy:8.3f} {off_entropy:18.3f}"
-        )
+    print_table(domain, routes, learned)
+    if args.fixed_point:
+        trpo = fields["trpo"]
+        gamma, coeff = trpo.gamma, trpo.entropy_coeff
+        if coeff <= 0:
+            parser.error("--fixed-point needs the preset's entropy bonus (entropy_coeff > 0)")
+        tables = {
+            name: pg_entropy_fixed_point(domain, domain.validate_goal(name), gamma, coeff)
+            for name in MINIGRID_AURA_GOALS
+        }
+
+        def fixed_point(name: str, steps: list) -> np.ndarray:
+            states = np.array([domain.step_state(s) for s in steps])
+            return tables[name][states[:, 0], states[:, 1], states[:, 2]]
+
+        print(f"\nthe fixed point pi = softmax(Q^pi / {coeff:g}) at gamma {gamma:g}")
+        print_table(domain, routes, fixed_point)
+        print_distance_to(routes, learned, fixed_point, "fixed point")
     if meta:
         # A copy whose episodes reach its goal from the first iteration has
         # little for its few TRPO steps to sharpen: it stays as unsure as the

@@ -5,6 +5,7 @@ from __future__ import annotations
 from functools import partial
 
 import numpy as np
+import pytest
 from _loader import load_module
 from gdgr_bench.baselines.distances import kl_divergence
 
@@ -44,6 +45,43 @@ def test_boltzmann_recognizer_runs_through_the_harness():
     script = _script()
     config = script.PolicyDistanceConfig(policy="boltzmann", boltzmann=(0.9, 0.05))
     assert script.policy_label(config) == "boltzmann-0.9-0.05"
+    results = evaluate(
+        partial(script.PolicyDistanceRecognizer, config),
+        "gdgr/minigrid-tiny-v0",
+        seeds=(0,),
+        progress=False,
+    )
+    assert results.aggregates["n_failed"] == 0
+    assert results.aggregates["overall"]["accuracy"]["mean"] >= 0.5
+
+
+def test_pg_entropy_fixed_point_sharpens_toward_shortest_paths_as_c_falls():
+    script = _script()
+    domain = make_domain({"family": "minigrid"})
+    goal = Goal((7, 7), discrete=True)
+    dist = domain.distance_table(goal)
+    free = np.isfinite(dist) & (dist > 0)
+    states = np.indices(dist.shape).reshape(3, -1).T
+    after = domain.distances_after(states, goal).reshape(*dist.shape, -1)
+    shortest = after == after.min(axis=-1, keepdims=True)
+    entropy, mass = {}, {}
+    for c in (0.2, 0.01):
+        table = script.pg_entropy_fixed_point(domain, goal, gamma=0.9, coeff=c)
+        np.testing.assert_allclose(table.sum(axis=-1), 1.0)
+        entropy[c] = float((-(table * np.log(table)).sum(axis=-1))[free].mean())
+        mass[c] = float((table * shortest).sum(axis=-1)[free].mean())
+    # DRACO's c = 0.2 leaves its policies nearly uniform (log 3 = 1.10 nats),
+    # as its trained ones are; a small c leaves the shortest paths only.
+    assert entropy[0.2] > 1.0 > 0.2 > entropy[0.01]
+    assert mass[0.01] > 0.95 > 0.6 > mass[0.2] > 1 / 3
+    with pytest.raises(ValueError, match="gamma < 1"):
+        script.pg_entropy_fixed_point(domain, goal, gamma=1.0, coeff=0.2)
+
+
+def test_pg_entropy_recognizer_runs_through_the_harness():
+    script = _script()
+    config = script.PolicyDistanceConfig(policy="pg-entropy", pg_entropy=(0.9, 0.2))
+    assert script.policy_label(config) == "pg-entropy-0.9-0.2"
     results = evaluate(
         partial(script.PolicyDistanceRecognizer, config),
         "gdgr/minigrid-tiny-v0",
