@@ -127,7 +127,8 @@ def main() -> None:
     labels = [" ".join(map(str, s)) for s in sets]
     title = (
         f"gdgr/minigrid-aura-v0: DRACO ({variant}: {config.iterations} iterations, gamma "
-        f"{trpo.gamma:g}, entropy_coeff {trpo.entropy_coeff:g}) mean accuracy over the "
+        f"{trpo.gamma:g}, entropy_coeff {trpo.entropy_coeff:g}, {trpo.batch_episodes} episodes "
+        "an iteration) mean accuracy over the "
         "cells / macro F1 per training seed"
     )
     print_seed_table(title, labels, rows, lambda score: f"{score[0]:.3f} / {score[1]:.3f}")
