@@ -52,7 +52,7 @@ from gc_aura_training_seeds import (  # noqa: E402
     score,
     trpo_from_options,
 )
-from gdgr_bench.baselines.deep_common import PRESET_MINUTES, memory_stem, training_preset
+from gdgr_bench.baselines.deep_common import memory_stem, training_preset
 from gdgr_bench.baselines.draco import DracoConfig, DracoRecognizer
 
 from gdgr_bench.core import Budget
@@ -93,7 +93,7 @@ def main() -> None:
     preset = training_preset("draco", "minigrid")
     trpo, suffix = trpo_from_options(preset["trpo"], args)
     options: dict[str, Any] = {"trpo": trpo}
-    minutes = PRESET_MINUTES.get(("draco", "minigrid"))
+    minutes = preset.get("max_minutes")
     if args.iterations is not None:
         if args.iterations < 1:
             parser.error(f"--iterations must be at least 1, got {args.iterations}")
@@ -104,6 +104,7 @@ def main() -> None:
     if minutes is not None:
         # Larger batches lengthen each iteration; the cap only guards a stall.
         minutes *= trpo.batch_episodes / preset["trpo"].batch_episodes
+        options["max_minutes"] = minutes  # the config's cap, which the phase budget cannot lift
     config = DracoConfig(**{**preset, **options})
     variant = "minigrid" + suffix
     rows = []

@@ -148,13 +148,15 @@ def train(
     and an interrupted one resumes (``GCAuraConfig.checkpoint_every``).
     """
     folder.mkdir(parents=True, exist_ok=True)
-    config = replace(config, memory_dir=str(folder), checkpoint_every=checkpoint_every)
-    recognizer = GCAuraRecognizer(config, seed=seed)
     minutes = PRESET_MINUTES.get(("gc-aura", domain.family))
     if minutes is not None:
         # Larger batches lengthen each iteration; the cap only guards a stall.
         preset_trpo = training_preset("gc-aura", domain.family).get("trpo", GCAuraConfig().trpo)
         minutes *= config.trpo.batch_episodes / preset_trpo.batch_episodes
+    config = replace(
+        config, memory_dir=str(folder), checkpoint_every=checkpoint_every, max_minutes=minutes
+    )
+    recognizer = GCAuraRecognizer(config, seed=seed)
     recognizer.adapt_domain(domain, Budget(seconds=None if minutes is None else minutes * 60))
     summary = recognizer.trained.get((domain.domain_id, None), "loaded")
     if isinstance(summary, dict):
