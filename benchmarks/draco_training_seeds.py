@@ -16,7 +16,9 @@ reward units: the policy heads for ``pi ~ exp(A / C)``), ``--batch-episodes
 B`` with B episodes an iteration (the paper's 20), and ``--iterations N``
 with N TRPO iterations a goal instead of the paper's 350 (the preset's
 per-goal wall-clock cap grows with the iterations and the batch, so that it
-still only guards against a stall); each defaults to the preset's. The
+still only guards against a stall; ``--max-minutes M`` sets it, for a slow or
+shared machine); each defaults to the preset's. A policy stopped by the cap
+(its sidecar's ``training.stopped``) is named in a warning. The
 folder's name says which were set (``-gamma<G>``, ``-ent<C>``,
 ``-batch<B>``, ``-it<N>``).
 
@@ -74,7 +76,15 @@ def train(config: DracoConfig, seed: int, folder: Path, minutes: float | None) -
         recognizer.adapt_domain(domain, Budget())
         recognizer.adapt_goals([goal], Budget(seconds=None if minutes is None else minutes * 60))
         sidecar = folder / f"{memory_stem(domain.domain_id, goal)}.json"
-        steps += int(json.loads(sidecar.read_text())["training"]["env_steps"])
+        training = json.loads(sidecar.read_text())["training"]
+        steps += int(training["env_steps"])
+        if training.get("stopped") == "seconds":
+            print(
+                f"warning: {goal}'s policy in {folder} stopped on the wall-clock cap after "
+                f"{training['iterations']} iterations (--max-minutes raises it; delete its "
+                "files to retrain)",
+                file=sys.stderr,
+            )
     return steps
 
 
@@ -83,6 +93,13 @@ def main() -> None:
     parser.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument(
         "--iterations", type=int, default=None, help="TRPO iterations a goal (preset: 350)"
+    )
+    parser.add_argument(
+        "--max-minutes",
+        type=float,
+        default=None,
+        help="wall-clock cap of one goal's training (default: the preset's 3, grown with "
+        "--iterations and --batch-episodes)",
     )
     add_trpo_options(parser)
     add_scoring_options(parser, Path("out/draco_training_seeds"))
@@ -104,6 +121,11 @@ def main() -> None:
     if minutes is not None:
         # Larger batches lengthen each iteration; the cap only guards a stall.
         minutes *= trpo.batch_episodes / preset["trpo"].batch_episodes
+    if args.max_minutes is not None:
+        if args.max_minutes <= 0:
+            parser.error(f"--max-minutes must be positive, got {args.max_minutes}")
+        minutes = args.max_minutes
+    if minutes is not None:
         options["max_minutes"] = minutes  # the config's cap, which the phase budget cannot lift
     config = DracoConfig(**{**preset, **options})
     variant = "minigrid" + suffix
