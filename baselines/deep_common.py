@@ -1311,13 +1311,26 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # 700, training seed 0: the same runs continued, their first 350
         # iterations equal to the shipped policies' curves): 0.875 / 0.875
         # against 0.875 / 0.88, at 10% / 3 goals 0.775 / 0.80 against 0.725 /
-        # 0.825, for 5.6M env steps against 3.7M. The policies are at their
-        # fixed point by 350, so the paper's count stays.
-        # GC-AURA's one goal-conditioned policy does not gain from it (see
-        # its MiniGrid preset).
+        # 0.825, for 5.6M env steps against 3.7M. More iterations do not
+        # bring them nearer their fixed point, so the paper's count stays.
+        # A larger batch does: that fixed point, pi = softmax(Q^pi / c) over
+        # the policy's own values, solved exactly on the symbolic grid
+        # (benchmarks/distance_ceiling.py, its pg-entropy column), scores
+        # 0.906 / 0.925 / 0.875 on 10-13 / 14-17 / 18-21, and at c = 0.2 its
+        # preferences are so slight that the gradient noise of 20 episodes
+        # turns them (policy_agreement.py --fixed-point: the trained
+        # policies' likeliest action is the fixed point's on 84% of their
+        # own routes' states). With 40 episodes an iteration
+        # (draco_training_seeds.py --batch-episodes 40) training seeds 0 / 1
+        # score 0.906 / 0.931 / 0.881 and 0.906 / 0.9125 / 0.881 there,
+        # against 20 episodes' 0.875 / 0.88 / 0.844 and 0.85 / 0.84 / 0.825:
+        # at the fixed point, for 6.6M env steps against 3.7M (the longest
+        # goal, 1x7, 4.4-6.1 min here beside another training).
+        # GC-AURA's one goal-conditioned policy does not gain from the bonus
+        # (see its MiniGrid preset).
         return {
             "iterations": 350,
-            "trpo": TRPOConfig(num_envs=10, gamma=0.9, entropy_coeff=0.2),
+            "trpo": TRPOConfig(num_envs=10, gamma=0.9, entropy_coeff=0.2, batch_episodes=40),
             "exploring_starts": 1.0,
         }
     if recognizer == "draco" and family == "pointmaze":
@@ -1699,7 +1712,9 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
 
 #: Wall-clock cap (minutes) of each shipped training (per goal for DRACO).
 PRESET_MINUTES: dict[tuple[str, str], float] = {
-    ("draco", "minigrid"): 3.0,
+    # A guard against a stall: about 3x the longest goal at 40 episodes an
+    # iteration here (1x7, 6.1 min beside another training).
+    ("draco", "minigrid"): 20.0,
     ("draco", "pointmaze"): 8.0,
     ("gc-aura", "panda-reach"): 35.0,
 }
