@@ -74,7 +74,7 @@ import torch
 torch.set_num_threads(1)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from gdgr_bench.baselines.deep_common import DistanceAccumulator  # noqa: E402
+from gdgr_bench.baselines.deep_common import DistanceAccumulator, training_preset  # noqa: E402
 from gdgr_bench.baselines.distances import kl_divergence, wasserstein_l1  # noqa: E402
 
 from gdgr_bench.actors.pointmaze import (  # noqa: E402
@@ -282,8 +282,11 @@ FAMILY_POLICIES = {
 }
 #: ``(gamma, T)`` of the default ``"boltzmann"`` policy: GRAQL's defaults.
 BOLTZMANN_DEFAULT = (0.9, 0.05)
-#: ``(gamma, c)`` of the default ``"pg-entropy"`` policy: DRACO's MiniGrid preset.
-PG_ENTROPY_DEFAULT = (0.9, 0.2)
+#: ``(gamma, c)`` of the default ``"pg-entropy"`` policy: DRACO's MiniGrid preset's.
+PG_ENTROPY_DEFAULT = (
+    training_preset("draco", "minigrid")["trpo"].gamma,
+    training_preset("draco", "minigrid")["trpo"].entropy_coeff,
+)
 
 
 @dataclass

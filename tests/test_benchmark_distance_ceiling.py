@@ -41,20 +41,6 @@ def test_boltzmann_policy_grades_actions_and_favours_the_nearer_goal():
     assert kl["3x1"] < kl["7x1"], kl
 
 
-def test_boltzmann_recognizer_runs_through_the_harness():
-    script = _script()
-    config = script.PolicyDistanceConfig(policy="boltzmann", boltzmann=(0.9, 0.05))
-    assert script.policy_label(config) == "boltzmann-0.9-0.05"
-    results = evaluate(
-        partial(script.PolicyDistanceRecognizer, config),
-        "gdgr/minigrid-tiny-v0",
-        seeds=(0,),
-        progress=False,
-    )
-    assert results.aggregates["n_failed"] == 0
-    assert results.aggregates["overall"]["accuracy"]["mean"] >= 0.5
-
-
 def test_pg_entropy_fixed_point_sharpens_toward_shortest_paths_as_c_falls():
     script = _script()
     domain = make_domain({"family": "minigrid"})
@@ -78,10 +64,17 @@ def test_pg_entropy_fixed_point_sharpens_toward_shortest_paths_as_c_falls():
         script.pg_entropy_fixed_point(domain, goal, gamma=1.0, coeff=0.2)
 
 
-def test_pg_entropy_recognizer_runs_through_the_harness():
+@pytest.mark.parametrize(
+    ("fields", "label"),
+    [
+        ({"policy": "boltzmann", "boltzmann": (0.9, 0.05)}, "boltzmann-0.9-0.05"),
+        ({"policy": "pg-entropy", "pg_entropy": (0.9, 0.2)}, "pg-entropy-0.9-0.2"),
+    ],
+)
+def test_minigrid_policy_recognizers_run_through_the_harness(fields, label):
     script = _script()
-    config = script.PolicyDistanceConfig(policy="pg-entropy", pg_entropy=(0.9, 0.2))
-    assert script.policy_label(config) == "pg-entropy-0.9-0.2"
+    config = script.PolicyDistanceConfig(**fields)
+    assert script.policy_label(config) == label
     results = evaluate(
         partial(script.PolicyDistanceRecognizer, config),
         "gdgr/minigrid-tiny-v0",
