@@ -254,3 +254,21 @@ def test_run_says_why_problems_failed(tmp_path):
     assert f"warning: {failed} of {len(records)} problems failed" in result.output
     assert f"{failed} x inference (exception)" in result.output
     assert "RuntimeError: boom in observe" in result.output
+
+
+def test_a_nested_override_changes_only_the_preset_fields_it_names():
+    from gdgr_bench.baselines.trpo import TRPOConfig
+
+    from gdgr_bench.recognizers import over_preset, training_preset
+
+    preset = training_preset("draco", "minigrid")
+    for value in ('{"batch_episodes": 20}', {"batch_episodes": 20}):
+        merged = over_preset(preset, {"trpo": value, "iterations": "5"})
+        trpo = merged["trpo"]
+        assert trpo.batch_episodes == 20
+        assert (trpo.gamma, trpo.entropy_coeff) == (preset["trpo"].gamma, 0.2)
+        assert merged["iterations"] == "5" and merged["exploring_starts"] == 1.0
+    assert over_preset(preset, {"trpo": TRPOConfig()})["trpo"] == TRPOConfig()
+    assert preset["trpo"].batch_episodes == 40  # the preset itself is untouched
+    with pytest.raises(ValueError, match="'trpo' expects a JSON object"):
+        over_preset(preset, {"trpo": "batch_episodes=20"})

@@ -355,7 +355,7 @@ def _with_preset(
     recognizer: Any, suite: Any, overrides: dict[str, Any] | None, preset: bool
 ) -> dict[str, Any] | None:
     """``overrides`` over the recognizer's family training preset when ``preset``."""
-    from gdgr_bench.recognizers import training_preset
+    from gdgr_bench.recognizers import over_preset, training_preset
 
     if not isinstance(recognizer, str):
         if preset:
@@ -363,8 +363,7 @@ def _with_preset(
         return overrides
     base = training_preset(recognizer, suite.spec.family)
     if preset:
-        merged = {**base, **(overrides or {})}
-        return merged or None
+        return over_preset(base, overrides) or None
     missing = sorted(set(base) - set(overrides or {}))
     if missing:
         warnings.warn(

@@ -29,6 +29,7 @@ __all__ = [
     "RecognizerView",
     "check_recognizer",
     "make_recognizer",
+    "over_preset",
     "parse_overrides",
     "training_preset",
 ]
@@ -62,6 +63,23 @@ def training_preset(name: str, family: str) -> dict[str, Any]:
     return deep_preset(name, family)
 
 
+def over_preset(preset: dict[str, Any], overrides: dict[str, Any] | None) -> dict[str, Any]:
+    """``overrides`` over a training preset.
+
+    Where the preset sets a nested config (DRACO's ``trpo``), an override of
+    it given as a dict or a JSON object changes only the fields it names:
+    ``trpo='{"batch_episodes": 20}'`` keeps the preset's discount and
+    entropy bonus. Any other override replaces the preset's value.
+    """
+    merged = dict(preset)
+    for key, value in (overrides or {}).items():
+        nested = preset.get(key)
+        if dataclasses.is_dataclass(nested) and isinstance(value, (str, dict)):
+            value = _coerce(value, type(nested), nested, key)
+        merged[key] = value
+    return merged
+
+
 def _resolve(name_or_path: str) -> Any:
     if name_or_path in RECOGNIZERS:
         return RECOGNIZERS.get(name_or_path)
@@ -70,27 +88,34 @@ def _resolve(name_or_path: str) -> Any:
     raise KeyError(RECOGNIZERS.unknown_message(name_or_path))
 
 
+def _json_object(value: str, name: str) -> dict[str, Any]:
+    """``value`` read as a JSON object, or a ValueError naming the config field."""
+    try:
+        parsed = json.loads(value)
+    except json.JSONDecodeError:
+        parsed = None
+    if not isinstance(parsed, dict):
+        raise ValueError(
+            f"config field {name!r} expects a JSON object such as '{{\"key\": 1}}', got {value!r}"
+        )
+    return parsed
+
+
 def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
     """Turn a CLI string into the field's type (bool, int, float, str, tuple, Optional).
 
     A dict for a field whose default is a dataclass (a nested config, as a
-    results file records it) rebuilds that dataclass from the default. A
-    string for a dict field (``meta_overrides='{"entropy_coeff": 0.5}'``) is
-    read as a JSON object.
+    results file records it) rebuilds that dataclass from the default, and
+    so does a JSON object given as a string (``trpo='{"batch_episodes":
+    20}'`` on the command line). A string for a dict field
+    (``meta_overrides='{"entropy_coeff": 0.5}'``) is read as a JSON object.
     """
+    if isinstance(value, str) and dataclasses.is_dataclass(default):
+        value = _json_object(value, name)
     if isinstance(value, dict) and dataclasses.is_dataclass(default):
         return _apply_overrides(default, value, f"config field {name!r}")
     if isinstance(value, str) and isinstance(default, dict):
-        try:
-            parsed = json.loads(value)
-        except json.JSONDecodeError:
-            parsed = None
-        if not isinstance(parsed, dict):
-            raise ValueError(
-                f"config field {name!r} expects a JSON object such as "
-                f"'{{\"key\": 1}}', got {value!r}"
-            )
-        return parsed
+        return _json_object(value, name)
     if isinstance(value, list) and isinstance(default, tuple):
         return tuple(value)  # JSON has no tuples
     if not isinstance(value, str):
