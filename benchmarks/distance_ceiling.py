@@ -243,8 +243,7 @@ def pg_entropy_fixed_point(
         raise ValueError(f"pg-entropy needs 0 < gamma < 1, got {gamma}")
     dist = domain.distance_table(goal)
     shape = dist.shape
-    states = np.indices(shape).reshape(len(shape), -1).T
-    nxt = domain.next_states(states)
+    nxt = domain.next_states(domain.all_states())
     flat_next = np.ravel_multi_index(tuple(nxt[..., i] for i in range(len(shape))), shape)
     n, num_actions = flat_next.shape
     d_next = dist.reshape(-1)[flat_next]

@@ -49,6 +49,7 @@ from distance_ceiling import cell_accuracy  # noqa: E402
 from gc_aura_training_seeds import (  # noqa: E402
     add_scoring_options,
     add_trpo_options,
+    batch_scaled_cap,
     log_training_progress,
     print_seed_table,
     score,
@@ -98,7 +99,7 @@ def main() -> None:
         "--max-minutes",
         type=float,
         default=None,
-        help="wall-clock cap of one goal's training (default: the preset's 3, grown with "
+        help="wall-clock cap of one goal's training (default: the preset's, grown with "
         "--iterations and --batch-episodes)",
     )
     add_trpo_options(parser)
@@ -118,9 +119,7 @@ def main() -> None:
         suffix += f"-it{args.iterations}"
         if minutes is not None:
             minutes *= args.iterations / preset["iterations"]
-    if minutes is not None:
-        # Larger batches lengthen each iteration; the cap only guards a stall.
-        minutes *= trpo.batch_episodes / preset["trpo"].batch_episodes
+    minutes = batch_scaled_cap(minutes, trpo, preset["trpo"])
     if args.max_minutes is not None:
         if args.max_minutes <= 0:
             parser.error(f"--max-minutes must be positive, got {args.max_minutes}")

@@ -132,6 +132,19 @@ def print_seed_table(
     print("| mean | " + " | ".join(cell(m) for m in means) + " |")
 
 
+def batch_scaled_cap(
+    minutes: float | None, trpo: TRPOConfig, preset_trpo: TRPOConfig
+) -> float | None:
+    """A preset's wall-clock cap grown with the batch: larger batches lengthen each iteration.
+
+    The cap only guards against a stall, so a run with more episodes an
+    iteration than the preset's gets proportionally longer (``None``: no cap).
+    """
+    if minutes is None:
+        return None
+    return minutes * trpo.batch_episodes / preset_trpo.batch_episodes
+
+
 def trpo_from_options(trpo: TRPOConfig, args: argparse.Namespace) -> tuple[TRPOConfig, str]:
     """``trpo`` with the options given, and the folder-name suffix that says which."""
     given = {f: getattr(args, f) for f in TRPO_OPTIONS if getattr(args, f) is not None}
@@ -148,11 +161,10 @@ def train(
     and an interrupted one resumes (``GCAuraConfig.checkpoint_every``).
     """
     folder.mkdir(parents=True, exist_ok=True)
-    minutes = PRESET_MINUTES.get(("gc-aura", domain.family))
-    if minutes is not None:
-        # Larger batches lengthen each iteration; the cap only guards a stall.
-        preset_trpo = training_preset("gc-aura", domain.family).get("trpo", GCAuraConfig().trpo)
-        minutes *= config.trpo.batch_episodes / preset_trpo.batch_episodes
+    preset_trpo = training_preset("gc-aura", domain.family).get("trpo", GCAuraConfig().trpo)
+    minutes = batch_scaled_cap(
+        PRESET_MINUTES.get(("gc-aura", domain.family)), config.trpo, preset_trpo
+    )
     config = replace(
         config, memory_dir=str(folder), checkpoint_every=checkpoint_every, max_minutes=minutes
     )

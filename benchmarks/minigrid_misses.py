@@ -56,8 +56,7 @@ def exact_q_table(domain: MiniGridDomain, goal: Goal, gamma: float) -> np.ndarra
     ``t``, which the state does not hold); stepping into lava is worth 0.
     """
     shape = domain.distance_table(goal).shape
-    states = np.indices(shape).reshape(len(shape), -1).T
-    return (gamma ** domain.distances_after(states, goal)).reshape(*shape, -1)
+    return (gamma ** domain.distances_after(domain.all_states(), goal)).reshape(*shape, -1)
 
 
 class ExactValueGRAQL(GRAQLRecognizer):
@@ -118,16 +117,16 @@ def explain_problem(path: Path, seed: int, index: int) -> list[dict[str, Any]]:
     return rows
 
 
-def exact_value_outcomes(path: Path) -> dict[tuple[int, int], bool]:
-    """Whether GRAQL's rule on exact values guesses each problem of a GRAQL results file.
+def exact_value_outcomes(results: Results, path: Path) -> dict[tuple[int, int], bool]:
+    """Whether GRAQL's rule on exact values guesses each problem of a GRAQL run.
 
-    Runs :class:`ExactValueGRAQL` with the file's GRAQL config on its seeds and
-    split, through the harness (so ties break as they do for the file's run).
+    Runs :class:`ExactValueGRAQL` with the run's GRAQL config on its seeds and
+    split, through the harness (so ties break as they do for the run).
+    ``path`` names the results file in errors.
 
     Raises:
         SystemExit: If the file is not a GRAQL run.
     """
-    results = Results.load(path)
     exact = evaluate(
         partial(ExactValueGRAQL, _graql_config(results, path)),
         SUITE,
@@ -138,9 +137,14 @@ def exact_value_outcomes(path: Path) -> dict[tuple[int, int], bool]:
     return {(r["seed"], r["index"]): r["guess"] == r["true_index"] for r in exact.records}
 
 
-def explain_misses(path: Path, observability: float | None = None) -> list[dict[str, Any]]:
-    """One dict per missed problem (optionally of one observability), in file order."""
-    results = Results.load(path)
+def explain_misses(
+    path: Path, observability: float | None = None, results: Results | None = None
+) -> list[dict[str, Any]]:
+    """One dict per missed problem (optionally of one observability), in file order.
+
+    ``results``: the file already loaded (read from ``path`` otherwise).
+    """
+    results = Results.load(path) if results is None else results
     if results.data["suite"]["id"] != SUITE:
         raise SystemExit(f"{path} is of {results.data['suite']['id']}, not {SUITE}")
     missed = {
@@ -195,8 +199,9 @@ def main() -> None:
     if args.explain is not None:
         print_explanation(explain_problem(args.results, *args.explain))
         return
-    rows = explain_misses(args.results, args.observability)
-    exact = exact_value_outcomes(args.results) if args.exact else None
+    results = Results.load(args.results)
+    rows = explain_misses(args.results, args.observability, results)
+    exact = exact_value_outcomes(results, args.results) if args.exact else None
     header = (
         "| seed | problem | obs | true | guess | actions fit true / guess | steps to true / guess |"
     )
@@ -226,7 +231,7 @@ def main() -> None:
     print(f"\n{len(rows)} misses: " + ", ".join(f"{n} where {k}" for k, n in kinds.items()))
     print(f"{nearer} of them chose a goal nearer the first observed state than the true one")
     if exact is not None:
-        print(exact_summary(args.results, exact, args.observability))
+        print(exact_summary(results, exact, args.observability))
 
 
 def print_explanation(rows: list[dict[str, Any]]) -> None:
@@ -249,12 +254,12 @@ def print_explanation(rows: list[dict[str, Any]]) -> None:
 
 
 def exact_summary(
-    path: Path, exact: dict[tuple[int, int], bool], observability: float | None = None
+    results: Results, exact: dict[tuple[int, int], bool], observability: float | None = None
 ) -> str:
     """The learned tables' and the exact values' hits and misses side by side, one line."""
     records = [
         r
-        for r in Results.load(path).records
+        for r in results.records
         if observability is None or float(r["tags"]["observability"]) == observability
     ]
     learned = {(r["seed"], r["index"]): r["guess"] == r["true_index"] for r in records}

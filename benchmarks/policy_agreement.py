@@ -34,7 +34,7 @@ trained from the domain's one start never visits most states; see
         [--meta-iterations 0 | --memory-dir DIR] [--init-temperature T] \
         [--finetune-iterations K]
 
-``--fixed-point`` (DRACO, GC-AURA) adds the same figures for the policies
+``--fixed-point`` (DRACO) adds the same figures for the policies
 DRACO's objective converges to, ``pi = softmax(Q^pi / c)`` with the preset's
 gamma and entropy bonus ``c`` (``distance_ceiling.pg_entropy_fixed_point``,
 solved on the symbolic grid), and per goal the mean ``KL(learned || fixed
@@ -77,6 +77,11 @@ SEEDS = range(10_000, 10_040)
 ProbsOf = Callable[[str, list], np.ndarray]
 
 
+def other_routes(routes: dict[str, list], name: str) -> list:
+    """The actor's runs toward every goal but ``name``: where ``name``'s policy meets other actors."""
+    return [steps for other, runs in routes.items() if other != name for steps in runs]
+
+
 def route_figures(
     domain: MiniGridDomain, name: str, steps_lists: list, probs_of: ProbsOf
 ) -> tuple[float, float, float]:
@@ -103,7 +108,7 @@ def print_table(domain: MiniGridDomain, routes: dict[str, list], probs_of: Probs
     rows = []
     for name in MINIGRID_AURA_GOALS:
         agree, optimal, entropy = route_figures(domain, name, routes[name], probs_of)
-        others = [steps for other, runs in routes.items() if other != name for steps in runs]
+        others = other_routes(routes, name)
         _, off_route, off_entropy = route_figures(domain, name, others, probs_of)
         rows.append((name, agree, optimal, off_route, entropy, off_entropy))
     rows.append(("mean", *np.mean([row[1:] for row in rows], axis=0)))
@@ -122,7 +127,7 @@ def print_distance_to(
     rows: list[tuple[str, float, float]] = []
     for name in MINIGRID_AURA_GOALS:
         means = []
-        others = [steps for other, runs in routes.items() if other != name for steps in runs]
+        others = other_routes(routes, name)
         for steps_lists in (routes[name], others):
             kl = []
             for steps in steps_lists:
@@ -165,8 +170,8 @@ def main() -> None:
     parser.add_argument(
         "--fixed-point",
         action="store_true",
-        help="draco, gc-aura: also the fixed point pi = softmax(Q^pi / c) of the "
-        "preset's objective, and each policy's KL from it",
+        help="draco: also the fixed point pi = softmax(Q^pi / c) of the preset's "
+        "objective, and each policy's KL from it",
     )
     args = parser.parse_args()
     meta = args.recognizer == "meta-aura"
@@ -177,8 +182,9 @@ def main() -> None:
     for flag in ("meta_iterations", "init_temperature", "finetune_iterations"):
         if not meta and getattr(args, flag) is not None:
             parser.error(f"--{flag.replace('_', '-')} is for meta-aura")
-    if meta and args.fixed_point:
-        parser.error("--fixed-point is for draco and gc-aura")
+    if args.fixed_point and args.recognizer != "draco":
+        # Only DRACO's preset trains with the entropy bonus whose fixed point this is.
+        parser.error("--fixed-point is for draco")
     torch.set_num_threads(1)
     domain = make_domain({"family": "minigrid"})
     assert isinstance(domain, MiniGridDomain)
@@ -223,8 +229,6 @@ def main() -> None:
     if args.fixed_point:
         trpo = fields["trpo"]
         gamma, coeff = trpo.gamma, trpo.entropy_coeff
-        if coeff <= 0:
-            parser.error("--fixed-point needs the preset's entropy bonus (entropy_coeff > 0)")
         tables = {
             name: pg_entropy_fixed_point(domain, domain.validate_goal(name), gamma, coeff)
             for name in MINIGRID_AURA_GOALS

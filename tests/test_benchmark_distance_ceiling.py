@@ -47,8 +47,7 @@ def test_pg_entropy_fixed_point_sharpens_toward_shortest_paths_as_c_falls():
     goal = Goal((7, 7), discrete=True)
     dist = domain.distance_table(goal)
     free = np.isfinite(dist) & (dist > 0)
-    states = np.indices(dist.shape).reshape(3, -1).T
-    after = domain.distances_after(states, goal).reshape(*dist.shape, -1)
+    after = domain.distances_after(domain.all_states(), goal).reshape(*dist.shape, -1)
     shortest = after == after.min(axis=-1, keepdims=True)
     entropy, mass = {}, {}
     for c in (0.2, 0.01):

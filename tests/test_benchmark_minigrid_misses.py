@@ -36,9 +36,10 @@ def test_exact_q_table_is_the_discounted_shortest_path_value():
 def test_graqls_one_miss_at_30_percent_is_the_learnings_not_the_rules():
     script = load_module("benchmarks/minigrid_misses.py")
     (row,) = SUBMISSIONS.glob("gdgr-minigrid-aura-v0__graql__*.json")
-    exact = script.exact_value_outcomes(row)
+    results = script.Results.load(row)
+    exact = script.exact_value_outcomes(results, row)
     assert len(exact) == 120 and exact[(0, 15)]  # exact Q-values guess it
-    summary = script.exact_summary(row, exact, observability=0.3)
+    summary = script.exact_summary(results, exact, observability=0.3)
     assert "the learned tables miss 1, the exact values 0" in summary
 
 

@@ -504,6 +504,14 @@ class MiniGridDomain(Domain):
                     stack.append((fx, fy))
         return seen
 
+    def all_states(self) -> np.ndarray:
+        """Every ``(x, y, direction)`` of the grid, walls included: int ``(size * size * 4, 3)``.
+
+        In the order of a C-order reshape of :meth:`distance_table`, so
+        ``f(domain.all_states()).reshape(size, size, 4, ...)`` tabulates ``f``.
+        """
+        return np.indices((self._size, self._size, 4)).reshape(3, -1).T
+
     def next_states(self, states: np.ndarray) -> np.ndarray:
         """Next state of each state under each action.
 
