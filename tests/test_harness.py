@@ -17,6 +17,7 @@ from rich.console import Console
 
 from gdgr_bench.core import validate_posterior
 from gdgr_bench.harness import (
+    MAX_RESULTS_BYTES,
     Results,
     evaluate,
     journal_path,
@@ -500,7 +501,7 @@ def test_tampered_record_and_schema_errors(uniform_file):
 def test_load_results_rejects_big_and_non_json(tmp_path):
     big = tmp_path / "big.json"
     with open(big, "wb") as fh:
-        fh.truncate(51 * 1024 * 1024)
+        fh.truncate(MAX_RESULTS_BYTES + 1)  # sparse: no disk used
     with pytest.raises(ValueError, match="MiB"):
         load_results(big)
     bad = tmp_path / "bad.json"

@@ -47,8 +47,13 @@ __all__ = [
 FORMAT = "gdgr-bench-results"
 SCHEMA_VERSION = 1
 SCHEMA_PATH = Path(__file__).with_name("results.schema.json")
-#: Larger files are refused by :func:`load_results` (leaderboard uploads included).
-MAX_RESULTS_BYTES = 50 * 1024 * 1024
+#: Larger files are refused by :func:`load_results`, before parsing, so a stray
+#: huge file cannot exhaust memory. It must stay above what the harness itself
+#: writes: a file grows by ~1.5 KB a problem, and 200 PandaReach seeds (40,000
+#: problems, ``benchmarks/target_margins.py --seeds $(seq 100 299)``) write 60
+#: MiB, which the earlier 50 MiB refused after the run. Leaderboard uploads
+#: have their own, tighter cap (:data:`gdgr_bench.leaderboard.checks.MAX_BYTES`).
+MAX_RESULTS_BYTES = 512 * 1024 * 1024
 
 _TIMING_KEYS = ("wall_s", "cpu_s", "latency_s")
 
