@@ -1700,7 +1700,11 @@ def _preset(recognizer: str, family: str) -> dict[str, Any]:
         # / 18-21 against 0.76 / 0.825 / 0.79, and 0.825 against 0.77 on the
         # dynamic split 10-12; on the rows' seeds 0-2 macro F1 0.60 / 0.71
         # (accuracy 0.72) and 0.55 / 0.61 (0.80) on the dynamic split
-        # (docs/results.md).
+        # (docs/results.md). From it, fine-tune batches of 40 / 80 episodes
+        # score 0.746 / 0.733 over minigrid-aura 10-21 against 0.740 at 20,
+        # and the other KL (kl_direction=observed_to_policy) 0.735 against
+        # 0.740; DRACO's 40-episode recipe for 60 iterations scored 0.59 on
+        # seeds 10-11 (the preset 0.575) at 2.9M env steps a seed (stop 40).
         return {
             "meta_exploring_starts": 1.0,
             "meta_reward_shaping": 1.0,
