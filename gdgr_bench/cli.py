@@ -103,8 +103,12 @@ def _split_extras(
             config_items.append(word)
         elif seeds is not None and word.lstrip("-").isdigit():
             seed_words.append(word)
+        elif seeds is not None and "=" not in word:
+            raise ValueError(f"--seeds takes integers, got {word!r}")
         else:
             raise ValueError(f"unexpected argument {word!r}")
+    if seeds is not None and not seed_words:
+        raise ValueError("--seeds was given no seed")
     try:
         seed_list = [int(w) for w in seed_words] if seed_words else [0]
     except ValueError:
@@ -301,14 +305,38 @@ def demo(
 
 
 def _load_all(files: list[Path]) -> list:
-    from gdgr_bench.harness import Results
+    """The files as Results, or a clear error naming the first that is not one.
 
+    Checks the schema's top-level fields and their JSON types (not the whole
+    schema: ``validate`` does that, and takes seconds on a big file), so that
+    ``report`` and ``plot`` say which file lacks what instead of a KeyError.
+    """
+    from gdgr_bench.harness import Results
+    from gdgr_bench.harness.results import results_schema
+
+    schema = results_schema()
+    kinds = {"object": dict, "array": list}
     loaded = []
     for f in files:
         try:
-            loaded.append(Results.load(f))
+            results = Results.load(f)
         except ValueError as exc:
             raise _fail(str(exc)) from None
+        missing = [key for key in schema["required"] if key not in results.data]
+        wrong = [
+            f"{key} is not a JSON {spec['type']}"
+            for key, spec in schema["properties"].items()
+            if key in results.data
+            and spec.get("type") in kinds
+            and not isinstance(results.data[key], kinds[spec["type"]])
+        ]
+        if missing or wrong:
+            faults = [f"lacks {', '.join(missing)}"] if missing else []
+            raise _fail(
+                f"{f} is not a results file ({'; '.join(faults + wrong)}); "
+                f"run 'gdgr-bench validate {f}'"
+            )
+        loaded.append(results)
     return loaded
 
 
@@ -369,7 +397,11 @@ def plot(
     """Write F1-vs-observability, online-accuracy and F1-vs-cost figures."""
     from gdgr_bench.harness.report import plot_results
 
-    for path in plot_results(_load_all(files), out):
+    try:
+        paths = plot_results(_load_all(files), out)
+    except KeyError as exc:
+        raise _fail(f"a results file lacks the field {exc}; run 'validate' on it") from None
+    for path in paths:
         _console.print(f"wrote {path}")
 
 

@@ -272,3 +272,99 @@ def test_a_nested_override_changes_only_the_preset_fields_it_names():
     assert preset["trpo"].batch_episodes == 40  # the preset itself is untouched
     with pytest.raises(ValueError, match="'trpo' expects a JSON object"):
         over_preset(preset, {"trpo": "batch_episodes=20"})
+
+
+#: The README's Protocol class, filled in: class attributes and no ``__init__``.
+_MINIMAL_RECOGNIZER = """
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MyConfig:
+    first_weight: float = 1.0
+
+
+class MyRecognizer:
+    name = "mine"
+    view = "observation"
+    config = MyConfig()
+
+    def adapt_domain(self, domain, budget): ...
+    def adapt_goals(self, goals, budget):
+        self.n = len(goals)
+    def reset_problem(self): ...
+    def observe(self, step): ...
+    def posterior(self):
+        return np.full(self.n, 1.0 / self.n)
+    def update_memory(self, outcome): ...
+
+
+SEEDS = []
+
+
+class Seeded(MyRecognizer):
+    def __init__(self, seed=0):
+        SEEDS.append(seed)
+"""
+
+
+def test_the_readme_minimal_recognizer_runs_everywhere(tmp_path, monkeypatch):
+    # The checker, evaluate() and the CLI build a user's class the same way
+    # (recognizers.construct): one with no __init__ used to pass the first two
+    # and crash the third (TypeError: MyRecognizer() takes no arguments).
+    from gdgr_bench.harness import evaluate
+    from gdgr_bench.recognizers import check_recognizer
+    from gdgr_bench.registry import load_target
+
+    (tmp_path / "my_recognizer.py").write_text(_MINIMAL_RECOGNIZER, encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    minimal = load_target("my_recognizer:MyRecognizer")
+    check_recognizer(minimal, TINY, max_problems=1)
+    out = tmp_path / "mine.json"
+    args = ["run", "--suite", TINY, "--recognizer", "my_recognizer:MyRecognizer"]
+    result = runner.invoke(app, [*args, "--out", str(out), "--no-progress"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(out.read_text())["recognizer"]["name"] == "mine"
+    # Without a config parameter, --config cannot reach the class: say so.
+    bad = ["--out", str(tmp_path / "x.json"), "--no-progress", "--config", "first_weight=3"]
+    result = runner.invoke(app, [*args, *bad])
+    assert result.exit_code == 2, result.output
+    assert "takes no 'config' argument" in result.output
+    # A class that takes a seed gets each sequence's seed, as registry ones do.
+    seeded = load_target("my_recognizer:Seeded")
+    evaluate(seeded, TINY, seeds=(0, 3), progress=False)
+    assert sorted(set(load_target("my_recognizer:SEEDS"))) == [0, 3]
+
+
+def test_training_preset_refuses_misspelt_names():
+    from gdgr_bench.recognizers import training_preset
+
+    with pytest.raises(KeyError, match="Did you mean 'pointmaze'"):
+        training_preset("gc-aura", "pointmaz")
+    with pytest.raises(KeyError, match="Did you mean 'gc-aura'"):
+        training_preset("gcaura", "pointmaze")
+    assert training_preset("mypkg.mod:Mine", "pointmaze") == {}
+
+
+def test_bad_seeds_and_non_results_files_get_clear_errors(tmp_path):
+    base = ["run", "--suite", TINY, "--recognizer", "uniform", "--no-progress"]
+    base += ["--out", str(tmp_path / "x.json")]
+    for seeds, message in (
+        (["--seeds="], "--seeds was given no seed"),
+        (["--seeds=-1"], "seeds must be integers from 0 to 2**32 - 1, got [-1]"),
+        (["--seeds", str(2**70)], "seeds must be integers from 0 to 2**32 - 1"),
+        (["--seeds", "0", "a"], "--seeds takes integers, got 'a'"),
+    ):
+        result = runner.invoke(app, [*base, *seeds])
+        assert result.exit_code == 2 and message in result.output, (seeds, result.output)
+    assert not (tmp_path / "x.json").exists()
+    stray = tmp_path / "stray.json"
+    stray.write_text('{"a": 1}')
+    for command in (["plot", str(stray), "--out", str(tmp_path / "fig")], ["report", str(stray)]):
+        result = runner.invoke(app, command)
+        assert result.exit_code == 2, result.output
+        assert "is not a results file (lacks format" in result.output
+        assert "gdgr-bench validate" in result.output

@@ -295,8 +295,25 @@ def test_hardware_records_the_floating_point_paths(monkeypatch):
         f"cpu_vendor: OtherVendor -> {info['cpu_vendor']}",
         "MKL_CBWR: None -> COMPATIBLE",
     ]
-    # A run without torch loaded knows no kernel set: not a difference.
+    # A file written before torch was always imported knows no kernel set.
     assert numerics_differences({**info, "torch_cpu_capability": None}, info) == []
+
+
+def test_hardware_record_does_not_depend_on_what_the_run_imported():
+    # A floor on a warm suite cache never loaded torch, and its record said
+    # None where a cold cache's said 1: merge refused the two parts of one run.
+    code = (
+        "import sys; from gdgr_bench.harness.results import hardware_info; "
+        "assert 'torch' not in sys.modules; h = hardware_info(); "
+        "print(h['torch_threads'], h['numerics']['torch_cpu_capability'])"
+    )
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
+    import torch
+
+    assert out.stdout.split() == ["1", torch.backends.cpu.get_cpu_capability()]
 
 
 def test_leaderboard_files_do_not_make_a_checkout_dirty(tmp_path):

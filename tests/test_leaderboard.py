@@ -80,6 +80,27 @@ def test_real_results_are_accepted_and_named_stably(real, store):
     assert snapshot(store.root) == before
 
 
+def test_a_rerun_of_a_stored_row_is_refused(real, store, tmp_path):
+    # The same recognizer on the same suite and seeds, run again: other timings,
+    # so another content hash, but the same row of the board.
+    store.submit(real["uniform"])
+    before = snapshot(store.root)
+    rerun = tmp_path / "rerun.json"
+    evaluate("uniform", TINY, seeds=(0, 1), out=rerun, progress=False)
+    with pytest.raises(SubmissionError, match="one row per recognizer and suite") as info:
+        store.submit(rerun)
+    assert "already holds 'uniform' on gdgr/minigrid-tiny-v0" in str(info.value)
+    assert snapshot(store.root) == before
+    # Copied in by hand, past submit: the board's build refuses one of the two
+    # (the later by name) and names both.
+    (store.submissions_dir / "by-hand.json").write_bytes(rerun.read_bytes())
+    good, bad = store.load_all()
+    assert len(good) == 1 and len(bad) == 1
+    message = str(bad[0])
+    assert "by-hand.json" in message and good[0].path.name in message
+    assert "one row per recognizer" in message
+
+
 @pytest.mark.parametrize("case", sorted(corpus.BAD))
 def test_bad_corpus_is_rejected_and_nothing_changes(case, real, synthetic, store, tmp_path):
     store.submit(real["proximity"])

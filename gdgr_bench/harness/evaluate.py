@@ -48,7 +48,6 @@ import dataclasses
 import json
 import multiprocessing as mp
 import os
-import sys
 import time
 import warnings
 from collections import deque
@@ -60,6 +59,7 @@ from typing import Any
 
 from gdgr_bench.harness.aggregates import compute_aggregates
 from gdgr_bench.harness.loop import SeedRunner, failed_record
+from gdgr_bench.harness.numerics import torch_threads
 from gdgr_bench.harness.results import (
     Results,
     build_meta,
@@ -67,7 +67,10 @@ from gdgr_bench.harness.results import (
 )
 from gdgr_bench.status import status_sink
 
-__all__ = ["PresetWarning", "RecognizerSource", "evaluate", "journal_path"]
+__all__ = ["MAX_SEED", "PresetWarning", "RecognizerSource", "evaluate", "journal_path"]
+
+#: The largest sequence seed: seeds are the integers 0 to 2**32 - 1.
+MAX_SEED = 2**32 - 1
 
 
 # --------------------------------------------------------------------- sources
@@ -76,8 +79,9 @@ class RecognizerSource:
     """How to build a fresh recognizer for a seed (picklable for child processes).
 
     Exactly one of ``target`` (registry name, ``"module:attr"`` path, or a
-    zero-argument class/factory) and ``instance`` is set. An instance is
-    deep-copied for every seed so that seeds never share memory.
+    class/factory, called with the ``seed`` it accepts, as the CLI calls it:
+    :func:`~gdgr_bench.recognizers.construct`) and ``instance`` is set. An
+    instance is deep-copied for every seed so that seeds never share memory.
     """
 
     target: str | Callable[[], Any] | None = None
@@ -110,12 +114,12 @@ class RecognizerSource:
 
     def build(self, seed: int) -> Any:
         """A fresh recognizer for ``seed``."""
-        if isinstance(self.target, str):
-            from gdgr_bench.recognizers import make_recognizer
+        from gdgr_bench.recognizers import construct, make_recognizer
 
+        if isinstance(self.target, str):
             return make_recognizer(self.target, self.overrides or None, seed=seed)
         if self.target is not None:
-            return self.target()
+            return construct(self.target, seed=seed)
         return copy.deepcopy(self.instance)
 
 
@@ -341,12 +345,6 @@ def _plan(
     return start, boundary, None
 
 
-def _torch_threads() -> int | None:
-    if "torch" in sys.modules:
-        return int(sys.modules["torch"].get_num_threads())
-    return None
-
-
 class PresetWarning(UserWarning):
     """A recognizer with a family training preset runs without it."""
 
@@ -394,11 +392,13 @@ def evaluate(
 
     Args:
         recognizer: A registry name (``"uniform"``), an import path
-            (``"mypkg.mod:MyRecognizer"``), a zero-argument class or factory,
-            or an instance (deep-copied per seed; only with ``workers=1`` and,
-            with a time-out, only if picklable).
+            (``"mypkg.mod:MyRecognizer"``), a class or factory (called with
+            ``seed`` where it takes one, as the CLI calls it), or an instance
+            (deep-copied per seed; only with ``workers=1`` and, with a
+            time-out, only if picklable).
         suite: A suite id or a :class:`~gdgr_bench.suites.Suite`.
-        seeds: Seeds; each seed draws its own sequence and its own recognizer.
+        seeds: Seeds (0 to :data:`MAX_SEED`); each seed draws its own sequence and
+            its own recognizer.
         split: Split name (the suite's default when ``None``).
         workers: Seeds run in parallel (child processes) when ``> 1``.
         out: Results path; enables the journal and ``resume``.
@@ -435,6 +435,11 @@ def evaluate(
     seeds = [int(s) for s in seeds]
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct and non-empty, got {seeds}")
+    out_of_range = [s for s in seeds if not 0 <= s <= MAX_SEED]
+    if out_of_range:
+        # Refused before any work: the sequences seed numpy with them and the
+        # aggregates hold them as int64, so a bad one used to fail mid-run.
+        raise ValueError(f"seeds must be integers from 0 to 2**32 - 1, got {out_of_range}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     if problem_timeout is not None and problem_timeout <= 0:
@@ -508,7 +513,7 @@ def evaluate(
     run = _Run(journal, bar, task_id)
     run.records = records
     run.states = states
-    threads = _torch_threads()
+    threads = torch_threads()
     try:
         tasks = []
         for seed in seeds:

@@ -20,7 +20,6 @@ the CPU it runs on, and what it costs.
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +29,7 @@ __all__ = [
     "cpuinfo_field",
     "numerics_differences",
     "numerics_info",
+    "torch_threads",
 ]
 
 #: The settings that pick the paths: oneMKL's branch, torch's kernels and the
@@ -57,11 +57,24 @@ def cpuinfo_field(key: str) -> str | None:
     return None
 
 
+def torch_threads() -> int:
+    """The intra-op thread count of torch in this process.
+
+    torch is imported here, not read only where some code path already loaded
+    it: a run whose suite came from a warm cache loaded no torch for the
+    floors, so its record said ``None`` where the same run on a cold cache
+    (which rolls out the TorchRL actors) said 1, and ``merge`` refused the two.
+    """
+    import torch
+
+    return int(torch.get_num_threads())
+
+
 def numerics_info() -> dict[str, Any]:
-    """The CPU vendor, torch's kernel set (``None`` without torch) and :data:`NUMERICS_ENV`."""
-    capability = None
-    if "torch" in sys.modules:
-        capability = str(sys.modules["torch"].backends.cpu.get_cpu_capability())
+    """The CPU vendor, torch's kernel set and :data:`NUMERICS_ENV` (torch imported, as above)."""
+    import torch
+
+    capability = str(torch.backends.cpu.get_cpu_capability())
     return {
         "cpu_vendor": cpuinfo_field("vendor_id"),
         "torch_cpu_capability": capability,
@@ -82,7 +95,8 @@ def numerics_differences(submitted: dict[str, Any] | None, rerun: dict[str, Any]
 
     A submission made before these were recorded has none, and ``[]`` is
     returned: nothing is known to differ. A vendor or kernel set that one
-    side does not know (``None``: torch was not loaded) is not a difference;
+    side does not know (``None``: a file written before torch was always
+    imported for the record) is not a difference;
     an unset setting is.
     """
     if not submitted:

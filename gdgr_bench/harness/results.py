@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from gdgr_bench.harness.aggregates import compute_aggregates
-from gdgr_bench.harness.numerics import cpuinfo_field, numerics_info
+from gdgr_bench.harness.numerics import cpuinfo_field, numerics_info, torch_threads
 
 __all__ = [
     "FORMAT",
@@ -148,21 +148,16 @@ def _cpu_model() -> str:
 
 
 def hardware_info() -> dict[str, Any]:
-    """CPU model, core count, torch threads (``None`` without torch loaded), platform.
+    """CPU model, core count, torch threads, platform.
 
     ``numerics`` is :func:`~gdgr_bench.harness.numerics.numerics_info`: the
     floating-point paths, which decide whether another CPU reruns a trained
     recognizer bit for bit.
     """
-    import sys
-
-    torch_threads = None
-    if "torch" in sys.modules:
-        torch_threads = int(sys.modules["torch"].get_num_threads())
     return {
         "cpu_model": _cpu_model(),
         "cpu_count": os.cpu_count() or 1,
-        "torch_threads": torch_threads,
+        "torch_threads": torch_threads(),
         "platform": platform.platform(),
         "python": platform.python_version(),
         "numerics": numerics_info(),

@@ -141,6 +141,28 @@ def stable_name(doc: dict[str, Any], digest: str) -> str:
     return f"{_slug(doc['suite']['id'])}__{_slug(doc['recognizer']['name'])}__{digest[:12]}"
 
 
+def _row_key(doc: dict[str, Any]) -> tuple[Any, ...] | None:
+    """What makes one row of the board: suite, split and recognizer name.
+
+    ``None`` where a file lacks them (an invalid file makes no row).
+    """
+    suite, recognizer = doc.get("suite"), doc.get("recognizer")
+    if not isinstance(suite, dict) or not isinstance(recognizer, dict):
+        return None
+    key = (suite.get("id"), suite.get("split"), recognizer.get("name"))
+    return key if None not in (key[0], key[2]) else None
+
+
+def _same_row_error(doc: dict[str, Any], stored: Path) -> str:
+    name, suite = doc["recognizer"]["name"], doc["suite"]["id"]
+    return (
+        f"recognizer.name: {stored} already holds {name!r} on {suite} "
+        f"(split {doc['suite'].get('split')!r}); the board keeps one row per recognizer "
+        "and suite: to replace that row, remove its file in the same pull request; to "
+        "keep both, give one another name"
+    )
+
+
 class Store:
     """A leaderboard root directory.
 
@@ -162,16 +184,23 @@ class Store:
     def load_all(self) -> tuple[list[Submission], list[SubmissionError]]:
         """Parse and re-check every stored submission.
 
+        A file that makes a row another file already makes (same suite, split
+        and recognizer name; copied in by hand, past :meth:`check`) is invalid.
+
         Returns:
             The valid submissions and one error per invalid file (never raised:
             one bad file must not hide the others).
         """
         good: list[Submission] = []
         bad: list[SubmissionError] = []
+        rows: dict[tuple[Any, ...] | None, Path] = {}
         for path in self.submission_paths():
             try:
                 _, doc = read_submission(path)
                 errors = check_document(doc)
+                first = path if errors else rows.setdefault(_row_key(doc), path)
+                if first != path:  # added by hand, past submit's check
+                    errors = [_same_row_error(doc, first.relative_to(self.root))]
                 if errors:
                     raise SubmissionError(str(path), errors)
             except SubmissionError as exc:
@@ -235,7 +264,25 @@ class Store:
                     f"(content hash {digest[:12]})"
                 ],
             )
+        same_row = self.find_row(doc)
+        if same_row is not None:
+            # A rerun of a stored row has other timings, so another hash: it
+            # would stand beside the first as a second row of one name.
+            stored = same_row.relative_to(self.root)
+            raise SubmissionError(str(path), [_same_row_error(doc, stored)])
         return raw, doc, digest
+
+    def find_row(self, doc: dict[str, Any]) -> Path | None:
+        """The stored submission of the same recognizer name on the same suite and split."""
+        key = _row_key(doc)
+        for path in self.submission_paths():
+            try:
+                _, stored = read_submission(path)
+            except SubmissionError:
+                continue
+            if key is not None and _row_key(stored) == key:
+                return path
+        return None
 
     def submit(self, path: Path) -> Submission:
         """Validate a results file and add it under its stable name.

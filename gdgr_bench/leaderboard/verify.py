@@ -331,7 +331,10 @@ def verify_submission(
     }
     # Each seed replays its sequence up to its last wanted problem.
     replayed = {run_seed: max(rows) + 1 for run_seed, rows in wanted.items()}
-    bar = _ReplayBar(progress, f"verify {name} on {suite.suite_id}", sum(replayed.values()))
+    # The bar counts problems replayed, not only the sampled ones: a seed's
+    # sampled problem k needs its problems 0..k-1 replayed first.
+    label = f"verify {name} on {suite.suite_id}: replayed to reach the {len(chosen)} compared"
+    bar = _ReplayBar(progress, label, sum(replayed.values()))
     matched = _settings_to_match(doc)
     if matched or (workers > 1 and len(jobs) > 1):
         import multiprocessing as mp

@@ -5,13 +5,15 @@
 >>> check_recognizer(lambda: make_recognizer("proximity"), "gdgr/minigrid-tiny-v0")
 
 Registry entries are lazy ``"module:attr"`` targets (the reference baselines
-import torch only when used). Constructors take ``config=None, seed=0``.
+import torch only when used). Constructors take ``config=None, seed=0``; a
+user's class may take either, both or neither (:func:`construct`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import inspect
 import json
 import types
 import typing
@@ -28,6 +30,7 @@ __all__ = [
     "RecognizerCheckError",
     "RecognizerView",
     "check_recognizer",
+    "construct",
     "make_recognizer",
     "over_preset",
     "parse_overrides",
@@ -54,8 +57,21 @@ def training_preset(name: str, family: str) -> dict[str, Any]:
     The deep-RL baselines' presets
     (:func:`gdgr_bench.baselines.deep_common.training_preset`: PointMaze reward
     shaping, MiniGrid DRACO exploring starts, ...); ``{}`` for every other
-    name, without importing the deep-RL stack.
+    registry name and for a ``"module:attr"`` path, without importing the
+    deep-RL stack.
+
+    Raises:
+        KeyError: For a name that is neither registered nor a ``"module:attr"``
+            path, or a family that is not a domain family (each with
+            did-you-mean and the valid names): a misspelt name would otherwise
+            read as "no preset" and train from the config's defaults.
     """
+    from gdgr_bench.domains import DOMAINS
+
+    if name not in RECOGNIZERS and ":" not in name:
+        raise KeyError(RECOGNIZERS.unknown_message(name))
+    if family not in DOMAINS:
+        raise KeyError(DOMAINS.unknown_message(family))
     if name not in _PRESET_RECOGNIZERS:
         return {}
     from gdgr_bench.baselines.deep_common import training_preset as deep_preset
@@ -181,14 +197,55 @@ def parse_overrides(items: list[str] | None) -> dict[str, str]:
     return out
 
 
+def _accepts(target: Any, name: str) -> bool:
+    """Whether calling ``target`` takes a keyword argument ``name``."""
+    try:
+        parameters = inspect.signature(target).parameters.values()
+    except (TypeError, ValueError):  # a builtin without a signature: pass nothing
+        return False
+    return any(
+        (p.name == name and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
+        or p.kind is p.VAR_KEYWORD
+        for p in parameters
+    )
+
+
+def construct(target: Any, config: Any = None, seed: int = 0, label: str | None = None) -> Any:
+    """Call a recognizer class or factory with the ``config`` and ``seed`` it accepts.
+
+    Every route that builds a recognizer (the CLI, :func:`make_recognizer`,
+    :func:`gdgr_bench.harness.evaluate` and :func:`check_recognizer`) comes
+    here, so a class that works in one works in all. ``seed`` (the sequence
+    seed) is passed where the signature takes it, and left out where it does
+    not (the README's minimal class has no ``__init__``).
+
+    Raises:
+        ValueError: If ``config`` is given and the target takes no ``config``:
+            its fields cannot be overridden.
+    """
+    kwargs: dict[str, Any] = {}
+    if config is not None:
+        if not _accepts(target, "config"):
+            who = label or getattr(target, "__qualname__", repr(target))
+            raise ValueError(
+                f"{who} takes no 'config' argument, so config overrides cannot reach it; "
+                "give its __init__ a parameter config=None"
+            )
+        kwargs["config"] = config
+    if _accepts(target, "seed"):
+        kwargs["seed"] = seed
+    return target(**kwargs)
+
+
 def make_recognizer(
     name_or_path: str, config_overrides: dict[str, Any] | None = None, seed: int = 0
 ) -> Any:
     """Build a recognizer from a registry name or a ``"module:attr"`` path.
 
-    The target is a class or factory taking ``config=None, seed=0``. Overrides
-    replace fields of the default config (strings are coerced to the field's
-    type, so CLI ``key=value`` pairs work).
+    The target is a class or factory, called through :func:`construct` (the
+    registry's take ``config=None, seed=0``). Overrides replace fields of the
+    default config (strings are coerced to the field's type, so CLI
+    ``key=value`` pairs work).
 
     Args:
         name_or_path: ``"proximity"`` or ``"mypkg.mod:MyRecognizer"``.
@@ -202,11 +259,11 @@ def make_recognizer(
     target = _resolve(name_or_path)
     if not callable(target):
         raise ValueError(f"{name_or_path!r} resolves to {target!r}, which is not callable")
-    recognizer = target(config=None, seed=seed)
+    recognizer = construct(target, seed=seed, label=repr(name_or_path))
     if config_overrides:
         config = getattr(recognizer, "config", None)
         if not dataclasses.is_dataclass(config) or isinstance(config, type):
             raise ValueError(f"{name_or_path!r} has no dataclass config to override")
         config = _apply_overrides(config, dict(config_overrides), repr(name_or_path))
-        recognizer = target(config=config, seed=seed)
+        recognizer = construct(target, config, seed, label=repr(name_or_path))
     return recognizer

@@ -128,8 +128,9 @@ def check_recognizer(
     (``bind_problem`` for privileged recognizers included).
 
     Args:
-        recognizer: An instance, a zero-argument class/factory, or a registry
-            name / import path (both built with ``seed``).
+        recognizer: An instance, a class/factory, or a registry name /
+            import path (all but the instance built with ``seed``, as the CLI
+            builds them: :func:`~gdgr_bench.recognizers.construct`).
         suite: A suite id, a :class:`~gdgr_bench.suites.Suite`, or a
             :class:`~gdgr_bench.suites.base.GDGRSequence`.
         seed: Sequence seed.
@@ -151,7 +152,15 @@ def check_recognizer(
     elif isinstance(recognizer, type) or (
         callable(recognizer) and not hasattr(recognizer, "posterior")
     ):
-        factory = recognizer
+        from gdgr_bench.recognizers import construct
+
+        target = recognizer
+
+        def factory() -> Any:
+            # As the CLI and evaluate() build it, so a class that passes here
+            # runs there too.
+            return construct(target, seed=seed)
+
     first = factory() if factory is not None else recognizer
     label = str(getattr(first, "name", type(first).__name__))
     problems = _static_problems(first)
