@@ -99,6 +99,15 @@ def test_a_rerun_of_a_stored_row_is_refused(real, store, tmp_path):
     message = str(bad[0])
     assert "by-hand.json" in message and good[0].path.name in message
     assert "one row per recognizer" in message
+    # --replace stores the rerun in place of the row it repeats.
+    (store.submissions_dir / "by-hand.json").unlink()
+    (stored,) = store.submission_paths()
+    args = ["submit", str(rerun), "--root", str(store.root), "--replace"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert f"replaced: {stored}" in result.output
+    (now,) = store.submission_paths()
+    assert now != stored and now.read_bytes() == rerun.read_bytes()
 
 
 @pytest.mark.parametrize("case", sorted(corpus.BAD))

@@ -80,15 +80,24 @@ def validate(
 def submit(
     file: Annotated[Path, typer.Argument(help="A results file written by `gdgr-bench run`.")],
     root: RootOption = None,
+    replace: Annotated[
+        bool,
+        typer.Option(
+            help="Replace the stored row of the same recognizer name and suite "
+            "(its file and verification are removed)."
+        ),
+    ] = False,
 ) -> None:
     """Validate a results file and add it to submissions/ under a stable name."""
     store = _store(root)
     try:
-        sub = store.submit(file)
+        sub = store.submit(file, replace=replace)
     except SubmissionError as exc:
         _reject(exc)
         return
     typer.echo(f"accepted: {sub.path} (content hash {sub.content_hash[:12]})")
+    if sub.replaced is not None:
+        typer.echo(f"replaced: {sub.replaced} (its verification report removed too)")
     build = "gdgr-bench leaderboard build" + (f" --root {root}" if root is not None else "")
     typer.echo(f"next: `{build}`, then open a pull request (see README.md).")
 

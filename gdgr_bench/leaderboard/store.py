@@ -108,6 +108,7 @@ class Submission:
         doc: The parsed results document.
         content_hash: SHA-256 of its canonical JSON.
         stored: Whether it lives in the store's ``submissions/``.
+        replaced: The stored file of the same row that its submission removed.
     """
 
     name: str
@@ -115,6 +116,7 @@ class Submission:
     doc: dict[str, Any]
     content_hash: str
     stored: bool = True
+    replaced: Path | None = None
 
 
 def read_submission(path: Path) -> tuple[bytes, dict[str, Any]]:
@@ -158,8 +160,8 @@ def _same_row_error(doc: dict[str, Any], stored: Path) -> str:
     return (
         f"recognizer.name: {stored} already holds {name!r} on {suite} "
         f"(split {doc['suite'].get('split')!r}); the board keeps one row per recognizer "
-        "and suite: to replace that row, remove its file in the same pull request; to "
-        "keep both, give one another name"
+        "and suite: to replace that row, submit with --replace (or remove its file in the "
+        "same pull request); to keep both, give one another name"
     )
 
 
@@ -248,9 +250,17 @@ class Store:
 
         Raises:
             SubmissionError: With every problem found (field paths included),
-                or if an identical submission is already stored.
+                if an identical submission is already stored, or if a stored
+                submission makes the same row (see :meth:`submit`).
         """
-        raw, doc = read_submission(Path(path))
+        raw, doc, digest, _ = self._check(Path(path), replace=False)
+        return raw, doc, digest
+
+    def _check(
+        self, path: Path, *, replace: bool
+    ) -> tuple[bytes, dict[str, Any], str, Path | None]:
+        """:meth:`check`, and the stored file of the same row (refused unless ``replace``)."""
+        raw, doc = read_submission(path)
         errors = check_document(doc)
         if errors:
             raise SubmissionError(str(path), errors)
@@ -265,12 +275,12 @@ class Store:
                 ],
             )
         same_row = self.find_row(doc)
-        if same_row is not None:
+        if same_row is not None and not replace:
             # A rerun of a stored row has other timings, so another hash: it
             # would stand beside the first as a second row of one name.
             stored = same_row.relative_to(self.root)
             raise SubmissionError(str(path), [_same_row_error(doc, stored)])
-        return raw, doc, digest
+        return raw, doc, digest, same_row
 
     def find_row(self, doc: dict[str, Any]) -> Path | None:
         """The stored submission of the same recognizer name on the same suite and split."""
@@ -284,16 +294,21 @@ class Store:
                 return path
         return None
 
-    def submit(self, path: Path) -> Submission:
+    def submit(self, path: Path, *, replace: bool = False) -> Submission:
         """Validate a results file and add it under its stable name.
 
-        The file's bytes are stored verbatim; nothing else in ``submissions/``
-        is touched, and nothing at all is written if it is rejected.
+        The board keeps one row per recognizer name, suite and split. A file
+        whose row a stored submission already makes is refused, unless
+        ``replace``: then it is stored and that submission and its
+        verification report are removed. The file's bytes are stored verbatim;
+        nothing else in ``submissions/`` is touched, and nothing at all is
+        written if it is rejected.
 
         Raises:
-            SubmissionError: If it is invalid or a duplicate.
+            SubmissionError: If it is invalid, a duplicate, or (without
+                ``replace``) of a stored row.
         """
-        raw, doc, digest = self.check(path)
+        raw, doc, digest, same_row = self._check(Path(path), replace=replace)
         name = stable_name(doc, digest)
         target = self.submissions_dir / f"{name}.json"
         try:
@@ -302,7 +317,11 @@ class Store:
             raise SubmissionError(
                 str(path), [f"(root): {target.relative_to(self.root)} already exists"]
             ) from None
-        return Submission(name, target, doc, digest, stored=True)
+        if same_row is not None:
+            # Only once the new file is in place: a failed write loses no row.
+            same_row.unlink()
+            (self.verifications_dir / same_row.name).unlink(missing_ok=True)
+        return Submission(name, target, doc, digest, stored=True, replaced=same_row)
 
     def verification(self, submission: Submission) -> dict[str, Any] | None:
         """The recorded verification of a submission, if it matches its content hash."""
