@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import pytest
 from typer.testing import CliRunner
@@ -314,17 +315,26 @@ def test_the_readme_minimal_recognizer_runs_everywhere(tmp_path, monkeypatch):
     # The checker, evaluate() and the CLI build a user's class the same way
     # (recognizers.construct): one with no __init__ used to pass the first two
     # and crash the third (TypeError: MyRecognizer() takes no arguments).
+    # A module name of its own, dropped afterwards: a cached "my_recognizer"
+    # would shadow the one another test writes.
+    (tmp_path / "readme_recognizer.py").write_text(_MINIMAL_RECOGNIZER, encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        _run_the_readme_recognizer(tmp_path)
+    finally:
+        sys.modules.pop("readme_recognizer", None)
+
+
+def _run_the_readme_recognizer(tmp_path):
     from gdgr_bench.harness import evaluate
     from gdgr_bench.recognizers import check_recognizer
     from gdgr_bench.registry import load_target
 
-    (tmp_path / "my_recognizer.py").write_text(_MINIMAL_RECOGNIZER, encoding="utf-8")
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    minimal = load_target("my_recognizer:MyRecognizer")
+    minimal = load_target("readme_recognizer:MyRecognizer")
     check_recognizer(minimal, TINY, max_problems=1)
     out = tmp_path / "mine.json"
-    args = ["run", "--suite", TINY, "--recognizer", "my_recognizer:MyRecognizer"]
+    args = ["run", "--suite", TINY, "--recognizer", "readme_recognizer:MyRecognizer"]
     result = runner.invoke(app, [*args, "--out", str(out), "--no-progress"])
     assert result.exit_code == 0, result.output
     assert json.loads(out.read_text())["recognizer"]["name"] == "mine"
@@ -334,9 +344,9 @@ def test_the_readme_minimal_recognizer_runs_everywhere(tmp_path, monkeypatch):
     assert result.exit_code == 2, result.output
     assert "takes no 'config' argument" in result.output
     # A class that takes a seed gets each sequence's seed, as registry ones do.
-    seeded = load_target("my_recognizer:Seeded")
+    seeded = load_target("readme_recognizer:Seeded")
     evaluate(seeded, TINY, seeds=(0, 3), progress=False)
-    assert sorted(set(load_target("my_recognizer:SEEDS"))) == [0, 3]
+    assert sorted(set(load_target("readme_recognizer:SEEDS"))) == [0, 3]
 
 
 def test_training_preset_refuses_misspelt_names():
