@@ -304,6 +304,11 @@ def demo(
         env.close()
 
 
+def _lacks_field(exc: KeyError) -> typer.Exit:
+    """``_fail`` for a KeyError deep in a results file that passed ``_load_all``."""
+    return _fail(f"a results file lacks the field {exc}; run 'validate' on it")
+
+
 def _load_all(files: list[Path]) -> list:
     """The files as Results, or a clear error naming the first that is not one.
 
@@ -353,7 +358,7 @@ def report(
     try:
         text = render_report(_load_all(files), by_domain=by_domain)
     except KeyError as exc:
-        raise _fail(f"a results file lacks the field {exc}; run 'validate' on it") from None
+        raise _lacks_field(exc) from None
     typer.echo(text)
 
 
@@ -400,7 +405,7 @@ def plot(
     try:
         paths = plot_results(_load_all(files), out)
     except KeyError as exc:
-        raise _fail(f"a results file lacks the field {exc}; run 'validate' on it") from None
+        raise _lacks_field(exc) from None
     for path in paths:
         _console.print(f"wrote {path}")
 

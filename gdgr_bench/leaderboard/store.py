@@ -18,6 +18,7 @@ import json
 import os
 import re
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -211,20 +212,22 @@ class Store:
             good.append(Submission(path.stem, path, doc, content_hash(doc)))
         return good, bad
 
+    def _stored(self) -> Iterator[tuple[Path, dict[str, Any]]]:
+        """Every stored submission that parses, with its document (the others are skipped)."""
+        for path in self.submission_paths():
+            try:
+                _, doc = read_submission(path)
+            except SubmissionError:
+                continue
+            yield path, doc
+
     def find_duplicate(self, digest: str) -> Path | None:
         """The stored submission with this content hash, if any.
 
         Every file is hashed, not just the one whose name carries the hash, so a
         hand-renamed copy is still caught.
         """
-        for path in self.submission_paths():
-            try:
-                _, doc = read_submission(path)
-            except SubmissionError:
-                continue
-            if content_hash(doc) == digest:
-                return path
-        return None
+        return next((path for path, doc in self._stored() if content_hash(doc) == digest), None)
 
     def load(self, path: Path) -> Submission:
         """Read and check a results file; find its stored copy if it has one.
@@ -265,34 +268,34 @@ class Store:
         if errors:
             raise SubmissionError(str(path), errors)
         digest = content_hash(doc)
-        duplicate = self.find_duplicate(digest)
-        if duplicate is not None:
-            raise SubmissionError(
-                str(path),
-                [
-                    f"(root): duplicate of {duplicate.relative_to(self.root)} "
-                    f"(content hash {digest[:12]})"
-                ],
-            )
-        same_row = self.find_row(doc)
+        key = _row_key(doc)
+        same_row: Path | None = None
+        # One pass over the stored files for both: each is parsed once.
+        for stored_path, stored in self._stored():
+            if content_hash(stored) == digest:
+                raise SubmissionError(
+                    str(path),
+                    [
+                        f"(root): duplicate of {stored_path.relative_to(self.root)} "
+                        f"(content hash {digest[:12]})"
+                    ],
+                )
+            if same_row is None and key is not None and _row_key(stored) == key:
+                same_row = stored_path
         if same_row is not None and not replace:
             # A rerun of a stored row has other timings, so another hash: it
             # would stand beside the first as a second row of one name.
-            stored = same_row.relative_to(self.root)
-            raise SubmissionError(str(path), [_same_row_error(doc, stored)])
+            raise SubmissionError(
+                str(path), [_same_row_error(doc, same_row.relative_to(self.root))]
+            )
         return raw, doc, digest, same_row
 
     def find_row(self, doc: dict[str, Any]) -> Path | None:
         """The stored submission of the same recognizer name on the same suite and split."""
         key = _row_key(doc)
-        for path in self.submission_paths():
-            try:
-                _, stored = read_submission(path)
-            except SubmissionError:
-                continue
-            if key is not None and _row_key(stored) == key:
-                return path
-        return None
+        if key is None:
+            return None
+        return next((path for path, stored in self._stored() if _row_key(stored) == key), None)
 
     def submit(self, path: Path, *, replace: bool = False) -> Submission:
         """Validate a results file and add it under its stable name.
