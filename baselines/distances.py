@@ -11,9 +11,12 @@ is the one implementation of those three pieces:
   policy's real distribution, never as ``||a - mean||_1``;
 * :func:`posterior_from_distances` -- ``softmax(-d / T)``.
 
-Both distances are **averages over the observed steps** (``reduction="mean"``,
-as in the DRACO / GRAQL reference code), so one temperature serves any number of
-observations; ``reduction="sum"`` gives the paper's literal sum over ``i``.
+Both distances default to **averages over the observed steps**
+(``reduction="mean"``, as in the DRACO / GRAQL reference code), so one
+temperature serves any number of observations; ``reduction="sum"`` gives the
+paper's literal sum over ``i``. DRACO, GC-AURA and Meta-AURA average; the
+package's GRAQL sums (see its module docstring), so its posterior sharpens as
+observations accumulate.
 
 All functions are pure, take NumPy arrays or torch tensors, and compute in
 float64.

@@ -112,7 +112,11 @@ class DracoConfig:
         max_minutes: Wall-clock cap of one policy's training (``None``: none).
             A cap makes the result depend on machine speed; the shipped
             memories were trained with one (see ``training_preset``).
-        recall: Reuse a policy trained earlier for the same (domain, goal).
+        recall: Reuse a policy trained earlier in this run when its (domain,
+            goal) returns (AURA's goal recall). Memory files
+            (``memory="shipped"``, ``memory_dir``) are read whatever this
+            says: a run that trains a goal anew each time it returns takes
+            ``recall=False`` with ``memory="cold"`` and no ``memory_dir``.
         memory: ``"cold"`` (train everything) or ``"shipped"`` (load the
             package's memory files, train what is missing).
         memory_dir: Folder read before training and written after it.

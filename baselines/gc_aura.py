@@ -105,7 +105,11 @@ class GCAuraConfig:
             memories were trained with one (see ``training_preset``).
         fine_tune_iterations: Few-shot adaptation: TRPO iterations per new goal
             in ``make_env(goal)`` from the goal-conditioned policy (0: zero-shot).
-        recall: Reuse a goal's fine-tuned policy when the goal returns.
+        recall: Reuse a goal's fine-tuned policy when the goal returns later
+            in this run. Memory files
+            (``memory="shipped"``, ``memory_dir``) are read whatever this
+            says: a run that trains a goal anew each time it returns takes
+            ``recall=False`` with ``memory="cold"`` and no ``memory_dir``.
         relative_goal: Feed the policy ``concat(g, g - p)`` instead of ``g``,
             ``p`` the actor's position in goal coordinates
             (:func:`~gdgr_bench.baselines.deep_common.goal_inputs`). Needs a

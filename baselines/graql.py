@@ -42,9 +42,17 @@ there. With ``gamma = 0.99`` the gap between a good and a wasted action (about
 ``policy_temperature = 0.05`` turns such gaps (0.03 to 0.09 on a 9x9 grid) into
 clear action preferences. 100k env steps per goal take about 1 s of CPU.
 On 216 seeded Empty-9x9 problems (lava at 3x3 and 5x5, 2-3 goals, noise 0 and
-0.2) these defaults ranked the true goal first in 0.73-0.81 (10 % observability)
-and 0.85-0.90 (30 %) of the problems; exact tables ``Q* = gamma^distance`` give
-0.75-0.77 and 0.92-0.98, so at 10 % the limit is the KL rule, not learning.
+0.2) these settings, at 100k env steps a goal, ranked the true goal first in
+0.73-0.81 (10 % observability) and 0.85-0.90 (30 %) of the problems; exact
+tables ``Q* = gamma^distance`` give 0.75-0.77 and 0.92-0.98, so at 10 % the
+limit is the KL rule, not learning. The default budget is now 300k (about 3 s
+a goal), which brings the tables closer to convergence (``env_steps`` below).
+
+The divergence is the paper's literal **sum** over the observed steps
+(``reduction="sum"``), where the deep-RL recognizers average
+(:mod:`~gdgr_bench.baselines.distances`): GRAQL's posterior sharpens as
+observations accumulate, theirs keeps one scale whatever their number.
+Top-1 guesses do not depend on the choice; posteriors and log loss do.
 
 The value scale has a bias worth knowing. With ``Q ~ gamma^steps``, the gap
 between a good and a wasted action shrinks with the goal's distance, so a far

@@ -165,16 +165,21 @@ class MetaAuraConfig:
             meta-policy as meta-trained. Meant to keep a short fine-tune from
             inheriting the meta-policy's certainty on the routes to other
             goals, where recognition compares it with an actor heading
-            elsewhere. On MiniGrid it lowers the accuracy from the unshaped
-            meta-policy and raises it from the shaped (shipped) one, whose
-            preset sets 4 (see the MiniGrid preset).
+            elsewhere. On MiniGrid it lowered the accuracy from the unshaped
+            meta-policy and raised it from the shaped one of the preset before
+            stop 36, which set 4; the preset since then (an entropy bonus in
+            meta-training) fine-tunes undivided, at 1, where dividing by 4
+            scored lower (see the MiniGrid preset's comment in
+            ``deep_common``).
         finetune_entropy_coeff: Weight of the policy's mean entropy in each
             fine-tune's TRPO surrogate, in reward units
             (:attr:`~baselines.trpo.TRPOConfig.entropy_coeff`): the fine-tune
             then heads for a Boltzmann policy over its advantages instead of a
             deterministic one. 0: the paper's surrogate.
         goal_conditioned: Fine-tune one goal-conditioned policy over the goal set.
-        recall: Reuse policies fine-tuned earlier for the same domain and goal(s).
+        recall: Reuse policies fine-tuned earlier in this run when the same
+            domain and goal(s) return (fine-tunes are kept in memory only, never
+            in files).
         reward_shaping: Potential-based shaping (steps per unit of the domain's
             distance, :class:`~gdgr_bench.baselines.deep_common.PotentialShaping`)
             of every fine-tuning env; 0: the domain's reward as is. A training

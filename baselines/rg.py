@@ -93,7 +93,8 @@ class RGConfig:
             translated task (with the ``fd`` backend; the PDDL text where that
             cannot be, see the module docstring); ``"pddl"``: into the PDDL
             text on every call, translated anew each time. The costs are the
-            same; ``"sas"`` is about four times faster on a 9x9 grid.
+            same; ``"sas"`` is several times faster on a 9x9 grid (3.4x in
+            docs/results.md; ``benchmarks/rg_inference.py`` measures it).
         seed: Unused (R&G is deterministic); kept for the common constructor.
     """
 

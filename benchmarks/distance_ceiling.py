@@ -4,15 +4,22 @@ DRACO, GC-AURA and Meta-AURA score a candidate goal by the paper's distance
 between the observed actions and their learned policy ``pi_g`` for that goal:
 the Wasserstein ``mean_i E ||a_i - a~_i||_1``, ``a~_i ~ pi_g(s_i)``
 (continuous actions) or ``mean_i D_KL(pi_g(s_i) || pi_O(s_i))`` (discrete).
-Their accuracy is bounded twice: by how closely the learned ``pi_g`` matches
-the actor, and by what the distance itself throws away against the
-likelihood. This script measures both bounds without training anything.
+On the continuous domains their accuracy is bounded twice: by how closely
+the learned ``pi_g`` matches the actor, and by what the distance itself throws
+away against the likelihood. This script measures both with privileged
+policies, which train nothing; the shipped recognizers beside them run from
+their shipped memories (GRAQL, which ships none, learns its Q-tables: most of
+the MiniGrid run's minutes).
 
 * ``actor-distance`` (privileged: it reads the actor) uses the paper's
   distance with the suite's **own actor** as ``pi_g``, noise-free (an observer
   does not know the noise). Its gap to the ``oracle`` -- the exact likelihood
-  of the same actor, with the problem's noise -- is the distance's own loss:
-  a recognizer built on the distance reaches at best this.
+  of the same actor, with the problem's noise -- is the distance's own loss.
+  On PointMaze and PandaReach a recognizer built on the Wasserstein distance
+  reaches at best about this. Not on MiniGrid: the KL against a one-hot
+  pseudo-policy rewards a policy that spreads its mass, so the near-
+  deterministic actor scores below the softmax policies that follow (0.54
+  against 0.93 in docs/results.md).
 * On PandaReach, ``reward-greedy-distance`` uses the controller that is
   optimal for the domain's own reward (:func:`reward_greedy_pre_tanh`): what a
   goal-conditioned policy trained to convergence on that reward would do.

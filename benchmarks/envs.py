@@ -78,4 +78,10 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    import argparse
+
+    # No options; --help says what the script measures instead of running it.
+    argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    ).parse_args()
     main()

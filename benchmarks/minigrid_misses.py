@@ -200,6 +200,12 @@ def main() -> None:
         print_explanation(explain_problem(args.results, *args.explain))
         return
     results = Results.load(args.results)
+    levels = sorted({float(r["tags"]["observability"]) for r in results.records})
+    if args.observability is not None and args.observability not in levels:
+        parser.error(
+            f"{args.results} has no problem at observability {args.observability:g} "
+            f"(it has {', '.join(f'{v:g}' for v in levels)})"
+        )
     rows = explain_misses(args.results, args.observability, results)
     exact = exact_value_outcomes(results, args.results) if args.exact else None
     header = (
@@ -228,7 +234,8 @@ def main() -> None:
         for r in rows
     )
     nearer = sum(all(r["actions fit"]) and r["steps"][1] < r["steps"][0] for r in rows)
-    print(f"\n{len(rows)} misses: " + ", ".join(f"{n} where {k}" for k, n in kinds.items()))
+    where = ", ".join(f"{n} where {k}" for k, n in kinds.items())
+    print(f"\n{len(rows)} misses" + (f": {where}" if where else ""))
     print(f"{nearer} of them chose a goal nearer the first observed state than the true one")
     if exact is not None:
         print(exact_summary(results, exact, args.observability))

@@ -100,7 +100,9 @@ def main() -> None:
     for name in RECOGNIZERS:
         start = time.perf_counter()
         path = args.out / f"{name}.json"
-        runs[name] = evaluate(name, SUITE, seeds=args.seeds, out=path, progress=True)
+        runs[name] = evaluate(
+            name, SUITE, seeds=args.seeds, out=path, progress=True, overwrite=True
+        )
         wall[name] = time.perf_counter() - start
         if not args.no_submit:
             print(f"submitted {submit_reference(path).name}")

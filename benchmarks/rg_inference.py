@@ -9,8 +9,8 @@ Runs ``rg`` on the suite twice per seed, side by side in this process, with
 translated task, so Fast Downward's translator runs once per goal) and with
 ``compile_into="pddl"`` (the compiled PDDL translated anew on every planner
 call). Prints the inference seconds per problem (the harness's inference
-phase: every ``observe`` and ``posterior``), the planner calls, the ratio and
-whether every posterior of the two runs is the same. Target (the discrete
+phase: every ``observe`` and ``posterior``) and each route's whole run, the
+ratio and whether every posterior of the two runs is the same. Target (the discrete
 recognizers issue): <= 0.5 s per GR problem on this 2-core machine.
 """
 

@@ -145,6 +145,13 @@ def run(
     ] = None,
     workers: Annotated[int, typer.Option(help="Seeds run in parallel processes.")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
+    force: Annotated[
+        bool,
+        typer.Option(
+            help="Start afresh even where --out holds another run's results or the "
+            "journal of an interrupted run (refused without it)."
+        ),
+    ] = False,
     problem_timeout: Annotated[
         float | None, typer.Option(help="Seconds one problem may take before it fails.")
     ] = None,
@@ -219,6 +226,7 @@ def run(
                 progress=progress,
                 config_overrides=overrides or None,
                 preset=preset,
+                overwrite=force,
             )
     except (KeyError, ValueError) as exc:
         raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
@@ -312,34 +320,32 @@ def _lacks_field(exc: KeyError) -> typer.Exit:
 def _load_all(files: list[Path]) -> list:
     """The files as Results, or a clear error naming the first that is not one.
 
-    Checks the schema's top-level fields and their JSON types (not the whole
-    schema: ``validate`` does that, and takes seconds on a big file), so that
-    ``report`` and ``plot`` say which file lacks what instead of a KeyError.
+    Runs :func:`~gdgr_bench.harness.results.quick_check` on each (fields,
+    records, the stored headline against the records; milliseconds), not the
+    whole of ``validate`` (the schema and every interval recomputed: seconds
+    on a big file), so that ``report`` and ``plot`` name the file and its
+    fault instead of raising deep inside, or showing figures the records do
+    not give. A run's journal gets a hint to finish it.
     """
     from gdgr_bench.harness import Results
-    from gdgr_bench.harness.results import results_schema
+    from gdgr_bench.harness.results import quick_check
 
-    schema = results_schema()
-    kinds = {"object": dict, "array": list}
     loaded = []
     for f in files:
+        if f.name.endswith(".journal.jsonl"):
+            raise _fail(
+                f"{f} is the journal of an unfinished run, not a results file; finish the "
+                "run with the same 'gdgr-bench run' command and --resume"
+            )
         try:
             results = Results.load(f)
         except ValueError as exc:
             raise _fail(str(exc)) from None
-        missing = [key for key in schema["required"] if key not in results.data]
-        wrong = [
-            f"{key} is not a JSON {spec['type']}"
-            for key, spec in schema["properties"].items()
-            if key in results.data
-            and spec.get("type") in kinds
-            and not isinstance(results.data[key], kinds[spec["type"]])
-        ]
-        if missing or wrong:
-            faults = [f"lacks {', '.join(missing)}"] if missing else []
+        faults = quick_check(results.data)
+        if faults:
+            more = f" (and {len(faults) - 1} more)" if len(faults) > 1 else ""
             raise _fail(
-                f"{f} is not a results file ({'; '.join(faults + wrong)}); "
-                f"run 'gdgr-bench validate {f}'"
+                f"{f} is not a valid results file: {faults[0]}{more}; run 'gdgr-bench validate {f}'"
             )
         loaded.append(results)
     return loaded

@@ -210,13 +210,20 @@ def validate_posterior(posterior: Any, num_goals: int) -> np.ndarray:
     """Check a recognizer's posterior and return it as a float64 array.
 
     Raises:
-        ValueError: If it has the wrong length, holds NaN/inf or negative
-            values, or does not sum to 1 (within 1e-4).
+        ValueError: If it is not a vector (``None``, a scalar, a ``(1, n)``
+            batch), has the wrong length, holds NaN/inf or negative values, or
+            does not sum to 1 (within 1e-4).
     """
+    if posterior is None:
+        raise ValueError("posterior is None, not a vector of probabilities")
     try:
-        array = np.asarray(posterior, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as exc:
+        array = np.asarray(posterior, dtype=np.float64)
+    except (TypeError, ValueError, RuntimeError) as exc:  # RuntimeError: a tensor with grad
         raise ValueError(f"posterior is not a numeric vector: {exc}") from None
+    if array.ndim != 1:
+        raise ValueError(
+            f"posterior has shape {array.shape}, expected ({num_goals},): one value per goal"
+        )
     if array.shape != (num_goals,):
         raise ValueError(f"posterior has length {array.size}, expected {num_goals} (one per goal)")
     # Plain Python over the few values: three numpy reductions on a vector

@@ -41,10 +41,65 @@ def test_shipped_actor_reaches_goal_and_observer_scores() -> None:
 def test_bad_actions_raise() -> None:
     env = actor_observer.parallel_env()
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="observer guess"):
-        env.step({"actor": 0, "observer": 7})
+    for guess in (7, -1, 1.7):
+        with pytest.raises(ValueError, match="not a goal index"):
+            env.step({"actor": 0, "observer": guess})
+    for guess in (None, np.array([1]), "a"):
+        with pytest.raises(ValueError, match="goal index"):
+            env.step({"actor": 0, "observer": guess})
     with pytest.raises(ValueError, match="actor action"):
         env.step({"actor": 9, "observer": 0})
+    with pytest.raises(ValueError, match=r"lack \['actor'\]"):
+        env.step({"observer": 0})
+    # the shipped actor needs no actor action, only the observer's
+    shipped = actor_observer.parallel_env(actor_control="shipped")
+    shipped.reset(seed=0)
+    shipped.step({"observer": 0})
+    while shipped.agents:
+        shipped.step({"observer": 0})
+    with pytest.raises(RuntimeError, match="episode has ended"):
+        shipped.step({"observer": 0})
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"num_goals": 1000}, "exceeds the 48 goals"),
+        ({"num_goals": 2.5}, "integer of at least 2"),
+        ({"noise": 2.0}, "noise must be a probability"),
+        ({"render_mode": "human"}, "render_mode"),
+    ],
+)
+def test_bad_arguments_raise_at_construction(kwargs: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        actor_observer.parallel_env(domain="minigrid", **kwargs)
+
+
+def test_observer_sees_only_the_step_just_observed() -> None:
+    env = actor_observer.parallel_env(actor_control="shipped", observability=0.3)
+    env.reset(seed=2)
+    flags, previous = [], None
+    while env.agents:
+        obs, *_ = env.step({"observer": 0})
+        seen = obs["observer"]
+        flags.append(int(seen["observed"][0]))
+        if not flags[-1]:
+            assert not seen["observation"].any() and not seen["actor_action"].any()
+        elif previous is not None:  # a new step, never the last one shown again
+            assert not np.array_equal(seen["observation"], previous)
+        previous = seen["observation"].copy() if flags[-1] else None
+    assert 0 < sum(flags) < len(flags)
+
+
+@pytest.mark.parametrize("domain", ["pointmaze", "panda-reach"])
+def test_shipped_actor_on_continuous_domains(domain: str) -> None:
+    parallel_api_test(
+        actor_observer.parallel_env(domain=domain, actor_control="shipped"), num_cycles=15
+    )
+    parallel_seed_test(
+        lambda: actor_observer.parallel_env(domain=domain, actor_control="shipped"),
+        num_cycles=10,
+    )
 
 
 def test_pointmaze_parallel_api() -> None:

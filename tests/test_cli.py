@@ -376,5 +376,42 @@ def test_bad_seeds_and_non_results_files_get_clear_errors(tmp_path):
     for command in (["plot", str(stray), "--out", str(tmp_path / "fig")], ["report", str(stray)]):
         result = runner.invoke(app, command)
         assert result.exit_code == 2, result.output
-        assert "is not a results file (lacks format" in result.output
-        assert "gdgr-bench validate" in result.output
+        output = " ".join(result.output.split())
+        assert "is not a valid results file: (file): lacks format" in output
+        assert "gdgr-bench validate" in output
+
+
+def test_read_only_commands_refuse_a_file_its_records_contradict(runs, tmp_path):
+    data = json.loads(runs["uniform"].read_text())
+    data["records"][0]["guess"] = len(data["records"][0]["goals"]) + 3  # was an IndexError
+    bad_guess = tmp_path / "guess.json"
+    bad_guess.write_text(json.dumps(data))
+    data = json.loads(runs["uniform"].read_text())
+    data["aggregates"]["overall"]["accuracy"]["mean"] /= 2  # was shown as is
+    halved = tmp_path / "halved.json"
+    halved.write_text(json.dumps(data))
+    for path, fault in ((bad_guess, "records[0].guess"), (halved, "accuracy.mean")):
+        for command in (
+            ["report", str(path)],
+            ["plot", str(path), "--out", str(tmp_path / "fig")],
+            ["compare", str(runs["proximity"]), str(path)],
+        ):
+            result = runner.invoke(app, command)
+            assert result.exit_code == 2, (command, result.output)
+            assert fault in " ".join(result.output.split()), (command, result.output)
+    journal = tmp_path / "r.json.journal.jsonl"
+    journal.write_text('{"type": "header"}\n')
+    result = runner.invoke(app, ["report", str(journal)])
+    assert result.exit_code == 2 and "--resume" in result.output
+
+
+def test_run_replaces_another_runs_file_only_with_force(runs, tmp_path):
+    out = tmp_path / "u.json"
+    out.write_bytes(runs["uniform"].read_bytes())
+    args = ["run", "--suite", TINY, "--recognizer", "proximity", "--out", str(out)]
+    result = runner.invoke(app, [*args, "--seeds", "0", "1", "--no-progress"])
+    assert result.exit_code == 2 and "--force" in result.output, result.output
+    assert out.read_bytes() == runs["uniform"].read_bytes()
+    result = runner.invoke(app, [*args, "--seeds", "0", "1", "--no-progress", "--force"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(out.read_text())["recognizer"]["name"] == "proximity"

@@ -99,6 +99,7 @@ def test_bad_input_is_named(files, tmp_path):
     disjoint = json.loads(files["uniform"].read_text())
     for record in disjoint["records"]:
         record["seed"] += 100
+    disjoint["seeds"] = [seed + 100 for seed in disjoint["seeds"]]
     with pytest.raises(ValueError, match="share no problem"):
         compare_results(files["uniform"], disjoint)
     with pytest.raises(ValueError, match="no shared problem meets noise>5"):

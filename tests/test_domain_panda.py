@@ -264,3 +264,14 @@ def test_spec_round_trip(domain: PandaReachDomain) -> None:
     assert make_domain("panda-reach") == domain
     with pytest.raises(ValueError, match="reward_type"):
         PandaReachDomain(reward_type="shaped")
+
+
+def test_actor_action_acts_as_the_suites_actor(domain: PandaReachDomain) -> None:
+    # One actor_action call per step on one rng draws what generate_trajectory
+    # draws, so the PettingZoo env's shipped actor is the suites' actor.
+    traj = domain.generate_trajectory(GOAL, 0.3, seed=4)
+    rng = np.random.default_rng(4)
+    for step in traj.steps:
+        np.testing.assert_array_equal(domain.actor_action(step, GOAL, 0.3, rng), step.action)
+    with pytest.raises(ValueError, match="noise"):
+        domain.actor_action(traj.steps[0], GOAL, 1.5, rng)

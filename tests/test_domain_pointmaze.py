@@ -242,3 +242,15 @@ def test_expert_cruise_speed_changes_only_the_speed(domain: PointMazeDomain) -> 
     # The same aim at either speed: fast is slow scaled up, then clipped per axis.
     np.testing.assert_allclose(np.clip(slow * EXPERT_TOP_SPEED / 0.1, -1, 1), fast, atol=1e-9)
     np.testing.assert_array_equal(expert_action(features), expert_action(features, None))
+
+
+def test_actor_action_acts_as_the_suites_actor(domain: PointMazeDomain) -> None:
+    # One actor_action call per step on one rng draws what generate_trajectory
+    # draws, so the PettingZoo env's shipped actor is the suites' actor.
+    goal = domain.validate_goal("1x9")
+    traj = domain.generate_trajectory(goal, 0.3, seed=4)
+    rng = np.random.default_rng(4)
+    for step in traj.steps[:60]:
+        np.testing.assert_array_equal(domain.actor_action(step, goal, 0.3, rng), step.action)
+    with pytest.raises(ValueError, match="noise"):
+        domain.actor_action(traj.steps[0], goal, -0.1, rng)

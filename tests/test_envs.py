@@ -42,11 +42,28 @@ def test_ids_registered() -> None:
     assert {"GDGR-MiniGrid-v0", "GDGR-PointMaze-v0", "GDGR-PandaReach-v0"} <= set(ENV_IDS)
 
 
+@pytest.mark.parametrize("action_mode", ["index", "probabilities"])
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_check_env(env_id: str) -> None:
-    env = gym.make(env_id)
+def test_check_env(env_id: str, action_mode: str) -> None:
+    env = gym.make(env_id, action_mode=action_mode)
     check_env(env.unwrapped, skip_render_check=True)
     env.close()
+
+
+def test_an_id_refuses_a_suite_of_another_family() -> None:
+    with pytest.raises(ValueError, match="make GDGR-PointMaze-v0 instead"):
+        gym.make("GDGR-MiniGrid-v0", suite="gdgr/pointmaze-aura-v0")
+    gym.make("GDGR-MiniGrid-v0", suite="gdgr/minigrid-dynamic-v0").close()
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_vector_env_with_masked_sampling(mode: str) -> None:
+    envs = gym.make_vec("GDGR-MiniGrid-v0", num_envs=2, vectorization_mode=mode)
+    obs, _ = envs.reset(seed=0)
+    envs.action_space.seed(0)
+    for _ in range(30):  # the README's recipe: never an illegal guess
+        obs, *_ = envs.step(envs.action_space.sample(mask=tuple(obs["action_mask"])))
+    envs.close()
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -134,6 +151,12 @@ def test_probability_mode() -> None:
             env.step(bad)
     with pytest.raises(ValueError, match="probabilities"):
         env.step(np.full(env.unwrapped.max_goals, np.nan, dtype=np.float32))
+    for not_a_posterior in (np.zeros(count), np.full(count, 5.0), np.full(count, 0.4)):
+        padded = np.zeros(env.unwrapped.max_goals, dtype=np.float32)
+        padded[:count] = not_a_posterior
+        with pytest.raises(ValueError, match="not a posterior"):
+            env.step(padded)
+    assert all(env.action_space.contains(env.action_space.sample()) for _ in range(20))
     probs = np.zeros(env.unwrapped.max_goals, dtype=np.float32)
     probs[count - 1] = 1.0
     _, reward, _, _, info = env.step(probs)

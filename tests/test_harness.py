@@ -342,9 +342,11 @@ def test_leaderboard_files_do_not_make_a_checkout_dirty(tmp_path):
 def test_a_posterior_is_checked_before_it_is_scored():
     checked = validate_posterior([0.25, 0.75], 2)
     assert checked.dtype == np.float64 and checked.tolist() == [0.25, 0.75]
-    assert validate_posterior(np.array([[1.0, 0.0, 0.0]]), 3).shape == (3,)
     for bad, message in [
         ([1.0], "length 1, expected 2"),
+        (None, "posterior is None"),
+        (0.5, r"shape \(\), expected \(2,\)"),
+        (np.array([[0.5, 0.5]]), r"shape \(1, 2\), expected \(2,\)"),
         ([0.5, float("nan")], "NaN or inf"),
         ([1.2, -0.2], "negative"),
         ([0.5, 0.4], "sums to 0.900000"),
@@ -376,6 +378,9 @@ def test_faults_are_recorded_and_the_run_finishes(tmp_path):
     assert "boom in observe" in results.records[1]["failure"]["message"]
     assert "NaN" in results.records[2]["failure"]["message"]
     assert "problem_timeout" in results.records[3]["failure"]["message"]
+    # no problem index in the message: one wording per kind, so the run's
+    # summary groups the time-outs of many problems on one line
+    assert results.records[3]["failure"]["message"].startswith("ran past problem_timeout=4 s")
     assert results.aggregates["n_failed"] == 3
     assert validate_results(tmp_path / "f.json") == []
 
@@ -475,6 +480,31 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path, target):
         config_overrides={"sleep": "0.04"},
     )
     assert again.comparable() == resumed.comparable()
+
+
+def test_a_fresh_run_refuses_to_lose_finished_work(tmp_path):
+    out = tmp_path / "r.json"
+    journal_path(out).write_text(
+        json.dumps({"type": "header", "run_key": {}})
+        + "\n"
+        + json.dumps({"type": "record", "record": {"seed": 0, "index": 0}})
+        + "\n"
+    )
+    before = journal_path(out).read_bytes()
+    with pytest.raises(ValueError, match="holds 1 finished problem"):
+        evaluate("uniform", TINY, out=out, progress=False)
+    assert journal_path(out).read_bytes() == before  # nothing lost
+    evaluate("uniform", TINY, out=out, progress=False, overwrite=True)
+    assert not journal_path(out).exists()
+    # rerunning the same run remakes its file; another run's file is refused
+    evaluate("uniform", TINY, out=out, progress=False)
+    with pytest.raises(ValueError, match="results of another run"):
+        evaluate("uniform", TINY, seeds=(1,), out=out, progress=False)
+    with pytest.raises(ValueError, match="results of another run"):
+        evaluate("proximity", TINY, out=out, progress=False)
+    assert load_results(out)["recognizer"]["name"] == "uniform"
+    evaluate("proximity", TINY, out=out, progress=False, overwrite=True)
+    assert load_results(out)["recognizer"]["name"] == "proximity"
 
 
 def test_resume_refuses_a_different_run(tmp_path):

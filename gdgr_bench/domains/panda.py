@@ -502,20 +502,44 @@ class PandaReachDomain(Domain):
         success = False
         for t in range(self.max_episode_steps):
             obs = observation["observation"]
-            u = rng.random()
-            uniform_action = rng.uniform(-1.0, 1.0, size=3)
-            z = rng.standard_normal(3)
-            if u < noise:
-                action = uniform_action.astype(np.float32)
-            else:
-                loc, scale = actor.action_distribution(obs[None, :], goal_array)
-                action = np.tanh(loc[0] + scale[0] * z).astype(np.float32)
+            action = self._actor_step(actor, obs, goal_array, noise, rng)
             steps.append(ObservationStep(t=t, observation=obs.copy(), action=action))
             observation, _, terminated, _, info = env.step(action)
             if terminated:
                 success = bool(info["is_success"])
                 break
         return Trajectory(goal=goal, steps=tuple(steps), success=success)
+
+    def actor_action(
+        self, step: ObservationStep, goal: Goal, noise: float, rng: np.random.Generator
+    ) -> np.ndarray:
+        """One action of the shipped actor toward ``goal`` from ``step.observation``.
+
+        The draws are :meth:`generate_trajectory`'s for one step, so a loop of
+        these calls on one ``rng`` acts as the suites' actor does.
+        """
+        goal = self.validate_goal(goal)
+        noise = _check_noise(noise)
+        observation = np.asarray(step.observation, dtype=np.float64)
+        return self._actor_step(self.actor(), observation, goal.as_array()[None, :], noise, rng)
+
+    @staticmethod
+    def _actor_step(
+        actor: Any,
+        observation: np.ndarray,
+        goal_array: np.ndarray,
+        noise: float,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
+        # One uniform, a uniform action and a normal draw every step, whatever
+        # the branch, so that the random stream does not depend on the goal.
+        u = rng.random()
+        uniform_action = rng.uniform(-1.0, 1.0, size=3)
+        z = rng.standard_normal(3)
+        if u < noise:
+            return uniform_action.astype(np.float32)
+        loc, scale = actor.action_distribution(observation[None, :], goal_array)
+        return np.tanh(loc[0] + scale[0] * z).astype(np.float32)
 
     def actor_log_likelihood(
         self, steps: Sequence[ObservationStep], goal: Goal, noise: float

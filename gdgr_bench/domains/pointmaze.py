@@ -61,13 +61,16 @@ import sys
 from collections import deque
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains.base import Domain, Trajectory, View
+
+if TYPE_CHECKING:
+    from gdgr_bench.actors.pointmaze import PointMazeActor
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
@@ -706,19 +709,45 @@ class PointMazeDomain(Domain):
         for t in range(self.max_episode_steps):
             if success:
                 break
-            coin = rng.random()
-            uniform = rng.uniform(-1.0, 1.0, size=2)
-            z = rng.standard_normal(2)
-            if coin < noise:
-                action = uniform.astype(np.float32)
-            else:
-                mean, std = actor.action_distribution(self, observation[None], goal)
-                action = actor.squash(mean[0] + std[0] * z)
+            action = self._actor_step(actor, observation, goal, noise, rng)
             steps.append(ObservationStep(t, observation, action, None))
             obs, _, terminated, _, info = env.step(action)
             observation = obs["observation"]
             success = bool(terminated)
         return Trajectory(goal=goal, steps=tuple(steps), success=success)
+
+    def actor_action(
+        self, step: ObservationStep, goal: Goal, noise: float, rng: np.random.Generator
+    ) -> np.ndarray:
+        """One action of the shipped actor toward ``goal`` from ``step.observation``.
+
+        The draws are :meth:`generate_trajectory`'s for one step, so a loop of
+        these calls on one ``rng`` acts as the suites' actor does.
+        """
+        from gdgr_bench.actors.pointmaze import PointMazeActor
+
+        goal = self.validate_goal(goal)
+        _check_noise(noise)
+        observation = np.asarray(step.observation, dtype=np.float32)
+        return self._actor_step(PointMazeActor.shipped(), observation, goal, noise, rng)
+
+    def _actor_step(
+        self,
+        actor: PointMazeActor,
+        observation: np.ndarray,
+        goal: Goal,
+        noise: float,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
+        # A coin, a uniform action and a normal draw every step, whatever the
+        # branch, so that the random stream does not depend on the goal.
+        coin = rng.random()
+        uniform = rng.uniform(-1.0, 1.0, size=2)
+        z = rng.standard_normal(2)
+        if coin < noise:
+            return uniform.astype(np.float32)
+        mean, std = actor.action_distribution(self, observation[None], goal)
+        return actor.squash(mean[0] + std[0] * z)
 
     def actor_log_likelihood(
         self, steps: Sequence[ObservationStep], goal: Goal, noise: float

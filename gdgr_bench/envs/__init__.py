@@ -11,10 +11,11 @@ from gymnasium.envs.registration import register, registry
 __all__ = ["OBSERVER_ENV_IDS", "register_envs"]
 
 #: env id -> default kwargs of :class:`gdgr_bench.envs.observer.ObserverEnv`.
+#: ``family`` ties an id to its domain: ``GDGR-PointMaze-v0`` refuses a MiniGrid suite.
 OBSERVER_ENV_IDS: dict[str, dict[str, object]] = {
-    "GDGR-MiniGrid-v0": {"suite": "gdgr/minigrid-aura-v0"},
-    "GDGR-PointMaze-v0": {"suite": "gdgr/pointmaze-aura-v0"},
-    "GDGR-PandaReach-v0": {"suite": "gdgr/panda-reach-aura-v0"},
+    "GDGR-MiniGrid-v0": {"suite": "gdgr/minigrid-aura-v0", "family": "minigrid"},
+    "GDGR-PointMaze-v0": {"suite": "gdgr/pointmaze-aura-v0", "family": "pointmaze"},
+    "GDGR-PandaReach-v0": {"suite": "gdgr/panda-reach-aura-v0", "family": "panda-reach"},
 }
 
 

@@ -21,6 +21,7 @@ from pettingzoo.utils import conversions, wrappers
 
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains import Domain, make_domain
+from gdgr_bench.envs.observer import goal_index
 
 __all__ = ["ActorObserverEnv", "env", "parallel_env", "raw_env"]
 
@@ -42,8 +43,10 @@ class ActorObserverEnv(ParallelEnv):
     ``actor_control="shipped"`` the shipped TorchRL policy acts (with noise
     ``noise``) and the actor's submitted action is ignored.
     ``observer``: observation ``Dict(observation, actor_action, observed,
-    candidate_goals)`` — the actor's last step if it was observed (else zeros
-    and ``observed=0``), never its goal; action ``Discrete(num_goals)``.
+    candidate_goals)`` — the step the actor just took if it was observed (else
+    zeros and ``observed=0``), never its goal; action ``Discrete(num_goals)``,
+    an integer index (anything else raises ``ValueError``). An observer that
+    wants the steps seen so far keeps them itself.
 
     ## Observability
     Online, the trajectory length is unknown, so each actor step is observed
@@ -61,8 +64,10 @@ class ActorObserverEnv(ParallelEnv):
     and truncate at the domain's step limit.
 
     ## Arguments
-    ``domain`` (spec dict or family name), ``num_goals``, ``observability``,
-    ``noise``, ``actor_control``, ``legibility``.
+    ``domain`` (spec dict or family name), ``num_goals`` (at least 2, at most
+    the domain's goal count), ``observability``, ``noise`` (probability in
+    ``[0, 1]`` of a uniformly random shipped-actor action), ``actor_control``,
+    ``legibility``, ``render_mode`` (``None`` or ``"ansi"``).
 
     ## Version History
     * v0: initial release.
@@ -90,9 +95,21 @@ class ActorObserverEnv(ParallelEnv):
             )
         if not 0.0 < observability <= 1.0:
             raise ValueError(f"observability must be in (0, 1], got {observability}")
-        if num_goals < 2:
-            raise ValueError(f"num_goals must be at least 2, got {num_goals}")
+        if not 0.0 <= noise <= 1.0:
+            raise ValueError(f"noise must be a probability in [0, 1], got {noise!r}")
+        if isinstance(num_goals, bool) or int(num_goals) != num_goals or num_goals < 2:
+            raise ValueError(f"num_goals must be an integer of at least 2, got {num_goals!r}")
+        if render_mode not in (None, "ansi"):
+            raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
         self.domain: Domain = make_domain(domain)
+        try:
+            available = len(self.domain.all_goals())
+        except NotImplementedError:  # a continuous goal space
+            available = None
+        if available is not None and num_goals > available:
+            raise ValueError(
+                f"num_goals={num_goals} exceeds the {available} goals of {self.domain.domain_id}"
+            )
         self.num_goals = num_goals
         self.observability = observability
         self.noise = noise
@@ -123,6 +140,10 @@ class ActorObserverEnv(ParallelEnv):
             ),
         }
         self._spaces_act = {"actor": d.action_space, "observer": gym.spaces.Discrete(num_goals)}
+        #: The space of :meth:`state`: the actor's observation, then its goal.
+        self.state_space = gym.spaces.Box(
+            -np.inf, np.inf, (int(np.prod(d.observation_shape)) + d.goal_dim,), np.float32
+        )
         self._env: gym.Env | None = None
         self._rng = np.random.default_rng()
 
@@ -191,8 +212,20 @@ class ActorObserverEnv(ParallelEnv):
         return self._observations(), infos
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
-        """Apply the actor's action and score the observer's guess."""
-        assert self._env is not None, "call reset() first"
+        """Apply the actor's action and score the observer's guess.
+
+        Raises:
+            RuntimeError: Before ``reset()`` or after the episode ended.
+            ValueError: For a missing or illegal action.
+        """
+        if self._env is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.agents:
+            raise RuntimeError("the episode has ended: call reset()")
+        needed = ("observer",) if self.actor_control == "shipped" else ("actor", "observer")
+        missing = [agent for agent in needed if agent not in actions]
+        if missing:
+            raise ValueError(f"actions lack {missing}: give one action per agent of {needed}")
         if self.actor_control == "shipped":
             step_now = ObservationStep(self._t, self._current, 0, self._state)
             action = self.domain.actor_action(
@@ -203,13 +236,10 @@ class ActorObserverEnv(ParallelEnv):
             space = self._spaces_act["actor"]
             if not space.contains(np.asarray(action, dtype=space.dtype)):
                 raise ValueError(f"actor action {action!r} is not in {space}")
-        guess = int(actions["observer"])
-        if not 0 <= guess < self.num_goals:
-            raise ValueError(f"observer guess {guess} is not in 0..{self.num_goals - 1}")
+        guess = goal_index(actions["observer"], tuple(g.name for g in self.goals))
         correct = float(guess == self.true_index)
         observed_step = ObservationStep(self._t, self._current.copy(), action, self._state)
-        if self._rng.random() < self.observability:
-            self._last_seen = observed_step
+        self._last_seen = observed_step if self._rng.random() < self.observability else None
         self._current, task_reward, terminated, truncated, _ = self._env.step(action)
         self._state = self.domain.env_state(self._env)
         self._t += 1

@@ -12,13 +12,16 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
-from gdgr_bench.core import GRProblem
+from gdgr_bench.core import GRProblem, validate_posterior
 from gdgr_bench.domains import Domain, make_domain
 from gdgr_bench.suites import GDGRSequence, get_suite
 
-__all__ = ["GoalGuessSpace", "ObserverEnv"]
+__all__ = ["GoalGuessSpace", "GoalPosteriorSpace", "ObserverEnv", "goal_index"]
 
 ActionMode = Literal["index", "probabilities"]
+# A vector env batches the action space without the current goal count, so
+# its sample() can pick a padded slot.
+_VECTOR_HINT = "; in a vector env, draw guesses from obs['action_mask']"
 
 
 class GoalGuessSpace(gym.spaces.Discrete):
@@ -40,6 +43,48 @@ class GoalGuessSpace(gym.spaces.Discrete):
             mask = np.zeros(self.n, dtype=np.int8)
             mask[: self.valid] = 1
         return super().sample(mask=mask, probability=probability)
+
+
+class GoalPosteriorSpace(gym.spaces.Box):
+    """``Box(0, 1, (max_goals,))`` whose ``sample()`` is a posterior over the current goals.
+
+    As :class:`GoalGuessSpace`, the env sets :attr:`valid` at every reset: a
+    sample sums to 1 over the first ``valid`` entries and is 0 past them, so
+    ``env.action_space.sample()`` is always a legal action.
+    """
+
+    def __init__(self, n: int, seed: int | np.random.Generator | None = None) -> None:
+        super().__init__(0.0, 1.0, (n,), np.float32, seed=seed)
+        self.valid = n
+
+    def sample(self, mask: None = None, probability: None = None) -> np.ndarray:
+        """A random posterior: uniform weights over the current goals, normalised."""
+        weights = super().sample(mask=mask, probability=probability).astype(np.float64)
+        weights[self.valid :] = 0.0
+        weights[: self.valid] += 1e-3  # never all zero
+        return (weights / weights.sum()).astype(np.float32)
+
+
+def goal_index(action: Any, goal_names: tuple[str, ...], hint: str = "") -> int:
+    """``action`` as the index of one of ``goal_names``; ``hint`` ends the error message.
+
+    Raises:
+        ValueError: If it is not an integer (``1.5``, ``None``, a vector) or
+            not an index into ``goal_names``.
+    """
+    count = len(goal_names)
+    if isinstance(action, int | np.integer) and 0 <= action < count:
+        return int(action)  # the fast path: a plain legal index
+    try:
+        guess = int(action)
+    except (TypeError, ValueError):
+        raise ValueError(f"action must be a goal index, got {action!r}") from None
+    if not 0 <= guess < count or guess != np.asarray(action).item():
+        raise ValueError(
+            f"guess {action!r} is not a goal index: this problem has {count} "
+            f"goals {goal_names} (indices 0..{count - 1}){hint}"
+        )
+    return guess
 
 
 class ObserverEnv(gym.Env):
@@ -92,7 +137,10 @@ class ObserverEnv(gym.Env):
 
     ## Arguments
     ``suite`` (id), ``split``, ``observability`` / ``noise`` / ``consecutive``
-    (override the suite's conditions), ``action_mode``. ``reset(seed=s)`` starts
+    (override the suite's conditions), ``action_mode``, ``render_mode``
+    (``None`` or ``"ansi"``). ``family`` is set by each registered id
+    (``GDGR-PointMaze-v0``: ``"pointmaze"``), which then refuses a suite of
+    another domain family. ``reset(seed=s)`` starts
     instance ``s`` of the suite's sequence (generated once, then cached on disk).
 
     ## Version History
@@ -110,12 +158,23 @@ class ObserverEnv(gym.Env):
         consecutive: bool | None = None,
         action_mode: ActionMode = "index",
         render_mode: str | None = None,
+        family: str | None = None,
     ) -> None:
         if action_mode not in ("index", "probabilities"):
             raise ValueError(f"action_mode must be 'index' or 'probabilities', got {action_mode!r}")
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
         self.suite = get_suite(suite)
+        if family is not None and self.suite.spec.family != family:
+            from gdgr_bench.envs import OBSERVER_ENV_IDS
+
+            family_of = self.suite.spec.family
+            ids = [i for i, kw in OBSERVER_ENV_IDS.items() if kw["family"] == family_of]
+            instead = f"; make {ids[0]} instead" if ids else ""
+            raise ValueError(
+                f"{suite} is a {self.suite.spec.family} suite and this env observes "
+                f"{family} suites{instead}"
+            )
         self.split = split or self.suite.spec.default_split
         self.suite.problem_specs(self.split)  # validates the split name early
         self._overrides: dict[str, Any] = {
@@ -145,7 +204,7 @@ class ObserverEnv(gym.Env):
         if action_mode == "index":
             self.action_space = GoalGuessSpace(self.max_goals)
         else:
-            self.action_space = gym.spaces.Box(0.0, 1.0, (self.max_goals,), np.float32)
+            self.action_space = GoalPosteriorSpace(self.max_goals)
         self._sequence: GDGRSequence | None = None
         self._position = -1
         self._cursor = 0
@@ -241,7 +300,7 @@ class ObserverEnv(gym.Env):
         identity = (packed["domain_id"], packed["goal_names"])
         previous = self._last
         self._last = identity
-        if isinstance(self.action_space, GoalGuessSpace):
+        if isinstance(self.action_space, GoalGuessSpace | GoalPosteriorSpace):
             self.action_space.valid = len(identity[1])
         info: dict[str, Any] = dict(packed["info"])
         info["sequence_seed"] = self._sequence.seed
@@ -253,30 +312,27 @@ class ObserverEnv(gym.Env):
         return self._observation(), info
 
     def _guess(self, action: Any) -> int:
-        count = len(self._packed[self._position]["goal_names"])
+        goal_names = self._packed[self._position]["goal_names"]
         if self.action_mode == "index":
-            if isinstance(action, int | np.integer) and 0 <= action < count:
-                return int(action)  # the fast path: a plain legal index
-            try:
-                guess = int(action)
-            except (TypeError, ValueError):
-                raise ValueError(f"action must be a goal index, got {action!r}") from None
-            if not 0 <= guess < count or guess != np.asarray(action).item():
-                raise ValueError(
-                    f"guess {action!r} is not a goal index: this problem has {count} "
-                    f"goals {self.problem.goal_names} (indices 0..{count - 1})"
-                )
-            return guess
-        probs = np.asarray(action, dtype=np.float64).reshape(-1)
-        if probs.shape != (self.max_goals,) or not np.all(np.isfinite(probs)) or np.any(probs < 0):
+            return goal_index(action, goal_names, _VECTOR_HINT)
+        count = len(goal_names)
+        try:
+            probs = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            probs = np.empty(0)
+        if probs.shape != (self.max_goals,):
             raise ValueError(
-                f"action must be {self.max_goals} finite non-negative probabilities, got {action!r}"
+                f"action must be a vector of {self.max_goals} probabilities, got {action!r}"
             )
-        if np.any(probs[count:] > 0):
+        if np.any(probs[count:] != 0):
             raise ValueError(
                 f"probabilities past the {count} current goals must be 0, got {probs.tolist()}"
             )
-        return int(np.argmax(probs[:count]))
+        try:
+            posterior = validate_posterior(probs[:count], count)
+        except ValueError as exc:
+            raise ValueError(f"action is not a posterior over the {count} goals: {exc}") from None
+        return int(np.argmax(posterior))
 
     def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         """Guess the goal after the current observation; reveal the next one."""

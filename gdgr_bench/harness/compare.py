@@ -54,7 +54,7 @@ from gdgr_bench.harness.aggregates import (
     group_tags,
     guess_label,
 )
-from gdgr_bench.harness.results import Results
+from gdgr_bench.harness.results import Results, quick_check
 
 __all__ = [
     "Comparison",
@@ -296,6 +296,12 @@ def compare_results(
         raise ValueError(f"resample must be 'problems' or 'seeds', got {resample!r}")
     conditions = [parse_condition(c) for c in where]
     first, second = Results.of(a), Results.of(b)
+    for name, results in (("first", first), ("second", second)):
+        faults = quick_check(results.data)
+        if faults:
+            raise ValueError(
+                f"the {name} results file is not valid: {faults[0]}; run 'validate' on it"
+            )
     try:
         rec_a, rec_b, left_out = _pair_records(first, second)
         kept = [i for i, r in enumerate(rec_a) if all(c(r) for c in conditions)]

@@ -33,6 +33,9 @@ Journal and resume
     Final results then equal an uninterrupted run's (timings aside). The
     results file is written atomically (temp file + ``os.replace``) and the
     journal removed afterwards; ``resume=True`` on a finished run just loads it.
+    Without ``resume``, a run refuses to start where it would throw away
+    finished work: a journal holding finished problems, or an ``out`` file of
+    another run (``overwrite=True``, the CLI's ``--force``, starts afresh).
 
 Privileged recognizers
     If ``getattr(recognizer, "privileged", False)`` is true, the harness calls
@@ -387,6 +390,7 @@ def evaluate(
     progress: bool = True,
     config_overrides: dict[str, Any] | None = None,
     preset: bool = False,
+    overwrite: bool = False,
 ) -> Results:
     """Evaluate a recognizer on every problem of a suite split, for each seed.
 
@@ -401,7 +405,9 @@ def evaluate(
             its own recognizer.
         split: Split name (the suite's default when ``None``).
         workers: Seeds run in parallel (child processes) when ``> 1``.
-        out: Results path; enables the journal and ``resume``.
+        out: Results path; enables the journal and ``resume``. A results file
+            already there is replaced only by a rerun of the same run (same
+            suite, split, seeds and recognizer config) or with ``overwrite``.
         resume: Continue the run journaled next to ``out``.
         problem_timeout: Seconds one problem (all its phases) may take.
         progress: Show a rich progress bar.
@@ -412,12 +418,16 @@ def evaluate(
             ``config_overrides`` override it. Without it, a recognizer whose
             preset fields are not all in ``config_overrides`` runs on its config
             defaults for those, and a :class:`PresetWarning` names them.
+        overwrite: Start afresh even where ``out`` holds another run's results
+            or its journal holds the finished problems of an interrupted run
+            (both refused without it: they are work already paid for).
 
     Returns:
         The :class:`Results` (also written to ``out`` when given).
 
     Raises:
-        ValueError: For bad arguments, or a journal of a different run.
+        ValueError: For bad arguments, a journal of a different run, or (without
+            ``overwrite``) work of an earlier run that starting afresh would lose.
         KeyError: For an unknown suite, split or recognizer.
     """
     if isinstance(suite, str):
@@ -493,6 +503,8 @@ def evaluate(
             _check_key(run_key_of(finished), key, out_path)
             return finished
         else:
+            if not overwrite:
+                _refuse_to_lose(out_path, jpath, key)
             out_path.parent.mkdir(parents=True, exist_ok=True)
             jpath.write_text("")
             journal = _Journal(jpath)
@@ -580,6 +592,33 @@ def run_key_of(results: Results) -> dict[str, Any]:
             k: data["recognizer"][k] for k in ("name", "target", "config", "privileged")
         },
     }
+
+
+def _refuse_to_lose(out: Path, journal: Path, key: dict[str, Any]) -> None:
+    """Raise where starting a run afresh at ``out`` would throw away finished work.
+
+    That is a journal holding finished problems (an interrupted run, which
+    ``resume`` continues) or a results file of another run. A finished file of
+    this same run is replaced: rerunning a command remakes its results.
+    """
+    if journal.exists():
+        finished = sum(entry.get("type") == "record" for entry in _read_journal(journal))
+        if finished:
+            raise ValueError(
+                f"{journal} holds {finished} finished problem(s) of an interrupted run; "
+                "add --resume (resume=True) to continue it, or --force (overwrite=True) "
+                "to start over"
+            )
+    if out.exists():
+        try:
+            same = run_key_of(Results.load(out)) == key
+        except (OSError, ValueError, KeyError, TypeError):
+            same = False
+        if not same:
+            raise ValueError(
+                f"{out} already holds the results of another run (or is not a results "
+                "file); pass another --out, or --force (overwrite=True) to replace it"
+            )
 
 
 def _check_key(found: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
@@ -694,7 +733,9 @@ def _run_children(
                         restart_after(
                             worker,
                             "timeout",
-                            f"problem {current[0]} ran past problem_timeout={problem_timeout:g} s "
+                            # No problem index here: the record holds it, and
+                            # one wording lets the run's summary group them.
+                            f"ran past problem_timeout={problem_timeout:g} s "
                             f"(in phase {current[3]}); the process was killed",
                         )
     finally:

@@ -37,6 +37,7 @@ __all__ = [
     "json_value",
     "load_results",
     "package_info",
+    "quick_check",
     "results_schema",
     "run_key",
     "stored_files",
@@ -448,6 +449,96 @@ def _compare(recorded: Any, derived: Any, path: list[Any], errors: list[str]) ->
     )
 
 
+def _record_errors(records: Sequence[dict[str, Any]], seeds: Sequence[int]) -> list[str]:
+    """Record order and consistency: seeds, (seed, index) order, true goal and guess."""
+    errors: list[str] = []
+    position = {s: i for i, s in enumerate(seeds)}
+    last: tuple[int, int] | None = None
+    for i, record in enumerate(records):
+        if record["seed"] not in position:
+            errors.append(f"records[{i}].seed: {record['seed']} is not among seeds {seeds}")
+            continue
+        order = (position[record["seed"]], record["index"])
+        if last is not None and order <= last:
+            errors.append(f"records[{i}]: out of order or duplicated (seed, index)")
+        last = order
+        goals = record["goals"]
+        if (
+            record["true_goal"] not in goals
+            or goals.index(record["true_goal"]) != record["true_index"]
+        ):
+            errors.append(f"records[{i}].true_index: does not point at true_goal in goals")
+        if record["status"] == "ok":
+            guess = record["guess"]
+            if not isinstance(guess, int) or isinstance(guess, bool) or not 0 <= guess < len(goals):
+                errors.append(f"records[{i}].guess: not an index into goals")
+            post = record["final_posterior"]
+            if post is None or len(post) != len(goals):
+                errors.append(f"records[{i}].final_posterior: needs one value per goal")
+    return errors
+
+
+#: The record fields :func:`quick_check` reads.
+_QUICK_FIELDS = ("seed", "index", "goals", "true_goal", "true_index", "status", "guess")
+
+
+def quick_check(data: dict[str, Any]) -> list[str]:
+    """The cheap part of :func:`validate_results`, for commands that only read a file.
+
+    ``report``, ``plot`` and ``compare`` run it on every file. It checks the
+    format and schema version, the top-level fields and their JSON types, each
+    record's order, true goal and guess, and that the stored headline
+    (``aggregates.overall``: problem count and accuracy) is the records'. It
+    takes milliseconds where the full schema and the recomputed bootstrap
+    intervals take seconds on a big file.
+
+    Returns:
+        Messages that start with the JSON path of the field at fault; empty
+        when the file passes.
+    """
+    schema = results_schema()
+    kinds = {"object": dict, "array": list}
+    missing = [key for key in schema["required"] if key not in data]
+    errors = [f"(file): lacks {', '.join(missing)}"] if missing else []
+    errors += [
+        f"{key}: is not a JSON {spec['type']}"
+        for key, spec in schema["properties"].items()
+        if key in data
+        and spec.get("type") in kinds
+        and not isinstance(data[key], kinds[spec["type"]])
+    ]
+    if errors:
+        return errors
+    if data["format"] != FORMAT or data["schema_version"] != SCHEMA_VERSION:
+        return [
+            f"format / schema_version: {data['format']!r} v{data['schema_version']!r}, but "
+            f"this gdgr_bench reads {FORMAT!r} v{SCHEMA_VERSION}"
+        ]
+    records = data["records"]
+    for i, record in enumerate(records):
+        lacking = [k for k in _QUICK_FIELDS if not isinstance(record, dict) or k not in record]
+        if lacking:
+            return [f"records[{i}]: lacks {', '.join(lacking)}"]
+    try:
+        errors = _record_errors(records, data["seeds"])
+    except (TypeError, AttributeError) as exc:  # a field of the wrong JSON type
+        return [f"records: {type(exc).__name__}: {exc}"]
+    if errors:
+        return errors
+    overall = data["aggregates"].get("overall", {})
+    correct = sum(r["status"] == "ok" and r["guess"] == r["true_index"] for r in records) / max(
+        1, len(records)
+    )
+    stored = (overall.get("accuracy") or {}).get("mean")
+    if overall.get("n") != len(records):
+        errors.append(f"aggregates.overall.n: {overall.get('n')!r}, but {len(records)} records")
+    elif not isinstance(stored, int | float) or abs(stored - correct) > 1e-9:
+        errors.append(
+            f"aggregates.overall.accuracy.mean: recorded {stored!r}, the records give {correct}"
+        )
+    return errors
+
+
 def validate_results(
     results: str | os.PathLike[str] | dict[str, Any] | Results, check_suite: bool = True
 ) -> list[str]:
@@ -499,28 +590,7 @@ def validate_results(
         part_seeds = [s for part in data["merged_from"] for s in part["seeds"]]
         if sorted(part_seeds) != sorted(seeds):
             errors.append(f"merged_from: the parts' seeds {part_seeds} are not the seeds {seeds}")
-    position = {s: i for i, s in enumerate(seeds)}
-    last: tuple[int, int] | None = None
-    for i, record in enumerate(data["records"]):
-        if record["seed"] not in position:
-            errors.append(f"records[{i}].seed: {record['seed']} is not among seeds {seeds}")
-            continue
-        order = (position[record["seed"]], record["index"])
-        if last is not None and order <= last:
-            errors.append(f"records[{i}]: out of order or duplicated (seed, index)")
-        last = order
-        goals = record["goals"]
-        if (
-            record["true_goal"] not in goals
-            or goals.index(record["true_goal"]) != record["true_index"]
-        ):
-            errors.append(f"records[{i}].true_index: does not point at true_goal in goals")
-        if record["status"] == "ok":
-            if record["guess"] is None or not 0 <= record["guess"] < len(goals):
-                errors.append(f"records[{i}].guess: not an index into goals")
-            post = record["final_posterior"]
-            if post is None or len(post) != len(goals):
-                errors.append(f"records[{i}].final_posterior: needs one value per goal")
+    errors += _record_errors(data["records"], seeds)
     if errors:
         return errors
     try:
