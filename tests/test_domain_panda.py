@@ -92,6 +92,8 @@ def test_check_env_both_envs(domain: PandaReachDomain) -> None:
 
 def test_panda_gym_itself_fails_determinism_check() -> None:
     # Documents the bug the wrapper fixes: panda-gym reseeds its task per reset.
+    import panda_gym  # noqa: F401  (registers its ids; nothing else here may have)
+
     env = gym.make("PandaReachDense-v3")
     try:
         with pytest.raises(AssertionError, match="non-deterministic"):

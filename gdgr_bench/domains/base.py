@@ -14,10 +14,11 @@ suite's prior, ``make_domain(domain.spec)``) are billed too.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, SupportsFloat
 
@@ -26,11 +27,39 @@ import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
 
-__all__ = ["Domain", "Trajectory", "StepCountingWrapper", "View", "process_env_steps"]
+__all__ = [
+    "Domain",
+    "StepCountingWrapper",
+    "Trajectory",
+    "View",
+    "noisy_actor_action",
+    "process_env_steps",
+]
 
 View = Literal["observation", "symbolic"]
 
 _process_env_steps = 0
+
+
+def noisy_actor_action(
+    rng: np.random.Generator,
+    noise: float,
+    action_dim: int,
+    policy_action: Callable[[np.ndarray], np.ndarray],
+) -> np.ndarray:
+    """One action of a continuous shipped actor under action noise.
+
+    Draws a coin, a uniform action in ``[-1, 1]^action_dim`` and a standard
+    normal ``z`` every step, whatever the branch, so that the random stream
+    does not depend on the goal: with probability ``noise`` the uniform action
+    (float32), else ``policy_action(z)``, the actor's sample for that ``z``.
+    """
+    coin = rng.random()
+    uniform = rng.uniform(-1.0, 1.0, size=action_dim)
+    z = rng.standard_normal(action_dim)
+    if coin < noise:
+        return uniform.astype(np.float32)
+    return policy_action(z)
 
 
 def process_env_steps() -> int:
@@ -287,18 +316,28 @@ class Domain(ABC):
     ) -> int | np.ndarray:
         """One action of the shipped actor pursuing ``goal`` from ``step``'s state.
 
-        ``step.action`` is ignored. The default serves discrete domains: it
-        samples from the actor's probabilities via :meth:`actor_log_likelihood`.
-        Continuous domains override it.
+        ``step.action`` is ignored. Discrete domains sample from the actor's
+        probabilities via :meth:`actor_log_likelihood`. Continuous ones mix in
+        noise by :func:`noisy_actor_action` around their :meth:`_actor_sample`:
+        the draws of one step of :meth:`generate_trajectory`, so a loop of
+        these calls on one ``rng`` acts as the suites' actor does.
         """
         if not self.discrete_actions:
-            raise NotImplementedError(f"{self.family} must override actor_action")
+            goal = self.validate_goal(goal)
+            if not 0.0 <= noise <= 1.0:
+                raise ValueError(f"noise must be a probability in [0, 1], got {noise!r}")
+            sample = functools.partial(self._actor_sample, np.asarray(step.observation), goal)
+            return noisy_actor_action(rng, noise, self.action_dim, sample)
         candidates = [
             ObservationStep(step.t, step.observation, a, step.state)
             for a in range(self.num_actions)
         ]
         probs = np.exp(self.actor_log_likelihood(candidates, goal, noise))
         return int(rng.choice(self.num_actions, p=probs / probs.sum()))
+
+    def _actor_sample(self, observation: np.ndarray, goal: Goal, z: np.ndarray) -> np.ndarray:
+        """A continuous actor's action at ``observation`` for the standard normal ``z``."""
+        raise NotImplementedError(f"{self.family} must override _actor_sample")
 
     def env_state(self, env: gym.Env) -> tuple[int, ...] | None:
         """The symbolic state of an env this domain built (``None`` where there is none)."""

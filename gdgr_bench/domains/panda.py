@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import functools
 import gc
 import math
 import os
@@ -42,7 +43,7 @@ import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
-from gdgr_bench.domains.base import Domain, Trajectory, View
+from gdgr_bench.domains.base import Domain, Trajectory, View, noisy_actor_action
 
 __all__ = ["GOAL_HIGH", "GOAL_LOW", "PandaReachDomain", "PandaReachGoalEnv"]
 
@@ -493,16 +494,15 @@ class PandaReachDomain(Domain):
         """
         goal = self.validate_goal(goal)
         noise = _check_noise(noise)
-        actor = self.actor()
         env = self._rollout()
         rng = np.random.default_rng(seed)
         observation, _ = env.reset(seed=int(seed), options={"goal": goal.coords})
-        goal_array = goal.as_array()[None, :]
         steps: list[ObservationStep] = []
         success = False
         for t in range(self.max_episode_steps):
             obs = observation["observation"]
-            action = self._actor_step(actor, obs, goal_array, noise, rng)
+            sample = functools.partial(self._actor_sample, obs, goal)
+            action = noisy_actor_action(rng, noise, 3, sample)
             steps.append(ObservationStep(t=t, observation=obs.copy(), action=action))
             observation, _, terminated, _, info = env.step(action)
             if terminated:
@@ -510,35 +510,11 @@ class PandaReachDomain(Domain):
                 break
         return Trajectory(goal=goal, steps=tuple(steps), success=success)
 
-    def actor_action(
-        self, step: ObservationStep, goal: Goal, noise: float, rng: np.random.Generator
-    ) -> np.ndarray:
-        """One action of the shipped actor toward ``goal`` from ``step.observation``.
-
-        The draws are :meth:`generate_trajectory`'s for one step, so a loop of
-        these calls on one ``rng`` acts as the suites' actor does.
-        """
-        goal = self.validate_goal(goal)
-        noise = _check_noise(noise)
-        observation = np.asarray(step.observation, dtype=np.float64)
-        return self._actor_step(self.actor(), observation, goal.as_array()[None, :], noise, rng)
-
-    @staticmethod
-    def _actor_step(
-        actor: Any,
-        observation: np.ndarray,
-        goal_array: np.ndarray,
-        noise: float,
-        rng: np.random.Generator,
-    ) -> np.ndarray:
-        # One uniform, a uniform action and a normal draw every step, whatever
-        # the branch, so that the random stream does not depend on the goal.
-        u = rng.random()
-        uniform_action = rng.uniform(-1.0, 1.0, size=3)
-        z = rng.standard_normal(3)
-        if u < noise:
-            return uniform_action.astype(np.float32)
-        loc, scale = actor.action_distribution(observation[None, :], goal_array)
+    def _actor_sample(self, observation: np.ndarray, goal: Goal, z: np.ndarray) -> np.ndarray:
+        """``tanh(loc + scale * z)`` from the actor's TanhNormal, float32 ``(3,)``."""
+        loc, scale = self.actor().action_distribution(
+            observation[None, :], goal.as_array()[None, :]
+        )
         return np.tanh(loc[0] + scale[0] * z).astype(np.float32)
 
     def actor_log_likelihood(

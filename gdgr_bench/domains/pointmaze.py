@@ -54,6 +54,7 @@ Version History:
 from __future__ import annotations
 
 import contextlib
+import functools
 import heapq
 import io
 import math
@@ -61,16 +62,13 @@ import sys
 from collections import deque
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
-from gdgr_bench.domains.base import Domain, Trajectory, View
-
-if TYPE_CHECKING:
-    from gdgr_bench.actors.pointmaze import PointMazeActor
+from gdgr_bench.domains.base import Domain, Trajectory, View, noisy_actor_action
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
@@ -694,11 +692,8 @@ class PointMazeDomain(Domain):
         The recorded action is the one applied (float32, strictly inside ``(-1, 1)``
         for actor actions). The start state depends on ``seed`` only.
         """
-        from gdgr_bench.actors.pointmaze import PointMazeActor
-
         goal = self.validate_goal(goal)
         _check_noise(noise)
-        actor = PointMazeActor.shipped()
         env = self._rollout()
         cell = (int(goal.coords[0]), int(goal.coords[1]))
         rng = np.random.default_rng(seed)
@@ -709,43 +704,19 @@ class PointMazeDomain(Domain):
         for t in range(self.max_episode_steps):
             if success:
                 break
-            action = self._actor_step(actor, observation, goal, noise, rng)
+            sample = functools.partial(self._actor_sample, observation, goal)
+            action = noisy_actor_action(rng, noise, 2, sample)
             steps.append(ObservationStep(t, observation, action, None))
             obs, _, terminated, _, info = env.step(action)
             observation = obs["observation"]
             success = bool(terminated)
         return Trajectory(goal=goal, steps=tuple(steps), success=success)
 
-    def actor_action(
-        self, step: ObservationStep, goal: Goal, noise: float, rng: np.random.Generator
-    ) -> np.ndarray:
-        """One action of the shipped actor toward ``goal`` from ``step.observation``.
-
-        The draws are :meth:`generate_trajectory`'s for one step, so a loop of
-        these calls on one ``rng`` acts as the suites' actor does.
-        """
+    def _actor_sample(self, observation: np.ndarray, goal: Goal, z: np.ndarray) -> np.ndarray:
+        """``tanh(mean + std * z)`` from the shipped actor's TanhNormal, float32 ``(2,)``."""
         from gdgr_bench.actors.pointmaze import PointMazeActor
 
-        goal = self.validate_goal(goal)
-        _check_noise(noise)
-        observation = np.asarray(step.observation, dtype=np.float32)
-        return self._actor_step(PointMazeActor.shipped(), observation, goal, noise, rng)
-
-    def _actor_step(
-        self,
-        actor: PointMazeActor,
-        observation: np.ndarray,
-        goal: Goal,
-        noise: float,
-        rng: np.random.Generator,
-    ) -> np.ndarray:
-        # A coin, a uniform action and a normal draw every step, whatever the
-        # branch, so that the random stream does not depend on the goal.
-        coin = rng.random()
-        uniform = rng.uniform(-1.0, 1.0, size=2)
-        z = rng.standard_normal(2)
-        if coin < noise:
-            return uniform.astype(np.float32)
+        actor = PointMazeActor.shipped()
         mean, std = actor.action_distribution(self, observation[None], goal)
         return actor.squash(mean[0] + std[0] * z)
 
