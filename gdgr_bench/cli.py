@@ -405,7 +405,11 @@ def plot(
     files: Annotated[list[Path], typer.Argument(help="Results files.")],
     out: Annotated[Path, typer.Option(help="Folder for the PNG figures.")],
 ) -> None:
-    """Write F1-vs-observability, online-accuracy and F1-vs-cost figures."""
+    """Write score-vs-observability, online-accuracy and score-vs-cost figures.
+
+    The score is the suite's headline: macro F1, or accuracy where goals are
+    continuous (PandaReach).
+    """
     from gdgr_bench.harness.report import plot_results
 
     try:

@@ -97,7 +97,11 @@ class ActorObserverEnv(ParallelEnv):
             raise ValueError(f"observability must be in (0, 1], got {observability}")
         if not 0.0 <= noise <= 1.0:
             raise ValueError(f"noise must be a probability in [0, 1], got {noise!r}")
-        if isinstance(num_goals, bool) or int(num_goals) != num_goals or num_goals < 2:
+        if (
+            isinstance(num_goals, bool)
+            or not isinstance(num_goals, int | np.integer)
+            or num_goals < 2
+        ):
             raise ValueError(f"num_goals must be an integer of at least 2, got {num_goals!r}")
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
@@ -110,7 +114,7 @@ class ActorObserverEnv(ParallelEnv):
             raise ValueError(
                 f"num_goals={num_goals} exceeds the {available} goals of {self.domain.domain_id}"
             )
-        self.num_goals = num_goals
+        self.num_goals = int(num_goals)
         self.observability = observability
         self.noise = noise
         self.actor_control = actor_control
