@@ -328,11 +328,12 @@ def _load_all(files: list[Path]) -> list:
     not give. A run's journal gets a hint to finish it.
     """
     from gdgr_bench.harness import Results
+    from gdgr_bench.harness.evaluate import JOURNAL_SUFFIX
     from gdgr_bench.harness.results import quick_check
 
     loaded = []
     for f in files:
-        if f.name.endswith(".journal.jsonl"):
+        if f.name.endswith(JOURNAL_SUFFIX):
             raise _fail(
                 f"{f} is the journal of an unfinished run, not a results file; finish the "
                 "run with the same 'gdgr-bench run' command and --resume"

@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -32,6 +33,7 @@ __all__ = [
     "StepCountingWrapper",
     "Trajectory",
     "View",
+    "check_noise",
     "noisy_actor_action",
     "process_env_steps",
 ]
@@ -39,6 +41,21 @@ __all__ = [
 View = Literal["observation", "symbolic"]
 
 _process_env_steps = 0
+
+
+def check_noise(noise: float) -> float:
+    """``noise`` as a float, the probability of a uniformly random actor action.
+
+    Raises:
+        ValueError: If it is not a number in ``[0, 1]``.
+    """
+    try:
+        value = float(noise)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"noise must be a probability in [0, 1], got {noise!r}")
+    return value
 
 
 def noisy_actor_action(
@@ -324,8 +341,7 @@ class Domain(ABC):
         """
         if not self.discrete_actions:
             goal = self.validate_goal(goal)
-            if not 0.0 <= noise <= 1.0:
-                raise ValueError(f"noise must be a probability in [0, 1], got {noise!r}")
+            noise = check_noise(noise)
             sample = functools.partial(self._actor_sample, np.asarray(step.observation), goal)
             return noisy_actor_action(rng, noise, self.action_dim, sample)
         candidates = [

@@ -64,7 +64,7 @@ from minigrid.core.world_object import Lava
 from minigrid.minigrid_env import MiniGridEnv
 
 from gdgr_bench.core import Goal, ObservationStep
-from gdgr_bench.domains.base import Domain, Trajectory, View
+from gdgr_bench.domains.base import Domain, Trajectory, View, check_noise
 from gdgr_bench.domains.layouts import random_lava_layout
 
 __all__ = ["MiniGridDomain", "MiniGridGoalEnv", "DIR_TO_VEC", "random_lava_domains"]
@@ -660,7 +660,7 @@ class MiniGridDomain(Domain):
             ValueError: For an invalid goal, noise or table shape.
         """
         goal = self.validate_goal(goal)
-        noise = _check_noise(noise)
+        noise = check_noise(noise)
         n = self._size
         if np.shape(policy_table) != (n, n, 4, 3):
             raise ValueError(
@@ -700,7 +700,7 @@ class MiniGridDomain(Domain):
             Float64 array ``(len(steps),)``.
         """
         goal = self.validate_goal(goal)
-        noise = _check_noise(noise)
+        noise = check_noise(noise)
         table = self.policy_table(goal)
         out = np.empty(len(steps), dtype=np.float64)
         for i, step in enumerate(steps):
@@ -740,7 +740,7 @@ class MiniGridDomain(Domain):
             The log-likelihood (``-inf`` when the observations are impossible).
         """
         goal = self.validate_goal(goal)
-        noise = _check_noise(noise)
+        noise = check_noise(noise)
         n = self._size
         num_states = n * n * 4
         policy = (1.0 - noise) * self.policy_table(goal).reshape(num_states, 3) + noise / 3.0
@@ -870,10 +870,3 @@ def _propagate(
     """
     mass = belief[:, None] * policy
     return np.bincount(next_index[keep], weights=mass[keep], minlength=belief.size)
-
-
-def _check_noise(noise: float) -> float:
-    value = float(noise)
-    if not 0.0 <= value <= 1.0:
-        raise ValueError(f"noise {noise!r} is outside [0, 1]")
-    return value

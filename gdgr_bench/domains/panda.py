@@ -43,7 +43,7 @@ import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
-from gdgr_bench.domains.base import Domain, Trajectory, View, noisy_actor_action
+from gdgr_bench.domains.base import Domain, Trajectory, View, check_noise, noisy_actor_action
 
 __all__ = ["GOAL_HIGH", "GOAL_LOW", "PandaReachDomain", "PandaReachGoalEnv"]
 
@@ -493,7 +493,7 @@ class PandaReachDomain(Domain):
             The trajectory; each step holds the observation *before* its action.
         """
         goal = self.validate_goal(goal)
-        noise = _check_noise(noise)
+        noise = check_noise(noise)
         env = self._rollout()
         rng = np.random.default_rng(seed)
         observation, _ = env.reset(seed=int(seed), options={"goal": goal.coords})
@@ -531,7 +531,7 @@ class PandaReachDomain(Domain):
             float64 array of shape ``(len(steps),)``.
         """
         goal = self.validate_goal(goal)
-        noise = _check_noise(noise)
+        noise = check_noise(noise)
         if len(steps) == 0:
             return np.zeros(0)
         observations = np.stack([np.asarray(s.observation, np.float32) for s in steps])
@@ -540,10 +540,3 @@ class PandaReachDomain(Domain):
         log_pi = self.actor().log_density(actions, observations, goals)
         with np.errstate(divide="ignore"):
             return np.logaddexp(np.log1p(-noise) + log_pi, np.log(noise) - np.log(8.0))
-
-
-def _check_noise(noise: float) -> float:
-    noise = float(noise)
-    if not 0.0 <= noise <= 1.0:
-        raise ValueError(f"noise {noise} is not a probability in [0, 1]")
-    return noise

@@ -68,7 +68,7 @@ import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
-from gdgr_bench.domains.base import Domain, Trajectory, View, noisy_actor_action
+from gdgr_bench.domains.base import Domain, Trajectory, View, check_noise, noisy_actor_action
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
@@ -693,7 +693,7 @@ class PointMazeDomain(Domain):
         for actor actions). The start state depends on ``seed`` only.
         """
         goal = self.validate_goal(goal)
-        _check_noise(noise)
+        check_noise(noise)
         env = self._rollout()
         cell = (int(goal.coords[0]), int(goal.coords[1]))
         rng = np.random.default_rng(seed)
@@ -731,7 +731,7 @@ class PointMazeDomain(Domain):
         from gdgr_bench.actors.pointmaze import PointMazeActor
 
         goal = self.validate_goal(goal)
-        _check_noise(noise)
+        check_noise(noise)
         if len(steps) == 0:
             return np.zeros(0)
         obs = np.stack([np.asarray(s.observation, dtype=np.float64) for s in steps])
@@ -766,8 +766,3 @@ def random_maze_domains(count: int, seed: int) -> tuple[PointMazeDomain, ...]:
         )
         for _ in range(int(count))
     )
-
-
-def _check_noise(noise: float) -> None:
-    if not 0.0 <= noise <= 1.0:
-        raise ValueError(f"noise must be a probability in [0, 1], got {noise!r}")

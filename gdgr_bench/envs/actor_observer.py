@@ -21,6 +21,7 @@ from pettingzoo.utils import conversions, wrappers
 
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains import Domain, make_domain
+from gdgr_bench.domains.base import check_noise
 from gdgr_bench.envs.observer import goal_index
 
 __all__ = ["ActorObserverEnv", "env", "parallel_env", "raw_env"]
@@ -95,8 +96,7 @@ class ActorObserverEnv(ParallelEnv):
             )
         if not 0.0 < observability <= 1.0:
             raise ValueError(f"observability must be in (0, 1], got {observability}")
-        if not 0.0 <= noise <= 1.0:
-            raise ValueError(f"noise must be a probability in [0, 1], got {noise!r}")
+        noise = check_noise(noise)
         if (
             isinstance(num_goals, bool)
             or not isinstance(num_goals, int | np.integer)
@@ -201,6 +201,7 @@ class ActorObserverEnv(ParallelEnv):
             self._rng = np.random.default_rng(seed)
         self.agents = list(self.possible_agents)
         self.goals, self.true_index = self._draw_goals()
+        self._goal_names = tuple(g.name for g in self.goals)
         if self._env is not None:
             self._env.close()
         self._env = self.domain.make_env(self.goals[self.true_index])
@@ -211,7 +212,7 @@ class ActorObserverEnv(ParallelEnv):
         self._last_seen: ObservationStep | None = None
         infos = {
             "actor": {"goal": self.goals[self.true_index].name},
-            "observer": {"goal_names": tuple(g.name for g in self.goals)},
+            "observer": {"goal_names": self._goal_names},
         }
         return self._observations(), infos
 
@@ -240,7 +241,7 @@ class ActorObserverEnv(ParallelEnv):
             space = self._spaces_act["actor"]
             if not space.contains(np.asarray(action, dtype=space.dtype)):
                 raise ValueError(f"actor action {action!r} is not in {space}")
-        guess = goal_index(actions["observer"], tuple(g.name for g in self.goals))
+        guess = goal_index(actions["observer"], self._goal_names)
         correct = float(guess == self.true_index)
         observed_step = ObservationStep(self._t, self._current.copy(), action, self._state)
         self._last_seen = observed_step if self._rng.random() < self.observability else None

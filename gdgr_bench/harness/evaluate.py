@@ -70,7 +70,14 @@ from gdgr_bench.harness.results import (
 )
 from gdgr_bench.status import status_sink
 
-__all__ = ["MAX_SEED", "PresetWarning", "RecognizerSource", "evaluate", "journal_path"]
+__all__ = [
+    "JOURNAL_SUFFIX",
+    "MAX_SEED",
+    "PresetWarning",
+    "RecognizerSource",
+    "evaluate",
+    "journal_path",
+]
 
 #: The largest sequence seed: seeds are the integers 0 to 2**32 - 1.
 MAX_SEED = 2**32 - 1
@@ -127,9 +134,13 @@ class RecognizerSource:
 
 
 # ---------------------------------------------------------------------- journal
+#: What :func:`journal_path` appends to a results path.
+JOURNAL_SUFFIX = ".journal.jsonl"
+
+
 def journal_path(out: str | os.PathLike[str]) -> Path:
     """The journal of a run writing ``out``: ``<out>.journal.jsonl``."""
-    return Path(f"{os.fspath(out)}.journal.jsonl")
+    return Path(f"{os.fspath(out)}{JOURNAL_SUFFIX}")
 
 
 class _Journal:

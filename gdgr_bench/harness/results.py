@@ -23,7 +23,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from gdgr_bench.harness.aggregates import compute_aggregates
+from gdgr_bench.harness import metrics as M
+from gdgr_bench.harness.aggregates import compute_aggregates, guess_label
 from gdgr_bench.harness.numerics import cpuinfo_field, numerics_info, torch_threads
 
 __all__ = [
@@ -526,17 +527,16 @@ def quick_check(data: dict[str, Any]) -> list[str]:
     if errors:
         return errors
     overall = data["aggregates"].get("overall", {})
-    correct = sum(r["status"] == "ok" and r["guess"] == r["true_index"] for r in records) / max(
-        1, len(records)
-    )
-    stored = (overall.get("accuracy") or {}).get("mean")
     if overall.get("n") != len(records):
-        errors.append(f"aggregates.overall.n: {overall.get('n')!r}, but {len(records)} records")
-    elif not isinstance(stored, int | float) or abs(stored - correct) > 1e-9:
-        errors.append(
-            f"aggregates.overall.accuracy.mean: recorded {stored!r}, the records give {correct}"
-        )
-    return errors
+        return [f"aggregates.overall.n: {overall.get('n')!r}, but {len(records)} records"]
+    # The aggregates' own definition of a right guess (a failed problem is wrong).
+    derived = M.accuracy([r["true_goal"] for r in records], [guess_label(r) for r in records])
+    stored = (overall.get("accuracy") or {}).get("mean")
+    if not isinstance(stored, int | float) or abs(stored - derived) > 1e-9:
+        return [
+            f"aggregates.overall.accuracy.mean: recorded {stored!r}, the records give {derived}"
+        ]
+    return []
 
 
 def validate_results(
