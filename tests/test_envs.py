@@ -81,6 +81,48 @@ def test_pickle_round_trip(env_id: str) -> None:
     assert _equal(a[0], b[0]) and a[1] == b[1]
 
 
+def _one_pass(env: gym.Env, seed: int | None) -> list[dict]:
+    """Every observation of one walk over the sequence, from reset(seed) on."""
+    obs, _ = env.reset(seed=seed)
+    shown = [obs]
+    for problem in range(env.unwrapped.num_problems):
+        if problem:
+            obs, _ = env.reset()
+            shown.append(obs)
+        done = False
+        while not done:
+            obs, _, done, _, _ = env.step(0)
+            shown.append(obs)
+    return shown
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_observations_are_the_users_alone(env_id: str) -> None:
+    # The env hands out views into one copy of its rows per pass over the
+    # sequence (for speed): no two observations may share memory, and writing
+    # into them must change nothing the env shows later.
+    env = gym.make(env_id)
+    shown = _one_pass(env, seed=0)
+    snapshot = [{k: np.copy(v) for k, v in obs.items()} for obs in shown]
+    spans = sorted(
+        (v.__array_interface__["data"][0], v.nbytes)
+        for obs in shown
+        for v in obs.values()
+        if isinstance(v, np.ndarray)
+    )
+    assert len(spans) > 4 * len(shown)
+    assert all(
+        start + size <= nxt for (start, size), (nxt, _) in zip(spans, spans[1:], strict=False)
+    )
+    for obs in shown:
+        for value in obs.values():
+            if isinstance(value, np.ndarray):
+                value[...] = 7  # a user scribbling on what they were given
+        obs.clear()
+    assert _equal(_one_pass(env, seed=None), snapshot)  # the restarted sequence
+    assert _equal(_one_pass(env, seed=0), snapshot)
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_torchrl_wrapper_specs(env_id: str) -> None:
     from torchrl.envs import ActionMask, GymEnv, TransformedEnv

@@ -7,6 +7,7 @@ harness: one episode is one GR problem, successive resets walk the sequence.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -22,6 +23,8 @@ ActionMode = Literal["index", "probabilities"]
 # A vector env batches the action space without the current goal count, so
 # its sample() can pick a padded slot.
 _VECTOR_HINT = "; in a vector env, draw guesses from obs['action_mask']"
+# A tuple, not int | np.integer: isinstance takes a tuple 3x faster.
+_INDEX_TYPES = (int, np.integer)
 
 
 class GoalGuessSpace(gym.spaces.Discrete):
@@ -73,7 +76,7 @@ def goal_index(action: Any, goal_names: tuple[str, ...], hint: str = "") -> int:
             not an index into ``goal_names``.
     """
     count = len(goal_names)
-    if isinstance(action, int | np.integer) and 0 <= action < count:
+    if isinstance(action, _INDEX_TYPES) and 0 <= action < count:
         return int(action)  # the fast path: a plain legal index
     try:
         guess = int(action)
@@ -115,6 +118,8 @@ class ObserverEnv(gym.Env):
     (the actor's action: ``Discrete(3)`` or ``Box(-1, 1, (d,))``), ``t`` (step
     index in the full trajectory), ``state`` (MiniGrid only: ``(x, y, dir)``),
     ``candidate_goals`` ``(max_goals, goal_dim)`` zero-padded and ``action_mask``.
+    Each observation is the caller's own to keep or modify: its arrays share
+    memory with nothing the env holds or shows later.
 
     ## Observer View
     Behaviour only. No ``desired_goal`` in any observation and no goal tile in
@@ -201,36 +206,43 @@ class ObserverEnv(gym.Env):
         if probe.has_symbolic_state:
             spaces["state"] = gym.spaces.Box(0, 1024, (3,), np.int64)
         self.observation_space = gym.spaces.Dict(spaces)
-        if action_mode == "index":
-            self.action_space = GoalGuessSpace(self.max_goals)
-        else:
-            self.action_space = GoalPosteriorSpace(self.max_goals)
+        self._dtypes = {key: space.dtype for key, space in spaces.items()}
+        self._guess_space = (
+            GoalGuessSpace(self.max_goals)
+            if action_mode == "index"
+            else GoalPosteriorSpace(self.max_goals)
+        )
+        self.action_space = self._guess_space
         self._sequence: GDGRSequence | None = None
         self._position = -1
         self._cursor = 0
         self._guesses: list[int] = []
         self._last: tuple[str, tuple[str, ...]] | None = None
+        self._problems: list[dict[str, Any]] = []  # one card per problem
+        self._rows: dict[str, np.ndarray] = {}  # every observation, one row each
+        self._first_row: list[int] = []  # each problem's reset row in _rows
+        self._shown: list[dict[str, Any]] = []  # this pass's observations, one per row
+        self._card: dict[str, Any] = {}  # the current problem's card
+        self._row = 0  # the current problem's first row
 
     # ------------------------------------------------------------------ state
     def _load(self, seed: int) -> None:
         self._sequence = self.suite.sequence(seed=seed, split=self.split, **self._overrides)
-        # Pre-pack every problem's arrays: step() then only slices and copies.
-        self._packed = [self._pack(problem) for problem in self._sequence.problems]
+        self._problems = [self._problem_card(problem) for problem in self._sequence.problems]
+        self._rows, self._first_row = self._pack_rows(self._sequence.problems)
         self._position = -1
         self._last = None
 
-    def _pack(self, problem: GRProblem) -> dict[str, Any]:
-        steps = problem.observations
-        goals = np.zeros((self.max_goals, self._probe.goal_dim), dtype=np.float32)
-        goals[: len(problem.goals)] = np.stack([g.as_array() for g in problem.goals])
-        mask = np.zeros(self.max_goals, dtype=np.int8)
-        mask[: len(problem.goals)] = 1
-        packed: dict[str, Any] = {
-            "count": len(steps),
+    def _problem_card(self, problem: GRProblem) -> dict[str, Any]:
+        """What reset() and step() need of one problem, built once per load."""
+        key = self._sequence.keys[problem.index]  # type: ignore[union-attr]
+        return {
+            "count": len(problem.observations),
             "goal_names": problem.goal_names,
             "domain_id": problem.domain.domain_id,
-            "true_name": self._sequence.keys[problem.index].true_goal.name,  # type: ignore[union-attr]
-            # Everything in reset()'s info that never changes, built once.
+            "key": key,
+            "true_name": key.true_goal.name,
+            # Everything in reset()'s info that never changes.
             "info": {
                 "problem_index": problem.index,
                 "domain": problem.domain,
@@ -239,20 +251,67 @@ class ObserverEnv(gym.Env):
                 "observability": problem.observability,
                 "noise": problem.noise,
                 "consecutive": problem.consecutive,
-                "num_observations": len(steps),
+                "num_observations": len(problem.observations),
+                "sequence_seed": self._sequence.seed,  # type: ignore[union-attr]
             },
-            "observation": np.stack([s.observation for s in steps]).astype(np.float32),
-            "t": np.asarray([[s.t] for s in steps], dtype=np.int64),
-            "candidate_goals": goals,
-            "action_mask": mask,
+            "trajectory_length": problem.trajectory_length,
         }
-        if self._probe.discrete_actions:
-            packed["actor_action"] = np.asarray([s.action for s in steps], dtype=np.int64)
-        else:
-            packed["actor_action"] = np.stack([s.action for s in steps]).astype(np.float32)
-        if self._probe.has_symbolic_state:
-            packed["state"] = np.asarray([s.state for s in steps], dtype=np.int64)
-        return packed
+
+    def _pack_rows(self, problems: Sequence[GRProblem]) -> tuple[dict[str, np.ndarray], list[int]]:
+        """Every observation the sequence can show, one row each, and each problem's first row.
+
+        A problem of ``n`` observed steps gets ``n + 1`` rows: reset shows row 0,
+        step ``k`` row ``k``, and the last step shows the last observation again
+        from a row of its own. The per-problem constants (candidate goals, action
+        mask) are repeated on every row, so no two observations handed out ever
+        share memory (see :meth:`_start_pass`).
+        """
+        fields: dict[str, list[np.ndarray]] = {key: [] for key in self._dtypes}
+        first_row: list[int] = []
+        rows = 0
+        for problem in problems:
+            steps = list(problem.observations)
+            steps.append(steps[-1])
+            first_row.append(rows)
+            rows += len(steps)
+            goals = np.zeros((self.max_goals, self._probe.goal_dim), dtype=np.float32)
+            goals[: len(problem.goals)] = np.stack([g.as_array() for g in problem.goals])
+            mask = np.zeros(self.max_goals, dtype=np.int8)
+            mask[: len(problem.goals)] = 1
+            fields["observation"].append(np.stack([s.observation for s in steps]))
+            fields["t"].append(np.asarray([[s.t] for s in steps]))
+            fields["candidate_goals"].append(np.broadcast_to(goals, (len(steps), *goals.shape)))
+            fields["action_mask"].append(np.broadcast_to(mask, (len(steps), *mask.shape)))
+            fields["actor_action"].append(np.stack([np.asarray(s.action) for s in steps]))
+            if "state" in fields:
+                fields["state"].append(np.asarray([s.state for s in steps]))
+        packed = {
+            key: np.concatenate(parts).astype(self._dtypes[key]) for key, parts in fields.items()
+        }
+        return packed, first_row
+
+    def _start_pass(self) -> None:
+        # Every observation of a pass over the sequence is built here at once:
+        # views into one fresh copy of the rows, where a copy per array per step
+        # cost most of step()'s time. Each row is shown at most once in a pass,
+        # so what a user keeps (and modifies), the dict included, is theirs
+        # alone: never the env's rows, never another observation. list() of an
+        # array is its row views, made in C; a dict display beats dict(zip()) 3x.
+        column = {key: list(rows.copy()) for key, rows in self._rows.items()}
+        self._shown = [
+            {"observation": o, "t": t, "candidate_goals": g, "action_mask": m, "actor_action": a}
+            for o, t, g, m, a in zip(
+                column["observation"],
+                column["t"],
+                column["candidate_goals"],
+                column["action_mask"],
+                column["actor_action"],
+                strict=True,
+            )
+        ]
+        if "state" in column:
+            for observation, state in zip(self._shown, column["state"], strict=True):
+                observation["state"] = state
 
     @property
     def problem(self) -> GRProblem:
@@ -268,51 +327,37 @@ class ObserverEnv(gym.Env):
             raise RuntimeError("call reset() first")
         return len(self._sequence)
 
-    def _observation(self) -> dict[str, Any]:
-        packed = self._packed[self._position]
-        i = self._cursor
-        # Fresh copies every call: users may keep (and modify) what they get.
-        obs: dict[str, Any] = {
-            "observation": packed["observation"][i].copy(),
-            "t": packed["t"][i].copy(),
-            "candidate_goals": packed["candidate_goals"].copy(),
-            "action_mask": packed["action_mask"].copy(),
-            "actor_action": packed["actor_action"][i].copy(),
-        }
-        if "state" in packed:
-            obs["state"] = packed["state"][i].copy()
-        return obs
-
     # -------------------------------------------------------------------- API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Start the next GR problem; ``seed`` starts instance ``seed`` of the sequence."""
-        super().reset(seed=seed)
         if seed is not None or self._sequence is None:
+            super().reset(seed=seed)  # with no seed it would do nothing
             self._load(0 if seed is None else int(seed))
         assert self._sequence is not None
-        restarted = self._position + 1 >= len(self._sequence)
+        restarted = self._position + 1 >= len(self._problems)
         self._position = 0 if restarted else self._position + 1
+        if self._position == 0:
+            self._start_pass()
         self._cursor = 0
         self._guesses = []
-        packed = self._packed[self._position]
-        identity = (packed["domain_id"], packed["goal_names"])
+        card = self._card = self._problems[self._position]
+        self._row = self._first_row[self._position]
+        identity = (card["domain_id"], card["goal_names"])
         previous = self._last
         self._last = identity
-        if isinstance(self.action_space, GoalGuessSpace | GoalPosteriorSpace):
-            self.action_space.valid = len(identity[1])
-        info: dict[str, Any] = dict(packed["info"])
-        info["sequence_seed"] = self._sequence.seed
+        self._guess_space.valid = len(identity[1])
+        info: dict[str, Any] = dict(card["info"])
         info["domain_changed"] = previous is None or previous[0] != identity[0]
         info["goals_changed"] = previous is None or previous[1] != identity[1]
         info["sequence_restarted"] = restarted and previous is not None
         if self._position == 0:
             info["prior_domains"] = self._sequence.prior_domains
-        return self._observation(), info
+        return self._shown[self._row], info
 
     def _guess(self, action: Any) -> int:
-        goal_names = self._packed[self._position]["goal_names"]
+        goal_names = self._card["goal_names"]
         if self.action_mode == "index":
             return goal_index(action, goal_names, _VECTOR_HINT)
         count = len(goal_names)
@@ -336,33 +381,42 @@ class ObserverEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         """Guess the goal after the current observation; reveal the next one."""
-        if self._sequence is None or self._position < 0:
+        card = self._card
+        if not card:
             raise RuntimeError("call reset() before step()")
-        count = self._packed[self._position]["count"]
+        count = card["count"]
         if self._cursor >= count:
             raise RuntimeError("the episode has ended: call reset()")
-        guess = self._guess(action)
+        # The common case, a plain legal index, without a call: step() is the hot path.
+        if (
+            self.action_mode == "index"
+            and isinstance(action, _INDEX_TYPES)
+            and 0 <= action < len(card["goal_names"])
+        ):
+            guess = int(action)
+        else:
+            guess = self._guess(action)
         self._guesses.append(guess)
-        key = self._sequence.keys[self._position]
+        key = card["key"]
         reward = float(guess == key.true_index)
         self._cursor += 1
         terminated = self._cursor >= count
-        info: dict[str, Any] = {"guess": guess}
+        # After the last step the last observation stays on show, from the
+        # problem's extra row (_pack_rows).
+        observation = self._shown[self._row + self._cursor]
         if terminated:
-            self._cursor -= 1  # the last observation stays on show
-            observation = self._observation()
-            self._cursor += 1
-            info.update(
-                true_goal=self._packed[self._position]["true_name"],
-                true_index=key.true_index,
-                correct=bool(guess == key.true_index),
-                guesses=tuple(self._guesses),
-                actor_success=key.actor_success,
+            info: dict[str, Any] = {
+                "guess": guess,
+                "true_goal": card["true_name"],
+                "true_index": key.true_index,
+                "correct": bool(guess == key.true_index),
+                "guesses": tuple(self._guesses),
+                "actor_success": key.actor_success,
                 # The full length hints at the goal's distance: shown only at the end.
-                trajectory_length=self.problem.trajectory_length,
-            )
+                "trajectory_length": card["trajectory_length"],
+            }
         else:
-            observation = self._observation()
+            info = {"guess": guess}
         return observation, reward, terminated, False, info
 
     def render(self) -> str | None:
