@@ -100,6 +100,9 @@ class MiniGridGoalEnv(MiniGridEnv):
         view: ``"observation"`` (float32 ``(148,)``) or ``"symbolic"``
             (``(x, y, direction)``).
         render_mode: minigrid render mode (``None``, ``"rgb_array"``, ``"human"``).
+        image_cache: The views already drawn, by ``(x, y, direction)``, shared
+            with the other envs of the same room (the domain passes its own);
+            ``None`` starts an empty one.
     """
 
     def __init__(
@@ -113,6 +116,7 @@ class MiniGridGoalEnv(MiniGridEnv):
         goal_cells: Sequence[tuple[int, int]],
         view: View = "observation",
         render_mode: str | None = None,
+        image_cache: dict[tuple[int, int, int], np.ndarray] | None = None,
     ) -> None:
         self._lava_cells = tuple(tuple(c) for c in lava)
         self._start = (int(start[0]), int(start[1]))
@@ -122,9 +126,10 @@ class MiniGridGoalEnv(MiniGridEnv):
         self._goal: tuple[int, int] | None = self._fixed_goal
         self._random_start = False
         self._view = view
-        # The grid is static (no pick-up / drop / toggle), so the egocentric
-        # image depends on (x, y, dir) only: cache it to step at native speed.
-        self._obs_cache: dict[tuple[int, int, int], np.ndarray] = {}
+        # The grid is static (no pick-up / drop / toggle) and the goal is not
+        # drawn, so the egocentric image depends on (x, y, dir) only: cache it
+        # to step at native speed. Drawing one costs ~0.2 ms, a cached step ~30 us.
+        self._obs_cache = {} if image_cache is None else image_cache
         super().__init__(
             mission_space=MissionSpace(mission_func=_mission),
             grid_size=size,
@@ -302,12 +307,15 @@ class MiniGridDomain(Domain):
     def _init_caches(self) -> None:
         self._dist_cache: dict[tuple[int, int], np.ndarray] = {}
         self._policy_cache: dict[tuple[int, int], np.ndarray] = {}
+        # Every env this domain builds shares one image cache: a trainer's 20
+        # env copies, and each goal's, would otherwise draw the same views.
+        self._image_cache: dict[tuple[int, int, int], np.ndarray] = {}
         self._rollout_env: MiniGridGoalEnv | None = None
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         # Caches and the live rollout env are rebuilt lazily after unpickling.
-        for key in ("_dist_cache", "_policy_cache", "_rollout_env"):
+        for key in ("_dist_cache", "_policy_cache", "_image_cache", "_rollout_env"):
             state.pop(key, None)
         return state
 
@@ -595,6 +603,7 @@ class MiniGridDomain(Domain):
             goal=cell,
             goal_cells=self._goal_cells,
             view=view,
+            image_cache=self._image_cache,
         )
 
     def env_state(self, env: gym.Env) -> tuple[int, int, int]:
