@@ -1,43 +1,47 @@
 """Throughput of the TorchRL-based TRPO trainer against its raw Gymnasium env.
 
-For each env (CartPole-v1; PointMaze_UMaze-v3 when gymnasium_robotics imports)
-this measures, in one process on one thread:
+For each env this measures, in one process on one thread:
 
-* raw env steps/s: ``gymnasium.make(id)`` stepped with pre-drawn uniformly
-  random actions, resetting on episode end (the ceiling for collection), best
-  of 3 runs;
+* raw env steps/s: the env stepped with pre-drawn uniformly random actions,
+  resetting on episode end (the ceiling for collection), best of 3 runs;
 * TRPO collection frames/s: env frames / seconds spent in ``TRPO.collect``;
 * TRPO total frames/s: env frames / seconds of whole iterations (collection,
   GAE, natural-gradient step with line search, critic fit).
+
+The envs: CartPole-v1 and PointMaze_UMaze-v3 (plain Gymnasium ids), and the
+goal envs the recognizers train in, ``domain.make_env(goal)`` of gdgr_bench's
+three domains (MiniGrid Empty 9x9, PointMaze Four-Rooms, PandaReach), one
+fixed goal each. Each env gets a fresh domain, so no cache carries over
+between rows (MiniGrid's image cache is the domain's, shared by its envs).
 
 Target: collection >= 0.5x raw.
 
 Usage::
 
-    PYTHONPATH=. python3 benchmarks/trpo.py [--iterations 5] [--raw-steps 20000]
+    python benchmarks/trpo.py [--iterations 5] [--raw-steps 20000] [--envs NAME ...]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 
 import gymnasium as gym
+import numpy as np
 import torch
+from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
-try:
-    from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
-except ModuleNotFoundError:  # not pip-installed: run with PYTHONPATH=<repo root>
-    from baselines.trpo import TRPO, TRPOConfig
+EnvFn = Callable[[], gym.Env]
 
 
-def raw_steps_per_second(env_id: str, steps: int, seed: int = 0, repeats: int = 3) -> float:
+def raw_steps_per_second(make_env: EnvFn, steps: int, seed: int = 0, repeats: int = 3) -> float:
     """Best of ``repeats`` timings (the machine is shared: best = least disturbed)."""
-    return max(_raw_once(env_id, steps, seed) for _ in range(repeats))
+    return max(_raw_once(make_env, steps, seed) for _ in range(repeats))
 
 
-def _raw_once(env_id: str, steps: int, seed: int) -> float:
-    env = gym.make(env_id)
+def _raw_once(make_env: EnvFn, steps: int, seed: int) -> float:
+    env = make_env()
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(steps)]
     env.reset(seed=seed)
@@ -51,8 +55,43 @@ def _raw_once(env_id: str, steps: int, seed: int) -> float:
     return steps / elapsed
 
 
-def trpo_rates(env_id: str, iterations: int, num_envs: int) -> dict[str, float]:
-    trainer = TRPO(lambda: gym.make(env_id), TRPOConfig(seed=0, num_envs=num_envs))
+def _gym_id(env_id: str) -> Callable[[], EnvFn]:
+    def factory() -> EnvFn:
+        if env_id.startswith("PointMaze"):
+            from gdgr_bench.domains.pointmaze import _point_maze_env_class
+
+            _point_maze_env_class()  # imports gymnasium_robotics without its Adroit notice
+            import gymnasium_robotics
+
+            gym.register_envs(gymnasium_robotics)
+        return lambda: gym.make(env_id)
+
+    return factory
+
+
+def _domain(family: str) -> Callable[[], EnvFn]:
+    def factory() -> EnvFn:
+        from gdgr_bench.domains import make_domain
+
+        domain = make_domain(family)
+        goal = domain.sample_goal(np.random.default_rng(0))
+        return lambda: domain.make_env(goal)
+
+    return factory
+
+
+# name -> (a factory of env makers, raw steps as a share of --raw-steps)
+ENVS: dict[str, tuple[Callable[[], EnvFn], float]] = {
+    "CartPole-v1": (_gym_id("CartPole-v1"), 1.0),
+    "PointMaze_UMaze-v3": (_gym_id("PointMaze_UMaze-v3"), 0.25),
+    "gdgr minigrid": (_domain("minigrid"), 0.5),
+    "gdgr pointmaze": (_domain("pointmaze"), 0.25),
+    "gdgr panda-reach": (_domain("panda-reach"), 0.025),  # ~300 raw steps/s
+}
+
+
+def trpo_rates(make_env: EnvFn, iterations: int, num_envs: int) -> dict[str, float]:
+    trainer = TRPO(make_env, TRPOConfig(seed=0, num_envs=num_envs))
     history = trainer.train(iterations)
     trainer.close()
     frames = sum(h["frames"] for h in history)
@@ -67,31 +106,22 @@ def trpo_rates(env_id: str, iterations: int, num_envs: int) -> dict[str, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--raw-steps", type=int, default=20000)
     parser.add_argument("--num-envs", type=int, default=20)
+    parser.add_argument("--envs", nargs="+", choices=list(ENVS), default=list(ENVS))
     args = parser.parse_args()
     torch.set_num_threads(1)
 
-    env_ids = ["CartPole-v1"]
-    try:
-        from gdgr_bench.domains.pointmaze import _point_maze_env_class
-
-        _point_maze_env_class()  # imports gymnasium_robotics without its Adroit notice
-        import gymnasium_robotics
-
-        gym.register_envs(gymnasium_robotics)
-        env_ids.append("PointMaze_UMaze-v3")
-    except ImportError:
-        print("gymnasium_robotics not importable: PointMaze skipped")
-
     rows = []
-    for env_id in env_ids:
-        raw_steps = args.raw_steps if env_id.startswith("CartPole") else args.raw_steps // 4
-        raw = raw_steps_per_second(env_id, raw_steps)
-        rates = trpo_rates(env_id, args.iterations, args.num_envs)
-        rows.append((env_id, raw, rates))
+    for name in args.envs:
+        factory, share = ENVS[name]
+        raw = raw_steps_per_second(factory(), max(100, int(args.raw_steps * share)))
+        rates = trpo_rates(factory(), args.iterations, args.num_envs)
+        rows.append((name, raw, rates))
 
     header = (
         f"{'env':<20} {'raw steps/s':>12} {'collect f/s':>12} {'x raw':>6} "
@@ -103,11 +133,12 @@ def main() -> None:
     )
     print(header)
     print("-" * len(header))
-    for env_id, raw, r in rows:
+    for name, raw, r in rows:
+        ratio = r["collect_fps"] / raw
         print(
-            f"{env_id:<20} {raw:>12.0f} {r['collect_fps']:>12.0f} {r['collect_fps'] / raw:>6.2f} "
+            f"{name:<20} {raw:>12.0f} {r['collect_fps']:>12.0f} {ratio:>6.2f} "
             f"{r['total_fps']:>10.0f} {r['total_fps'] / raw:>6.2f} {int(r['frames']):>7d} "
-            f"{r['last_return']:>12.2f}"
+            f"{r['last_return']:>12.2f}  {'PASS' if ratio >= 0.5 else 'FAIL'} (collect >= 0.5x raw)"
         )
 
 
