@@ -152,8 +152,9 @@ class Suite:
         domains = _DomainPool()
         prior = self._prior(domains)  # the problems' pool: equal domains, one handle
         variant = _stable_int([json.dumps(s.__dict__, sort_keys=True) for s in specs])
-        stamp = f"v{SUITE_FORMAT_VERSION}-{self.content_hash}-{variant:x}-{_weights_fingerprint()}"
-        path = cache_path(self.suite_id, self.content_hash, f"{split}-{variant:x}", seed)
+        content_hash = self.content_hash  # once: it hashes the whole spec
+        stamp = f"v{SUITE_FORMAT_VERSION}-{content_hash}-{variant:x}-{_weights_fingerprint()}"
+        path = cache_path(self.suite_id, content_hash, f"{split}-{variant:x}", seed)
         arrays = load_arrays(path, stamp) if use_cache else None
         if arrays is None:
             arrays = _generate(specs, seed, domains, progress)
@@ -162,7 +163,7 @@ class Suite:
         problems, keys = _decode(specs, arrays, domains)
         return GDGRSequence(
             suite_id=self.suite_id,
-            suite_hash=self.content_hash,
+            suite_hash=content_hash,
             split=split,
             seed=seed,
             prior_domains=prior,
