@@ -163,7 +163,8 @@ def run(
         str | None,
         typer.Option(
             help="'shipped' or 'cold': sets the recognizer's 'memory' config field "
-            "(recognizers without one ignore it)."
+            "(recognizers without one ignore it). Unset, the config's own: 'cold' for "
+            "draco, gc-aura and meta-aura, which train everything and bill the cost."
         ),
     ] = None,
     preset: Annotated[
