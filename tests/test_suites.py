@@ -20,6 +20,33 @@ def test_standard_suites_registered() -> None:
         assert suite_id in list_suites()
 
 
+# The content hash names every cache file and every results file, so it must
+# not move: these are the hashes the leaderboard's rows were made under.
+STANDARD_HASHES = {
+    "gdgr/minigrid-aura-v0": "1023fcf2d6243a91",
+    "gdgr/minigrid-dynamic-v0": "0199b3c492c49e78",
+    "gdgr/panda-reach-aura-v0": "fc9bb4264d3622c5",
+    "gdgr/pointmaze-aura-v0": "59e73bcdd0426a53",
+    "gdgr/pointmaze-dynamic-v0": "22e01cb4756699cc",
+}
+
+
+def test_content_hashes_are_stable() -> None:
+    import hashlib
+    import json
+    from dataclasses import asdict
+
+    from gdgr_bench.suites.base import SUITE_FORMAT_VERSION
+
+    for suite_id, expected in STANDARD_HASHES.items():
+        spec = get_suite(suite_id).spec
+        assert spec.content_hash == expected, suite_id
+    for suite_id in list_suites():  # the hash's JSON is asdict's, without its copies
+        spec = get_suite(suite_id).spec
+        payload = json.dumps({"format": SUITE_FORMAT_VERSION, "spec": asdict(spec)}, sort_keys=True)
+        assert spec.content_hash == hashlib.sha256(payload.encode()).hexdigest()[:16], suite_id
+
+
 def test_unknown_suite_lists_valid_ones() -> None:
     with pytest.raises(KeyError) as info:
         get_suite("gdgr/minigrid-aura-v9")
