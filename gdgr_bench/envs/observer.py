@@ -309,9 +309,9 @@ class ObserverEnv(gym.Env):
                 strict=True,
             )
         ]
-        if "state" in column:
-            for observation, state in zip(self._shown, column["state"], strict=True):
-                observation["state"] = state
+        for key in [k for k in column if k not in self._shown[0]]:  # "state", if any
+            for observation, value in zip(self._shown, column[key], strict=True):
+                observation[key] = value
 
     @property
     def problem(self) -> GRProblem:
