@@ -84,9 +84,9 @@ def _domain(family: str) -> Callable[[], EnvFn]:
 ENVS: dict[str, tuple[Callable[[], EnvFn], float]] = {
     "CartPole-v1": (_gym_id("CartPole-v1"), 1.0),
     "PointMaze_UMaze-v3": (_gym_id("PointMaze_UMaze-v3"), 0.25),
-    "gdgr minigrid": (_domain("minigrid"), 0.5),
-    "gdgr pointmaze": (_domain("pointmaze"), 0.25),
-    "gdgr panda-reach": (_domain("panda-reach"), 0.025),  # ~300 raw steps/s
+    "gdgr-minigrid": (_domain("minigrid"), 0.5),
+    "gdgr-pointmaze": (_domain("pointmaze"), 0.25),
+    "gdgr-panda-reach": (_domain("panda-reach"), 0.025),  # ~300 raw steps/s
 }
 
 
