@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any
 
 import numpy as np
@@ -27,6 +27,7 @@ __all__ = [
     "Budget",
     "ProblemOutcome",
     "goal_name",
+    "plain_data",
 ]
 
 
@@ -34,6 +35,22 @@ def _format_coord(value: float) -> str:
     """Format one continuous goal coordinate with a stable, short spelling."""
     text = f"{value:.2f}"
     return "0.00" if text == "-0.00" else text
+
+
+def plain_data(value: Any) -> Any:
+    """``value`` with its dataclasses as dicts and its tuples as lists, for JSON.
+
+    What ``json.dumps(dataclasses.asdict(value))`` writes, without asdict's
+    deep copy of every leaf: that copy made a 200-problem suite's content hash
+    cost 20 ms, and every load of a cached sequence takes the hash.
+    """
+    if is_dataclass(value) and not isinstance(value, type):
+        return {f.name: plain_data(getattr(value, f.name)) for f in fields(value)}
+    if isinstance(value, list | tuple):
+        return [plain_data(v) for v in value]
+    if isinstance(value, dict):
+        return {k: plain_data(v) for k, v in value.items()}
+    return value
 
 
 def goal_name(coords: Sequence[float], discrete: bool) -> str:

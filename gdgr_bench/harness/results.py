@@ -23,6 +23,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from gdgr_bench.core import plain_data
 from gdgr_bench.harness import metrics as M
 from gdgr_bench.harness.aggregates import compute_aggregates, guess_label
 from gdgr_bench.harness.numerics import cpuinfo_field, numerics_info, torch_threads
@@ -184,9 +185,7 @@ def json_value(value: Any) -> Any:
     write them with it, and ``leaderboard verify`` compares a rebuilt config
     with a submitted one by it.
     """
-    is_instance = dataclasses.is_dataclass(value) and not isinstance(value, type)
-    plain = dataclasses.asdict(value) if is_instance else value
-    return json.loads(json.dumps(plain, default=str))
+    return json.loads(json.dumps(plain_data(value), default=str))
 
 
 def _config_dict(recognizer: Any) -> dict[str, Any]:

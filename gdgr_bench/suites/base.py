@@ -12,10 +12,10 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Iterator
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
-from gdgr_bench.core import GRProblem, ProblemKey
+from gdgr_bench.core import GRProblem, ProblemKey, plain_data
 
 __all__ = ["ProblemSpec", "SuiteSpec", "GDGRSequence", "SUITE_FORMAT_VERSION"]
 
@@ -77,23 +77,9 @@ class SuiteSpec:
     @property
     def content_hash(self) -> str:
         """SHA-256 (first 16 hex digits) of the canonical JSON of the spec."""
-        payload = json.dumps({"format": SUITE_FORMAT_VERSION, "spec": _plain(self)}, sort_keys=True)
+        spec = plain_data(self)  # asdict's JSON, without its deep copy
+        payload = json.dumps({"format": SUITE_FORMAT_VERSION, "spec": spec}, sort_keys=True)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
-
-
-def _plain(value: Any) -> Any:
-    """The JSON of ``dataclasses.asdict(value)``, without asdict's deep copy of every leaf.
-
-    The copy made the hash of a 200-problem suite cost 20 ms, and every load of
-    a cached sequence takes it. Tuples become lists, which JSON writes alike.
-    """
-    if is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    return value
 
 
 @dataclass(frozen=True)
