@@ -241,6 +241,7 @@ class ObserverEnv(gym.Env):
             "goal_names": problem.goal_names,
             "domain_id": problem.domain.domain_id,
             "key": key,
+            # Goal.name formats the coordinates: once here, not at every episode's end.
             "true_name": key.true_goal.name,
             # Everything in reset()'s info that never changes.
             "info": {
@@ -356,11 +357,9 @@ class ObserverEnv(gym.Env):
             info["prior_domains"] = self._sequence.prior_domains
         return self._shown[self._row], info
 
-    def _guess(self, action: Any) -> int:
-        goal_names = self._card["goal_names"]
-        if self.action_mode == "index":
-            return goal_index(action, goal_names, _VECTOR_HINT)
-        count = len(goal_names)
+    def _posterior_guess(self, action: Any) -> int:
+        """The guess of ``action_mode="probabilities"``: the posterior's argmax."""
+        count = len(self._card["goal_names"])
         try:
             probs = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError):
@@ -387,15 +386,10 @@ class ObserverEnv(gym.Env):
         count = card["count"]
         if self._cursor >= count:
             raise RuntimeError("the episode has ended: call reset()")
-        # The common case, a plain legal index, without a call: step() is the hot path.
-        if (
-            self.action_mode == "index"
-            and isinstance(action, _INDEX_TYPES)
-            and 0 <= action < len(card["goal_names"])
-        ):
-            guess = int(action)
+        if self.action_mode == "index":
+            guess = goal_index(action, card["goal_names"], _VECTOR_HINT)
         else:
-            guess = self._guess(action)
+            guess = self._posterior_guess(action)
         self._guesses.append(guess)
         key = card["key"]
         reward = float(guess == key.true_index)
