@@ -693,7 +693,7 @@ class PointMazeDomain(Domain):
         for actor actions). The start state depends on ``seed`` only.
         """
         goal = self.validate_goal(goal)
-        check_noise(noise)
+        noise = check_noise(noise)
         env = self._rollout()
         cell = (int(goal.coords[0]), int(goal.coords[1]))
         rng = np.random.default_rng(seed)
@@ -731,7 +731,7 @@ class PointMazeDomain(Domain):
         from gdgr_bench.actors.pointmaze import PointMazeActor
 
         goal = self.validate_goal(goal)
-        check_noise(noise)
+        noise = check_noise(noise)
         if len(steps) == 0:
             return np.zeros(0)
         obs = np.stack([np.asarray(s.observation, dtype=np.float64) for s in steps])
