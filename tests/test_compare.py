@@ -77,6 +77,31 @@ def test_only_the_problems_both_hold_and_meet_the_conditions_count(files):
     assert f"where obs<={low}" in text and "accuracy per seed" in text and "[test]" in text
 
 
+def test_whole_seeds_of_other_sizes_resample_as_one_replicate_at_a_time(files):
+    from gdgr_bench.harness import metrics as M
+    from gdgr_bench.harness.compare import _interval, _pair_records, _Pairs
+    from gdgr_bench.harness.results import Results
+
+    a, b = Results.of(files["proximity"]), Results.of(files["oracle"])
+    first, second, _ = _pair_records(a, b)
+    keep = [i for i, r in enumerate(first) if r["seed"] != 1 or r["index"] % 3]  # seed 1 smaller
+    pairs = _Pairs([first[i] for i in keep], [second[i] for i in keep])
+    rows = np.arange(len(keep))
+    assert len({int(np.sum(pairs.seed == s)) for s in (0, 1, 2)}) == 2
+    batched = _interval(pairs, rows, "seeds", n_boot=200, seed=4, confidence=0.9)
+    blocks = [rows[pairs.seed == s] for s in np.unique(pairs.seed)]
+    one_at_a_time = M.stratified_bootstrap_ci(
+        lambda picked: pairs.scores(np.concatenate([blocks[j] for j in picked])),
+        np.zeros(len(blocks), dtype=np.int64),
+        n_boot=200,
+        seed=4,
+        confidence=0.9,
+        method="basic",
+    )
+    for x, y in zip(batched, one_at_a_time, strict=True):
+        assert np.array_equal(x, y)
+
+
 def test_a_margin_is_read_against_the_whole_interval():
     from gdgr_bench.harness.compare import Difference
 

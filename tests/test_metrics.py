@@ -146,3 +146,68 @@ def test_basic_bootstrap_reflects_percentile_around_the_point() -> None:
     assert np.isclose(b_high[0], min(1.0, 2 * point[0] - p_low[0]))
     with pytest.raises(ValueError, match="method"):
         stratified_bootstrap_ci(stat, seeds, n_boot=10, method="bca")
+
+
+def _macro_prf_of_one_row(t: np.ndarray, g: np.ndarray, num_labels: int) -> list[float]:
+    """The definition of :func:`M.macro_prf` written out for one row, label by label."""
+    precision, recall, f1 = [], [], []
+    for label in np.union1d(t, g[g >= 0]):  # the labels this row uses, in code order
+        assert 0 <= label < num_labels
+        true = int(np.sum(t == label))
+        guessed = int(np.sum(g == label))
+        tp = float(np.sum((t == label) & (g == label)))
+        p = tp / guessed if guessed else 0.0
+        r = tp / true if true else 0.0
+        precision.append(p)
+        recall.append(r)
+        f1.append(2.0 * p * r / (p + r) if p + r > 0 else 0.0)
+    return [float(np.mean(precision)), float(np.mean(recall)), float(np.mean(f1))]
+
+
+@pytest.mark.parametrize("num_labels", [2, 9, 40, 4000])
+def test_batched_macro_scores_are_each_rows_own_bit_for_bit(num_labels: int) -> None:
+    # 4000 labels x 300 rows is past one pass's cells, so the batch is split.
+    rng = np.random.default_rng(num_labels)
+    rows, n = 300, 23
+    t = rng.integers(0, num_labels, (rows, n))
+    g = np.where(rng.random((rows, n)) < 0.6, t, rng.integers(-1, num_labels, (rows, n)))
+    batch = M.macro_prf_codes_batch(t, g, num_labels)
+    widths = {len(np.union1d(t[b], g[b][g[b] >= 0])) for b in range(rows)}
+    assert len(widths) > 1 or num_labels == 2  # rows of several label counts are packed
+    for b in range(rows):
+        expected = _macro_prf_of_one_row(t[b], g[b], num_labels)
+        assert batch[b].tolist() == expected
+        assert list(M.macro_prf_codes(t[b], g[b], num_labels)) == expected
+    accuracy = M.accuracy_codes_batch(t, g)
+    assert accuracy.tolist() == [float(np.mean(t[b] == g[b])) for b in range(rows)]
+    paired = M.paired_scores_batch(t, g, t, num_labels)
+    assert np.array_equal(paired[:, 3], batch[:, 2]) and np.all(paired[:, 4] == 1.0)
+    assert np.array_equal(paired[:, 5], batch[:, 2] - 1.0)
+    assert np.isnan(M.macro_prf_codes_batch(t[:, :0], g[:, :0], num_labels)).all()
+
+
+def test_a_batched_bootstrap_draws_and_scores_as_the_per_replicate_one() -> None:
+    rng = np.random.default_rng(5)
+    strata = rng.permutation(np.repeat([3, 1, 7], [5, 8, 3]))  # odd, unequal, unsorted
+    t = rng.integers(0, 4, strata.size)
+    g = np.where(rng.random(strata.size) < 0.5, t, rng.integers(-1, 4, strata.size))
+    one = M.stratified_bootstrap_ci(
+        lambda rows: M.paired_scores(t[rows], g[rows], t[rows], 4), strata, n_boot=300, seed=2
+    )
+    batched = M.stratified_bootstrap_ci(
+        lambda rows: M.paired_scores_batch(t[rows], g[rows], t[rows], 4),
+        strata,
+        n_boot=300,
+        seed=2,
+        batched=True,
+    )
+    for a, b in zip(one, batched, strict=True):
+        assert a.shape == (6,) and np.array_equal(a, b)
+    # every replicate keeps each stratum's size, and the draws are seeded
+    sizes = M.stratified_bootstrap_ci(
+        lambda rows: np.stack([np.sum(strata[rows] == s, axis=1) for s in (1, 3, 7)], axis=1),
+        strata,
+        n_boot=50,
+        batched=True,
+    )
+    assert all(np.array_equal(x, [8, 5, 3]) for x in sizes)

@@ -123,21 +123,21 @@ class _Table:
         self.at_fractions = M.guesses_at_fractions(padded, M.ONLINE_FRACTIONS)
 
     def scores(self, rows: np.ndarray) -> np.ndarray:
-        """``[accuracy, precision, recall, f1]`` over ``rows``."""
+        """``[accuracy, precision, recall, f1]`` of each row of indices ``(B, n)``: ``(B, 4)``."""
         t, g = self.t[rows], self.g[rows]
-        precision, recall, f1 = M.macro_prf_codes(t, g, self.num_labels)
-        return np.array([float(np.mean(t == g)), precision, recall, f1])
+        accuracy = M.accuracy_codes_batch(t, g)
+        return np.column_stack([accuracy, M.macro_prf_codes_batch(t, g, self.num_labels)])
 
 
 def _scores_block(table: _Table, rows: np.ndarray, seed: int) -> dict[str, Any]:
-    sub = _SubTable(table, rows)
     point, low, high = M.stratified_bootstrap_ci(
-        sub.scores,
+        lambda local: table.scores(rows[local]),  # bootstrap indices are local to ``rows``
         table.seed[rows],
         n_boot=BOOTSTRAP_SAMPLES,
         seed=seed,
         method=BOOTSTRAP_METHOD,
         bounds=(0.0, 1.0),
+        batched=True,
     )
     out: dict[str, Any] = {"n": int(rows.size), "n_failed": int(np.sum(~table.ok[rows]))}
     for i, name in enumerate(("accuracy", "precision", "recall", "f1")):
@@ -147,17 +147,6 @@ def _scores_block(table: _Table, rows: np.ndarray, seed: int) -> dict[str, Any]:
     online = M.online_accuracy(table.at_fractions[rows], table.true_index[rows])
     out["online_accuracy"] = [_num(v) for v in online]
     return out
-
-
-class _SubTable:
-    """Restriction of a :class:`_Table` to some rows (bootstrap indices are local)."""
-
-    def __init__(self, table: _Table, rows: np.ndarray) -> None:
-        self.table = table
-        self.rows = rows
-
-    def scores(self, local: np.ndarray) -> np.ndarray:
-        return self.table.scores(self.rows[local])
 
 
 def _costs(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -238,7 +227,7 @@ def compute_aggregates(
         for i, s in enumerate(seeds):
             sel = rows_arr[table.seed[rows_arr] == s]
             if sel.size:
-                matrix[i, j] = table.scores(sel)[3]
+                matrix[i, j] = table.scores(sel[None, :])[0, 3]
     if matrix.size and not np.all(np.isnan(matrix)):
         point, low, high = M.bootstrap_iqm_ci(
             np.nan_to_num(matrix, nan=0.0), n_boot=BOOTSTRAP_SAMPLES, seed=bootstrap_seed

@@ -207,6 +207,10 @@ class _Pairs:
         """:func:`~gdgr_bench.harness.metrics.paired_scores` over ``rows``."""
         return M.paired_scores(self.t[rows], self.ga[rows], self.gb[rows], self.num_labels)
 
+    def scores_batch(self, rows: np.ndarray) -> np.ndarray:
+        """:meth:`scores` of each row of indices ``(B, n)``, shape ``(B, 6)``."""
+        return M.paired_scores_batch(self.t[rows], self.ga[rows], self.gb[rows], self.num_labels)
+
 
 def _pair_records(
     a: Results, b: Results
@@ -246,23 +250,38 @@ def _interval(
     """Point, low, high of :meth:`_Pairs.scores` over ``rows``."""
     if resample == "problems":
         return M.stratified_bootstrap_ci(
-            lambda local: pairs.scores(rows[local]),
+            lambda local: pairs.scores_batch(rows[local]),
             pairs.seed[rows],
             n_boot=n_boot,
             confidence=confidence,
             seed=seed,
             method=BOOTSTRAP_METHOD,
+            batched=True,
         )
     # Whole seeds: the units are the seeds' blocks of rows, all in one stratum.
     seeds = pairs.seed[rows]
     blocks = [rows[seeds == s] for s in np.unique(seeds)]
+    sizes = np.array([block.size for block in blocks])
+
+    def scores(picked: np.ndarray) -> np.ndarray:
+        # Seeds can hold other numbers of problems, so replicates are scored
+        # in batches of one length.
+        lengths = sizes[picked].sum(axis=1)
+        out = np.empty((picked.shape[0], 6))
+        for length in np.unique(lengths):
+            which = np.flatnonzero(lengths == length)
+            replicate_rows = [np.concatenate([blocks[j] for j in picked[b]]) for b in which]
+            out[which] = pairs.scores_batch(np.stack(replicate_rows))
+        return out
+
     return M.stratified_bootstrap_ci(
-        lambda picked: pairs.scores(np.concatenate([blocks[j] for j in picked])),
+        scores,
         np.zeros(len(blocks), dtype=np.int64),
         n_boot=n_boot,
         confidence=confidence,
         seed=seed,
         method=BOOTSTRAP_METHOD,
+        batched=True,
     )
 
 

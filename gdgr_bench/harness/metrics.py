@@ -18,6 +18,7 @@ Conventions shared by every function:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
@@ -31,6 +32,8 @@ __all__ = [
     "accuracy",
     "macro_prf",
     "macro_prf_codes",
+    "macro_prf_codes_batch",
+    "accuracy_codes_batch",
     "encode_labels",
     "encode_paired_labels",
     "top_k_accuracy",
@@ -39,6 +42,7 @@ __all__ = [
     "online_accuracy",
     "iqm",
     "paired_scores",
+    "paired_scores_batch",
     "stratified_bootstrap_ci",
     "bootstrap_iqm_ci",
     "ranking_metric",
@@ -145,22 +149,91 @@ def macro_prf_codes(t: np.ndarray, g: np.ndarray, num_labels: int) -> tuple[floa
     Returns:
         ``(precision, recall, f1)``.
     """
-    if t.size == 0 or num_labels == 0:
-        return float("nan"), float("nan"), float("nan")
-    hit = t == g
-    tp = np.bincount(t[hit], minlength=num_labels).astype(np.float64)
-    support = np.bincount(t, minlength=num_labels).astype(np.float64)
-    ok = g >= 0
-    predicted = np.bincount(g[ok], minlength=num_labels).astype(np.float64)
+    precision, recall, f1 = macro_prf_codes_batch(t[None, :], g[None, :], num_labels)[0]
+    return float(precision), float(recall), float(f1)
+
+
+#: Most label counts (replicates x labels) one pass of the batched metrics holds.
+_BATCH_CELLS = 1 << 20
+
+
+def macro_prf_codes_batch(t: np.ndarray, g: np.ndarray, num_labels: int) -> np.ndarray:
+    """:func:`macro_prf_codes` of each row of ``B`` sets of codes, in one pass.
+
+    A bootstrap scores a thousand resamples of the same problems; counting all
+    of them with one ``bincount`` instead of a Python call each is what makes
+    a results file's aggregates quick to derive. Row ``b`` of the result
+    equals ``macro_prf_codes(t[b], g[b], num_labels)`` bit for bit: the
+    per-label arithmetic is elementwise, and each row's means are taken over
+    its own used labels, packed in order, as the single-row definition takes
+    them (numpy sums a row of a C-ordered block as it sums that row alone).
+
+    Args:
+        t: True label codes, shape ``(B, n)``.
+        g: Guessed label codes, shape ``(B, n)``, ``-1`` for failed problems.
+        num_labels: Size of the code book.
+
+    Returns:
+        Float array of shape ``(B, 3)``: precision, recall and F1 per row
+        (``nan`` for ``n == 0``).
+    """
+    t = np.asarray(t, dtype=np.int64)
+    g = np.asarray(g, dtype=np.int64)
+    if t.ndim != 2 or t.shape != g.shape:
+        raise ValueError(f"t and g must have one shape (B, n), got {t.shape} and {g.shape}")
+    out = np.full((t.shape[0], 3), np.nan)
+    if t.shape[1] == 0 or num_labels == 0:
+        return out
+    step = max(1, _BATCH_CELLS // num_labels)
+    for start in range(0, t.shape[0], step):
+        block = slice(start, start + step)
+        out[block] = _macro_prf_block(t[block], g[block], num_labels)
+    return out
+
+
+def _macro_prf_block(t: np.ndarray, g: np.ndarray, num_labels: int) -> np.ndarray:
+    rows = t.shape[0]
+    # Row b's codes move to b * L + code, so one bincount counts every row.
+    offset = np.arange(rows, dtype=np.int64)[:, None] * num_labels
+    size = rows * num_labels
+
+    def counts(codes: np.ndarray) -> np.ndarray:
+        return np.bincount(codes, minlength=size).reshape(rows, num_labels).astype(np.float64)
+
+    t_off = t + offset
+    tp = counts(t_off[t == g])
+    support = counts(t_off.reshape(-1))
+    predicted = counts((g + offset)[g >= 0])
     with np.errstate(divide="ignore", invalid="ignore"):
         precision = np.where(predicted > 0, tp / predicted, 0.0)
         recall = np.where(support > 0, tp / support, 0.0)
         denom = precision + recall
         f1 = np.where(denom > 0, 2.0 * precision * recall / denom, 0.0)
-    # average over the labels this set of rows uses, so that a bootstrap
-    # replicate (a subset of rows, same codes) is scored like a fresh group
+    # average over the labels each row uses, so that a bootstrap replicate (a
+    # subset of rows, same codes) is scored like a fresh group
     used = (support > 0) | (predicted > 0)
-    return float(precision[used].mean()), float(recall[used].mean()), float(f1[used].mean())
+    width = used.sum(axis=1)
+    out = np.empty((rows, 3))
+    # Rows using as many labels pack into one block; most blocks are one width.
+    widths = [int(width[0])] if width.min() == width.max() else np.unique(width).tolist()
+    for m in widths:
+        same = slice(None) if len(widths) == 1 else np.flatnonzero(width == m)
+        mask = used[same]
+        for j, per_label in enumerate((precision, recall, f1)):
+            out[same, j] = per_label[same][mask].reshape(-1, m).mean(axis=1)
+    return out
+
+
+def accuracy_codes_batch(t: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Accuracy of each row of ``B`` sets of codes (shape ``(B, n)``), shape ``(B,)``.
+
+    Equal bit for bit to ``np.mean(t[b] == g[b])``: a mean of 0s and 1s is
+    the exact count over ``n``.
+    """
+    n = t.shape[1]
+    if n == 0:
+        return np.full(t.shape[0], np.nan)
+    return np.count_nonzero(t == g, axis=1) / n
 
 
 def macro_prf(true: Sequence[Any], guess: Sequence[Any]) -> tuple[float, float, float]:
@@ -306,11 +379,17 @@ def paired_scores(t: np.ndarray, g_a: np.ndarray, g_b: np.ndarray, num_labels: i
         ``[accuracy A, accuracy B, A - B, macro F1 A, macro F1 B, A - B]``;
         the statistic of a paired bootstrap, which draws the same rows for both.
     """
-    acc_a = float(np.mean(t == g_a)) if t.size else float("nan")
-    acc_b = float(np.mean(t == g_b)) if t.size else float("nan")
-    f1_a = macro_prf_codes(t, g_a, num_labels)[2]
-    f1_b = macro_prf_codes(t, g_b, num_labels)[2]
-    return np.array([acc_a, acc_b, acc_a - acc_b, f1_a, f1_b, f1_a - f1_b])
+    return paired_scores_batch(t[None, :], g_a[None, :], g_b[None, :], num_labels)[0]
+
+
+def paired_scores_batch(
+    t: np.ndarray, g_a: np.ndarray, g_b: np.ndarray, num_labels: int
+) -> np.ndarray:
+    """:func:`paired_scores` of each row of ``B`` sets of codes ``(B, n)``: shape ``(B, 6)``."""
+    acc_a, acc_b = accuracy_codes_batch(t, g_a), accuracy_codes_batch(t, g_b)
+    f1_a = macro_prf_codes_batch(t, g_a, num_labels)[:, 2]
+    f1_b = macro_prf_codes_batch(t, g_b, num_labels)[:, 2]
+    return np.stack([acc_a, acc_b, acc_a - acc_b, f1_a, f1_b, f1_a - f1_b], axis=1)
 
 
 def iqm(scores: np.ndarray) -> float:
@@ -339,6 +418,7 @@ def stratified_bootstrap_ci(
     seed: int = 0,
     method: str = "percentile",
     bounds: tuple[float, float] | None = None,
+    batched: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Point estimate and bootstrap interval of statistics over problems.
 
@@ -350,7 +430,9 @@ def stratified_bootstrap_ci(
 
     Args:
         statistic: Maps an int array of row indices (shape ``(n,)``, with
-            repeats) to a float or to ``S`` floats (shape ``(S,)``).
+            repeats) to a float or to ``S`` floats (shape ``(S,)``). With
+            ``batched``, it maps all replicates' indices at once (shape
+            ``(B, n)``, one replicate a row) to shape ``(B,)`` or ``(B, S)``.
         strata: Stratum label of each row, shape ``(n,)``.
         n_boot: Number of replicates.
         confidence: Interval coverage.
@@ -361,6 +443,9 @@ def stratified_bootstrap_ci(
             rarely-true goal drops that goal's (often zero) F1 from the macro
             mean, so percentile intervals of macro F1 sit above the estimate.
         bounds: Clip the interval to ``(low, high)`` (scores: ``(0, 1)``).
+        batched: Call ``statistic`` once for all replicates (and once, on a
+            single row, for the point). The replicates drawn are the same
+            either way.
 
     Returns:
         ``(point, low, high)``, each of shape ``(S,)`` (``(1,)`` for a scalar
@@ -371,13 +456,18 @@ def stratified_bootstrap_ci(
     if n == 0:
         nan = np.full(1, np.nan)
         return nan, nan.copy(), nan.copy()
-    point = np.atleast_1d(np.asarray(statistic(np.arange(n)), dtype=np.float64))
-    rng = np.random.default_rng(seed)
-    groups = [np.flatnonzero(labels == s) for s in np.unique(labels)]
-    values = np.empty((n_boot, point.size), dtype=np.float64)
-    for b in range(n_boot):
-        rows = np.concatenate([g[rng.integers(0, g.size, g.size)] for g in groups])
-        values[b] = statistic(rows)
+    everything = np.arange(n)
+    if batched:
+        point = np.asarray(statistic(everything[None, :]), dtype=np.float64).reshape(1, -1)[0]
+    else:
+        point = np.atleast_1d(np.asarray(statistic(everything), dtype=np.float64))
+    draws = _stratified_draws(labels, n_boot, seed)
+    if batched:
+        values = np.asarray(statistic(draws), dtype=np.float64).reshape(n_boot, point.size)
+    else:
+        values = np.empty((n_boot, point.size), dtype=np.float64)
+        for b in range(n_boot):
+            values[b] = statistic(draws[b])
     alpha = (1.0 - confidence) / 2.0
     with np.errstate(all="ignore"):
         q_low = np.quantile(values, alpha, axis=0)
@@ -391,6 +481,34 @@ def stratified_bootstrap_ci(
     if bounds is not None:
         low, high = np.clip(low, *bounds), np.clip(high, *bounds)
     return point, low, high
+
+
+def _stratified_draws(strata: np.ndarray, n_boot: int, seed: int) -> np.ndarray:
+    """Row indices of ``n_boot`` stratified resamples, shape ``(n_boot, n)``."""
+    groups = [np.flatnonzero(strata == s) for s in np.unique(strata)]
+    picks = _stratum_picks(tuple(rows.size for rows in groups), n_boot, seed)
+    return np.concatenate(groups)[picks]
+
+
+@functools.lru_cache(maxsize=32)
+def _stratum_picks(sizes: tuple[int, ...], n_boot: int, seed: int) -> np.ndarray:
+    """Where each replicate's rows lie in the strata's rows laid end to end.
+
+    Replicate by replicate, stratum by stratum (strata in sorted order of
+    their labels), one ``integers`` call each: the order every stored
+    interval was drawn in, so recomputed aggregates agree with the files bit
+    for bit. The draws depend on the strata's sizes only, and a results file
+    or a leaderboard has a few size patterns across hundreds of intervals, so
+    they are cached (read-only).
+    """
+    rng = np.random.default_rng(seed)
+    starts = np.cumsum((0, *sizes[:-1]))
+    picks = np.empty((n_boot, sum(sizes)), dtype=np.int64)
+    for b in range(n_boot):
+        for start, size in zip(starts.tolist(), sizes, strict=True):
+            picks[b, start : start + size] = rng.integers(0, size, size) + start
+    picks.setflags(write=False)
+    return picks
 
 
 def bootstrap_iqm_ci(

@@ -25,10 +25,11 @@ import numpy as np
 from gdgr_bench.harness.metrics import (
     Metric,
     accuracy,
+    accuracy_codes_batch,
     encode_labels,
     encode_paired_labels,
-    macro_prf_codes,
-    paired_scores,
+    macro_prf_codes_batch,
+    paired_scores_batch,
     ranking_metric,
     stratified_bootstrap_ci,
 )
@@ -179,14 +180,20 @@ def _interval(recs: Sequence[Record], metric: Metric) -> Interval:
     t, g, num_labels = encode_labels([r.true_goal for r in recs], [r.guess_goal for r in recs])
     seeds = np.array([r.seed for r in recs], dtype=np.int64)
 
-    def stat(rows: np.ndarray) -> float:
+    def stat(rows: np.ndarray) -> np.ndarray:
         if metric == "accuracy":
-            return float(np.mean(t[rows] == g[rows]))
-        return macro_prf_codes(t[rows], g[rows], num_labels)[2]
+            return accuracy_codes_batch(t[rows], g[rows])
+        return macro_prf_codes_batch(t[rows], g[rows], num_labels)[:, 2]
 
     return _first_interval(
         stratified_bootstrap_ci(
-            stat, seeds, n_boot=N_BOOT, seed=BOOT_SEED, method=BOOTSTRAP_METHOD, bounds=(0.0, 1.0)
+            stat,
+            seeds,
+            n_boot=N_BOOT,
+            seed=BOOT_SEED,
+            method=BOOTSTRAP_METHOD,
+            bounds=(0.0, 1.0),
+            batched=True,
         )
     )
 
@@ -272,14 +279,15 @@ def _paired_gap(a: Sequence[Record], b: Sequence[Record], metric: Metric) -> Int
         [mine.guess_goal for mine, _ in pairs],
         [other.guess_goal for _, other in pairs],
     )
-    column = 2 if metric == "accuracy" else 5  # the difference (see paired_scores)
+    column = 2 if metric == "accuracy" else 5  # the difference (see paired_scores_batch)
     return _first_interval(
         stratified_bootstrap_ci(
-            lambda rows: paired_scores(t[rows], g_a[rows], g_b[rows], num_labels)[column],
+            lambda rows: paired_scores_batch(t[rows], g_a[rows], g_b[rows], num_labels)[:, column],
             np.array([mine.seed for mine, _ in pairs], dtype=np.int64),
             n_boot=N_BOOT,
             seed=BOOT_SEED,
             method=BOOTSTRAP_METHOD,
+            batched=True,
         )
     )
 
