@@ -186,7 +186,10 @@ def test_batched_macro_scores_are_each_rows_own_bit_for_bit(num_labels: int) -> 
     assert np.isnan(M.macro_prf_codes_batch(t[:, :0], g[:, :0], num_labels)).all()
 
 
-def test_a_batched_bootstrap_draws_and_scores_as_the_per_replicate_one() -> None:
+@pytest.mark.parametrize("cells", [None, 100])
+def test_a_batched_bootstrap_draws_and_scores_as_the_per_replicate_one(cells, monkeypatch) -> None:
+    if cells is not None:  # replicates (and the metrics' rows) scored a few at a time
+        monkeypatch.setattr(M, "_BATCH_CELLS", cells)
     rng = np.random.default_rng(5)
     strata = rng.permutation(np.repeat([3, 1, 7], [5, 8, 3]))  # odd, unequal, unsorted
     t = rng.integers(0, 4, strata.size)

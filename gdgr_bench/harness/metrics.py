@@ -462,10 +462,15 @@ def stratified_bootstrap_ci(
     else:
         point = np.atleast_1d(np.asarray(statistic(everything), dtype=np.float64))
     draws = _stratified_draws(labels, n_boot, seed)
+    values = np.empty((n_boot, point.size), dtype=np.float64)
     if batched:
-        values = np.asarray(statistic(draws), dtype=np.float64).reshape(n_boot, point.size)
+        # Replicates go in chunks, so that what the statistic builds per row
+        # index stays a few MB however many problems a file holds.
+        step = max(1, _BATCH_CELLS // n)
+        for start in range(0, n_boot, step):
+            chunk = draws[start : start + step]
+            values[start : start + step] = np.asarray(statistic(chunk)).reshape(len(chunk), -1)
     else:
-        values = np.empty((n_boot, point.size), dtype=np.float64)
         for b in range(n_boot):
             values[b] = statistic(draws[b])
     alpha = (1.0 - confidence) / 2.0
@@ -483,23 +488,30 @@ def stratified_bootstrap_ci(
     return point, low, high
 
 
+#: Largest resample (replicates x rows) whose draws are kept for reuse.
+_CACHED_DRAW_CELLS = 1 << 22
+
+
 def _stratified_draws(strata: np.ndarray, n_boot: int, seed: int) -> np.ndarray:
-    """Row indices of ``n_boot`` stratified resamples, shape ``(n_boot, n)``."""
+    """Row indices of ``n_boot`` stratified resamples, shape ``(n_boot, n)``.
+
+    The draws depend on the strata's sizes only, and a results file or a
+    leaderboard has a few size patterns across hundreds of intervals, so
+    those of up to :data:`_CACHED_DRAW_CELLS` indices are cached.
+    """
     groups = [np.flatnonzero(strata == s) for s in np.unique(strata)]
-    picks = _stratum_picks(tuple(rows.size for rows in groups), n_boot, seed)
-    return np.concatenate(groups)[picks]
+    sizes = tuple(rows.size for rows in groups)
+    draw = _cached_stratum_picks if n_boot * strata.size <= _CACHED_DRAW_CELLS else _stratum_picks
+    return np.concatenate(groups)[draw(sizes, n_boot, seed)]
 
 
-@functools.lru_cache(maxsize=32)
 def _stratum_picks(sizes: tuple[int, ...], n_boot: int, seed: int) -> np.ndarray:
     """Where each replicate's rows lie in the strata's rows laid end to end.
 
     Replicate by replicate, stratum by stratum (strata in sorted order of
     their labels), one ``integers`` call each: the order every stored
     interval was drawn in, so recomputed aggregates agree with the files bit
-    for bit. The draws depend on the strata's sizes only, and a results file
-    or a leaderboard has a few size patterns across hundreds of intervals, so
-    they are cached (read-only).
+    for bit.
     """
     rng = np.random.default_rng(seed)
     starts = np.cumsum((0, *sizes[:-1]))
@@ -507,6 +519,13 @@ def _stratum_picks(sizes: tuple[int, ...], n_boot: int, seed: int) -> np.ndarray
     for b in range(n_boot):
         for start, size in zip(starts.tolist(), sizes, strict=True):
             picks[b, start : start + size] = rng.integers(0, size, size) + start
+    return picks
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_stratum_picks(sizes: tuple[int, ...], n_boot: int, seed: int) -> np.ndarray:
+    """:func:`_stratum_picks`, kept (read-only) for the next interval of the same sizes."""
+    picks = _stratum_picks(sizes, n_boot, seed)
     picks.setflags(write=False)
     return picks
 
