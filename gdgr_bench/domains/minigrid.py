@@ -130,6 +130,9 @@ class MiniGridGoalEnv(MiniGridEnv):
         # drawn, so the egocentric image depends on (x, y, dir) only: cache it
         # to step at native speed. Drawing one costs ~0.2 ms, a cached step ~30 us.
         self._obs_cache = {} if image_cache is None else image_cache
+        # Static too, so it is built at the first reset and kept: rebuilding
+        # its walls cost Q-learning's short episodes a fifth of their time.
+        self._static_grid: Grid | None = None
         super().__init__(
             mission_space=MissionSpace(mission_func=_mission),
             grid_size=size,
@@ -160,10 +163,12 @@ class MiniGridGoalEnv(MiniGridEnv):
         return self._goal
 
     def _gen_grid(self, width: int, height: int) -> None:
-        self.grid = Grid(width, height)
-        self.grid.wall_rect(0, 0, width, height)
-        for x, y in self._lava_cells:
-            self.grid.set(x, y, Lava())
+        if self._static_grid is None:
+            self._static_grid = Grid(width, height)
+            self._static_grid.wall_rect(0, 0, width, height)
+            for x, y in self._lava_cells:
+                self._static_grid.set(x, y, Lava())
+        self.grid = self._static_grid
         self.agent_pos = self._start
         self.agent_dir = self._start_dir
         if self._fixed_goal is None:
