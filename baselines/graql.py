@@ -70,6 +70,7 @@ alone supports (``benchmarks/reproduce_minigrid.py`` prints that ceiling,
 
 from __future__ import annotations
 
+import math
 import time
 import zlib
 from collections.abc import Sequence
@@ -194,46 +195,59 @@ def q_learning(
         number of env steps taken.
     """
     rng = np.random.default_rng(seed)
-    q = np.full((*table_shape, num_actions), float(config.q_init), dtype=np.float64)
+    # The table is rows of Python floats while it learns: the same IEEE double
+    # arithmetic as a float64 array (the tables are equal bit for bit), without
+    # a numpy call for every read of a three-action row.
+    q = [[float(config.q_init)] * num_actions for _ in range(math.prod(table_shape))]
+    strides = [math.prod(table_shape[i + 1 :]) for i in range(len(table_shape))]
+    rows_of: dict[bytes, int] = {}  # state vector's bytes -> its row in the table
+
+    def row_of(obs: Any) -> int:
+        key = np.asarray(obs).tobytes()
+        found = rows_of.get(key)
+        if found is None:
+            found = rows_of[key] = sum(int(v) * n for v, n in zip(obs, strides, strict=True))
+        return found
+
     decay = max(1.0, config.epsilon_decay_fraction * steps)
     eps0, eps1 = config.epsilon_start, config.epsilon_end
     alpha, gamma = config.alpha, config.gamma
+    actions = range(num_actions)
     # Draw the exploration coins in blocks: one numpy call per 4096 steps is
     # much cheaper than one per step, and the stream stays seed-determined.
     block = 4096
-    coins = rng.random(block)
-    randoms = rng.integers(num_actions, size=block)
-    ties = rng.random(block)
     obs, _ = env.reset(seed=int(seed))
-    state = tuple(int(v) for v in obs)
+    state = row_of(obs)
     start = time.perf_counter()
     taken = 0
     for step in range(steps):
         j = step % block
-        if j == 0 and step:
-            coins = rng.random(block)
-            randoms = rng.integers(num_actions, size=block)
-            ties = rng.random(block)
+        if j == 0:
+            coins = rng.random(block).tolist()
+            randoms = rng.integers(num_actions, size=block).tolist()
+            ties = rng.random(block).tolist()
         if seconds is not None and step % 1000 == 0 and time.perf_counter() - start > seconds:
             break
         eps = eps0 + (eps1 - eps0) * min(1.0, step / decay)
         row = q[state]
         if coins[j] < eps:
-            action = int(randoms[j])
+            action = randoms[j]
         else:
-            best = np.flatnonzero(row == row.max())
-            action = int(best[int(ties[j] * len(best))])
+            top = max(row)
+            best = [a for a in actions if row[a] == top]
+            action = best[int(ties[j] * len(best))]
         obs, reward, terminated, truncated, _ = env.step(action)
         taken += 1
-        nxt = tuple(int(v) for v in obs)
-        target = reward if terminated else reward + gamma * float(q[nxt].max())
+        nxt = row_of(obs)
+        target = reward if terminated else reward + gamma * max(q[nxt])
         row[action] += alpha * (target - row[action])
         if terminated or truncated:
             obs, _ = env.reset()
-            state = tuple(int(v) for v in obs)
+            state = row_of(obs)
         else:
             state = nxt
-    return q, taken
+    table = np.array(q, dtype=np.float64).reshape(*table_shape, num_actions)
+    return table, taken
 
 
 def softmax_policy(
