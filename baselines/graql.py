@@ -40,13 +40,13 @@ hold: targets of one (state, action) vary with how long exploration took to get
 there. With ``gamma = 0.99`` the gap between a good and a wasted action (about
 1 % of the value) drowns in that noise; ``gamma = 0.9`` makes it about 10 %, and
 ``policy_temperature = 0.05`` turns such gaps (0.03 to 0.09 on a 9x9 grid) into
-clear action preferences. 100k env steps per goal take about 1 s of CPU.
+clear action preferences. 100k env steps per goal take 1.3-2.6 s of CPU.
 On 216 seeded Empty-9x9 problems (lava at 3x3 and 5x5, 2-3 goals, noise 0 and
 0.2) these settings, at 100k env steps a goal, ranked the true goal first in
 0.73-0.81 (10 % observability) and 0.85-0.90 (30 %) of the problems; exact
 tables ``Q* = gamma^distance`` give 0.75-0.77 and 0.92-0.98, so at 10 % the
-limit is the KL rule, not learning. The default budget is now 300k (about 3 s
-a goal), which brings the tables closer to convergence (``env_steps`` below).
+limit is the KL rule, not learning. The default budget is now 300k (4-8 s a
+goal here), which brings the tables closer to convergence (``env_steps`` below).
 
 The divergence is the paper's literal **sum** over the observed steps
 (``reduction="sum"``), where the deep-RL recognizers average
@@ -113,7 +113,7 @@ class GRAQLConfig:
         seed: Seed of exploration (each goal derives its own stream from it).
     """
 
-    # 300k steps per goal (~3 s CPU here, inside the 20 s target) brings the
+    # 300k steps per goal (4-8 s of CPU here, inside the 20 s target) brings the
     # tables close to convergence: at 100k, 10%-observability F1 was 0.07 lower.
     # More does not help: on held-out suite seeds 10-17 (gdgr/minigrid-aura-v0,
     # 320 problems) mean accuracy was 0.906 at 300k and 0.900 at 1M, with or
