@@ -103,6 +103,20 @@ def test_same_seed_same_tables_and_posterior():
     assert np.array_equal(first.posterior(), second.posterior())
 
 
+def test_tables_are_those_every_shipped_row_was_learned_with():
+    """Pinned bytes: Q-learning is plain float arithmetic on a seeded stream, so a
+    faster loop must learn the very same tables (these are 091ab0c's)."""
+    import hashlib
+
+    domain = MiniGridDomain(lava=[[3, 3], [5, 5]])
+    rec, _ = adapted(seed=7, steps=5_000, domain=domain)
+    digests = {
+        name: hashlib.sha256(rec._memory[(domain.domain_id, name)].tobytes()).hexdigest()[:16]
+        for name in (EAST.name, WEST.name)
+    }
+    assert digests == {EAST.name: "066e4bf3ef5bccff", WEST.name: "a93641caf0d2bfc7"}
+
+
 @pytest.mark.parametrize("direction", ["policy_to_observed", "observed_to_policy"])
 def test_divergence_is_the_shared_kl_of_the_deep_recognizers(direction):
     rec = GRAQLRecognizer(GRAQLConfig(env_steps=STEPS, kl_direction=direction))
