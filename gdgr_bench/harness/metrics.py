@@ -214,10 +214,8 @@ def _macro_prf_block(t: np.ndarray, g: np.ndarray, num_labels: int) -> np.ndarra
     used = (support > 0) | (predicted > 0)
     width = used.sum(axis=1)
     out = np.empty((rows, 3))
-    # Rows using as many labels pack into one block; most blocks are one width.
-    widths = [int(width[0])] if width.min() == width.max() else np.unique(width).tolist()
-    for m in widths:
-        same = slice(None) if len(widths) == 1 else np.flatnonzero(width == m)
+    for m in np.unique(width).tolist():  # rows using as many labels pack into one block
+        same = width == m
         mask = used[same]
         for j, per_label in enumerate((precision, recall, f1)):
             out[same, j] = per_label[same][mask].reshape(-1, m).mean(axis=1)
