@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,10 +25,23 @@ from gdgr_bench.harness import (
     load_results,
     validate_results,
 )
-from gdgr_bench.harness.evaluate import RecognizerSource, _Run, _run_task, _Task
+from gdgr_bench.harness.evaluate import (
+    CheckoutChangedWarning,
+    RecognizerSource,
+    _Run,
+    _run_task,
+    _Task,
+    run_key_of,
+)
 from gdgr_bench.harness.numerics import NUMERICS_ENV, numerics_differences
 from gdgr_bench.harness.progress import LineProgress, problem_bar
-from gdgr_bench.harness.results import hardware_info, tracked_changes
+from gdgr_bench.harness.results import (
+    combined_package,
+    hardware_info,
+    package_info,
+    same_tracked_content,
+    tracked_changes,
+)
 from gdgr_bench.recognizers.floors import UniformRecognizer
 from gdgr_bench.status import report_status
 from gdgr_bench.suites import get_suite
@@ -337,6 +351,68 @@ def test_leaderboard_files_do_not_make_a_checkout_dirty(tmp_path):
     code.write_text("x = 2\n")
     assert tracked_changes(tmp_path) is True
     assert tracked_changes(tmp_path / "missing") is None  # no checkout there
+
+
+def test_a_package_is_read_afresh_and_combined_by_the_files_its_revisions_hold(tmp_path):
+    # A run reads its checkout at its start and end; a commit in between keeps
+    # the first revision only if the files it ran are the same.
+    def git(*args: str) -> str:
+        out = subprocess.run(
+            ["git", "-C", str(tmp_path), *args], check=True, capture_output=True, text=True
+        )
+        return out.stdout.strip()
+
+    def commit(message: str) -> dict:
+        git("add", ".")
+        git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", message)
+        return package_info(tmp_path)
+
+    (tmp_path / "gdgr_bench").mkdir()
+    (tmp_path / "leaderboard").mkdir()
+    code = tmp_path / "gdgr_bench" / "core.py"
+    code.write_text("x = 1\n")
+    (tmp_path / "leaderboard" / "row.json").write_text("{}\n")
+    git("init", "-q")
+    start = commit("start")
+    assert start["git_revision"] == git("rev-parse", "HEAD") and start["git_dirty"] is False
+    (tmp_path / "leaderboard" / "row.json").write_text('{"verified": true}\n')
+    board = commit("a submission")  # not cached: the new HEAD
+    assert board["git_revision"] != start["git_revision"]
+    assert same_tracked_content(start["git_revision"], board["git_revision"], tmp_path)
+    assert combined_package([start, board], tmp_path) == start
+    code.write_text("x = 2\n")
+    edited = package_info(tmp_path)
+    assert edited["git_revision"] == board["git_revision"] and edited["git_dirty"] is True
+    assert combined_package([start, edited], tmp_path)["git_dirty"] is True
+    changed = commit("code")
+    assert not same_tracked_content(start["git_revision"], changed["git_revision"], tmp_path)
+    assert combined_package([start, changed], tmp_path)["git_revision"] is None
+    assert not same_tracked_content(start["git_revision"], "0" * 40, tmp_path)  # unknown to git
+    assert not same_tracked_content("HEAD", "HEAD~1", tmp_path)  # only full revisions reach git
+    unknown = {"git_revision": None, "git_dirty": None}
+    assert combined_package([unknown, start], tmp_path)["git_revision"] is None
+    assert combined_package([unknown, start], tmp_path)["git_dirty"] is None
+    assert package_info(tmp_path / "missing")["git_revision"] is None
+
+
+def test_a_resumed_run_from_other_code_keeps_no_revision_and_says_so(tmp_path):
+    # The journal keeps the package its run started from; resumed from code
+    # git cannot match to it, the results file names no revision.
+    finished = evaluate("uniform", TINY, seeds=(0,), progress=False)
+    out = tmp_path / "r.json"
+    other = {**package_info(), "git_revision": "0" * 40, "git_dirty": False}
+    header = {"type": "header", "run_key": run_key_of(finished), "package": other}
+    journal_path(out).write_text(json.dumps(header) + "\n")
+    with pytest.warns(CheckoutChangedWarning, match="records no git revision"):
+        resumed = evaluate("uniform", TINY, seeds=(0,), out=out, resume=True, progress=False)
+    assert resumed.data["package"]["git_revision"] is None
+    assert resumed.comparable()["records"] == finished.comparable()["records"]
+    assert validate_results(out) == []
+    # A fresh run from an unchanged checkout records it as it is, and warns of nothing.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CheckoutChangedWarning)  # nothing changed here
+        fresh = evaluate("uniform", TINY, seeds=(0,), out=out, progress=False, overwrite=True)
+    assert fresh.data["package"] == package_info()
 
 
 def test_a_posterior_is_checked_before_it_is_scored():

@@ -10,7 +10,13 @@ from __future__ import annotations
 
 from gdgr_bench.harness import metrics
 from gdgr_bench.harness.aggregates import compute_aggregates
-from gdgr_bench.harness.evaluate import PresetWarning, RecognizerSource, evaluate, journal_path
+from gdgr_bench.harness.evaluate import (
+    CheckoutChangedWarning,
+    PresetWarning,
+    RecognizerSource,
+    evaluate,
+    journal_path,
+)
 from gdgr_bench.harness.results import (
     MAX_RESULTS_BYTES,
     SCHEMA_PATH,
@@ -23,6 +29,7 @@ from gdgr_bench.harness.results import (
 
 __all__ = [
     "MAX_RESULTS_BYTES",
+    "CheckoutChangedWarning",
     "PresetWarning",
     "SCHEMA_PATH",
     "RecognizerSource",

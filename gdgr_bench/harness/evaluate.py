@@ -37,6 +37,15 @@ Journal and resume
     finished work: a journal holding finished problems, or an ``out`` file of
     another run (``overwrite=True``, the CLI's ``--force``, starts afresh).
 
+Provenance
+    The results file's ``package`` (version, git revision, ``git_dirty``) is
+    the checkout read when the run starts and again when it ends; a resumed
+    run adds the state its journal started from. Where they differ (a commit
+    or an edit while it ran: workers start later and import what is there
+    then) the file keeps a revision only if it still rebuilds every record
+    (:func:`~gdgr_bench.harness.results.combined_package`), and a
+    :class:`CheckoutChangedWarning` says so.
+
 Privileged recognizers
     If ``getattr(recognizer, "privileged", False)`` is true, the harness calls
     its optional ``bind_problem(problem)`` with the :class:`GRProblem` (never
@@ -66,11 +75,14 @@ from gdgr_bench.harness.numerics import torch_threads
 from gdgr_bench.harness.results import (
     Results,
     build_meta,
+    combined_package,
+    package_info,
     run_key,
 )
 from gdgr_bench.status import status_sink
 
 __all__ = [
+    "CheckoutChangedWarning",
     "JOURNAL_SUFFIX",
     "MAX_SEED",
     "PresetWarning",
@@ -363,6 +375,39 @@ class PresetWarning(UserWarning):
     """A recognizer with a family training preset runs without it."""
 
 
+class CheckoutChangedWarning(UserWarning):
+    """The checkout a run started from is not the one it ended with."""
+
+
+#: The package state of a journal written before journals kept theirs: it
+#: says nothing of the code that made its records.
+_UNKNOWN_PACKAGE: dict[str, Any] = {"git_revision": None, "git_dirty": None}
+
+
+def _state(package: dict[str, Any]) -> str:
+    revision = package.get("git_revision")
+    if revision is None:
+        return "an unknown revision"
+    dirty = package.get("git_dirty")
+    return f"{revision[:12]}" + (" with tracked files changed" if dirty else "")
+
+
+def _warn_if_checkout_changed(packages: list[dict[str, Any]], combined: dict[str, Any]) -> None:
+    states = [(p.get("git_revision"), p.get("git_dirty")) for p in packages]
+    if len(set(states)) == 1:
+        return
+    kept = combined["git_revision"]
+    warnings.warn(
+        "the checkout changed since this run started (from "
+        + " to ".join(dict.fromkeys(_state(p) for p in packages))
+        + "); the results file records "
+        + (f"revision {kept[:12]}, which holds the same files" if kept else "no git revision")
+        + (", with git_dirty true" if combined["git_dirty"] else ""),
+        CheckoutChangedWarning,
+        stacklevel=3,
+    )
+
+
 def _with_preset(
     recognizer: Any, suite: Any, overrides: dict[str, Any] | None, preset: bool
 ) -> dict[str, Any] | None:
@@ -487,6 +532,7 @@ def evaluate(
 
     probe = source.build(seeds[0])
     key = run_key(suite, split, seeds, probe, source)
+    packages = [package_info()]  # read again at the end (module docstring)
     out_path = Path(out) if out is not None else None
     journal: _Journal | None = None
     records: dict[tuple[int, int], dict[str, Any]] = {}
@@ -501,6 +547,7 @@ def evaluate(
                 raise ValueError(f"{jpath} is not a gdgr_bench journal (no header line)")
             _check_key(entries[0]["run_key"], key, jpath)
             started_at = float(entries[0].get("started_at", started_at))
+            packages.insert(0, entries[0].get("package") or _UNKNOWN_PACKAGE)
             for entry in entries[1:]:
                 if entry["type"] == "record":
                     r = entry["record"]
@@ -519,7 +566,9 @@ def evaluate(
             out_path.parent.mkdir(parents=True, exist_ok=True)
             jpath.write_text("")
             journal = _Journal(jpath)
-            journal.write({"type": "header", "run_key": key, "started_at": started_at})
+            journal.write(
+                {"type": "header", "run_key": key, "started_at": started_at, "package": packages[0]}
+            )
 
     bar = None
     task_id = None
@@ -560,6 +609,9 @@ def evaluate(
             journal.close()
 
     ordered = [run.records[(s, i)] for s in seeds for i in range(num_problems)]
+    packages.append(package_info())
+    package = combined_package(packages)
+    _warn_if_checkout_changed(packages, package)
     meta = build_meta(
         suite,
         split,
@@ -571,6 +623,7 @@ def evaluate(
         workers=workers,
         problem_timeout=problem_timeout,
         resumed=resumed,
+        package=package,
     )
     results = Results({**meta, "records": ordered, "aggregates": compute_aggregates(ordered)})
     if out_path is not None:

@@ -12,8 +12,9 @@ seeds ``(0, 1, 2)`` are exactly the records of three runs over ``(0,)``,
 
 The merged file is the file a joint run would have written (records ordered
 by seed, aggregates recomputed from them), except for provenance: when the
-parts come from different git revisions, ``package.git_revision`` is ``null``
-and ``merged_from`` keeps every part's package and run details.
+parts come from git revisions that hold different files (those under
+``leaderboard/`` aside), ``package.git_revision`` is ``null``, and
+``merged_from`` keeps every part's package and run details.
 
 A merge is refused, with the reason, unless every part is a valid results
 file of the same suite (id, content hash, split), the same recognizer (name,
@@ -31,7 +32,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from gdgr_bench.harness.aggregates import compute_aggregates
-from gdgr_bench.harness.results import Results, validate_results
+from gdgr_bench.harness.results import Results, combined_package, validate_results
 
 __all__ = ["merge_results"]
 
@@ -71,20 +72,6 @@ def _label(part: Part, i: int) -> str:
     if isinstance(part, str | os.PathLike):
         return os.fspath(part)
     return f"part {i}"
-
-
-def _merged_package(docs: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    package = dict(docs[0]["package"])
-    revisions = {d["package"].get("git_revision") for d in docs}
-    package["git_revision"] = revisions.pop() if len(revisions) == 1 else None
-    dirty = [d["package"].get("git_dirty") for d in docs]
-    if any(flag is True for flag in dirty):
-        package["git_dirty"] = True
-    elif all(flag is False for flag in dirty):
-        package["git_dirty"] = False
-    else:
-        package["git_dirty"] = None
-    return package
 
 
 def _merged_run(docs: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -149,7 +136,7 @@ def merge_results(parts: Sequence[Part], *, check_suite: bool = True) -> Results
     merged: dict[str, Any] = {
         "format": docs[0]["format"],
         "schema_version": docs[0]["schema_version"],
-        "package": _merged_package(docs),
+        "package": combined_package([d["package"] for d in docs]),
         "suite": docs[0]["suite"],
         "recognizer": docs[0]["recognizer"],
         "seeds": seeds,

@@ -18,7 +18,7 @@ import platform
 import re
 import subprocess
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -35,6 +35,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "Results",
     "build_meta",
+    "combined_package",
     "hardware_info",
     "json_value",
     "load_results",
@@ -42,8 +43,10 @@ __all__ = [
     "quick_check",
     "results_schema",
     "run_key",
+    "same_tracked_content",
     "stored_files",
     "strip_timings",
+    "tracked_changes",
     "validate_results",
 ]
 
@@ -117,10 +120,16 @@ def _git(*args: str, root: Path = _CHECKOUT) -> str | None:
     return out.stdout if out.returncode == 0 else None
 
 
-@cache
-def _git_revision() -> str | None:
-    text = (_git("rev-parse", "HEAD") or "").strip()
-    return text if re.fullmatch(r"[0-9a-f]{40}", text) else None
+_REVISION = re.compile(r"[0-9a-f]{40}")
+
+
+def _git_revision(root: Path = _CHECKOUT) -> str | None:
+    text = (_git("rev-parse", "HEAD", root=root) or "").strip()
+    return text if _REVISION.fullmatch(text) else None
+
+
+def _output_paths_excluded() -> list[str]:
+    return [f":(top,exclude){path}" for path in OUTPUT_PATHS]
 
 
 def tracked_changes(root: Path = _CHECKOUT) -> bool | None:
@@ -130,17 +139,25 @@ def tracked_changes(root: Path = _CHECKOUT) -> bool | None:
     writes into ``leaderboard/``; without the exclusion every later run of
     the same checkout would call itself dirty.
     """
-    excluded = [f":(top,exclude){path}" for path in OUTPUT_PATHS]
+    excluded = _output_paths_excluded()
     status = _git("status", "--porcelain", "--untracked-files=no", "--", ":/", *excluded, root=root)
     return None if status is None else bool(status.strip())
 
 
-@cache
-def _git_dirty() -> bool | None:
-    """Whether the revision alone would not rebuild the run (:func:`tracked_changes`)."""
-    if _git_revision() is None:
-        return None
-    return tracked_changes()
+def same_tracked_content(a: str, b: str, root: Path = _CHECKOUT) -> bool:
+    """Whether revisions ``a`` and ``b`` hold the same files, :data:`OUTPUT_PATHS` aside.
+
+    ``False`` when git cannot tell (no checkout, a revision it does not
+    have, a string that is no full revision): the answer decides whether one
+    revision still rebuilds some work. The revisions can come from files
+    (a journal, a merged part), so nothing else reaches git's command line.
+    """
+    if a == b:
+        return True
+    if not (_REVISION.fullmatch(a) and _REVISION.fullmatch(b)):
+        return False
+    names = _git("diff", "--name-only", a, b, "--", ":/", *_output_paths_excluded(), root=root)
+    return names is not None and not names.strip()
 
 
 def _cpu_model() -> str:
@@ -167,14 +184,58 @@ def hardware_info() -> dict[str, Any]:
     }
 
 
-def package_info() -> dict[str, Any]:
-    """The package that runs: name, version, git revision, whether tracked files differ."""
+def package_info(root: Path = _CHECKOUT) -> dict[str, Any]:
+    """The package that runs: name, version, git revision, whether tracked files differ.
+
+    Read from git at each call, not once a process: a notebook or a script
+    can outlive a commit, and a run takes it at its start and its end
+    (:func:`combined_package`). ``git_dirty`` says whether the revision alone
+    would not rebuild the run (:func:`tracked_changes`); both are ``None``
+    outside a checkout.
+    """
+    revision = _git_revision(root)
     return {
         "name": "gdgr-bench",
         "version": _package_version(),
-        "git_revision": _git_revision(),
-        "git_dirty": _git_dirty(),
+        "git_revision": revision,
+        "git_dirty": None if revision is None else tracked_changes(root),
     }
+
+
+def combined_package(
+    packages: Sequence[Mapping[str, Any]], root: Path = _CHECKOUT
+) -> dict[str, Any]:
+    """One ``package`` for work that several package states did.
+
+    That is a run read at its start and its end (the checkout can change
+    while it runs: workers start later and import what is there then), a
+    resumed run (its journal keeps the state it started from), or parts
+    joined by :func:`~gdgr_bench.harness.merge.merge_results`.
+
+    The first state's revision stays where every state has one and all hold
+    the same files (:func:`same_tracked_content`; a later commit of
+    leaderboard files alone keeps it). Otherwise it is ``None``: no one
+    revision rebuilds the work. ``git_dirty`` is ``True`` if any state had
+    tracked changes, ``False`` if none had, else ``None``. Name and version
+    are the first state's.
+    """
+    if not packages:
+        raise ValueError("combined_package needs at least one package state")
+    package = dict(packages[0])
+    revisions = [p.get("git_revision") for p in packages]
+    first = revisions[0]
+    same = first is not None and all(
+        r is not None and same_tracked_content(first, r, root) for r in revisions[1:]
+    )
+    package["git_revision"] = first if same else None
+    dirty = [p.get("git_dirty") for p in packages]
+    if any(flag is True for flag in dirty):
+        package["git_dirty"] = True
+    elif all(flag is False for flag in dirty):
+        package["git_dirty"] = False
+    else:
+        package["git_dirty"] = None
+    return package
 
 
 def json_value(value: Any) -> Any:
@@ -235,13 +296,18 @@ def build_meta(
     workers: int,
     problem_timeout: float | None,
     resumed: bool,
+    package: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Every top-level field of a results file except records and aggregates."""
+    """Every top-level field of a results file except records and aggregates.
+
+    ``package`` is what ran the work (:func:`combined_package` of the
+    states a run saw); ``None`` reads :func:`package_info` now.
+    """
     key = run_key(suite, split, seeds, recognizer, source)
     return {
         "format": FORMAT,
         "schema_version": SCHEMA_VERSION,
-        "package": package_info(),
+        "package": dict(package) if package is not None else package_info(),
         "suite": {"id": suite.suite_id, "content_hash": suite.content_hash, "split": split},
         "recognizer": {
             **key["recognizer"],

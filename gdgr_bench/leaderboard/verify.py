@@ -278,7 +278,7 @@ def verify_submission(
         ValueError: If the recognizer is not registered, or its registered
             config does not reproduce the submission's.
     """
-    from gdgr_bench.harness.results import hardware_info, package_info
+    from gdgr_bench.harness.results import combined_package, hardware_info, package_info
     from gdgr_bench.recognizers import RECOGNIZERS, make_recognizer
     from gdgr_bench.suites import get_suite
 
@@ -303,6 +303,7 @@ def verify_submission(
         by_seed.setdefault(int(doc["records"][i]["seed"]), []).append(i)
 
     overrides = dict(rec_meta.get("config_overrides") or {})
+    package_at_start = package_info()  # and at the end: replays can outlive a commit
     agreed = 0
     max_diff = 0.0
     mismatches: list[str] = []
@@ -381,7 +382,7 @@ def verify_submission(
                 why += f" (stored files differ: {'; '.join(files)})"
             mismatches.append(f"records[{i}] (seed {run_seed}, problem {index}): {why}")
     agreement = agreed / len(chosen) if chosen else 0.0
-    package = package_info()
+    package = combined_package([package_at_start, package_info()])
     hardware = hardware_info()
     if rerun_numerics is not None:
         hardware["numerics"] = rerun_numerics
