@@ -68,6 +68,30 @@ def _fail(message: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code)
 
 
+def _ensure_folder(folder: Path, what: str) -> None:
+    """Create ``folder`` for ``what`` before any work starts, or fail saying why.
+
+    A run, a merge or a plot found out at its end that it could not write,
+    with a traceback; checked first, nothing is computed for nothing.
+    """
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise _fail(f"{existing} is a file, not a folder for {what}")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        reason = exc.strerror or exc
+        raise _fail(f"cannot create the folder {folder} for {what}: {reason}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise _fail(f"cannot write {what} into {folder}: permission denied")
+
+
+def _write_failed(path: Path, exc: OSError, hint: str = "") -> typer.Exit:
+    return _fail(f"cannot write {path}: {exc.strerror or exc}{hint}")
+
+
 @app.command("list")
 def list_cmd() -> None:
     """List domains, suites and recognizers."""
@@ -212,6 +236,7 @@ def run(
                 overrides["memory"] = memory
             else:
                 _err.print(f"note: {recognizer!r} has no 'memory' config field; --memory ignored")
+        _ensure_folder(out.parent, "the results file")
         with warnings.catch_warnings():
             # --no-preset asked for the config defaults: no need to warn of them.
             warnings.simplefilter("ignore", PresetWarning)
@@ -280,8 +305,15 @@ def demo(
     from gdgr_bench.envs import OBSERVER_ENV_IDS
     from gdgr_bench.envs.adapter import RecognizerAgent
     from gdgr_bench.envs.observer import ObserverEnv
+    from gdgr_bench.harness.evaluate import MAX_SEED
     from gdgr_bench.recognizers import make_recognizer
 
+    if not 0 <= seed <= MAX_SEED:
+        raise _fail(f"--seed must be an integer from 0 to 2**32 - 1, got {seed}")
+    try:
+        make_recognizer(recognizer, seed=seed)  # a bad name fails before any env starts
+    except (KeyError, ValueError) as exc:
+        raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
     for env_id in OBSERVER_ENV_IDS:
         env = gym.make(env_id)
@@ -392,6 +424,8 @@ def compare(
     """A - B on the problems both files hold: paired differences with bootstrap intervals."""
     from gdgr_bench.harness.compare import compare_results, plot_comparison, render_comparison
 
+    if plot is not None:
+        _ensure_folder(plot.parent, "the forest plot")
     try:
         comparison = compare_results(a, b, where=where or (), resample=cast(Any, resample))
         text = render_comparison(comparison, within=within, by_seed=by_seed)
@@ -399,7 +433,11 @@ def compare(
         raise _fail(str(exc)) from None
     typer.echo(text)
     if plot is not None:
-        _console.print(f"wrote {plot_comparison(comparison, plot, within=within)}")
+        try:
+            written = plot_comparison(comparison, plot, within=within)
+        except OSError as exc:
+            raise _write_failed(plot, exc) from None
+        _console.print(f"wrote {written}")
 
 
 @app.command()
@@ -414,10 +452,13 @@ def plot(
     """
     from gdgr_bench.harness.report import plot_results
 
+    _ensure_folder(out, "the figures")
     try:
         paths = plot_results(_load_all(files), out)
     except KeyError as exc:
         raise _lacks_field(exc) from None
+    except OSError as exc:
+        raise _fail(f"cannot write the figures into {out}: {exc}") from None
     for path in paths:
         _console.print(f"wrote {path}")
 
@@ -456,11 +497,15 @@ def merge(
 
     if out.exists() and not force:
         raise _fail(f"{out} exists; pass --force to replace it")
+    _ensure_folder(out.parent, "the merged file")
     try:
         merged = merge_results(files, check_suite=check_suite)
     except ValueError as exc:
         raise _fail(str(exc)) from None
-    merged.save(out)
+    try:
+        merged.save(out)
+    except OSError as exc:
+        raise _write_failed(out, exc) from None
     seeds = ", ".join(map(str, merged.data["seeds"]))
     typer.echo(f"wrote {out}: {len(files)} files, seeds {seeds}, {len(merged.records)} problems")
 

@@ -85,6 +85,52 @@ def test_plot(runs, tmp_path):
     assert pngs == ["f1_vs_adaptation_cost.png", "f1_vs_observability.png", "online_accuracy.png"]
 
 
+def test_an_output_that_cannot_be_written_is_named_before_any_work(runs, tmp_path):
+    # A file where a folder must go: each command says so at once, without a
+    # traceback, and writes nothing.
+    blocker = tmp_path / "taken"
+    blocker.write_text("not a folder\n")
+    files = [str(runs["uniform"])]
+    for args, what in [
+        (["plot", *files, "--out", str(blocker)], "the figures"),
+        (["merge", *files, "--out", str(blocker / "m.json")], "the merged file"),
+        (["compare", *files, *files, "--plot", str(blocker / "f.png")], "the forest plot"),
+        (
+            ["run", "--suite", TINY, "--recognizer", "uniform", "--no-progress"]
+            + ["--out", str(blocker / "sub" / "r.json")],
+            "the results file",
+        ),
+    ]:
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2, (args, result.output)
+        said = " ".join(result.output.split())  # rich wraps the line
+        assert f"{blocker} is a file, not a folder for {what}" in said
+        assert "Traceback" not in said
+    assert blocker.read_text() == "not a folder\n"
+
+
+def test_a_folder_given_as_a_results_file_is_named(runs, tmp_path):
+    from gdgr_bench.leaderboard.checks import SubmissionError
+    from gdgr_bench.leaderboard.store import read_submission
+
+    for args in (["report", str(tmp_path)], ["compare", str(tmp_path), str(runs["uniform"])]):
+        result = runner.invoke(app, args)
+        said = " ".join(result.output.split())  # rich wraps the line
+        assert result.exit_code == 2, said
+        assert f"cannot read results file {tmp_path}: Is a directory" in said
+    result = runner.invoke(app, ["validate", str(tmp_path)])
+    assert result.exit_code == 1 and "Is a directory" in " ".join(result.output.split())
+    with pytest.raises(SubmissionError, match="cannot read file: Is a directory"):
+        read_submission(tmp_path)
+
+
+def test_demo_refuses_a_bad_recognizer_or_seed_before_any_env_starts():
+    result = runner.invoke(app, ["demo", "--recognizer", "nope"])
+    assert result.exit_code == 2 and "unknown recognizer 'nope'" in result.output
+    result = runner.invoke(app, ["demo", "--seed", "-1"])
+    assert result.exit_code == 2 and "--seed must be an integer from 0" in result.output
+
+
 def test_continuous_goal_suite_reports_and_plots_accuracy(tmp_path):
     """PandaReach's headline score is accuracy (as on the leaderboard); noise gets a figure."""
     from pathlib import Path

@@ -456,7 +456,11 @@ def load_results(path: str | os.PathLike[str]) -> dict[str, Any]:
             f"{MAX_RESULTS_BYTES // 2**20} MiB"
         )
     try:
-        data = json.loads(path.read_bytes().decode("utf-8"))
+        raw = path.read_bytes()
+    except OSError as exc:  # a folder, no permission: stat() passed them
+        raise ValueError(f"cannot read results file {path}: {exc.strerror}") from None
+    try:
+        data = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path} is not a JSON results file: {exc}") from None
     if not isinstance(data, dict):

@@ -135,7 +135,10 @@ def read_submission(path: Path) -> tuple[bytes, dict[str, Any]]:
         raise SubmissionError(
             source, [f"(root): file is {size} bytes, over the {MAX_BYTES}-byte limit"]
         )
-    raw = path.read_bytes()
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:  # a folder, no permission: stat() passed them
+        raise SubmissionError(source, [f"(root): cannot read file: {exc.strerror}"]) from None
     return raw, parse_submission(raw, source)
 
 
