@@ -20,7 +20,7 @@ import pytest
 from typer.testing import CliRunner
 
 from gdgr_bench.harness import compute_aggregates, evaluate, validate_results
-from gdgr_bench.leaderboard.builder import build
+from gdgr_bench.leaderboard.builder import build, work_steps
 from gdgr_bench.leaderboard.checks import SubmissionError, check_document, content_hash
 from gdgr_bench.leaderboard.cli import app
 from gdgr_bench.leaderboard.scoring import score_submission
@@ -278,8 +278,10 @@ def test_corrupted_stored_file_is_left_out_and_reported(real, store):
     result = runner.invoke(app, ["validate", "--root", str(store.root)])
     assert result.exit_code == 1 and "1 valid, 1 invalid" in result.output
     assert "aggregates.overall.f1.mean" in result.output
-    built = build(store)
+    counted: list[int] = []  # what a build's progress bar is told
+    built = build(store, advance=counted.append)
     assert len(built.rejected) == 1 and [len(b.rows) for b in built.boards] == [1]
+    assert sum(counted) == work_steps(store) == 4  # the left-out file's steps count too
 
 
 def test_atomic_write_never_clobbers(tmp_path):

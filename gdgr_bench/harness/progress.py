@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from rich.console import RenderableType
     from rich.progress import Progress
 
-__all__ = ["LineProgress", "problem_bar"]
+__all__ = ["CountingBar", "LineProgress", "problem_bar"]
 
 
 def problem_bar(plain: bool | None = None) -> Progress | LineProgress:
@@ -140,3 +140,37 @@ class LineProgress:
         line = f"[{clock}] {task['completed']:g}/{total} {task['description']}{status}"
         print(line, file=self._stream or sys.stderr, flush=True)
         self._last = time.monotonic()
+
+
+class CountingBar:
+    """A :func:`problem_bar` of one count, as a context manager; without ``show``, silent.
+
+    For work that is not a run's problems (the problems a verification
+    replays, the files a leaderboard build checks and scores), so that the
+    callers need not hold rich's task ids.
+    """
+
+    def __init__(self, show: bool, description: str, total: int) -> None:
+        self._bar: Progress | LineProgress | None = None
+        if show:
+            self._bar = problem_bar()
+            self._task: Any = self._bar.add_task(description, total=total)  # rich's TaskID or int
+
+    def __enter__(self) -> CountingBar:
+        if self._bar is not None:
+            self._bar.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+    def advance(self, done: int = 1) -> None:
+        """Count ``done`` more."""
+        if self._bar is not None:
+            self._bar.advance(self._task, done)
+
+    def status(self, text: str) -> None:
+        """Show where a long step is (a training's iteration)."""
+        if self._bar is not None:
+            self._bar.update(self._task, status=text)

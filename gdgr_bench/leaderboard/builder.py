@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,7 +10,7 @@ from gdgr_bench.leaderboard.render import render_html, render_markdown
 from gdgr_bench.leaderboard.scoring import SuiteBoard, build_boards, score_submission
 from gdgr_bench.leaderboard.store import Store, atomic_write
 
-__all__ = ["BuildResult", "build", "render"]
+__all__ = ["BuildResult", "build", "render", "work_steps"]
 
 
 @dataclass(frozen=True)
@@ -33,28 +34,46 @@ class BuildResult:
     stale: list[Path]
 
 
-def render(store: Store) -> tuple[list[SuiteBoard], str, str, list[str]]:
-    """Score every valid stored submission and render both outputs (writes nothing)."""
-    submissions, bad = store.load_all()
-    rows = [
-        score_submission(s.name, s.doc, s.content_hash, store.verification(s)) for s in submissions
-    ]
+def render(
+    store: Store, advance: Callable[[int], None] | None = None
+) -> tuple[list[SuiteBoard], str, str, list[str]]:
+    """Score every valid stored submission and render both outputs (writes nothing).
+
+    ``advance`` counts the work for a progress bar, two steps a stored file
+    (:func:`work_steps`): checked, then scored (an invalid file's second step
+    is counted when it is left out).
+    """
+    count = advance or (lambda _: None)
+    submissions, bad = store.load_all(count)
+    count(len(bad))
+    rows = []
+    for s in submissions:
+        rows.append(score_submission(s.name, s.doc, s.content_hash, store.verification(s)))
+        count(1)
     boards = build_boards(rows)
     rejected = [str(e) for e in bad]
     return boards, render_markdown(boards), render_html(boards, rejected), rejected
 
 
-def build(store: Store, check: bool = False) -> BuildResult:
+def work_steps(store: Store) -> int:
+    """How many steps :func:`build` counts to its ``advance``: two a stored file."""
+    return 2 * len(store.submission_paths())
+
+
+def build(
+    store: Store, check: bool = False, advance: Callable[[int], None] | None = None
+) -> BuildResult:
     """Rebuild the leaderboard outputs from the submissions.
 
     Args:
         store: The leaderboard root.
         check: Only compare with the files on disk (for CI): write nothing.
+        advance: Called as the files are checked and scored (:func:`render`).
 
     Returns:
         The :class:`BuildResult`; ``stale`` lists outputs that differ.
     """
-    boards, markdown, page, rejected = render(store)
+    boards, markdown, page, rejected = render(store, advance)
     outputs = {
         store.root / "LEADERBOARD.md": markdown,
         store.root / "site" / "index.html": page,

@@ -224,10 +224,15 @@ def build(
     ] = False,
 ) -> None:
     """Render LEADERBOARD.md and site/index.html from the submissions."""
+    from gdgr_bench.harness.progress import CountingBar
     from gdgr_bench.leaderboard.builder import build as do_build
+    from gdgr_bench.leaderboard.builder import work_steps
 
     store = _store(root)
-    result = do_build(store, check=check)
+    # Tens of seconds: every file's schema, aggregates and intervals, again.
+    label = "leaderboard: check and score the submissions"
+    with CountingBar(True, label, work_steps(store)) as bar:
+        result = do_build(store, check=check, advance=bar.advance)
     for message in result.rejected:
         typer.echo(f"left out: {message}", err=True)
     rows = sum(len(b.rows) for b in result.boards)

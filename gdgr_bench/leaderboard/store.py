@@ -18,7 +18,7 @@ import json
 import os
 import re
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -187,11 +187,16 @@ class Store:
             return []
         return sorted(p for p in self.submissions_dir.glob("*.json") if not p.name.startswith("."))
 
-    def load_all(self) -> tuple[list[Submission], list[SubmissionError]]:
+    def load_all(
+        self, advance: Callable[[int], None] | None = None
+    ) -> tuple[list[Submission], list[SubmissionError]]:
         """Parse and re-check every stored submission.
 
         A file that makes a row another file already makes (same suite, split
         and recognizer name; copied in by hand, past :meth:`check`) is invalid.
+
+        Args:
+            advance: Called with 1 after each file (a progress bar's count).
 
         Returns:
             The valid submissions and one error per invalid file (never raised:
@@ -211,8 +216,10 @@ class Store:
                     raise SubmissionError(str(path), errors)
             except SubmissionError as exc:
                 bad.append(exc)
-                continue
-            good.append(Submission(path.stem, path, doc, content_hash(doc)))
+            else:
+                good.append(Submission(path.stem, path, doc, content_hash(doc)))
+            if advance is not None:
+                advance(1)
         return good, bad
 
     def _stored(self) -> Iterator[tuple[Path, dict[str, Any]]]:

@@ -180,37 +180,6 @@ def _set_env(name: str, value: str | None) -> None:
         os.environ[name] = value
 
 
-class _ReplayBar:
-    """A bar of the ``total`` problems a verification replays; without ``show``, silent."""
-
-    def __init__(self, show: bool, description: str, total: int) -> None:
-        self._bar = None
-        if show:
-            from gdgr_bench.harness.progress import problem_bar
-
-            self._bar = problem_bar()
-            self._task: Any = self._bar.add_task(description, total=total)  # rich's TaskID or int
-
-    def __enter__(self) -> _ReplayBar:
-        if self._bar is not None:
-            self._bar.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-
-    def advance(self, problems: int = 1) -> None:
-        """Count ``problems`` more replayed."""
-        if self._bar is not None:
-            self._bar.advance(self._task, problems)
-
-    def status(self, text: str) -> None:
-        """Show where the replay's long phase is (a training's iteration)."""
-        if self._bar is not None:
-            self._bar.update(self._task, status=text)
-
-
 def _artifacts_so_far(doc: dict[str, Any], run_seed: int, index: int) -> list[dict[str, str]]:
     """The files a submission's records of ``run_seed`` read up to problem ``index``."""
     records = sorted(
@@ -278,6 +247,7 @@ def verify_submission(
         ValueError: If the recognizer is not registered, or its registered
             config does not reproduce the submission's.
     """
+    from gdgr_bench.harness.progress import CountingBar
     from gdgr_bench.harness.results import combined_package, hardware_info, package_info
     from gdgr_bench.recognizers import RECOGNIZERS, make_recognizer
     from gdgr_bench.suites import get_suite
@@ -335,7 +305,7 @@ def verify_submission(
     # The bar counts problems replayed, not only the sampled ones: a seed's
     # sampled problem k needs its problems 0..k-1 replayed first.
     label = f"verify {name} on {suite.suite_id}: replayed to reach the {len(chosen)} compared"
-    bar = _ReplayBar(progress, label, sum(replayed.values()))
+    bar = CountingBar(progress, label, sum(replayed.values()))
     matched = _settings_to_match(doc)
     if matched or (workers > 1 and len(jobs) > 1):
         import multiprocessing as mp
