@@ -50,6 +50,26 @@ def test_check_env(env_id: str, action_mode: str) -> None:
     env.close()
 
 
+@pytest.mark.parametrize("env_id", sorted(gdgr_bench.OBSERVER_ENV_IDS))
+def test_rgb_array_frames_star_the_true_goal_only_once_the_episode_ends(env_id: str) -> None:
+    from gymnasium.utils.passive_env_checker import env_render_passive_checker
+
+    env = gym.wrappers.RenderCollection(gym.make(env_id, render_mode="rgb_array"))
+    env.reset(seed=0)
+    env_render_passive_checker(env.unwrapped)
+    done = False
+    while not done:
+        _, _, done, _, _ = env.step(0)
+    frames = env.render()  # the episode's, one at reset and one a step
+    env.close()
+    assert all(f.shape == (400, 400, 3) and f.dtype == np.uint8 for f in frames)
+    starred = [bool(np.all(f == (44, 160, 44), axis=-1).any()) for f in frames]  # the star's green
+    assert starred == [False] * (len(frames) - 1) + [True]
+    assert not np.array_equal(frames[0], frames[1])  # the guess is ringed after a step
+    with pytest.raises(ValueError, match="render_mode must be None, 'ansi' or 'rgb_array'"):
+        ObserverEnv(render_mode="video")  # (gym.make wraps "human" around rgb_array)
+
+
 def test_an_id_refuses_a_suite_of_another_family() -> None:
     with pytest.raises(ValueError, match="make GDGR-PointMaze-v0 instead"):
         gym.make("GDGR-MiniGrid-v0", suite="gdgr/pointmaze-aura-v0")

@@ -143,7 +143,10 @@ class ObserverEnv(gym.Env):
     ## Arguments
     ``suite`` (id), ``split``, ``observability`` / ``noise`` / ``consecutive``
     (override the suite's conditions), ``action_mode``, ``render_mode``
-    (``None`` or ``"ansi"``). ``family`` is set by each registered id
+    (``None``, ``"ansi"``: a line of text, or ``"rgb_array"``: a top-down
+    picture of the map, the candidate goals, the observed positions so far and
+    the current guess, with the true goal starred once the episode has ended;
+    :mod:`gdgr_bench.envs.picture`). ``family`` is set by each registered id
     (``GDGR-PointMaze-v0``: ``"pointmaze"``), which then refuses a suite of
     another domain family. ``reset(seed=s)`` starts
     instance ``s`` of the suite's sequence (generated once, then cached on disk).
@@ -152,7 +155,7 @@ class ObserverEnv(gym.Env):
     * v0: initial release.
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
 
     def __init__(
         self,
@@ -167,8 +170,10 @@ class ObserverEnv(gym.Env):
     ) -> None:
         if action_mode not in ("index", "probabilities"):
             raise ValueError(f"action_mode must be 'index' or 'probabilities', got {action_mode!r}")
-        if render_mode not in (None, "ansi"):
-            raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode must be None, 'ansi' or 'rgb_array', got {render_mode!r}"
+            )
         self.suite = get_suite(suite)
         if family is not None and self.suite.spec.family != family:
             from gdgr_bench.envs import OBSERVER_ENV_IDS
@@ -413,14 +418,41 @@ class ObserverEnv(gym.Env):
             info = {"guess": guess}
         return observation, reward, terminated, False, info
 
-    def render(self) -> str | None:
-        """``ansi``: one line on the current problem and observation."""
-        if self.render_mode != "ansi" or self._sequence is None or self._position < 0:
+    def render(self) -> str | np.ndarray | None:
+        """``ansi``: one line on the current problem and observation; ``rgb_array``: a picture.
+
+        The picture (``uint8``, 400 x 400 x 3) shows what the observer has been
+        shown of the current problem, and the true goal only after its last step.
+        """
+        if self.render_mode is None or self._sequence is None or self._position < 0:
             return None
         problem = self.problem
-        step = problem.observations[min(self._cursor, len(problem.observations) - 1)]
+        shown = min(self._cursor, len(problem.observations) - 1)
+        step = problem.observations[shown]
+        if self.render_mode == "rgb_array":
+            return self._picture(problem, shown)
         return (
             f"problem {problem.index} goals={list(problem.goal_names)} "
             f"obs {self._cursor + 1}/{len(problem.observations)} t={step.t} "
             f"state={step.state} action={step.action}"
+        )
+
+    def _picture(self, problem: GRProblem, shown: int) -> np.ndarray:
+        from gdgr_bench.envs.picture import problem_picture
+
+        domain = problem.domain
+        seen = problem.observations[: shown + 1]
+        guess = self._guesses[-1] if self._guesses else None
+        ended = self._cursor >= len(problem.observations)
+        guessed = "" if guess is None else f", guess {problem.goal_names[guess]}"
+        return problem_picture(
+            domain,
+            problem.goals,
+            np.stack([domain.state_position(o) for o in seen]),
+            guess=guess,
+            true_index=self._card["key"].true_index if ended else None,
+            title=(
+                f"{self.suite.suite_id} problem {problem.index}: "
+                f"observed {shown + 1} of {len(problem.observations)}{guessed}"
+            ),
         )

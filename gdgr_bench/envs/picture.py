@@ -1,0 +1,178 @@
+"""Top-down pictures of a GR problem: the domain's map, the candidate goals, what was seen.
+
+The frames of the observer env's ``render_mode="rgb_array"``
+(:class:`~gdgr_bench.envs.observer.ObserverEnv`), one per observed step, so
+that ``gymnasium.wrappers.RecordVideo`` or a paper's figure shows a problem
+as the observer had it:
+
+* the map: MiniGrid's walls (grey) and lava (orange), cell by cell, x to the
+  right and y down as MiniGrid draws it; PointMaze's walls, column to the
+  right and row down; PandaReach's goal workspace seen from above (x, y), each
+  goal's name giving its height too;
+* every candidate goal, by name, and the observer's current guess ringed;
+* the observed positions so far (the steps between them were not seen), the
+  last one larger;
+* the true goal, starred, only once the episode has ended: before that the
+  picture holds nothing the observer may not know.
+
+Drawn with matplotlib's Agg canvas (no pyplot state, no display); the same
+inputs give the same pixels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from gdgr_bench.core import Goal
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from gdgr_bench.domains.base import Domain
+
+__all__ = ["FAMILIES", "problem_picture"]
+
+#: The domain families :func:`problem_picture` can draw.
+FAMILIES = ("minigrid", "pointmaze", "panda-reach")
+
+_WALL = (0.55, 0.55, 0.55)
+_LAVA = (0.95, 0.55, 0.15)
+_FLOOR = (0.97, 0.97, 0.97)
+_GOAL = "#4c72b0"
+_GUESS = "#dd8452"
+_TRUE = "#2ca02c"
+_PATH = "#222222"
+
+
+def _cell_map(blocked: np.ndarray, hazard: np.ndarray | None = None) -> np.ndarray:
+    """An RGB image of a grid, ``[vertical, horizontal]``: floor, walls, hazards."""
+    image = np.empty((*blocked.shape, 3))
+    image[:] = _FLOOR
+    image[blocked] = _WALL
+    if hazard is not None:
+        image[hazard] = _LAVA
+    return image
+
+
+def _draw_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
+    """Draw the domain's background; ``(horizontal index, vertical index, y down)``.
+
+    The indices pick the goal coordinates plotted across and up the picture.
+    """
+    from matplotlib.patches import Rectangle
+
+    from gdgr_bench.domains.minigrid import MiniGridDomain
+    from gdgr_bench.domains.pointmaze import PointMazeDomain
+
+    family = domain.family
+    if isinstance(domain, MiniGridDomain):
+        walls, lava = domain.wall_mask, domain.lava_mask  # indexed [x, y]
+        n = walls.shape[0]
+        ax.imshow(_cell_map(walls.T, lava.T), extent=(-0.5, n - 0.5, n - 0.5, -0.5))
+        return 0, 1, True
+    if isinstance(domain, PointMazeDomain):
+        grid = np.asarray(domain.maze_map) == 1  # indexed [row, col]
+        rows, cols = grid.shape
+        ax.imshow(_cell_map(grid), extent=(-0.5, cols - 0.5, rows - 0.5, -0.5))
+        return 1, 0, True
+    if family == "panda-reach":
+        from gdgr_bench.domains.panda import GOAL_HIGH, GOAL_LOW
+
+        ax.set_facecolor(_FLOOR)
+        ax.add_patch(
+            Rectangle(
+                (GOAL_LOW[0], GOAL_LOW[1]),
+                GOAL_HIGH[0] - GOAL_LOW[0],
+                GOAL_HIGH[1] - GOAL_LOW[1],
+                fill=False,
+                ls="--",
+                ec=_WALL,
+            )
+        )
+        ax.set_xlabel("x (m)", fontsize=7)
+        ax.set_ylabel("y (m)", fontsize=7)
+        return 0, 1, False
+    raise ValueError(f"no picture for domain family {family!r}; families: {', '.join(FAMILIES)}")
+
+
+def problem_picture(
+    domain: Domain,
+    goals: Sequence[Goal],
+    positions: np.ndarray,
+    *,
+    guess: int | None = None,
+    true_index: int | None = None,
+    title: str = "",
+    pixels: int = 400,
+) -> np.ndarray:
+    """An RGB picture of one GR problem as far as it was observed.
+
+    Args:
+        domain: The problem's domain (its family decides the map).
+        goals: The candidate goals, in the problem's order.
+        positions: The observed positions so far, ``(k, d)`` in goal
+            coordinates (:meth:`~gdgr_bench.domains.base.Domain.state_position`);
+            ``k`` may be 0.
+        guess: Index of the goal to ring (the observer's current guess).
+        true_index: Index of the true goal, starred; ``None`` while it is hidden.
+        title: A line above the map.
+        pixels: Width and height of the picture.
+
+    Returns:
+        ``uint8`` array of shape ``(pixels, pixels, 3)``.
+
+    Raises:
+        ValueError: For a family without a picture (:data:`FAMILIES`).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    dpi = 100
+    fig = Figure(figsize=(pixels / dpi, pixels / dpi), dpi=dpi)
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.12, 0.1, 0.83, 0.8))
+    h, v, y_down = _draw_map(ax, domain)
+    coords = np.asarray([g.coords for g in goals], dtype=np.float64)
+    ax.scatter(coords[:, h], coords[:, v], s=120, marker="s", c=_GOAL, alpha=0.8, zorder=3)
+    for i, goal in enumerate(goals):
+        ax.annotate(
+            goal.name,
+            (coords[i, h], coords[i, v]),
+            xytext=(6, 6),
+            textcoords="offset points",
+            fontsize=7,
+            zorder=5,
+        )
+    if guess is not None:
+        ax.scatter(
+            coords[guess, h],
+            coords[guess, v],
+            s=420,
+            facecolors="none",
+            edgecolors=_GUESS,
+            linewidths=2.5,
+            zorder=4,
+        )
+    if true_index is not None:
+        ax.scatter(
+            coords[true_index, h], coords[true_index, v], s=260, marker="*", c=_TRUE, zorder=6
+        )
+    seen = np.asarray(positions, dtype=np.float64).reshape(-1, coords.shape[1])
+    if len(seen):
+        ax.plot(seen[:, h], seen[:, v], color=_PATH, lw=0.8, alpha=0.4, zorder=4)
+        ax.scatter(seen[:, h], seen[:, v], s=12, c=_PATH, zorder=5)
+        ax.scatter(seen[-1, h], seen[-1, v], s=70, c=_PATH, zorder=5)
+    if domain.family == "panda-reach":  # the arm can leave the goals' box: keep it in view
+        ax.autoscale()
+        ax.margins(0.08)
+    if y_down and not ax.yaxis_inverted():
+        ax.invert_yaxis()
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=8)
+    ax.tick_params(labelsize=7)
+    canvas.draw()
+    rgba: Any = np.asarray(canvas.buffer_rgba())
+    return np.ascontiguousarray(rgba[..., :3], dtype=np.uint8)
