@@ -108,3 +108,23 @@ def test_pointmaze_parallel_api() -> None:
     obs, _ = env.reset(seed=0)
     assert obs["observer"]["observation"].shape == (4,)
     assert np.all(obs["observer"]["observed"] == 0)
+
+
+@pytest.mark.parametrize("domain", ["minigrid", "pointmaze", "panda-reach"])
+def test_rgb_array_draws_the_whole_episode(domain: str) -> None:
+    env = actor_observer.parallel_env(
+        domain=domain, actor_control="shipped", observability=0.5, render_mode="rgb_array"
+    )
+    env.reset(seed=0)
+    first = env.render()
+    steps = 0
+    while env.agents and steps < 5:
+        env.step({"observer": 0})
+        steps += 1
+    frame = env.render()
+    env.close()
+    assert isinstance(frame, np.ndarray) and frame.shape == (400, 400, 3)
+    assert frame.dtype == np.uint8 and not np.array_equal(first, frame)
+    # A view of everything: the actor's goal is starred from the start.
+    assert np.all(first == (44, 160, 44), axis=-1).any()
+    assert len(env._trail) == steps + 1

@@ -68,14 +68,16 @@ class ActorObserverEnv(ParallelEnv):
     ``domain`` (spec dict or family name), ``num_goals`` (at least 2, at most
     the domain's goal count), ``observability``, ``noise`` (probability in
     ``[0, 1]`` of a uniformly random shipped-actor action), ``actor_control``,
-    ``legibility``, ``render_mode`` (``None`` or ``"ansi"``).
+    ``legibility``, ``render_mode`` (``None``, ``"ansi"`` or ``"rgb_array"``: a
+    top-down picture of everything, as PettingZoo renders, the actor's path
+    and true goal included; :mod:`gdgr_bench.envs.picture`).
 
     ## Version History
     * v0: initial release.
     """
 
     metadata = {
-        "render_modes": ["ansi"],
+        "render_modes": ["ansi", "rgb_array"],
         "name": "gdgr_actor_observer_v0",
         "is_parallelizable": True,
     }
@@ -103,8 +105,10 @@ class ActorObserverEnv(ParallelEnv):
             or num_goals < 2
         ):
             raise ValueError(f"num_goals must be an integer of at least 2, got {num_goals!r}")
-        if render_mode not in (None, "ansi"):
-            raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
+        if render_mode not in (None, "ansi", "rgb_array"):
+            raise ValueError(
+                f"render_mode must be None, 'ansi' or 'rgb_array', got {render_mode!r}"
+            )
         self.domain: Domain = make_domain(domain)
         try:
             available = len(self.domain.all_goals())
@@ -210,6 +214,11 @@ class ActorObserverEnv(ParallelEnv):
         self._state = self.domain.env_state(self._env)
         self._t = 0
         self._last_seen: ObservationStep | None = None
+        # What an rgb_array picture draws: every position, the observed ones, the guess.
+        self._trail: list[np.ndarray] = []
+        self._seen: list[np.ndarray] = []
+        self._guess: int | None = None
+        self._note_position()
         infos = {
             "actor": {"goal": self.goals[self.true_index].name},
             "observer": {"goal_names": self._goal_names},
@@ -248,6 +257,11 @@ class ActorObserverEnv(ParallelEnv):
         self._current, task_reward, terminated, truncated, _ = self._env.step(action)
         self._state = self.domain.env_state(self._env)
         self._t += 1
+        if self.render_mode == "rgb_array":
+            self._guess = guess
+            if self._last_seen is not None:
+                self._seen.append(self.domain.state_position(self._last_seen))
+            self._note_position()
         rewards = {
             "actor": float(task_reward) + self.legibility * (correct - 1.0 / self.num_goals),
             "observer": correct,
@@ -261,11 +275,33 @@ class ActorObserverEnv(ParallelEnv):
             self.agents = []
         return observations, rewards, terminations, truncations, infos
 
-    def render(self) -> str | None:
-        """``ansi``: the actor's step count and the goal set."""
-        if self.render_mode != "ansi":
+    def _note_position(self) -> None:
+        if self.render_mode == "rgb_array":
+            now = ObservationStep(self._t, self._current, 0, self._state)
+            self._trail.append(self.domain.state_position(now))
+
+    def render(self) -> str | np.ndarray | None:
+        """``ansi``: the actor's step count and the goal set; ``rgb_array``: a picture.
+
+        The picture shows everything: the actor's path so far (dotted), the
+        steps the observer saw (dots), the observer's last guess (ringed) and
+        the actor's goal (starred).
+        """
+        if self.render_mode is None or self._env is None:
             return None
-        return f"t={self._t} goals={[g.name for g in self.goals]}"
+        if self.render_mode == "ansi":
+            return f"t={self._t} goals={[g.name for g in self.goals]}"
+        from gdgr_bench.envs.picture import problem_picture
+
+        return problem_picture(
+            self.domain,
+            self.goals,
+            np.asarray(self._seen).reshape(len(self._seen), len(self._trail[0])),
+            guess=self._guess,
+            true_index=self.true_index,
+            trail=np.stack(self._trail),
+            title=f"{self.domain.family}: actor step {self._t}, observed {len(self._seen)}",
+        )
 
     def close(self) -> None:
         """Close the domain env."""

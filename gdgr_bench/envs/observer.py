@@ -170,7 +170,7 @@ class ObserverEnv(gym.Env):
     ) -> None:
         if action_mode not in ("index", "probabilities"):
             raise ValueError(f"action_mode must be 'index' or 'probabilities', got {action_mode!r}")
-        if render_mode not in (None, *self.metadata["render_modes"]):
+        if render_mode not in (None, "ansi", "rgb_array"):
             raise ValueError(
                 f"render_mode must be None, 'ansi' or 'rgb_array', got {render_mode!r}"
             )

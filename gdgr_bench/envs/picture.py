@@ -3,7 +3,9 @@
 The frames of the observer env's ``render_mode="rgb_array"``
 (:class:`~gdgr_bench.envs.observer.ObserverEnv`), one per observed step, so
 that ``gymnasium.wrappers.RecordVideo`` or a paper's figure shows a problem
-as the observer had it:
+as the observer had it (the PettingZoo actor + observer env draws the same
+picture as a view of everything, the actor's whole path and its goal
+included):
 
 * the map: MiniGrid's walls (grey) and lava (orange), cell by cell, x to the
   right and y down as MiniGrid draws it; PointMaze's walls, column to the
@@ -105,6 +107,7 @@ def problem_picture(
     *,
     guess: int | None = None,
     true_index: int | None = None,
+    trail: np.ndarray | None = None,
     title: str = "",
     pixels: int = 400,
 ) -> np.ndarray:
@@ -118,6 +121,9 @@ def problem_picture(
             ``k`` may be 0.
         guess: Index of the goal to ring (the observer's current guess).
         true_index: Index of the true goal, starred; ``None`` while it is hidden.
+        trail: Every position of the actor so far, ``(n, d)``, drawn faint:
+            the whole path, for a view of everything (the PettingZoo env's),
+            not the observer's.
         title: A line above the map.
         pixels: Width and height of the picture.
 
@@ -160,6 +166,9 @@ def problem_picture(
         ax.scatter(
             coords[true_index, h], coords[true_index, v], s=260, marker="*", c=_TRUE, zorder=6
         )
+    if trail is not None and len(trail):
+        path = np.asarray(trail, dtype=np.float64).reshape(-1, coords.shape[1])
+        ax.plot(path[:, h], path[:, v], color=_PATH, lw=1.2, ls=":", alpha=0.5, zorder=4)
     seen = np.asarray(positions, dtype=np.float64).reshape(-1, coords.shape[1])
     if len(seen):
         ax.plot(seen[:, h], seen[:, v], color=_PATH, lw=0.8, alpha=0.4, zorder=4)
