@@ -297,6 +297,10 @@ def _count(n: int, noun: str) -> str:
 def demo(
     seed: Annotated[int, typer.Option(help="Sequence instance of each suite.")] = 0,
     recognizer: Annotated[str, typer.Option(help="Recognizer that guesses.")] = "proximity",
+    pictures: Annotated[
+        Path | None,
+        typer.Option(help="Also save each step's top-down picture (rgb_array) as PNG here."),
+    ] = None,
 ) -> None:
     """Stream one GR problem of each domain: the observer's view, the guesses, the true goal."""
     import gymnasium as gym
@@ -314,9 +318,11 @@ def demo(
         make_recognizer(recognizer, seed=seed)  # a bad name fails before any env starts
     except (KeyError, ValueError) as exc:
         raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+    if pictures is not None:
+        _ensure_folder(pictures, "the pictures")
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
     for env_id in OBSERVER_ENV_IDS:
-        env = gym.make(env_id)
+        env = gym.make(env_id, render_mode=None if pictures is None else "rgb_array")
         observer = cast(ObserverEnv, env.unwrapped)
         obs, info = env.reset(seed=seed)
         _console.rule(f"{env_id}  (problem {info['problem_index']} of {observer.suite.suite_id})")
@@ -328,7 +334,10 @@ def demo(
         agent = RecognizerAgent(make_recognizer(recognizer, seed=seed), seed=seed)
         agent.begin(info, observer.problem)
         done = False
+        frames = []
         while not done:
+            if pictures is not None:
+                frames.append(env.render())
             view = obs["observation"] if obs["observation"].size <= 8 else obs["observation"][-1:]
             state = f" state={tuple(int(v) for v in obs['state'])}" if "state" in obs else ""
             guess = agent.act(obs)
@@ -342,7 +351,23 @@ def demo(
             f"  true goal {step_info['true_goal']} after "
             f"{_count(step_info['trajectory_length'], 'actor step')}: the final guess was {verdict}"
         )
+        if pictures is not None:
+            frames.append(env.render())  # the last: the true goal starred
+            _save_pictures(frames, pictures / env_id)
         env.close()
+
+
+def _save_pictures(frames: list[Any], stem: Path) -> None:
+    """Write ``<stem>_<k>.png``, one per frame, and say where."""
+    import matplotlib.image
+
+    for k, frame in enumerate(frames):
+        path = stem.with_name(f"{stem.name}_{k:03d}.png")
+        try:
+            matplotlib.image.imsave(path, frame)
+        except OSError as exc:
+            raise _write_failed(path, exc) from None
+    _console.print(f"  wrote {len(frames)} pictures: {stem}_*.png")
 
 
 def _lacks_field(exc: KeyError) -> typer.Exit:

@@ -205,11 +205,14 @@ def test_leaderboard_subapp_is_registered():
     assert result.exit_code == 0
 
 
-def test_demo_streams_one_problem_per_domain():
-    result = runner.invoke(app, ["demo"])
+def test_demo_streams_one_problem_per_domain(tmp_path):
+    result = runner.invoke(app, ["demo", "--pictures", str(tmp_path / "pics")])
     assert result.exit_code == 0, result.output
     for env_id in ("GDGR-MiniGrid-v0", "GDGR-PointMaze-v0", "GDGR-PandaReach-v0"):
         assert env_id in result.output
+        # One picture at the reset and one after each guess.
+        guesses = result.output.split(env_id, 1)[1].split("true goal", 1)[0].count(" guesses ")
+        assert len(list((tmp_path / "pics").glob(f"{env_id}_*.png"))) == guesses + 1
     assert result.output.count("true goal") == 3 and "proximity guesses" in result.output
 
 
