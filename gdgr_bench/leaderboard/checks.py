@@ -232,11 +232,25 @@ def check_document(doc: dict[str, Any]) -> list[str]:
     return errors
 
 
+def _released_suite_errors(doc: dict[str, Any]) -> list[str]:
+    """A suite of the package's own namespace: a user's registered suite installs too."""
+    from gdgr_bench.suites import RESERVED_NAMESPACE
+
+    suite_id = (doc.get("suite") or {}).get("id") if isinstance(doc, dict) else None
+    if isinstance(suite_id, str) and suite_id.split("/", 1)[0] != RESERVED_NAMESPACE:
+        return [
+            f"suite.id: {suite_id!r} is not a released gdgr_bench suite; the leaderboard "
+            f"ranks the {RESERVED_NAMESPACE}/ suites only"
+        ]
+    return []
+
+
 def _check_uncached(doc: dict[str, Any]) -> list[str]:
     from gdgr_bench.harness.results import validate_results
 
     # Range errors first: "1.7 is outside [0, 1]" says more than a mismatch.
     errors = _range_errors(doc)
+    errors += _released_suite_errors(doc)
     errors += validate_results(doc, check_suite=True)
     # Provenance checks repeat what the schema already says for missing fields;
     # keep only those about fields the harness did not complain about.

@@ -8,12 +8,25 @@
 Trajectories are rolled out by the shipped actors; problems that share
 ``(domain, true goal, noise, episode)`` share one trajectory, so the same
 behaviour is seen at every observability level (a paired design).
+
+Your own suites
+    :func:`register_suite` adds a :class:`SuiteSpec` (or a function that
+    builds one) under an id of your namespace, ``"you/name-v0"``: the harness,
+    the CLI and the observer envs then take it like the package's own. A
+    package can ship suites through the ``gdgr_bench.suites`` entry-point group
+    (name: the suite id; value: ``"module:builder"``), which is read at import,
+    so ``gdgr-bench run --suite you/name-v0`` finds them in any process. Every
+    spec is checked (:func:`check_suite_spec`) before a rollout. The ``gdgr/``
+    namespace is the package's: the leaderboard ranks those suites only.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
+import re
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -29,13 +42,17 @@ from gdgr_bench.suites.base import SUITE_FORMAT_VERSION, GDGRSequence, ProblemSp
 from gdgr_bench.suites.cache import cache_path, load_arrays, save_arrays
 
 __all__ = [
+    "ENTRY_POINT_GROUP",
+    "RESERVED_NAMESPACE",
     "SUITES",
     "GDGRSequence",
     "ProblemSpec",
     "Suite",
     "SuiteSpec",
+    "check_suite_spec",
     "get_suite",
     "list_suites",
+    "register_suite",
 ]
 
 _WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "actors" / "weights"
@@ -291,6 +308,15 @@ SUITES: Registry[Callable[[], SuiteSpec]] = Registry("suite")
 _LOADED: dict[str, Suite] = {}
 
 
+#: The namespace of the package's own suites (``gdgr/minigrid-aura-v0``).
+RESERVED_NAMESPACE = "gdgr"
+#: The entry-point group through which installed packages add suites.
+ENTRY_POINT_GROUP = "gdgr_bench.suites"
+# namespace/name-vN, lower case: the id names cache folders and results files.
+_SUITE_ID = re.compile(r"[a-z0-9][a-z0-9_.-]*/[a-z0-9][a-z0-9_.-]*-v[0-9]+")
+_SPLIT_NAME = re.compile(r"[A-Za-z0-9_]+")
+
+
 def _register_standard() -> None:
     from gdgr_bench.suites import standard
 
@@ -298,20 +324,174 @@ def _register_standard() -> None:
         SUITES.add(suite_id, builder)
 
 
+# functools.cache, not cache: the package's submodule cache shadows that name here.
+@functools.cache
+def _register_entry_points() -> None:
+    """Add the suites installed packages declare, once (each imported when first used).
+
+    Read when a suite id is not among those registered, or all are listed,
+    not at import: the scan of the installed packages costs ~50 ms.
+    """
+    from importlib.metadata import entry_points
+
+    for entry in entry_points(group=ENTRY_POINT_GROUP):
+        if entry.name in SUITES:
+            warnings.warn(
+                f"the suite {entry.name!r} of the entry point {entry.value!r} is already "
+                "registered; the entry point is ignored",
+                stacklevel=2,
+            )
+            continue
+        SUITES.add(entry.name, entry.value)
+
+
 _register_standard()
+
+
+def check_suite_spec(spec: SuiteSpec) -> None:
+    """Check a suite's content before anything is rolled out.
+
+    The id is ``namespace/name-vN`` (lower case; ``-vN`` versions its content);
+    the family is a registered domain family; every split holds problems and
+    the default split is one of them; every problem's domain builds and is of
+    the suite's family, its goals (at least two, distinct) are goals of that
+    domain; so are the prior's domains.
+
+    Raises:
+        ValueError: Naming the first fault (the problem's split and index).
+    """
+    from gdgr_bench.domains import DOMAINS
+
+    if not isinstance(spec, SuiteSpec):
+        raise ValueError(f"a suite is a SuiteSpec, got {type(spec).__name__}")
+    if not _SUITE_ID.fullmatch(spec.suite_id):
+        raise ValueError(
+            f"suite id {spec.suite_id!r} is not of the form 'namespace/name-vN' "
+            "(lower-case letters, digits, '.', '_', '-'; e.g. 'you/minigrid-11x11-v0')"
+        )
+    if spec.family not in DOMAINS:
+        raise ValueError(
+            f"suite {spec.suite_id}: family {spec.family!r} is not a domain family "
+            f"({', '.join(DOMAINS.names())})"
+        )
+    if not spec.splits:
+        raise ValueError(f"suite {spec.suite_id}: it has no splits")
+    if spec.default_split not in spec.splits:
+        raise ValueError(
+            f"suite {spec.suite_id}: default split {spec.default_split!r} is not one of "
+            f"its splits ({', '.join(spec.splits)})"
+        )
+    built: dict[str, Domain] = {}
+
+    def domain_of(domain_spec: Any, where: str) -> Domain:
+        key = json.dumps(domain_spec, sort_keys=True, default=str)
+        if key not in built:
+            try:
+                built[key] = make_domain(domain_spec)
+            except (KeyError, ValueError, TypeError) as exc:
+                reason = exc.args[0] if exc.args else exc
+                raise ValueError(f"suite {spec.suite_id}: {where}: {reason}") from None
+        domain = built[key]
+        if domain.family != spec.family:
+            raise ValueError(
+                f"suite {spec.suite_id}: {where}: a {domain.family} domain in a {spec.family} suite"
+            )
+        return domain
+
+    for i, domain_spec in enumerate(spec.prior_domains):
+        domain_of(domain_spec, f"prior_domains[{i}]")
+    for split, problems in spec.splits.items():
+        if not _SPLIT_NAME.fullmatch(split):
+            raise ValueError(
+                f"suite {spec.suite_id}: split name {split!r} is not letters, digits and '_'"
+            )
+        if not problems:
+            raise ValueError(f"suite {spec.suite_id}: split {split!r} has no problems")
+        for i, problem in enumerate(problems):
+            where = f"split {split!r}, problem {i}"
+            if not isinstance(problem, ProblemSpec):
+                raise ValueError(f"suite {spec.suite_id}: {where} is not a ProblemSpec")
+            domain = domain_of(problem.domain, where)
+            if len(problem.goals) < 2 or len(set(problem.goals)) != len(problem.goals):
+                raise ValueError(
+                    f"suite {spec.suite_id}: {where}: needs at least two distinct goals, "
+                    f"got {list(problem.goals)}"
+                )
+            for name in problem.goals:
+                try:
+                    valid = domain.validate_goal(name).name
+                except (KeyError, ValueError) as exc:
+                    reason = exc.args[0] if exc.args else exc
+                    raise ValueError(f"suite {spec.suite_id}: {where}: {reason}") from None
+                if valid != name:  # the name a result records must be the goal's own
+                    raise ValueError(
+                        f"suite {spec.suite_id}: {where}: goal {name!r} is spelled "
+                        f"{valid!r} by its domain"
+                    )
+
+
+def register_suite(suite: SuiteSpec | Callable[[], SuiteSpec]) -> Suite:
+    """Add a suite of your own; ``get_suite``, ``evaluate``, the envs then take its id.
+
+    Registering the same content again (a notebook cell rerun) is a no-op.
+    For the CLI and other processes, declare it as an entry point instead
+    (module docstring).
+
+    Args:
+        suite: The spec, or a function of no arguments that builds it.
+
+    Raises:
+        ValueError: For a faulty spec (:func:`check_suite_spec`), an id in the
+            package's ``gdgr/`` namespace, or other content under an id
+            already registered (a changed suite takes a new ``-vN``).
+    """
+    spec = suite() if callable(suite) else suite
+    check_suite_spec(spec)
+    _register_entry_points()  # an installed package's suite of that id counts as registered
+    suite_id = spec.suite_id
+    if suite_id.split("/", 1)[0] == RESERVED_NAMESPACE:
+        raise ValueError(
+            f"suite id {suite_id!r}: the {RESERVED_NAMESPACE}/ namespace holds the package's "
+            "own suites; name yours under another"
+        )
+    if suite_id in SUITES:
+        registered = get_suite(suite_id)
+        if registered.content_hash != spec.content_hash:
+            raise ValueError(
+                f"suite {suite_id!r} is already registered with other content "
+                f"(hash {registered.content_hash}, this one {spec.content_hash}); "
+                "a changed suite takes a new -vN"
+            )
+        return registered
+    SUITES.add(suite_id, lambda: spec)
+    return get_suite(suite_id)
 
 
 def get_suite(suite_id: str) -> Suite:
     """The registered suite ``suite_id``.
 
+    A suite from an entry point is imported and checked here, when first used.
+
     Raises:
         KeyError: For an unknown id, with did-you-mean and every valid id.
+        ValueError: For a suite whose entry point does not build a valid spec.
     """
     if suite_id not in _LOADED:
-        _LOADED[suite_id] = Suite(SUITES.get(suite_id)())
+        if suite_id not in SUITES:
+            _register_entry_points()
+        builder = SUITES.get(suite_id)
+        spec = builder()
+        if suite_id.split("/", 1)[0] != RESERVED_NAMESPACE:
+            check_suite_spec(spec)
+            if spec.suite_id != suite_id:
+                raise ValueError(
+                    f"suite {suite_id!r} is registered, but its builder makes {spec.suite_id!r}"
+                )
+        _LOADED[suite_id] = Suite(spec)
     return _LOADED[suite_id]
 
 
 def list_suites() -> list[str]:
-    """Ids of every registered suite, sorted."""
+    """Ids of every registered suite, installed packages' included, sorted."""
+    _register_entry_points()
     return SUITES.names()
