@@ -401,11 +401,14 @@ def test_a_resumed_run_from_other_code_keeps_no_revision_and_says_so(tmp_path):
     finished = evaluate("uniform", TINY, seeds=(0,), progress=False)
     out = tmp_path / "r.json"
     other = {**package_info(), "git_revision": "0" * 40, "git_dirty": False}
-    header = {"type": "header", "run_key": run_key_of(finished), "package": other}
-    journal_path(out).write_text(json.dumps(header) + "\n")
-    with pytest.warns(CheckoutChangedWarning, match="records no git revision"):
-        resumed = evaluate("uniform", TINY, seeds=(0,), out=out, resume=True, progress=False)
-    assert resumed.data["package"]["git_revision"] is None
+    # The checkout it started from, then those of earlier resumes.
+    for first, *resumes in ([other], [package_info(), other], [other, package_info()]):
+        lines = [{"type": "header", "run_key": run_key_of(finished), "package": first}]
+        lines += [{"type": "resumed", "package": package} for package in resumes]
+        journal_path(out).write_text("".join(json.dumps(line) + "\n" for line in lines))
+        with pytest.warns(CheckoutChangedWarning, match="records no git revision"):
+            resumed = evaluate("uniform", TINY, seeds=(0,), out=out, resume=True, progress=False)
+        assert resumed.data["package"]["git_revision"] is None
     assert resumed.comparable()["records"] == finished.comparable()["records"]
     assert validate_results(out) == []
     # A fresh run from an unchanged checkout records it as it is, and warns of nothing.

@@ -40,7 +40,7 @@ Journal and resume
 Provenance
     The results file's ``package`` (version, git revision, ``git_dirty``) is
     the checkout read when the run starts and again when it ends; a resumed
-    run adds the state its journal started from. Where they differ (a commit
+    run adds the states its journal started and was resumed from. Where they differ (a commit
     or an edit while it ran: workers start later and import what is there
     then) the file keeps a revision only if it still rebuilds every record
     (:func:`~gdgr_bench.harness.results.combined_package`), and a
@@ -547,15 +547,19 @@ def evaluate(
                 raise ValueError(f"{jpath} is not a gdgr_bench journal (no header line)")
             _check_key(entries[0]["run_key"], key, jpath)
             started_at = float(entries[0].get("started_at", started_at))
-            packages.insert(0, entries[0].get("package") or _UNKNOWN_PACKAGE)
+            earlier = [entries[0].get("package") or _UNKNOWN_PACKAGE]
             for entry in entries[1:]:
                 if entry["type"] == "record":
                     r = entry["record"]
                     records[(r["seed"], r["index"])] = r
                 elif entry["type"] == "state":
                     states.setdefault(entry["seed"], {})[entry["index"]] = entry["payload"]
+                elif entry["type"] == "resumed":  # an earlier resume's checkout
+                    earlier.append(entry["package"])
+            packages[:0] = earlier
             resumed = True
             journal = _Journal(jpath)
+            journal.write({"type": "resumed", "package": packages[-1]})
         elif resume and out_path.exists():
             finished = Results.load(out_path)
             _check_key(run_key_of(finished), key, out_path)
