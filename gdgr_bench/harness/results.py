@@ -18,10 +18,10 @@ import platform
 import re
 import subprocess
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from gdgr_bench.core import plain_data
 from gdgr_bench.harness import metrics as M
@@ -44,6 +44,7 @@ __all__ = [
     "results_schema",
     "run_key",
     "same_tracked_content",
+    "schema_errors",
     "stored_files",
     "strip_timings",
     "tracked_changes",
@@ -608,6 +609,48 @@ def quick_check(data: dict[str, Any]) -> list[str]:
     return []
 
 
+@cache
+def _schema_validator() -> Any:
+    import jsonschema
+
+    return jsonschema.Draft202012Validator(results_schema())
+
+
+@cache
+def _fast_schema_check() -> Callable[[Any], bool] | None:
+    """The results schema compiled by jsonschema-rs: valid or not, no messages."""
+    try:
+        import jsonschema_rs
+    except ImportError:  # an optional speed-up where it cannot install
+        return None
+    return cast(Callable[[Any], bool], jsonschema_rs.validator_for(results_schema()).is_valid)
+
+
+def schema_errors(data: Any) -> list[str]:
+    """Every message of the JSON Schema against ``data``, ``"<json path>: <message>"``.
+
+    jsonschema-rs first decides whether the document is valid: on a results
+    file of 2,400 records that takes milliseconds, where Python's jsonschema
+    takes seconds (most of a leaderboard build). Only an invalid document, or
+    one holding a value the Rust side cannot take (a NaN), goes through
+    jsonschema, whose messages are the ones reported. A test holds the two to
+    the same verdict on valid and broken files.
+    """
+    fast = _fast_schema_check()
+    if fast is not None:
+        try:
+            if fast(data):
+                return []
+        except Exception:  # noqa: BLE001 - jsonschema decides what the Rust side cannot read
+            pass
+    return [
+        f"{_json_path(list(err.absolute_path))}: {err.message}"
+        for err in sorted(
+            _schema_validator().iter_errors(data), key=lambda e: list(map(str, e.path))
+        )
+    ]
+
+
 def validate_results(
     results: str | os.PathLike[str] | dict[str, Any] | Results, check_suite: bool = True
 ) -> list[str]:
@@ -630,13 +673,7 @@ def validate_results(
         data: Any = Results.of(results).data
     except ValueError as exc:
         return [f"(file): {exc}"]
-    import jsonschema
-
-    validator = jsonschema.Draft202012Validator(results_schema())
-    errors = [
-        f"{_json_path(list(err.absolute_path))}: {err.message}"
-        for err in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.path)))
-    ]
+    errors = schema_errors(data)
     if errors:
         return errors
     if check_suite:
