@@ -214,3 +214,25 @@ def test_a_batched_bootstrap_draws_and_scores_as_the_per_replicate_one(cells, mo
         batched=True,
     )
     assert all(np.array_equal(x, [8, 5, 3]) for x in sizes)
+
+
+def test_the_batched_iqm_bootstrap_is_the_replicate_by_replicate_one() -> None:
+    # The definition it replaced: one replicate at a time through iqm().
+    def one_at_a_time(x: np.ndarray, n_boot: int, seed: int) -> np.ndarray:
+        rng = np.random.default_rng(seed)
+        runs, tasks = x.shape
+        cols = np.arange(tasks)[None, :]
+        return np.array(
+            [M.iqm(x[rng.integers(0, runs, size=(runs, tasks)), cols]) for _ in range(n_boot)]
+        )
+
+    rng = np.random.default_rng(5)
+    for runs, tasks in [(1, 1), (3, 4), (5, 7), (2, 33)]:
+        x = rng.random((runs, tasks))
+        expected = one_at_a_time(x, 200, 11)
+        alpha = (1.0 - 0.95) / 2.0  # as the function spells it: not quite 0.025
+        low, high = np.quantile(expected, [alpha, 1.0 - alpha])
+        assert M.bootstrap_iqm_ci(x, n_boot=200, seed=11) == (M.iqm(x), low, high)  # exact
+    block = rng.random((6, 9))
+    block[2, 3] = np.nan  # a row that keeps fewer scores
+    assert M._iqm_rows(block).tolist() == [M.iqm(row) for row in block]

@@ -408,6 +408,23 @@ def iqm(scores: np.ndarray) -> float:
     return float(x[cut : n - cut].mean()) if n - 2 * cut > 0 else float(x.mean())
 
 
+def _iqm_rows(block: np.ndarray) -> np.ndarray:
+    """:func:`iqm` of each row of ``block``, bit for bit as one row at a time.
+
+    Each row is sorted and trimmed as :func:`iqm` does, and its mean is the
+    same pairwise sum over a contiguous stretch of the row. A row holding a
+    NaN keeps fewer scores, so those rows go through :func:`iqm` itself.
+    """
+    n = block.shape[1]
+    if n == 0:
+        return np.full(block.shape[0], np.nan)
+    cut = int(np.floor(0.25 * n))  # n - 2 cut >= n / 2 > 0
+    values = np.sort(block, axis=1)[:, cut : n - cut].mean(axis=1)
+    for b in np.flatnonzero(np.isnan(block).any(axis=1)):
+        values[b] = iqm(block[b])
+    return values
+
+
 def stratified_bootstrap_ci(
     statistic: Callable[[np.ndarray], Any],
     strata: np.ndarray,
@@ -552,11 +569,10 @@ def bootstrap_iqm_ci(
     if x.size == 0:
         return float("nan"), float("nan"), float("nan")
     rng = np.random.default_rng(seed)
-    values = np.empty(n_boot, dtype=np.float64)
-    cols = np.arange(tasks)[None, :]
-    for b in range(n_boot):
-        rows = rng.integers(0, runs, size=(runs, tasks))
-        values[b] = iqm(x[rows, cols])
+    # One draw call per replicate, as ever (a single call of all of them would
+    # spend the generator's bits otherwise); the scoring is batched below.
+    rows = np.stack([rng.integers(0, runs, size=(runs, tasks)) for _ in range(n_boot)])
+    values = _iqm_rows(x[rows, np.arange(tasks)].reshape(n_boot, runs * tasks))
     alpha = (1.0 - confidence) / 2.0
     low, high = np.quantile(values, [alpha, 1.0 - alpha])
     return iqm(x), float(low), float(high)
