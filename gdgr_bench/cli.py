@@ -102,7 +102,11 @@ def list_cmd() -> None:
     typer.echo("Domains: " + ", ".join(DOMAINS.names()))
     typer.echo("\nSuites:")
     for suite_id in list_suites():
-        suite = get_suite(suite_id)
+        try:
+            suite = get_suite(suite_id)
+        except (KeyError, ValueError) as exc:  # an installed package's broken suite
+            typer.echo(f"  {suite_id}  (cannot be loaded: {exc.args[0] if exc.args else exc})")
+            continue
         counts = ", ".join(f"{k}: {len(v)} problems" for k, v in suite.spec.splits.items())
         typer.echo(f"  {suite_id}  ({counts})")
         typer.echo(f"      {suite.spec.description}")

@@ -121,6 +121,7 @@ def test_an_installed_packages_suite_reaches_the_cli(tmp_path):
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: gdgr-plugin\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text(
         "[gdgr_bench.suites]\nplugin/lava-room-v0 = plugin_suites:lava_room\n"
+        "plugin/broken-v0 = plugin_suites:missing\n"
     )
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
 
@@ -136,7 +137,9 @@ def test_an_installed_packages_suite_reaches_the_cli(tmp_path):
         assert run.returncode == 0, run.stdout + run.stderr
         return run.stdout
 
-    assert "plugin/lava-room-v0" in cli("list")
+    listed = cli("list")
+    assert "plugin/lava-room-v0  (test: 1 problems)" in listed
+    assert "plugin/broken-v0  (cannot be loaded:" in listed  # the others still list
     out = tmp_path / "r.json"
     cli("run", "--suite", "plugin/lava-room-v0", "--recognizer", "uniform", "--out", str(out))
     cli("validate", str(out))
