@@ -9,6 +9,7 @@ Examples::
         --workers 2 --out out/proximity.json
     gdgr-bench report out/uniform.json out/proximity.json out/oracle.json
     gdgr-bench plot out/*.json --out out/figures
+    gdgr-bench export out/*.json --out out/problems.csv
     gdgr-bench validate out/proximity.json
 """
 
@@ -490,6 +491,29 @@ def plot(
         raise _fail(f"cannot write the figures into {out}: {exc}") from None
     for path in paths:
         _console.print(f"wrote {path}")
+
+
+@app.command()
+def export(
+    files: Annotated[list[Path], typer.Argument(help="Results files, stacked in this order.")],
+    out: Annotated[Path, typer.Option(help="CSV file to write: one row per problem.")],
+    force: Annotated[bool, typer.Option(help="Replace --out if it exists.")] = False,
+) -> None:
+    """Write every problem of the files as one CSV table (for pandas, R, a spreadsheet)."""
+    from gdgr_bench.harness.export import write_csv
+
+    if out.exists() and not force:
+        raise _fail(f"{out} exists; pass --force to replace it")
+    _ensure_folder(out.parent, "the table")
+    loaded = _load_all(files)
+    try:
+        write_csv(loaded, out)
+    except KeyError as exc:
+        raise _lacks_field(exc) from None
+    except OSError as exc:
+        raise _write_failed(out, exc) from None
+    rows = sum(len(r.records) for r in loaded)
+    typer.echo(f"wrote {out}: {rows} problems from {len(loaded)} file(s)")
 
 
 @app.command()

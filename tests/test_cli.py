@@ -131,6 +131,27 @@ def test_demo_refuses_a_bad_recognizer_or_seed_before_any_env_starts():
     assert result.exit_code == 2 and "--seed must be an integer from 0" in result.output
 
 
+def test_export_writes_one_row_a_problem_that_the_aggregates_agree_with(runs, tmp_path):
+    import csv
+
+    out = tmp_path / "problems.csv"
+    files = [str(runs["uniform"]), str(runs["oracle"])]
+    result = runner.invoke(app, ["export", *files, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    with out.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    docs = [json.loads(runs[name].read_text()) for name in ("uniform", "oracle")]
+    assert len(rows) == sum(len(d["records"]) for d in docs) and "wrote" in result.output
+    for doc in docs:
+        mine = [r for r in rows if r["recognizer"] == doc["recognizer"]["name"]]
+        accuracy = sum(int(r["correct"]) for r in mine) / len(mine)
+        assert accuracy == pytest.approx(doc["aggregates"]["overall"]["accuracy"]["mean"])
+        assert {r["tag_observability"] for r in mine} == {"0.3", "1"}  # tags as recorded
+        assert all(r["suite"] == TINY and r["adapt_goals_env_steps"] != "" for r in mine)
+    refused = runner.invoke(app, ["export", *files, "--out", str(out)])
+    assert refused.exit_code == 2 and "--force" in refused.output
+
+
 def test_continuous_goal_suite_reports_and_plots_accuracy(tmp_path):
     """PandaReach's headline score is accuracy (as on the leaderboard); noise gets a figure."""
     from pathlib import Path

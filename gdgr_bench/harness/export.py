@@ -1,0 +1,123 @@
+"""Results files as one flat table: a row per problem, for pandas, R or a spreadsheet.
+
+>>> from gdgr_bench.harness.export import write_csv
+>>> write_csv(["out/graql.json", "out/oracle.json"], "out/problems.csv")  # doctest: +SKIP
+
+Each row is one record of one results file, with the run it came from
+(recognizer, suite, split, seed), the problem's conditions (every tag, as
+``tag_<name>``), the answer and the guess, the probability the final
+posterior gave the true goal, how often the online guesses were right, and
+each adaptation phase's cost. The scores a paper reports are in the results
+file's aggregates (with their intervals); this table is for analyses of
+one's own, and nothing in it is computed that the records do not hold.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from gdgr_bench.harness.aggregates import PHASES, guess_label
+from gdgr_bench.harness.results import Results
+
+__all__ = ["COST_FIELDS", "RUN_COLUMNS", "PROBLEM_COLUMNS", "table_rows", "write_csv"]
+
+#: What a row says of the run it came from.
+RUN_COLUMNS = ("recognizer", "privileged", "suite", "split", "seed")
+#: What a row says of its problem and the guesses (tags and costs follow them).
+PROBLEM_COLUMNS = (
+    "index",
+    "domain_id",
+    "goals",
+    "true_goal",
+    "guess",
+    "correct",
+    "status",
+    "failure_kind",
+    "n_observations",
+    "trajectory_length",
+    "p_true",
+    "online_accuracy",
+    "mean_latency_s",
+)
+#: Each phase's cost fields, as ``<phase>_<field>`` columns.
+COST_FIELDS = ("env_steps", "wall_s", "cpu_s")
+
+Source = str | os.PathLike[str] | Results
+
+
+def _problem(record: dict[str, Any]) -> dict[str, Any]:
+    ok = record["status"] == "ok"
+    guess = guess_label(record)
+    posterior = record.get("final_posterior")
+    guesses = record.get("guesses") or []
+    latency = record.get("latency_s") or []
+    failure = record.get("failure") or {}
+    return {
+        "index": record["index"],
+        "domain_id": record["domain_id"],
+        "goals": "|".join(record["goals"]),
+        "true_goal": record["true_goal"],
+        "guess": "" if guess is None else guess,
+        "correct": int(guess == record["true_goal"]),
+        "status": record["status"],
+        "failure_kind": failure.get("kind", ""),
+        "n_observations": record["n_observations"],
+        "trajectory_length": record["trajectory_length"],
+        "p_true": posterior[record["true_index"]] if ok and posterior else "",
+        "online_accuracy": (
+            sum(g == record["true_index"] for g in guesses) / len(guesses) if guesses else ""
+        ),
+        "mean_latency_s": sum(latency) / len(latency) if latency else "",
+    }
+
+
+def table_rows(sources: Sequence[Source]) -> tuple[list[str], list[dict[str, Any]]]:
+    """The columns and rows of :func:`write_csv`, files in the given order.
+
+    Tag columns are the union of every record's tags, sorted; a record
+    without one leaves it empty.
+
+    Raises:
+        ValueError: For a file that cannot be read as results.
+    """
+    loaded = [Results.of(s).data for s in sources]
+    tags = sorted({tag for doc in loaded for r in doc["records"] for tag in r["tags"]})
+    costs = [f"{phase}_{field}" for phase in PHASES for field in COST_FIELDS]
+    columns = [*RUN_COLUMNS, *PROBLEM_COLUMNS, *(f"tag_{t}" for t in tags), *costs]
+    rows = []
+    for doc in loaded:
+        run = {
+            "recognizer": doc["recognizer"]["name"],
+            "privileged": int(bool(doc["recognizer"].get("privileged"))),
+            "suite": doc["suite"]["id"],
+            "split": doc["suite"]["split"],
+        }
+        for record in doc["records"]:
+            row: dict[str, Any] = {**run, "seed": record["seed"], **_problem(record)}
+            row.update({f"tag_{t}": record["tags"].get(t, "") for t in tags})
+            phases = record.get("phases") or {}
+            for phase in PHASES:
+                cost = phases.get(phase) or {}
+                row.update({f"{phase}_{f}": cost.get(f, "") for f in COST_FIELDS})
+            rows.append(row)
+    return columns, rows
+
+
+def write_csv(sources: Sequence[Source], path: str | os.PathLike[str]) -> Path:
+    """Write the records of ``sources`` as one CSV table (header first); its path.
+
+    Raises:
+        ValueError: For a file that cannot be read as results.
+        OSError: Where ``path`` cannot be written.
+    """
+    columns, rows = table_rows(sources)
+    out = Path(path)
+    with out.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    return out
