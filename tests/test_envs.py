@@ -66,6 +66,10 @@ def test_rgb_array_frames_star_the_true_goal_only_once_the_episode_ends(env_id: 
     starred = [bool(np.all(f == (44, 160, 44), axis=-1).any()) for f in frames]  # the star's green
     assert starred == [False] * (len(frames) - 1) + [True]
     assert not np.array_equal(frames[0], frames[1])  # the guess is ringed after a step
+    again = gym.make(env_id, render_mode="rgb_array")
+    again.reset(seed=0)
+    assert np.array_equal(again.render(), frames[0])  # the same problem, the same pixels
+    again.close()
     with pytest.raises(ValueError, match="render_mode must be None, 'ansi' or 'rgb_array'"):
         ObserverEnv(render_mode="video")  # (gym.make wraps "human" around rgb_array)
 

@@ -67,9 +67,9 @@ def _draw_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
     from matplotlib.patches import Rectangle
 
     from gdgr_bench.domains.minigrid import MiniGridDomain
+    from gdgr_bench.domains.panda import GOAL_HIGH, GOAL_LOW, PandaReachDomain
     from gdgr_bench.domains.pointmaze import PointMazeDomain
 
-    family = domain.family
     if isinstance(domain, MiniGridDomain):
         walls, lava = domain.wall_mask, domain.lava_mask  # indexed [x, y]
         n = walls.shape[0]
@@ -80,9 +80,7 @@ def _draw_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
         rows, cols = grid.shape
         ax.imshow(_cell_map(grid), extent=(-0.5, cols - 0.5, rows - 0.5, -0.5))
         return 1, 0, True
-    if family == "panda-reach":
-        from gdgr_bench.domains.panda import GOAL_HIGH, GOAL_LOW
-
+    if isinstance(domain, PandaReachDomain):
         ax.set_facecolor(_FLOOR)
         ax.add_patch(
             Rectangle(
@@ -97,7 +95,9 @@ def _draw_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
         ax.set_xlabel("x (m)", fontsize=7)
         ax.set_ylabel("y (m)", fontsize=7)
         return 0, 1, False
-    raise ValueError(f"no picture for domain family {family!r}; families: {', '.join(FAMILIES)}")
+    raise ValueError(
+        f"no picture for domain family {domain.family!r}; families: {', '.join(FAMILIES)}"
+    )
 
 
 def problem_picture(
