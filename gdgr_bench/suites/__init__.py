@@ -14,8 +14,9 @@ Your own suites
     builds one) under an id of your namespace, ``"you/name-v0"``: the harness,
     the CLI and the observer envs then take it like the package's own. A
     package can ship suites through the ``gdgr_bench.suites`` entry-point group
-    (name: the suite id; value: ``"module:builder"``), which is read at import,
-    so ``gdgr-bench run --suite you/name-v0`` finds them in any process. Every
+    (name: the suite id; value: ``"module:builder"``), read the first time an
+    id is unknown or the suites are listed, so ``gdgr-bench run --suite
+    you/name-v0`` finds them in any process. Every
     spec is checked (:func:`check_suite_spec`) before a rollout. The ``gdgr/``
     namespace is the package's: the leaderboard ranks those suites only.
 """
@@ -381,6 +382,7 @@ def check_suite_spec(spec: SuiteSpec) -> None:
             f"suite {spec.suite_id}: default split {spec.default_split!r} is not one of "
             f"its splits ({', '.join(spec.splits)})"
         )
+    prefix = f"suite {spec.suite_id}: "
     built: dict[str, Domain] = {}
 
     def domain_of(domain_spec: Any, where: str) -> Domain:
@@ -411,23 +413,20 @@ def check_suite_spec(spec: SuiteSpec) -> None:
             where = f"split {split!r}, problem {i}"
             if not isinstance(problem, ProblemSpec):
                 raise ValueError(f"suite {spec.suite_id}: {where} is not a ProblemSpec")
-            domain = domain_of(problem.domain, where)
-            if len(problem.goals) < 2 or len(set(problem.goals)) != len(problem.goals):
-                raise ValueError(
-                    f"suite {spec.suite_id}: {where}: needs at least two distinct goals, "
-                    f"got {list(problem.goals)}"
-                )
-            for name in problem.goals:
-                try:
-                    valid = domain.validate_goal(name).name
-                except (KeyError, ValueError) as exc:
-                    reason = exc.args[0] if exc.args else exc
-                    raise ValueError(f"suite {spec.suite_id}: {where}: {reason}") from None
-                if valid != name:  # the name a result records must be the goal's own
-                    raise ValueError(
-                        f"suite {spec.suite_id}: {where}: goal {name!r} is spelled "
-                        f"{valid!r} by its domain"
-                    )
+            _check_goals(problem.goals, domain_of(problem.domain, where), f"{prefix}{where}")
+
+
+def _check_goals(goals: Sequence[str], domain: Domain, where: str) -> None:
+    """At least two distinct goals, each one of ``domain``'s, spelled as it names them."""
+    if len(goals) < 2 or len(set(goals)) != len(goals):
+        raise ValueError(f"{where}: needs at least two distinct goals, got {list(goals)}")
+    for name in goals:
+        try:
+            valid = domain.validate_goal(name).name
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f"{where}: {exc.args[0] if exc.args else exc}") from None
+        if valid != name:  # the name a result records must be the goal's own
+            raise ValueError(f"{where}: goal {name!r} is spelled {valid!r} by its domain")
 
 
 def register_suite(suite: SuiteSpec | Callable[[], SuiteSpec]) -> Suite:
