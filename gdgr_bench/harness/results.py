@@ -210,8 +210,8 @@ def combined_package(
 
     That is a run read at its start and its end (the checkout can change
     while it runs: workers start later and import what is there then), a
-    resumed run (its journal keeps the state it started from), or parts
-    joined by :func:`~gdgr_bench.harness.merge.merge_results`.
+    resumed run (its journal keeps the states it started and was resumed
+    from), or parts joined by :func:`~gdgr_bench.harness.merge.merge_results`.
 
     The first state's revision stays where every state has one and all hold
     the same files (:func:`same_tracked_content`; a later commit of
