@@ -3,6 +3,7 @@ r"""The ``gdgr-bench`` command: list, run, report, plot, validate, leaderboard.
 Examples::
 
     gdgr-bench list
+    gdgr-bench show gdgr/minigrid-aura-v0
     gdgr-bench demo
     gdgr-bench run                      # GRAQL on gdgr/minigrid-aura-v0, seed 0
     gdgr-bench run --suite gdgr/minigrid-tiny-v0 --recognizer proximity --seeds 0 1 2 \\
@@ -115,6 +116,61 @@ def list_cmd() -> None:
     typer.echo("\nRecognizers:")
     for name in RECOGNIZERS.names():
         typer.echo(f"  {name}" + (f"  ({roles[name]})" if name in roles else ""))
+
+
+@app.command()
+def show(
+    suite: Annotated[str, typer.Argument(help="Suite id.")],
+    split: Annotated[str | None, typer.Option(help="Split (default: the suite's).")] = None,
+    answers: Annotated[
+        bool, typer.Option(help="Also each problem's true goal (what recognizers never see).")
+    ] = False,
+) -> None:
+    """Print a suite's problems: domain, candidate goals, observability, noise, tags."""
+    import json
+
+    from rich.table import Table
+
+    from gdgr_bench.suites import get_suite
+
+    try:
+        found = get_suite(suite)
+        problems = found.problem_specs(split)
+    except (KeyError, ValueError) as exc:
+        raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+    spec = found.spec
+    split = split or spec.default_split
+    typer.echo(f"{found.suite_id} (content hash {found.content_hash}), family {spec.family}")
+    typer.echo(f"{spec.description}")
+    typer.echo(
+        f"prior: {len(spec.prior_domains)} domain(s); splits: "
+        + ", ".join(f"{name} ({len(ps)} problems)" for name, ps in spec.splits.items())
+    )
+    table = Table(title=f"split {split}")
+    for column in ("#", "domain", "goals", *(["true goal"] if answers else []), "obs", "noise"):
+        table.add_column(column, justify="right" if column in ("#", "obs", "noise") else "left")
+    table.add_column("tags")
+    shown_tags = {"observability", "noise"}
+    for i, problem in enumerate(problems):
+        layout = {k: _short(v) for k, v in problem.domain.items() if k != "family"}
+        tags = ", ".join(f"{k}={v}" for k, v in problem.tags.items() if k not in shown_tags)
+        table.add_row(
+            str(i),
+            json.dumps(layout) if layout else "(defaults)",
+            " ".join(problem.goals),
+            *([problem.true_goal] if answers else []),
+            f"{problem.observability:g}" + (" prefix" if problem.consecutive else ""),
+            f"{problem.noise:g}",
+            tags,
+        )
+    _console.print(table)
+
+
+def _short(value: Any) -> Any:
+    """A domain spec's value for a table: a grid (PointMaze's maze_map) by its size only."""
+    if isinstance(value, list) and len(value) > 4 and all(isinstance(r, list) for r in value):
+        return f"{len(value)}x{len(value[0]) if value else 0} grid"
+    return value
 
 
 def _split_extras(

@@ -124,6 +124,22 @@ def test_a_folder_given_as_a_results_file_is_named(runs, tmp_path):
         read_submission(tmp_path)
 
 
+def test_show_prints_a_suites_problems_and_the_answers_only_on_request():
+    from gdgr_bench.suites import get_suite
+
+    problems = get_suite(TINY).spec.splits["test"]
+    result = runner.invoke(app, ["show", TINY], terminal_width=200)
+    assert result.exit_code == 0, result.output
+    assert get_suite(TINY).content_hash in result.output
+    for problem in problems:
+        assert " ".join(problem.goals) in result.output
+    assert "true goal" not in result.output
+    answers = runner.invoke(app, ["show", TINY, "--answers"], terminal_width=200)
+    assert "true goal" in answers.output
+    refused = runner.invoke(app, ["show", TINY, "--split", "train"])
+    assert refused.exit_code == 2 and "has no split 'train'" in refused.output
+
+
 def test_demo_refuses_a_bad_recognizer_or_seed_before_any_env_starts():
     result = runner.invoke(app, ["demo", "--recognizer", "nope"])
     assert result.exit_code == 2 and "unknown recognizer 'nope'" in result.output
