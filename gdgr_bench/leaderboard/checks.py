@@ -233,7 +233,10 @@ def check_document(doc: dict[str, Any]) -> list[str]:
 
 
 def _released_suite_errors(doc: dict[str, Any]) -> list[str]:
-    """A suite of the package's own namespace: a user's registered suite installs too."""
+    """An error unless the suite is one of the package's own (``gdgr/``).
+
+    A suite an installed package registers passes ``validate_results`` too.
+    """
     from gdgr_bench.suites import RESERVED_NAMESPACE
 
     suite_id = (doc.get("suite") or {}).get("id") if isinstance(doc, dict) else None
