@@ -58,9 +58,10 @@ def test_a_registered_suite_runs_in_the_harness_and_the_env_but_not_the_leaderbo
     assert register_suite(_spec()) is suite  # the same content again: a notebook rerun
     with pytest.raises(ValueError, match="already registered with other content"):
         register_suite(_spec(description="changed"))
-    results = evaluate("proximity", "tester/lava-room-v0", seeds=(0,), progress=False)
+    # Spawned workers, which never ran register_suite, get the suite with their task.
+    results = evaluate("proximity", "tester/lava-room-v0", seeds=(0, 1), workers=2, progress=False)
     assert results.data["suite"]["id"] == "tester/lava-room-v0"
-    assert len(results.records) == 2 and validate_results(results) == []
+    assert len(results.records) == 4 and validate_results(results) == []
     env = gym.make("GDGR-MiniGrid-v0", suite="tester/lava-room-v0")
     _, info = env.reset(seed=0)
     assert info["goal_names"] == ("7x1", "1x7")
