@@ -269,7 +269,7 @@ def run(
     """
     import warnings
 
-    from gdgr_bench.harness import PresetWarning, evaluate
+    from gdgr_bench.harness import CheckoutChangedWarning, PresetWarning, evaluate
     from gdgr_bench.harness.report import render_report
     from gdgr_bench.recognizers import make_recognizer, parse_overrides
 
@@ -298,9 +298,10 @@ def run(
             else:
                 _err.print(f"note: {recognizer!r} has no 'memory' config field; --memory ignored")
         _ensure_folder(out.parent, "the results file")
-        with warnings.catch_warnings():
+        with warnings.catch_warnings():  # restores showwarning too
             # --no-preset asked for the config defaults: no need to warn of them.
             warnings.simplefilter("ignore", PresetWarning)
+            warnings.showwarning = _show_warning(warnings.showwarning, CheckoutChangedWarning)
             results = evaluate(
                 recognizer,
                 suite,
@@ -321,6 +322,22 @@ def run(
     for i, line in enumerate(failure_summary(results.records)):
         _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + line, highlight=False)
     _console.print(f"wrote {out}")
+
+
+def _show_warning(fallback: Any, *mine: type[Warning]) -> Any:
+    """A ``warnings.showwarning`` that prints ``mine`` as the CLI's own warning lines.
+
+    Python's default display adds the file and line of the call, which say
+    nothing to a user of the command; other warnings keep it.
+    """
+
+    def show(message: Any, category: type[Warning], *rest: Any, **kwargs: Any) -> None:
+        if issubclass(category, mine):
+            _err.print(f"[yellow]warning:[/yellow] {message}", highlight=False)
+        else:
+            fallback(message, category, *rest, **kwargs)
+
+    return show
 
 
 def failure_summary(records: list[dict[str, Any]], width: int = 400) -> list[str]:

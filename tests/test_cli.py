@@ -140,6 +140,24 @@ def test_show_prints_a_suites_problems_and_the_answers_only_on_request():
     assert refused.exit_code == 2 and "has no split 'train'" in refused.output
 
 
+def test_a_run_resumed_from_other_code_warns_in_the_clis_own_words(runs, tmp_path):
+    from gdgr_bench.harness import journal_path
+    from gdgr_bench.harness.evaluate import run_key_of
+    from gdgr_bench.harness.results import Results
+
+    finished = Results.load(runs["uniform"])
+    out = tmp_path / "r.json"
+    package = {**finished.data["package"], "git_revision": "1" * 40}
+    header = {"type": "header", "run_key": run_key_of(finished), "package": package}
+    journal_path(out).write_text(json.dumps(header) + "\n")
+    args = ["run", "--suite", TINY, "--recognizer", "uniform", "--seeds", "0", "1"]
+    result = runner.invoke(app, [*args, "--out", str(out), "--resume", "--no-progress"])
+    assert result.exit_code == 0, result.output
+    said = " ".join(result.output.split())
+    assert "warning: the checkout changed since this run started (from 111111111111" in said
+    assert "CheckoutChangedWarning" not in said  # not Python's file-and-line display
+
+
 def test_demo_refuses_a_bad_recognizer_or_seed_before_any_env_starts():
     result = runner.invoke(app, ["demo", "--recognizer", "nope"])
     assert result.exit_code == 2 and "unknown recognizer 'nope'" in result.output
