@@ -561,7 +561,7 @@ def plot(
     except KeyError as exc:
         raise _lacks_field(exc) from None
     except OSError as exc:
-        raise _fail(f"cannot write the figures into {out}: {exc}") from None
+        raise _write_failed(out, exc) from None
     for path in paths:
         _console.print(f"wrote {path}")
 

@@ -35,27 +35,27 @@ def test_both_validators_accept_every_shipped_submission() -> None:
         assert schema_errors(doc) == []
 
 
+def _parent(doc: dict, path: str) -> tuple[Any, str | int]:
+    """The container of the dotted ``path``'s last key, and that key."""
+    *parents, last = path.split(".")
+    target: Any = doc
+    for key in parents:
+        target = target[int(key)] if isinstance(target, list) else target[key]
+    return target, int(last) if isinstance(target, list) else last
+
+
 def _set(path: str, value: Any) -> Callable[[dict], None]:
     def change(doc: dict) -> None:
-        *parents, last = path.split(".")
-        target: Any = doc
-        for key in parents:
-            target = target[int(key)] if isinstance(target, list) else target[key]
-        if isinstance(target, list):
-            target[int(last)] = value
-        else:
-            target[last] = value
+        target, key = _parent(doc, path)
+        target[key] = value
 
     return change
 
 
 def _drop(path: str) -> Callable[[dict], None]:
     def change(doc: dict) -> None:
-        *parents, last = path.split(".")
-        target: Any = doc
-        for key in parents:
-            target = target[int(key)] if isinstance(target, list) else target[key]
-        del target[last]
+        target, key = _parent(doc, path)
+        del target[key]
 
     return change
 

@@ -218,7 +218,8 @@ class ActorObserverEnv(ParallelEnv):
         self._trail: list[np.ndarray] = []
         self._seen: list[np.ndarray] = []
         self._guess: int | None = None
-        self._note_position()
+        if self.render_mode == "rgb_array":
+            self._note_position()
         infos = {
             "actor": {"goal": self.goals[self.true_index].name},
             "observer": {"goal_names": self._goal_names},
@@ -276,9 +277,8 @@ class ActorObserverEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def _note_position(self) -> None:
-        if self.render_mode == "rgb_array":
-            now = ObservationStep(self._t, self._current, 0, self._state)
-            self._trail.append(self.domain.state_position(now))
+        now = ObservationStep(self._t, self._current, 0, self._state)
+        self._trail.append(self.domain.state_position(now))
 
     def render(self) -> str | np.ndarray | None:
         """``ansi``: the actor's step count and the goal set; ``rgb_array``: a picture.

@@ -414,10 +414,9 @@ def _iqm_rows(block: np.ndarray) -> np.ndarray:
     Each row is sorted and trimmed as :func:`iqm` does, and its mean is the
     same pairwise sum over a contiguous stretch of the row. A row holding a
     NaN keeps fewer scores, so those rows go through :func:`iqm` itself.
+    Rows hold at least one score (:func:`bootstrap_iqm_ci` returns before).
     """
     n = block.shape[1]
-    if n == 0:
-        return np.full(block.shape[0], np.nan)
     cut = int(np.floor(0.25 * n))  # n - 2 cut >= n / 2 > 0
     values = np.sort(block, axis=1)[:, cut : n - cut].mean(axis=1)
     for b in np.flatnonzero(np.isnan(block).any(axis=1)):

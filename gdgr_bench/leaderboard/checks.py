@@ -237,10 +237,10 @@ def _released_suite_errors(doc: dict[str, Any]) -> list[str]:
 
     A suite an installed package registers passes ``validate_results`` too.
     """
-    from gdgr_bench.suites import RESERVED_NAMESPACE
+    from gdgr_bench.suites import RESERVED_NAMESPACE, is_package_suite
 
     suite_id = (doc.get("suite") or {}).get("id") if isinstance(doc, dict) else None
-    if isinstance(suite_id, str) and suite_id.split("/", 1)[0] != RESERVED_NAMESPACE:
+    if isinstance(suite_id, str) and not is_package_suite(suite_id):
         return [
             f"suite.id: {suite_id!r} is not a released gdgr_bench suite; the leaderboard "
             f"ranks the {RESERVED_NAMESPACE}/ suites only"

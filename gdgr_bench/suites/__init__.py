@@ -52,6 +52,7 @@ __all__ = [
     "SuiteSpec",
     "check_suite_spec",
     "get_suite",
+    "is_package_suite",
     "list_suites",
     "register_suite",
 ]
@@ -318,6 +319,11 @@ _SUITE_ID = re.compile(r"[a-z0-9][a-z0-9_.-]*/[a-z0-9][a-z0-9_.-]*-v[0-9]+")
 _SPLIT_NAME = re.compile(r"[A-Za-z0-9_]+")
 
 
+def is_package_suite(suite_id: str) -> bool:
+    """Whether ``suite_id`` is in the package's own namespace (``gdgr/``): a released suite."""
+    return suite_id.split("/", 1)[0] == RESERVED_NAMESPACE
+
+
 def _register_standard() -> None:
     from gdgr_bench.suites import standard
 
@@ -448,7 +454,7 @@ def register_suite(suite: SuiteSpec | Callable[[], SuiteSpec]) -> Suite:
     check_suite_spec(spec)
     _register_entry_points()  # an installed package's suite of that id counts as registered
     suite_id = spec.suite_id
-    if suite_id.split("/", 1)[0] == RESERVED_NAMESPACE:
+    if is_package_suite(suite_id):
         raise ValueError(
             f"suite id {suite_id!r}: the {RESERVED_NAMESPACE}/ namespace holds the package's "
             "own suites; name yours under another"
@@ -463,7 +469,8 @@ def register_suite(suite: SuiteSpec | Callable[[], SuiteSpec]) -> Suite:
             )
         return registered
     SUITES.add(suite_id, lambda: spec)
-    return get_suite(suite_id)
+    _LOADED[suite_id] = Suite(spec)  # checked above: get_suite need not check it again
+    return _LOADED[suite_id]
 
 
 def get_suite(suite_id: str) -> Suite:
@@ -480,7 +487,7 @@ def get_suite(suite_id: str) -> Suite:
             _register_entry_points()
         builder = SUITES.get(suite_id)
         spec = builder()
-        if suite_id.split("/", 1)[0] != RESERVED_NAMESPACE:
+        if not is_package_suite(suite_id):  # an entry point's
             check_suite_spec(spec)
             if spec.suite_id != suite_id:
                 raise ValueError(
