@@ -123,6 +123,7 @@ def test_an_installed_packages_suite_reaches_the_cli(tmp_path):
     (info / "entry_points.txt").write_text(
         "[gdgr_bench.suites]\nplugin/lava-room-v0 = plugin_suites:lava_room\n"
         "plugin/broken-v0 = plugin_suites:missing\n"
+        "gdgr/lava-room-v0 = plugin_suites:lava_room\n"  # the package's namespace: refused
     )
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
 
@@ -141,6 +142,7 @@ def test_an_installed_packages_suite_reaches_the_cli(tmp_path):
     listed = cli("list")
     assert "plugin/lava-room-v0  (test: 1 problems)" in listed
     assert "plugin/broken-v0  (cannot be loaded:" in listed  # the others still list
+    assert "gdgr/lava-room-v0" not in listed
     out = tmp_path / "r.json"
     cli("run", "--suite", "plugin/lava-room-v0", "--recognizer", "uniform", "--out", str(out))
     cli("validate", str(out))

@@ -343,13 +343,18 @@ def _register_entry_points() -> None:
 
     for entry in entry_points(group=ENTRY_POINT_GROUP):
         if entry.name in SUITES:
-            warnings.warn(
-                f"the suite {entry.name!r} of the entry point {entry.value!r} is already "
-                "registered; the entry point is ignored",
-                stacklevel=2,
-            )
+            why = "is already registered"
+        elif is_package_suite(entry.name):  # refused as register_suite refuses it:
+            # get_suite does not check those suites, and the leaderboard ranks them
+            why = f"is in the package's own {RESERVED_NAMESPACE}/ namespace"
+        else:
+            SUITES.add(entry.name, entry.value)
             continue
-        SUITES.add(entry.name, entry.value)
+        warnings.warn(
+            f"the suite {entry.name!r} of the entry point {entry.value!r} {why}; "
+            "the entry point is ignored",
+            stacklevel=2,
+        )
 
 
 _register_standard()
