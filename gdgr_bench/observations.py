@@ -8,13 +8,14 @@ its seed.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from gdgr_bench.core import ObservationStep
 
-__all__ = ["observed_count", "observed_indices", "observe"]
+__all__ = ["length_evidence", "observed_count", "observed_indices", "observe"]
 
 
 def observed_count(length: int, observability: float) -> int:
@@ -58,3 +59,56 @@ def observe(
     """The observed sub-sequence of ``steps`` (see :func:`observed_indices`)."""
     indices = observed_indices(len(steps), observability, consecutive, rng)
     return tuple(steps[int(i)] for i in indices)
+
+
+def length_evidence(
+    belief: np.ndarray,
+    t: int,
+    propagate: Callable[[np.ndarray], np.ndarray],
+    max_steps: int,
+    times: Sequence[int],
+    observability: float,
+    consecutive: bool,
+) -> float:
+    """``log sum_l P(L = l | O) P(indices | l)``: which steps were kept, as evidence.
+
+    For an exact model of the actor (the ``oracle``'s, in a domain's
+    :meth:`~gdgr_bench.domains.Domain.observation_log_likelihood`) run
+    forward to just after the last observed step: ``belief`` is the
+    (unnormalised) mass of the episodes still running at time ``t``, the
+    mass that already ended (at length ``t``) is ``1 - belief.sum()``, and
+    ``propagate`` takes it one unobserved step on, dropping the mass of
+    episodes that end. ``P(indices | l)`` is ``1 / C(l, k)`` for a random
+    subset (``1`` for the prefix) when ``k = observed_count(l, p)`` steps
+    are observed, else 0. Episodes still running at ``max_steps`` are
+    truncated there.
+
+    Args:
+        belief: The mass still running at time ``t``.
+        t: The time after the last observed step.
+        propagate: One step of the actor's chain with ending mass dropped.
+        max_steps: The episode's step limit.
+        times: The observed steps' times, sorted.
+        observability: The problem's observability.
+        consecutive: Whether the prefix was kept.
+
+    Returns:
+        The log-evidence (``-inf`` where no length fits the observed count).
+    """
+    k = len(times)
+    if consecutive and list(times) != list(range(k)):
+        return float("-inf")
+    total = 0.0
+    running = float(belief.sum())
+    ended_now = 1.0 - running  # the last observed action ended the episode: L = t
+    for length in range(t, max_steps + 1):
+        if length == max_steps:
+            ended_now += running  # truncation
+        if ended_now > 0.0 and observed_count(length, observability) == k:
+            total += ended_now * (1.0 if consecutive else 1.0 / math.comb(length, k))
+        if length == max_steps or running < 1e-15:
+            break
+        belief = propagate(belief)
+        new_running = float(belief.sum())
+        ended_now, running = running - new_running, new_running
+    return math.log(total) if total > 0.0 else float("-inf")

@@ -66,6 +66,7 @@ from minigrid.minigrid_env import MiniGridEnv
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains.base import Domain, Trajectory, View, check_noise
 from gdgr_bench.domains.layouts import random_lava_layout
+from gdgr_bench.observations import length_evidence
 
 __all__ = ["MiniGridDomain", "MiniGridGoalEnv", "DIR_TO_VEC", "random_lava_domains"]
 
@@ -255,6 +256,7 @@ class MiniGridDomain(Domain):
     goal_dim = 2
     discrete_goals = True
     has_symbolic_state = True
+    state_size = 3
     supports_pddl = True
     supports_random_start = True
 
@@ -787,47 +789,14 @@ class MiniGridDomain(Domain):
             t += 1
         if sampling is None:
             return log_p
-        return log_p + self._length_evidence(
-            belief, t, policy, next_index, keep, sorted(s.t for s in steps), *sampling
+        return log_p + length_evidence(
+            belief,
+            t,
+            lambda mass: _propagate(mass, policy, next_index, keep),
+            self._max_steps,
+            sorted(s.t for s in steps),
+            *sampling,
         )
-
-    def _length_evidence(
-        self,
-        belief: np.ndarray,
-        t: int,
-        policy: np.ndarray,
-        next_index: np.ndarray,
-        keep: np.ndarray,
-        times: list[int],
-        observability: float,
-        consecutive: bool,
-    ) -> float:
-        """``log sum_l P(L = l | O) P(indices | l)`` after the last observed step.
-
-        ``belief`` is the (unnormalised) state mass at time ``t`` still running;
-        the mass that already ended at ``t`` is ``1 - belief.sum()``.
-        """
-        from math import comb, log
-
-        from gdgr_bench.observations import observed_count
-
-        k = len(times)
-        if consecutive and times != list(range(k)):
-            return float("-inf")
-        total = 0.0
-        running = float(belief.sum())
-        ended_now = 1.0 - running  # the last observed action ended the episode: L = t
-        for length in range(t, self._max_steps + 1):
-            if length == self._max_steps:
-                ended_now += running  # truncation
-            if ended_now > 0.0 and observed_count(length, observability) == k:
-                total += ended_now * (1.0 if consecutive else 1.0 / comb(length, k))
-            if length == self._max_steps or running < 1e-15:
-                break
-            belief = _propagate(belief, policy, next_index, keep)
-            new_running = float(belief.sum())
-            ended_now, running = running - new_running, new_running
-        return log(total) if total > 0.0 else float("-inf")
 
     # -------------------------------------------------------------------- PDDL
     def to_pddl(self, goal: Goal | str) -> tuple[str, str]:
