@@ -22,7 +22,7 @@ from __future__ import annotations
 import argparse
 from collections import Counter, defaultdict
 
-from gdgr_bench.suites import get_suite, list_suites
+from gdgr_bench.suites import get_suite, is_package_suite, list_suites
 
 
 def order_table(suite_id: str, split: str) -> tuple[dict[int, Counter[int]], float, float, int]:
@@ -53,7 +53,9 @@ def main() -> None:
     parser.add_argument("--split", default="test")
     parser.add_argument("--suites", nargs="+", default=None)
     args = parser.parse_args()
-    suites = args.suites or [s for s in list_suites() if not s.endswith("tiny-v0")]
+    suites = args.suites or [
+        s for s in list_suites() if is_package_suite(s) and not s.endswith("tiny-v0")
+    ]
     print(f"true goal's position in the candidate order, split {args.split!r}")
     print(
         f"{'suite':28s} {'goals':>5s}  {'settings by position':28s} {'fixed':>6s} {'uniform':>7s}"

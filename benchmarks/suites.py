@@ -17,9 +17,10 @@ import torch
 torch.set_num_threads(1)
 os.environ["GDGR_BENCH_CACHE"] = tempfile.mkdtemp(prefix="gdgr-bench-suites-")
 
-from gdgr_bench.suites import get_suite, list_suites  # noqa: E402
+from gdgr_bench.suites import get_suite, is_package_suite, list_suites  # noqa: E402
 
-STANDARD = [s for s in list_suites() if "tiny" not in s]
+# The package's released suites: not the worked example's, nor installed plugins'.
+STANDARD = [s for s in list_suites() if is_package_suite(s) and "tiny" not in s]
 
 
 def main() -> None:

@@ -24,9 +24,12 @@ __all__ = [
     "ProblemKey",
     "ProblemOutcome",
     "__version__",
+    "check_domain",
     "get_suite",
     "list_suites",
     "make_domain",
+    "register_domain",
+    "register_suite",
 ]
 
 register_envs()
@@ -36,6 +39,9 @@ _LAZY = {
     "get_suite": "gdgr_bench.suites",
     "list_suites": "gdgr_bench.suites",
     "make_domain": "gdgr_bench.domains",
+    "register_domain": "gdgr_bench.domains",
+    "check_domain": "gdgr_bench.domains",
+    "register_suite": "gdgr_bench.suites",
     "evaluate": "gdgr_bench.harness",
     "check_recognizer": "gdgr_bench.recognizers",
 }

@@ -97,11 +97,19 @@ def _write_failed(path: Path, exc: OSError, hint: str = "") -> typer.Exit:
 @app.command("list")
 def list_cmd() -> None:
     """List domains, suites and recognizers."""
-    from gdgr_bench.domains import DOMAINS
+    from gdgr_bench.domains import BUILTIN_FAMILIES, domain_class, domain_families
     from gdgr_bench.recognizers import RECOGNIZERS
     from gdgr_bench.suites import get_suite, list_suites
 
-    typer.echo("Domains: " + ", ".join(DOMAINS.names()))
+    families = []
+    for family in domain_families():
+        try:
+            if family not in BUILTIN_FAMILIES:  # theirs: load it to say if it is broken
+                domain_class(family)
+            families.append(family)
+        except (KeyError, ValueError) as exc:  # an installed package's broken family
+            families.append(f"{family} (cannot be loaded: {exc.args[0] if exc.args else exc})")
+    typer.echo("Domains: " + ", ".join(families))
     typer.echo("\nSuites:")
     for suite_id in list_suites():
         try:

@@ -12,12 +12,13 @@ import difflib
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Callable, Iterator
 from typing import Generic, TypeVar
 
 T = TypeVar("T")
 
-__all__ = ["Registry", "load_target"]
+__all__ = ["Registry", "add_entry_points", "load_target"]
 
 
 def _import_module(module_name: str) -> object:
@@ -135,3 +136,26 @@ class Registry(Generic[T]):
 
     def __len__(self) -> int:
         return len(self._entries)
+
+
+def add_entry_points(
+    group: str, registry: Registry[T], refuse: Callable[[str], str | None]
+) -> None:
+    """Add to ``registry`` the entries installed packages declare in the entry-point ``group``.
+
+    Each is added as its lazy ``"module:attr"`` (imported when first used).
+    One already registered, or one ``refuse(name)`` gives a reason for, is
+    skipped with a warning saying why.
+    """
+    from importlib.metadata import entry_points
+
+    for entry in entry_points(group=group):
+        why = "is already registered" if entry.name in registry else refuse(entry.name)
+        if why is None:
+            registry.add(entry.name, entry.value)
+            continue
+        warnings.warn(
+            f"the {registry.kind} {entry.name!r} of the entry point {entry.value!r} {why}; "
+            "the entry point is ignored",
+            stacklevel=3,
+        )

@@ -4,13 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import subprocess
-import sys
-import textwrap
 
 import gymnasium as gym
 import pytest
+from _plugin import install_plugin, run_cli
 
 from gdgr_bench.harness import evaluate, validate_results
 from gdgr_bench.leaderboard.checks import check_document
@@ -99,45 +96,32 @@ def test_a_faulty_suite_is_refused_naming_its_fault(changes: dict, message: str)
 
 
 def test_an_installed_packages_suite_reaches_the_cli(tmp_path):
-    # A real entry point: a distribution's metadata on the path, as pip leaves it.
-    (tmp_path / "plugin_suites.py").write_text(
-        textwrap.dedent(
-            f"""
-            from gdgr_bench.suites import ProblemSpec, SuiteSpec
+    env = install_plugin(
+        tmp_path,
+        "plugin_suites",
+        f"""
+        from gdgr_bench.suites import ProblemSpec, SuiteSpec
 
-            def lava_room():
-                room = {LAVA_ROOM!r}
-                return SuiteSpec(
-                    suite_id="plugin/lava-room-v0",
-                    description="A suite an installed package ships.",
-                    family="minigrid",
-                    prior_domains=(room,),
-                    splits={{"test": (ProblemSpec(room, ("7x1", "1x7"), "1x7", 0.5),)}},
-                )
-            """
-        )
+        def lava_room():
+            room = {LAVA_ROOM!r}
+            return SuiteSpec(
+                suite_id="plugin/lava-room-v0",
+                description="A suite an installed package ships.",
+                family="minigrid",
+                prior_domains=(room,),
+                splits={{"test": (ProblemSpec(room, ("7x1", "1x7"), "1x7", 0.5),)}},
+            )
+        """,
+        """
+        [gdgr_bench.suites]
+        plugin/lava-room-v0 = plugin_suites:lava_room
+        plugin/broken-v0 = plugin_suites:missing
+        gdgr/lava-room-v0 = plugin_suites:lava_room
+        """,  # the last is in the package's namespace: refused
     )
-    info = tmp_path / "gdgr_plugin-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: gdgr-plugin\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text(
-        "[gdgr_bench.suites]\nplugin/lava-room-v0 = plugin_suites:lava_room\n"
-        "plugin/broken-v0 = plugin_suites:missing\n"
-        "gdgr/lava-room-v0 = plugin_suites:lava_room\n"  # the package's namespace: refused
-    )
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
 
     def cli(*args: str) -> str:
-        run = subprocess.run(
-            [sys.executable, "-m", "gdgr_bench.cli", *args],
-            cwd=tmp_path,
-            env=env,
-            capture_output=True,
-            text=True,
-            check=False,
-        )
-        assert run.returncode == 0, run.stdout + run.stderr
-        return run.stdout
+        return run_cli(tmp_path, env, *args).stdout
 
     listed = cli("list")
     assert "plugin/lava-room-v0  (test: 1 problems)" in listed

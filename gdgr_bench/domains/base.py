@@ -135,11 +135,18 @@ class Domain(ABC):
         goal_dim: Number of goal coordinates.
         discrete_goals: Whether goals are grid cells (enumerable).
         has_symbolic_state: Whether observation steps carry ``state``.
+        state_size: The length of that ``state`` tuple (MiniGrid's ``(x, y,
+            direction)``: 3); 0 without one.
         supports_pddl: Whether :meth:`to_pddl` is implemented.
         supports_random_start: Whether the envs it builds take
             ``reset(options={"random_start": True})``: the episode then starts
             from a uniformly random state other than the goal (*exploring
             starts*, so a learner sees the states an actor may pass through).
+        actor_version: The version of the family's actor. The suites' on-disk
+            cache of rolled-out trajectories is keyed by it (the package's
+            own families also by their shipped weights): a family of your
+            own that changes its actor must change it, or old trajectories
+            are reused.
         env_steps: Steps taken so far in every env this domain built.
     """
 
@@ -150,8 +157,10 @@ class Domain(ABC):
     goal_dim: int = 2
     discrete_goals: bool = True
     has_symbolic_state: bool = False
+    state_size: int = 0
     supports_pddl: bool = False
     supports_random_start: bool = False
+    actor_version: str = "1"
 
     def __init__(self) -> None:
         self.env_steps = 0
@@ -357,6 +366,22 @@ class Domain(ABC):
 
     def env_state(self, env: gym.Env) -> tuple[int, ...] | None:
         """The symbolic state of an env this domain built (``None`` where there is none)."""
+        return None
+
+    def draw_map(self, ax: Any) -> tuple[int, int, bool] | None:
+        """Draw this domain's map on a matplotlib ``Axes`` for its pictures (optional).
+
+        The observer env's ``render_mode="rgb_array"`` frames
+        (:func:`~gdgr_bench.envs.picture.problem_picture`) then plot the
+        goals and observed positions over it. The package's families draw
+        their own maps; a family of yours that returns ``None`` (the
+        default) gets plain axes of the first two goal coordinates.
+
+        Returns:
+            ``(horizontal, vertical, y_down)``: the goal coordinates plotted
+            across and up the picture, and whether the vertical one grows
+            downward (as grid rows do); or ``None`` for no map.
+        """
         return None
 
     # -------------------------------------------------------------------- PDDL

@@ -180,7 +180,13 @@ class ObserverEnv(gym.Env):
 
             family_of = self.suite.spec.family
             ids = [i for i, kw in OBSERVER_ENV_IDS.items() if kw["family"] == family_of]
-            instead = f"; make {ids[0]} instead" if ids else ""
+            instead = (
+                f"; make {ids[0]} instead"
+                if ids
+                else "; register an id of its own: gymnasium.register(ID, "
+                "entry_point='gdgr_bench.envs.observer:ObserverEnv', "
+                f"kwargs={{'suite': {suite!r}, 'family': {family_of!r}}})"
+            )
             raise ValueError(
                 f"{suite} is a {self.suite.spec.family} suite and this env observes "
                 f"{family} suites{instead}"
@@ -209,7 +215,7 @@ class ObserverEnv(gym.Env):
             "action_mask": gym.spaces.MultiBinary(self.max_goals),
         }
         if probe.has_symbolic_state:
-            spaces["state"] = gym.spaces.Box(0, 1024, (3,), np.int64)
+            spaces["state"] = gym.spaces.Box(0, 1024, (probe.state_size,), np.int64)
         self.observation_space = gym.spaces.Dict(spaces)
         self._dtypes = {key: space.dtype for key, space in spaces.items()}
         self._guess_space = (

@@ -37,7 +37,9 @@ if TYPE_CHECKING:
 
 __all__ = ["FAMILIES", "problem_picture"]
 
-#: The domain families :func:`problem_picture` can draw.
+#: The domain families whose maps :func:`problem_picture` draws itself; any
+#: other family's picture is its :meth:`~gdgr_bench.domains.base.Domain.draw_map`,
+#: or plain axes of the first two goal coordinates.
 FAMILIES = ("minigrid", "pointmaze", "panda-reach")
 
 _WALL = (0.55, 0.55, 0.55)
@@ -47,6 +49,13 @@ _GOAL = "#4c72b0"
 _GUESS = "#dd8452"
 _TRUE = "#2ca02c"
 _PATH = "#222222"
+
+
+def _plane(points: np.ndarray) -> np.ndarray:
+    """``(n, d)`` points with at least two columns (a 1-D goal space is drawn on a line)."""
+    if points.shape[1] >= 2:
+        return points
+    return np.hstack([points, np.zeros((len(points), 2 - points.shape[1]))])
 
 
 def _cell_map(blocked: np.ndarray, hazard: np.ndarray | None = None) -> np.ndarray:
@@ -95,9 +104,18 @@ def _draw_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
         ax.set_xlabel("x (m)", fontsize=7)
         ax.set_ylabel("y (m)", fontsize=7)
         return 0, 1, False
-    raise ValueError(
-        f"no picture for domain family {domain.family!r}; families: {', '.join(FAMILIES)}"
-    )
+    raise AssertionError(f"{domain.family} is one of FAMILIES but has no map here")
+
+
+def _draw_other_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
+    """A user's family: its own :meth:`~Domain.draw_map`, or plain axes of goal coordinates."""
+    drawn = domain.draw_map(ax)
+    if drawn is not None:
+        return drawn
+    ax.set_facecolor(_FLOOR)
+    ax.set_xlabel("goal coordinate 0", fontsize=7)
+    ax.set_ylabel("goal coordinate 1", fontsize=7)
+    return 0, 1, False
 
 
 def problem_picture(
@@ -129,9 +147,6 @@ def problem_picture(
 
     Returns:
         ``uint8`` array of shape ``(pixels, pixels, 3)``.
-
-    Raises:
-        ValueError: For a family without a picture (:data:`FAMILIES`).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -140,8 +155,9 @@ def problem_picture(
     fig = Figure(figsize=(pixels / dpi, pixels / dpi), dpi=dpi)
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_axes((0.12, 0.1, 0.83, 0.8))
-    h, v, y_down = _draw_map(ax, domain)
-    coords = np.asarray([g.coords for g in goals], dtype=np.float64)
+    h, v, y_down = (_draw_map if domain.family in FAMILIES else _draw_other_map)(ax, domain)
+    dim = len(goals[0].coords)
+    coords = _plane(np.asarray([g.coords for g in goals], dtype=np.float64))
     ax.scatter(coords[:, h], coords[:, v], s=120, marker="s", c=_GOAL, alpha=0.8, zorder=3)
     for i, goal in enumerate(goals):
         ax.annotate(
@@ -167,14 +183,14 @@ def problem_picture(
             coords[true_index, h], coords[true_index, v], s=260, marker="*", c=_TRUE, zorder=6
         )
     if trail is not None and len(trail):
-        path = np.asarray(trail, dtype=np.float64).reshape(-1, coords.shape[1])
+        path = _plane(np.asarray(trail, dtype=np.float64).reshape(-1, dim))
         ax.plot(path[:, h], path[:, v], color=_PATH, lw=1.2, ls=":", alpha=0.5, zorder=4)
-    seen = np.asarray(positions, dtype=np.float64).reshape(-1, coords.shape[1])
+    seen = _plane(np.asarray(positions, dtype=np.float64).reshape(-1, dim))
     if len(seen):
         ax.plot(seen[:, h], seen[:, v], color=_PATH, lw=0.8, alpha=0.4, zorder=4)
         ax.scatter(seen[:, h], seen[:, v], s=12, c=_PATH, zorder=5)
         ax.scatter(seen[-1, h], seen[-1, v], s=70, c=_PATH, zorder=5)
-    if domain.family == "panda-reach":  # the arm can leave the goals' box: keep it in view
+    if domain.family not in ("minigrid", "pointmaze"):  # no map to frame it: fit what is drawn
         ax.autoscale()
         ax.margins(0.08)
     if y_down and not ax.yaxis_inverted():

@@ -69,6 +69,7 @@ from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
+from gdgr_bench.domains import register_domain, user_domain_classes
 from gdgr_bench.harness.aggregates import compute_aggregates
 from gdgr_bench.harness.loop import SeedRunner, failed_record
 from gdgr_bench.harness.numerics import torch_threads
@@ -199,10 +200,43 @@ class _Task:
     state: dict[str, Any] | None
     torch_threads: int | None
     progress: bool = True
+    #: The suite's family where the parent's :func:`~gdgr_bench.domains.register_domain`
+    #: added it: a spawned worker imports the package afresh and would not know it.
+    domains: dict[str, type] = field(default_factory=dict)
+
+
+def _worker_domains(suite: Any) -> dict[str, type]:
+    """The suite's family for the workers, where this process registered it.
+
+    Raises:
+        ValueError: If a worker could not import the class (one defined in a
+            notebook or an ``exec``): a worker gets it by module and name.
+    """
+    import pickle
+    import sys
+
+    family = suite.spec.family
+    cls = user_domain_classes().get(family)
+    if cls is None:
+        return {}
+    main = sys.modules.get("__main__")
+    try:
+        if cls.__module__ == "__main__" and not getattr(main, "__file__", None):
+            raise ValueError("it lives in an interactive __main__")
+        pickle.loads(pickle.dumps(cls))  # a class pickles as its module and name
+    except Exception as exc:  # noqa: BLE001 - each reason reads the same to the user
+        raise ValueError(
+            f"workers > 1 run in processes of their own, which import the domain family "
+            f"{family!r} as {cls.__module__}.{cls.__qualname__} and cannot ({exc}): "
+            "define the class in a module, or run with workers=1"
+        ) from None
+    return {family: cls}
 
 
 def _run_task(task: _Task, emit: Callable[[tuple[Any, ...]], None]) -> None:
     """Build the sequence and a fresh recognizer, restore memory, run the rest."""
+    for cls in task.domains.values():
+        register_domain(cls)  # a no-op in the parent's own process
     if task.torch_threads is not None:
         import torch
 
@@ -530,6 +564,7 @@ def evaluate(
                 f"instance cannot be pickled ({exc}); pass a name, path or factory"
             ) from None
 
+    domains = _worker_domains(suite) if use_children else {}
     probe = source.build(seeds[0])
     key = run_key(suite, split, seeds, probe, source)
     packages = [package_info()]  # read again at the end (module docstring)
@@ -597,7 +632,18 @@ def evaluate(
             if plan is not None:
                 start, replay_from, state = plan
                 tasks.append(
-                    _Task(source, suite, split, seed, start, replay_from, state, threads, progress)
+                    _Task(
+                        source,
+                        suite,
+                        split,
+                        seed,
+                        start,
+                        replay_from,
+                        state,
+                        threads,
+                        progress,
+                        domains,
+                    )
                 )
         if not use_children:
             for i, task in enumerate(tasks):

@@ -72,14 +72,14 @@ def ranking_metric(suite_id: str) -> Metric:
     guess per problem: precision = recall = accuracy). A suite the registry
     does not know is scored by macro F1.
     """
-    from gdgr_bench.domains import DOMAINS
+    from gdgr_bench.domains import domain_class
     from gdgr_bench.suites import get_suite
 
     try:
         family = get_suite(suite_id).spec.family
     except KeyError:
         return "f1"
-    return "f1" if DOMAINS.get(family).discrete_goals else "accuracy"
+    return "f1" if domain_class(family).discrete_goals else "accuracy"
 
 
 def encode_labels(true: Sequence[Any], guess: Sequence[Any]) -> tuple[np.ndarray, np.ndarray, int]:

@@ -66,11 +66,11 @@ def training_preset(name: str, family: str) -> dict[str, Any]:
             did-you-mean and the valid names): a misspelt name would otherwise
             read as "no preset" and train from the config's defaults.
     """
-    from gdgr_bench.domains import DOMAINS
+    from gdgr_bench.domains import DOMAINS, domain_families
 
     if name not in RECOGNIZERS and ":" not in name:
         raise KeyError(RECOGNIZERS.unknown_message(name))
-    if family not in DOMAINS:
+    if family not in domain_families():
         raise KeyError(DOMAINS.unknown_message(family))
     if name not in _PRESET_RECOGNIZERS:
         return {}

@@ -27,7 +27,6 @@ import functools
 import hashlib
 import json
 import re
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -36,9 +35,9 @@ from typing import Any
 import numpy as np
 
 from gdgr_bench.core import GRProblem, ObservationStep, ProblemKey
-from gdgr_bench.domains import Domain, Trajectory, make_domain
+from gdgr_bench.domains import BUILTIN_FAMILIES, Domain, Trajectory, domain_class, make_domain
 from gdgr_bench.observations import observed_indices
-from gdgr_bench.registry import Registry
+from gdgr_bench.registry import Registry, add_entry_points
 from gdgr_bench.suites.base import SUITE_FORMAT_VERSION, GDGRSequence, ProblemSpec, SuiteSpec
 from gdgr_bench.suites.cache import cache_path, load_arrays, save_arrays
 
@@ -73,6 +72,19 @@ def _weights_fingerprint() -> str:
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
+
+
+def _actor_fingerprint(family: str) -> str:
+    """What the cached trajectories of a ``family`` suite were rolled out by.
+
+    The package's families: their shipped weights. A user's family: its class
+    and :attr:`~gdgr_bench.domains.Domain.actor_version`, which its author
+    changes with the actor.
+    """
+    if family in BUILTIN_FAMILIES:
+        return _weights_fingerprint()
+    cls = domain_class(family)
+    return f"{cls.__module__}.{cls.__qualname__}-{cls.actor_version}"
 
 
 class Suite:
@@ -172,7 +184,8 @@ class Suite:
         prior = self._prior(domains)  # the problems' pool: equal domains, one handle
         variant = _stable_int([json.dumps(s.__dict__, sort_keys=True) for s in specs])
         content_hash = self.content_hash  # once: it hashes the whole spec
-        stamp = f"v{SUITE_FORMAT_VERSION}-{content_hash}-{variant:x}-{_weights_fingerprint()}"
+        actor = _actor_fingerprint(self.spec.family)
+        stamp = f"v{SUITE_FORMAT_VERSION}-{content_hash}-{variant:x}-{actor}"
         path = cache_path(self.suite_id, content_hash, f"{split}-{variant:x}", seed)
         arrays = load_arrays(path, stamp) if use_cache else None
         if arrays is None:
@@ -339,22 +352,14 @@ def _register_entry_points() -> None:
     Read when a suite id is not among those registered, or all are listed,
     not at import: the scan of the installed packages costs ~50 ms.
     """
-    from importlib.metadata import entry_points
 
-    for entry in entry_points(group=ENTRY_POINT_GROUP):
-        if entry.name in SUITES:
-            why = "is already registered"
-        elif is_package_suite(entry.name):  # refused as register_suite refuses it:
-            # get_suite does not check those suites, and the leaderboard ranks them
-            why = f"is in the package's own {RESERVED_NAMESPACE}/ namespace"
-        else:
-            SUITES.add(entry.name, entry.value)
-            continue
-        warnings.warn(
-            f"the suite {entry.name!r} of the entry point {entry.value!r} {why}; "
-            "the entry point is ignored",
-            stacklevel=2,
-        )
+    def refuse(name: str) -> str | None:
+        if is_package_suite(name):  # as register_suite refuses it: get_suite does not
+            # check the package's suites, and the leaderboard ranks them
+            return f"is in the package's own {RESERVED_NAMESPACE}/ namespace"
+        return None
+
+    add_entry_points(ENTRY_POINT_GROUP, SUITES, refuse)
 
 
 _register_standard()
@@ -372,7 +377,7 @@ def check_suite_spec(spec: SuiteSpec) -> None:
     Raises:
         ValueError: Naming the first fault (the problem's split and index).
     """
-    from gdgr_bench.domains import DOMAINS
+    from gdgr_bench.domains import domain_families
 
     if not isinstance(spec, SuiteSpec):
         raise ValueError(f"a suite is a SuiteSpec, got {type(spec).__name__}")
@@ -381,10 +386,11 @@ def check_suite_spec(spec: SuiteSpec) -> None:
             f"suite id {spec.suite_id!r} is not of the form 'namespace/name-vN' "
             "(lower-case letters, digits, '.', '_', '-'; e.g. 'you/minigrid-11x11-v0')"
         )
-    if spec.family not in DOMAINS:
+    families = domain_families()
+    if spec.family not in families:
         raise ValueError(
             f"suite {spec.suite_id}: family {spec.family!r} is not a domain family "
-            f"({', '.join(DOMAINS.names())})"
+            f"({', '.join(families)})"
         )
     if not spec.splits:
         raise ValueError(f"suite {spec.suite_id}: it has no splits")

@@ -1,0 +1,1 @@
+"""Worked examples: a domain family and a suite added as a user adds theirs."""

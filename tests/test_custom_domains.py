@@ -1,0 +1,311 @@
+"""A user's own domain family: the contract checker, registration, and every consumer.
+
+The worked example, Gymnasium's FrozenLake (``gdgr_bench.examples.frozen_lake``),
+reaches the package through the entry-point groups a user's package would use.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import subprocess
+import textwrap
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from _plugin import install_plugin, run_cli
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test
+
+from gdgr_bench.core import Goal, ObservationStep
+from gdgr_bench.domains import (
+    Domain,
+    DomainCheckError,
+    check_domain,
+    domain_class,
+    domain_families,
+    make_domain,
+    register_domain,
+)
+from gdgr_bench.domains.base import Trajectory
+from gdgr_bench.envs import actor_observer
+from gdgr_bench.examples.frozen_lake import FrozenLakeDomain
+from gdgr_bench.harness import evaluate
+from gdgr_bench.suites import ProblemSpec, SuiteSpec, get_suite, register_suite
+
+SUITE = "examples/frozen-lake-v0"
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        {"family": "minigrid", "lava": [[4, 4]]},
+        {"family": "pointmaze", "maze": "four-rooms-11x11"},
+        {"family": "panda-reach"},
+        {"family": "frozen-lake"},
+        {"family": "frozen-lake", "map_name": "4x4", "slippery": True},
+    ],
+    ids=lambda spec: "-".join(str(v) for v in spec.values())[:40],
+)
+def test_the_packages_families_and_the_example_pass_check_domain(spec: dict) -> None:
+    check_domain(spec)
+
+
+def test_the_example_is_found_through_its_entry_points() -> None:
+    assert "frozen-lake" in domain_families()
+    assert domain_class("frozen-lake") is FrozenLakeDomain
+    assert get_suite(SUITE).spec.family == "frozen-lake"
+
+
+class _Careless(FrozenLakeDomain):
+    """A family that breaks the contract in five ways at once."""
+
+    family = "careless-lake"
+
+    @property
+    def spec(self) -> dict:
+        return {"family": self.family, "desc": tuple(self.desc)}  # a tuple: not JSON's
+
+    def generate_trajectory(self, goal: Goal, noise: float, seed: int) -> Trajectory:
+        run = super().generate_trajectory(goal, noise, int(np.random.randint(1 << 30)))
+        steps = tuple(
+            ObservationStep(s.t, s.observation.astype(np.float64), s.action, s.state)
+            for s in run.steps
+        )
+        return Trajectory(run.goal, steps, run.success)
+
+    def actor_log_likelihood(self, steps, goal, noise):  # type: ignore[no-untyped-def]
+        return super().actor_log_likelihood(steps, goal, noise) + 0.1
+
+
+def test_check_domain_lists_every_fault() -> None:
+    register_domain(_Careless)
+    with pytest.raises(DomainCheckError) as caught:
+        check_domain(_Careless())
+    found = "\n".join(caught.value.problems)
+    assert "spec does not survive JSON" in found
+    assert "observations must be float32 arrays" in found
+    assert "must be deterministic in the seed" in found
+    assert "sum to" in found
+    with pytest.raises(DomainCheckError, match="is not registered"):
+
+        class Unregistered(FrozenLakeDomain):
+            family = "unregistered-lake"
+
+        check_domain(Unregistered())
+
+
+def test_register_domain_refuses_what_is_not_a_family() -> None:
+    class Taken(FrozenLakeDomain):
+        family = "minigrid"
+
+    class Twin(FrozenLakeDomain):
+        family = "frozen-lake"
+
+    class Badly(FrozenLakeDomain):
+        family = "Bad/Name"
+
+    class Abstract(Domain):
+        family = "abstract-lake"
+
+    with pytest.raises(ValueError, match="one of the package's own"):
+        register_domain(Taken)
+    with pytest.raises(ValueError, match="already registered by another class"):
+        register_domain(Twin)
+    with pytest.raises(ValueError, match="lower-case name"):
+        register_domain(Badly)
+    with pytest.raises(ValueError, match="does not implement the abstract members"):
+        register_domain(Abstract)
+    with pytest.raises(ValueError, match="subclass of gdgr_bench.domains.Domain"):
+        register_domain(dict)  # type: ignore[arg-type]
+    assert register_domain(FrozenLakeDomain) is FrozenLakeDomain  # again: a no-op
+    with pytest.raises(KeyError, match="Did you mean 'frozen-lake'"):
+        make_domain({"family": "frozen-lakes"})
+
+
+def _lake_oracle_by_enumeration(
+    domain: FrozenLakeDomain, goal: Goal, times: list[int], observability: float
+) -> dict[tuple, float]:
+    """``P(observed steps, which were kept | goal)`` by summing every action sequence."""
+    pi = domain.policy(goal)
+    out: dict[tuple, float] = {}
+    env = domain.goal_env(goal, "symbolic")
+    for actions in itertools.product(range(4), repeat=domain.max_steps):
+        xy, _ = env.reset(seed=0)
+        prob, steps = 1.0, []
+        for t, a in enumerate(actions):
+            cell = (int(xy[0]), int(xy[1]))
+            prob *= pi[cell[1] * domain.cols + cell[0], a]
+            steps.append((t, cell, a))
+            xy, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                break
+        length = len(steps)
+        if length < len(actions):  # the sequence's tail is never taken: count each once
+            if any(actions[length:]):
+                continue
+        k = max(1, math.floor(observability * length + 0.5))
+        if k != len(times) or times[-1] >= length:
+            continue
+        key = tuple(steps[t] for t in times)
+        out[key] = out.get(key, 0.0) + prob / math.comb(length, k)
+    return out
+
+
+def test_the_examples_oracle_model_is_exact_with_the_length_evidence() -> None:
+    # A 1x3 lake: 6 steps at most, 4^6 action sequences summed by brute force.
+    domain = FrozenLakeDomain(desc=["SFF"], rationality=1.0)
+    goal = domain.validate_goal("2x0")
+    for times in ([0], [1], [0, 2]):
+        exact = _lake_oracle_by_enumeration(domain, goal, times, 0.25)
+        assert exact
+        for (*observed,), probability in list(exact.items())[:6]:
+            steps = [
+                ObservationStep(t, np.zeros(4, np.float32), a, cell) for t, cell, a in observed
+            ]
+            ours = domain.observation_log_likelihood(steps, goal, 0.0, (0.25, False))
+            assert ours == pytest.approx(math.log(probability), rel=1e-9)
+
+
+def test_the_example_suite_runs_every_recognizer_that_fits_it_in_the_harness() -> None:
+    results = {
+        name: evaluate(name, SUITE, seeds=[0], config_overrides=config, progress=False)
+        for name, config in {
+            "oracle": None,
+            "proximity": None,
+            "graql": {"env_steps": 20_000},
+        }.items()
+    }
+    for name, result in results.items():
+        records = result.records
+        assert len(records) == 8 and all(r["status"] == "ok" for r in records), name
+    rg = evaluate("rg", SUITE, seeds=[0], progress=False)
+    assert {r["status"] for r in rg.records} == {"failed"}
+    assert "R&G needs a PDDL model" in json.dumps(rg.records[0]["failure"])
+
+
+def test_the_observer_env_and_the_pettingzoo_env_take_the_example() -> None:
+    env_id = "GDGR-FrozenLakeTest-v0"
+    if env_id not in gym.registry:
+        gym.register(
+            env_id,
+            entry_point="gdgr_bench.envs.observer:ObserverEnv",
+            kwargs={"suite": SUITE, "family": "frozen-lake"},
+        )
+    env = gym.make(env_id, render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    assert obs["state"].shape == (2,) and obs["observation"].shape == (64,)
+    assert env.render().shape == (400, 400, 3)
+    with pytest.raises(ValueError, match="register an id of its own"):
+        gym.make("GDGR-MiniGrid-v0", suite=SUITE)
+    parallel_api_test(actor_observer.parallel_env(domain={"family": "frozen-lake"}), 60)
+
+
+def test_a_new_actor_version_makes_cached_trajectories_stale(monkeypatch, tmp_path) -> None:
+    import gdgr_bench.suites as suites
+
+    monkeypatch.setenv("GDGR_BENCH_CACHE", str(tmp_path))
+    suite = get_suite(SUITE)
+    first = suite.sequence(seed=5, progress=False)
+    calls = []
+    real = suites._generate
+    monkeypatch.setattr(suites, "_generate", lambda *a, **k: calls.append(1) or real(*a, **k))
+    suite.sequence(seed=5, progress=False)
+    assert not calls  # cached
+    monkeypatch.setattr(FrozenLakeDomain, "actor_version", "2")
+    again = suite.sequence(seed=5, progress=False)
+    assert calls == [1]
+    assert [len(p.observations) for p in again.problems] == [
+        len(p.observations) for p in first.problems
+    ]
+
+
+def test_a_family_registered_in_process_reaches_the_workers(tmp_path, monkeypatch) -> None:
+    (tmp_path / "thin_ice.py").write_text(
+        textwrap.dedent(
+            """
+            from gdgr_bench.examples.frozen_lake import FrozenLakeDomain
+
+            class ThinIce(FrozenLakeDomain):
+                family = "thin-ice"
+            """
+        )
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from thin_ice import ThinIce  # type: ignore[import-not-found]
+
+    register_domain(ThinIce)
+    ice = {"family": "thin-ice", "map_name": "4x4"}
+    suite = register_suite(
+        SuiteSpec(
+            suite_id="tester/thin-ice-v0",
+            description="A user's family in the tests.",
+            family="thin-ice",
+            prior_domains=(ice,),
+            splits={"test": (ProblemSpec(ice, ("3x0", "2x3"), "2x3", 0.5),)},
+        )
+    )
+    result = evaluate("proximity", suite.suite_id, seeds=[0, 1], workers=2, progress=False)
+    assert [r["status"] for r in result.records] == ["ok", "ok"]
+
+
+def test_an_installed_packages_family_reaches_the_cli(tmp_path) -> None:
+    """A package declares a family and a suite on it; ``gdgr-bench`` runs them."""
+    env = install_plugin(
+        tmp_path,
+        "glacier",
+        """
+        from gdgr_bench.examples.frozen_lake import FrozenLakeDomain
+        from gdgr_bench.suites import ProblemSpec, SuiteSpec
+
+        class Glacier(FrozenLakeDomain):
+            family = "glacier"
+
+        def suite():
+            ice = {"family": "glacier", "map_name": "4x4"}
+            problem = ProblemSpec(ice, ("3x0", "2x3"), "2x3", 0.5)
+            return SuiteSpec("plugin/glacier-v0", "a plugin's family", "glacier",
+                             (ice,), {"test": (problem,)})
+        """,
+        """
+        [gdgr_bench.domains]
+        glacier = glacier:Glacier
+        broken = glacier:Missing
+        minigrid = glacier:Glacier
+
+        [gdgr_bench.suites]
+        plugin/glacier-v0 = glacier:suite
+        """,  # minigrid is one of the package's own families: ignored
+    )
+
+    def cli(*args: str) -> subprocess.CompletedProcess:
+        return run_cli(tmp_path, env, *args)
+
+    listed = cli("list")
+    families = listed.stdout.splitlines()[0]
+    assert "glacier," in families and "frozen-lake" in families
+    assert "broken (cannot be loaded:" in families  # the others still list
+    assert "the domain 'minigrid' of the entry point" in listed.stderr  # ignored
+    out = tmp_path / "run.json"
+    cli("run", "--recognizer", "oracle", "--suite", "plugin/glacier-v0", "--out", str(out))
+    cli("validate", str(out))
+    assert json.loads(out.read_text())["records"][0]["status"] == "ok"
+
+
+def test_workers_refuse_a_family_they_could_not_import() -> None:
+    namespace: dict = {}
+    exec(  # a class of no module, as a notebook cell or a pasted example makes
+        "from gdgr_bench.examples.frozen_lake import FrozenLakeDomain\n"
+        "class Pond(FrozenLakeDomain):\n    family = 'pond'\n",
+        namespace,
+    )
+    register_domain(namespace["Pond"])
+    pond = {"family": "pond", "map_name": "4x4"}
+    problem = ProblemSpec(pond, ("3x0", "2x3"), "2x3", 0.5)
+    register_suite(SuiteSpec("tester/pond-v0", "A pond.", "pond", (pond,), {"test": (problem,)}))
+    with pytest.raises(ValueError, match="define the class in a module, or run with workers=1"):
+        evaluate("proximity", "tester/pond-v0", seeds=[0, 1], workers=2, progress=False)
+    assert len(evaluate("proximity", "tester/pond-v0", seeds=[0, 1], progress=False).records) == 2
