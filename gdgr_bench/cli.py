@@ -16,7 +16,9 @@ Examples::
 
 from __future__ import annotations
 
+import functools
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, cast
 
@@ -124,6 +126,35 @@ def list_cmd() -> None:
     typer.echo("\nRecognizers:")
     for name in RECOGNIZERS.names():
         typer.echo(f"  {name}" + (f"  ({roles[name]})" if name in roles else ""))
+
+
+@app.command("check-domain")
+def check_domain_cmd(
+    domain: Annotated[
+        str,
+        typer.Argument(
+            help='A family name ("frozen-lake") or a domain spec as JSON '
+            '(\'{"family": "minigrid", "lava": [[4, 4]]}\').'
+        ),
+    ],
+    seed: Annotated[int, typer.Option(help="Seed of the goals and trajectories drawn.")] = 0,
+) -> None:
+    """Check a domain against the contract the benchmark relies on (check_domain)."""
+    import json
+
+    from gdgr_bench.domains import DomainCheckError, check_domain, make_domain
+
+    try:
+        spec = json.loads(domain) if domain.lstrip().startswith("{") else {"family": domain}
+        built = make_domain(spec)
+    except (KeyError, ValueError, TypeError) as exc:  # JSON's errors are ValueErrors
+        reason = exc.args[0] if exc.args else exc
+        raise _fail(f"cannot build the domain {domain!r}: {reason}") from None
+    try:
+        check_domain(built, seed=seed)
+    except DomainCheckError as exc:
+        raise _fail(str(exc), code=1) from None
+    typer.echo(f"{built.domain_id} ({type(built).__qualname__}) passes check_domain")
 
 
 @app.command()
@@ -387,6 +418,13 @@ def demo(
         Path | None,
         typer.Option(help="Also save each step's top-down picture (rgb_array) as PNG here."),
     ] = None,
+    suite: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Stream a problem of this suite instead (repeatable; any registered suite, "
+            "a user's family's too)."
+        ),
+    ] = None,
 ) -> None:
     """Stream one GR problem of each domain: the observer's view, the guesses, the true goal."""
     import gymnasium as gym
@@ -397,6 +435,7 @@ def demo(
     from gdgr_bench.envs.observer import ObserverEnv
     from gdgr_bench.harness.evaluate import MAX_SEED
     from gdgr_bench.recognizers import make_recognizer
+    from gdgr_bench.suites import get_suite
 
     if not 0 <= seed <= MAX_SEED:
         raise _fail(f"--seed must be an integer from 0 to 2**32 - 1, got {seed}")
@@ -404,14 +443,29 @@ def demo(
         make_recognizer(recognizer, seed=seed)  # a bad name fails before any env starts
     except (KeyError, ValueError) as exc:
         raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+    render_mode = None if pictures is None else "rgb_array"
+    envs: dict[str, Callable[[], gym.Env]] = {
+        env_id: functools.partial(gym.make, env_id, render_mode=render_mode)
+        for env_id in OBSERVER_ENV_IDS
+    }
+    if suite:
+        try:
+            envs = {
+                s: functools.partial(
+                    ObserverEnv, suite=get_suite(s).suite_id, render_mode=render_mode
+                )
+                for s in suite
+            }
+        except (KeyError, ValueError) as exc:
+            raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
     if pictures is not None:
         _ensure_folder(pictures, "the pictures")
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
-    for env_id in OBSERVER_ENV_IDS:
-        env = gym.make(env_id, render_mode=None if pictures is None else "rgb_array")
+    for label, make_env in envs.items():
+        env = make_env()
         observer = cast(ObserverEnv, env.unwrapped)
         obs, info = env.reset(seed=seed)
-        _console.rule(f"{env_id}  (problem {info['problem_index']} of {observer.suite.suite_id})")
+        _console.rule(f"{label}  (problem {info['problem_index']} of {observer.suite.suite_id})")
         typer.echo(
             f"domain {info['domain'].domain_id}, candidate goals {list(info['goal_names'])}, "
             f"observability {info['observability']:.0%}, noise {info['noise']}: "
@@ -439,7 +493,7 @@ def demo(
         )
         if pictures is not None:
             frames.append(env.render())  # the last: the true goal starred
-            _save_pictures(frames, pictures / env_id)
+            _save_pictures(frames, pictures / label.replace("/", "__"))
         env.close()
 
 

@@ -24,8 +24,10 @@ def install_plugin(folder: Path, module: str, source: str, entry_points: str) ->
     return {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), *sys.path])}
 
 
-def run_cli(folder: Path, env: dict[str, str], *args: str) -> subprocess.CompletedProcess[str]:
-    """``gdgr-bench ARGS`` in ``folder``; fails the test, with its output, unless it exits 0."""
+def run_cli(
+    folder: Path, env: dict[str, str], *args: str, expect: int = 0
+) -> subprocess.CompletedProcess[str]:
+    """``gdgr-bench ARGS`` in ``folder``; the test fails, with its output, on another exit code."""
     run = subprocess.run(
         [sys.executable, "-m", "gdgr_bench.cli", *args],
         cwd=folder,
@@ -34,5 +36,5 @@ def run_cli(folder: Path, env: dict[str, str], *args: str) -> subprocess.Complet
         text=True,
         check=False,
     )
-    assert run.returncode == 0, run.stdout + run.stderr
+    assert run.returncode == expect, run.stdout + run.stderr
     return run

@@ -264,6 +264,13 @@ def test_an_installed_packages_family_reaches_the_cli(tmp_path) -> None:
         class Glacier(FrozenLakeDomain):
             family = "glacier"
 
+        class Careless(Glacier):
+            family = "careless"
+
+            def generate_trajectory(self, goal, noise, seed):  # a new seed at every call
+                self.calls = getattr(self, "calls", 0) + 1
+                return super().generate_trajectory(goal, noise, seed + self.calls)
+
         def suite():
             ice = {"family": "glacier", "map_name": "4x4"}
             problem = ProblemSpec(ice, ("3x0", "2x3"), "2x3", 0.5)
@@ -273,6 +280,7 @@ def test_an_installed_packages_family_reaches_the_cli(tmp_path) -> None:
         """
         [gdgr_bench.domains]
         glacier = glacier:Glacier
+        careless = glacier:Careless
         broken = glacier:Missing
         minigrid = glacier:Glacier
 
@@ -281,8 +289,8 @@ def test_an_installed_packages_family_reaches_the_cli(tmp_path) -> None:
         """,  # minigrid is one of the package's own families: ignored
     )
 
-    def cli(*args: str) -> subprocess.CompletedProcess:
-        return run_cli(tmp_path, env, *args)
+    def cli(*args: str, expect: int = 0) -> subprocess.CompletedProcess:
+        return run_cli(tmp_path, env, *args, expect=expect)
 
     listed = cli("list")
     families = listed.stdout.splitlines()[0]
@@ -293,6 +301,11 @@ def test_an_installed_packages_family_reaches_the_cli(tmp_path) -> None:
     cli("run", "--recognizer", "oracle", "--suite", "plugin/glacier-v0", "--out", str(out))
     cli("validate", str(out))
     assert json.loads(out.read_text())["records"][0]["status"] == "ok"
+    assert "passes check_domain" in cli("check-domain", "glacier").stdout
+    refused = cli("check-domain", "careless", expect=1)
+    assert "must be deterministic in the seed" in " ".join(refused.stderr.split())
+    cli("demo", "--suite", "plugin/glacier-v0", "--pictures", "pictures")
+    assert len(list((tmp_path / "pictures").glob("plugin__glacier-v0_*.png"))) >= 2
 
 
 def test_workers_refuse_a_family_they_could_not_import() -> None:
