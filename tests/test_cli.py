@@ -182,8 +182,19 @@ def test_export_writes_one_row_a_problem_that_the_aggregates_agree_with(runs, tm
         assert accuracy == pytest.approx(doc["aggregates"]["overall"]["accuracy"]["mean"])
         assert {r["tag_observability"] for r in mine} == {"0.3", "1"}  # tags as recorded
         assert all(r["suite"] == TINY and r["adapt_goals_env_steps"] != "" for r in mine)
+    for row in rows:  # right at the end, and from converged_at on
+        assert (row["converged_at"] == "") == (row["correct"] == "0")
     refused = runner.invoke(app, ["export", *files, "--out", str(out)])
     assert refused.exit_code == 2 and "--force" in refused.output
+
+
+def test_converged_at_is_the_share_seen_when_the_guess_turned_right_for_good():
+    from gdgr_bench.harness.export import converged_at
+
+    assert converged_at([0, 1, 1, 0, 1, 1], true_index=1) == pytest.approx(5 / 6)
+    assert converged_at([1, 1, 1], true_index=1) == pytest.approx(1 / 3)
+    assert converged_at([1, 0], true_index=1) is None
+    assert converged_at([], true_index=0) is None
 
 
 def test_continuous_goal_suite_reports_and_plots_accuracy(tmp_path):

@@ -6,8 +6,9 @@
 Each row is one record of one results file, with the run it came from
 (recognizer, suite, split, seed), the problem's conditions (every tag, as
 ``tag_<name>``), the answer and the guess, the probability the final
-posterior gave the true goal, how often the online guesses were right, and
-each adaptation phase's cost. The scores a paper reports are in the results
+posterior gave the true goal, how often the online guesses were right and
+when they turned right for good (:func:`converged_at`), and each adaptation
+phase's cost. The scores a paper reports are in the results
 file's aggregates (with their intervals); this table is for analyses of
 one's own, and nothing in it is computed that the records do not hold.
 """
@@ -23,7 +24,14 @@ from typing import Any
 from gdgr_bench.harness.aggregates import PHASES, guess_label
 from gdgr_bench.harness.results import Results
 
-__all__ = ["COST_FIELDS", "RUN_COLUMNS", "PROBLEM_COLUMNS", "table_rows", "write_csv"]
+__all__ = [
+    "COST_FIELDS",
+    "PROBLEM_COLUMNS",
+    "RUN_COLUMNS",
+    "converged_at",
+    "table_rows",
+    "write_csv",
+]
 
 #: What a row says of the run it came from.
 RUN_COLUMNS = ("recognizer", "privileged", "suite", "split", "seed")
@@ -41,12 +49,28 @@ PROBLEM_COLUMNS = (
     "trajectory_length",
     "p_true",
     "online_accuracy",
+    "converged_at",
     "mean_latency_s",
 )
 #: Each phase's cost fields, as ``<phase>_<field>`` columns.
 COST_FIELDS = ("env_steps", "wall_s", "cpu_s")
 
 Source = str | os.PathLike[str] | Results
+
+
+def converged_at(guesses: Sequence[int], true_index: int) -> float | None:
+    """The share of the observations seen when the guess turned right for good.
+
+    ``k / n`` for the first ``k`` after which every online guess named the
+    true goal (the *convergence point* of online GR); ``None`` where the last
+    guess was wrong or there were none.
+    """
+    if not guesses or guesses[-1] != true_index:
+        return None
+    k = len(guesses)
+    while k > 1 and guesses[k - 2] == true_index:
+        k -= 1
+    return k / len(guesses)
 
 
 def _problem(record: dict[str, Any]) -> dict[str, Any]:
@@ -71,6 +95,7 @@ def _problem(record: dict[str, Any]) -> dict[str, Any]:
         "online_accuracy": (
             sum(g == record["true_index"] for g in guesses) / len(guesses) if guesses else ""
         ),
+        "converged_at": "" if (at := converged_at(guesses, record["true_index"])) is None else at,
         "mean_latency_s": sum(latency) / len(latency) if latency else "",
     }
 
