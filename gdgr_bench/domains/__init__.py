@@ -86,8 +86,9 @@ def register_domain(cls: type[Domain]) -> type[Domain]:
     Registering the same class again (a notebook cell rerun) is a no-op. Run
     :func:`check_domain` on one of its domains before you build suites on it.
     For the CLI and other processes, declare it as an entry point instead
-    (module docstring); ``evaluate(..., workers=N)`` hands the families
-    registered here to its workers, which import the class by its module.
+    (module docstring); ``evaluate(..., workers=N)`` hands a suite's family,
+    where it was registered here, to its workers, which import the class by
+    its module.
 
     Raises:
         ValueError: If ``cls`` is not a concrete :class:`Domain` subclass with a

@@ -798,6 +798,13 @@ class MiniGridDomain(Domain):
             *sampling,
         )
 
+    def draw_map(self, ax: Any) -> tuple[int, int, bool]:
+        """Walls grey and lava orange, cell by cell: x across, y down as MiniGrid draws it."""
+        from gdgr_bench.envs.picture import draw_cell_map
+
+        draw_cell_map(ax, self._wall_mask.T, self._lava_mask.T)  # the masks are [x, y]
+        return 0, 1, True
+
     # -------------------------------------------------------------------- PDDL
     def to_pddl(self, goal: Goal | str) -> tuple[str, str]:
         """PDDL ``(domain_text, problem_text)`` for reaching ``goal``."""

@@ -448,6 +448,13 @@ class PandaReachDomain(Domain):
         """End-effector position of a step, float32 ``(3,)``."""
         return np.asarray(step.observation[:3], dtype=np.float32).copy()
 
+    def draw_map(self, ax: Any) -> tuple[int, int, bool]:
+        """The goal workspace seen from above, dashed: x across, y up (names give z)."""
+        from gdgr_bench.envs.picture import draw_box
+
+        draw_box(ax, GOAL_LOW, GOAL_HIGH, "m")
+        return 0, 1, False
+
     # -------------------------------------------------------------- envs built
     def _build_env(self, goal: Goal | None, view: View) -> gym.Env:
         return PandaReachGoalEnv(

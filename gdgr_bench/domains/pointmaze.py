@@ -664,6 +664,13 @@ class PointMazeDomain(Domain):
         cell = (int(goal.coords[0]), int(goal.coords[1]))
         return self.planner.path_distance(step.observation[:2], cell)
 
+    def draw_map(self, ax: Any) -> tuple[int, int, bool]:
+        """The maze's walls grey: column across, row down (goals are ``(row, col)``)."""
+        from gdgr_bench.envs.picture import draw_cell_map
+
+        draw_cell_map(ax, np.asarray(self.maze_map) == 1)
+        return 1, 0, True
+
     # -------------------------------------------------------------- envs built
     def _task_env(self, goal: Goal | None) -> PointMazeTaskEnv:
         return PointMazeTaskEnv(

@@ -10,7 +10,9 @@ included):
 * the map: MiniGrid's walls (grey) and lava (orange), cell by cell, x to the
   right and y down as MiniGrid draws it; PointMaze's walls, column to the
   right and row down; PandaReach's goal workspace seen from above (x, y), each
-  goal's name giving its height too;
+  goal's name giving its height too; a family of one's own, its
+  :meth:`~gdgr_bench.domains.base.Domain.draw_map` (:func:`draw_cell_map`
+  and :func:`draw_box` help), else plain axes of two goal coordinates;
 * every candidate goal, by name, and the observer's current guess ringed;
 * the observed positions so far (the steps between them were not seen), the
   last one larger;
@@ -35,12 +37,8 @@ if TYPE_CHECKING:
 
     from gdgr_bench.domains.base import Domain
 
-__all__ = ["FAMILIES", "problem_picture"]
+__all__ = ["draw_box", "draw_cell_map", "problem_picture"]
 
-#: The domain families whose maps :func:`problem_picture` draws itself; any
-#: other family's picture is its :meth:`~gdgr_bench.domains.base.Domain.draw_map`,
-#: or plain axes of the first two goal coordinates.
-FAMILIES = ("minigrid", "pointmaze", "panda-reach")
 
 _WALL = (0.55, 0.55, 0.55)
 _LAVA = (0.95, 0.55, 0.15)
@@ -68,47 +66,39 @@ def _cell_map(blocked: np.ndarray, hazard: np.ndarray | None = None) -> np.ndarr
     return image
 
 
-def _draw_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
-    """Draw the domain's background; ``(horizontal index, vertical index, y down)``.
+def draw_cell_map(
+    ax: Axes,
+    blocked: np.ndarray,
+    hazard: np.ndarray | None = None,
+) -> None:
+    """Draw a grid map ``[row, column]`` across the picture, row 0 at the top.
 
-    The indices pick the goal coordinates plotted across and up the picture.
+    For a domain's :meth:`~gdgr_bench.domains.base.Domain.draw_map`: floor,
+    ``blocked`` cells (walls) grey, ``hazard`` cells (lava, holes) orange,
+    each cell centred on its integer coordinates.
     """
+    rows, cols = blocked.shape
+    ax.imshow(_cell_map(blocked, hazard), extent=(-0.5, cols - 0.5, rows - 0.5, -0.5))
+
+
+def draw_box(
+    ax: Axes, low: Sequence[float] | np.ndarray, high: Sequence[float] | np.ndarray, units: str
+) -> None:
+    """Draw a dashed box from ``low`` to ``high`` (x, y) on a blank floor, axes in ``units``."""
     from matplotlib.patches import Rectangle
 
-    from gdgr_bench.domains.minigrid import MiniGridDomain
-    from gdgr_bench.domains.panda import GOAL_HIGH, GOAL_LOW, PandaReachDomain
-    from gdgr_bench.domains.pointmaze import PointMazeDomain
-
-    if isinstance(domain, MiniGridDomain):
-        walls, lava = domain.wall_mask, domain.lava_mask  # indexed [x, y]
-        n = walls.shape[0]
-        ax.imshow(_cell_map(walls.T, lava.T), extent=(-0.5, n - 0.5, n - 0.5, -0.5))
-        return 0, 1, True
-    if isinstance(domain, PointMazeDomain):
-        grid = np.asarray(domain.maze_map) == 1  # indexed [row, col]
-        rows, cols = grid.shape
-        ax.imshow(_cell_map(grid), extent=(-0.5, cols - 0.5, rows - 0.5, -0.5))
-        return 1, 0, True
-    if isinstance(domain, PandaReachDomain):
-        ax.set_facecolor(_FLOOR)
-        ax.add_patch(
-            Rectangle(
-                (GOAL_LOW[0], GOAL_LOW[1]),
-                GOAL_HIGH[0] - GOAL_LOW[0],
-                GOAL_HIGH[1] - GOAL_LOW[1],
-                fill=False,
-                ls="--",
-                ec=_WALL,
-            )
+    ax.set_facecolor(_FLOOR)
+    ax.add_patch(
+        Rectangle(
+            (low[0], low[1]), high[0] - low[0], high[1] - low[1], fill=False, ls="--", ec=_WALL
         )
-        ax.set_xlabel("x (m)", fontsize=7)
-        ax.set_ylabel("y (m)", fontsize=7)
-        return 0, 1, False
-    raise AssertionError(f"{domain.family} is one of FAMILIES but has no map here")
+    )
+    ax.set_xlabel(f"x ({units})", fontsize=7)
+    ax.set_ylabel(f"y ({units})", fontsize=7)
 
 
-def _draw_other_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
-    """A user's family: its own :meth:`~Domain.draw_map`, or plain axes of goal coordinates."""
+def _draw_map(ax: Axes, domain: Domain) -> tuple[int, int, bool]:
+    """The domain's :meth:`~Domain.draw_map`, or plain axes of its goal coordinates."""
     drawn = domain.draw_map(ax)
     if drawn is not None:
         return drawn
@@ -155,7 +145,7 @@ def problem_picture(
     fig = Figure(figsize=(pixels / dpi, pixels / dpi), dpi=dpi)
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_axes((0.12, 0.1, 0.83, 0.8))
-    h, v, y_down = (_draw_map if domain.family in FAMILIES else _draw_other_map)(ax, domain)
+    h, v, y_down = _draw_map(ax, domain)
     dim = len(goals[0].coords)
     coords = _plane(np.asarray([g.coords for g in goals], dtype=np.float64))
     ax.scatter(coords[:, h], coords[:, v], s=120, marker="s", c=_GOAL, alpha=0.8, zorder=3)
@@ -190,7 +180,7 @@ def problem_picture(
         ax.plot(seen[:, h], seen[:, v], color=_PATH, lw=0.8, alpha=0.4, zorder=4)
         ax.scatter(seen[:, h], seen[:, v], s=12, c=_PATH, zorder=5)
         ax.scatter(seen[-1, h], seen[-1, v], s=70, c=_PATH, zorder=5)
-    if domain.family not in ("minigrid", "pointmaze"):  # no map to frame it: fit what is drawn
+    if not ax.images:  # no map image to frame the picture (Panda's box): fit what is drawn
         ax.autoscale()
         ax.margins(0.08)
     if y_down and not ax.yaxis_inverted():

@@ -413,12 +413,12 @@ class FrozenLakeDomain(Domain):
 
     # ---------------------------------------------------------------- picture
     def draw_map(self, ax: Any) -> tuple[int, int, bool]:
-        """Ice light, holes dark blue, the start ringed: x across, y down."""
-        colours = {"F": (0.86, 0.93, 0.98), "S": (0.86, 0.93, 0.98), "H": (0.12, 0.25, 0.45)}
-        image = np.asarray([[colours[c] for c in row] for row in self.desc])
-        ax.imshow(image, extent=(-0.5, self.cols - 0.5, self.rows - 0.5, -0.5))
-        start = "".join(self.desc).index("S")
-        y, x = divmod(start, self.cols)
+        """Holes orange on the ice, the start lettered: x across, y down."""
+        from gdgr_bench.envs.picture import draw_cell_map
+
+        cells = np.asarray([list(row) for row in self.desc])
+        draw_cell_map(ax, np.zeros(cells.shape, dtype=bool), cells == "H")
+        y, x = divmod("".join(self.desc).index("S"), self.cols)
         ax.annotate("S", (x, y), ha="center", va="center", fontsize=9, color="#555555")
         return 0, 1, True
 
