@@ -91,7 +91,10 @@ def _static(domain: Domain, found: _Findings) -> None:
 def _spec(domain: Domain, found: _Findings) -> None:
     from gdgr_bench.domains import make_domain
 
+    faults = len(found.problems)
     spec = found.run("spec", lambda: domain.spec)
+    if len(found.problems) > faults:  # it raised: said
+        return
     if not isinstance(spec, dict):
         found.add(f"spec must be a dict, got {type(spec).__name__}")
         return

@@ -47,8 +47,6 @@ from gdgr_bench.suites.base import ProblemSpec, SuiteSpec
 
 __all__ = ["PRIOR_LAKES", "FrozenLakeDomain", "frozen_lake_suite"]
 
-#: FrozenLake's actions, in its order.
-ACTIONS = ("left", "down", "right", "up")
 _GAMMA = 0.95
 
 
@@ -132,6 +130,9 @@ class _GoalConditionedLake(gym.Env):
 class FrozenLakeDomain(Domain):
     """Gymnasium's FrozenLake as a GDGR domain family (``"frozen-lake"``).
 
+    Actions are FrozenLake's: 0 left, 1 down, 2 right, 3 up. The observer
+    view is the cell one-hot; the symbolic state is the cell ``(x, y)``.
+
     Args:
         desc: The lake's rows: ``S`` the start, ``F`` ice, ``H`` holes; a
             ``G`` is read as ice (the goal is the problem's). Default:
@@ -145,7 +146,7 @@ class FrozenLakeDomain(Domain):
 
     Raises:
         ValueError: For a lake without exactly one start, with other letters,
-            ragged rows, or a start with no frozen cell to reach.
+            ragged rows, or no frozen cell to reach.
     """
 
     family = "frozen-lake"
