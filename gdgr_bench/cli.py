@@ -128,6 +128,30 @@ def list_cmd() -> None:
         typer.echo(f"  {name}" + (f"  ({roles[name]})" if name in roles else ""))
 
 
+@app.command("check-recognizer")
+def check_recognizer_cmd(
+    recognizer: Annotated[
+        str,
+        typer.Argument(help="Registry name or import path (mypkg.mod:MyRecognizer)."),
+    ],
+    suite: Annotated[str, typer.Option(help="Suite whose problems it plays.")] = (
+        "gdgr/minigrid-tiny-v0"
+    ),
+    problems: Annotated[int, typer.Option(help="How many problems to play.")] = 4,
+    seed: Annotated[int, typer.Option(help="Sequence seed.")] = 0,
+) -> None:
+    """Check a recognizer against the Protocol on real problems (check_recognizer)."""
+    from gdgr_bench.recognizers import RecognizerCheckError, check_recognizer
+
+    try:
+        check_recognizer(recognizer, suite, seed=seed, max_problems=problems)
+    except RecognizerCheckError as exc:
+        raise _fail(str(exc), code=1) from None
+    except (KeyError, ValueError) as exc:  # an unknown name, path or suite
+        raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+    typer.echo(f"{recognizer} passes check_recognizer on {problems} problems of {suite}")
+
+
 @app.command("check-domain")
 def check_domain_cmd(
     domain: Annotated[

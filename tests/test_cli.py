@@ -530,3 +530,20 @@ def test_run_replaces_another_runs_file_only_with_force(runs, tmp_path):
     result = runner.invoke(app, [*args, "--seeds", "0", "1", "--no-progress", "--force"])
     assert result.exit_code == 0, result.output
     assert json.loads(out.read_text())["recognizer"]["name"] == "proximity"
+
+
+def test_check_recognizer_passes_a_floor_and_fails_a_broken_one_naming_why(tmp_path, monkeypatch):
+    result = runner.invoke(app, ["check-recognizer", "proximity", "--problems", "2"])
+    assert result.exit_code == 0 and "passes check_recognizer" in result.output
+    (tmp_path / "lopsided.py").write_text(
+        "import numpy as np\n"
+        "from gdgr_bench.recognizers.floors import UniformRecognizer\n"
+        "class Lopsided(UniformRecognizer):\n"
+        "    def posterior(self):\n"
+        "        return np.full(len(self._posterior), 0.9)\n"
+    )
+    monkeypatch.chdir(tmp_path)  # a file of the working directory, as the README says
+    result = runner.invoke(app, ["check-recognizer", "lopsided:Lopsided", "--problems", "1"])
+    assert result.exit_code == 1 and "sums to" in " ".join(result.output.split())
+    result = runner.invoke(app, ["check-recognizer", "nope"])
+    assert result.exit_code == 2 and "unknown recognizer 'nope'" in result.output
