@@ -62,7 +62,7 @@ from typing import Any, Literal
 import numpy as np
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
-from gdgr_bench.domains.minigrid_pddl import compile_observations, ground_observation
+from gdgr_bench.domains.minigrid_pddl import compile_observations
 
 try:  # installed: baselines/ is the package gdgr_bench.baselines
     from gdgr_bench.baselines import planner, sas
@@ -148,8 +148,7 @@ class RamirezGeffnerRecognizer:
 
     Satisfies :class:`gdgr_bench.recognizers.protocol.Recognizer` with
     ``view="pddl"``: it needs ``domain.to_pddl(goal)`` and, to ground observed
-    steps, either a ``domain.pddl_action(step)`` method or a MiniGrid-style
-    domain (``size``, ``walls``, ``lava`` and ``state = (x, y, dir)``).
+    steps, ``domain.pddl_action(step)`` (a domain with ``supports_pddl``).
 
     Args:
         config: Parameters (defaults: :class:`RGConfig`).
@@ -271,28 +270,12 @@ class RamirezGeffnerRecognizer:
         """
         if self._domain is None:
             raise ValueError("observe called before adapt_domain")
-        grounded = self._ground(step)
+        grounded = self._domain.pddl_action(step)
         if grounded is None:
             self.stats["skipped_observations"] += 1
             return
         self._observed.append(grounded)
         self._posterior = None
-
-    def _ground(self, step: ObservationStep) -> str | None:
-        hook = getattr(self._domain, "pddl_action", None)
-        if callable(hook):
-            return hook(step)
-        if step.state is None:
-            raise ValueError(f"R&G needs ObservationStep.state to ground step t={step.t}")
-        try:
-            size, walls, lava = self._domain.size, self._domain.walls, self._domain.lava
-        except AttributeError:
-            raise ValueError(
-                f"cannot ground observations of {self._domain!r}: it has no pddl_action(step) "
-                "and no MiniGrid size/walls/lava"
-            ) from None
-        action = int(np.asarray(step.action).reshape(-1)[0])
-        return ground_observation(size, walls, lava, step.state, action)
 
     def costs(self, goal: Goal, observed: Sequence[str] | None = None) -> tuple[float, float]:
         """``(c(G, O), c(G, not O))`` for the current (or given) observations.

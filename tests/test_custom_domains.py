@@ -169,7 +169,7 @@ def test_the_examples_oracle_model_is_exact_with_the_length_evidence() -> None:
             assert ours == pytest.approx(math.log(probability), rel=1e-9)
 
 
-def test_the_example_suite_runs_every_recognizer_that_fits_it_in_the_harness() -> None:
+def test_the_example_suite_runs_the_reference_recognizers_in_the_harness() -> None:
     results = {
         name: evaluate(name, SUITE, seeds=[0], config_overrides=config, progress=False)
         for name, config in {
@@ -181,9 +181,13 @@ def test_the_example_suite_runs_every_recognizer_that_fits_it_in_the_harness() -
     for name, result in results.items():
         records = result.records
         assert len(records) == 8 and all(r["status"] == "ok" for r in records), name
-    rg = evaluate("rg", SUITE, seeds=[0], progress=False)
-    assert {r["status"] for r in rg.records} == {"failed"}
-    assert "R&G needs a PDDL model" in json.dumps(rg.records[0]["failure"])
+    rg = evaluate("rg", SUITE, seeds=[0], progress=False)  # through the example's PDDL model
+    assert {r["status"] for r in rg.records} == {"ok"}
+    slippery = {"family": "frozen-lake", "map_name": "4x4", "slippery": True}
+    problem = ProblemSpec(slippery, ("3x0", "2x3"), "2x3", 0.5)
+    register_suite(SuiteSpec("tester/slippery-v0", "Ice.", "frozen-lake", (), {"test": (problem,)}))
+    refused = evaluate("rg", "tester/slippery-v0", seeds=[0], progress=False)
+    assert "R&G needs a PDDL model" in json.dumps(refused.records[0]["failure"])
 
 
 def test_the_observer_env_and_the_pettingzoo_env_take_the_example() -> None:

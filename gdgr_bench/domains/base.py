@@ -392,3 +392,16 @@ class Domain(ABC):
             NotImplementedError: For domains with no symbolic model.
         """
         raise NotImplementedError(f"{self.family} has no PDDL model")
+
+    def pddl_action(self, step: ObservationStep) -> str | None:
+        """The grounded action of :meth:`to_pddl`'s model that an observed step took.
+
+        R&G compiles the observations from these (``"(move-forward c1x1 c2x1
+        east)"``). ``None`` for a step the model cannot hold (MiniGrid's
+        model forbids lava: a step into it ends the episode).
+
+        Raises:
+            NotImplementedError: For domains with no symbolic model.
+            ValueError: For a step that cannot be grounded.
+        """
+        raise NotImplementedError(f"{self.family} has no PDDL model")

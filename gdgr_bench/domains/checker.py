@@ -333,6 +333,24 @@ def _actor(domain: Domain, goals: tuple[Goal, Goal], seed: int, found: _Findings
     distance = found.run("goal_distance", lambda: domain.goal_distance(steps[0], goal))
     if distance is not None and not (np.isfinite(distance) and distance >= 0):
         found.add(f"goal_distance must be a finite number >= 0, got {distance!r}")
+    if domain.supports_pddl:
+        _pddl(domain, goal, steps[0], found)
+
+
+def _pddl(domain: Domain, goal: Goal, step: ObservationStep, found: _Findings) -> None:
+    """``to_pddl`` gives PDDL text and ``pddl_action`` grounds an observed step (R&G's needs)."""
+    texts = found.run(f"to_pddl({goal.name!r})", partial(domain.to_pddl, goal))
+    if texts is not None and not (
+        isinstance(texts, tuple)
+        and len(texts) == 2
+        and all(isinstance(t, str) and t.lstrip().startswith("(define") for t in texts)
+    ):
+        found.add("to_pddl must return (domain_text, problem_text), each a PDDL (define ...)")
+    grounded = found.run("pddl_action(step)", partial(domain.pddl_action, step))
+    if grounded is not None and not (isinstance(grounded, str) and grounded.startswith("(")):
+        found.add(
+            f"pddl_action must give a grounded action like '(move c0x0 c1x0)', got {grounded!r}"
+        )
 
 
 def _check_action_distribution(

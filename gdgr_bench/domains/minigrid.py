@@ -798,6 +798,19 @@ class MiniGridDomain(Domain):
             *sampling,
         )
 
+    def pddl_action(self, step: ObservationStep) -> str | None:
+        """The grounded action of an observed step (:func:`~.minigrid_pddl.ground_observation`).
+
+        Raises:
+            ValueError: For a step without its state, or one that cannot be grounded.
+        """
+        from gdgr_bench.domains.minigrid_pddl import ground_observation
+
+        if step.state is None:
+            raise ValueError(f"R&G needs ObservationStep.state to ground step t={step.t}")
+        action = int(np.asarray(step.action).reshape(-1)[0])
+        return ground_observation(self.size, self.walls, self.lava, step.state, action)
+
     def draw_map(self, ax: Any) -> tuple[int, int, bool]:
         """Walls grey and lava orange, cell by cell: x across, y down as MiniGrid draws it."""
         from gdgr_bench.envs.picture import draw_cell_map

@@ -23,8 +23,10 @@ What a family needs (:class:`~gdgr_bench.domains.Domain`):
   transition table, ``pi(a | s) ~ exp(-rationality * d(s, a))`` with
   ``d(s, a) = log Q(s, a) / log gamma`` the expected discounted steps to
   the goal after ``a``, solved by value iteration on ``FrozenLakeEnv.P``;
-* optionally a **symbolic view** (``(x, y)``, for GRAQL) and a **map** for
-  the observer env's pictures (:meth:`FrozenLakeDomain.draw_map`).
+* optionally a **symbolic view** (``(x, y)``, for GRAQL), a **PDDL model**
+  (:meth:`FrozenLakeDomain.to_pddl` and :meth:`FrozenLakeDomain.pddl_action`,
+  for R&G; deterministic ice only) and a **map** for the observer env's
+  pictures (:meth:`FrozenLakeDomain.draw_map`).
 
 ``gdgr_bench.domains.check_domain({"family": "frozen-lake"})`` checks all of
 it, and ``tests/test_custom_domains.py`` runs the harness, the observer env
@@ -48,6 +50,33 @@ from gdgr_bench.suites.base import ProblemSpec, SuiteSpec
 __all__ = ["PRIOR_LAKES", "FrozenLakeDomain", "frozen_lake_suite"]
 
 _GAMMA = 0.95
+#: PDDL names of FrozenLake's actions, in its order, and their moves ``(dx, dy)``.
+_DIRECTIONS = ("left", "down", "right", "up")
+_MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+
+# STRIPS with typing, for R&G (needs deterministic ice). Holes are cells the
+# actor may step into (it is Boltzmann-rational, not optimal) but not leave:
+# there the episode ends. ``bump`` is a move against the lake's edge, which
+# FrozenLake allows and which changes nothing: it exists so that such an
+# observed step can be compiled (as MiniGrid's model does).
+_PDDL_DOMAIN = """\
+(define (domain frozen-lake)
+  (:requirements :strips :typing)
+  (:types cell dir)
+  (:predicates
+    (at ?c - cell)
+    (safe ?c - cell)
+    (adj ?from ?to - cell ?d - dir)
+    (edge ?c - cell ?d - dir))
+  (:action move
+    :parameters (?from ?to - cell ?d - dir)
+    :precondition (and (at ?from) (safe ?from) (adj ?from ?to ?d))
+    :effect (and (not (at ?from)) (at ?to)))
+  (:action bump
+    :parameters (?c - cell ?d - dir)
+    :precondition (and (at ?c) (safe ?c) (edge ?c ?d))
+    :effect (and)))
+"""
 
 
 class _OneHotCell(gym.ObservationWrapper):
@@ -127,6 +156,11 @@ class _GoalConditionedLake(gym.Env):
             env.close()
 
 
+def _cell_name(x: float, y: float) -> str:
+    """PDDL object name of cell ``(x, y)``: ``"c3x4"``."""
+    return f"c{int(x)}x{int(y)}"
+
+
 class FrozenLakeDomain(Domain):
     """Gymnasium's FrozenLake as a GDGR domain family (``"frozen-lake"``).
 
@@ -183,6 +217,9 @@ class FrozenLakeDomain(Domain):
         self.slippery = bool(slippery)
         self.rationality = float(rationality)
         self.rows, self.cols = len(rows), len(rows[0])
+        row, col = divmod("".join(rows).index("S"), self.cols)
+        self._start = (col, row)
+        self.supports_pddl = not self.slippery  # STRIPS says deterministic moves only
         self._models: dict[Goal, tuple[np.ndarray, np.ndarray]] = {}  # goal -> (pi, moves)
         if not self.all_goals():
             raise ValueError(f"the lake {list(desc)!r} has no frozen cell to reach")
@@ -366,7 +403,7 @@ class FrozenLakeDomain(Domain):
         act = (1.0 - noise) * pi + noise / self.num_actions
         chain = np.einsum("sa,sat->st", act, moves)
         alpha = np.zeros(self.rows * self.cols)
-        alpha["".join(self.desc).index("S")] = 1.0
+        alpha[self._start[1] * self.cols + self._start[0]] = 1.0
         now, total = 0, 0.0
         for step in sorted(steps, key=lambda s: s.t):
             for _ in range(step.t - now):
@@ -412,6 +449,44 @@ class FrozenLakeDomain(Domain):
         env.close()
         return Trajectory(goal=goal, steps=tuple(steps), success=success)
 
+    # -------------------------------------------------------------------- PDDL
+    def to_pddl(self, goal: Goal) -> tuple[str, str]:
+        """PDDL ``(domain_text, problem_text)`` for reaching ``goal`` (not on slippery ice).
+
+        Raises:
+            NotImplementedError: On slippery ice, whose moves STRIPS cannot say.
+        """
+        if self.slippery:
+            raise NotImplementedError("slippery ice has no deterministic PDDL model")
+        goal = self.validate_goal(goal)
+        cells = [(x, y) for y in range(self.rows) for x in range(self.cols)]
+        facts = [f"(at {_cell_name(*self._start)})"]
+        facts += [f"(safe {_cell_name(x, y)})" for x, y in cells if self._cell(x, y) != "H"]
+        for x, y in cells:
+            for name, (dx, dy) in zip(_DIRECTIONS, _MOVES, strict=True):
+                to = (x + dx, y + dy)
+                if 0 <= to[0] < self.cols and 0 <= to[1] < self.rows:
+                    facts.append(f"(adj {_cell_name(x, y)} {_cell_name(*to)} {name})")
+                else:
+                    facts.append(f"(edge {_cell_name(x, y)} {name})")
+        objects = " ".join(_cell_name(x, y) for x, y in cells)
+        problem = (
+            f"(define (problem reach-{goal.name}) (:domain frozen-lake)\n"
+            f"  (:objects {objects} - cell {' '.join(_DIRECTIONS)} - dir)\n"
+            f"  (:init {' '.join(facts)})\n"
+            f"  (:goal (at {_cell_name(*goal.coords)})))\n"
+        )
+        return _PDDL_DOMAIN, problem
+
+    def pddl_action(self, step: ObservationStep) -> str | None:
+        """The grounded PDDL action of an observed step (R&G grounds observations with it)."""
+        x, y = self.state_position(step).astype(int)
+        name, (dx, dy) = _DIRECTIONS[int(step.action)], _MOVES[int(step.action)]
+        to = (x + dx, y + dy)
+        if 0 <= to[0] < self.cols and 0 <= to[1] < self.rows:
+            return f"(move {_cell_name(x, y)} {_cell_name(*to)} {name})"
+        return f"(bump {_cell_name(x, y)} {name})"
+
     # ---------------------------------------------------------------- picture
     def draw_map(self, ax: Any) -> tuple[int, int, bool]:
         """Holes orange on the ice, the start lettered: x across, y down."""
@@ -419,8 +494,7 @@ class FrozenLakeDomain(Domain):
 
         cells = np.asarray([list(row) for row in self.desc])
         draw_cell_map(ax, np.zeros(cells.shape, dtype=bool), cells == "H")
-        y, x = divmod("".join(self.desc).index("S"), self.cols)
-        ax.annotate("S", (x, y), ha="center", va="center", fontsize=9, color="#555555")
+        ax.annotate("S", self._start, ha="center", va="center", fontsize=9, color="#555555")
         return 0, 1, True
 
 
