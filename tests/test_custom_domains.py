@@ -97,6 +97,23 @@ def test_check_domain_lists_every_fault() -> None:
         check_domain(Unregistered())
 
 
+class _Endless(FrozenLakeDomain):
+    """A family whose envs have no step limit."""
+
+    family = "endless-lake"
+
+    def goal_env(self, goal, view):
+        env = super().goal_env(goal, view)
+        env.env = env.env.env  # the observation wrapper over the lake, without TimeLimit
+        return env
+
+
+def test_check_domain_finds_episodes_that_never_end() -> None:
+    register_domain(_Endless)
+    with pytest.raises(DomainCheckError, match="did not end within 10000 steps"):
+        check_domain({"family": "endless-lake", "map_name": "4x4"})
+
+
 def test_register_domain_refuses_what_is_not_a_family() -> None:
     class Taken(FrozenLakeDomain):
         family = "minigrid"

@@ -187,6 +187,7 @@ def _env(domain: Domain, goal: Goal, found: _Findings) -> None:
                 "a step of make_env's env was not counted once: build envs in _build_env "
                 "and let make_env wrap them"
             )
+        _check_episodes_end(env, f"make_env({goal.name!r})", found)
         env.close()
     conditioned = checked("make_goal_conditioned_env()", domain.make_goal_conditioned_env)
     if conditioned is not None:
@@ -203,6 +204,8 @@ def _env(domain: Domain, goal: Goal, found: _Findings) -> None:
             found.add(
                 f"'desired_goal' has shape {space['desired_goal'].shape}, not ({domain.goal_dim},)"
             )
+        else:
+            _check_episodes_end(conditioned, "make_goal_conditioned_env()", found)
         conditioned.close()
     if domain.has_symbolic_state:
         symbolic = checked(
@@ -219,6 +222,30 @@ def _env(domain: Domain, goal: Goal, found: _Findings) -> None:
                     f"(state_size), got {space}"
                 )
             symbolic.close()
+
+
+#: Steps within which an episode must end, whatever the policy.
+EPISODE_STEP_BOUND = 10_000
+
+
+def _check_episodes_end(env: gym.Env, label: str, found: _Findings) -> None:
+    """An episode of one constant action ends (terminated or truncated) within the bound.
+
+    A learner collects whole episodes: an env without a step limit, under a
+    policy that never reaches the goal (pushing into a wall), never returns.
+    """
+    env.action_space.seed(0)  # the same check on every run
+    action = env.action_space.sample()
+    env.reset(seed=1)
+    for _ in range(EPISODE_STEP_BOUND):
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            return
+    found.add(
+        f"an episode of {label} under one constant action did not end within "
+        f"{EPISODE_STEP_BOUND} steps: give the env a step limit "
+        "(gymnasium.wrappers.TimeLimit), or a learner's collection never returns"
+    )
 
 
 def _same(a: Trajectory, b: Trajectory) -> bool:
