@@ -343,3 +343,21 @@ def test_workers_refuse_a_family_they_could_not_import() -> None:
     with pytest.raises(ValueError, match="define the class in a module, or run with workers=1"):
         evaluate("proximity", "tester/pond-v0", seeds=[0, 1], workers=2, progress=False)
     assert len(evaluate("proximity", "tester/pond-v0", seeds=[0, 1], progress=False).records) == 2
+
+
+def test_a_family_without_a_map_gets_plain_axes_and_a_line_for_one_coordinate() -> None:
+    from gdgr_bench.envs.picture import problem_picture
+
+    class Unmapped(FrozenLakeDomain):
+        family = "unmapped-lake"
+
+        def draw_map(self, ax):
+            return None
+
+    lake = Unmapped(map_name="4x4")
+    goals = [lake.validate_goal("3x0"), lake.validate_goal("2x3")]
+    mapped = problem_picture(FrozenLakeDomain(map_name="4x4"), goals, np.zeros((0, 2)))
+    plain = problem_picture(lake, goals, np.asarray([[0.0, 0.0], [1.0, 0.0]]), guess=0)
+    assert plain.shape == mapped.shape == (400, 400, 3) and not np.array_equal(plain, mapped)
+    line = problem_picture(lake, [Goal((1,)), Goal((8,))], np.asarray([[0.0], [2.0]]))
+    assert line.shape == (400, 400, 3) and len(np.unique(line.reshape(-1, 3), axis=0)) > 2

@@ -185,7 +185,12 @@ def problem_picture(
         ax.margins(0.08)
     if y_down and not ax.yaxis_inverted():
         ax.invert_yaxis()
-    ax.set_aspect("equal")
+    if dim >= 2:
+        ax.set_aspect("equal")
+    else:  # a line: no second coordinate to keep in proportion
+        ax.set_ylim(-1.0, 1.0)
+        ax.set_yticks([])
+        ax.set_ylabel("")
     ax.set_title(title, fontsize=8)
     ax.tick_params(labelsize=7)
     canvas.draw()
