@@ -194,6 +194,7 @@ def show(
 
     from rich.table import Table
 
+    from gdgr_bench.harness.report import short_spec_value
     from gdgr_bench.suites import get_suite
 
     try:
@@ -215,7 +216,7 @@ def show(
     table.add_column("tags")
     shown_tags = {"observability", "noise"}
     for i, problem in enumerate(problems):
-        layout = {k: _short(v) for k, v in problem.domain.items() if k != "family"}
+        layout = {k: short_spec_value(v) for k, v in problem.domain.items() if k != "family"}
         tags = ", ".join(f"{k}={v}" for k, v in problem.tags.items() if k not in shown_tags)
         table.add_row(
             str(i),
@@ -227,13 +228,6 @@ def show(
             tags,
         )
     _console.print(table)
-
-
-def _short(value: Any) -> Any:
-    """A domain spec's value for a table: a grid (PointMaze's maze_map) by its size only."""
-    if isinstance(value, list) and len(value) > 4 and all(isinstance(r, list) for r in value):
-        return f"{len(value)}x{len(value[0]) if value else 0} grid"
-    return value
 
 
 def _split_extras(

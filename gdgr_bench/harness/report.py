@@ -26,6 +26,7 @@ from gdgr_bench.harness.results import Results, stored_files
 __all__ = [
     "FLOORS",
     "domain_labels",
+    "short_spec_value",
     "domain_tables",
     "order_results",
     "report_tables",
@@ -173,8 +174,19 @@ def _domain_label(spec: dict[str, Any]) -> str:
         size = spec.get("size", "?")
         lava = " ".join(f"{x}x{y}" for x, y in spec.get("lava") or [])
         return f"{size}x{size}, " + (f"lava {lava}" if lava else "no lava")
-    rest = [f"{k}={v}" for k, v in spec.items() if k != "family"]
+    rest = [f"{k}={short_spec_value(v)}" for k, v in spec.items() if k != "family"]
     return ", ".join([str(spec.get("family", "?")), *rest])
+
+
+def short_spec_value(value: Any) -> Any:
+    """A domain spec's value for a table: a grid by its size only.
+
+    A grid is a list of more than four rows, each a list (PointMaze's
+    ``maze_map``) or a string (the FrozenLake example's ``desc``).
+    """
+    if isinstance(value, list) and len(value) > 4 and all(isinstance(r, list | str) for r in value):
+        return f"{len(value)}x{len(value[0]) if value else 0} grid"
+    return value
 
 
 def domain_labels(suite_id: str) -> dict[str, str]:
