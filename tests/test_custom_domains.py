@@ -60,7 +60,7 @@ def test_the_example_is_found_through_its_entry_points() -> None:
 
 
 class _Careless(FrozenLakeDomain):
-    """A family that breaks the contract in five ways at once."""
+    """A family that breaks the contract in four ways at once."""
 
     family = "careless-lake"
 
@@ -76,7 +76,7 @@ class _Careless(FrozenLakeDomain):
         )
         return Trajectory(run.goal, steps, run.success)
 
-    def actor_log_likelihood(self, steps, goal, noise):  # type: ignore[no-untyped-def]
+    def actor_log_likelihood(self, steps, goal, noise):
         return super().actor_log_likelihood(steps, goal, noise) + 0.1
 
 
@@ -136,7 +136,7 @@ def test_register_domain_refuses_what_is_not_a_family() -> None:
     with pytest.raises(ValueError, match="does not implement the abstract members"):
         register_domain(Abstract)
     with pytest.raises(ValueError, match="subclass of gdgr_bench.domains.Domain"):
-        register_domain(dict)  # type: ignore[arg-type]
+        register_domain(dict)
     assert register_domain(FrozenLakeDomain) is FrozenLakeDomain  # again: a no-op
     with pytest.raises(KeyError, match="Did you mean 'frozen-lake'"):
         make_domain({"family": "frozen-lakes"})
