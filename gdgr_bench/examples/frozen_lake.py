@@ -44,6 +44,7 @@ from gymnasium.envs.toy_text.frozen_lake import MAPS, FrozenLakeEnv
 
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains.base import Domain, Trajectory, View, check_noise
+from gdgr_bench.domains.minigrid_pddl import cell_name  # "c3x4", the cells' PDDL names
 from gdgr_bench.observations import length_evidence
 from gdgr_bench.suites.base import ProblemSpec, SuiteSpec
 
@@ -154,11 +155,6 @@ class _GoalConditionedLake(gym.Env):
     def close(self) -> None:
         for env in self._envs.values():
             env.close()
-
-
-def _cell_name(x: float, y: float) -> str:
-    """PDDL object name of cell ``(x, y)``: ``"c3x4"``."""
-    return f"c{int(x)}x{int(y)}"
 
 
 class FrozenLakeDomain(Domain):
@@ -460,21 +456,21 @@ class FrozenLakeDomain(Domain):
             raise NotImplementedError("slippery ice has no deterministic PDDL model")
         goal = self.validate_goal(goal)
         cells = [(x, y) for y in range(self.rows) for x in range(self.cols)]
-        facts = [f"(at {_cell_name(*self._start)})"]
-        facts += [f"(safe {_cell_name(x, y)})" for x, y in cells if self._cell(x, y) != "H"]
+        facts = [f"(at {cell_name(self._start)})"]
+        facts += [f"(safe {cell_name((x, y))})" for x, y in cells if self._cell(x, y) != "H"]
         for x, y in cells:
             for name, (dx, dy) in zip(_DIRECTIONS, _MOVES, strict=True):
                 to = (x + dx, y + dy)
                 if 0 <= to[0] < self.cols and 0 <= to[1] < self.rows:
-                    facts.append(f"(adj {_cell_name(x, y)} {_cell_name(*to)} {name})")
+                    facts.append(f"(adj {cell_name((x, y))} {cell_name(to)} {name})")
                 else:
-                    facts.append(f"(edge {_cell_name(x, y)} {name})")
-        objects = " ".join(_cell_name(x, y) for x, y in cells)
+                    facts.append(f"(edge {cell_name((x, y))} {name})")
+        objects = " ".join(cell_name((x, y)) for x, y in cells)
         problem = (
             f"(define (problem reach-{goal.name}) (:domain frozen-lake)\n"
             f"  (:objects {objects} - cell {' '.join(_DIRECTIONS)} - dir)\n"
             f"  (:init {' '.join(facts)})\n"
-            f"  (:goal (at {_cell_name(*goal.coords)})))\n"
+            f"  (:goal (at {cell_name([int(c) for c in goal.coords])})))\n"
         )
         return _PDDL_DOMAIN, problem
 
@@ -484,8 +480,8 @@ class FrozenLakeDomain(Domain):
         name, (dx, dy) = _DIRECTIONS[int(step.action)], _MOVES[int(step.action)]
         to = (x + dx, y + dy)
         if 0 <= to[0] < self.cols and 0 <= to[1] < self.rows:
-            return f"(move {_cell_name(x, y)} {_cell_name(*to)} {name})"
-        return f"(bump {_cell_name(x, y)} {name})"
+            return f"(move {cell_name((x, y))} {cell_name(to)} {name})"
+        return f"(bump {cell_name((x, y))} {name})"
 
     # ---------------------------------------------------------------- picture
     def draw_map(self, ax: Any) -> tuple[int, int, bool]:
