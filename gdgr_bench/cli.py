@@ -72,6 +72,14 @@ def _fail(message: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code)
 
 
+def _reason(exc: Exception) -> str:
+    """An exception's message as the user should read it.
+
+    A ``KeyError``'s ``str()`` quotes its message; its first argument does not.
+    """
+    return str(exc.args[0]) if exc.args else str(exc)
+
+
 def _ensure_folder(folder: Path, what: str) -> None:
     """Create ``folder`` for ``what`` before any work starts, or fail saying why.
 
@@ -110,14 +118,14 @@ def list_cmd() -> None:
                 domain_class(family)
             families.append(family)
         except (KeyError, ValueError) as exc:  # an installed package's broken family
-            families.append(f"{family} (cannot be loaded: {exc.args[0] if exc.args else exc})")
+            families.append(f"{family} (cannot be loaded: {_reason(exc)})")
     typer.echo("Domains: " + ", ".join(families))
     typer.echo("\nSuites:")
     for suite_id in list_suites():
         try:
             suite = get_suite(suite_id)
         except (KeyError, ValueError) as exc:  # an installed package's broken suite
-            typer.echo(f"  {suite_id}  (cannot be loaded: {exc.args[0] if exc.args else exc})")
+            typer.echo(f"  {suite_id}  (cannot be loaded: {_reason(exc)})")
             continue
         counts = ", ".join(f"{k}: {len(v)} problems" for k, v in suite.spec.splits.items())
         typer.echo(f"  {suite_id}  ({counts})")
@@ -148,7 +156,7 @@ def check_recognizer_cmd(
     except RecognizerCheckError as exc:
         raise _fail(str(exc), code=1) from None
     except (KeyError, ValueError) as exc:  # an unknown name, path or suite
-        raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+        raise _fail(_reason(exc)) from None
     typer.echo(f"{recognizer} passes check_recognizer on {problems} problems of {suite}")
 
 
@@ -172,8 +180,7 @@ def check_domain_cmd(
         spec = json.loads(domain) if domain.lstrip().startswith("{") else {"family": domain}
         built = make_domain(spec)
     except (KeyError, ValueError, TypeError) as exc:  # JSON's errors are ValueErrors
-        reason = exc.args[0] if exc.args else exc
-        raise _fail(f"cannot build the domain {domain!r}: {reason}") from None
+        raise _fail(f"cannot build the domain {domain!r}: {_reason(exc)}") from None
     try:
         check_domain(built, seed=seed)
     except DomainCheckError as exc:
@@ -201,7 +208,7 @@ def show(
         found = get_suite(suite)
         problems = found.problem_specs(split)
     except (KeyError, ValueError) as exc:
-        raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+        raise _fail(_reason(exc)) from None
     spec = found.spec
     split = split or spec.default_split
     typer.echo(f"{found.suite_id} (content hash {found.content_hash}), family {spec.family}")
@@ -374,7 +381,7 @@ def run(
                 overwrite=force,
             )
     except (KeyError, ValueError) as exc:
-        raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+        raise _fail(_reason(exc)) from None
     typer.echo(render_report([results]))
     for i, line in enumerate(failure_summary(results.records)):
         _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + line, highlight=False)
@@ -460,12 +467,9 @@ def demo(
     try:
         make_recognizer(recognizer, seed=seed)  # a bad name fails before any env starts
     except (KeyError, ValueError) as exc:
-        raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+        raise _fail(_reason(exc)) from None
     render_mode = None if pictures is None else "rgb_array"
-    envs: dict[str, Callable[[], gym.Env]] = {
-        env_id: functools.partial(gym.make, env_id, render_mode=render_mode)
-        for env_id in OBSERVER_ENV_IDS
-    }
+    envs: dict[str, Callable[[], gym.Env]]
     if suite:
         try:
             envs = {
@@ -475,7 +479,12 @@ def demo(
                 for s in suite
             }
         except (KeyError, ValueError) as exc:
-            raise _fail(str(exc.args[0]) if exc.args else str(exc)) from None
+            raise _fail(_reason(exc)) from None
+    else:
+        envs = {
+            env_id: functools.partial(gym.make, env_id, render_mode=render_mode)
+            for env_id in OBSERVER_ENV_IDS
+        }
     if pictures is not None:
         _ensure_folder(pictures, "the pictures")
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
