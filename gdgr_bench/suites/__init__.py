@@ -400,17 +400,14 @@ def check_suite_spec(spec: SuiteSpec) -> None:
             f"its splits ({', '.join(spec.splits)})"
         )
     prefix = f"suite {spec.suite_id}: "
-    built: dict[str, Domain] = {}
+    pool = _DomainPool()  # each distinct domain built once
 
     def domain_of(domain_spec: Any, where: str) -> Domain:
-        key = json.dumps(domain_spec, sort_keys=True, default=str)
-        if key not in built:
-            try:
-                built[key] = make_domain(domain_spec)
-            except (KeyError, ValueError, TypeError) as exc:
-                reason = exc.args[0] if exc.args else exc
-                raise ValueError(f"suite {spec.suite_id}: {where}: {reason}") from None
-        domain = built[key]
+        try:
+            domain = pool.get(domain_spec)
+        except (KeyError, ValueError, TypeError) as exc:  # TypeError: a spec JSON cannot hold
+            reason = exc.args[0] if exc.args else exc
+            raise ValueError(f"{prefix}{where}: {reason}") from None
         if domain.family != spec.family:
             raise ValueError(
                 f"suite {spec.suite_id}: {where}: a {domain.family} domain in a {spec.family} suite"
