@@ -248,19 +248,6 @@ def _check_episodes_end(env: gym.Env, label: str, found: _Findings) -> None:
     )
 
 
-def _same(a: Trajectory, b: Trajectory) -> bool:
-    return a.success == b.success and len(a) == len(b) and all(map(_same_step, a.steps, b.steps))
-
-
-def _same_step(a: ObservationStep, b: ObservationStep) -> bool:
-    return (
-        a.t == b.t
-        and np.array_equal(a.observation, b.observation)
-        and np.array_equal(np.asarray(a.action), np.asarray(b.action))
-        and a.state == b.state
-    )
-
-
 def _step_problems(domain: Domain, steps: Sequence[ObservationStep]) -> list[str]:
     """What is wrong with a trajectory's steps (the first fault of each kind)."""
     problems: set[str] = set()
@@ -306,7 +293,7 @@ def _actor(domain: Domain, goals: tuple[Goal, Goal], seed: int, found: _Findings
             found.add(f"{label} records goal {first.goal!r}")
         found.problems += [f"{label}: {p}" for p in _step_problems(domain, first.steps)]
         again = domain.generate_trajectory(goal, noise, seed)
-        if not _same(first, again):
+        if again != first:  # a dataclass of steps, equal step by step
             found.add(f"{label} differs between two calls: it must be deterministic in the seed")
         runs[noise] = first
     if domain.env_steps != before:
