@@ -296,7 +296,7 @@ class ActorObserverEnv(ParallelEnv):
         return problem_picture(
             self.domain,
             self.goals,
-            np.asarray(self._seen).reshape(len(self._seen), len(self._trail[0])),
+            np.asarray(self._seen),  # (0,) before a first observed step: the picture copes
             guess=self._guess,
             true_index=self.true_index,
             trail=np.stack(self._trail),

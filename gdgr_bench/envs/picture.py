@@ -49,11 +49,15 @@ _TRUE = "#2ca02c"
 _PATH = "#222222"
 
 
-def _plane(points: np.ndarray) -> np.ndarray:
-    """``(n, d)`` points with at least two columns (a 1-D goal space is drawn on a line)."""
-    if points.shape[1] >= 2:
-        return points
-    return np.hstack([points, np.zeros((len(points), 2 - points.shape[1]))])
+def _plane(points: Any, dim: int) -> np.ndarray:
+    """``points`` of ``dim`` coordinates as float ``(n, max(dim, 2))`` (``n`` may be 0).
+
+    A 1-D goal space is drawn on a line: its points get a zero second column.
+    """
+    flat = np.asarray(points, dtype=np.float64).reshape(-1, dim)
+    if dim >= 2:
+        return flat
+    return np.hstack([flat, np.zeros((len(flat), 2 - dim))])
 
 
 def _cell_map(blocked: np.ndarray, hazard: np.ndarray | None = None) -> np.ndarray:
@@ -147,7 +151,7 @@ def problem_picture(
     ax = fig.add_axes((0.12, 0.1, 0.83, 0.8))
     h, v, y_down = _draw_map(ax, domain)
     dim = len(goals[0].coords)
-    coords = _plane(np.asarray([g.coords for g in goals], dtype=np.float64))
+    coords = _plane([g.coords for g in goals], dim)
     ax.scatter(coords[:, h], coords[:, v], s=120, marker="s", c=_GOAL, alpha=0.8, zorder=3)
     for i, goal in enumerate(goals):
         ax.annotate(
@@ -173,9 +177,9 @@ def problem_picture(
             coords[true_index, h], coords[true_index, v], s=260, marker="*", c=_TRUE, zorder=6
         )
     if trail is not None and len(trail):
-        path = _plane(np.asarray(trail, dtype=np.float64).reshape(-1, dim))
+        path = _plane(trail, dim)
         ax.plot(path[:, h], path[:, v], color=_PATH, lw=1.2, ls=":", alpha=0.5, zorder=4)
-    seen = _plane(np.asarray(positions, dtype=np.float64).reshape(-1, dim))
+    seen = _plane(positions, dim)
     if len(seen):
         ax.plot(seen[:, h], seen[:, v], color=_PATH, lw=0.8, alpha=0.4, zorder=4)
         ax.scatter(seen[:, h], seen[:, v], s=12, c=_PATH, zorder=5)
