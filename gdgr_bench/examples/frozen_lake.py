@@ -80,6 +80,13 @@ _PDDL_DOMAIN = """\
 """
 
 
+def _one_hot(cell: int, cells: int) -> np.ndarray:
+    """The observer view of cell index ``cell``: float32 ``(cells,)``, 1 there."""
+    view = np.zeros(cells, dtype=np.float32)
+    view[cell] = 1.0
+    return view
+
+
 class _OneHotCell(gym.ObservationWrapper):
     """FrozenLake's cell index as the observer view: a one-hot float32 vector."""
 
@@ -89,9 +96,7 @@ class _OneHotCell(gym.ObservationWrapper):
         self.observation_space = gym.spaces.Box(0.0, 1.0, (cells,), np.float32)
 
     def observation(self, observation: Any) -> np.ndarray:
-        view = np.zeros(self._cells, dtype=np.float32)
-        view[int(observation)] = 1.0
-        return view
+        return _one_hot(int(observation), self._cells)
 
 
 class _CellXY(gym.ObservationWrapper):
@@ -343,7 +348,7 @@ class FrozenLakeDomain(Domain):
         return probs / probs.sum(axis=1, keepdims=True)
 
     def _cell_index(self, step: ObservationStep) -> int:
-        x, y = step.state if step.state is not None else (0, 0)
+        x, y = self.state_position(step).astype(int)  # raises for a step without its cell
         return int(y) * self.cols + int(x)
 
     def actor_log_likelihood(
@@ -430,14 +435,13 @@ class FrozenLakeDomain(Domain):
         success = False
         for t in range(self.max_steps):
             state = (int(xy[0]), int(xy[1]))
-            view = np.zeros(cells, dtype=np.float32)
-            view[state[1] * self.cols + state[0]] = 1.0
-            # Both draws every step, whatever the branch: the stream does not
+            cell = state[1] * self.cols + state[0]
+            # Every draw every step, whatever the branch: the stream does not
             # depend on the goal.
             coin, uniform = rng.random(), int(rng.integers(self.num_actions))
-            chosen = int(rng.choice(self.num_actions, p=pi[state[1] * self.cols + state[0]]))
+            chosen = int(rng.choice(self.num_actions, p=pi[cell]))
             action = uniform if coin < noise else chosen
-            steps.append(ObservationStep(t, view, action, state))
+            steps.append(ObservationStep(t, _one_hot(cell, cells), action, state))
             xy, reward, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 success = float(reward) > 0
