@@ -678,6 +678,90 @@ def export(
     typer.echo(f"wrote {out}: {rows} problems from {len(loaded)} file(s)")
 
 
+@app.command(context_settings={"allow_extra_args": True})
+def dataset(
+    ctx: typer.Context,
+    suite: Annotated[str, typer.Option(help="Suite id.")],
+    out: Annotated[
+        Path,
+        typer.Option(help="A .jsonl file (--format traces) or a folder (--format pddl)."),
+    ],
+    seeds: Annotated[
+        str | None, typer.Option(help="Seeds: --seeds 0 1 2 (or 0,1,2). Default: 0.")
+    ] = None,
+    split: Annotated[str | None, typer.Option(help="Split (default: the suite's).")] = None,
+    format: Annotated[
+        str,
+        typer.Option(
+            help="'traces': one JSON line per problem, any domain; 'pddl': plan recognition "
+            "as planning archives (domain.pddl, template.pddl, hyps.dat, obs.dat, "
+            "real_hyp.dat), for domains with a PDDL model."
+        ),
+    ] = "traces",
+    labels: Annotated[
+        bool, typer.Option(help="Write the true goals (--no-labels: for a blind run).")
+    ] = True,
+    force: Annotated[bool, typer.Option(help="Replace --out if it exists.")] = False,
+    progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
+) -> None:
+    """Write a suite's problems as files, for recognizers outside Python (then: score)."""
+    from gdgr_bench.datasets import write_pddl_dataset, write_traces
+
+    if format not in ("traces", "pddl"):
+        raise _fail(f"--format must be 'traces' or 'pddl', got {format!r}")
+    existing = out / "index.json" if format == "pddl" else out
+    if existing.exists() and not force:
+        raise _fail(f"{existing} exists; pass --force to replace it")
+    if format == "pddl" and out.exists() and not out.is_dir():
+        raise _fail(f"{out} is a file; --format pddl writes a folder")
+    _ensure_folder(out if format == "pddl" else out.parent, "the dataset")
+    try:
+        seed_list, _ = _split_extras(list(ctx.args), seeds, None)
+        write = write_pddl_dataset if format == "pddl" else write_traces
+        path = write(suite, seed_list, out, split=split, labels=labels, progress=progress)
+    except (KeyError, ValueError) as exc:
+        raise _fail(_reason(exc)) from None
+    except OSError as exc:
+        raise _write_failed(out, exc) from None
+    typer.echo(f"wrote {path}: {suite}, seeds {' '.join(map(str, seed_list))}")
+
+
+@app.command()
+def score(
+    predictions: Annotated[
+        Path, typer.Argument(help="Predictions file: answers to a suite's problems.")
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Results JSON to write (default: results/<suite>__<name>.json)."),
+    ] = None,
+    workers: Annotated[int, typer.Option(help="Seeds replayed in parallel processes.")] = 1,
+    force: Annotated[
+        bool, typer.Option(help="Replace --out where it holds another run's results.")
+    ] = False,
+    progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
+) -> None:
+    """Score a predictions file (another recognizer's answers) into a results file."""
+    from gdgr_bench.datasets import load_predictions, score_predictions
+    from gdgr_bench.harness.report import render_report
+
+    try:
+        checked = load_predictions(predictions)
+        if out is None:
+            stem = f"{checked.suite_id.replace('/', '-')}__{checked.name.replace('/', '-')}"
+            out = Path("results") / f"{stem}.json"
+        _ensure_folder(out.parent, "the results file")
+        results = score_predictions(
+            predictions, out=out, workers=workers, progress=progress, overwrite=force
+        )
+    except (KeyError, ValueError) as exc:
+        raise _fail(_reason(exc)) from None
+    typer.echo(render_report([results]))
+    for i, line in enumerate(failure_summary(results.records)):
+        _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + line, highlight=False)
+    _console.print(f"wrote {out}")
+
+
 @app.command()
 def validate(
     file: Annotated[Path, typer.Argument(help="Results file.")],

@@ -1,0 +1,250 @@
+"""A suite's GR problems in the plan-recognition-as-planning format.
+
+>>> from gdgr_bench.datasets import write_pddl_dataset
+>>> write_pddl_dataset("gdgr/minigrid-aura-v0", [0, 1, 2], "minigrid-aura-pddl")  # doctest: +SKIP
+
+Ramirez & Geffner's benchmarks, and the goal and plan recognition datasets
+built on them (Pereira, Oren & Meneguzzi), hold one GR problem per
+``.tar.bz2`` archive of five files, which the planning-based recognizers of
+that line read as they are:
+
+* ``domain.pddl``: the domain's PDDL model (:meth:`Domain.to_pddl`);
+* ``template.pddl``: the problem (objects, initial state) with the goal left
+  as a ``<HYPOTHESIS>`` line;
+* ``hyps.dat``: the candidate goals, one per line, each a comma-separated
+  conjunction of atoms, in the problem's goal order;
+* ``obs.dat``: the observed actions, one grounded action per line, in order
+  (:meth:`Domain.pddl_action`, what R&G compiles);
+* ``real_hyp.dat``: the true goal, one line of ``hyps.dat`` (left out with
+  ``labels=False``).
+
+Archives go to ``<out>/seed<seed>/problem<index>.tar.bz2``, and
+``<out>/index.json`` lists them with each problem's id, conditions and goal
+names, so a recognizer's answers can come back keyed by (seed, index)
+(:mod:`gdgr_bench.datasets.predictions`). An observed step the model cannot
+hold (MiniGrid's model has no lava: a step into it ends the episode) has no
+line in ``obs.dat``; ``index.json`` counts such steps per problem. The
+archives are byte-identical from run to run (fixed member order, times and
+owners).
+
+Only domains with a PDDL model (``supports_pddl``) can be written: MiniGrid's
+and the FrozenLake example's deterministic lakes.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import tarfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from gdgr_bench.core import GRProblem
+from gdgr_bench.suites import Suite, get_suite
+
+__all__ = ["HYPOTHESIS", "PDDL_INDEX_FORMAT", "goal_atoms", "problem_files", "write_pddl_dataset"]
+
+#: The placeholder line of ``template.pddl`` that a recognizer fills with a goal.
+HYPOTHESIS = "<HYPOTHESIS>"
+#: The ``format`` of ``index.json``.
+PDDL_INDEX_FORMAT = "gdgr-bench-pddl-dataset/1"
+
+
+_PROBLEM_NAME = re.compile(r"\(\s*define\s*\(\s*problem\s+([^\s()]+)", re.IGNORECASE)
+
+
+def _renamed(problem_text: str, name: str) -> str:
+    """The problem with its ``(problem NAME)`` set to ``name`` (one name for every goal)."""
+    match = _PROBLEM_NAME.search(problem_text)
+    if match is None:
+        raise ValueError("the PDDL problem has no (define (problem NAME) ...) header")
+    return problem_text[: match.start(1)] + name + problem_text[match.end(1) :]
+
+
+def _closing(text: str, start: int) -> int:
+    """Index just past the parenthesis that closes the one at ``start``."""
+    depth = 0
+    for i in range(start, len(text)):
+        if text[i] == "(":
+            depth += 1
+        elif text[i] == ")":
+            depth -= 1
+            if depth == 0:
+                return i + 1
+    raise ValueError(f"unbalanced parentheses after position {start}")
+
+
+def _goal_span(problem_text: str) -> tuple[int, int, str]:
+    """``(start, end, formula)`` of the problem's ``(:goal FORMULA)`` section."""
+    start = problem_text.lower().find("(:goal")
+    if start < 0:
+        raise ValueError("the PDDL problem has no (:goal ...) section")
+    end = _closing(problem_text, start)
+    formula_start = problem_text.index("(", start + 1)
+    formula = problem_text[formula_start : _closing(problem_text, formula_start)]
+    return start, end, formula
+
+
+def goal_atoms(problem_text: str) -> list[str]:
+    """The atoms of a PDDL problem's goal: the conjuncts of an ``(and ...)``, else the formula.
+
+    Raises:
+        ValueError: For a problem without a goal section.
+    """
+    _, _, formula = _goal_span(problem_text)
+    inner = formula[1:-1].strip()
+    if not inner.lower().startswith("and") or not inner[3:4].isspace():
+        return [formula]
+    atoms, i = [], inner.index("(") if "(" in inner else len(inner)
+    while i < len(inner):
+        if inner[i] == "(":
+            end = _closing(inner, i)
+            atoms.append(" ".join(inner[i:end].split()))
+            i = end
+        else:
+            i += 1
+    return atoms
+
+
+def problem_files(
+    problem: GRProblem, true_index: int | None, name: str = "gdgr-problem"
+) -> tuple[dict[str, str], int]:
+    """The five files of one problem's archive, and how many observed steps have no action.
+
+    Args:
+        problem: The GR problem; its domain must have a PDDL model.
+        name: The PDDL problem name of ``template.pddl`` (the model names
+            its problems after their goal, which the template must not).
+        true_index: The true goal's index for ``real_hyp.dat``; ``None``
+            leaves the file out.
+
+    Raises:
+        ValueError: For a domain without a PDDL model, or one whose model
+            differs between goals in anything but the goal.
+    """
+    domain = problem.domain
+    if not getattr(domain, "supports_pddl", False):
+        raise ValueError(
+            f"domain {domain.domain_id} ({domain.family}) has no PDDL model (supports_pddl is "
+            "False): write its problems as traces instead (write_traces)"
+        )
+    domain_text, template, hypotheses = "", "", []
+    for goal in problem.goals:
+        this_domain, problem_text = domain.to_pddl(goal)
+        problem_text = _renamed(problem_text, name)
+        start, end, _ = _goal_span(problem_text)
+        this_template = problem_text[:start] + f"(:goal (and\n{HYPOTHESIS}\n))" + problem_text[end:]
+        if domain_text and (this_domain != domain_text or this_template != template):
+            raise ValueError(
+                f"domain {domain.domain_id}: its PDDL for goal {goal.name} differs from the "
+                "first goal's in more than the goal, so one template cannot hold them"
+            )
+        domain_text, template = this_domain, this_template
+        hypotheses.append(",".join(goal_atoms(problem_text)))
+    actions = [domain.pddl_action(step) for step in problem.observations]
+    observed = [a for a in actions if a is not None]
+    files = {
+        "domain.pddl": domain_text.rstrip() + "\n",
+        "template.pddl": template.rstrip() + "\n",
+        "hyps.dat": "\n".join(hypotheses) + "\n",
+        "obs.dat": "".join(f"{a}\n" for a in observed),
+    }
+    if true_index is not None:
+        files["real_hyp.dat"] = hypotheses[true_index] + "\n"
+    return files, len(actions) - len(observed)
+
+
+def _archive(files: dict[str, str]) -> bytes:
+    """A ``.tar.bz2`` of ``files``, the same bytes for the same files."""
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w:bz2", format=tarfile.USTAR_FORMAT) as tar:
+        for name in sorted(files):
+            data = files[name].encode("utf-8")
+            info = tarfile.TarInfo(name)
+            info.size, info.mode, info.mtime = len(data), 0o644, 0
+            tar.addfile(info, io.BytesIO(data))
+    return buffer.getvalue()
+
+
+def write_pddl_dataset(
+    suite: str | Suite,
+    seeds: Sequence[int],
+    out: str | os.PathLike[str],
+    split: str | None = None,
+    labels: bool = True,
+    progress: bool = True,
+) -> Path:
+    """Write every problem of ``seeds`` as an archive, and ``index.json`` (module docstring).
+
+    Every problem is checked before anything is written, so a suite with a
+    domain that has no PDDL model leaves ``out`` as it was.
+
+    Args:
+        suite: A suite id or :class:`~gdgr_bench.suites.Suite`.
+        seeds: The sequence seeds.
+        out: The folder to write into (created if needed).
+        split: The split (the suite's default when ``None``).
+        labels: Write ``real_hyp.dat`` and the true goals in ``index.json``.
+        progress: Show a progress bar while a sequence is generated.
+
+    Returns:
+        The path of ``index.json``.
+
+    Raises:
+        KeyError: For an unknown suite id or split.
+        ValueError: For no seeds, or a problem whose domain
+            has no PDDL model (naming it).
+    """
+    from gdgr_bench.leaderboard.store import atomic_write
+
+    suite = get_suite(suite) if isinstance(suite, str) else suite
+    if not seeds:
+        raise ValueError("no seeds given: name at least one sequence seed")
+    suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
+    archives: dict[str, bytes] = {}
+    entries: list[dict[str, Any]] = []
+    used_split = split or suite.spec.default_split
+    for seed in seeds:
+        sequence = suite.sequence(seed=int(seed), split=split, progress=progress)
+        for problem, key, _spec in sequence:
+            try:
+                files, dropped = problem_files(
+                    problem,
+                    key.true_index if labels else None,
+                    f"gdgr-seed{int(seed)}-problem{problem.index}",
+                )
+            except ValueError as exc:
+                raise ValueError(f"seed {seed}, problem {problem.index}: {exc}") from None
+            name = f"seed{int(seed)}/problem{problem.index:03d}.tar.bz2"
+            archives[name] = _archive(files)
+            entry: dict[str, Any] = {
+                "archive": name,
+                "seed": int(seed),
+                "index": problem.index,
+                "domain_id": problem.domain.domain_id,
+                "goals": list(problem.goal_names),
+                "observability": float(problem.observability),
+                "noise": float(problem.noise),
+                "n_observations": len(problem.observations),
+                "n_unmodelled_observations": dropped,
+            }
+            if labels:
+                entry["true_goal"] = key.true_goal.name
+            entries.append(entry)
+    folder = Path(out)
+    for name, data in archives.items():
+        atomic_write(folder / name, data)
+    index = {
+        "format": PDDL_INDEX_FORMAT,
+        "suite": {"id": suite.suite_id, "hash": suite.content_hash},
+        "split": used_split,
+        "seeds": [int(s) for s in seeds],
+        "labels": labels,
+        "problems": entries,
+    }
+    path = folder / "index.json"
+    atomic_write(path, (json.dumps(index, indent=1) + "\n").encode("utf-8"))
+    return path

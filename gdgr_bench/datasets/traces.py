@@ -1,0 +1,133 @@
+"""A suite's GR problems as plain data: one JSON object per problem (JSON Lines).
+
+>>> from gdgr_bench.datasets import write_traces
+>>> write_traces("gdgr/minigrid-aura-v0", [0, 1, 2], "minigrid-aura.jsonl")  # doctest: +SKIP
+
+Every line holds one problem of one seeded GDGR sequence, in sequence order:
+where it comes from (suite id and content hash, split, seed, index), its
+domain (family, id, the spec :func:`~gdgr_bench.domains.make_domain` rebuilds
+it from), whether the domain and the goal set changed since the previous
+problem (GDGR's adaptation points), the candidate goals (names and
+coordinates), the conditions (observability, noise, consecutive, the suite's
+tags), every observed step exactly as a recognizer receives it (``t``, the
+observation, the action, the symbolic state where the domain has one) and,
+unless ``labels=False``, the answer (true goal, its index, whether the actor
+reached it).
+
+The file is for recognizers outside Python, for learning from traces and for
+analyses of one's own; what it holds is what the harness and the observer
+envs stream, from the same cache. Floats are the float32 values written as
+JSON numbers, so reading them back as float32 gives the same bits.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gdgr_bench.core import ObservationStep
+from gdgr_bench.suites import Suite, get_suite
+from gdgr_bench.suites.base import GDGRSequence
+
+__all__ = ["TRACES_FORMAT", "problem_rows", "write_traces"]
+
+#: The ``format`` every line of a traces file carries.
+TRACES_FORMAT = "gdgr-bench-traces/1"
+
+
+def _step(step: ObservationStep) -> dict[str, Any]:
+    return {
+        "t": int(step.t),
+        "observation": np.asarray(step.observation).tolist(),
+        "action": np.asarray(step.action).tolist(),
+        "state": None if step.state is None else [int(v) for v in step.state],
+    }
+
+
+def problem_rows(sequence: GDGRSequence, labels: bool = True) -> Iterator[dict[str, Any]]:
+    """The problems of one seeded sequence as JSON-able dicts, in order.
+
+    Args:
+        sequence: A suite's seeded sequence (:meth:`Suite.sequence`).
+        labels: Include the answer (``true_goal``, ``true_index``,
+            ``actor_success``); without it a file can go to a recognizer's
+            author for a blind run.
+    """
+    previous_domain: str | None = None
+    previous_goals: tuple[str, ...] | None = None
+    for problem, key, spec in sequence:
+        domain = problem.domain
+        row: dict[str, Any] = {
+            "format": TRACES_FORMAT,
+            "suite": sequence.suite_id,
+            "suite_hash": sequence.suite_hash,
+            "split": sequence.split,
+            "seed": sequence.seed,
+            "index": problem.index,
+            "domain": {"family": domain.family, "id": domain.domain_id, "spec": domain.spec},
+            "domain_changed": domain.domain_id != previous_domain,
+            # A new domain re-adapts the goals, as the harness does.
+            "goals_changed": domain.domain_id != previous_domain
+            or problem.goal_names != previous_goals,
+            "goals": list(problem.goal_names),
+            "goal_coords": [
+                [int(c) if g.discrete else float(c) for c in g.coords] for g in problem.goals
+            ],
+            "observability": float(problem.observability),
+            "noise": float(problem.noise),
+            "consecutive": bool(problem.consecutive),
+            "tags": {str(k): str(v) for k, v in spec.tags.items()},
+            "trajectory_length": int(problem.trajectory_length),
+            "observations": [_step(s) for s in problem.observations],
+        }
+        if labels:
+            row["true_goal"] = key.true_goal.name
+            row["true_index"] = int(key.true_index)
+            row["actor_success"] = bool(key.actor_success)
+        previous_domain, previous_goals = domain.domain_id, problem.goal_names
+        yield row
+
+
+def write_traces(
+    suite: str | Suite,
+    seeds: Sequence[int],
+    path: str | os.PathLike[str],
+    split: str | None = None,
+    labels: bool = True,
+    progress: bool = True,
+) -> Path:
+    """Write the problems of ``seeds`` as JSON Lines (atomically; see the module docstring).
+
+    Args:
+        suite: A suite id or :class:`~gdgr_bench.suites.Suite`.
+        seeds: The sequence seeds, written in this order.
+        path: Destination file (``.jsonl``).
+        split: The split (the suite's default when ``None``).
+        labels: Include the answers.
+        progress: Show a progress bar while a sequence is generated.
+
+    Returns:
+        The path written.
+
+    Raises:
+        KeyError: For an unknown suite id or split.
+        ValueError: For an empty ``seeds``.
+    """
+    from gdgr_bench.leaderboard.store import atomic_write
+
+    suite = get_suite(suite) if isinstance(suite, str) else suite
+    if not seeds:
+        raise ValueError("no seeds given: name at least one sequence seed")
+    suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
+    lines: list[str] = []
+    for seed in seeds:
+        sequence = suite.sequence(seed=int(seed), split=split, progress=progress)
+        lines.extend(json.dumps(row, allow_nan=False) for row in problem_rows(sequence, labels))
+    target = Path(path)
+    atomic_write(target, ("\n".join(lines) + "\n").encode("utf-8"))
+    return target
