@@ -240,6 +240,31 @@ def test_each_row_shows_its_paired_gap_to_the_ceiling(real):
     assert gap is not None and math.isnan(gap.point) and gap.fmt(signed=True) == "–"
 
 
+def test_a_row_without_every_problem_of_the_ceiling_is_shown_unranked(real):
+    from gdgr_bench.leaderboard.render import render_markdown
+    from gdgr_bench.leaderboard.scoring import build_boards
+
+    docs = {name: json.loads(real[name].read_text()) for name in real}
+    lucky = copy.deepcopy(docs["proximity"])  # one seed of the ceiling's two
+    lucky["records"] = [r for r in lucky["records"] if r["seed"] == 0]
+    lucky["seeds"] = [0]
+    lucky["recognizer"]["name"] = "lucky"
+    lucky["aggregates"] = compute_aggregates(lucky["records"])
+    rows = [score_submission(name, doc, content_hash(doc)) for name, doc in docs.items()]
+    (board,) = build_boards([*rows, score_submission("lucky", lucky, content_hash(lucky))])
+    by_name = {r.name: r for r in board.rows}
+    n = len(docs["oracle"]["records"])
+    assert by_name["lucky"].rank is None
+    assert by_name["lucky"].unranked == (
+        f"unranked: holds {n // 2} of the ceiling's {n} problems (seeds 0; the ceiling's 0 1)"
+    )
+    assert board.rows[-1].name == "lucky"  # below every ranked row, whatever its score
+    assert {by_name[k].rank for k in ("uniform", "proximity")} == {1, 2}
+    assert all(by_name[k].unranked is None for k in ("uniform", "proximity", "oracle"))
+    md = render_markdown([board])
+    assert "| – | lucky (unranked: holds " in md
+
+
 def test_a_row_says_which_stored_memories_it_read(synthetic, store, tmp_path):
     doc = copy.deepcopy(synthetic)
     files = [{"name": f"shipped:graql/g{i}", "sha256": f"{i + 10:064x}"} for i in range(2)]

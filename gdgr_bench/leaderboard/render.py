@@ -63,9 +63,10 @@ def _stored_label(row: Row) -> str:
 def _tag(row: Row) -> str:
     if row.kind == "ceiling":
         return "ceiling: privileged, not ranked"
-    if row.kind == "floor":
-        return "floor"
-    return ""
+    tags = ["floor"] if row.kind == "floor" else []
+    if row.unranked:
+        tags.append(row.unranked)
+    return "; ".join(tags)
 
 
 # ---------------------------------------------------------------- Markdown
@@ -87,7 +88,9 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
         "update_memory over the whole sequence; a row that read stored memories (trained "
         "beforehand, such as the shipped ones) says how many, and their training is not in "
         "that cost. The *oracle* ceiling is privileged: shown, "
-        "never ranked. *vs ceiling* is a row's score less the ceiling's on the problems both "
+        "never ranked; a row is ranked only where it holds every problem the ceiling holds "
+        "(the seeds the reference rows ran), else it is shown, unranked, below the ranked "
+        "rows. *vs ceiling* is a row's score less the ceiling's on the problems both "
         "rows hold, with a paired interval (each bootstrap replicate draws the same problems "
         "for both; `gdgr-bench compare` gives it per cell). See `leaderboard/site/index.html` "
         "for sortable tables, the score-vs-cost plot and per-submission provenance.",
@@ -117,7 +120,7 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
         out.append("|" + "|".join(["---:", ":---", *["---:"] * (len(head) - 2)]) + "|")
         for row in board.rows:
             name = md_escape(_label(row))
-            if row.kind != "ranked":
+            if _tag(row):
                 name += f" ({md_escape(_tag(row))})"
             if row.provenance.stored_files:
                 name += f" · {_stored_label(row)}"
@@ -336,6 +339,8 @@ def _html_table(board: SuiteBoard, table_id: str) -> str:
             tag = '<span class="tag ceiling">ceiling · privileged · not ranked</span>'
         elif row.kind == "floor":
             tag = '<span class="tag">floor</span>'
+        if row.unranked:
+            tag += f'<span class="tag">{_e(row.unranked)}</span>'
         if row.provenance.stored_files:
             tag += f'<span class="tag">{_e(_stored_label(row))}</span>'
         status_cls = {"verified": "verified", "verification failed": "failed"}.get(row.status, "")

@@ -98,6 +98,10 @@ class Row:
         gap_to_ceiling: The score less the suite ceiling's on the problems
             both rows hold, with a paired interval (:func:`build_boards`;
             ``None`` for a ceiling or where there is none).
+        unranked: Why a non-privileged row has no rank, or ``None``: it does
+            not hold every problem of the suite's ceiling (the protocol's
+            seeds), so its score is not over the problems the ranked rows
+            share (:func:`build_boards`).
         records: The scored records (kept to pair rows on their problems).
     """
 
@@ -117,6 +121,7 @@ class Row:
     content_hash: str
     verification: dict[str, Any] | None = field(default=None, repr=False)
     gap_to_ceiling: Interval | None = None
+    unranked: str | None = None
     records: tuple[Record, ...] = field(default=(), repr=False, compare=False)
 
     @property
@@ -243,20 +248,49 @@ def score_submission(
 
 
 def _rank(rows: list[Row]) -> list[Row]:
-    """Ceiling rows first (unranked), then the rest by score, competition ranking (1, 2, 2, 4)."""
+    """Ceiling rows first (unranked), then the rest by score, competition ranking (1, 2, 2, 4).
+
+    Rows that are ``unranked`` (see :func:`_coverage`) come last, by score, with no rank.
+    """
     ceilings = sorted(
         (r for r in rows if r.kind == "ceiling"), key=lambda r: (-r.score.point, r.name)
     )
-    others = sorted(
-        (r for r in rows if r.kind != "ceiling"),
-        key=lambda r: (-r.score.point, -r.score.low, r.name),
-    )
+
+    def by_score(r: Row) -> tuple[float, float, str]:
+        return (-r.score.point, -r.score.low, r.name)
+
+    others = sorted((r for r in rows if r.kind != "ceiling" and r.unranked is None), key=by_score)
+    left_out = sorted((r for r in rows if r.kind != "ceiling" and r.unranked), key=by_score)
     ranked: list[Row] = []
     for i, row in enumerate(others):
         same = ranked and ranked[-1].score.point == row.score.point
         rank = ranked[-1].rank if same else i + 1
         ranked.append(replace(row, rank=rank))
-    return ceilings + ranked
+    return ceilings + ranked + left_out
+
+
+def _problem_keys(recs: Sequence[Record]) -> dict[tuple[int, int], tuple[tuple[str, ...], int]]:
+    return {(r.seed, r.index): (r.goals, r.true_index) for r in recs}
+
+
+def _coverage(row: Row, ceiling: Row) -> str | None:
+    """Why ``row`` cannot be ranked beside the others: the ceiling's problems it lacks.
+
+    A ranked row must hold every problem the ceiling holds (the seeds the
+    suite's reference rows are run on), so that all ranked scores are over
+    the same problems: a row on one seed of three, or on other seeds, would
+    otherwise be ranked on a draw of its own (a lucky seed can rank first).
+    """
+    mine, theirs = _problem_keys(row.records), _problem_keys(ceiling.records)
+    held = sum(mine.get(key) == value for key, value in theirs.items())
+    if held == len(theirs):
+        return None
+    seeds = " ".join(map(str, row.provenance.seeds))
+    protocol = " ".join(map(str, ceiling.provenance.seeds))
+    return (
+        f"unranked: holds {held} of the ceiling's {len(theirs)} problems "
+        f"(seeds {seeds}; the ceiling's {protocol})"
+    )
 
 
 def _paired_gap(a: Sequence[Record], b: Sequence[Record], metric: Metric) -> Interval:
@@ -293,24 +327,28 @@ def _paired_gap(a: Sequence[Record], b: Sequence[Record], metric: Metric) -> Int
 
 
 def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
-    """Group scored rows by suite (id and hash), rank each group, pair each row with the ceiling."""
+    """Group scored rows by suite (id and hash), rank each group, pair each row with the ceiling.
+
+    Where a suite has a ceiling, a row that lacks some of its problems is
+    shown but not ranked (:func:`_coverage`).
+    """
     groups: dict[tuple[str, str], list[Row]] = {}
     for row in rows:
         groups.setdefault((row.provenance.suite_id, row.provenance.suite_hash), []).append(row)
     boards = []
     for (suite_id, suite_hash), group in sorted(groups.items()):
         levels = sorted({p for r in group for p in r.per_observability})
-        board = SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group)))
-        ceiling = board.ceiling
+        ceiling = SuiteBoard(suite_id, suite_hash, (), tuple(group)).ceiling
         if ceiling is not None:
-            paired = tuple(
+            group = [
                 row
                 if row.kind == "ceiling"
                 else replace(
-                    row, gap_to_ceiling=_paired_gap(row.records, ceiling.records, row.metric)
+                    row,
+                    gap_to_ceiling=_paired_gap(row.records, ceiling.records, row.metric),
+                    unranked=_coverage(row, ceiling),
                 )
-                for row in board.rows
-            )
-            board = replace(board, rows=paired)
-        boards.append(board)
+                for row in group
+            ]
+        boards.append(SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group))))
     return boards
