@@ -195,7 +195,7 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
         load_predictions(_write(path, _predictions(problems)))
     found = "\n".join(caught.value.problems)
     assert f"seed 0: no answer for problems {list(range(3, len(sequence)))}" in found
-    assert f"problems[0].posterior: 1 values for {len(first.goals)} goals" in found
+    assert f"problems[0].posterior: posterior has length 1, expected {len(first.goals)}" in found
     assert "problems[1].goals: ['0x0'] are not among the problem's" in found
     assert "problems[2]: give exactly one of posterior, goals, posteriors, got none" in found
     assert "problems[3]: seed 0 has no problem 9 in split 'test'" in found

@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -59,8 +58,8 @@ from typing import Any
 
 import numpy as np
 
-from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
-from gdgr_bench.leaderboard.checks import NAME_PATTERN
+from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome, validate_posterior
+from gdgr_bench.leaderboard.checks import NAME_PATTERN, not_a_plain_name
 
 __all__ = [
     "PREDICTIONS_FORMAT",
@@ -121,23 +120,14 @@ def _vector(value: Any, goals: Sequence[str], where: str, found: list[str]) -> l
             found.append(f"{where}: goals {unknown} are not among the problem's {list(goals)}")
             return None
         value = [value.get(g, 0.0) for g in goals]
-    if not isinstance(value, list) or not all(
-        isinstance(v, int | float) and not isinstance(v, bool) for v in value
-    ):
-        found.append(f"{where}: expected a list of numbers or {{goal name: probability}}")
+    if not isinstance(value, list):
+        found.append(f"{where}: expected a list in goal order or {{goal name: probability}}")
         return None
-    if len(value) != len(goals):
-        found.append(f"{where}: {len(value)} values for {len(goals)} goals {list(goals)}")
+    try:  # the harness's own check of a recognizer's posterior
+        return validate_posterior(value, len(goals)).tolist()
+    except ValueError as exc:
+        found.append(f"{where}: {exc} (goals {list(goals)})")
         return None
-    floats = [float(v) for v in value]
-    if not all(math.isfinite(v) and v >= 0.0 for v in floats):
-        found.append(f"{where}: probabilities must be finite and >= 0, got {floats}")
-        return None
-    total = math.fsum(floats)
-    if not math.isclose(total, 1.0, abs_tol=1e-4):
-        found.append(f"{where}: probabilities sum to {total:.6f}, not 1")
-        return None
-    return floats
 
 
 def _online(
@@ -193,10 +183,7 @@ def _header(doc: dict[str, Any], found: list[str]) -> tuple[str, str, Any, list[
         name = ""
     elif not NAME_PATTERN.match(name):
         # The leaderboard's rule, checked here so that a row is not refused later.
-        found.append(
-            f"recognizer.name: {name[:80]!r} is not a plain name "
-            "(letters, digits and ._+- only, at most 64 characters)"
-        )
+        found.append(f"recognizer.name: {not_a_plain_name(name)}")
     suite_doc = doc.get("suite")
     suite_doc = suite_doc if isinstance(suite_doc, dict) else {}
     suite_id = suite_doc.get("id")

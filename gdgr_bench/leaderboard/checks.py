@@ -162,11 +162,15 @@ def _provenance_errors(doc: dict[str, Any]) -> list[str]:
             errors.append("seeds: duplicated seeds")
     found, name = _get(doc, "recognizer.name")
     if found and isinstance(name, str) and name and not NAME_PATTERN.match(name):
-        errors.append(
-            f"recognizer.name: {name[:80]!r} is not a plain name "
-            "(letters, digits and ._+- only, at most 64 characters)"
-        )
+        errors.append(f"recognizer.name: {not_a_plain_name(name)}")
     return errors
+
+
+def not_a_plain_name(name: str) -> str:
+    """What is wrong with a ``recognizer.name`` that :data:`NAME_PATTERN` refuses."""
+    return (
+        f"{name[:80]!r} is not a plain name (letters, digits and ._+- only, at most 64 characters)"
+    )
 
 
 _UNIT_SCORES = ("accuracy", "precision", "recall", "f1")
