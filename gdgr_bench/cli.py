@@ -334,12 +334,10 @@ def run(
     import warnings
 
     from gdgr_bench.harness import CheckoutChangedWarning, PresetWarning, evaluate
-    from gdgr_bench.harness.report import render_report
     from gdgr_bench.recognizers import make_recognizer, parse_overrides
 
     if out is None:
-        stem = f"{suite.replace('/', '-')}__{recognizer.replace(':', '-').replace('/', '-')}"
-        out = Path("results") / f"{stem}.json"
+        out = _default_out(suite, recognizer)
     try:
         seed_list, items = _split_extras(list(ctx.args), seeds, config)
         overrides = parse_overrides(items)
@@ -382,6 +380,19 @@ def run(
             )
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
+    _print_run(results, out)
+
+
+def _default_out(suite: str, recognizer: str) -> Path:
+    """``results/<suite>__<recognizer>.json``, path separators made dashes."""
+    stem = f"{suite.replace('/', '-')}__{recognizer.replace(':', '-').replace('/', '-')}"
+    return Path("results") / f"{stem}.json"
+
+
+def _print_run(results: Any, out: Path) -> None:
+    """The report of a finished run, its failures (one line per kind) and where it went."""
+    from gdgr_bench.harness.report import render_report
+
     typer.echo(render_report([results]))
     for i, line in enumerate(failure_summary(results.records)):
         _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + line, highlight=False)
@@ -743,23 +754,18 @@ def score(
 ) -> None:
     """Score a predictions file (another recognizer's answers) into a results file."""
     from gdgr_bench.datasets import load_predictions, score_predictions
-    from gdgr_bench.harness.report import render_report
 
     try:
         checked = load_predictions(predictions)
         if out is None:
-            stem = f"{checked.suite_id.replace('/', '-')}__{checked.name.replace('/', '-')}"
-            out = Path("results") / f"{stem}.json"
+            out = _default_out(checked.suite_id, checked.name)
         _ensure_folder(out.parent, "the results file")
         results = score_predictions(
             predictions, out=out, workers=workers, progress=progress, overwrite=force
         )
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
-    typer.echo(render_report([results]))
-    for i, line in enumerate(failure_summary(results.records)):
-        _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + line, highlight=False)
-    _console.print(f"wrote {out}")
+    _print_run(results, out)
 
 
 @app.command()
