@@ -184,8 +184,22 @@ def test_export_writes_one_row_a_problem_that_the_aggregates_agree_with(runs, tm
         assert all(r["suite"] == TINY and r["adapt_goals_env_steps"] != "" for r in mine)
     for row in rows:  # right at the end, and from converged_at on
         assert (row["converged_at"] == "") == (row["correct"] == "0")
+        # the guess is one of the goals ranked first; uniform ties them all
+        assert row["true_in_top"] == "1" or row["correct"] == "0"
+    assert all(
+        r["top_goals"] == str(len(r["goals"].split("|")))
+        for r in rows
+        if r["recognizer"] == "uniform"
+    )
     refused = runner.invoke(app, ["export", *files, "--out", str(out)])
     assert refused.exit_code == 2 and "--force" in refused.output
+
+
+def test_top_goals_are_the_goals_ranked_first_ties_included():
+    from gdgr_bench.harness.export import top_goals
+
+    assert top_goals([0.2, 0.5, 0.3]) == [1]
+    assert top_goals([0.4, 0.2, 0.4]) == [0, 2]
 
 
 def test_converged_at_is_the_share_seen_when_the_guess_turned_right_for_good():

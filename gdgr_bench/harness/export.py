@@ -6,7 +6,9 @@
 Each row is one record of one results file, with the run it came from
 (recognizer, suite, split, seed), the problem's conditions (every tag, as
 ``tag_<name>``), the answer and the guess, the probability the final
-posterior gave the true goal, how often the online guesses were right and
+posterior gave the true goal, how many goals it ranks first (ties: the *spread* of
+planning-based GR, :func:`top_goals`) and whether the true goal is among
+them, how often the online guesses were right and
 when they turned right for good (:func:`converged_at`), and each adaptation
 phase's cost. The scores a paper reports are in the results
 file's aggregates (with their intervals); this table is for analyses of
@@ -30,6 +32,7 @@ __all__ = [
     "RUN_COLUMNS",
     "converged_at",
     "table_rows",
+    "top_goals",
     "write_csv",
 ]
 
@@ -48,6 +51,8 @@ PROBLEM_COLUMNS = (
     "n_observations",
     "trajectory_length",
     "p_true",
+    "top_goals",
+    "true_in_top",
     "online_accuracy",
     "converged_at",
     "mean_latency_s",
@@ -73,6 +78,18 @@ def converged_at(guesses: Sequence[int], true_index: int) -> float | None:
     return k / len(guesses)
 
 
+def top_goals(posterior: Sequence[float]) -> list[int]:
+    """The goals the final posterior ranks first, ties included.
+
+    Their count is the *spread* planning-based GR reports beside accuracy
+    (Ramirez & Geffner): a recognizer that returns a set of goals, rather
+    than one, is scored by whether the true goal is in it and by its size.
+    The record's ``guess`` is one of them, drawn by the harness's tie-break.
+    """
+    best = max(posterior)
+    return [i for i, p in enumerate(posterior) if p == best]
+
+
 def _problem(record: dict[str, Any]) -> dict[str, Any]:
     ok = record["status"] == "ok"
     guess = guess_label(record)
@@ -80,6 +97,7 @@ def _problem(record: dict[str, Any]) -> dict[str, Any]:
     guesses = record.get("guesses") or []
     latency = record.get("latency_s") or []
     failure = record.get("failure") or {}
+    top = top_goals(posterior) if ok and posterior else []
     return {
         "index": record["index"],
         "domain_id": record["domain_id"],
@@ -92,6 +110,8 @@ def _problem(record: dict[str, Any]) -> dict[str, Any]:
         "n_observations": record["n_observations"],
         "trajectory_length": record["trajectory_length"],
         "p_true": posterior[record["true_index"]] if ok and posterior else "",
+        "top_goals": len(top) if top else "",
+        "true_in_top": int(record["true_index"] in top) if top else "",
         "online_accuracy": (
             sum(g == record["true_index"] for g in guesses) / len(guesses) if guesses else ""
         ),
