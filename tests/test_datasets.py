@@ -151,7 +151,7 @@ def test_replayed_posteriors_score_as_the_run_that_made_them(tmp_path):
     for score in ("accuracy", "f1", "online_accuracy", "log_loss"):
         assert scored.aggregates["overall"][score] == run.aggregates["overall"][score]
     sha = load_predictions(path).sha256
-    assert scored.records[0]["artifacts"] == [{"name": "p.json", "sha256": sha}]
+    assert scored.records[0]["artifacts"] == [{"name": "predictions:p.json", "sha256": sha}]
     assert all(
         r["phases"]["adapt_goals"]["env_steps"] == 0
         for r in scored.records

@@ -351,7 +351,8 @@ class PredictionsReplay:
         """Name the predictions file as the artifact the answers rest on."""
         if not self.config.file:
             raise ValueError("PredictionsReplay needs config.file, the predictions to replay")
-        self.artifacts.append({"name": Path(self.config.file).name, "sha256": self._sha256})
+        name = f"predictions:{Path(self.config.file).name}"
+        self.artifacts.append({"name": name, "sha256": self._sha256})
 
     def adapt_domain(self, domain: Any, budget: Budget) -> None:
         """Nothing to adapt."""
