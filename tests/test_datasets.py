@@ -18,7 +18,8 @@ from gdgr_bench.datasets import (
     write_traces,
 )
 from gdgr_bench.datasets.pddl import HYPOTHESIS, goal_atoms
-from gdgr_bench.datasets.predictions import PREDICTIONS_FORMAT
+from gdgr_bench.datasets.predictions import PREDICTIONS_FORMAT, PREDICTIONS_SCHEMA_PATH
+from gdgr_bench.datasets.traces import TRACES_SCHEMA_PATH
 from gdgr_bench.harness import evaluate, validate_results
 from gdgr_bench.suites import get_suite
 
@@ -40,8 +41,16 @@ def _predictions(problems, suite=TINY, name="outside"):
 
 
 def _write(path, doc):
+    assert _schema_errors(PREDICTIONS_SCHEMA_PATH, doc) == [] or "bad" in path.name
     path.write_text(json.dumps(doc))
     return path
+
+
+def _schema_errors(schema_path, doc):
+    import jsonschema
+
+    schema = json.loads(schema_path.read_text())
+    return [e.message for e in jsonschema.Draft202012Validator(schema).iter_errors(doc)]
 
 
 # ---------------------------------------------------------------------- traces
@@ -66,6 +75,14 @@ def test_traces_hold_what_the_harness_streams(tmp_path):
     assert rows[0]["domain_changed"] and rows[0]["goals_changed"]
     blind = _read(write_traces(TINY, [0], tmp_path / "blind.jsonl", labels=False, progress=False))
     assert not any(k in blind[0] for k in ("true_goal", "true_index", "actor_success"))
+    assert all(_schema_errors(TRACES_SCHEMA_PATH, row) == [] for row in rows + blind)
+
+
+def test_traces_of_continuous_domains_follow_the_schema(tmp_path):
+    for suite in ("gdgr/pointmaze-aura-v0", "gdgr/panda-reach-aura-v0"):
+        rows = _read(write_traces(suite, [0], tmp_path / "c.jsonl", progress=False))
+        assert _schema_errors(TRACES_SCHEMA_PATH, rows[0]) == []
+        assert isinstance(rows[0]["observations"][0]["action"], list)  # a force, not an index
 
 
 def test_traces_refuse_bad_arguments(tmp_path):
@@ -186,7 +203,8 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
         {"seed": 0, "index": 9, "goals": [first.goal_names[0]]},  # no such problem
         {"seed": 0, "index": 1, "goals": [second.goal_names[0]]},  # answered twice
     ]
-    path = _write(tmp_path / "p.json", _predictions(problems))
+    path = _write(tmp_path / "bad.json", _predictions(problems))
+    assert _schema_errors(PREDICTIONS_SCHEMA_PATH, _predictions(problems))  # problems[2]
     with pytest.raises(PredictionsError) as caught:
         load_predictions(path)
     assert caught.value.problems == ["problems[4]: seed 0, problem 1 is answered twice"]

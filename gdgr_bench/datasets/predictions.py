@@ -63,6 +63,7 @@ from gdgr_bench.leaderboard.checks import NAME_PATTERN, not_a_plain_name
 
 __all__ = [
     "PREDICTIONS_FORMAT",
+    "PREDICTIONS_SCHEMA_PATH",
     "PredictionsConfig",
     "PredictionsError",
     "PredictionsReplay",
@@ -72,6 +73,10 @@ __all__ = [
 
 #: The ``format`` a predictions file must carry.
 PREDICTIONS_FORMAT = "gdgr-bench-predictions/1"
+#: The file's JSON Schema (draft 2020-12), for writers in other languages. It
+#: says the shape; :func:`load_predictions` also checks the answers against
+#: the suite (goal names, observation counts, whole seeds).
+PREDICTIONS_SCHEMA_PATH = Path(__file__).with_name("predictions.schema.json")
 #: Problems a refusal lists before it says how many more there are.
 _MAX_LISTED = 20
 _ANSWER_FIELDS = ("posterior", "goals", "posteriors")

@@ -17,7 +17,8 @@ reached it).
 The file is for recognizers outside Python, for learning from traces and for
 analyses of one's own; what it holds is what the harness and the observer
 envs stream, from the same cache. Floats are the float32 values written as
-JSON numbers, so reading them back as float32 gives the same bits.
+JSON numbers, so reading them back as float32 gives the same bits. Each
+line follows :data:`TRACES_SCHEMA_PATH` (``traces.schema.json``).
 """
 
 from __future__ import annotations
@@ -34,10 +35,12 @@ from gdgr_bench.core import ObservationStep
 from gdgr_bench.suites import Suite, get_suite
 from gdgr_bench.suites.base import GDGRSequence
 
-__all__ = ["TRACES_FORMAT", "problem_rows", "write_traces"]
+__all__ = ["TRACES_FORMAT", "TRACES_SCHEMA_PATH", "problem_rows", "write_traces"]
 
 #: The ``format`` every line of a traces file carries.
 TRACES_FORMAT = "gdgr-bench-traces/1"
+#: The JSON Schema (draft 2020-12) of one line, for readers in other languages.
+TRACES_SCHEMA_PATH = Path(__file__).with_name("traces.schema.json")
 
 
 def _step(step: ObservationStep) -> dict[str, Any]:
