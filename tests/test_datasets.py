@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from gdgr_bench.cli import app
+from gdgr_bench.core import Budget
 from gdgr_bench.datasets import (
     PredictionsError,
     load_predictions,
@@ -227,7 +228,7 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
         load_predictions(tmp_path / "missing.json")
 
 
-def test_a_changed_file_is_not_replayed_under_the_old_hash(tmp_path):
+def test_a_changed_or_misaligned_file_is_not_replayed(tmp_path):
     from gdgr_bench.datasets.predictions import PredictionsConfig, PredictionsReplay
 
     sequence = get_suite(TINY).sequence(0, progress=False)
@@ -237,6 +238,10 @@ def test_a_changed_file_is_not_replayed_under_the_old_hash(tmp_path):
     path = _write(tmp_path / "p.json", _predictions(problems))
     with pytest.raises(ValueError, match="has changed since it was scored"):
         PredictionsReplay(PredictionsConfig(file=str(path), sha256="0" * 64))
+    replay = PredictionsReplay(PredictionsConfig(file=str(path)), seed=0)
+    replay.adapt_goals(tuple(reversed(sequence.problems[0].goals)), Budget())
+    with pytest.raises(ValueError, match="problem 0: the answer is over goals"):
+        replay.reset_problem()  # answers taken in the wrong order are not replayed
 
 
 # ------------------------------------------------------------------------- CLI

@@ -11,7 +11,7 @@ one JSON file::
     {
       "format": "gdgr-bench-predictions/1",
       "suite": {"id": "gdgr/minigrid-aura-v0", "hash": "1023fcf2d6243a91"},
-      "split": "test",                      # optional: the suite's default
+      "split": "test",
       "recognizer": {"name": "my-landmarks"},
       "problems": [
         {"seed": 0, "index": 0, "posterior": {"2x5": 0.1, "4x7": 0.9}},
@@ -20,7 +20,8 @@ one JSON file::
       ]
     }
 
-Each problem gives exactly one of:
+(``split`` may be left out: the suite's default.) Each problem gives
+exactly one of:
 
 * ``posterior``: the final posterior, a list in the problem's goal order or
   an object ``{goal name: probability}`` (goals left out get 0);
@@ -35,7 +36,7 @@ sequences. :func:`score_predictions` checks the whole file against the suite
 first and refuses it with every problem named, then replays it through
 :func:`~gdgr_bench.harness.evaluate` with :class:`PredictionsReplay`, so the
 results file, ``report``, ``compare``, ``plot`` and the leaderboard treat it
-as any run's. Two things differ, and the file says so:
+as any run's. Two things differ from a run of a recognizer in the package:
 
 * Where a problem gives only a final answer, the replay's posterior is
   uniform until the last observation, so its online scores (convergence,
@@ -54,12 +55,15 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome, validate_posterior
 from gdgr_bench.leaderboard.checks import NAME_PATTERN, not_a_plain_name
+
+if TYPE_CHECKING:
+    from gdgr_bench.harness.results import Results
 
 __all__ = [
     "PREDICTIONS_FORMAT",
@@ -105,8 +109,9 @@ class Predictions:
         seeds: The seeds, in the file's order of first appearance.
         name: The recognizer name the results file and the board show.
         sha256: The file's SHA-256.
-        online: Per (seed, index), the posterior before any observation and
-            after each one (``n_observations + 1`` vectors over the goals).
+        online: Per (seed, index), the problem's goal names and the posterior
+            before any observation and after each one (``n_observations + 1``
+            vectors over those goals).
     """
 
     suite_id: str
@@ -114,7 +119,7 @@ class Predictions:
     seeds: tuple[int, ...]
     name: str
     sha256: str
-    online: dict[tuple[int, int], list[list[float]]]
+    online: dict[tuple[int, int], tuple[tuple[str, ...], list[list[float]]]]
 
 
 def _vector(value: Any, goals: Sequence[str], where: str, found: list[str]) -> list[float] | None:
@@ -271,7 +276,7 @@ def load_predictions(
     answers, seeds = _keyed(entries, found)
     if found:
         raise PredictionsError(where, found)
-    online: dict[tuple[int, int], list[list[float]]] = {}
+    online: dict[tuple[int, int], tuple[tuple[str, ...], list[list[float]]]] = {}
     for s in seeds if seed is None else [seed]:
         sequence = suite.sequence(seed=s, split=split, progress=progress)
         missing = [p.index for p in sequence.problems if (s, p.index) not in answers]
@@ -285,7 +290,7 @@ def load_predictions(
                 entry, problem.goal_names, len(problem.observations), f"problems[{i}]", found
             )
             if replay is not None:
-                online[(s, problem.index)] = replay
+                online[(s, problem.index)] = (problem.goal_names, replay)
     for (s, index), (i, _) in sorted(answers.items()):
         if seed is None or s == seed:
             found.append(f"problems[{i}]: seed {s} has no problem {index} in split {split!r}")
@@ -336,7 +341,7 @@ class PredictionsReplay:
         self.seed = int(seed)
         self.name = "predictions"
         self.artifacts: list[dict[str, str]] = []
-        self._online: dict[int, list[list[float]]] = {}
+        self._online: dict[int, tuple[tuple[str, ...], list[list[float]]]] = {}
         self._next = 0
         self._goals: tuple[str, ...] = ()
         self._current: list[list[float]] = []
@@ -373,11 +378,11 @@ class PredictionsReplay:
             raise ValueError(
                 f"the predictions hold no answer for seed {self.seed}, problem {index}"
             )
-        self._current = self._online[index]
-        if len(self._current[0]) != len(self._goals):
+        goals, self._current = self._online[index]
+        if goals != self._goals:
             raise ValueError(
-                f"seed {self.seed}, problem {index}: the answer is over "
-                f"{len(self._current[0])} goals, the problem has {len(self._goals)}"
+                f"seed {self.seed}, problem {index}: the answer is over goals {list(goals)}, "
+                f"the problem's are {list(self._goals)}"
             )
         self._next += 1
         self._step = 0
@@ -409,7 +414,7 @@ def score_predictions(
     workers: int = 1,
     progress: bool = True,
     overwrite: bool = False,
-) -> Any:
+) -> Results:
     """Check a predictions file and score it through the harness (module docstring).
 
     Args:
