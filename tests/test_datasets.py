@@ -91,7 +91,11 @@ def test_traces_refuse_bad_arguments(tmp_path):
         write_traces(TINY, [0], tmp_path / "x.jsonl", split="nope")
     with pytest.raises(ValueError, match="no seeds"):
         write_traces(TINY, [], tmp_path / "x.jsonl")
-    assert not (tmp_path / "x.jsonl").exists()
+    with pytest.raises(ValueError, match=r"seeds must be distinct, got \[0, 0\]"):
+        write_pddl_dataset(TINY, [0, 0], tmp_path / "x")
+    with pytest.raises(ValueError, match="from 0 to 2\\*\\*32 - 1, got \\[-1\\]"):
+        write_traces(TINY, [-1], tmp_path / "x.jsonl")
+    assert not (tmp_path / "x.jsonl").exists() and not (tmp_path / "x").exists()
 
 
 # ------------------------------------------------------------------------ PDDL

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from gdgr_bench.core import GRProblem
+from gdgr_bench.datasets.traces import checked_seeds
 from gdgr_bench.suites import Suite, get_suite
 
 __all__ = ["HYPOTHESIS", "PDDL_INDEX_FORMAT", "goal_atoms", "problem_files", "write_pddl_dataset"]
@@ -195,34 +196,33 @@ def write_pddl_dataset(
 
     Raises:
         KeyError: For an unknown suite id or split.
-        ValueError: For no seeds, or a problem whose domain
-            has no PDDL model (naming it).
+        ValueError: For bad seeds (:func:`~gdgr_bench.datasets.traces.checked_seeds`),
+            or a problem whose domain has no PDDL model (naming it).
     """
     from gdgr_bench.leaderboard.store import atomic_write
 
     suite = get_suite(suite) if isinstance(suite, str) else suite
-    if not seeds:
-        raise ValueError("no seeds given: name at least one sequence seed")
+    seeds = checked_seeds(seeds)
     suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
     archives: dict[str, bytes] = {}
     entries: list[dict[str, Any]] = []
     used_split = split or suite.spec.default_split
     for seed in seeds:
-        sequence = suite.sequence(seed=int(seed), split=split, progress=progress)
+        sequence = suite.sequence(seed=seed, split=split, progress=progress)
         for problem, key, _spec in sequence:
             try:
                 files, dropped = problem_files(
                     problem,
                     key.true_index if labels else None,
-                    f"gdgr-seed{int(seed)}-problem{problem.index}",
+                    f"gdgr-seed{seed}-problem{problem.index}",
                 )
             except ValueError as exc:
                 raise ValueError(f"seed {seed}, problem {problem.index}: {exc}") from None
-            name = f"seed{int(seed)}/problem{problem.index:03d}.tar.bz2"
+            name = f"seed{seed}/problem{problem.index:03d}.tar.bz2"
             archives[name] = _archive(files)
             entry: dict[str, Any] = {
                 "archive": name,
-                "seed": int(seed),
+                "seed": seed,
                 "index": problem.index,
                 "domain_id": problem.domain.domain_id,
                 "goals": list(problem.goal_names),
@@ -241,7 +241,7 @@ def write_pddl_dataset(
         "format": PDDL_INDEX_FORMAT,
         "suite": {"id": suite.suite_id, "hash": suite.content_hash},
         "split": used_split,
-        "seeds": [int(s) for s in seeds],
+        "seeds": seeds,
         "labels": labels,
         "problems": entries,
     }
