@@ -19,3 +19,94 @@ def test_env_play_matches_harness(name: str) -> None:
     assert [p["guess"] for p in played] == [r["guess"] for r in results.records]
     # the harness also records the guess before the first observation
     assert [list(p["guesses"]) for p in played] == [r["guesses"][1:] for r in results.records]
+
+
+def _nearest_goal(obs: dict) -> int:
+    """An observer-env policy: the candidate goal nearest the actor's last position."""
+    import numpy as np
+
+    position = obs["state"][:2] if "state" in obs else obs["observation"][:2]
+    slots = np.flatnonzero(obs["action_mask"])
+    distances = [np.abs(obs["candidate_goals"][i] - position).sum() for i in slots]
+    return int(slots[int(np.argmin(distances))])
+
+
+def _env_policy_guesses(env_id: str, suite: str, policy, seed: int) -> list[list[int]]:
+    env = gym.make(env_id, suite=suite)
+    obs, info = env.reset(seed=seed)
+    guesses = []
+    for episode in range(env.unwrapped.num_problems):
+        if episode:
+            obs, info = env.reset()
+        done = False
+        while not done:
+            obs, _, done, _, final = env.step(policy(obs))
+        guesses.append(list(final["guesses"]))
+    return guesses
+
+
+@pytest.mark.parametrize(
+    ("env_id", "suite"),
+    [
+        ("GDGR-MiniGrid-v0", "gdgr/minigrid-dynamic-v0"),
+        ("GDGR-PointMaze-v0", "gdgr/pointmaze-aura-v0"),
+    ],
+)
+def test_observations_rebuilt_from_steps_are_the_envs(env_id: str, suite: str) -> None:
+    import numpy as np
+
+    from gdgr_bench.envs.adapter import observation_from_step
+
+    env = gym.make(env_id, suite=suite)
+    obs, _ = env.reset(seed=0)
+    observer = env.unwrapped
+    for episode in range(observer.num_problems):
+        if episode:
+            obs, _ = env.reset()
+        problem, done, k = observer.problem, False, 0
+        while not done:
+            mine = observation_from_step(problem.observations[k], problem.goals, observer.max_goals)
+            assert mine.keys() == obs.keys()
+            for key, value in obs.items():
+                assert mine[key].dtype == value.dtype and np.array_equal(mine[key], value), key
+            assert env.observation_space.contains(mine)
+            obs, _, done, _, _ = env.step(0)
+            k += 1
+
+
+@pytest.mark.parametrize(
+    ("env_id", "suite"),
+    [
+        ("GDGR-MiniGrid-v0", "gdgr/minigrid-aura-v0"),
+        ("GDGR-PointMaze-v0", "gdgr/pointmaze-aura-v0"),
+    ],
+)
+def test_a_policy_that_plays_the_env_is_scored_by_the_harness(env_id: str, suite: str) -> None:
+    from gdgr_bench.envs.adapter import PolicyRecognizer
+
+    played = _env_policy_guesses(env_id, suite, _nearest_goal, seed=0)
+    scored = evaluate(PolicyRecognizer(_nearest_goal, suite, name="nearest"), suite, progress=False)
+    assert scored.data["recognizer"]["name"] == "nearest"
+    assert scored.data["recognizer"]["config"] == {"suite": suite, "action_mode": "index"}
+    assert [r["guesses"][1:] for r in scored.records] == played
+    assert scored.aggregates["n_failed"] == 0
+
+
+def test_a_policy_giving_probabilities_or_bad_guesses() -> None:
+    import numpy as np
+
+    from gdgr_bench.envs.adapter import PolicyRecognizer
+
+    suite = "gdgr/minigrid-tiny-v0"
+
+    def spread(obs: dict) -> np.ndarray:
+        mask = obs["action_mask"].astype(np.float64)
+        return mask / mask.sum()
+
+    uniform = evaluate(PolicyRecognizer(spread, suite, "probabilities"), suite, progress=False)
+    assert all(len(set(r["final_posterior"])) == 1 for r in uniform.records)
+    wrong = evaluate(PolicyRecognizer(lambda obs: 7, suite), suite, progress=False)
+    assert wrong.aggregates["n_failed"] == len(wrong.records)
+    assert "the policy guessed 7, not a goal index below" in wrong.records[0]["failure"]["message"]
+    with pytest.raises(ValueError, match="action_mode must be"):
+        PolicyRecognizer(spread, suite, "argmax")  # type: ignore[arg-type]

@@ -9,19 +9,36 @@ guesses that ``gdgr_bench.harness.evaluate`` records for it.
 
 >>> env = gymnasium.make("GDGR-MiniGrid-v0")
 >>> outcomes = play(env, make_recognizer("proximity"), seed=0)
+
+The other way round, :class:`PolicyRecognizer` makes an observer-env policy
+(observation dict in, guess out: what an RL agent trained on the env is) a
+Protocol recognizer, so that the harness scores it as it scores any other,
+with every metric, the results file and the leaderboard:
+
+>>> suite = "gdgr/minigrid-aura-v0"
+>>> results = evaluate(PolicyRecognizer(my_policy, suite), suite, seeds=(0, 1, 2))
 """
 
 from __future__ import annotations
 
-from typing import Any, cast
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, cast
 
 import gymnasium as gym
 import numpy as np
 
-from gdgr_bench.core import Budget, ObservationStep, ProblemOutcome, validate_posterior
+from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome, validate_posterior
 from gdgr_bench.envs.observer import ObserverEnv
 
-__all__ = ["RecognizerAgent", "play", "step_from_observation"]
+__all__ = [
+    "PolicyRecognizer",
+    "PolicyRecognizerConfig",
+    "RecognizerAgent",
+    "observation_from_step",
+    "play",
+    "step_from_observation",
+]
 
 
 def step_from_observation(obs: dict[str, Any]) -> ObservationStep:
@@ -34,6 +51,137 @@ def step_from_observation(obs: dict[str, Any]) -> ObservationStep:
         action=int(action) if np.ndim(action) == 0 else np.asarray(action, dtype=np.float32),
         state=None if state is None else tuple(int(v) for v in state),
     )
+
+
+def observation_from_step(
+    step: ObservationStep, goals: Sequence[Goal], max_goals: int
+) -> dict[str, Any]:
+    """The observer env's observation of ``step`` among ``goals``, its keys, dtypes and shapes.
+
+    The inverse of :func:`step_from_observation`.
+
+    Args:
+        step: The observed step.
+        goals: The problem's candidate goals, in order.
+        max_goals: The env's goal slots (its suite's largest goal count).
+    """
+    coords = np.stack([g.as_array() for g in goals])
+    candidate_goals = np.zeros((max_goals, coords.shape[1]), dtype=np.float32)
+    candidate_goals[: len(goals)] = coords
+    action_mask = np.zeros(max_goals, dtype=np.int8)
+    action_mask[: len(goals)] = 1
+    action = np.asarray(step.action)
+    obs: dict[str, Any] = {
+        "observation": np.array(step.observation, dtype=np.float32),
+        "t": np.array([step.t], dtype=np.int64),
+        "candidate_goals": candidate_goals,
+        "action_mask": action_mask,
+        "actor_action": action.astype(np.int64 if action.ndim == 0 else np.float32),
+    }
+    if step.state is not None:
+        obs["state"] = np.array(step.state, dtype=np.int64)
+    return obs
+
+
+@dataclass(frozen=True)
+class PolicyRecognizerConfig:
+    """What a results file records of a :class:`PolicyRecognizer`.
+
+    Attributes:
+        suite: The suite whose observer env the policy plays (its goal slots).
+        action_mode: ``"index"`` (a goal index, as ``GDGR-*-v0``'s default)
+            or ``"probabilities"`` (a vector over the goal slots).
+    """
+
+    suite: str = ""
+    action_mode: Literal["index", "probabilities"] = "index"
+
+
+class PolicyRecognizer:
+    """An observer-env policy as a Protocol recognizer: the harness scores what plays the env.
+
+    After each observed step the policy gets the observation the observer env
+    would show for it (:func:`observation_from_step`) and its action becomes
+    the posterior: a goal index a one-hot vector, a probability vector the
+    posterior over the current goals. So the harness's guesses are the
+    env's, step for step (the harness breaks a tie in a probability vector
+    with its seeded rule, where the env takes the first largest entry).
+    Before the first observation (the env asks nothing there) the posterior
+    is uniform.
+
+    Args:
+        policy: ``policy(observation) -> action``. If it has a ``reset()``
+            method, that is called at the start of every problem (a policy
+            with memory, such as a recurrent one, starts afresh).
+        suite: The suite id whose observer env the policy was made for.
+        action_mode: ``"index"`` or ``"probabilities"``, as the env's.
+        name: The name results and the leaderboard show.
+    """
+
+    view = "observation"
+    privileged = False
+
+    def __init__(
+        self,
+        policy: Callable[[dict[str, Any]], Any],
+        suite: str,
+        action_mode: Literal["index", "probabilities"] = "index",
+        name: str = "observer-policy",
+    ) -> None:
+        from gdgr_bench.suites import get_suite
+
+        if action_mode not in ("index", "probabilities"):
+            raise ValueError(f"action_mode must be 'index' or 'probabilities', got {action_mode!r}")
+        self.policy = policy
+        self.name = name
+        self.config = PolicyRecognizerConfig(suite=suite, action_mode=action_mode)
+        self.max_goals = get_suite(suite).max_goals
+        self._goals: tuple[Goal, ...] = ()
+        self._posterior = np.ones(1)
+
+    def adapt_domain(self, domain: Any, budget: Budget) -> None:
+        """Nothing to adapt: the policy is what it was trained to be."""
+
+    def adapt_goals(self, goals: Sequence[Goal], budget: Budget) -> None:
+        """Keep the candidate goals, for the observations' goal slots."""
+        if len(goals) > self.max_goals:
+            raise ValueError(
+                f"{len(goals)} goals do not fit the {self.max_goals} goal slots of "
+                f"{self.config.suite}'s observer env: score the policy on the suite it was made for"
+            )
+        self._goals = tuple(goals)
+
+    def reset_problem(self) -> None:
+        """Uniform until the first observation; the policy's own ``reset()``, if any."""
+        self._posterior = np.full(len(self._goals), 1.0 / len(self._goals))
+        reset = getattr(self.policy, "reset", None)
+        if callable(reset):
+            reset()
+
+    def observe(self, step: ObservationStep) -> None:
+        """Ask the policy for its guess after this step."""
+        action = self.policy(observation_from_step(step, self._goals, self.max_goals))
+        count = len(self._goals)
+        if self.config.action_mode == "index":
+            index = int(np.asarray(action).reshape(-1)[0]) if np.size(action) == 1 else -1
+            if not 0 <= index < count:
+                raise ValueError(f"the policy guessed {action!r}, not a goal index below {count}")
+            self._posterior = np.eye(count)[index]
+            return
+        probs = np.asarray(action, dtype=np.float64).reshape(-1)
+        if probs.shape != (self.max_goals,) or np.any(probs[count:] != 0):
+            raise ValueError(
+                f"the policy's action must be {self.max_goals} probabilities, zero past the "
+                f"{count} current goals; got {action!r}"
+            )
+        self._posterior = validate_posterior(probs[:count], count)
+
+    def posterior(self) -> np.ndarray:
+        """The policy's last guess as a posterior over the current goals."""
+        return self._posterior
+
+    def update_memory(self, outcome: ProblemOutcome) -> None:
+        """Nothing to remember."""
 
 
 class RecognizerAgent:
