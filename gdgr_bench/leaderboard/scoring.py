@@ -277,9 +277,11 @@ def _coverage(row: Row, ceiling: Row) -> str | None:
     """Why ``row`` cannot be ranked beside the others: the ceiling's problems it lacks.
 
     A ranked row must hold every problem the ceiling holds (the seeds the
-    suite's reference rows are run on), so that all ranked scores are over
-    the same problems: a row on one seed of three, or on other seeds, would
-    otherwise be ranked on a draw of its own (a lucky seed can rank first).
+    suite's reference rows are run on), so that every ranked score covers
+    those problems, and each pair of ranked rows can be compared on them: a
+    row on one seed of three, or on other seeds, would otherwise be ranked
+    on a draw of its own (a lucky seed can rank first). A row may hold more
+    (more seeds); its score is then over all it holds.
     """
     mine, theirs = _problem_keys(row.records), _problem_keys(ceiling.records)
     held = sum(mine.get(key) == value for key, value in theirs.items())
