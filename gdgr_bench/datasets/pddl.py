@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from gdgr_bench.core import GRProblem
-from gdgr_bench.datasets.traces import checked_seeds
+from gdgr_bench.datasets.traces import checked_seeds, seed_bar
 from gdgr_bench.suites import Suite, get_suite
 
 __all__ = ["HYPOTHESIS", "PDDL_INDEX_FORMAT", "goal_atoms", "problem_files", "write_pddl_dataset"]
@@ -207,7 +207,7 @@ def write_pddl_dataset(
     archives: dict[str, bytes] = {}
     entries: list[dict[str, Any]] = []
     used_split = split or suite.spec.default_split
-    for seed in seeds:
+    for seed in seed_bar(seeds, progress):
         sequence = suite.sequence(seed=seed, split=split, progress=progress)
         for problem, key, _spec in sequence:
             try:

@@ -35,7 +35,14 @@ from gdgr_bench.core import ObservationStep
 from gdgr_bench.suites import Suite, get_suite
 from gdgr_bench.suites.base import GDGRSequence
 
-__all__ = ["TRACES_FORMAT", "TRACES_SCHEMA_PATH", "checked_seeds", "problem_rows", "write_traces"]
+__all__ = [
+    "TRACES_FORMAT",
+    "TRACES_SCHEMA_PATH",
+    "checked_seeds",
+    "problem_rows",
+    "seed_bar",
+    "write_traces",
+]
 
 #: The ``format`` every line of a traces file carries.
 TRACES_FORMAT = "gdgr-bench-traces/1"
@@ -62,6 +69,13 @@ def checked_seeds(seeds: Sequence[int]) -> list[int]:
     if outside:
         raise ValueError(f"seeds must be integers from 0 to 2**32 - 1, got {outside}")
     return values
+
+
+def seed_bar(seeds: list[int], progress: bool) -> Any:
+    """The seeds, with a bar where stderr is a terminal (as the suites' own generation)."""
+    from tqdm.auto import tqdm
+
+    return tqdm(seeds, desc="writing seeds", unit="seed", disable=None if progress else True)
 
 
 def _step(step: ObservationStep) -> dict[str, Any]:
@@ -148,7 +162,7 @@ def write_traces(
     seeds = checked_seeds(seeds)
     suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
     lines: list[str] = []
-    for seed in seeds:
+    for seed in seed_bar(seeds, progress):
         sequence = suite.sequence(seed=seed, split=split, progress=progress)
         lines.extend(json.dumps(row, allow_nan=False) for row in problem_rows(sequence, labels))
     target = Path(path)
