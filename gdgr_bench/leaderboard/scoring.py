@@ -144,7 +144,8 @@ class SuiteBoard:
         suite_id: Versioned suite id.
         suite_hash: Its content hash.
         observabilities: Observability levels present, ascending.
-        rows: Ceiling rows first, then ranked/floor rows by rank.
+        rows: Ceiling rows first, then ranked/floor rows by rank, then the
+            unranked ones (:attr:`Row.unranked`) by score.
     """
 
     suite_id: str
