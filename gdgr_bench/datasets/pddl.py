@@ -98,12 +98,13 @@ def goal_atoms(problem_text: str) -> list[str]:
     _, _, formula = _goal_span(problem_text)
     inner = formula[1:-1].strip()
     if not inner.lower().startswith("and") or not inner[3:4].isspace():
-        return [formula]
-    atoms, i = [], inner.index("(") if "(" in inner else len(inner)
+        return [" ".join(formula.split())]
+    atoms: list[str] = []
+    i = 3
     while i < len(inner):
         if inner[i] == "(":
             end = _closing(inner, i)
-            atoms.append(" ".join(inner[i:end].split()))
+            atoms.append(" ".join(inner[i:end].split()))  # one line each, for hyps.dat
             i = end
         else:
             i += 1
@@ -113,14 +114,14 @@ def goal_atoms(problem_text: str) -> list[str]:
 def problem_files(
     problem: GRProblem, true_index: int | None, name: str = "gdgr-problem"
 ) -> tuple[dict[str, str], int]:
-    """The five files of one problem's archive, and how many observed steps have no action.
+    """The files of one problem's archive, and how many observed steps have no action.
 
     Args:
         problem: The GR problem; its domain must have a PDDL model.
-        name: The PDDL problem name of ``template.pddl`` (the model names
-            its problems after their goal, which the template must not).
         true_index: The true goal's index for ``real_hyp.dat``; ``None``
             leaves the file out.
+        name: The PDDL problem name of ``template.pddl`` (the model names
+            its problems after their goal, which the template must not).
 
     Raises:
         ValueError: For a domain without a PDDL model, or one whose model
@@ -130,7 +131,7 @@ def problem_files(
     if not getattr(domain, "supports_pddl", False):
         raise ValueError(
             f"domain {domain.domain_id} ({domain.family}) has no PDDL model (supports_pddl is "
-            "False): write its problems as traces instead (write_traces)"
+            "False): write its problems as traces instead (--format traces, write_traces)"
         )
     domain_text, template, hypotheses = "", "", []
     for goal in problem.goals:
