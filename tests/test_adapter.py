@@ -110,3 +110,36 @@ def test_a_policy_giving_probabilities_or_bad_guesses() -> None:
     assert "the policy guessed 7, not a goal index below" in wrong.records[0]["failure"]["message"]
     with pytest.raises(ValueError, match="action_mode must be"):
         PolicyRecognizer(spread, suite, "argmax")  # type: ignore[arg-type]
+
+
+def test_a_torchrl_actor_is_scored_with_the_guesses_of_its_torchrl_rollouts() -> None:
+    import torch
+    from tensordict.nn import TensorDictModule
+    from torch import nn
+    from torchrl.envs import ActionMask, GymEnv, TransformedEnv
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+    from torchrl.modules import OneHotCategorical, ProbabilisticActor
+
+    from gdgr_bench.envs.adapter import PolicyRecognizer, torchrl_policy
+
+    class NearestLogits(nn.Module):  # stands for a trained observer network
+        def forward(self, goals, state, mask):
+            logits = -(goals - state[..., None, :2].float()).abs().sum(-1)
+            return logits.masked_fill(mask == 0, -1e9)
+
+    suite = "gdgr/minigrid-tiny-v0"
+    env = TransformedEnv(GymEnv("GDGR-MiniGrid-v0", suite=suite), ActionMask())
+    keys = ["candidate_goals", "state", "action_mask"]
+    module = TensorDictModule(NearestLogits(), in_keys=keys, out_keys=["logits"])
+    actor = ProbabilisticActor(
+        module, in_keys=["logits"], distribution_class=OneHotCategorical, spec=env.action_spec
+    )
+    rolled = []  # the first reset with no seed starts seed 0's sequence
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        for _ in range(4):  # each rollout is one problem of seed 0's sequence
+            rollout = env.rollout(1000, actor, break_when_any_done=True)
+            rolled.append(rollout["action"].argmax(-1).tolist())
+    recognizer = PolicyRecognizer(torchrl_policy(actor, env), suite, name="nearest-torchrl")
+    scored = evaluate(recognizer, suite, seeds=(0,), progress=False)
+    assert [r["guesses"][1:] for r in scored.records] == rolled
+    env.close()

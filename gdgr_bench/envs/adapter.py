@@ -38,6 +38,7 @@ __all__ = [
     "observation_from_step",
     "play",
     "step_from_observation",
+    "torchrl_policy",
 ]
 
 
@@ -182,6 +183,56 @@ class PolicyRecognizer:
 
     def update_memory(self, outcome: ProblemOutcome) -> None:
         """Nothing to remember."""
+
+
+def torchrl_policy(
+    module: Callable[[Any], Any], env: Any, action_key: str = "action"
+) -> Callable[[dict[str, Any]], Any]:
+    """A TorchRL policy of an observer env as a :class:`PolicyRecognizer` policy.
+
+    Args:
+        module: The policy (a ``TensorDictModule``, a ``ProbabilisticActor``)
+            as it acts in ``env``: it reads the env's keys and writes
+            ``action_key``.
+        env: The TorchRL env it was made for: ``GymEnv("GDGR-...-v0")``,
+            possibly inside a ``TransformedEnv``. Its own reading of a
+            Gymnasium observation (``GymEnv.read_obs``: TorchRL one-hot
+            encodes ``actor_action``) and then its transforms make each
+            observation the TensorDict the policy saw in training.
+        action_key: Where the module writes its action.
+
+    The policy acts deterministically (``ExplorationType.DETERMINISTIC``,
+    no gradient). A one-hot action (TorchRL's default for the guess space)
+    becomes its index, a categorical one its value, a continuous one (the
+    envs' ``action_mode="probabilities"``) a NumPy vector. A recurrent
+    TorchRL policy keeps its state in the TensorDict, which this does not
+    carry from step to step.
+    """
+    import torch
+    from tensordict import TensorDict
+    from torchrl.data import Categorical, OneHot
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    base = getattr(env, "base_env", env)
+    transform = getattr(env, "transform", None)
+    spec = env.action_spec
+
+    def policy(obs: dict[str, Any]) -> Any:
+        td = TensorDict(base.read_obs(obs), batch_size=[])
+        if transform is not None:
+            # _call is what the env applies to each observation it hands out;
+            # a transform's forward() may refuse to run outside an env
+            # (ActionMask does).
+            td = transform._call(td)
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            action = module(td).get(action_key)
+        if isinstance(spec, OneHot):
+            return int(action.argmax())
+        if isinstance(spec, Categorical):
+            return int(action)
+        return action.numpy()
+
+    return policy
 
 
 class RecognizerAgent:
