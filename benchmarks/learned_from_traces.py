@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/learned_from_traces.py [--train-seeds 200] [--epochs 30] [--test-seeds 0 1 2]
+    python benchmarks/learned_from_traces.py [--seeds 0 1 2 3 4] [--train-seeds 200] [--epochs 30]
 
 The route a learned recognizer takes through the package, end to end:
 
@@ -23,7 +23,9 @@ The route a learned recognizer takes through the package, end to end:
 
 Nothing here is tuned on the test split: the network, its inputs and its
 schedule are fixed before it is scored, and the figures are what they are.
-Same seeds, same figures, bit for bit on one machine.
+Training seeds spread the score widely (``--seeds 0 1 2 3 4`` trains one
+network each and prints their mean and range): report them all, not the
+best. Same seeds, same figures, bit for bit on one machine.
 """
 
 from __future__ import annotations
@@ -171,19 +173,24 @@ def reference_rows(seeds: list[int]) -> dict[str, list[dict[str, Any]]]:
     return rows
 
 
-def scores(records: list[dict[str, Any]]) -> str:
+def scores(records: list[dict[str, Any]]) -> tuple[float, float]:
+    """Accuracy and macro F1 of the final guesses."""
     true = [r["true_goal"] for r in records]
     guessed = [guess_label(r) for r in records]
-    return f"accuracy {accuracy(true, guessed):.3f}  macro F1 {macro_prf(true, guessed)[2]:.3f}"
+    return accuracy(true, guessed), macro_prf(true, guessed)[2]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--train-seeds", type=int, default=200, help="Train-split seeds 0..N-1.")
     parser.add_argument("--epochs", type=int, default=30)
-    parser.add_argument("--seed", type=int, default=0, help="Training seed.")
+    parser.add_argument(
+        "--seeds", type=int, nargs="+", default=[0], help="Training seeds, one network each."
+    )
     parser.add_argument("--test-seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--out", type=Path, help="Also write the results file here.")
+    parser.add_argument(
+        "--out", type=Path, help="Also write each network's results file into this folder."
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
 
@@ -195,22 +202,37 @@ def main() -> None:
         rows = [json.loads(line) for line in path.read_text().splitlines()]
         written = time.perf_counter() - start
     data = examples(rows)
-    start = time.perf_counter()
-    net, losses = train(data, args.epochs, args.seed)
-    trained = time.perf_counter() - start
-    policy = PolicyRecognizer(TracePolicy(net), SUITE, "probabilities", name="gru-traces")
-    results = evaluate(
-        policy, SUITE, seeds=args.test_seeds, split="test", out=args.out, progress=False
-    )
-
     print(f"{SUITE}: trained on the train split, seeds 0..{args.train_seeds - 1}")
     print(f"  {len(rows)} labelled traces written and read in {written:.1f} s")
-    print(f"  {args.epochs} epochs in {trained:.1f} s; loss {losses[0]:.3f} -> {losses[-1]:.3f}")
     print(f"scored on the test split, seeds {' '.join(map(str, args.test_seeds))}:")
-    print(f"  {'gru-traces':<12} {scores(results.records)}")
+    figures = []
+    for seed in args.seeds:
+        start = time.perf_counter()
+        net, losses = train(data, args.epochs, seed)
+        trained = time.perf_counter() - start
+        policy = PolicyRecognizer(TracePolicy(net), SUITE, "probabilities", name="gru-traces")
+        out = None if args.out is None else args.out / f"gru-traces-seed{seed}.json"
+        results = evaluate(
+            policy, SUITE, seeds=args.test_seeds, split="test", out=out, progress=False
+        )
+        figures.append(scores(results.records))
+        acc, f1 = figures[-1]
+        print(
+            f"  gru-traces, training seed {seed}: accuracy {acc:.3f}  macro F1 {f1:.3f}  "
+            f"({args.epochs} epochs in {trained:.1f} s, loss {losses[0]:.3f} -> {losses[-1]:.3f})"
+        )
+    if len(figures) > 1:
+        acc_mean, f1_mean = np.mean(figures, axis=0)
+        acc_min, f1_min = np.min(figures, axis=0)
+        acc_max, f1_max = np.max(figures, axis=0)
+        print(
+            f"  gru-traces, mean of {len(figures)}: accuracy {acc_mean:.3f} "
+            f"({acc_min:.3f}-{acc_max:.3f})  macro F1 {f1_mean:.3f} ({f1_min:.3f}-{f1_max:.3f})"
+        )
     for name, records in reference_rows(args.test_seeds).items():
         if len(records) == len(results.records):
-            print(f"  {name:<12} {scores(records)}")
+            acc, f1 = scores(records)
+            print(f"  {name:<12} accuracy {acc:.3f}  macro F1 {f1:.3f}")
 
 
 if __name__ == "__main__":
