@@ -65,6 +65,7 @@ def test_traces_hold_what_the_harness_streams(tmp_path):
     ]
     for row, (problem, key, _) in zip(rows, [item for s in sequences for item in s], strict=True):
         assert row["suite_hash"] == suite.content_hash
+        assert row["actor"] == suite.actor_fingerprint == sequences[0].actor != ""
         assert row["goals"] == list(problem.goal_names)
         assert row["domain"]["id"] == problem.domain.domain_id
         assert row["true_goal"] == key.true_goal.name and row["true_index"] == key.true_index
@@ -113,6 +114,7 @@ def test_pddl_archives_are_planning_problems(tmp_path):
     index_path = write_pddl_dataset(TINY, [0], tmp_path / "ds", progress=False)
     index = json.loads(index_path.read_text())
     sequence = get_suite(TINY).sequence(0, progress=False)
+    assert index["actor"] == sequence.actor and index["package"]["name"] == "gdgr-bench"
     assert [e["index"] for e in index["problems"]] == [p.index for p in sequence.problems]
     for entry, (problem, key, _) in zip(index["problems"], sequence, strict=True):
         with tarfile.open(tmp_path / "ds" / entry["archive"]) as tar:

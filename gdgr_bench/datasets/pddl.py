@@ -20,7 +20,8 @@ that line read as they are:
 
 Archives go to ``<out>/seed<seed>/problem<index>.tar.bz2``, and
 ``<out>/index.json`` lists them with each problem's id, conditions and goal
-names, so a recognizer's answers can come back keyed by (seed, index)
+names (and the suite's hash, the actor's fingerprint and the package that
+wrote them), so a recognizer's answers can come back keyed by (seed, index)
 (:mod:`gdgr_bench.datasets.predictions`). An observed step the model cannot
 hold (MiniGrid's model has no lava: a step into it ends the episode) has no
 line in ``obs.dat``; ``index.json`` counts such steps per problem. The
@@ -200,6 +201,7 @@ def write_pddl_dataset(
         ValueError: For bad seeds (:func:`~gdgr_bench.datasets.traces.checked_seeds`),
             or a problem whose domain has no PDDL model (naming it).
     """
+    from gdgr_bench.harness.results import package_info
     from gdgr_bench.leaderboard.store import atomic_write
 
     suite = get_suite(suite) if isinstance(suite, str) else suite
@@ -241,6 +243,8 @@ def write_pddl_dataset(
     index = {
         "format": PDDL_INDEX_FORMAT,
         "suite": {"id": suite.suite_id, "hash": suite.content_hash},
+        "actor": suite.actor_fingerprint,
+        "package": package_info(),
         "split": used_split,
         "seeds": seeds,
         "labels": labels,

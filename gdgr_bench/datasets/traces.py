@@ -4,7 +4,9 @@
 >>> write_traces("gdgr/minigrid-aura-v0", [0, 1, 2], "minigrid-aura.jsonl")  # doctest: +SKIP
 
 Every line holds one problem of one seeded GDGR sequence, in sequence order:
-where it comes from (suite id and content hash, split, seed, index), its
+where it comes from (suite id and content hash, what rolled out its
+trajectory (``actor``: the shipped weights' hash), the package version,
+split, seed, index), its
 domain (family, id, the spec :func:`~gdgr_bench.domains.make_domain` rebuilds
 it from), whether the domain and the goal set changed since the previous
 problem (GDGR's adaptation points), the candidate goals (names and
@@ -31,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from gdgr_bench import __version__
 from gdgr_bench.core import ObservationStep
 from gdgr_bench.suites import Suite, get_suite
 from gdgr_bench.suites.base import GDGRSequence
@@ -104,6 +107,8 @@ def problem_rows(sequence: GDGRSequence, labels: bool = True) -> Iterator[dict[s
             "format": TRACES_FORMAT,
             "suite": sequence.suite_id,
             "suite_hash": sequence.suite_hash,
+            "actor": sequence.actor,
+            "package_version": __version__,
             "split": sequence.split,
             "seed": sequence.seed,
             "index": problem.index,

@@ -115,6 +115,16 @@ class Suite:
         return tuple(names)
 
     @property
+    def actor_fingerprint(self) -> str:
+        """What the suite's trajectories are rolled out by.
+
+        The shipped actor weights' hash for the package's families, a user
+        family's class and ``actor_version``. The cache is keyed by it; a
+        dataset written from the suite records it.
+        """
+        return _actor_fingerprint(self.spec.family)
+
+    @property
     def max_goals(self) -> int:
         """Largest candidate-goal count over every split."""
         return max(len(p.goals) for ps in self.spec.splits.values() for p in ps)
@@ -184,7 +194,7 @@ class Suite:
         prior = self._prior(domains)  # the problems' pool: equal domains, one handle
         variant = _stable_int([json.dumps(s.__dict__, sort_keys=True) for s in specs])
         content_hash = self.content_hash  # once: it hashes the whole spec
-        actor = _actor_fingerprint(self.spec.family)
+        actor = self.actor_fingerprint
         stamp = f"v{SUITE_FORMAT_VERSION}-{content_hash}-{variant:x}-{actor}"
         path = cache_path(self.suite_id, content_hash, f"{split}-{variant:x}", seed)
         arrays = load_arrays(path, stamp) if use_cache else None
@@ -202,6 +212,7 @@ class Suite:
             problems=problems,
             keys=keys,
             specs=specs,
+            actor=actor,
         )
 
 

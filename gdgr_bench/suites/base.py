@@ -95,6 +95,7 @@ class GDGRSequence:
         problems: The GR problems, in order (no true goal inside).
         keys: The answers, aligned with ``problems``; harness-only.
         specs: The recipes, aligned with ``problems``.
+        actor: What rolled out the trajectories (:attr:`Suite.actor_fingerprint`).
     """
 
     suite_id: str
@@ -105,6 +106,7 @@ class GDGRSequence:
     problems: tuple[GRProblem, ...] = field(repr=False)
     keys: tuple[ProblemKey, ...] = field(repr=False)
     specs: tuple[ProblemSpec, ...] = field(repr=False)
+    actor: str = ""
 
     def __len__(self) -> int:
         return len(self.problems)
