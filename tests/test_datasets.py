@@ -36,6 +36,7 @@ def _predictions(problems, suite=TINY, name="outside"):
     return {
         "format": PREDICTIONS_FORMAT,
         "suite": {"id": suite, "hash": get_suite(suite).content_hash},
+        "actor": get_suite(suite).actor_fingerprint,
         "recognizer": {"name": name},
         "problems": problems,
     }
@@ -227,6 +228,9 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
     stale = _predictions(problems) | {"suite": {"id": TINY, "hash": "0" * 16}}
     with pytest.raises(PredictionsError, match="another version of the suite"):
         load_predictions(_write(path, stale))
+    retrained = _predictions(problems) | {"actor": "0123456789abcdef"}
+    with pytest.raises(PredictionsError, match="the answers are to other trajectories"):
+        load_predictions(_write(path, retrained))
     spaced = _predictions(problems, name="my recognizer")
     with pytest.raises(PredictionsError, match="'my recognizer' is not a plain name"):
         load_predictions(_write(path, spaced))

@@ -20,8 +20,10 @@ one JSON file::
       ]
     }
 
-(``split`` may be left out: the suite's default.) Each problem gives
-exactly one of:
+(``split`` may be left out: the suite's default.) An ``actor`` copied from
+the traces lines (their actor fingerprint) is checked against the installed
+package's, so answers to trajectories another actor rolled out are refused
+rather than scored on these. Each problem gives exactly one of:
 
 * ``posterior``: the final posterior, a list in the problem's goal order or
   an object ``{goal name: probability}`` (goals left out get 0);
@@ -269,6 +271,12 @@ def load_predictions(
         found.append(
             f"suite.hash: {suite_hash!r} is not {suite_id}'s content hash "
             f"{suite.content_hash!r} (the answers are for another version of the suite)"
+        )
+    actor = doc.get("actor")
+    if actor is not None and actor != suite.actor_fingerprint:
+        found.append(
+            f"actor: {actor!r} is not the actor this package rolls {suite_id} out with "
+            f"({suite.actor_fingerprint!r}): the answers are to other trajectories"
         )
     split = doc.get("split") or suite.spec.default_split
     if split not in suite.spec.splits:
