@@ -144,6 +144,7 @@ def report(args: argparse.Namespace, folder: Path, reference: Any, row_name: str
     predictions = {
         "format": PREDICTIONS_FORMAT,
         "suite": index["suite"],
+        "actor": index["actor"],
         "split": index["split"],
         "recognizer": {"name": "rg-from-archives"},
         "problems": answers,
