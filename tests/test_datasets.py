@@ -220,7 +220,11 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
     with pytest.raises(PredictionsError) as caught:
         load_predictions(_write(path, _predictions(problems)))
     found = "\n".join(caught.value.problems)
-    assert f"seed 0: no answer for problems {list(range(3, len(sequence)))}" in found
+    missing = list(range(3, len(sequence)))
+    listed = ", ".join(map(str, missing))
+    assert (
+        f"seed 0: no answer for {len(missing)} of its {len(sequence)} problems ({listed})" in found
+    )
     assert f"problems[0].posterior: posterior has length 1, expected {len(first.goals)}" in found
     assert "problems[1].goals: ['0x0'] are not among the problem's" in found
     assert "problems[2]: give exactly one of posterior, goals, posteriors, got none" in found
@@ -228,6 +232,9 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
     stale = _predictions(problems) | {"suite": {"id": TINY, "hash": "0" * 16}}
     with pytest.raises(PredictionsError, match="another version of the suite"):
         load_predictions(_write(path, stale))
+    huge = _predictions([{"seed": 2**32, "index": 0, "goals": [first.goal_names[0]]}])
+    with pytest.raises(PredictionsError, match=r"seed 4294967296 is not an integer from 0 to"):
+        load_predictions(_write(path, huge))
     retrained = _predictions(problems) | {"actor": "0123456789abcdef"}
     with pytest.raises(PredictionsError, match="the answers are to other trajectories"):
         load_predictions(_write(path, retrained))

@@ -62,6 +62,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome, validate_posterior
+from gdgr_bench.harness.evaluate import MAX_SEED
 from gdgr_bench.leaderboard.checks import NAME_PATTERN, not_a_plain_name
 
 if TYPE_CHECKING:
@@ -219,9 +220,12 @@ def _keyed(
         seed = entry.get("seed") if isinstance(entry, dict) else None
         index = entry.get("index") if isinstance(entry, dict) else None
         if not (isinstance(entry, dict) and isinstance(seed, int) and isinstance(index, int)) or (
-            isinstance(seed, bool) or isinstance(index, bool) or seed < 0 or index < 0
+            isinstance(seed, bool) or isinstance(index, bool) or index < 0
         ):
             found.append(f"problems[{i}]: expected an object with integer 'seed' and 'index'")
+            continue
+        if not 0 <= seed <= MAX_SEED:
+            found.append(f"problems[{i}]: seed {seed} is not an integer from 0 to 2**32 - 1")
             continue
         if (seed, index) in answers:
             found.append(f"problems[{i}]: seed {seed}, problem {index} is answered twice")
@@ -289,7 +293,11 @@ def load_predictions(
         sequence = suite.sequence(seed=s, split=split, progress=progress)
         missing = [p.index for p in sequence.problems if (s, p.index) not in answers]
         if missing:
-            found.append(f"seed {s}: no answer for problems {missing} (a seed is scored whole)")
+            listed = ", ".join(map(str, missing[:10])) + (", ..." if len(missing) > 10 else "")
+            found.append(
+                f"seed {s}: no answer for {len(missing)} of its {len(sequence)} problems "
+                f"({listed}): a seed is scored whole"
+            )
         for problem in sequence.problems:
             if (s, problem.index) not in answers:
                 continue
