@@ -715,7 +715,12 @@ def dataset(
     force: Annotated[bool, typer.Option(help="Replace --out if it exists.")] = False,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
 ) -> None:
-    """Write a suite's problems as files, for recognizers outside Python (then: score)."""
+    """Write a suite's problems as files, for recognizers outside Python (then: score).
+
+    A traces line follows gdgr_bench/datasets/traces.schema.json; the PDDL
+    archives hold domain.pddl, template.pddl, hyps.dat, obs.dat and
+    real_hyp.dat, listed in index.json.
+    """
     from gdgr_bench.datasets import write_pddl_dataset, write_traces
 
     if format not in ("traces", "pddl"):
@@ -752,7 +757,13 @@ def score(
     ] = False,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
 ) -> None:
-    """Score a predictions file (another recognizer's answers) into a results file."""
+    """Score a predictions file (another recognizer's answers) into a results file.
+
+    The file follows gdgr_bench/datasets/predictions.schema.json: the suite's
+    id and hash, a recognizer name, and per problem of each seed a posterior,
+    a set of recognized goals or online posteriors. It is checked whole
+    against the suite before anything runs.
+    """
     from gdgr_bench.datasets import load_predictions, score_predictions
 
     try:
