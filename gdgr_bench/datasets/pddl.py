@@ -45,6 +45,7 @@ from typing import Any
 
 from gdgr_bench.core import GRProblem
 from gdgr_bench.datasets.traces import checked_seeds, seed_bar
+from gdgr_bench.domains.minigrid_pddl import format_sexpr, parse_sexpr
 from gdgr_bench.suites import Suite, get_suite
 
 __all__ = ["HYPOTHESIS", "PDDL_INDEX_FORMAT", "goal_atoms", "problem_files", "write_pddl_dataset"]
@@ -79,37 +80,29 @@ def _closing(text: str, start: int) -> int:
     raise ValueError(f"unbalanced parentheses after position {start}")
 
 
-def _goal_span(problem_text: str) -> tuple[int, int, str]:
-    """``(start, end, formula)`` of the problem's ``(:goal FORMULA)`` section."""
+def _goal_span(problem_text: str) -> tuple[int, int]:
+    """``(start, end)`` of the problem's ``(:goal ...)`` section in its text."""
     start = problem_text.lower().find("(:goal")
     if start < 0:
         raise ValueError("the PDDL problem has no (:goal ...) section")
-    end = _closing(problem_text, start)
-    formula_start = problem_text.index("(", start + 1)
-    formula = problem_text[formula_start : _closing(problem_text, formula_start)]
-    return start, end, formula
+    return start, _closing(problem_text, start)
 
 
 def goal_atoms(problem_text: str) -> list[str]:
     """The atoms of a PDDL problem's goal: the conjuncts of an ``(and ...)``, else the formula.
 
+    Each is one line of text (:func:`~gdgr_bench.domains.minigrid_pddl.format_sexpr`),
+    as ``hyps.dat`` holds them.
+
     Raises:
         ValueError: For a problem without a goal section.
     """
-    _, _, formula = _goal_span(problem_text)
-    inner = formula[1:-1].strip()
-    if not inner.lower().startswith("and") or not inner[3:4].isspace():
-        return [" ".join(formula.split())]
-    atoms: list[str] = []
-    i = 3
-    while i < len(inner):
-        if inner[i] == "(":
-            end = _closing(inner, i)
-            atoms.append(" ".join(inner[i:end].split()))  # one line each, for hyps.dat
-            i = end
-        else:
-            i += 1
-    return atoms
+    start, end = _goal_span(problem_text)
+    (section,) = parse_sexpr(problem_text[start:end])  # [":goal", formula]
+    formula = section[1]
+    if isinstance(formula, list) and formula and formula[0] == "and":
+        return [format_sexpr(atom) for atom in formula[1:]]
+    return [format_sexpr(formula)]
 
 
 def problem_files(
@@ -138,7 +131,7 @@ def problem_files(
     for goal in problem.goals:
         this_domain, problem_text = domain.to_pddl(goal)
         problem_text = _renamed(problem_text, name)
-        start, end, _ = _goal_span(problem_text)
+        start, end = _goal_span(problem_text)
         this_template = problem_text[:start] + f"(:goal (and\n{HYPOTHESIS}\n))" + problem_text[end:]
         if domain_text and (this_domain != domain_text or this_template != template):
             raise ValueError(
