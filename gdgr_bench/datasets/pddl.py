@@ -44,8 +44,9 @@ from pathlib import Path
 from typing import Any
 
 from gdgr_bench.core import GRProblem
-from gdgr_bench.datasets.traces import checked_seeds, seed_bar
+from gdgr_bench.datasets.traces import seed_bar
 from gdgr_bench.domains.minigrid_pddl import format_sexpr, parse_sexpr
+from gdgr_bench.harness.evaluate import check_seeds
 from gdgr_bench.suites import Suite, get_suite
 
 __all__ = ["HYPOTHESIS", "PDDL_INDEX_FORMAT", "goal_atoms", "problem_files", "write_pddl_dataset"]
@@ -191,14 +192,14 @@ def write_pddl_dataset(
 
     Raises:
         KeyError: For an unknown suite id or split.
-        ValueError: For bad seeds (:func:`~gdgr_bench.datasets.traces.checked_seeds`),
+        ValueError: For bad seeds (:func:`~gdgr_bench.harness.evaluate.check_seeds`),
             or a problem whose domain has no PDDL model (naming it).
     """
     from gdgr_bench.harness.results import package_info
     from gdgr_bench.leaderboard.store import atomic_write
 
     suite = get_suite(suite) if isinstance(suite, str) else suite
-    seeds = checked_seeds(seeds)
+    seeds = check_seeds(seeds)
     suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
     archives: dict[str, bytes] = {}
     entries: list[dict[str, Any]] = []

@@ -35,13 +35,13 @@ import numpy as np
 
 from gdgr_bench import __version__
 from gdgr_bench.core import ObservationStep
+from gdgr_bench.harness.evaluate import check_seeds
 from gdgr_bench.suites import Suite, get_suite
 from gdgr_bench.suites.base import GDGRSequence
 
 __all__ = [
     "TRACES_FORMAT",
     "TRACES_SCHEMA_PATH",
-    "checked_seeds",
     "problem_rows",
     "seed_bar",
     "write_traces",
@@ -51,27 +51,6 @@ __all__ = [
 TRACES_FORMAT = "gdgr-bench-traces/1"
 #: The JSON Schema (draft 2020-12) of one line, for readers in other languages.
 TRACES_SCHEMA_PATH = Path(__file__).with_name("traces.schema.json")
-
-
-def checked_seeds(seeds: Sequence[int]) -> list[int]:
-    """The sequence seeds to write, refused as :func:`~gdgr_bench.harness.evaluate` refuses them.
-
-    Raises:
-        ValueError: For no seeds, a repeated one, or one outside 0 to 2**32 - 1
-            (a repeated seed would write its problems twice, which no
-            predictions file could then answer).
-    """
-    from gdgr_bench.harness.evaluate import MAX_SEED
-
-    values = [int(s) for s in seeds]
-    if not values:
-        raise ValueError("no seeds given: name at least one sequence seed")
-    if len(set(values)) != len(values):
-        raise ValueError(f"seeds must be distinct, got {values}")
-    outside = [s for s in values if not 0 <= s <= MAX_SEED]
-    if outside:
-        raise ValueError(f"seeds must be integers from 0 to 2**32 - 1, got {outside}")
-    return values
 
 
 def seed_bar(seeds: list[int], progress: bool) -> Any:
@@ -159,12 +138,12 @@ def write_traces(
 
     Raises:
         KeyError: For an unknown suite id or split.
-        ValueError: For bad ``seeds`` (:func:`checked_seeds`).
+        ValueError: For bad ``seeds`` (:func:`~gdgr_bench.harness.evaluate.check_seeds`).
     """
     from gdgr_bench.leaderboard.store import atomic_write
 
     suite = get_suite(suite) if isinstance(suite, str) else suite
-    seeds = checked_seeds(seeds)
+    seeds = check_seeds(seeds)
     suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
     lines: list[str] = []
     for seed in seed_bar(seeds, progress):

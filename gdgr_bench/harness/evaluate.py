@@ -88,12 +88,33 @@ __all__ = [
     "MAX_SEED",
     "PresetWarning",
     "RecognizerSource",
+    "check_seeds",
     "evaluate",
     "journal_path",
 ]
 
 #: The largest sequence seed: seeds are the integers 0 to 2**32 - 1.
 MAX_SEED = 2**32 - 1
+
+
+def check_seeds(seeds: Sequence[int]) -> list[int]:
+    """The sequence seeds of a run or a dataset, as integers, refused before any work.
+
+    Raises:
+        ValueError: For no seeds, a repeated one (a run would score its
+            problems twice, a dataset write them twice), or one outside 0 to
+            2**32 - 1 (the sequences seed numpy with them and the aggregates
+            hold them as int64, so a bad one used to fail mid-run).
+    """
+    values = [int(s) for s in seeds]
+    if not values:
+        raise ValueError("no seeds given: name at least one sequence seed")
+    if len(set(values)) != len(values):
+        raise ValueError(f"seeds must be distinct, got {values}")
+    outside = [s for s in values if not 0 <= s <= MAX_SEED]
+    if outside:
+        raise ValueError(f"seeds must be integers from 0 to 2**32 - 1, got {outside}")
+    return values
 
 
 # --------------------------------------------------------------------- sources
@@ -532,14 +553,7 @@ def evaluate(
             f"{', '.join(suite.split_names)}"
         )
     num_problems = len(suite.spec.splits[split])
-    seeds = [int(s) for s in seeds]
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct and non-empty, got {seeds}")
-    out_of_range = [s for s in seeds if not 0 <= s <= MAX_SEED]
-    if out_of_range:
-        # Refused before any work: the sequences seed numpy with them and the
-        # aggregates hold them as int64, so a bad one used to fail mid-run.
-        raise ValueError(f"seeds must be integers from 0 to 2**32 - 1, got {out_of_range}")
+    seeds = check_seeds(seeds)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     if problem_timeout is not None and problem_timeout <= 0:
