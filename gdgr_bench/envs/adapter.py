@@ -29,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome, validate_posterior
-from gdgr_bench.envs.observer import ObserverEnv
+from gdgr_bench.envs.observer import ObserverEnv, goal_slots
 
 __all__ = [
     "PolicyRecognizer",
@@ -66,11 +66,7 @@ def observation_from_step(
         goals: The problem's candidate goals, in order.
         max_goals: The env's goal slots (its suite's largest goal count).
     """
-    coords = np.stack([g.as_array() for g in goals])
-    candidate_goals = np.zeros((max_goals, coords.shape[1]), dtype=np.float32)
-    candidate_goals[: len(goals)] = coords
-    action_mask = np.zeros(max_goals, dtype=np.int8)
-    action_mask[: len(goals)] = 1
+    candidate_goals, action_mask = goal_slots(goals, max_goals)
     action = np.asarray(step.action)
     obs: dict[str, Any] = {
         "observation": np.array(step.observation, dtype=np.float32),

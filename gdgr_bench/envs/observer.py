@@ -13,11 +13,11 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
-from gdgr_bench.core import GRProblem, validate_posterior
+from gdgr_bench.core import Goal, GRProblem, validate_posterior
 from gdgr_bench.domains import Domain, make_domain
 from gdgr_bench.suites import GDGRSequence, get_suite
 
-__all__ = ["GoalGuessSpace", "GoalPosteriorSpace", "ObserverEnv", "goal_index"]
+__all__ = ["GoalGuessSpace", "GoalPosteriorSpace", "ObserverEnv", "goal_index", "goal_slots"]
 
 ActionMode = Literal["index", "probabilities"]
 # A vector env batches the action space without the current goal count, so
@@ -66,6 +66,21 @@ class GoalPosteriorSpace(gym.spaces.Box):
         weights[self.valid :] = 0.0
         weights[: self.valid] += 1e-3  # never all zero
         return (weights / weights.sum()).astype(np.float32)
+
+
+def goal_slots(goals: Sequence[Goal], max_goals: int) -> tuple[np.ndarray, np.ndarray]:
+    """An observation's ``candidate_goals`` and ``action_mask`` for a problem's goals.
+
+    ``candidate_goals`` is ``(max_goals, goal_dim)`` float32, the goals'
+    coordinates in order and zeros past them; ``action_mask`` is
+    ``(max_goals,)`` int8, 1 for each goal's slot.
+    """
+    coords = np.stack([g.as_array() for g in goals])
+    candidate_goals = np.zeros((max_goals, coords.shape[1]), dtype=np.float32)
+    candidate_goals[: len(goals)] = coords
+    action_mask = np.zeros(max_goals, dtype=np.int8)
+    action_mask[: len(goals)] = 1
+    return candidate_goals, action_mask
 
 
 def goal_index(action: Any, goal_names: tuple[str, ...], hint: str = "") -> int:
@@ -286,10 +301,7 @@ class ObserverEnv(gym.Env):
             steps.append(steps[-1])
             first_row.append(rows)
             rows += len(steps)
-            goals = np.zeros((self.max_goals, self._probe.goal_dim), dtype=np.float32)
-            goals[: len(problem.goals)] = np.stack([g.as_array() for g in problem.goals])
-            mask = np.zeros(self.max_goals, dtype=np.int8)
-            mask[: len(problem.goals)] = 1
+            goals, mask = goal_slots(problem.goals, self.max_goals)
             fields["observation"].append(np.stack([s.observation for s in steps]))
             fields["t"].append(np.asarray([[s.t] for s in steps]))
             fields["candidate_goals"].append(np.broadcast_to(goals, (len(steps), *goals.shape)))
