@@ -772,7 +772,7 @@ def score(
             out = _default_out(checked.suite_id, checked.name)
         _ensure_folder(out.parent, "the results file")
         results = score_predictions(
-            predictions, out=out, workers=workers, progress=progress, overwrite=force
+            checked, out=out, workers=workers, progress=progress, overwrite=force
         )
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None

@@ -107,6 +107,7 @@ class Predictions:
     """A checked predictions file: per (seed, index), the posteriors to replay.
 
     Attributes:
+        path: The file it was read from, as given.
         suite_id: The suite's id.
         split: The split.
         seeds: The seeds, in the file's order of first appearance.
@@ -117,6 +118,7 @@ class Predictions:
             vectors over those goals).
     """
 
+    path: str
     suite_id: str
     split: str
     seeds: tuple[int, ...]
@@ -313,6 +315,7 @@ def load_predictions(
     if found:
         raise PredictionsError(where, found)
     return Predictions(
+        path=where,
         suite_id=suite.suite_id,
         split=split,
         seeds=tuple(seeds),
@@ -425,7 +428,7 @@ class PredictionsReplay:
 
 
 def score_predictions(
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | Predictions,
     out: str | os.PathLike[str] | None = None,
     workers: int = 1,
     progress: bool = True,
@@ -434,7 +437,8 @@ def score_predictions(
     """Check a predictions file and score it through the harness (module docstring).
 
     Args:
-        path: The predictions file.
+        path: The predictions file, or what :func:`load_predictions` read of
+            it (so a caller that checked the file does not check it again).
         out: Where to write the results file (as :func:`evaluate`'s ``out``).
         workers: Seeds replayed in parallel.
         progress: Show progress bars.
@@ -448,7 +452,10 @@ def score_predictions(
     """
     from gdgr_bench.harness import evaluate
 
-    predictions = load_predictions(path, progress=progress)
+    if isinstance(path, Predictions):
+        predictions = path
+    else:
+        predictions = load_predictions(path, progress=progress)
     return evaluate(
         f"{__name__}:PredictionsReplay",
         predictions.suite_id,
@@ -457,6 +464,6 @@ def score_predictions(
         workers=workers,
         out=out,
         progress=progress,
-        config_overrides={"file": os.fspath(path), "sha256": predictions.sha256},
+        config_overrides={"file": predictions.path, "sha256": predictions.sha256},
         overwrite=overwrite,
     )
