@@ -11,7 +11,7 @@ import numpy as np
 
 from gdgr_bench.harness import Results
 from gdgr_bench.harness.aggregates import guess_label
-from gdgr_bench.harness.metrics import macro_prf
+from gdgr_bench.harness.metrics import accuracy, macro_prf
 
 REPO = Path(__file__).resolve().parent.parent
 LEADERBOARD = REPO / "leaderboard"
@@ -68,6 +68,32 @@ def phase_steps(results: Results, phase: str) -> float:
     seeds = {r["seed"] for r in results.records}
     total = sum(r["phases"].get(phase, {}).get("env_steps", 0) or 0 for r in results.records)
     return total / max(1, len(seeds))
+
+
+def final_scores(records: Sequence[dict[str, Any]]) -> tuple[float, float]:
+    """Accuracy and macro F1 of the records' final guesses (failures count as wrong)."""
+    true = [r["true_goal"] for r in records]
+    guessed = [guess_label(r) for r in records]
+    return accuracy(true, guessed), macro_prf(true, guessed)[2]
+
+
+def reference_rows(
+    suite_id: str, split: str, root: Path = LEADERBOARD
+) -> dict[str, tuple[Path, dict[str, Any]]]:
+    """The board's rows of one suite split, by recognizer name: ``(path, document)``.
+
+    Found by what the files hold, through the leaderboard's own store, not
+    by their names.
+    """
+    from gdgr_bench.harness import load_results
+    from gdgr_bench.leaderboard.store import Store
+
+    rows = {}
+    for path in Store(root).submission_paths():
+        doc = load_results(path)
+        if (doc["suite"]["id"], doc["suite"]["split"]) == (suite_id, split):
+            rows[doc["recognizer"]["name"]] = (path, doc)
+    return rows
 
 
 def submit_reference(results_path: Path, root: Path = LEADERBOARD) -> Path:

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -41,13 +42,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from gdgr_bench.datasets import write_traces
-from gdgr_bench.envs.adapter import PolicyRecognizer
-from gdgr_bench.harness import evaluate, load_results
-from gdgr_bench.harness.aggregates import guess_label
-from gdgr_bench.harness.metrics import accuracy, macro_prf
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _reference import final_scores, reference_rows  # noqa: E402
 
-REPO = Path(__file__).resolve().parent.parent
+from gdgr_bench.datasets import write_traces  # noqa: E402
+from gdgr_bench.envs.adapter import PolicyRecognizer  # noqa: E402
+from gdgr_bench.harness import evaluate  # noqa: E402
+
 SUITE = "gdgr/minigrid-dynamic-v0"
 #: Grid cells are scaled by this (MiniGrid's 9x9 room), time steps by ``max_steps``.
 SIZE, MAX_STEPS = 9.0, 324.0
@@ -163,23 +164,6 @@ class TracePolicy:
         return out
 
 
-def reference_rows(seeds: list[int]) -> dict[str, list[dict[str, Any]]]:
-    """The leaderboard's records of the suite, on the given seeds, by recognizer."""
-    stem = SUITE.replace("/", "-")
-    rows = {}
-    for path in sorted((REPO / "leaderboard" / "submissions").glob(f"{stem}__*.json")):
-        doc = load_results(path)
-        rows[doc["recognizer"]["name"]] = [r for r in doc["records"] if r["seed"] in seeds]
-    return rows
-
-
-def scores(records: list[dict[str, Any]]) -> tuple[float, float]:
-    """Accuracy and macro F1 of the final guesses."""
-    true = [r["true_goal"] for r in records]
-    guessed = [guess_label(r) for r in records]
-    return accuracy(true, guessed), macro_prf(true, guessed)[2]
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--train-seeds", type=int, default=200, help="Train-split seeds 0..N-1.")
@@ -215,7 +199,7 @@ def main() -> None:
         results = evaluate(
             policy, SUITE, seeds=args.test_seeds, split="test", out=out, progress=False
         )
-        figures.append(scores(results.records))
+        figures.append(final_scores(results.records))
         acc, f1 = figures[-1]
         print(
             f"  gru-traces, training seed {seed}: accuracy {acc:.3f}  macro F1 {f1:.3f}  "
@@ -229,9 +213,10 @@ def main() -> None:
             f"  gru-traces, mean of {len(figures)}: accuracy {acc_mean:.3f} "
             f"({acc_min:.3f}-{acc_max:.3f})  macro F1 {f1_mean:.3f} ({f1_min:.3f}-{f1_max:.3f})"
         )
-    for name, records in reference_rows(args.test_seeds).items():
+    for name, (_, doc) in reference_rows(SUITE, "test").items():
+        records = [r for r in doc["records"] if r["seed"] in args.test_seeds]
         if len(records) == len(results.records):
-            acc, f1 = scores(records)
+            acc, f1 = final_scores(records)
             print(f"  {name:<12} accuracy {acc:.3f}  macro F1 {f1:.3f}")
 
 

@@ -34,15 +34,16 @@ from typing import Any
 
 import numpy as np
 
-from gdgr_bench.datasets import score_predictions, write_pddl_dataset
-from gdgr_bench.datasets.pddl import HYPOTHESIS
-from gdgr_bench.datasets.predictions import PREDICTIONS_FORMAT
-from gdgr_bench.domains.minigrid_pddl import compile_observations
-from gdgr_bench.harness import load_results
-from gdgr_bench.harness.aggregates import guess_label
-from gdgr_bench.harness.metrics import accuracy, macro_prf
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _reference import final_scores, reference_rows  # noqa: E402
 
-REPO = Path(__file__).resolve().parent.parent
+from gdgr_bench.datasets import score_predictions, write_pddl_dataset  # noqa: E402
+from gdgr_bench.datasets.pddl import HYPOTHESIS  # noqa: E402
+from gdgr_bench.datasets.predictions import PREDICTIONS_FORMAT  # noqa: E402
+from gdgr_bench.domains.minigrid_pddl import compile_observations  # noqa: E402
+from gdgr_bench.harness import load_results  # noqa: E402
+from gdgr_bench.suites import get_suite  # noqa: E402
+
 TOLERANCE = 1e-9
 
 
@@ -95,11 +96,11 @@ def main() -> None:
     args = parser.parse_args()
 
     if args.reference is None:
-        stem = args.suite.replace("/", "-")
-        rows = sorted((REPO / "leaderboard" / "submissions").glob(f"{stem}__rg__*.json"))
-        if len(rows) != 1:
-            sys.exit(f"expected one rg row of {args.suite} in leaderboard/submissions/: {rows}")
-        args.reference = rows[0]
+        split = get_suite(args.suite).spec.default_split
+        row = reference_rows(args.suite, split).get("rg")
+        if row is None:
+            sys.exit(f"leaderboard/submissions/ holds no rg row of {args.suite} [{split}]")
+        args.reference = row[0]
     reference = load_results(args.reference)
     if reference["suite"]["id"] != args.suite or reference["recognizer"]["name"] != "rg":
         sys.exit(f"{args.reference} is not an rg results file of {args.suite}")
@@ -165,12 +166,8 @@ def report(args: argparse.Namespace, folder: Path, reference: Any, row_name: str
     print(f"  same final guess as the rg row ({row_name}): {same_guess} of {n}")
     print(f"  max |final posterior difference|: {worst:.3g} (tolerance {TOLERANCE:g})")
     for label, records in (("from the archives", scored.records), ("the rg row", theirs)):
-        true = [r["true_goal"] for r in records]
-        guessed = [guess_label(r) for r in records]
-        print(
-            f"  {label}, these {n} problems: accuracy {accuracy(true, guessed):.3f}, "
-            f"macro F1 {macro_prf(true, guessed)[2]:.3f}"
-        )
+        acc, f1 = final_scores(records)
+        print(f"  {label}, these {n} problems: accuracy {acc:.3f}, macro F1 {f1:.3f}")
     held = same_guess == n and worst <= TOLERANCE
     print(f"the archives hold what R&G uses: {'PASS' if held else 'FAIL'}")
     if not held:
