@@ -275,16 +275,12 @@ class RecognizerAgent:
 
     def act(self, obs: dict[str, Any]) -> int:
         """Observe the step in ``obs`` and return the guess (harness tie-break)."""
-        from gdgr_bench.harness.loop import tie_break
+        from gdgr_bench.harness.loop import pick_guess
 
         self.recognizer.observe(step_from_observation(obs))
         self._count += 1
         self._posterior = validate_posterior(self.recognizer.posterior(), self._num_goals)
-        values = self._posterior.tolist()
-        best = max(values)
-        ties = [i for i, v in enumerate(values) if v == best]
-        pick = 0 if len(ties) == 1 else tie_break(len(ties), self.seed, self._index, self._count)
-        self._guess = ties[pick]
+        self._guess = pick_guess(self._posterior.tolist(), self.seed, self._index, self._count)
         return self._guess
 
     def end(self, problem: Any) -> None:

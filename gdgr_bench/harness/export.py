@@ -7,10 +7,10 @@ Each row is one record of one results file, with the run it came from
 (recognizer, suite, split, seed), the problem's conditions (every tag, as
 ``tag_<name>``), the answer and the guess, the probability the final
 posterior gave the true goal, how many goals it ranks first (ties: the
-*spread* of planning-based GR, :func:`top_goals`) and whether the true goal
-is among them, how often the online guesses were right and when they
-turned right for good (:func:`converged_at`), and each adaptation phase's
-cost. The scores a paper reports are in the results
+*spread* of planning-based GR, :func:`~gdgr_bench.harness.loop.top_goals`)
+and whether the true goal is among them, how often the online guesses were
+right and when they turned right for good (:func:`converged_at`), and each
+adaptation phase's cost. The scores a paper reports are in the results
 file's aggregates (with their intervals); this table is for analyses of
 one's own, and nothing in it is computed that the records do not hold.
 """
@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from gdgr_bench.harness.aggregates import PHASES, guess_label
+from gdgr_bench.harness.loop import top_goals
 from gdgr_bench.harness.results import Results
 
 __all__ = [
@@ -76,18 +77,6 @@ def converged_at(guesses: Sequence[int], true_index: int) -> float | None:
     while k > 1 and guesses[k - 2] == true_index:
         k -= 1
     return k / len(guesses)
-
-
-def top_goals(posterior: Sequence[float]) -> list[int]:
-    """The goals the final posterior ranks first, ties included.
-
-    Their count is the *spread* planning-based GR reports beside accuracy
-    (Ramirez & Geffner): a recognizer that returns a set of goals, rather
-    than one, is scored by whether the true goal is in it and by its size.
-    The record's ``guess`` is one of them, drawn by the harness's tie-break.
-    """
-    best = max(posterior)
-    return [i for i, p in enumerate(posterior) if p == best]
 
 
 def _problem(record: dict[str, Any]) -> dict[str, Any]:

@@ -67,6 +67,25 @@ Emit = Callable[[tuple[Any, ...]], None]
 _MASK = (1 << 64) - 1
 
 
+def top_goals(posterior: Sequence[float]) -> list[int]:
+    """The goals a posterior ranks first, ties included.
+
+    Their count is the *spread* planning-based GR reports beside accuracy
+    (Ramirez & Geffner): a recognizer that returns a set of goals, rather
+    than one, is scored by whether the true goal is in it and by its size.
+    The guess is one of them (:func:`pick_guess`).
+    """
+    # plain Python on the short list is faster than numpy calls here
+    best = max(posterior)
+    return [i for i, p in enumerate(posterior) if p == best]
+
+
+def pick_guess(posterior: Sequence[float], seed: int, index: int, step: int) -> int:
+    """The guess of a posterior: its most probable goal, a tie broken by :func:`tie_break`."""
+    ties = top_goals(posterior)
+    return ties[0] if len(ties) == 1 else ties[tie_break(len(ties), seed, index, step)]
+
+
 def tie_break(num_ties: int, seed: int, index: int, step: int) -> int:
     """A deterministic pseudo-random pick in ``range(num_ties)`` (splitmix64).
 
@@ -403,12 +422,8 @@ class SeedRunner:
         except ValueError as exc:
             where = "before the first observation" if j == 0 else f"after observation {j}"
             raise _PhaseError("inference", "invalid_posterior", f"{where}: {exc}") from None
-        # plain Python on the short list is faster than numpy calls here
         values = post.tolist()
-        best = max(values)
-        ties = [i for i, v in enumerate(values) if v == best]
-        guess = ties[0] if len(ties) == 1 else ties[tie_break(len(ties), self.seed, index, j)]
-        guesses.append(guess)
+        guesses.append(pick_guess(values, self.seed, index, j))
         posteriors.append(values)
 
 
