@@ -81,6 +81,23 @@ def test_traces_hold_what_the_harness_streams(tmp_path):
     assert all(_schema_errors(TRACES_SCHEMA_PATH, row) == [] for row in rows + blind)
 
 
+def test_traces_adaptation_flags_are_the_observer_envs(tmp_path):
+    # One meaning for the two flags, whether a recognizer reads the env's
+    # reset info or a traces file: a stream where domains and goals change.
+    import gymnasium as gym
+
+    suite = "gdgr/minigrid-dynamic-v0"
+    rows = _read(write_traces(suite, [0], tmp_path / "d.jsonl", progress=False))
+    env = gym.make("GDGR-MiniGrid-v0", suite=suite)
+    flags = []
+    for i in range(len(rows)):
+        _, info = env.reset(seed=0) if i == 0 else env.reset()
+        flags.append((info["domain_changed"], info["goals_changed"]))
+    env.close()
+    assert flags == [(r["domain_changed"], r["goals_changed"]) for r in rows]
+    assert any(d for d, _ in flags[1:]) and any(g and not d for d, g in flags[1:])
+
+
 def test_traces_of_continuous_domains_follow_the_schema(tmp_path):
     for suite in ("gdgr/pointmaze-aura-v0", "gdgr/panda-reach-aura-v0"):
         rows = _read(write_traces(suite, [0], tmp_path / "c.jsonl", progress=False))

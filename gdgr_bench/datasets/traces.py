@@ -47,8 +47,10 @@ __all__ = [
     "write_traces",
 ]
 
-#: The ``format`` every line of a traces file carries.
-TRACES_FORMAT = "gdgr-bench-traces/1"
+#: The ``format`` every line of a traces file carries. In ``/1``
+#: ``goals_changed`` was also set on every domain change; since ``/2`` it says
+#: what the observer env's reset info says: the goal names changed.
+TRACES_FORMAT = "gdgr-bench-traces/2"
 #: The JSON Schema (draft 2020-12) of one line, for readers in other languages.
 TRACES_SCHEMA_PATH = Path(__file__).with_name("traces.schema.json")
 
@@ -92,10 +94,10 @@ def problem_rows(sequence: GDGRSequence, labels: bool = True) -> Iterator[dict[s
             "seed": sequence.seed,
             "index": problem.index,
             "domain": {"family": domain.family, "id": domain.domain_id, "spec": domain.spec},
+            # The two flags mean what the observer env's reset info means by
+            # them; AURA's GoalsAdaptation runs when either is set.
             "domain_changed": domain.domain_id != previous_domain,
-            # A new domain re-adapts the goals, as the harness does.
-            "goals_changed": domain.domain_id != previous_domain
-            or problem.goal_names != previous_goals,
+            "goals_changed": problem.goal_names != previous_goals,
             "goals": list(problem.goal_names),
             "goal_coords": [
                 [int(c) if g.discrete else float(c) for c in g.coords] for g in problem.goals
