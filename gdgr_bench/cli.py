@@ -16,16 +16,20 @@ Examples::
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Annotated, Any, cast
+from typing import TYPE_CHECKING, Annotated, Any, cast
 
 import typer
 from rich.console import Console
 
 from gdgr_bench.leaderboard.cli import app as leaderboard_app
+
+if TYPE_CHECKING:
+    import gymnasium as gym
 
 # One torch thread unless the user says otherwise (set before torch is imported):
 # small MLPs run up to 20x slower on two threads here, and results are only
@@ -80,24 +84,37 @@ def _reason(exc: Exception) -> str:
     return str(exc.args[0]) if exc.args else str(exc)
 
 
-def _ensure_folder(folder: Path, what: str) -> None:
-    """Create ``folder`` for ``what`` before any work starts, or fail saying why.
+@contextlib.contextmanager
+def _folder_for(folder: Path, what: str) -> Iterator[None]:
+    """Create ``folder`` for ``what`` before the work in the block, or fail saying why.
 
     A run, a merge or a plot found out at its end that it could not write,
-    with a traceback; checked first, nothing is computed for nothing.
+    with a traceback; checked first, nothing is computed for nothing. If the
+    block then fails (an unknown suite, a refused domain), the folders made
+    here are taken back while still empty, so a failed command leaves none.
     """
     existing = folder
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
     if not existing.is_dir():
         raise _fail(f"{existing} is a file, not a folder for {what}")
+    created = [p for p in (folder, *folder.parents) if not p.exists()]  # deepest first
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         reason = exc.strerror or exc
         raise _fail(f"cannot create the folder {folder} for {what}: {reason}") from None
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise _fail(f"cannot write {what} into {folder}: permission denied")
+    try:
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise _fail(f"cannot write {what} into {folder}: permission denied")
+        yield
+    except BaseException:
+        for made in created:
+            try:
+                made.rmdir()
+            except OSError:  # something was written into it: keep it and its parents
+                break
+        raise
 
 
 def _write_failed(path: Path, exc: OSError, hint: str = "") -> typer.Exit:
@@ -359,8 +376,8 @@ def run(
                 overrides["memory"] = memory
             else:
                 _err.print(f"note: {recognizer!r} has no 'memory' config field; --memory ignored")
-        _ensure_folder(out.parent, "the results file")
-        with warnings.catch_warnings():  # restores showwarning too
+        # catch_warnings restores showwarning too
+        with _folder_for(out.parent, "the results file"), warnings.catch_warnings():
             # --no-preset asked for the config defaults: no need to warn of them.
             warnings.simplefilter("ignore", PresetWarning)
             warnings.showwarning = _show_warning(warnings.showwarning, CheckoutChangedWarning)
@@ -467,7 +484,6 @@ def demo(
     import numpy as np
 
     from gdgr_bench.envs import OBSERVER_ENV_IDS
-    from gdgr_bench.envs.adapter import RecognizerAgent
     from gdgr_bench.envs.observer import ObserverEnv
     from gdgr_bench.harness.evaluate import MAX_SEED
     from gdgr_bench.recognizers import make_recognizer
@@ -496,43 +512,53 @@ def demo(
             env_id: functools.partial(gym.make, env_id, render_mode=render_mode)
             for env_id in OBSERVER_ENV_IDS
         }
-    if pictures is not None:
-        _ensure_folder(pictures, "the pictures")
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
-    for label, make_env in envs.items():
-        env = make_env()
-        observer = cast(ObserverEnv, env.unwrapped)
-        obs, info = env.reset(seed=seed)
-        _console.rule(f"{label}  (problem {info['problem_index']} of {observer.suite.suite_id})")
-        typer.echo(
-            f"domain {info['domain'].domain_id}, candidate goals {list(info['goal_names'])}, "
-            f"observability {info['observability']:.0%}, noise {info['noise']}: "
-            f"{_count(info['num_observations'], 'actor step')} observed"
-        )
-        agent = RecognizerAgent(make_recognizer(recognizer, seed=seed), seed=seed)
-        agent.begin(info, observer.problem)
-        done = False
-        frames = []
-        while not done:
-            if pictures is not None:
-                frames.append(env.render())
-            view = obs["observation"] if obs["observation"].size <= 8 else obs["observation"][-1:]
-            state = f" state={tuple(int(v) for v in obs['state'])}" if "state" in obs else ""
-            guess = agent.act(obs)
-            typer.echo(
-                f"  t={int(obs['t'][0]):4d}{state} obs={view} actor_action={obs['actor_action']}"
-                f"  -> {recognizer} guesses {info['goal_names'][guess]}"
-            )
-            obs, reward, done, _, step_info = env.step(guess)
-        verdict = "right" if step_info["correct"] else "wrong"
-        typer.echo(
-            f"  true goal {step_info['true_goal']} after "
-            f"{_count(step_info['trajectory_length'], 'actor step')}: the final guess was {verdict}"
-        )
+    folder = contextlib.nullcontext() if pictures is None else _folder_for(pictures, "the pictures")
+    with folder:
+        for label, make_env in envs.items():
+            _demo_stream(label, make_env(), recognizer, seed, pictures)
+
+
+def _demo_stream(
+    label: str, env: gym.Env, recognizer: str, seed: int, pictures: Path | None
+) -> None:
+    """Stream problem 0 of ``env``'s sequence ``seed``: each step, the guess, the verdict."""
+    from gdgr_bench.envs.adapter import RecognizerAgent
+    from gdgr_bench.envs.observer import ObserverEnv
+    from gdgr_bench.recognizers import make_recognizer
+
+    observer = cast(ObserverEnv, env.unwrapped)
+    obs, info = env.reset(seed=seed)
+    _console.rule(f"{label}  (problem {info['problem_index']} of {observer.suite.suite_id})")
+    typer.echo(
+        f"domain {info['domain'].domain_id}, candidate goals {list(info['goal_names'])}, "
+        f"observability {info['observability']:.0%}, noise {info['noise']}: "
+        f"{_count(info['num_observations'], 'actor step')} observed"
+    )
+    agent = RecognizerAgent(make_recognizer(recognizer, seed=seed), seed=seed)
+    agent.begin(info, observer.problem)
+    done = False
+    frames = []
+    while not done:
         if pictures is not None:
-            frames.append(env.render())  # the last: the true goal starred
-            _save_pictures(frames, pictures / label.replace("/", "__"))
-        env.close()
+            frames.append(env.render())
+        view = obs["observation"] if obs["observation"].size <= 8 else obs["observation"][-1:]
+        state = f" state={tuple(int(v) for v in obs['state'])}" if "state" in obs else ""
+        guess = agent.act(obs)
+        typer.echo(
+            f"  t={int(obs['t'][0]):4d}{state} obs={view} actor_action={obs['actor_action']}"
+            f"  -> {recognizer} guesses {info['goal_names'][guess]}"
+        )
+        obs, reward, done, _, step_info = env.step(guess)
+    verdict = "right" if step_info["correct"] else "wrong"
+    typer.echo(
+        f"  true goal {step_info['true_goal']} after "
+        f"{_count(step_info['trajectory_length'], 'actor step')}: the final guess was {verdict}"
+    )
+    if pictures is not None:
+        frames.append(env.render())  # the last: the true goal starred
+        _save_pictures(frames, pictures / label.replace("/", "__"))
+    env.close()
 
 
 def _save_pictures(frames: list[Any], stem: Path) -> None:
@@ -627,20 +653,22 @@ def compare(
     """A - B on the problems both files hold: paired differences with bootstrap intervals."""
     from gdgr_bench.harness.compare import compare_results, plot_comparison, render_comparison
 
-    if plot is not None:
-        _ensure_folder(plot.parent, "the forest plot")
-    try:
-        comparison = compare_results(a, b, where=where or (), resample=cast(Any, resample))
-        text = render_comparison(comparison, within=within, by_seed=by_seed)
-    except ValueError as exc:
-        raise _fail(str(exc)) from None
-    typer.echo(text)
-    if plot is not None:
+    folder = (
+        contextlib.nullcontext() if plot is None else _folder_for(plot.parent, "the forest plot")
+    )
+    with folder:
         try:
-            written = plot_comparison(comparison, plot, within=within)
-        except OSError as exc:
-            raise _write_failed(plot, exc) from None
-        _console.print(f"wrote {written}")
+            comparison = compare_results(a, b, where=where or (), resample=cast(Any, resample))
+            text = render_comparison(comparison, within=within, by_seed=by_seed)
+        except ValueError as exc:
+            raise _fail(str(exc)) from None
+        typer.echo(text)
+        if plot is not None:
+            try:
+                written = plot_comparison(comparison, plot, within=within)
+            except OSError as exc:
+                raise _write_failed(plot, exc) from None
+            _console.print(f"wrote {written}")
 
 
 @app.command()
@@ -655,13 +683,13 @@ def plot(
     """
     from gdgr_bench.harness.report import plot_results
 
-    _ensure_folder(out, "the figures")
-    try:
-        paths = plot_results(_load_all(files), out)
-    except KeyError as exc:
-        raise _lacks_field(exc) from None
-    except OSError as exc:
-        raise _write_failed(out, exc) from None
+    with _folder_for(out, "the figures"):
+        try:
+            paths = plot_results(_load_all(files), out)
+        except KeyError as exc:
+            raise _lacks_field(exc) from None
+        except OSError as exc:
+            raise _write_failed(out, exc) from None
     for path in paths:
         _console.print(f"wrote {path}")
 
@@ -677,14 +705,14 @@ def export(
 
     if out.exists() and not force:
         raise _fail(f"{out} exists; pass --force to replace it")
-    _ensure_folder(out.parent, "the table")
-    loaded = _load_all(files)
-    try:
-        write_csv(loaded, out)
-    except KeyError as exc:
-        raise _lacks_field(exc) from None
-    except OSError as exc:
-        raise _write_failed(out, exc) from None
+    with _folder_for(out.parent, "the table"):
+        loaded = _load_all(files)
+        try:
+            write_csv(loaded, out)
+        except KeyError as exc:
+            raise _lacks_field(exc) from None
+        except OSError as exc:
+            raise _write_failed(out, exc) from None
     rows = sum(len(r.records) for r in loaded)
     typer.echo(f"wrote {out}: {rows} problems from {len(loaded)} file(s)")
 
@@ -730,11 +758,11 @@ def dataset(
         raise _fail(f"{existing} exists; pass --force to replace it")
     if format == "pddl" and out.exists() and not out.is_dir():
         raise _fail(f"{out} is a file; --format pddl writes a folder")
-    _ensure_folder(out if format == "pddl" else out.parent, "the dataset")
     try:
         seed_list, _ = _split_extras(list(ctx.args), seeds, None)
         write = write_pddl_dataset if format == "pddl" else write_traces
-        path = write(suite, seed_list, out, split=split, labels=labels, progress=progress)
+        with _folder_for(out if format == "pddl" else out.parent, "the dataset"):
+            path = write(suite, seed_list, out, split=split, labels=labels, progress=progress)
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
     except OSError as exc:
@@ -770,10 +798,10 @@ def score(
         checked = load_predictions(predictions)
         if out is None:
             out = _default_out(checked.suite_id, checked.name)
-        _ensure_folder(out.parent, "the results file")
-        results = score_predictions(
-            checked, out=out, workers=workers, progress=progress, overwrite=force
-        )
+        with _folder_for(out.parent, "the results file"):
+            results = score_predictions(
+                checked, out=out, workers=workers, progress=progress, overwrite=force
+            )
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
     _print_run(results, out)
@@ -813,15 +841,15 @@ def merge(
 
     if out.exists() and not force:
         raise _fail(f"{out} exists; pass --force to replace it")
-    _ensure_folder(out.parent, "the merged file")
-    try:
-        merged = merge_results(files, check_suite=check_suite)
-    except ValueError as exc:
-        raise _fail(str(exc)) from None
-    try:
-        merged.save(out)
-    except OSError as exc:
-        raise _write_failed(out, exc) from None
+    with _folder_for(out.parent, "the merged file"):
+        try:
+            merged = merge_results(files, check_suite=check_suite)
+        except ValueError as exc:
+            raise _fail(str(exc)) from None
+        try:
+            merged.save(out)
+        except OSError as exc:
+            raise _write_failed(out, exc) from None
     seeds = ", ".join(map(str, merged.data["seeds"]))
     typer.echo(f"wrote {out}: {len(files)} files, seeds {seeds}, {len(merged.records)} problems")
 

@@ -109,6 +109,23 @@ def test_an_output_that_cannot_be_written_is_named_before_any_work(runs, tmp_pat
     assert blocker.read_text() == "not a folder\n"
 
 
+def test_a_command_that_fails_leaves_no_folder_it_made(runs, tmp_path):
+    # The output folder is made before the work (so a bad path fails at
+    # once); a failure after that takes back the folders it made, and only those.
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    for args in [
+        ["run", "--suite", "gdgr/nope-v0", "--recognizer", "uniform", "--no-progress"]
+        + ["--out", str(kept / "a" / "b" / "r.json")],
+        ["dataset", "--suite", "gdgr/pointmaze-aura-v0", "--format", "pddl", "--no-progress"]
+        + ["--out", str(kept / "pm")],
+        ["merge", str(runs["uniform"]), str(runs["uniform"]), "--out", str(kept / "m" / "m.json")],
+    ]:
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2, (args, result.output)
+        assert list(kept.iterdir()) == [], args
+
+
 def test_a_folder_given_as_a_results_file_is_named(runs, tmp_path):
     from gdgr_bench.leaderboard.checks import SubmissionError
     from gdgr_bench.leaderboard.store import read_submission
