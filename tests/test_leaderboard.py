@@ -280,6 +280,56 @@ def test_a_row_says_which_stored_memories_it_read(synthetic, store, tmp_path):
     assert f"shipped:graql/g1 (SHA-256 {11:064x})" in page
 
 
+def test_a_row_replayed_from_predictions_has_no_measured_cost(real, store, tmp_path):
+    # gdgr-bench score replays answers computed elsewhere: the harness measured
+    # none of their cost, so the board must not show them as free.
+    from gdgr_bench.datasets import score_predictions
+    from gdgr_bench.harness.report import render_report
+    from gdgr_bench.harness.results import Results, load_results
+    from gdgr_bench.suites import get_suite
+
+    ran = Results(load_results(real["proximity"]))
+    assert "replayed" not in ran.data["recognizer"] and not ran.replayed
+    suite = get_suite(TINY)
+    answers = {
+        "format": "gdgr-bench-predictions/1",
+        "suite": {"id": TINY, "hash": suite.content_hash},
+        "recognizer": {"name": "elsewhere"},
+        "problems": [
+            {"seed": r["seed"], "index": r["index"], "posterior": r["posteriors"][-1]}
+            for r in ran.records
+        ],
+    }
+    (tmp_path / "answers.json").write_text(json.dumps(answers))
+    scored = score_predictions(tmp_path / "answers.json", out=tmp_path / "s.json", progress=False)
+    assert scored.replayed and scored.data["recognizer"]["replayed"] is True
+    assert validate_results(tmp_path / "s.json") == []
+    assert "not measured" in render_report([scored])
+    for name in ("proximity", "oracle"):
+        store.submit(real[name])
+    store.submit(tmp_path / "s.json")
+    (board,) = build(store).boards
+    row = next(r for r in board.rows if r.provenance.recognizer == "elsewhere")
+    assert row.provenance.replayed and math.isnan(row.adapt_env_steps)
+    assert (
+        row.score.point
+        == next(r for r in board.rows if r.provenance.recognizer == "proximity").score.point
+    )
+    md = (store.root / "LEADERBOARD.md").read_text()
+    line = next(x for x in md.splitlines() if "elsewhere" in x)
+    assert "answers from a predictions file" in line and line.count("not measured") == 2
+    page = (store.root / "site" / "index.html").read_text()
+    assert f'data-row="{row.name}"' not in page  # not on the score-vs-cost plot
+    assert "not measured: answers computed outside the harness" in page
+    from gdgr_bench.harness.export import table_rows
+
+    _, rows = table_rows([tmp_path / "s.json", real["proximity"]])
+    assert all(
+        r["adapt_goals_wall_s"] == r["mean_latency_s"] == "" for r in rows[: len(ran.records)]
+    )
+    assert all(r["mean_latency_s"] != "" for r in rows[len(ran.records) :])
+
+
 def test_hostile_strings_are_escaped(synthetic, store, tmp_path):
     doc = copy.deepcopy(synthetic)
     doc["recognizer"]["config"] = {"note": "<script>alert(1)</script>", "x": "a|b`c`"}

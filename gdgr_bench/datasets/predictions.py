@@ -354,6 +354,8 @@ class PredictionsReplay:
 
     view = "observation"
     privileged = False
+    #: The answers were computed outside the harness: no cost of theirs was measured.
+    replayed = True
 
     def __init__(self, config: PredictionsConfig | None = None, seed: int = 0) -> None:
         self.config = config if config is not None else PredictionsConfig()

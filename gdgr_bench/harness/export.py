@@ -10,9 +10,11 @@ posterior gave the true goal, how many goals it ranks first (ties: the
 *spread* of planning-based GR, :func:`~gdgr_bench.harness.loop.top_goals`)
 and whether the true goal is among them, how often the online guesses were
 right and when they turned right for good (:func:`converged_at`), and each
-adaptation phase's cost. The scores a paper reports are in the results
-file's aggregates (with their intervals); this table is for analyses of
-one's own, and nothing in it is computed that the records do not hold.
+adaptation phase's cost (empty, as the latency, for a run replayed from a
+predictions file: the harness measured none of its cost). The scores a
+paper reports are in the results file's aggregates (with their intervals);
+this table is for analyses of one's own, and nothing in it is computed
+that the records do not hold.
 """
 
 from __future__ import annotations
@@ -124,6 +126,7 @@ def table_rows(sources: Sequence[Source]) -> tuple[list[str], list[dict[str, Any
     columns = [*RUN_COLUMNS, *PROBLEM_COLUMNS, *(f"tag_{t}" for t in tags), *costs]
     rows = []
     for doc in loaded:
+        replayed = Results(doc).replayed
         run = {
             "recognizer": doc["recognizer"]["name"],
             "privileged": int(bool(doc["recognizer"].get("privileged"))),
@@ -133,10 +136,13 @@ def table_rows(sources: Sequence[Source]) -> tuple[list[str], list[dict[str, Any
         for record in doc["records"]:
             row: dict[str, Any] = {**run, "seed": record["seed"], **_problem(record)}
             row.update({f"tag_{t}": record["tags"].get(t, "") for t in tags})
-            phases = record.get("phases") or {}
+            # A replayed run's costs are the replay's: left empty, as missing.
+            phases = {} if replayed else record.get("phases") or {}
             for phase in PHASES:
                 cost = phases.get(phase) or {}
                 row.update({f"{phase}_{f}": cost.get(f, "") for f in COST_FIELDS})
+            if replayed:
+                row["mean_latency_s"] = ""
             rows.append(row)
     return columns, rows
 

@@ -119,6 +119,8 @@ def _label(results: Results) -> str:
 def _stored_memories(results: Results) -> str:
     """``"8 read"``: distinct stored files the records name (``artifacts``), or ``""``."""
     files = stored_files(results.records)
+    if results.replayed:
+        return "predictions file"
     return f"{len(files)} read" if files else ""
 
 
@@ -151,6 +153,9 @@ def report_tables(results: Sequence[Results]) -> list[Any]:
         table.add_row("failed", "", "", *failed)
         cost = []
         for r in runs:
+            if r.replayed:  # the replay's costs, not the recognizer's
+                cost.append("not measured\n(replayed)")
+                continue
             c = r.aggregates["cost"]
             wall = sum(c[p]["wall_s"] for p in PHASES if p != "inference")
             lat = c["latency_s"]["median"]
@@ -309,7 +314,8 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     * ``f1_vs_noise.png``: the same per noise level, when the runs have several;
     * ``online_accuracy.png``: accuracy vs fraction of observations seen;
     * ``f1_vs_adaptation_cost.png``: the overall headline score vs adaptation
-      seconds per seed.
+      seconds per seed (without the runs replayed from predictions files,
+      whose cost was not measured).
 
     The file names stay the same whichever score is plotted.
     """
@@ -355,6 +361,8 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for r in runs:
+        if r.replayed:
+            continue
         c = r.aggregates["cost"]
         wall = sum(c[p]["wall_s"] for p in PHASES if p != "inference")
         score = r.aggregates["overall"][metric]["mean"] or 0.0

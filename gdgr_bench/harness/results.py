@@ -316,6 +316,8 @@ def build_meta(
             "config_overrides": json.loads(
                 json.dumps(getattr(source, "overrides", {}) or {}, default=_jsonable_override)
             ),
+            # Only where set, so every other run's file stays as it was.
+            **({"replayed": True} if getattr(recognizer, "replayed", False) else {}),
         },
         "seeds": key["seeds"],
         "hardware": hardware_info(),
@@ -359,6 +361,15 @@ class Results:
     def privileged(self) -> bool:
         """Whether the recognizer read privileged information (never ranked)."""
         return bool(self.data["recognizer"]["privileged"])
+
+    @property
+    def replayed(self) -> bool:
+        """Whether the answers were computed outside the harness (``gdgr-bench score``).
+
+        The harness then measured none of the recognizer's cost: the records'
+        phase costs are the replay's, not the recognizer's.
+        """
+        return bool(self.data["recognizer"].get("replayed", False))
 
     def to_dict(self) -> dict[str, Any]:
         """The document itself."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from gdgr_bench.harness.results import stored_files
+from gdgr_bench.harness.results import Results, stored_files
 
 __all__ = [
     "PHASES_ADAPT",
@@ -41,6 +41,9 @@ class Provenance:
         stored_files: The trained memories the records say the recognizer
             read (:func:`~gdgr_bench.harness.results.stored_files`); their
             training is not part of the row's adaptation cost.
+        replayed: The answers were computed outside the harness and replayed
+            from a predictions file (``gdgr-bench score``), so the harness
+            measured none of the recognizer's cost.
     """
 
     package_version: str
@@ -53,6 +56,7 @@ class Provenance:
     seeds: tuple[int, ...]
     hardware: dict[str, Any]
     stored_files: tuple[tuple[str, str], ...] = ()
+    replayed: bool = False
 
 
 @dataclass(frozen=True)
@@ -111,6 +115,7 @@ def provenance(doc: dict[str, Any]) -> Provenance:
         seeds=tuple(int(s) for s in doc["seeds"]),
         hardware=dict(doc.get("hardware") or {}),
         stored_files=stored_files(doc["records"]),
+        replayed=Results(doc).replayed,
     )
 
 

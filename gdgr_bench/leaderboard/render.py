@@ -38,11 +38,17 @@ def _fmt_obs(p: float) -> str:
     return f"{p:g}"
 
 
+#: A cost cell of a row replayed from a predictions file (its cost is NaN).
+NOT_MEASURED = "not measured"
+
+
 def _fmt_steps(x: float) -> str:
-    return f"{x:,.0f}"
+    return NOT_MEASURED if math.isnan(x) else f"{x:,.0f}"
 
 
 def _fmt_secs(x: float) -> str:
+    if math.isnan(x):
+        return NOT_MEASURED
     return f"{x:.2f}" if x < 100 else f"{x:,.0f}"
 
 
@@ -56,6 +62,8 @@ def _label(row: Row) -> str:
 
 
 def _stored_label(row: Row) -> str:
+    if row.provenance.replayed:
+        return "answers from a predictions file"
     count = len(row.provenance.stored_files)
     return f"{count} stored memor{'y' if count == 1 else 'ies'} read"
 
@@ -87,7 +95,9 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
         "the env steps and wall seconds spent in init_memory, adapt_domain, adapt_goals and "
         "update_memory over the whole sequence; a row that read stored memories (trained "
         "beforehand, such as the shipped ones) says how many, and their training is not in "
-        "that cost. The *oracle* ceiling is privileged: shown, "
+        "that cost; a row scored from a predictions file (answers computed outside the "
+        "harness, `gdgr-bench score`) has no measured cost and is left off the plot. "
+        "The *oracle* ceiling is privileged: shown, "
         "never ranked; a row is ranked only where it holds every problem the ceiling holds "
         "(the seeds the reference rows ran), else it is shown, unranked, below the ranked "
         "rows. *vs ceiling* is a row's score less the ceiling's on the problems both "
@@ -217,7 +227,10 @@ def _spread_labels(rows: list[Row], x_max: float) -> dict[str, float]:
 
 def render_plot_svg(board: SuiteBoard) -> str:
     """Inline SVG of the score (with 95% CI whiskers) against adaptation env steps (log scale)."""
-    rows = [r for r in board.rows if not math.isnan(r.score.point)]
+    # A row replayed from a predictions file has no measured cost to place it at.
+    rows = [
+        r for r in board.rows if not math.isnan(r.score.point) and not math.isnan(r.adapt_env_steps)
+    ]
     decades = max([math.log10(1.0 + r.adapt_env_steps) for r in rows] + [1.0])
     x_max = math.ceil(decades) if decades > 1 else 1.0
     parts = [
@@ -396,7 +409,9 @@ def _detail(row: Row) -> str:
     ]
     if p.stored_files:
         files = "; ".join(f"{name} (SHA-256 {digest})" for name, digest in p.stored_files)
-        items.append(("Stored memories read", files))
+        items.append(("Predictions file" if p.replayed else "Stored memories read", files))
+    if p.replayed:
+        items.append(("Adaptation cost", "not measured: answers computed outside the harness"))
     dl = "".join(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in items)
     config = json.dumps(p.config, indent=2, sort_keys=True, ensure_ascii=True)
     hardware = json.dumps(p.hardware, indent=2, sort_keys=True, ensure_ascii=True)

@@ -87,8 +87,10 @@ class Row:
         score: The ranking score over all problems, with its interval.
         accuracy: Fraction of correct final guesses.
         per_observability: Observability ``p`` -> the score over its problems.
-        adapt_env_steps: Mean over seeds of the env steps spent adapting over the sequence.
-        adapt_seconds: Mean over seeds of the wall seconds spent adapting.
+        adapt_env_steps: Mean over seeds of the env steps spent adapting over the
+            sequence; NaN for a row replayed from a predictions file, whose cost
+            the harness did not measure.
+        adapt_seconds: Mean over seeds of the wall seconds spent adapting (NaN likewise).
         num_problems: Records scored (problems x seeds).
         failures: Records where the recognizer failed.
         status: ``"verified"``, ``"self-reported"`` or ``"verification failed"``.
@@ -216,8 +218,11 @@ def score_submission(
     by_seed: dict[int, list[Record]] = {}
     for r in recs:
         by_seed.setdefault(r.seed, []).append(r)
-    steps = float(np.mean([sum(r.adapt_env_steps for r in rs) for rs in by_seed.values()]))
-    secs = float(np.mean([sum(r.adapt_seconds for r in rs) for rs in by_seed.values()]))
+    if prov.replayed:  # the replay's zeros are not the recognizer's cost
+        steps = secs = math.nan
+    else:
+        steps = float(np.mean([sum(r.adapt_env_steps for r in rs) for rs in by_seed.values()]))
+        secs = float(np.mean([sum(r.adapt_seconds for r in rs) for rs in by_seed.values()]))
     if prov.privileged:
         kind: RowKind = "ceiling"
     elif prov.recognizer in FLOOR_RECOGNIZERS:

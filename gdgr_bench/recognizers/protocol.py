@@ -52,8 +52,10 @@ class Recognizer(Protocol):
     Optional attributes the harness reads when present: ``grad_updates`` (an
     int, billed per phase), ``artifacts`` (every stored file read so far, in
     order, as ``{"name": str, "sha256": hex}``; each results record lists the
-    ones read during its problem), and ``get_state`` / ``set_state`` (a
-    JSON-able state, for resuming a run).
+    ones read during its problem), ``get_state`` / ``set_state`` (a
+    JSON-able state, for resuming a run), and ``replayed`` (``True`` for a
+    recognizer that replays answers computed elsewhere, as ``gdgr-bench
+    score`` does: its results say that the harness measured none of its cost).
     """
 
     name: str
