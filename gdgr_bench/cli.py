@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Annotated, Any, cast
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from gdgr_bench.leaderboard.cli import app as leaderboard_app
 
@@ -72,7 +73,7 @@ def _main(
 
 
 def _fail(message: str, code: int = 2) -> typer.Exit:
-    _err.print(f"[red]error:[/red] {message}", highlight=False)
+    _err.print(f"[red]error:[/red] {escape(message)}", highlight=False)
     return typer.Exit(code)
 
 
@@ -362,8 +363,10 @@ def run(
             base = preset_overrides(recognizer, suite)
             if base:
                 _err.print(
-                    f"note: {recognizer!r} starts from its training preset for this suite's "
-                    f"family ({', '.join(sorted(base))}); --no-preset for the config defaults"
+                    escape(
+                        f"note: {recognizer!r} starts from its training preset for this suite's "
+                        f"family ({', '.join(sorted(base))}); --no-preset for the config defaults"
+                    )
                 )
         if memory is not None:
             if memory not in ("shipped", "cold"):
@@ -375,7 +378,9 @@ def run(
             if "memory" in fields:
                 overrides["memory"] = memory
             else:
-                _err.print(f"note: {recognizer!r} has no 'memory' config field; --memory ignored")
+                _err.print(
+                    escape(f"note: {recognizer!r} has no 'memory' config field; --memory ignored")
+                )
         # catch_warnings restores showwarning too
         with _folder_for(out.parent, "the results file"), warnings.catch_warnings():
             # --no-preset asked for the config defaults: no need to warn of them.
@@ -412,8 +417,8 @@ def _print_run(results: Any, out: Path) -> None:
 
     typer.echo(render_report([results]))
     for i, line in enumerate(failure_summary(results.records)):
-        _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + line, highlight=False)
-    _console.print(f"wrote {out}")
+        _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + escape(line), highlight=False)
+    _console.print(escape(f"wrote {out}"))
 
 
 def _show_warning(fallback: Any, *mine: type[Warning]) -> Any:
@@ -425,7 +430,7 @@ def _show_warning(fallback: Any, *mine: type[Warning]) -> Any:
 
     def show(message: Any, category: type[Warning], *rest: Any, **kwargs: Any) -> None:
         if issubclass(category, mine):
-            _err.print(f"[yellow]warning:[/yellow] {message}", highlight=False)
+            _err.print(f"[yellow]warning:[/yellow] {escape(str(message))}", highlight=False)
         else:
             fallback(message, category, *rest, **kwargs)
 
@@ -529,7 +534,9 @@ def _demo_stream(
 
     observer = cast(ObserverEnv, env.unwrapped)
     obs, info = env.reset(seed=seed)
-    _console.rule(f"{label}  (problem {info['problem_index']} of {observer.suite.suite_id})")
+    _console.rule(
+        escape(f"{label}  (problem {info['problem_index']} of {observer.suite.suite_id})")
+    )
     typer.echo(
         f"domain {info['domain'].domain_id}, candidate goals {list(info['goal_names'])}, "
         f"observability {info['observability']:.0%}, noise {info['noise']}: "
@@ -571,7 +578,7 @@ def _save_pictures(frames: list[Any], stem: Path) -> None:
             matplotlib.image.imsave(path, frame)
         except OSError as exc:
             raise _write_failed(path, exc) from None
-    _console.print(f"  wrote {len(frames)} pictures: {stem}_*.png")
+    _console.print(escape(f"  wrote {len(frames)} pictures: {stem}_*.png"))
 
 
 def _lacks_field(exc: KeyError) -> typer.Exit:
@@ -668,7 +675,7 @@ def compare(
                 written = plot_comparison(comparison, plot, within=within)
             except OSError as exc:
                 raise _write_failed(plot, exc) from None
-            _console.print(f"wrote {written}")
+            _console.print(escape(f"wrote {written}"))
 
 
 @app.command()
@@ -691,7 +698,7 @@ def plot(
         except OSError as exc:
             raise _write_failed(out, exc) from None
     for path in paths:
-        _console.print(f"wrote {path}")
+        _console.print(escape(f"wrote {path}"))
 
 
 @app.command()
@@ -820,9 +827,9 @@ def validate(
     errors = validate_results(file, check_suite=check_suite)
     if errors:
         for e in errors:
-            _err.print(f"[red]✗[/red] {e}", highlight=False)
+            _err.print(f"[red]✗[/red] {escape(e)}", highlight=False)
         raise typer.Exit(1)
-    _console.print(f"{file}: valid")
+    _console.print(escape(f"{file}: valid"))
 
 
 @app.command()

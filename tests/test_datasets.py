@@ -298,3 +298,8 @@ def test_cli_writes_a_dataset_and_scores_answers_to_it(tmp_path, monkeypatch):
     assert wrong.exit_code == 2 and "--format must be 'traces' or 'pddl'" in wrong.output
     bad = runner.invoke(app, ["score", "t.jsonl"])
     assert bad.exit_code == 2 and "cannot be scored" in bad.output
+    # The reasons reach the terminal whole: rich read "[nan, 1.0]" as a markup tag.
+    answers[0] = {"seed": 0, "index": 0, "posterior": [float("nan"), 1.0]}
+    (tmp_path / "nan.json").write_text(json.dumps(_predictions(answers, name="nan")))
+    said = " ".join(runner.invoke(app, ["score", "nan.json"]).output.split())
+    assert "posterior holds NaN or inf: [nan, 1.0]" in said
