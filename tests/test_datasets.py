@@ -110,6 +110,10 @@ def test_traces_refuse_bad_arguments(tmp_path):
         write_traces(TINY, [0], tmp_path / "x.jsonl", split="nope")
     with pytest.raises(ValueError, match="no seeds"):
         write_traces(TINY, [], tmp_path / "x.jsonl")
+    with pytest.raises(ValueError, match=r"seeds must be integers, got \[1.5, True\]"):
+        write_traces(TINY, [0, 1.5, True], tmp_path / "x.jsonl")  # not seeds 0, 1, 1
+    with pytest.raises(ValueError, match=r"seeds must be integers, got \['2'\]"):
+        evaluate("uniform", TINY, seeds=["2"], progress=False)
     with pytest.raises(ValueError, match=r"seeds must be distinct, got \[0, 0\]"):
         write_pddl_dataset(TINY, [0, 0], tmp_path / "x")
     with pytest.raises(ValueError, match="from 0 to 2\\*\\*32 - 1, got \\[-1\\]"):

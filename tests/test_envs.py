@@ -179,6 +179,16 @@ def test_episode_is_one_problem_and_info_walks_sequence(env_id: str) -> None:
     assert info2["problem_index"] == 1 and not info2["domain_changed"]
 
 
+def test_bad_conditions_are_refused_at_make_naming_them() -> None:
+    for kwargs, message in [
+        ({"observability": 1.5}, r"observability must be in \(0, 1\], got 1.5"),
+        ({"noise": -0.1}, r"noise must be in \[0, 1\], got -0.1"),
+        ({"noise": "x"}, r"noise must be a number or a sequence of numbers, got 'x'"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            gym.make("GDGR-MiniGrid-v0", **kwargs)  # not at the first reset
+
+
 def test_problem_and_num_problems_need_a_reset() -> None:
     observer = gym.make("GDGR-MiniGrid-v0").unwrapped
     with pytest.raises(RuntimeError, match="call reset"):

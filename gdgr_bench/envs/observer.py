@@ -207,12 +207,13 @@ class ObserverEnv(gym.Env):
                 f"{family} suites{instead}"
             )
         self.split = split or self.suite.spec.default_split
-        self.suite.problem_specs(self.split)  # validates the split name early
         self._overrides: dict[str, Any] = {
             "observability": observability,
             "noise": noise,
             "consecutive": consecutive,
         }
+        # The split's name and the conditions are checked at make, not at the first reset.
+        self.suite.problem_specs(self.split, **self._overrides)
         self.action_mode = action_mode
         self.render_mode = render_mode
         probe: Domain = make_domain(self.suite.spec.splits[self.split][0].domain)

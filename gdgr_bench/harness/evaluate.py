@@ -69,6 +69,8 @@ from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from gdgr_bench.domains import register_domain, user_domain_classes
 from gdgr_bench.harness.aggregates import compute_aggregates
 from gdgr_bench.harness.loop import SeedRunner, failed_record
@@ -101,11 +103,17 @@ def check_seeds(seeds: Sequence[int]) -> list[int]:
     """The sequence seeds of a run or a dataset, as integers, refused before any work.
 
     Raises:
-        ValueError: For no seeds, a repeated one (a run would score its
+        ValueError: For no seeds, one that is not an integer (``int()`` would
+            make seed 1 of 1.5 or "1"), a repeated one (a run would score its
             problems twice, a dataset write them twice), or one outside 0 to
             2**32 - 1 (the sequences seed numpy with them and the aggregates
             hold them as int64, so a bad one used to fail mid-run).
     """
+    seeds = list(seeds)
+    # numpy's integers count; bool is an int to Python but never a seed.
+    not_int = [s for s in seeds if isinstance(s, bool) or not isinstance(s, int | np.integer)]
+    if not_int:
+        raise ValueError(f"seeds must be integers, got {not_int}")
     values = [int(s) for s in seeds]
     if not values:
         raise ValueError("no seeds given: name at least one sequence seed")

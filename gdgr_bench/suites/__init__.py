@@ -153,6 +153,7 @@ class Suite:
 
         Raises:
             KeyError: For an unknown split, listing the valid ones.
+            ValueError: For a condition that is not a number, or out of its range.
         """
         split = split or self.spec.default_split
         if split not in self.spec.splits:
@@ -164,7 +165,12 @@ class Suite:
         for name, value in (("observability", observability), ("noise", noise)):
             if value is None:
                 continue
-            values = [float(v) for v in np.atleast_1d(value)]  # a scalar or a sequence
+            try:
+                values = [float(v) for v in np.atleast_1d(value)]  # a scalar or a sequence
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"{name} must be a number or a sequence of numbers, got {value!r}"
+                ) from None
             changes: list[dict[str, Any]] = [{name: v} for v in values]
             specs = [replace(s, **change) for s in specs for change in changes]
         if consecutive is not None:
