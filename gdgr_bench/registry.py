@@ -13,12 +13,18 @@ import importlib
 import os
 import sys
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Generic, TypeVar
 
 T = TypeVar("T")
 
-__all__ = ["Registry", "add_entry_points", "load_target"]
+__all__ = ["Registry", "add_entry_points", "did_you_mean", "load_target"]
+
+
+def did_you_mean(name: str, choices: Iterable[str]) -> str:
+    """``" Did you mean 'alpha'?"`` for the choices close to ``name``, else ``""``."""
+    close = difflib.get_close_matches(name, list(choices), n=3, cutoff=0.5)
+    return f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
 
 
 def _import_module(module_name: str) -> object:
@@ -119,9 +125,8 @@ class Registry(Generic[T]):
 
     def unknown_message(self, name: str) -> str:
         """The error text for a missing ``name``: did-you-mean plus valid names."""
-        close = difflib.get_close_matches(name, self._entries, n=3, cutoff=0.5)
-        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
         valid = ", ".join(sorted(self._entries))
+        hint = did_you_mean(name, self._entries)
         return f"unknown {self.kind} {name!r}.{hint} Valid {self.kind}s: {valid}"
 
     def names(self) -> list[str]:

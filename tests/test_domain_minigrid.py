@@ -92,6 +92,14 @@ def test_bad_layout_raises(kwargs: dict, why: str) -> None:
         MiniGridDomain(**kwargs)
 
 
+def test_a_spec_key_that_is_no_parameter_is_named() -> None:
+    from gdgr_bench.domains import make_domain
+
+    message = r"key 'sizee' is not a parameter of the 'minigrid' family\. Did you mean 'size'\?"
+    with pytest.raises(ValueError, match=message):
+        make_domain({"family": "minigrid", "sizee": 7})
+
+
 def test_layout_properties(lava: MiniGridDomain) -> None:
     assert lava.lava == [(3, 3), (4, 5), (6, 2)]
     assert len(lava.walls) == 4 * 8 and (0, 0) in lava.walls and (4, 8) in lava.walls

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import inspect
 import json
 import math
 from abc import ABC, abstractmethod
@@ -27,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
+from gdgr_bench.registry import did_you_mean
 
 __all__ = [
     "Domain",
@@ -189,8 +191,24 @@ class Domain(ABC):
 
     @classmethod
     def from_spec(cls, spec: dict[str, Any]) -> Domain:
-        """Build a domain from :attr:`spec` (keys other than ``family`` are kwargs)."""
-        return cls(**{k: v for k, v in spec.items() if k != "family"})
+        """Build a domain from :attr:`spec` (keys other than ``family`` are kwargs).
+
+        Raises:
+            ValueError: For a key that is not a parameter of the family
+                (Python's TypeError said only which class refused it).
+        """
+        kwargs = {k: v for k, v in spec.items() if k != "family"}
+        params = inspect.signature(cls).parameters
+        if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+            names = [n for n, p in params.items() if p.kind is not p.VAR_POSITIONAL]
+            for key in kwargs:
+                if key not in params:
+                    raise ValueError(
+                        f"domain spec key {key!r} is not a parameter of the "
+                        f"{spec.get('family', cls.family)!r} family.{did_you_mean(key, names)} "
+                        f"Parameters: {', '.join(names) or '(none)'}"
+                    )
+        return cls(**kwargs)
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Domain) and self.spec == other.spec

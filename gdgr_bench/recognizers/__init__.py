@@ -12,7 +12,6 @@ user's class may take either, both or neither (:func:`construct`).
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import inspect
 import json
 import types
@@ -21,7 +20,7 @@ from typing import Any
 
 from gdgr_bench.recognizers.checker import RecognizerCheckError, check_recognizer
 from gdgr_bench.recognizers.protocol import REQUIRED_METHODS, Recognizer, RecognizerView
-from gdgr_bench.registry import Registry, load_target
+from gdgr_bench.registry import Registry, did_you_mean, load_target
 
 __all__ = [
     "RECOGNIZERS",
@@ -174,9 +173,8 @@ def _apply_overrides(config: Any, overrides: dict[str, Any], who: str) -> Any:
     changes = {}
     for key, value in overrides.items():
         if key not in fields:
-            close = difflib.get_close_matches(key, fields, n=3, cutoff=0.5)
-            hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
             valid = ", ".join(fields) or "(none)"
+            hint = did_you_mean(key, fields)
             raise ValueError(f"{who} has no config field {key!r}.{hint} Fields: {valid}")
         changes[key] = _coerce(value, hints.get(key, str), getattr(config, key), key)
     return dataclasses.replace(config, **changes)
