@@ -117,10 +117,13 @@ def _label(results: Results) -> str:
 
 
 def _stored_memories(results: Results) -> str:
-    """``"8 read"``: distinct stored files the records name (``artifacts``), or ``""``."""
-    files = stored_files(results.records)
+    """``"8 read"``: distinct stored files the records name (``artifacts``), or ``""``.
+
+    A run replayed from a predictions file read that file alone: ``"predictions file"``.
+    """
     if results.replayed:
         return "predictions file"
+    files = stored_files(results.records)
     return f"{len(files)} read" if files else ""
 
 
