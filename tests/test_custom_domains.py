@@ -60,9 +60,10 @@ def test_the_example_is_found_through_its_entry_points() -> None:
 
 
 class _Careless(FrozenLakeDomain):
-    """A family that breaks the contract in four ways at once."""
+    """A family that breaks the contract in six ways at once."""
 
     family = "careless-lake"
+    training_presets = {"draco": {"reward_shapin": 1.0}, "drako": {}}
 
     @property
     def spec(self) -> dict:
@@ -89,6 +90,8 @@ def test_check_domain_lists_every_fault() -> None:
     assert "observations must be float32 arrays" in found
     assert "must be deterministic in the seed" in found
     assert "sum to" in found
+    assert "training_presets['draco'] raised ValueError: 'draco' has no config field" in found
+    assert "training_presets: unknown recognizer 'drako'. Did you mean 'draco'?" in found
     with pytest.raises(DomainCheckError, match="is not registered"):
 
         class Unregistered(FrozenLakeDomain):
@@ -205,6 +208,30 @@ def test_the_example_suite_runs_the_reference_recognizers_in_the_harness() -> No
     register_suite(SuiteSpec("tester/slippery-v0", "Ice.", "frozen-lake", (), {"test": (problem,)}))
     refused = evaluate("rg", "tester/slippery-v0", seeds=[0], progress=False)
     assert "R&G needs a PDDL model" in json.dumps(refused.records[0]["failure"])
+
+
+def test_a_family_of_ones_own_declares_the_training_aids_its_learners_start_from() -> None:
+    # The package's presets cover its own families; a family of one's own says
+    # what a learner needs on it (the example: reward shaping for DRACO).
+    from gdgr_bench.recognizers import over_preset, training_preset
+
+    declared = FrozenLakeDomain.training_presets["draco"]
+    preset = training_preset("draco", "frozen-lake")
+    assert preset == declared and preset is not declared  # a copy to change
+    assert training_preset("graql", "frozen-lake") == {}
+    # A nested config given as a dict of fields merges as the package's do.
+    merged = over_preset(preset, {"trpo": '{"batch_episodes": 40}'})["trpo"]
+    assert merged == {**declared["trpo"], "batch_episodes": 40}
+    run = evaluate(
+        "draco",
+        SUITE,
+        seeds=[0],
+        preset=True,
+        config_overrides={"iterations": 1},
+        progress=False,
+    )
+    config = run.data["recognizer"]["config"]
+    assert config["reward_shaping"] == declared["reward_shaping"] and config["iterations"] == 1
 
 
 def test_the_observer_env_and_the_pettingzoo_env_take_the_example() -> None:

@@ -20,9 +20,9 @@ import inspect
 import json
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, SupportsFloat
+from typing import Any, ClassVar, Literal, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -149,6 +149,14 @@ class Domain(ABC):
             own families also by their shipped weights): a family of your
             own that changes its actor must change it, or old trajectories
             are reused.
+        training_presets: Config overrides a registry recognizer should
+            train with on this family, by name (``{"draco": {"reward_shaping":
+            1.0}}``): the training aids a family's author found it needs, as
+            the package's presets are for its own families
+            (:func:`~gdgr_bench.recognizers.training_preset`). ``gdgr-bench
+            run`` and ``evaluate(..., preset=True)`` start from them. The
+            package's own families keep theirs in the baselines, beside the
+            measurements that chose them.
         env_steps: Steps taken so far in every env this domain built.
     """
 
@@ -163,6 +171,7 @@ class Domain(ABC):
     supports_pddl: bool = False
     supports_random_start: bool = False
     actor_version: str = "1"
+    training_presets: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
 
     def __init__(self) -> None:
         self.env_steps = 0

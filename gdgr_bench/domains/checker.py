@@ -17,9 +17,10 @@ listed at once, as :func:`~gdgr_bench.recognizers.check_recognizer` does.
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import partial
 from typing import Any
 
@@ -110,6 +111,28 @@ def _spec(domain: Domain, found: _Findings) -> None:
     twin = found.run("copy.deepcopy(domain)", lambda: copy.deepcopy(domain))
     if twin is not None and twin != domain:
         found.add("a deep copy of the domain is not equal to the domain")
+
+
+def _presets(domain: Domain, found: _Findings) -> None:
+    """Each declared training preset names a registry recognizer whose config takes it.
+
+    A misspelt field would otherwise fail every run of that recognizer on
+    the family, at its start.
+    """
+    from gdgr_bench.recognizers import RECOGNIZERS, make_recognizer
+
+    presets = type(domain).training_presets
+    if not isinstance(presets, Mapping):
+        found.add(f"training_presets must map recognizer names to overrides, got {presets!r}")
+        return
+    for name, overrides in presets.items():
+        if name not in RECOGNIZERS:
+            found.add(f"training_presets: {RECOGNIZERS.unknown_message(name)}")
+        elif not isinstance(overrides, Mapping):
+            found.add(f"training_presets[{name!r}] must be a dict of config fields")
+        else:
+            build = functools.partial(make_recognizer, name, config_overrides=dict(overrides))
+            found.run(f"training_presets[{name!r}]", build)
 
 
 def _goals(domain: Domain, rng: np.random.Generator, found: _Findings) -> tuple[Goal, Goal] | None:
@@ -410,6 +433,7 @@ def check_domain(domain: Domain | dict[str, Any] | str, seed: int = 0) -> None:
     found = _Findings()
     _static(domain, found)
     _spec(domain, found)
+    _presets(domain, found)
     goals = _goals(domain, np.random.default_rng(seed), found)
     if goals is not None:
         _env(domain, goals[0], found)

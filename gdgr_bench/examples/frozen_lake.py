@@ -192,6 +192,16 @@ class FrozenLakeDomain(Domain):
     has_symbolic_state = True
     state_size = 2
     actor_version = "1"
+    # The lake pays only for arriving, and from its one start DRACO's TRPO
+    # policies never got there (training success 0.00 on every goal of suite
+    # seed 0, 300 iterations each): potential-based shaping on the domain's
+    # distance lets them. The discount and entropy bonus are the package's
+    # MiniGrid DRACO recipe, chosen there: they keep the policies softmax
+    # ones, which the paper's KL needs (shaping alone: accuracy 0.38 on seed
+    # 0). Figures and commands: docs/results.md, "A family's own training aids".
+    training_presets = {
+        "draco": {"reward_shaping": 1.0, "trpo": {"gamma": 0.9, "entropy_coeff": 0.2}},
+    }
 
     def __init__(
         self,

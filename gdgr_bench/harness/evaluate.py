@@ -488,9 +488,10 @@ def _with_preset(
     if missing:
         warnings.warn(
             f"{recognizer!r} runs without part of its training preset for "
-            f"{suite.spec.family!r}, which its shipped memories were trained with "
-            f"(config defaults for: {', '.join(missing)}). Pass preset=True to start "
-            "from it (as `gdgr-bench run` does).",
+            f"{suite.spec.family!r} (what its shipped memories were trained with, or "
+            f"the family's own training_presets; config defaults for: "
+            f"{', '.join(missing)}). Pass preset=True to start from it (as "
+            "`gdgr-bench run` does).",
             PresetWarning,
             stacklevel=3,
         )

@@ -51,13 +51,14 @@ _PRESET_RECOGNIZERS = ("draco", "gc-aura", "meta-aura")
 
 
 def training_preset(name: str, family: str) -> dict[str, Any]:
-    """Config overrides that a registry recognizer's shipped memories were trained with.
+    """Config overrides a registry recognizer trains with on ``family``: its training preset.
 
-    The deep-RL baselines' presets
+    The deep-RL baselines' presets for the package's families
     (:func:`gdgr_bench.baselines.deep_common.training_preset`: PointMaze reward
-    shaping, MiniGrid DRACO exploring starts, ...); ``{}`` for every other
-    registry name and for a ``"module:attr"`` path, without importing the
-    deep-RL stack.
+    shaping, MiniGrid DRACO exploring starts, ...); for any other family, what
+    its domain class declares (:attr:`~gdgr_bench.domains.Domain.training_presets`);
+    ``{}`` where neither says, and for a ``"module:attr"`` path, without
+    importing the deep-RL stack.
 
     Raises:
         KeyError: For a name that is neither registered nor a ``"module:attr"``
@@ -65,12 +66,14 @@ def training_preset(name: str, family: str) -> dict[str, Any]:
             did-you-mean and the valid names): a misspelt name would otherwise
             read as "no preset" and train from the config's defaults.
     """
-    from gdgr_bench.domains import DOMAINS, domain_families
+    from gdgr_bench.domains import BUILTIN_FAMILIES, DOMAINS, domain_class, domain_families
 
     if name not in RECOGNIZERS and ":" not in name:
         raise KeyError(RECOGNIZERS.unknown_message(name))
     if family not in domain_families():
         raise KeyError(DOMAINS.unknown_message(family))
+    if family not in BUILTIN_FAMILIES:
+        return {k: v for k, v in domain_class(family).training_presets.get(name, {}).items()}
     if name not in _PRESET_RECOGNIZERS:
         return {}
     from gdgr_bench.baselines.deep_common import training_preset as deep_preset
@@ -81,9 +84,10 @@ def training_preset(name: str, family: str) -> dict[str, Any]:
 def over_preset(preset: dict[str, Any], overrides: dict[str, Any] | None) -> dict[str, Any]:
     """``overrides`` over a training preset.
 
-    Where the preset sets a nested config (DRACO's ``trpo``), an override of
-    it given as a dict or a JSON object changes only the fields it names:
-    ``trpo='{"batch_episodes": 20}'`` keeps the preset's discount and
+    Where the preset sets a nested config (DRACO's ``trpo``; a dataclass, or
+    a dict of its fields as a family's own ``training_presets`` give it), an
+    override of it given as a dict or a JSON object changes only the fields it
+    names: ``trpo='{"batch_episodes": 20}'`` keeps the preset's discount and
     entropy bonus. Any other override replaces the preset's value.
     """
     merged = dict(preset)
@@ -91,6 +95,8 @@ def over_preset(preset: dict[str, Any], overrides: dict[str, Any] | None) -> dic
         nested = preset.get(key)
         if dataclasses.is_dataclass(nested) and isinstance(value, (str, dict)):
             value = _coerce(value, type(nested), nested, key)
+        elif isinstance(nested, dict) and isinstance(value, (str, dict)):
+            value = {**nested, **(_json_object(value, key) if isinstance(value, str) else value)}
         merged[key] = value
     return merged
 
