@@ -217,7 +217,7 @@ def test_a_family_of_ones_own_declares_the_training_aids_its_learners_start_from
 
     declared = FrozenLakeDomain.training_presets["draco"]
     preset = training_preset("draco", "frozen-lake")
-    assert preset == declared and preset is not declared  # a copy to change
+    assert preset == declared and preset["trpo"] is not declared["trpo"]  # a copy to change
     assert training_preset("graql", "frozen-lake") == {}
     # A nested config given as a dict of fields merges as the package's do.
     merged = over_preset(preset, {"trpo": '{"batch_episodes": 40}'})["trpo"]

@@ -17,7 +17,6 @@ listed at once, as :func:`~gdgr_bench.recognizers.check_recognizer` does.
 from __future__ import annotations
 
 import copy
-import functools
 import json
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -131,7 +130,7 @@ def _presets(domain: Domain, found: _Findings) -> None:
         elif not isinstance(overrides, Mapping):
             found.add(f"training_presets[{name!r}] must be a dict of config fields")
         else:
-            build = functools.partial(make_recognizer, name, config_overrides=dict(overrides))
+            build = partial(make_recognizer, name, config_overrides=dict(overrides))
             found.run(f"training_presets[{name!r}]", build)
 
 

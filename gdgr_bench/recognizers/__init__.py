@@ -11,6 +11,7 @@ user's class may take either, both or neither (:func:`construct`).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import inspect
 import json
@@ -73,7 +74,8 @@ def training_preset(name: str, family: str) -> dict[str, Any]:
     if family not in domain_families():
         raise KeyError(DOMAINS.unknown_message(family))
     if family not in BUILTIN_FAMILIES:
-        return {k: v for k, v in domain_class(family).training_presets.get(name, {}).items()}
+        # A copy, nested configs too: a caller may change it, the class keeps its own.
+        return copy.deepcopy(dict(domain_class(family).training_presets.get(name, {})))
     if name not in _PRESET_RECOGNIZERS:
         return {}
     from gdgr_bench.baselines.deep_common import training_preset as deep_preset
