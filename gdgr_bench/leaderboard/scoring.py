@@ -174,8 +174,13 @@ class SuiteBoard:
     @property
     def ceiling(self) -> Row | None:
         """The best privileged row, if submitted."""
-        ceilings = [r for r in self.rows if r.kind == "ceiling"]
-        return max(ceilings, key=lambda r: r.score.point) if ceilings else None
+        return _best_ceiling(self.rows)
+
+
+def _best_ceiling(rows: Sequence[Row]) -> Row | None:
+    """The best-scoring privileged row of ``rows`` (a tie: the first by name), if any."""
+    ceilings = [r for r in rows if r.kind == "ceiling"]
+    return min(ceilings, key=lambda r: (-r.score.point, r.name)) if ceilings else None
 
 
 def _first_interval(ci: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Interval:
@@ -279,8 +284,12 @@ def _problem_keys(recs: Sequence[Record]) -> dict[tuple[int, int], tuple[tuple[s
     return {(r.seed, r.index): (r.goals, r.true_index) for r in recs}
 
 
-def _coverage(row: Row, ceiling: Row) -> str | None:
+def _coverage(
+    row: Row, ceiling: Row, theirs: dict[tuple[int, int], tuple[tuple[str, ...], int]]
+) -> str | None:
     """Why ``row`` cannot be ranked beside the others: the ceiling's problems it lacks.
+
+    ``theirs`` is :func:`_problem_keys` of the ceiling's records, made once per suite.
 
     A ranked row must hold every problem the ceiling holds (the seeds the
     suite's reference rows are run on), so that every ranked score covers
@@ -289,7 +298,7 @@ def _coverage(row: Row, ceiling: Row) -> str | None:
     on a draw of its own (a lucky seed can rank first). A row may hold more
     (more seeds); its score is then over all it holds.
     """
-    mine, theirs = _problem_keys(row.records), _problem_keys(ceiling.records)
+    mine = _problem_keys(row.records)
     held = sum(mine.get(key) == value for key, value in theirs.items())
     if held == len(theirs):
         return None
@@ -346,15 +355,16 @@ def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
     boards = []
     for (suite_id, suite_hash), group in sorted(groups.items()):
         levels = sorted({p for r in group for p in r.per_observability})
-        ceiling = SuiteBoard(suite_id, suite_hash, (), tuple(group)).ceiling
+        ceiling = _best_ceiling(group)
         if ceiling is not None:
+            theirs = _problem_keys(ceiling.records)
             group = [
                 row
                 if row.kind == "ceiling"
                 else replace(
                     row,
                     gap_to_ceiling=_paired_gap(row.records, ceiling.records, row.metric),
-                    unranked=_coverage(row, ceiling),
+                    unranked=_coverage(row, ceiling, theirs),
                 )
                 for row in group
             ]
