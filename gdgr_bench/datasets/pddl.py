@@ -44,10 +44,9 @@ from pathlib import Path
 from typing import Any
 
 from gdgr_bench.core import GRProblem
-from gdgr_bench.datasets.traces import seed_bar
+from gdgr_bench.datasets.traces import suite_sequences
 from gdgr_bench.domains.minigrid_pddl import format_sexpr, parse_sexpr
-from gdgr_bench.harness.evaluate import check_seeds
-from gdgr_bench.suites import Suite, get_suite
+from gdgr_bench.suites import Suite
 
 __all__ = ["HYPOTHESIS", "PDDL_INDEX_FORMAT", "goal_atoms", "problem_files", "write_pddl_dataset"]
 
@@ -198,14 +197,11 @@ def write_pddl_dataset(
     from gdgr_bench.harness.results import package_info
     from gdgr_bench.leaderboard.store import atomic_write
 
-    suite = get_suite(suite) if isinstance(suite, str) else suite
-    seeds = check_seeds(seeds)
-    suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
+    suite, checked, sequences = suite_sequences(suite, seeds, split, progress)
     archives: dict[str, bytes] = {}
     entries: list[dict[str, Any]] = []
-    used_split = split or suite.spec.default_split
-    for seed in seed_bar(seeds, progress):
-        sequence = suite.sequence(seed=seed, split=split, progress=progress)
+    for sequence in sequences:
+        seed = sequence.seed
         for problem, key, _spec in sequence:
             try:
                 files, dropped = problem_files(
@@ -239,8 +235,8 @@ def write_pddl_dataset(
         "suite": {"id": suite.suite_id, "hash": suite.content_hash},
         "actor": suite.actor_fingerprint,
         "package": package_info(),
-        "split": used_split,
-        "seeds": seeds,
+        "split": split or suite.spec.default_split,
+        "seeds": checked,
         "labels": labels,
         "problems": entries,
     }

@@ -43,7 +43,7 @@ __all__ = [
     "TRACES_FORMAT",
     "TRACES_SCHEMA_PATH",
     "problem_rows",
-    "seed_bar",
+    "suite_sequences",
     "write_traces",
 ]
 
@@ -55,11 +55,27 @@ TRACES_FORMAT = "gdgr-bench-traces/2"
 TRACES_SCHEMA_PATH = Path(__file__).with_name("traces.schema.json")
 
 
-def seed_bar(seeds: list[int], progress: bool) -> Any:
-    """The seeds, with a bar where stderr is a terminal (as the suites' own generation)."""
+def suite_sequences(
+    suite: str | Suite, seeds: Sequence[int], split: str | None, progress: bool
+) -> tuple[Suite, list[int], Iterator[GDGRSequence]]:
+    """The suite, its checked seeds and their sequences, for a dataset writer.
+
+    The seeds (:func:`~gdgr_bench.harness.evaluate.check_seeds`) and the split
+    are checked now, before any work; the sequences are generated as they are
+    iterated, with a bar over the seeds where stderr is a terminal.
+
+    Raises:
+        KeyError: For an unknown suite id or split.
+        ValueError: For bad seeds.
+    """
     from tqdm.auto import tqdm
 
-    return tqdm(seeds, desc="writing seeds", unit="seed", disable=None if progress else True)
+    suite = get_suite(suite) if isinstance(suite, str) else suite
+    checked = check_seeds(seeds)
+    suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
+    bar = tqdm(checked, desc="writing seeds", unit="seed", disable=None if progress else True)
+    sequences = (suite.sequence(seed=seed, split=split, progress=progress) for seed in bar)
+    return suite, checked, sequences
 
 
 def _step(step: ObservationStep) -> dict[str, Any]:
@@ -144,12 +160,9 @@ def write_traces(
     """
     from gdgr_bench.leaderboard.store import atomic_write
 
-    suite = get_suite(suite) if isinstance(suite, str) else suite
-    seeds = check_seeds(seeds)
-    suite.problem_specs(split)  # an unknown split raises (KeyError) before any work
+    _, _, sequences = suite_sequences(suite, seeds, split, progress)
     lines: list[str] = []
-    for seed in seed_bar(seeds, progress):
-        sequence = suite.sequence(seed=seed, split=split, progress=progress)
+    for sequence in sequences:
         lines.extend(json.dumps(row, allow_nan=False) for row in problem_rows(sequence, labels))
     target = Path(path)
     atomic_write(target, ("\n".join(lines) + "\n").encode("utf-8"))
