@@ -8,7 +8,8 @@ TorchRL ships no TRPO, so this module assembles one from its building blocks:
   learned state-independent log-std, initialised at ``log(1)`` as in the paper)
   for ``Box`` action spaces;
 * the critic is a :class:`torchrl.modules.ValueOperator` MLP;
-* advantages come from :class:`torchrl.objectives.value.GAE`;
+* advantages come from :class:`torchrl.objectives.value.GAE`, its recursion
+  run over the batch's episodes side by side (:meth:`TRPO._estimate_advantages`);
 * the update is natural-gradient TRPO (Schulman et al., 2015): conjugate
   gradient on the Fisher-vector product (Hessian-vector products of the mean
   KL with :mod:`torch.autograd`), then a backtracking line search that accepts
@@ -43,9 +44,9 @@ epochs of Adam on GAE's lambda-return targets (``value_epochs``,
 ``value_minibatch``, ``value_lr``). This changes variance, not the algorithm.
 
 Determinism: weights are initialised under ``torch.manual_seed(seed)`` inside a
-forked RNG, actions are drawn from a private :class:`torch.Generator`, env
-resets get seeds from a private :class:`numpy.random.Generator`, critic
-minibatches from the same private torch generator. Two trainers with the same
+forked RNG, actions are drawn from a private :class:`numpy.random.Generator`,
+env resets get seeds from another, critic minibatches from a private
+:class:`torch.Generator`. Two trainers with the same
 config produce identical statistics on CPU regardless of the global RNG state.
 """
 
@@ -332,17 +333,16 @@ class TRPO:
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(cfg.seed)
             self.policy, self._policy_net = self._build_policy(activation)
-            self.critic = ValueOperator(
-                MLP(
-                    in_features=self.obs_dim,
-                    out_features=1,
-                    num_cells=list(cfg.hidden),
-                    activation_class=activation,
-                ),
-                in_keys=["observation"],
+            self._critic_net = MLP(
+                in_features=self.obs_dim,
+                out_features=1,
+                num_cells=list(cfg.hidden),
+                activation_class=activation,
             )
+            self.critic = ValueOperator(self._critic_net, in_keys=["observation"])
+        # The recursion only: the values come from _estimate_advantages (see there).
         self._gae = GAE(
-            gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=self.critic, average_gae=False
+            gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=None, average_gae=False
         )
         self._fast_forward = self._make_fast_forward()
         self._generator = torch.Generator().manual_seed(cfg.seed)
@@ -588,12 +588,16 @@ class TRPO:
             while active:
                 x = torch.from_numpy(np.stack([cur_rows[i] for i in active]))
                 actions = self._sample(x)
+                # The env gets the action clipped to its bounds, the batch keeps the draw.
+                # NumPy ints: Discrete.contains is several times slower on Python ints.
+                if discrete:
+                    env_actions = actions + offset if offset else actions
+                else:
+                    env_actions = np.clip(actions, low, high)
                 still: list[int] = []
                 for row, i in enumerate(active):
                     a = actions[row]
-                    # NumPy ints: Discrete.contains is several times slower on Python ints.
-                    env_a = (a + offset if offset else a) if discrete else np.clip(a, low, high)
-                    obs, reward, terminated, truncated, _ = envs[i].step(env_a)
+                    obs, reward, terminated, truncated, _ = envs[i].step(env_actions[row])
                     e = ep_of[i]
                     ep_obs[e].append(cur_rows[i])
                     ep_act[e].append(a)
@@ -754,6 +758,59 @@ class TRPO:
             torch.nn.utils.vector_to_parameters(old_params, params)
         return stats
 
+    def _estimate_advantages(self, td: TensorDict) -> None:
+        """GAE over the batch's episodes: writes ``advantage`` and ``value_target``.
+
+        Also writes ``state_value`` and ``("next", "state_value")``, as TorchRL's
+        GAE does. Its recursion is a Python loop over the time dimension, so on
+        the flat batch, episodes back to back, it takes one step a frame: 0.3 s
+        of a 3.5 s MiniGrid iteration, 0.4-0.7 s of a PointMaze one. Here it
+        runs on the episodes side by side, ``[episodes, longest]`` (zero past
+        each end, where the done flag cuts the recursion), so it loops over
+        the longest episode. Each element meets the same float operations, and
+        the values come from one critic call on the flat observations and next
+        observations stacked, the rows TorchRL's GAE gives it (a matmul's bits
+        depend on its rows). So advantages and targets are the flat GAE's bit
+        for bit (tested), and so is every policy trained before this.
+        """
+        obs = td["observation"]
+        n = obs.shape[0]
+        done = td["next", "done"].reshape(-1)
+        ends = torch.nonzero(done).reshape(-1)
+        if ends.numel() == 0 or int(ends[-1]) != n - 1:
+            raise ValueError("every episode of the batch must end with a done flag")
+        lengths = torch.diff(ends, prepend=ends.new_tensor([-1]))
+        episode = torch.repeat_interleave(torch.arange(lengths.numel()), lengths)
+        step = torch.arange(n) - (torch.cumsum(lengths, 0) - lengths)[episode]
+        shape = (lengths.numel(), int(lengths.max()))
+
+        def side_by_side(x: torch.Tensor) -> torch.Tensor:
+            out = x.new_zeros(shape + tuple(x.shape[1:]))
+            out[episode, step] = x
+            return out
+
+        with torch.no_grad():
+            values = self._critic_net(torch.cat([obs, td["next", "observation"]]))
+        value, next_value = values[:n], values[n:]
+        nxt = td["next"]
+        padded = TensorDict(
+            {
+                "state_value": side_by_side(value),
+                "next": {
+                    "state_value": side_by_side(next_value),
+                    "reward": side_by_side(nxt["reward"]),
+                    "done": side_by_side(nxt["done"]),
+                    "terminated": side_by_side(nxt["terminated"]),
+                },
+            },
+            batch_size=list(shape),
+        )
+        self._gae(padded)
+        td.set("state_value", value)
+        td.set(("next", "state_value"), next_value)
+        td.set("advantage", padded["advantage"][episode, step])
+        td.set("value_target", padded["value_target"][episode, step])
+
     def _fit_critic(self, td: TensorDict) -> float:
         cfg = self.config
         obs = td["observation"]
@@ -764,8 +821,8 @@ class TRPO:
             perm = torch.randperm(n, generator=self._generator)
             for start in range(0, n, cfg.value_minibatch):
                 idx = perm[start : start + cfg.value_minibatch]
-                mb = TensorDict({"observation": obs[idx]}, batch_size=[idx.shape[0]])
-                value = self.critic(mb)["state_value"]
+                # The MLP itself: a TensorDict a minibatch costs 7% of the fit.
+                value = self._critic_net(obs[idx])
                 loss = torch.mean((value - target[idx]) ** 2)
                 self._value_optim.zero_grad()
                 loss.backward()
@@ -813,8 +870,7 @@ class TRPO:
         t0 = time.perf_counter()
         td, returns, lengths = self.collect()
         t1 = time.perf_counter()
-        with torch.no_grad():
-            self._gae(td)
+        self._estimate_advantages(td)
         adv = td["advantage"].squeeze(-1)
         if self.config.algorithm == "ppo":
             step = self._ppo_update(td)

@@ -6,7 +6,9 @@ For each env this measures, in one process on one thread:
   resetting on episode end (the ceiling for collection), best of 3 runs;
 * TRPO collection frames/s: env frames / seconds spent in ``TRPO.collect``;
 * TRPO total frames/s: env frames / seconds of whole iterations (collection,
-  GAE, natural-gradient step with line search, critic fit).
+  GAE, natural-gradient step with line search, critic fit);
+* collect share: the part of those seconds spent collecting (what is left is
+  the update: whether collection is the bottleneck).
 
 The envs: CartPole-v1 and PointMaze_UMaze-v3 (plain Gymnasium ids), and the
 goal envs the recognizers train in, ``domain.make_env(goal)`` of gdgr_bench's
@@ -101,6 +103,7 @@ def trpo_rates(make_env: EnvFn, iterations: int, num_envs: int) -> dict[str, flo
         "frames": frames,
         "collect_fps": frames / collect,
         "total_fps": frames / total,
+        "collect_share": collect / total,
         "last_return": history[-1]["mean_return"],
     }
 
@@ -125,7 +128,7 @@ def main() -> None:
 
     header = (
         f"{'env':<20} {'raw steps/s':>12} {'collect f/s':>12} {'x raw':>6} "
-        f"{'total f/s':>10} {'x raw':>6} {'frames':>7} {'last return':>12}"
+        f"{'total f/s':>10} {'x raw':>6} {'collect share':>13} {'frames':>7} {'last return':>12}"
     )
     print(
         f"TRPO, {args.iterations} iterations x 20 episodes, {args.num_envs} env copies, "
@@ -137,7 +140,8 @@ def main() -> None:
         ratio = r["collect_fps"] / raw
         print(
             f"{name:<20} {raw:>12.0f} {r['collect_fps']:>12.0f} {ratio:>6.2f} "
-            f"{r['total_fps']:>10.0f} {r['total_fps'] / raw:>6.2f} {int(r['frames']):>7d} "
+            f"{r['total_fps']:>10.0f} {r['total_fps'] / raw:>6.2f} {r['collect_share']:>13.2f} "
+            f"{int(r['frames']):>7d} "
             f"{r['last_return']:>12.2f}  {'PASS' if ratio >= 0.5 else 'FAIL'} (collect >= 0.5x raw)"
         )
 

@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from torchrl.objectives.value import GAE
 
 try:
     from gdgr_bench.baselines.trpo import TRPO, TRPOConfig, conjugate_gradient
@@ -63,8 +64,7 @@ def test_accepted_step_respects_kl_bound(env_fn):
     cfg = TRPOConfig(seed=3, batch_episodes=4, num_envs=4, max_kl=0.01)
     trainer = TRPO(env_fn, cfg)
     td, _, _ = trainer.collect()
-    with torch.no_grad():
-        trainer._gae(td)
+    trainer._estimate_advantages(td)
     adv = td["advantage"].squeeze(-1)
     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
     old_policy = copy.deepcopy(trainer.policy)
@@ -85,6 +85,37 @@ def test_accepted_step_respects_kl_bound(env_fn):
     # The surrogate it reports is the real one.
     surr_new = (torch.exp(new_logp - old_logp) * adv).mean().item()
     assert surr_new - adv.mean().item() == pytest.approx(stats["surrogate_improvement"], abs=1e-5)
+
+
+@pytest.mark.parametrize("env_fn", [cartpole, pendulum], ids=["categorical", "gaussian"])
+def test_advantages_equal_torchrl_gae_on_the_flat_batch_bit_for_bit(env_fn):
+    # Episodes of unequal lengths, ended by termination or truncation, with a
+    # critic moved off its init: the side-by-side recursion must give what
+    # TorchRL's GAE gives on the episodes back to back, to the last bit.
+    trainer = TRPO(env_fn, TRPOConfig(seed=4, batch_episodes=6, num_envs=3, max_episode_steps=20))
+    trainer.train(2)
+    td, _, lengths = trainer.collect()
+    assert bool(td["next", "truncated"].any())
+    if env_fn is cartpole:  # Pendulum's episodes all run to the limit
+        assert len(set(lengths)) > 1 and bool(td["next", "terminated"].any())
+    flat = td.clone()
+    with torch.no_grad():
+        GAE(
+            gamma=trainer.config.gamma,
+            lmbda=trainer.config.gae_lambda,
+            value_network=trainer.critic,
+            average_gae=False,
+        )(flat)
+    trainer._estimate_advantages(td)
+    for key in ("state_value", ("next", "state_value"), "advantage", "value_target"):
+        assert torch.equal(td[key], flat[key]), key
+
+
+def test_advantages_refuse_a_batch_whose_last_episode_runs_on():
+    trainer = TRPO(cartpole, TRPOConfig(seed=0, batch_episodes=2, num_envs=2))
+    td, _, _ = trainer.collect()
+    with pytest.raises(ValueError, match="done flag"):
+        trainer._estimate_advantages(td[:-1])
 
 
 @pytest.mark.parametrize("env_fn", [cartpole, pendulum], ids=["categorical", "gaussian"])
