@@ -8,7 +8,9 @@ For each env this measures, in one process on one thread:
 * TRPO total frames/s: env frames / seconds of whole iterations (collection,
   GAE, natural-gradient step with line search, critic fit);
 * collect share: the part of those seconds spent collecting (what is left is
-  the update: whether collection is the bottleneck).
+  the update: whether collection is the bottleneck);
+* f/call and call us: frames a policy call serves during collection (the
+  running episodes), and microseconds a call takes (forward pass and draw).
 
 The envs: CartPole-v1 and PointMaze_UMaze-v3 (plain Gymnasium ids), and the
 goal envs the recognizers train in, ``domain.make_env(goal)`` of gdgr_bench's
@@ -18,20 +20,38 @@ between rows (MiniGrid's image cache is the domain's, shared by its envs).
 
 Target: collection >= 0.5x raw.
 
+With ``--against REV`` it asks another question: how much time the trainer
+of this checkout takes against the one of git revision ``REV``
+(``baselines/trpo.py`` there, loaded as a module of its own). Both train on
+each env from the same seeds, rounds alternating which goes first, and the
+table gives each one's seconds an iteration, collecting and updating, and
+whether the two trained the same weights, bit for bit (a speed-up that
+changes them changes every trained policy).
+
 Usage::
 
     python benchmarks/trpo.py [--iterations 5] [--raw-steps 20000] [--envs NAME ...]
+    python benchmarks/trpo.py --against REV [--rounds 4] [--iterations 5] [--envs NAME ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import importlib.util
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
+from gdgr_bench.baselines import trpo as trpo_now
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
 EnvFn = Callable[[], gym.Env]
@@ -94,6 +114,19 @@ ENVS: dict[str, tuple[Callable[[], EnvFn], float]] = {
 
 def trpo_rates(make_env: EnvFn, iterations: int, num_envs: int) -> dict[str, float]:
     trainer = TRPO(make_env, TRPOConfig(seed=0, num_envs=num_envs))
+    # Collection calls the policy once a loop, on the running episodes' rows:
+    # time those calls (forward pass and draw) to say what a frame pays for.
+    draw = trainer._sample
+    calls = {"n": 0, "seconds": 0.0}
+
+    def timed_draw(x: torch.Tensor) -> np.ndarray:
+        t0 = time.perf_counter()
+        actions = draw(x)
+        calls["seconds"] += time.perf_counter() - t0
+        calls["n"] += 1
+        return actions
+
+    trainer._sample = timed_draw  # type: ignore[method-assign]
     history = trainer.train(iterations)
     trainer.close()
     frames = sum(h["frames"] for h in history)
@@ -104,8 +137,91 @@ def trpo_rates(make_env: EnvFn, iterations: int, num_envs: int) -> dict[str, flo
         "collect_fps": frames / collect,
         "total_fps": frames / total,
         "collect_share": collect / total,
+        "frames_per_call": frames / calls["n"],
+        "call_us": calls["seconds"] / calls["n"] * 1e6,
         "last_return": history[-1]["mean_return"],
     }
+
+
+def trainer_at_revision(rev: str) -> ModuleType:
+    """``baselines/trpo.py`` of git revision ``rev``, imported as a module of its own."""
+    root = Path(__file__).resolve().parent.parent
+    shown = subprocess.run(
+        ["git", "-C", str(root), "show", f"{rev}:baselines/trpo.py"],
+        capture_output=True,
+        text=True,
+    )
+    if shown.returncode != 0:
+        sys.exit(
+            f"--against {rev}: git show found no baselines/trpo.py there: {shown.stderr.strip()}"
+        )
+    folder = Path(tempfile.mkdtemp(prefix="gdgr-trpo-"))
+    path = folder / "trpo_at_revision.py"
+    path.write_text(shown.stdout)
+    spec = importlib.util.spec_from_file_location("trpo_at_revision", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def _weights_digest(trainer: Any) -> str:
+    digest = hashlib.sha256()
+    for state in (trainer.policy.state_dict(), trainer.critic.state_dict()):
+        for key, value in state.items():
+            digest.update(key.encode())
+            digest.update(value.detach().numpy().tobytes())
+    return digest.hexdigest()
+
+
+def seconds_per_iteration(
+    module: ModuleType, make_env: EnvFn, seed: int, iterations: int, num_envs: int
+) -> tuple[float, float, str]:
+    """(collect, update) seconds an iteration of ``module``'s TRPO, and its weights' digest."""
+    trainer = module.TRPO(make_env, module.TRPOConfig(seed=seed, num_envs=num_envs))
+    history = trainer.train(iterations)
+    trainer.close()
+    collect = sum(h["collect_seconds"] for h in history) / iterations
+    update = sum(h["update_seconds"] for h in history) / iterations
+    return collect, update, _weights_digest(trainer)
+
+
+def compare_with_revision(
+    rev: str, envs: list[str], iterations: int, rounds: int, num_envs: int
+) -> None:
+    """Print this checkout's trainer against revision ``rev``'s, env by env."""
+    before = trainer_at_revision(rev)
+    print(
+        f"TRPO of this checkout against {rev}: seconds an iteration, {rounds} rounds x "
+        f"{iterations} iterations a trainer, seeds 0..{rounds - 1}, {num_envs} env copies"
+    )
+    header = (
+        f"{'env':<20} {'collect rev / now':>18} {'update rev / now':>17} "
+        f"{'total rev / now':>16} {'now / rev':>10}  weights"
+    )
+    print(header)
+    print("-" * len(header))
+    for name in envs:
+        factory, _ = ENVS[name]
+        times: dict[str, list[tuple[float, float]]] = {"rev": [], "now": []}
+        same = True
+        for seed in range(rounds):
+            order = [("rev", before), ("now", trpo_now)]
+            digests = {}
+            for tag, module in order if seed % 2 == 0 else order[::-1]:
+                collect, update, digests[tag] = seconds_per_iteration(
+                    module, factory(), seed, iterations, num_envs
+                )
+                times[tag].append((collect, update))
+            same = same and digests["rev"] == digests["now"]
+        c_rev, u_rev = (float(np.mean(x)) for x in zip(*times["rev"], strict=True))
+        c_now, u_now = (float(np.mean(x)) for x in zip(*times["now"], strict=True))
+        print(
+            f"{name:<20} {c_rev:>8.3f} / {c_now:<7.3f} {u_rev:>8.3f} / {u_now:<6.3f} "
+            f"{c_rev + u_rev:>7.3f} / {c_now + u_now:<6.3f} {(c_now + u_now) / (c_rev + u_rev):>10.2f}  "
+            f"{'the same' if same else 'DIFFERENT'}"
+        )
 
 
 def main() -> None:
@@ -116,8 +232,15 @@ def main() -> None:
     parser.add_argument("--raw-steps", type=int, default=20000)
     parser.add_argument("--num-envs", type=int, default=20)
     parser.add_argument("--envs", nargs="+", choices=list(ENVS), default=list(ENVS))
+    parser.add_argument(
+        "--against", metavar="REV", help="time this trainer against git revision REV's"
+    )
+    parser.add_argument("--rounds", type=int, default=4, help="with --against: seeds a trainer")
     args = parser.parse_args()
     torch.set_num_threads(1)
+    if args.against is not None:
+        compare_with_revision(args.against, args.envs, args.iterations, args.rounds, args.num_envs)
+        return
 
     rows = []
     for name in args.envs:
@@ -128,7 +251,8 @@ def main() -> None:
 
     header = (
         f"{'env':<20} {'raw steps/s':>12} {'collect f/s':>12} {'x raw':>6} "
-        f"{'total f/s':>10} {'x raw':>6} {'collect share':>13} {'frames':>7} {'last return':>12}"
+        f"{'total f/s':>10} {'x raw':>6} {'collect share':>13} {'f/call':>6} {'call us':>7} "
+        f"{'frames':>7} {'last return':>12}"
     )
     print(
         f"TRPO, {args.iterations} iterations x 20 episodes, {args.num_envs} env copies, "
@@ -141,7 +265,7 @@ def main() -> None:
         print(
             f"{name:<20} {raw:>12.0f} {r['collect_fps']:>12.0f} {ratio:>6.2f} "
             f"{r['total_fps']:>10.0f} {r['total_fps'] / raw:>6.2f} {r['collect_share']:>13.2f} "
-            f"{int(r['frames']):>7d} "
+            f"{r['frames_per_call']:>6.1f} {r['call_us']:>7.0f} {int(r['frames']):>7d} "
             f"{r['last_return']:>12.2f}  {'PASS' if ratio >= 0.5 else 'FAIL'} (collect >= 0.5x raw)"
         )
 
