@@ -155,14 +155,14 @@ def trainer_at_revision(rev: str) -> ModuleType:
         sys.exit(
             f"--against {rev}: git show found no baselines/trpo.py there: {shown.stderr.strip()}"
         )
-    folder = Path(tempfile.mkdtemp(prefix="gdgr-trpo-"))
-    path = folder / "trpo_at_revision.py"
-    path.write_text(shown.stdout)
-    spec = importlib.util.spec_from_file_location("trpo_at_revision", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses look their module up
-    spec.loader.exec_module(module)
+    with tempfile.TemporaryDirectory(prefix="gdgr-trpo-") as folder:
+        path = Path(folder) / "trpo_at_revision.py"
+        path.write_text(shown.stdout)
+        spec = importlib.util.spec_from_file_location("trpo_at_revision", path)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module  # its dataclasses look their module up
+        spec.loader.exec_module(module)
     return module
 
 
@@ -237,6 +237,8 @@ def main() -> None:
     )
     parser.add_argument("--rounds", type=int, default=4, help="with --against: seeds a trainer")
     args = parser.parse_args()
+    if args.iterations < 1 or args.rounds < 1:
+        parser.error("--iterations and --rounds must be at least 1")
     torch.set_num_threads(1)
     if args.against is not None:
         compare_with_revision(args.against, args.envs, args.iterations, args.rounds, args.num_envs)
