@@ -669,23 +669,27 @@ class TRPO:
     def _policy_params(self) -> list[nn.Parameter]:
         return [p for p in self.policy.parameters() if p.requires_grad]
 
-    def _kl(self, old: torch.distributions.Distribution, td: TensorDict) -> torch.Tensor:
-        new = self.policy.get_dist(td)
+    def _kl(
+        self, old: torch.distributions.Distribution, new: torch.distributions.Distribution
+    ) -> torch.Tensor:
         return torch.distributions.kl_divergence(old, new).mean()
 
     def _surrogate(
-        self, td: TensorDict, old_logp: torch.Tensor, adv: torch.Tensor, entropy_weight: float
+        self,
+        dist: torch.distributions.Distribution,
+        action: torch.Tensor,
+        old_logp: torch.Tensor,
+        adv: torch.Tensor,
+        entropy_weight: float,
     ) -> torch.Tensor:
-        dist = self.policy.get_dist(td)
-        surrogate = (torch.exp(dist.log_prob(td["action"]) - old_logp) * adv).mean()
+        surrogate = (torch.exp(dist.log_prob(action) - old_logp) * adv).mean()
         if entropy_weight > 0:
             # Only when asked, so the paper's surrogate stays bit for bit.
             surrogate = surrogate + entropy_weight * dist.entropy().mean()
         return surrogate
 
-    def _old_distribution(self, td: TensorDict) -> torch.distributions.Distribution:
-        with torch.no_grad():
-            dist = self.policy.get_dist(td)
+    def _detached(self, dist: Any) -> torch.distributions.Distribution:
+        """The policy's ``dist`` cut from the graph: the old policy of an update."""
         if self.discrete:
             return torch.distributions.Categorical(logits=dist.logits.detach())
         return IndependentNormal(dist.base_dist.loc.detach(), dist.base_dist.scale.detach())
@@ -710,13 +714,17 @@ class TRPO:
         cfg = self.config
         params = self._policy_params()
         obs_td = td.select("observation", "action")
-        old = self._old_distribution(obs_td)
+        action = obs_td["action"]
+        # One forward pass over the batch gives the old policy, the surrogate and
+        # the KL: the values of a pass each, bit for bit, at a third of the cost.
+        dist = self.policy.get_dist(obs_td)
+        old = self._detached(dist)
         with torch.no_grad():
-            old_logp = old.log_prob(obs_td["action"])
+            old_logp = old.log_prob(action)
 
-        surr = self._surrogate(obs_td, old_logp, advantage, entropy_weight)
-        g = _flat(torch.autograd.grad(surr, params))
-        kl = self._kl(old, obs_td)
+        surr = self._surrogate(dist, action, old_logp, advantage, entropy_weight)
+        g = _flat(torch.autograd.grad(surr, params, retain_graph=True))
+        kl = self._kl(old, dist)
         grad_kl = _flat(torch.autograd.grad(kl, params, create_graph=True))
 
         def fvp(v: torch.Tensor) -> torch.Tensor:
@@ -743,8 +751,9 @@ class TRPO:
         with torch.no_grad():
             for _ in range(cfg.line_search_steps):
                 torch.nn.utils.vector_to_parameters(old_params + fraction * full_step, params)
-                new_surr = float(self._surrogate(obs_td, old_logp, advantage, entropy_weight))
-                new_kl = float(self._kl(old, obs_td))
+                dist = self.policy.get_dist(obs_td)
+                new_surr = float(self._surrogate(dist, action, old_logp, advantage, entropy_weight))
+                new_kl = float(self._kl(old, dist))
                 improvement = new_surr - base
                 if math.isfinite(new_kl) and new_kl <= cfg.max_kl and improvement > 0:
                     stats.update(
@@ -834,8 +843,8 @@ class TRPO:
     def _ppo_update(self, td: TensorDict) -> dict[str, float]:
         cfg = self.config
         assert self._ppo_loss is not None and self._ppo_optim is not None
-        old = self._old_distribution(td)
         with torch.no_grad():
+            old = self._detached(self.policy.get_dist(td))
             td.set(self._ppo_loss.tensor_keys.sample_log_prob, old.log_prob(td["action"]))
         n = td.shape[0]
         for _ in range(cfg.ppo_epochs):
@@ -848,7 +857,7 @@ class TRPO:
                 loss.backward()
                 self._ppo_optim.step()
         with torch.no_grad():
-            kl = float(self._kl(old, td.select("observation", "action")))
+            kl = float(self._kl(old, self.policy.get_dist(td)))
         return {
             "kl": kl,
             "accepted": 1.0,
