@@ -116,6 +116,18 @@ def _label(results: Results) -> str:
     return results.recognizer_name + suffix
 
 
+def _adaptation_wall(results: Results) -> float | None:
+    """Wall seconds a seed of every phase but inference; ``None`` for a replayed run.
+
+    A run replayed from a predictions file timed the replay, not the
+    recognizer: it has no adaptation cost to show or to plot.
+    """
+    if results.replayed:
+        return None
+    cost = results.aggregates["cost"]
+    return float(sum(cost[p]["wall_s"] for p in PHASES if p != "inference"))
+
+
 def _stored_memories(results: Results) -> str:
     """``"8 read"``: distinct stored files the records name (``artifacts``), or ``""``.
 
@@ -156,12 +168,11 @@ def report_tables(results: Sequence[Results]) -> list[Any]:
         table.add_row("failed", "", "", *failed)
         cost = []
         for r in runs:
-            if r.replayed:  # the replay's costs, not the recognizer's
+            wall = _adaptation_wall(r)
+            if wall is None:
                 cost.append("not measured\n(replayed)")
                 continue
-            c = r.aggregates["cost"]
-            wall = sum(c[p]["wall_s"] for p in PHASES if p != "inference")
-            lat = c["latency_s"]["median"]
+            lat = r.aggregates["cost"]["latency_s"]["median"]
             cost.append(f"adapt {wall:.1f} s/seed\ninfer {1e3 * (lat or 0):.2f} ms/obs")
         table.add_row("cost", "", "", *cost)
         stored = [_stored_memories(r) for r in runs]
@@ -364,10 +375,9 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for r in runs:
-        if r.replayed:
+        wall = _adaptation_wall(r)
+        if wall is None:
             continue
-        c = r.aggregates["cost"]
-        wall = sum(c[p]["wall_s"] for p in PHASES if p != "inference")
         score = r.aggregates["overall"][metric]["mean"] or 0.0
         ax.scatter([max(wall, 1e-4)], [score])
         ax.annotate(_label(r), (max(wall, 1e-4), score), fontsize=8)
