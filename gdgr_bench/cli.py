@@ -86,14 +86,18 @@ def _reason(exc: Exception) -> str:
 
 
 @contextlib.contextmanager
-def _folder_for(folder: Path, what: str) -> Iterator[None]:
+def _folder_for(folder: Path | None, what: str) -> Iterator[None]:
     """Create ``folder`` for ``what`` before the work in the block, or fail saying why.
 
     A run, a merge or a plot found out at its end that it could not write,
     with a traceback; checked first, nothing is computed for nothing. If the
     block then fails (an unknown suite, a refused domain), the folders made
     here are taken back while still empty, so a failed command leaves none.
+    ``None``: the command writes nothing this time (no ``--pictures``, no ``--plot``).
     """
+    if folder is None:
+        yield
+        return
     existing = folder
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
@@ -518,8 +522,7 @@ def demo(
             for env_id in OBSERVER_ENV_IDS
         }
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
-    folder = contextlib.nullcontext() if pictures is None else _folder_for(pictures, "the pictures")
-    with folder:
+    with _folder_for(pictures, "the pictures"):
         for label, make_env in envs.items():
             _demo_stream(label, make_env(), recognizer, seed, pictures)
 
@@ -660,10 +663,7 @@ def compare(
     """A - B on the problems both files hold: paired differences with bootstrap intervals."""
     from gdgr_bench.harness.compare import compare_results, plot_comparison, render_comparison
 
-    folder = (
-        contextlib.nullcontext() if plot is None else _folder_for(plot.parent, "the forest plot")
-    )
-    with folder:
+    with _folder_for(None if plot is None else plot.parent, "the forest plot"):
         try:
             comparison = compare_results(a, b, where=where or (), resample=cast(Any, resample))
             text = render_comparison(comparison, within=within, by_seed=by_seed)
