@@ -39,6 +39,7 @@ from gdgr_bench.harness.results import (
     combined_package,
     hardware_info,
     package_info,
+    quick_check,
     same_tracked_content,
     tracked_changes,
 )
@@ -614,6 +615,12 @@ def test_tampered_aggregate_is_named(uniform_file):
 def test_tampered_record_and_schema_errors(uniform_file):
     data = load_results(uniform_file)
     data["records"][0]["guess"] = 1 - data["records"][0]["guess"]
+    assert validate_results(data)[0].startswith("records[0].guess: ")
+    assert quick_check(data)[0].startswith("records[0].guess: ")  # report, plot, compare
+    data["records"][0]["guesses"][-1] = data["records"][0]["guess"]
+    data["records"][0]["posteriors"][-1] = data["records"][0]["final_posterior"] = [
+        float(i == data["records"][0]["guess"]) for i in range(len(data["records"][0]["goals"]))
+    ]
     assert any(e.startswith("aggregates.") for e in validate_results(data))
     data = load_results(uniform_file)
     del data["records"][2]["status"]

@@ -370,6 +370,15 @@ def test_atomic_write_never_clobbers(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
 
 
+def _forge_right(record: dict) -> None:
+    """Make a record's every online step name its true goal, consistently (a forgery)."""
+    sure = [float(i == record["true_index"]) for i in range(len(record["goals"]))]
+    record["guess"] = record["true_index"]
+    record["guesses"] = [record["true_index"]] * len(record["guesses"])
+    record["posteriors"] = [sure] * len(record["posteriors"])
+    record["final_posterior"] = sure
+
+
 def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     sub = store.submit(real["uniform"])
     args = ["verify", str(sub.path), "--root", str(store.root), "--sample", "3"]
@@ -397,9 +406,8 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
 
     # A forged but self-consistent file: better guesses, aggregates recomputed.
     doc = json.loads(real["proximity"].read_text())
-    for r in doc["records"]:
-        r["guess"] = r["true_index"]
-        r["guesses"] = [r["true_index"]] * len(r["guesses"])
+    for r in doc["records"]:  # forged: every guess right, every posterior sure of it
+        _forge_right(r)
     doc["aggregates"] = json.loads(json.dumps(compute_aggregates(doc["records"])))
     assert validate_results(doc) == []
     report = verify_submission(doc, sample=8)
@@ -422,9 +430,8 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
 
 def test_a_failing_rerun_names_the_cpu_and_floating_point_paths_that_differ(real, store, tmp_path):
     doc = json.loads(real["proximity"].read_text())
-    for r in doc["records"]:  # forged: every guess right
-        r["guess"] = r["true_index"]
-        r["guesses"] = [r["true_index"]] * len(r["guesses"])
+    for r in doc["records"]:  # forged: every guess right, every posterior sure of it
+        _forge_right(r)
     doc["aggregates"] = json.loads(json.dumps(compute_aggregates(doc["records"])))
     numerics = doc["hardware"]["numerics"]
     doc["hardware"]["cpu_model"] = "Another CPU"
@@ -581,3 +588,34 @@ def test_the_repositorys_leaderboard_is_valid_and_up_to_date() -> None:
     assert submissions, "the reference submissions are missing"
     # one row per submission: none left out
     assert f", {len(submissions)} row(s)" in result.output, result.output
+
+
+def test_verify_compares_the_scored_guess_and_the_problem(real):
+    from gdgr_bench.leaderboard.verify import _compare
+
+    record = json.loads(real["proximity"].read_text())["records"][0]
+    assert _compare(record, record)[0]
+    edited = {**record, "guess": (record["guess"] + 1) % len(record["goals"])}
+    ok, _, why = _compare(edited, record)
+    assert not ok and why.startswith("guess "), why
+    elsewhere = {**record, "tags": {**record["tags"], "observability": "1"}}
+    ok, _, why = _compare(elsewhere, record)
+    assert not ok and why == "the problem itself differs (tags)", why
+
+
+def test_a_verified_ceiling_sets_the_reference_problems_before_a_self_reported_one(real):
+    from gdgr_bench.leaderboard.scoring import build_boards
+
+    honest = json.loads(real["oracle"].read_text())
+    more = copy.deepcopy(honest)  # more seeds, all right: it scores at least as high
+    for record in copy.deepcopy(honest["records"]):
+        record["seed"] += 10
+        _forge_right(record)
+        more["records"].append(record)
+    more["seeds"] = [*honest["seeds"], *(s + 10 for s in honest["seeds"])]
+    verified = score_submission("oracle", honest, content_hash(honest), {"verified": True})
+    claimed = score_submission("a-claimed-oracle", more, content_hash(more))  # first by name
+    (board,) = build_boards([claimed, verified])
+    assert board.ceiling is not None and board.ceiling.status == "verified"
+    (board,) = build_boards([claimed])
+    assert board.ceiling is not None and board.ceiling.status == "self-reported"

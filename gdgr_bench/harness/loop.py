@@ -435,7 +435,7 @@ def problem_stub(
         "seed": seed,
         "index": problem.index,
         "domain_id": problem.domain.domain_id,
-        "tags": _tags(problem, spec),
+        "tags": problem_tags(spec),
         "goals": list(problem.goal_names),
         "true_goal": key.true_goal.name,
         "true_index": key.true_index,
@@ -460,11 +460,15 @@ def failed_record(stub: dict[str, Any], phase: str, kind: str, message: str) -> 
     }
 
 
-def _tags(problem: GRProblem, spec: ProblemSpec) -> dict[str, str]:
-    """Report tags: the spec's own, plus observability, noise, goal count, consecutive."""
+def problem_tags(spec: ProblemSpec) -> dict[str, str]:
+    """A record's tags: the spec's own, plus observability, noise, goal count, consecutive.
+
+    From the spec alone (a problem takes those from it), so that validation
+    can check a record's tags against the installed suite without a rollout.
+    """
     tags = {str(k): str(v) for k, v in spec.tags.items()}
-    tags["observability"] = f"{float(problem.observability):g}"
-    tags["noise"] = f"{float(problem.noise):g}"
-    tags["goal_count"] = str(len(problem.goals))
-    tags["consecutive"] = str(bool(problem.consecutive)).lower()
+    tags["observability"] = f"{float(spec.observability):g}"
+    tags["noise"] = f"{float(spec.noise):g}"
+    tags["goal_count"] = str(len(spec.goals))
+    tags["consecutive"] = str(bool(spec.consecutive)).lower()
     return tags

@@ -550,6 +550,12 @@ def _record_errors(records: Sequence[dict[str, Any]], seeds: Sequence[int]) -> l
             or goals.index(record["true_goal"]) != record["true_index"]
         ):
             errors.append(f"records[{i}].true_index: does not point at true_goal in goals")
+        guesses, posteriors = record["guesses"], record["posteriors"]
+        steps = record["n_observations"] + 1  # the guess before any observation, then one each
+        if len(guesses) != len(posteriors):
+            errors.append(
+                f"records[{i}]: {len(guesses)} online guesses but {len(posteriors)} posteriors"
+            )
         if record["status"] == "ok":
             guess = record["guess"]
             if not isinstance(guess, int) or isinstance(guess, bool) or not 0 <= guess < len(goals):
@@ -557,11 +563,129 @@ def _record_errors(records: Sequence[dict[str, Any]], seeds: Sequence[int]) -> l
             post = record["final_posterior"]
             if post is None or len(post) != len(goals):
                 errors.append(f"records[{i}].final_posterior: needs one value per goal")
+            # What is scored (guess, final_posterior) must be the online record's
+            # last step, which the harness derives it from: else an edited guess
+            # would score while every rerun of the problem still agrees.
+            if len(guesses) != steps:
+                errors.append(
+                    f"records[{i}].guesses: {len(guesses)} online guesses, but "
+                    f"n_observations + 1 = {steps}"
+                )
+            elif guess != guesses[-1]:
+                errors.append(
+                    f"records[{i}].guess: {guess!r}, but the last online guess is {guesses[-1]!r}"
+                )
+            if posteriors and post != posteriors[-1]:
+                errors.append(f"records[{i}].final_posterior: is not the last of posteriors")
+        else:
+            if record["guess"] is not None or record["final_posterior"] is not None:
+                errors.append(
+                    f"records[{i}]: a {record['status']!r} problem has no guess or final_posterior"
+                )
+            if len(guesses) > steps:
+                errors.append(
+                    f"records[{i}].guesses: {len(guesses)} online guesses, over "
+                    f"n_observations + 1 = {steps}"
+                )
+    return errors
+
+
+def _online_errors(records: Sequence[dict[str, Any]]) -> list[str]:
+    """Every recorded posterior is one, and each online guess is the harness's pick from it.
+
+    The guess of a step is its posterior's most probable goal, a tie broken
+    by :func:`~gdgr_bench.harness.loop.pick_guess`'s fixed hash, so it can be
+    derived again; the online accuracy is scored from these guesses. One
+    message per record at most (its first bad step).
+    """
+    from gdgr_bench.core import validate_posterior
+    from gdgr_bench.harness.loop import pick_guess
+
+    errors: list[str] = []
+    for i, record in enumerate(records):
+        n_goals, seed, index = len(record["goals"]), record["seed"], record["index"]
+        for j, (posterior, guess) in enumerate(
+            zip(record["posteriors"], record["guesses"], strict=False)
+        ):
+            try:
+                validate_posterior(posterior, n_goals)
+            except ValueError as exc:
+                errors.append(f"records[{i}].posteriors[{j}]: {exc}")
+                break
+            picked = pick_guess(posterior, seed, index, j)
+            if guess != picked:
+                errors.append(
+                    f"records[{i}].guesses[{j}]: {guess!r}, but its posterior's guess is {picked}"
+                )
+                break
+    return errors
+
+
+def _suite_errors(
+    records: Sequence[dict[str, Any]], seeds: Sequence[int], suite: Any, split: str
+) -> list[str]:
+    """The records are the installed suite split's problems: all of them, each as specified.
+
+    Each seed runs every problem of the split (:func:`evaluate` has no
+    subset), so a seed's records are its indices ``0 .. N-1``; each record's
+    goals, true goal and condition tags are the problem spec's, which need no
+    rollout to check. Without this, a file could leave out the problems it
+    got wrong, or add problems the suite does not have, and still validate.
+    """
+    from gdgr_bench.harness.loop import problem_tags
+
+    try:
+        specs = suite.problem_specs(split)
+    except KeyError as exc:
+        return [f"suite.split: {exc.args[0] if exc.args else exc}"]
+    errors: list[str] = []
+    held: dict[int, set[int]] = {s: set() for s in seeds}
+    for i, record in enumerate(records):
+        index = record["index"]
+        if not 0 <= index < len(specs):
+            errors.append(
+                f"records[{i}].index: {index} is not a problem of split {split!r} "
+                f"({len(specs)} problems)"
+            )
+            continue
+        held.setdefault(record["seed"], set()).add(index)
+        spec = specs[index]
+        expected = problem_tags(spec)
+        for field_name, value in (
+            ("goals", list(spec.goals)),
+            ("true_goal", spec.true_goal),
+            ("tags", expected),
+        ):
+            if record[field_name] != value:
+                errors.append(
+                    f"records[{i}].{field_name}: {record[field_name]!r}, but problem {index} "
+                    f"of {suite.suite_id!r} has {value!r}"
+                )
+    for seed, indices in held.items():
+        if len(indices) < len(specs):
+            missing = sorted(set(range(len(specs))) - indices)
+            listed = ", ".join(map(str, missing[:10])) + (", ..." if len(missing) > 10 else "")
+            errors.append(
+                f"records: seed {seed} lacks {len(missing)} of the split's {len(specs)} "
+                f"problems (index {listed})"
+            )
     return errors
 
 
 #: The record fields :func:`quick_check` reads.
-_QUICK_FIELDS = ("seed", "index", "goals", "true_goal", "true_index", "status", "guess")
+_QUICK_FIELDS = (
+    "seed",
+    "index",
+    "goals",
+    "true_goal",
+    "true_index",
+    "status",
+    "guess",
+    "final_posterior",
+    "guesses",
+    "posteriors",
+    "n_observations",
+)
 
 
 def quick_check(data: dict[str, Any]) -> list[str]:
@@ -669,12 +793,17 @@ def validate_results(
 
     Checks, in order: the JSON Schema; the suite content hash against the
     installed suite (``check_suite``); record order and consistency (true goal
-    among the goals); the aggregates, recomputed from the per-problem records
-    and compared field by field.
+    among the goals, the scored guess and posterior the online record's last);
+    with the suite, that each seed holds every problem of the split, each as
+    the suite specifies it (goals, true goal, tags); that every recorded
+    posterior is a probability vector whose guess is the recorded one; the
+    aggregates, recomputed from the per-problem records and compared field
+    by field.
 
     Args:
         results: A path, a loaded dict or a :class:`Results`.
-        check_suite: Compare the suite hash with the installed suite's.
+        check_suite: Compare the suite hash with the installed suite's, and
+            the records with its problems.
 
     Returns:
         Messages that start with the JSON path of the field at fault
@@ -687,6 +816,7 @@ def validate_results(
     errors = schema_errors(data)
     if errors:
         return errors
+    suite = None
     if check_suite:
         try:
             from gdgr_bench.suites import get_suite
@@ -702,12 +832,17 @@ def validate_results(
                     f"suite.content_hash: {data['suite']['content_hash']!r} does not match the "
                     f"installed suite {suite.suite_id!r} ({suite.content_hash!r})"
                 )
+                suite = None  # another suite's problems: nothing to check the records against
     seeds = data["seeds"]
     if "merged_from" in data:
         part_seeds = [s for part in data["merged_from"] for s in part["seeds"]]
         if sorted(part_seeds) != sorted(seeds):
             errors.append(f"merged_from: the parts' seeds {part_seeds} are not the seeds {seeds}")
     errors += _record_errors(data["records"], seeds)
+    if not errors and suite is not None:
+        errors += _suite_errors(data["records"], seeds, suite, data["suite"]["split"])
+    if not errors:
+        errors += _online_errors(data["records"])
     if errors:
         return errors
     try:

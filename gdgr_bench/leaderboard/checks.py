@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 from collections import OrderedDict
 from typing import Any
@@ -62,6 +63,14 @@ def _reject_constant(name: str) -> float:
     raise ValueError(f"non-standard JSON constant {name}")
 
 
+def _finite_float(text: str) -> float:
+    # 1e999 is valid JSON that Python reads as inf: the same poison as Infinity.
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"number {text} is out of the float range")
+    return value
+
+
 def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     # Two parsers may keep different copies of a duplicated key, so a forged
     # file could show one score to a reviewer and another to the builder.
@@ -99,7 +108,10 @@ def parse_submission(raw: bytes, source: str = "submission") -> dict[str, Any]:
         ) from None
     try:
         doc = json.loads(
-            text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicate_keys
+            text,
+            parse_constant=_reject_constant,
+            parse_float=_finite_float,
+            object_pairs_hook=_no_duplicate_keys,
         )
     except json.JSONDecodeError as exc:
         raise SubmissionError(
@@ -215,9 +227,10 @@ def check_document(doc: dict[str, Any]) -> list[str]:
     """All reasons a parsed results document cannot enter the leaderboard.
 
     Runs the harness's :func:`~gdgr_bench.harness.results.validate_results`
-    (schema, released suite and its content hash, aggregates recomputed from
-    the per-problem records) and the leaderboard's own checks (scores in
-    range, complete provenance, plain names).
+    (schema, released suite and its content hash, the records against the
+    suite's problems, aggregates recomputed from the per-problem records) and
+    the leaderboard's own checks (scores in range, the suite's default split,
+    the registered privileged flag, complete provenance, plain names).
 
     Args:
         doc: A parsed results document.
@@ -243,11 +256,66 @@ def _released_suite_errors(doc: dict[str, Any]) -> list[str]:
     """
     from gdgr_bench.suites import RESERVED_NAMESPACE, is_package_suite
 
-    suite_id = (doc.get("suite") or {}).get("id") if isinstance(doc, dict) else None
+    meta = doc.get("suite") if isinstance(doc, dict) else None
+    suite_id = meta.get("id") if isinstance(meta, dict) else None
     if isinstance(suite_id, str) and not is_package_suite(suite_id):
         return [
             f"suite.id: {suite_id!r} is not a released gdgr_bench suite; the leaderboard "
             f"ranks the {RESERVED_NAMESPACE}/ suites only"
+        ]
+    return []
+
+
+def _split_errors(doc: dict[str, Any]) -> list[str]:
+    """An error unless the file ran the suite's default split, the one the board ranks.
+
+    A suite's splits share its content hash, so a train-split row would land
+    in the test table, and its oracle could become the ceiling every test
+    row is measured against.
+    """
+    from gdgr_bench.suites import get_suite
+
+    meta = doc.get("suite")
+    suite, split = (meta.get("id"), meta.get("split")) if isinstance(meta, dict) else (None, None)
+    if not isinstance(suite, str):
+        return []  # the schema names what is missing
+    try:
+        default = get_suite(suite).spec.default_split
+    except KeyError:  # an unknown suite has its own message
+        return []
+    if split != default:
+        return [
+            f"suite.split: {split!r}; the leaderboard ranks the default split of "
+            f"{suite!r}, {default!r}, only"
+        ]
+    return []
+
+
+def _privileged_errors(doc: dict[str, Any]) -> list[str]:
+    """The privileged flag must be the registered recognizer's; nobody else's may be set.
+
+    A privileged row is a ceiling: never ranked, and the best one sets the
+    problems every row must hold to be ranked. So the flag is not the
+    submitter's to choose: a registered recognizer's is its class's, and a
+    recognizer the package does not register cannot be a ceiling here.
+    """
+    from gdgr_bench.recognizers import RECOGNIZERS
+
+    meta = doc.get("recognizer")
+    if not isinstance(meta, dict) or not isinstance(meta.get("name"), str):
+        return []  # the schema names what is missing
+    name, flag = meta["name"], meta.get("privileged")
+    if name in RECOGNIZERS and meta.get("target", name) == name:
+        registered = bool(getattr(RECOGNIZERS.get(name), "privileged", False))
+        if flag != registered:
+            return [
+                f"recognizer.privileged: {flag!r}, but the registered recognizer {name!r} is "
+                f"{'' if registered else 'not '}privileged"
+            ]
+    elif flag:
+        return [
+            f"recognizer.privileged: true, but {name!r} is not a registered recognizer; "
+            "only the package's own ceilings may be privileged on the leaderboard"
         ]
     return []
 
@@ -258,6 +326,8 @@ def _check_uncached(doc: dict[str, Any]) -> list[str]:
     # Range errors first: "1.7 is outside [0, 1]" says more than a mismatch.
     errors = _range_errors(doc)
     errors += _released_suite_errors(doc)
+    errors += _split_errors(doc)
+    errors += _privileged_errors(doc)
     errors += validate_results(doc, check_suite=True)
     # Provenance checks repeat what the schema already says for missing fields;
     # keep only those about fields the harness did not complain about.

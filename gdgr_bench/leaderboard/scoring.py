@@ -178,9 +178,18 @@ class SuiteBoard:
 
 
 def _best_ceiling(rows: Sequence[Row]) -> Row | None:
-    """The best-scoring privileged row of ``rows`` (a tie: the first by name), if any."""
+    """The best-scoring privileged row of ``rows`` (a tie: the first by name), if any.
+
+    A verified one comes before any self-reported one: the ceiling's problems
+    are those every row must hold to be ranked, so a rerun should stand
+    behind them.
+    """
     ceilings = [r for r in rows if r.kind == "ceiling"]
-    return min(ceilings, key=lambda r: (-r.score.point, r.name)) if ceilings else None
+    return (
+        min(ceilings, key=lambda r: (r.status != "verified", -r.score.point, r.name))
+        if ceilings
+        else None
+    )
 
 
 def _first_interval(ci: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Interval:

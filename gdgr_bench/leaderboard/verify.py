@@ -380,10 +380,14 @@ def _compare(recorded: dict[str, Any], rerun: dict[str, Any]) -> tuple[bool, flo
     """Whether a rerun record reproduces a recorded one: ``(ok, max |diff|, reason)``."""
     if recorded["status"] != rerun["status"]:
         return False, 0.0, f"status {recorded['status']!r} but rerun gives {rerun['status']!r}"
-    if recorded["goals"] != rerun["goals"] or recorded["true_index"] != rerun["true_index"]:
-        return False, 0.0, "the problem itself differs (goals or true goal)"
+    problem_fields = ("goals", "true_index", "tags", "n_observations", "trajectory_length")
+    differing = [k for k in problem_fields if recorded.get(k) != rerun[k]]
+    if differing:
+        return False, 0.0, f"the problem itself differs ({', '.join(differing)})"
     if rerun["status"] != "ok":
         return True, 0.0, ""
+    if recorded["guess"] != rerun["guess"]:  # what is scored, not only the online record
+        return False, 0.0, f"guess {recorded['guess']} but rerun gives {rerun['guess']}"
     a = np.asarray(recorded["final_posterior"], dtype=np.float64)
     b = np.asarray(rerun["final_posterior"], dtype=np.float64)
     diff = float(np.max(np.abs(a - b))) if a.shape == b.shape else float("inf")

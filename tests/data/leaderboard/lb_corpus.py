@@ -24,6 +24,12 @@ from gdgr_bench.suites import get_suite
 SUITE = "gdgr/minigrid-aura-v0"
 
 
+def _peaked(goal: int, num_goals: int) -> list[float]:
+    post = np.full(num_goals, 0.2 / max(num_goals - 1, 1))
+    post[goal] = 0.8
+    return post.tolist()
+
+
 def _record(
     seed: int,
     spec: Any,
@@ -40,11 +46,10 @@ def _record(
         guess = true_index
     else:
         guess = int(rng.choice([i for i in range(len(goals)) if i != true_index]))
-    post = np.full(len(goals), 0.2 / max(len(goals) - 1, 1))
-    post[guess] = 0.8
     n_obs = 3
     guesses = [int(rng.integers(len(goals))) for _ in range(n_obs)] + [guess]
-    uniform = [1.0 / len(goals)] * len(goals)
+    # Each online guess is its posterior's clear favourite, as the harness's pick would be.
+    posteriors = [_peaked(g, len(goals)) for g in guesses]
     phases = {
         "adapt_goals": {
             "wall_s": adapt_seconds,
@@ -84,9 +89,9 @@ def _record(
         "status": "ok",
         "failure": None,
         "guess": guess,
-        "final_posterior": post.tolist(),
+        "final_posterior": posteriors[-1],
         "guesses": guesses,
-        "posteriors": [uniform] * n_obs + [post.tolist()],
+        "posteriors": posteriors,
         "latency_s": [0.0003] * n_obs,
         "phases": phases,
     }
@@ -218,11 +223,60 @@ def _aggregate_disagrees(doc: dict[str, Any], out: Path) -> Path:
 
 
 def _record_forged(doc: dict[str, Any], out: Path) -> Path:
-    # Flip every guess to the truth but keep the old aggregates: the records no
-    # longer support the aggregates.
+    # Turn every final guess into the truth, online record and all, but keep the
+    # old aggregates: the records no longer support the aggregates.
+    bad = copy.deepcopy(doc)
+    for r in bad["records"]:
+        r["guess"] = r["guesses"][-1] = r["true_index"]
+        r["final_posterior"] = r["posteriors"][-1] = _peaked(r["true_index"], len(r["goals"]))
+    return write(out, bad)
+
+
+def _guess_edited(doc: dict[str, Any], out: Path) -> Path:
+    # Only the scored guess, aggregates recomputed: a rerun would still agree.
     bad = copy.deepcopy(doc)
     for r in bad["records"]:
         r["guess"] = r["true_index"]
+    bad["aggregates"] = compute_aggregates(bad["records"])
+    return write(out, bad)
+
+
+def _online_guess_edited(doc: dict[str, Any], out: Path) -> Path:
+    bad = copy.deepcopy(doc)
+    r = bad["records"][0]
+    r["guesses"][0] = (r["guesses"][0] + 1) % len(r["goals"])
+    bad["aggregates"] = compute_aggregates(bad["records"])
+    return write(out, bad)
+
+
+def _not_a_posterior(doc: dict[str, Any], out: Path) -> Path:
+    bad = copy.deepcopy(doc)
+    r = bad["records"][0]
+    r["posteriors"][1] = [-7.0] * len(r["goals"])
+    return write(out, bad)
+
+
+def _problems_dropped(doc: dict[str, Any], out: Path) -> Path:
+    # Keep only the right guesses: a perfect score over the problems left.
+    bad = copy.deepcopy(doc)
+    bad["records"] = [r for r in bad["records"] if r["guess"] == r["true_index"]]
+    bad["aggregates"] = compute_aggregates(bad["records"])
+    return write(out, bad)
+
+
+def _problem_invented(doc: dict[str, Any], out: Path) -> Path:
+    bad = copy.deepcopy(doc)
+    extra = copy.deepcopy(bad["records"][-1])
+    extra["index"] += 1000
+    bad["records"].append(extra)
+    bad["aggregates"] = compute_aggregates(bad["records"])
+    return write(out, bad)
+
+
+def _tags_edited(doc: dict[str, Any], out: Path) -> Path:
+    bad = copy.deepcopy(doc)
+    bad["records"][0]["tags"]["observability"] = "full"
+    bad["aggregates"] = compute_aggregates(bad["records"])
     return write(out, bad)
 
 
@@ -236,6 +290,34 @@ def _nan_score(doc: dict[str, Any], out: Path) -> Path:
     text = json.dumps(doc).replace('"log_loss": ', '"log_loss": NaN, "x_": ', 1)
     out.write_text(text, encoding="utf-8")
     return out
+
+
+def _huge_number(doc: dict[str, Any], out: Path) -> Path:
+    # Valid JSON, but Python reads it as inf.
+    text = json.dumps(doc).replace('"wall_s": ', '"wall_s": 1e999, "x_": ', 1)
+    out.write_text(text, encoding="utf-8")
+    return out
+
+
+def _recognizer_as(name: str, target: str, privileged: bool) -> Callable[..., Path]:
+    def forge(doc: dict[str, Any], out: Path) -> Path:
+        bad = copy.deepcopy(doc)
+        bad["recognizer"].update(name=name, target=target, privileged=privileged)
+        return write(out, bad)
+
+    return forge
+
+
+def _other_split(doc: dict[str, Any], out: Path) -> Path:
+    bad = copy.deepcopy(doc)
+    bad["suite"]["split"] = "train"
+    return write(out, bad)
+
+
+def _suite_not_an_object(doc: dict[str, Any], out: Path) -> Path:
+    bad = copy.deepcopy(doc)
+    bad["suite"] = bad["suite"]["id"]
+    return write(out, bad)
 
 
 def _duplicate_key(doc: dict[str, Any], out: Path) -> Path:
@@ -285,6 +367,21 @@ BAD: dict[str, tuple[Forge, str]] = {
     "unknown-suite": (_unknown_suite, "suite.id"),
     "aggregate-disagrees": (_aggregate_disagrees, "aggregates"),
     "records-forged": (_record_forged, "aggregates"),
+    "guess-edited": (_guess_edited, "but the last online guess is"),
+    "online-guess-edited": (_online_guess_edited, "but its posterior's guess is"),
+    "not-a-posterior": (_not_a_posterior, "posterior holds negative values"),
+    "problems-dropped": (_problems_dropped, "lacks"),
+    "problem-invented": (_problem_invented, "is not a problem of split"),
+    "tags-edited": (_tags_edited, "records[0].tags"),
+    "privileged-forged": (_recognizer_as("graql", "graql", True), "is not privileged"),
+    "privileged-cleared": (_recognizer_as("oracle", "oracle", False), "is privileged"),
+    "foreign-ceiling": (
+        _recognizer_as("my-ceiling", "mypkg.ceil:Ceiling", True),
+        "not a registered recognizer",
+    ),
+    "other-split": (_other_split, "ranks the default split"),
+    "huge-number": (_huge_number, "out of the float range"),
+    "suite-not-an-object": (_suite_not_an_object, "is not of type 'object'"),
     "score-out-of-range": (_score_out_of_range, "aggregates"),
     "nan-score": (_nan_score, "NaN"),
     "duplicate-key": (_duplicate_key, "duplicate key"),
