@@ -204,9 +204,6 @@ class GCAuraRecognizer(DistanceInference):
             domain, self.name, self.config.exploring_starts, self.config.action_cost
         )
         check_relative_goal(domain, self.config.relative_goal, self.name)
-        self._domain = domain
-        self._goals = ()
-        self._scorers = []
         key = domain.domain_id
         if key not in self._domain_memory:
             found = self._files.find(key, None)
@@ -216,7 +213,12 @@ class GCAuraRecognizer(DistanceInference):
                 _LOG.info("gc-aura: goal-conditioned policy of %s loaded from %s", key, source)
             else:
                 state = self._train_gc(domain, budget)
-            self._domain_memory[key] = (self._scorer(state), state)
+            self._domain_memory[key] = (self._scorer(state, domain), state)
+        # Switch only now: a load or a training that raised leaves the recognizer
+        # in its last domain, whole, as every other reference recognizer does.
+        self._domain = domain
+        self._goals = ()
+        self._scorers = []
         self._gc, self._gc_state = self._domain_memory[key]
 
     def adapt_goals(self, goals: Sequence[Goal], budget: Budget) -> None:
@@ -296,8 +298,7 @@ class GCAuraRecognizer(DistanceInference):
         keys: list[tuple[str, str | None]] = [(d, None) for d in self._domain_memory]
         return sorted(keys, key=str) + sorted(self._goal_memory)
 
-    def _scorer(self, state: dict[str, Any]) -> PolicyScorer:
-        domain = self._domain
+    def _scorer(self, state: dict[str, Any], domain: Any) -> PolicyScorer:
         trainer = policy_from_state(
             state,
             goal_conditioned_space(domain, self.config.relative_goal),
@@ -371,7 +372,7 @@ class GCAuraRecognizer(DistanceInference):
             return False
         state, meta, source = found
         self._check_goal_input(meta, source)
-        self._goal_memory[key] = self._scorer(state)
+        self._goal_memory[key] = self._scorer(state, self._domain)
         _LOG.info("gc-aura: fine-tuned goal %s of %s loaded from %s", goal.name, key[0], source)
         return True
 
@@ -428,7 +429,7 @@ class GCAuraRecognizer(DistanceInference):
         self._files.keep(
             domain.domain_id, goal.name, state, self._meta(domain, goal, trpo, summary)
         )
-        return self._scorer(state)
+        return self._scorer(state, domain)
 
     def __repr__(self) -> str:
         return f"GCAuraRecognizer(seed={self.seed}, domains={len(self._domain_memory)})"

@@ -238,3 +238,28 @@ def test_relative_goal_needs_positions_in_the_observation(minigrid):
     rec = GCAuraRecognizer(tiny(relative_goal=True))
     with pytest.raises(ValueError, match="relative_goal=True needs the actor's position"):
         rec.adapt_domain(minigrid, Budget())
+
+
+def test_a_failed_domain_adaptation_leaves_the_last_domain_whole(trained, minigrid, tmp_path):
+    import shutil
+
+    _, _, folder = trained
+    lava = make_domain({"family": "minigrid", "lava": [[3, 3]]})
+    for suffix in (".pt", ".json"):  # the room's policy under the lava room's name...
+        src = folder / (memory_stem(minigrid.domain_id, None) + suffix)
+        shutil.copy(src, tmp_path / (memory_stem(lava.domain_id, None) + suffix))
+        shutil.copy(src, tmp_path / src.name)
+    with open(tmp_path / (memory_stem(lava.domain_id, None) + ".pt"), "ab") as fh:
+        fh.write(b"x")  # ...damaged: its SHA-256 no longer matches
+    rec = GCAuraRecognizer(tiny(memory_dir=str(tmp_path)), seed=2)
+    goals = [minigrid.validate_goal(g) for g in GOALS]
+    rec.adapt_domain(minigrid, Budget())
+    rec.adapt_goals(goals, Budget())
+    steps = minigrid.generate_trajectory(goals[0], 0.0, seed=1).steps[:3]
+    before = _play(rec, steps)
+    with pytest.raises(ValueError, match="SHA-256"):
+        rec.adapt_domain(lava, Budget())
+    # Still the room's recognizer, goals and all, as if the call had not been made.
+    np.testing.assert_array_equal(_play(rec, steps), before)
+    rec.adapt_goals(goals, Budget())
+    np.testing.assert_array_equal(_play(rec, steps), before)

@@ -9,7 +9,7 @@ import subprocess
 import sys
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -653,3 +653,53 @@ def test_save_is_atomic(uniform_file, tmp_path):
         broken.save(target)
     assert load_results(target) == good.data
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.json"]
+
+
+class FailsInOneDomain(UniformRecognizer):
+    """Uniform, but its adapt_domain raises in one domain; logs every adaptation."""
+
+    def __init__(self, failing_domain: str) -> None:
+        super().__init__()
+        self.failing_domain = failing_domain
+        self.calls: list[tuple[str, object]] = []
+
+    def adapt_domain(self, domain, budget):
+        self.calls.append(("domain", domain.domain_id))
+        if domain.domain_id == self.failing_domain:
+            raise RuntimeError("cannot adapt here")
+        super().adapt_domain(domain, budget)
+
+    def adapt_goals(self, goals, budget):
+        self.calls.append(("goals", tuple(g.name for g in goals)))
+        super().adapt_goals(goals, budget)
+
+
+def test_a_failed_adaptation_is_done_again_by_the_next_problem():
+    # A recognizer whose adapt_domain raised may be half-switched to the new
+    # domain: the next problem adapts it again, even back to the domain it had.
+    from gdgr_bench.harness.loop import SeedRunner
+
+    seq = get_suite("gdgr/minigrid-dynamic-v0").sequence(seed=0, progress=False)
+    picked = (0, 8, 1)  # domain A, domain B, A again with problem 0's goals
+    seq = replace(
+        seq,
+        problems=tuple(seq.problems[i] for i in picked),
+        keys=tuple(seq.keys[i] for i in picked),
+        specs=tuple(seq.specs[i] for i in picked),
+    )
+    a, b = (seq.problems[i].domain.domain_id for i in (0, 1))
+    goals_a = seq.problems[0].goal_names
+    assert a != b and seq.problems[2].domain.domain_id == a
+    assert seq.problems[2].goal_names == goals_a
+    rec = FailsInOneDomain(failing_domain=b)
+    runner = SeedRunner(rec, seq, lambda _message: None)
+    records = [runner.run_problem(p, k, s) for p, k, s in seq]
+    assert [r["status"] for r in records] == ["ok", "failed", "ok"]
+    assert records[1]["failure"]["phase"] == "adapt_domain"
+    assert rec.calls == [
+        ("domain", a),
+        ("goals", goals_a),
+        ("domain", b),
+        ("domain", a),
+        ("goals", goals_a),
+    ]

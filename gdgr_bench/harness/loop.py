@@ -316,14 +316,17 @@ class SeedRunner:
             domain_id = problem.domain.domain_id
             domain_changed = domain_id != self.prev_domain_id
             if domain_changed:
+                # Until it succeeds, the recognizer's domain is unknown: one that
+                # failed half-way must adapt again, even to the domain it had.
+                # Goal models belong to a domain: a new domain re-adapts the goals.
+                self.prev_domain_id = self.prev_goals = None
                 self._phase(
                     index, "adapt_domain", lambda: rec.adapt_domain(problem.domain, Budget()), costs
                 )
                 self.prev_domain_id = domain_id
-                # goal models belong to a domain: a new domain re-adapts the goals
-                self.prev_goals = None
             goal_names = problem.goal_names
             if goal_names != self.prev_goals:
+                self.prev_goals = None
                 self._phase(
                     index, "adapt_goals", lambda: rec.adapt_goals(problem.goals, Budget()), costs
                 )
