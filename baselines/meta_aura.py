@@ -756,7 +756,7 @@ class MetaAuraRecognizer(DistanceInference):
 
     Args:
         config: Parameters (defaults: :class:`MetaAuraConfig`).
-        seed: Overrides ``config.seed``.
+        seed: Overrides ``config.seed`` (``None``: keep it).
 
     Attributes:
         grad_updates: Policy updates made so far (MAML-TRPO meta-steps plus
@@ -776,9 +776,9 @@ class MetaAuraRecognizer(DistanceInference):
     view = "observation"
     privileged = False
 
-    def __init__(self, config: MetaAuraConfig | None = None, seed: int = 0) -> None:
+    def __init__(self, config: MetaAuraConfig | None = None, seed: int | None = None) -> None:
         config = config if config is not None else MetaAuraConfig()
-        if seed:
+        if seed is not None:  # the run's seed, 0 included, as GRAQL's and R&G's
             config = replace(config, seed=int(seed))
         self.config = config
         self.grad_updates = 0

@@ -564,3 +564,12 @@ def test_fine_tune_entropy_bonus_reaches_trpo_and_is_checked() -> None:
     assert bonus.entropy_coeff == 0.2
     with pytest.raises(ValueError, match="finetune_entropy_coeff"):
         MetaAuraConfig(finetune_entropy_coeff=-0.1)
+
+
+def test_the_run_seed_sets_the_config_seed_zero_included():
+    from gdgr_bench.recognizers import make_recognizer
+
+    for run_seed in (0, 3):
+        rec = make_recognizer("meta-aura", {"seed": "7"}, seed=run_seed)
+        assert rec.config.seed == run_seed
+    assert MetaAuraRecognizer(MetaAuraConfig(seed=7)).config.seed == 7
