@@ -222,10 +222,32 @@ def test_top_goals_are_the_goals_ranked_first_ties_included():
 def test_converged_at_is_the_share_seen_when_the_guess_turned_right_for_good():
     from gdgr_bench.harness.export import converged_at
 
-    assert converged_at([0, 1, 1, 0, 1, 1], true_index=1) == pytest.approx(5 / 6)
-    assert converged_at([1, 1, 1], true_index=1) == pytest.approx(1 / 3)
+    # guesses[j] is the guess after j of the observations
+    assert converged_at([0, 1, 1, 0, 1, 1], true_index=1) == pytest.approx(4 / 5)
+    assert converged_at([1, 1, 1], true_index=1) == 0.0  # right before the first
+    assert converged_at([0, 0, 1], true_index=1) == 1.0  # right after the last only
+    assert converged_at([1], true_index=1) == 0.0  # no observation
     assert converged_at([1, 0], true_index=1) is None
     assert converged_at([], true_index=0) is None
+
+
+def test_export_scores_a_failed_problem_as_the_aggregates_do(runs):
+    from gdgr_bench.harness.export import table_rows
+
+    doc = json.loads(runs["oracle"].read_text())
+    record = next(r for r in doc["records"] if r["guesses"][0] == r["true_index"])
+    # It failed after its first guess, which was right: not right at the end.
+    record.update(
+        status="failed",
+        guess=None,
+        final_posterior=None,
+        failure={"phase": "inference", "kind": "exception", "message": "boom"},
+    )
+    record["guesses"], record["posteriors"] = record["guesses"][:1], record["posteriors"][:1]
+    _, rows = table_rows([doc])
+    (row,) = [r for r in rows if (r["seed"], r["index"]) == (record["seed"], record["index"])]
+    assert (row["correct"], row["converged_at"], row["status"]) == (0, "", "failed")
+    assert row["online_accuracy"] == pytest.approx(1 / (record["n_observations"] + 1))
 
 
 def test_continuous_goal_suite_reports_and_plots_accuracy(tmp_path):

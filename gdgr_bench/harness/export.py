@@ -69,16 +69,20 @@ Source = str | os.PathLike[str] | Results
 def converged_at(guesses: Sequence[int], true_index: int) -> float | None:
     """The share of the observations seen when the guess turned right for good.
 
-    ``k / n`` for the first ``k`` after which every online guess named the
-    true goal (the *convergence point* of online GR); ``None`` where the last
-    guess was wrong or there were none.
+    ``guesses[j]`` is the guess after ``j`` of the ``m`` observations (``j = 0``:
+    before any), as the aggregates' online curve reads them. This is ``j / m``
+    for the first ``j`` from which every guess names the true goal (the
+    *convergence point* of online GR): 0 for a guess right before the first
+    observation, and where there was none. ``None`` where the last guess was
+    wrong or there were no guesses.
     """
     if not guesses or guesses[-1] != true_index:
         return None
-    k = len(guesses)
-    while k > 1 and guesses[k - 2] == true_index:
-        k -= 1
-    return k / len(guesses)
+    j = len(guesses) - 1
+    while j > 0 and guesses[j - 1] == true_index:
+        j -= 1
+    observed = len(guesses) - 1
+    return j / observed if observed else 0.0
 
 
 def _problem(record: dict[str, Any]) -> dict[str, Any]:
@@ -86,6 +90,7 @@ def _problem(record: dict[str, Any]) -> dict[str, Any]:
     guess = guess_label(record)
     posterior = record.get("final_posterior")
     guesses = record.get("guesses") or []
+    steps = record["n_observations"] + 1  # the guess before any observation, then one each
     latency = record.get("latency_s") or []
     failure = record.get("failure") or {}
     top = top_goals(posterior) if ok and posterior else []
@@ -103,10 +108,12 @@ def _problem(record: dict[str, Any]) -> dict[str, Any]:
         "p_true": posterior[record["true_index"]] if ok and posterior else "",
         "top_goals": len(top) if top else "",
         "true_in_top": int(record["true_index"] in top) if top else "",
-        "online_accuracy": (
-            sum(g == record["true_index"] for g in guesses) / len(guesses) if guesses else ""
+        # Over every step the problem had: a failed one's missing guesses are
+        # wrong, and its last guess is no final one (the aggregates' reading).
+        "online_accuracy": sum(g == record["true_index"] for g in guesses) / steps,
+        "converged_at": (
+            "" if not ok or (at := converged_at(guesses, record["true_index"])) is None else at
         ),
-        "converged_at": "" if (at := converged_at(guesses, record["true_index"])) is None else at,
         "mean_latency_s": sum(latency) / len(latency) if latency else "",
     }
 
