@@ -128,3 +128,24 @@ def test_rgb_array_draws_the_whole_episode(domain: str) -> None:
     # A view of everything: the actor's goal is starred from the start.
     assert np.all(first == (44, 160, 44), axis=-1).any()
     assert len(env._trail) == steps + 1
+
+
+@pytest.mark.parametrize(
+    ("control", "bad"),
+    [("shipped", {"observer": 99}), ("external", {"actor": 1.5, "observer": 0})],
+)
+def test_a_refused_step_leaves_the_seeded_episode_as_it_was(control, bad):
+    def episode(refused: dict | None) -> list:
+        env = actor_observer.parallel_env(actor_control=control, observability=0.5, noise=0.5)
+        env.reset(seed=7)
+        if refused is not None:
+            with pytest.raises(ValueError, match="not"):
+                env.step(refused)
+        trace = []
+        while env.agents and len(trace) < 60:
+            obs, *_ = env.step({"actor": 2, "observer": 0})
+            seen = obs["observer"]
+            trace.append((seen["observed"].tolist(), seen["observation"].tolist()))
+        return trace
+
+    assert episode(bad) == episode(None)

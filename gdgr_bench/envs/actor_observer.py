@@ -241,6 +241,9 @@ class ActorObserverEnv(ParallelEnv):
         missing = [agent for agent in needed if agent not in actions]
         if missing:
             raise ValueError(f"actions lack {missing}: give one action per agent of {needed}")
+        # Every check before the first draw: a refused step leaves the seeded
+        # episode as it was, so a caller can fix the action and go on.
+        guess = goal_index(actions["observer"], self._goal_names)
         if self.actor_control == "shipped":
             step_now = ObservationStep(self._t, self._current, 0, self._state)
             action = self.domain.actor_action(
@@ -249,9 +252,12 @@ class ActorObserverEnv(ParallelEnv):
         else:
             action = actions["actor"]
             space = self._spaces_act["actor"]
-            if not space.contains(np.asarray(action, dtype=space.dtype)):
+            # A Discrete action is an integer as it is (casting would take 1.5 for 1);
+            # a Box one may come as float64 or a list.
+            discrete = isinstance(space, gym.spaces.Discrete)
+            checked = action if discrete else np.asarray(action, space.dtype)
+            if not space.contains(checked):
                 raise ValueError(f"actor action {action!r} is not in {space}")
-        guess = goal_index(actions["observer"], self._goal_names)
         correct = float(guess == self.true_index)
         observed_step = ObservationStep(self._t, self._current.copy(), action, self._state)
         self._last_seen = observed_step if self._rng.random() < self.observability else None
