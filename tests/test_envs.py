@@ -74,6 +74,21 @@ def test_rgb_array_frames_star_the_true_goal_only_once_the_episode_ends(env_id: 
         ObserverEnv(render_mode="video")  # (gym.make wraps "human" around rgb_array)
 
 
+def test_ansi_counts_the_observations_shown() -> None:
+    env = gym.make("GDGR-MiniGrid-v0", render_mode="ansi")
+    _, info = env.reset(seed=0)
+    n = info["num_observations"]
+    lines = [env.render()]
+    done = False
+    while not done:
+        _, _, done, _, _ = env.step(0)
+        lines.append(env.render())
+    env.close()
+    counts = [line.split(" obs ", 1)[1].split(" ", 1)[0] for line in lines]
+    shown = [min(k, n - 1) + 1 for k in range(len(lines))]  # the last stays shown at the end
+    assert counts == [f"{k}/{n}" for k in shown]
+
+
 def test_an_id_refuses_a_suite_of_another_family() -> None:
     with pytest.raises(ValueError, match="make GDGR-PointMaze-v0 instead"):
         gym.make("GDGR-MiniGrid-v0", suite="gdgr/pointmaze-aura-v0")

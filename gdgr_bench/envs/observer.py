@@ -340,7 +340,11 @@ class ObserverEnv(gym.Env):
 
     @property
     def problem(self) -> GRProblem:
-        """The current GR problem (what an observer may know)."""
+        """The current GR problem, whole: every observation still to come and its length.
+
+        For analysis and pictures: an observer that reads it sees at once what
+        the stream shows one step at a time (it holds no true goal).
+        """
         if self._sequence is None or self._position < 0:
             raise RuntimeError("call reset() first")
         return self._sequence.problems[self._position]
@@ -452,7 +456,7 @@ class ObserverEnv(gym.Env):
             return self._picture(problem, shown)
         return (
             f"problem {problem.index} goals={list(problem.goal_names)} "
-            f"obs {self._cursor + 1}/{len(problem.observations)} t={step.t} "
+            f"obs {shown + 1}/{len(problem.observations)} t={step.t} "
             f"state={step.state} action={step.action}"
         )
 
