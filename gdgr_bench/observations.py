@@ -10,12 +10,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from fractions import Fraction
 
 import numpy as np
 
 from gdgr_bench.core import ObservationStep
 
-__all__ = ["length_evidence", "observed_count", "observed_indices", "observe"]
+__all__ = [
+    "SAMPLING_VERSION",
+    "length_evidence",
+    "observed_count",
+    "observed_indices",
+    "observe",
+]
+
+#: Part of a cached sequence's stamp, not of a suite's content hash: bumped when
+#: which steps are observed changes for some condition but for no problem of a
+#: released suite (2: counts rounded half-up exactly, where ``p * length`` in
+#: floats took 31.5 for 31.4999...), so that a cache made before is rolled out again.
+SAMPLING_VERSION = 2
 
 
 def observed_count(length: int, observability: float) -> int:
@@ -29,8 +42,10 @@ def observed_count(length: int, observability: float) -> int:
     if not 0.0 < observability <= 1.0:
         raise ValueError(f"observability must be in (0, 1], got {observability}")
     # Python's round() is banker's rounding; the paper's "p% of the steps" reads
-    # as half-up, which also keeps 5% of 30 steps at 2 rather than 1.
-    return int(min(length, max(1, np.floor(observability * length + 0.5))))
+    # as half-up, which also keeps 5% of 30 steps at 2 rather than 1. In exact
+    # decimals: in floats 0.7 * 45 is 31.499999999999996, which rounds to 31.
+    exact = Fraction(str(float(observability))) * length
+    return int(min(length, max(1, math.floor(exact + Fraction(1, 2)))))
 
 
 def observed_indices(

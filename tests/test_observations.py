@@ -17,6 +17,9 @@ from gdgr_bench.observations import observe, observed_count, observed_indices
         (100, 0.03, 3),
         (5, 1.0, 5),
         (30, 0.05, 2),
+        (45, 0.7, 32),  # 31.5 exactly, though 0.7 * 45 is 31.499999999999996 in floats
+        (90, 0.35, 32),
+        (15, 0.7, 11),  # 10.5
     ],
 )
 def test_observed_count(length: int, p: float, expected: int) -> None:

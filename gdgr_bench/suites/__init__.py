@@ -36,7 +36,7 @@ import numpy as np
 
 from gdgr_bench.core import GRProblem, ObservationStep, ProblemKey
 from gdgr_bench.domains import BUILTIN_FAMILIES, Domain, Trajectory, domain_class, make_domain
-from gdgr_bench.observations import observed_indices
+from gdgr_bench.observations import SAMPLING_VERSION, observed_indices
 from gdgr_bench.registry import Registry, add_entry_points
 from gdgr_bench.suites.base import SUITE_FORMAT_VERSION, GDGRSequence, ProblemSpec, SuiteSpec
 from gdgr_bench.suites.cache import cache_path, load_arrays, save_arrays
@@ -201,7 +201,7 @@ class Suite:
         variant = _stable_int([json.dumps(s.__dict__, sort_keys=True) for s in specs])
         content_hash = self.content_hash  # once: it hashes the whole spec
         actor = self.actor_fingerprint
-        stamp = f"v{SUITE_FORMAT_VERSION}-{content_hash}-{variant:x}-{actor}"
+        stamp = f"v{SUITE_FORMAT_VERSION}-{content_hash}-{variant:x}-{actor}-s{SAMPLING_VERSION}"
         path = cache_path(self.suite_id, content_hash, f"{split}-{variant:x}", seed)
         arrays = load_arrays(path, stamp) if use_cache else None
         if arrays is None:
