@@ -629,6 +629,13 @@ def test_tampered_record_and_schema_errors(uniform_file):
     data = load_results(uniform_file)
     data["suite"]["content_hash"] = "0" * 16
     assert any(e.startswith("suite.content_hash") for e in validate_results(data))
+    data = load_results(uniform_file)
+    data["records"] = []  # the aggregates could not even be recomputed
+    assert (
+        validate_results(data)
+        == quick_check(data)
+        == ["records: empty; a results file holds at least one problem's record"]
+    )
 
 
 def test_load_results_rejects_big_and_non_json(tmp_path):

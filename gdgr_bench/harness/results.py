@@ -533,6 +533,8 @@ def _compare(recorded: Any, derived: Any, path: list[Any], errors: list[str]) ->
 
 def _record_errors(records: Sequence[dict[str, Any]], seeds: Sequence[int]) -> list[str]:
     """Record order and consistency: seeds, (seed, index) order, true goal and guess."""
+    if not records:
+        return ["records: empty; a results file holds at least one problem's record"]
     errors: list[str] = []
     position = {s: i for i, s in enumerate(seeds)}
     last: tuple[int, int] | None = None
