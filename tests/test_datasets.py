@@ -264,6 +264,13 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
         load_predictions(_write(path, spaced))
     with pytest.raises(PredictionsError, match="not a readable JSON file"):
         load_predictions(tmp_path / "missing.json")
+    text = json.dumps(_predictions(problems))  # two answers to one key: which one counts?
+    path.write_text(text[:-1] + ', "problems": []}')
+    with pytest.raises(PredictionsError, match="duplicate key 'problems'"):
+        load_predictions(path)
+    path.write_text(text[: len(text) // 2])
+    with pytest.raises(PredictionsError, match="not a readable JSON file"):
+        load_predictions(path)
 
 
 def test_a_changed_or_misaligned_file_is_not_replayed(tmp_path):

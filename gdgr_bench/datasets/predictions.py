@@ -52,7 +52,6 @@ as any run's. Two things differ from a run of a recognizer in the package:
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -63,7 +62,8 @@ import numpy as np
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome, validate_posterior
 from gdgr_bench.harness.evaluate import MAX_SEED
-from gdgr_bench.leaderboard.checks import NAME_PATTERN, not_a_plain_name
+from gdgr_bench.harness.results import MAX_RESULTS_BYTES
+from gdgr_bench.leaderboard.checks import NAME_PATTERN, not_a_plain_name, strict_json
 
 if TYPE_CHECKING:
     from gdgr_bench.harness.results import Results
@@ -259,9 +259,19 @@ def load_predictions(
 
     where = os.fspath(path)
     try:
+        size = Path(path).stat().st_size
+    except OSError as exc:
+        raise PredictionsError(where, [f"not a readable JSON file: {exc}"]) from None
+    if size > MAX_RESULTS_BYTES:  # the results file it becomes would be refused too
+        raise PredictionsError(
+            where, [f"the file is {size / 2**20:.1f} MiB, over {MAX_RESULTS_BYTES // 2**20} MiB"]
+        )
+    try:
+        # A duplicated key would keep one of two answers, silently; a NaN is
+        # left to the answer's check, which names its problem.
         raw = Path(path).read_bytes()
-        doc = json.loads(raw)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        doc = strict_json(raw.decode("utf-8"), allow_nan=True)
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise PredictionsError(where, [f"not a readable JSON file: {exc}"]) from None
     if not isinstance(doc, dict):
         raise PredictionsError(where, ["the file must hold one JSON object"])

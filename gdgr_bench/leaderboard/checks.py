@@ -26,6 +26,7 @@ __all__ = [
     "check_document",
     "content_hash",
     "parse_submission",
+    "strict_json",
 ]
 
 #: Largest accepted submission. Submissions live in git, so the cap is tighter
@@ -82,6 +83,28 @@ def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def strict_json(text: str, allow_nan: bool = False) -> Any:
+    """Parse JSON strictly: no ``NaN``/``Infinity``, no number that reads as inf, no duplicated key.
+
+    Args:
+        text: The JSON text.
+        allow_nan: Read ``NaN``, ``Infinity`` and ``1e999`` as floats, for a
+            caller whose own checks then name the field that holds them.
+
+    Raises:
+        ValueError: For any of them, or broken JSON (a ``json.JSONDecodeError``).
+        RecursionError: For nesting too deep to parse.
+    """
+    if allow_nan:
+        return json.loads(text, object_pairs_hook=_no_duplicate_keys)
+    return json.loads(
+        text,
+        parse_constant=_reject_constant,
+        parse_float=_finite_float,
+        object_pairs_hook=_no_duplicate_keys,
+    )
+
+
 def parse_submission(raw: bytes, source: str = "submission") -> dict[str, Any]:
     """Parse the bytes of a results file strictly.
 
@@ -107,12 +130,7 @@ def parse_submission(raw: bytes, source: str = "submission") -> dict[str, Any]:
             source, [f"(root): not UTF-8 text ({exc.reason} at byte {exc.start})"]
         ) from None
     try:
-        doc = json.loads(
-            text,
-            parse_constant=_reject_constant,
-            parse_float=_finite_float,
-            object_pairs_hook=_no_duplicate_keys,
-        )
+        doc = strict_json(text)
     except json.JSONDecodeError as exc:
         raise SubmissionError(
             source, [f"(root): broken JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"]
