@@ -357,6 +357,9 @@ def test_corrupted_stored_file_is_left_out_and_reported(real, store):
     built = build(store, advance=counted.append)
     assert len(built.rejected) == 1 and [len(b.rows) for b in built.boards] == [1]
     assert sum(counted) == work_steps(store) == 4  # the left-out file's steps count too
+    # Named from the root, so the page is the same wherever the root is.
+    assert built.rejected[0].startswith(f"submissions/{sub.path.name}: rejected")
+    assert str(store.root) not in (store.root / "site" / "index.html").read_text()
 
 
 def test_atomic_write_never_clobbers(tmp_path):

@@ -206,6 +206,9 @@ class Store:
         bad: list[SubmissionError] = []
         rows: dict[tuple[Any, ...] | None, Path] = {}
         for path in self.submission_paths():
+            # Named from the root: the built page must not depend on how the
+            # root was spelt, nor show a maintainer's home folder.
+            source = str(path.relative_to(self.root))
             try:
                 _, doc = read_submission(path)
                 errors = check_document(doc)
@@ -213,9 +216,9 @@ class Store:
                 if first != path:  # added by hand, past submit's check
                     errors = [_same_row_error(doc, first.relative_to(self.root))]
                 if errors:
-                    raise SubmissionError(str(path), errors)
+                    raise SubmissionError(source, errors)
             except SubmissionError as exc:
-                bad.append(exc)
+                bad.append(SubmissionError(source, exc.errors))
             else:
                 good.append(Submission(path.stem, path, doc, content_hash(doc)))
             if advance is not None:
