@@ -622,3 +622,13 @@ def test_a_verified_ceiling_sets_the_reference_problems_before_a_self_reported_o
     assert board.ceiling is not None and board.ceiling.status == "verified"
     (board,) = build_boards([claimed])
     assert board.ceiling is not None and board.ceiling.status == "self-reported"
+
+
+def test_a_verification_passed_below_full_agreement_says_how_many_differed(real):
+    doc = json.loads(real["uniform"].read_text())
+    n = len(doc["records"])
+    report = {"verified": True, "sampled": 8, "agreed": 7, "min_agreement": 0.8}
+    row = score_submission("uniform", doc, content_hash(doc), report)
+    assert row.status_label == f"verified (8 of {n} rerun, 1 differing)"
+    row = score_submission("uniform", doc, content_hash(doc), {**report, "agreed": 8})
+    assert row.status_label == f"verified (8 of {n} rerun)"

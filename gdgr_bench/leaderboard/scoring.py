@@ -135,7 +135,12 @@ class Row:
         """
         if self.verification is None or "sampled" not in self.verification:
             return self.status
-        return f"{self.status} ({self.verification['sampled']} of {self.num_problems} rerun)"
+        sampled = self.verification["sampled"]
+        # verify --min-agreement below 1 can pass a row some reruns disagree with:
+        # the word alone would hide them.
+        differing = sampled - self.verification.get("agreed", sampled)
+        apart = f", {differing} differing" if differing > 0 else ""
+        return f"{self.status} ({sampled} of {self.num_problems} rerun{apart})"
 
 
 @dataclass(frozen=True)
