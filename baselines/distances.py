@@ -123,7 +123,8 @@ def kl_divergence(
     with ``p_i(a) = 0`` contribute 0. ``direction="observed_to_policy"`` gives
     ``KL(pi_O || pi_g)`` instead (DRACO / GRAQL reference code; it is, up to a
     constant, the negative log-likelihood of the observed actions, and is
-    ``inf`` where the policy gives an observed action probability 0).
+    ``inf`` where the policy gives any action probability 0: the smoothed
+    pseudo-policy has mass on every action, observed or not).
 
     Args:
         policy_probs: ``pi_g(a | s_i)``, shape ``(N, A)``; rows sum to 1.
