@@ -87,6 +87,18 @@ def test_sequence_deterministic_and_cached() -> None:
     assert suite.content_hash == get_suite("gdgr/minigrid-tiny-v0").content_hash
 
 
+def test_a_seed_is_its_value_whatever_its_integer_type() -> None:
+    suite = get_suite("gdgr/minigrid-tiny-v0")
+    plain = suite.sequence(seed=5, use_cache=False)
+    numpy = suite.sequence(seed=np.int64(5), use_cache=False)  # np.arange's seeds, say
+    assert numpy.seed == 5 and type(numpy.seed) is int
+    for a, b in zip(plain.problems, numpy.problems, strict=True):
+        assert a.observations == b.observations
+    for bad in (1.5, True, "5"):
+        with pytest.raises(TypeError, match="seed must be an integer"):
+            suite.sequence(seed=bad, use_cache=False)
+
+
 def test_generation_progress_bar_shows_on_a_terminal_unless_hidden(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:

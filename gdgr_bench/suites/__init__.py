@@ -26,6 +26,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import operator
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -194,6 +195,14 @@ class Suite:
         otherwise. The generation shows a progress bar where stderr is a
         terminal; ``progress=False`` hides it there too.
         """
+        # One seed, one sequence: an np.int64(0) would hash as "0", not as 0, and
+        # roll out other trajectories into the cache file seed=0 reads.
+        try:
+            if isinstance(seed, bool | np.bool_):
+                raise TypeError
+            seed = operator.index(seed)
+        except TypeError:
+            raise TypeError(f"seed must be an integer, got {seed!r}") from None
         split = split or self.spec.default_split
         specs = self.problem_specs(split, observability, noise, consecutive)
         domains = _DomainPool()
