@@ -85,6 +85,8 @@ def test_walled_in_cell_is_not_a_goal() -> None:
         ({"size": 2}, "size"),
         ({"max_steps": 0}, "max_steps"),
         ({"lava": [[2, 1], [1, 2]]}, "no goal"),
+        ({"lava": [[3.7, 3.2]]}, "not an"),  # int() would take it for 3x3
+        ({"start": (1.9, 1)}, "not an"),
     ],
 )
 def test_bad_layout_raises(kwargs: dict, why: str) -> None:

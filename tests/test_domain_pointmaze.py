@@ -58,7 +58,16 @@ def test_four_rooms_layout(domain: PointMazeDomain) -> None:
 
 @pytest.mark.parametrize(
     ("goal", "why"),
-    [("0x0", "wall"), ("5x5", "wall"), ((1, 1), "start"), ("12x3", "outside"), ("-1x2", "outside")],
+    [
+        ("0x0", "wall"),
+        ("5x5", "wall"),
+        ((1, 1), "start"),
+        ("12x3", "outside"),
+        ("-1x2", "outside"),
+        ((float("inf"), 1), "integer cell"),
+        ((float("nan"), 1), "integer cell"),
+        ((1.5, 9), "integer cell"),
+    ],
 )
 def test_invalid_goals_raise(domain: PointMazeDomain, goal: object, why: str) -> None:
     with pytest.raises(ValueError, match=why) as info:
@@ -113,6 +122,26 @@ def test_check_env_both_envs(domain: PointMazeDomain) -> None:
     before = domain.env_steps
     gc_env.step(gc_env.action_space.sample())
     assert domain.env_steps == before + 1
+
+
+@pytest.mark.parametrize(
+    ("cell", "why"),
+    [((1, -2), "outside"), ((0, 0), "wall"), ((1, 1), "start"), ((1.5, 9), "integer")],
+)
+def test_a_goal_cell_option_must_be_a_cell_to_head_for(
+    domain: PointMazeDomain, cell: tuple, why: str
+) -> None:
+    env = domain.make_goal_conditioned_env()
+    with pytest.raises(ValueError, match=why):
+        env.reset(seed=0, options={"goal_cell": cell})
+    obs, _ = env.reset(seed=0, options={"goal_cell": (1, 9)})
+    assert obs["desired_goal"].tolist() == [1.0, 9.0]
+
+
+def test_a_named_map_spelt_out_is_the_named_map() -> None:
+    spelt = PointMazeDomain(maze_map=[list(row) for row in FOUR_ROOMS_11X11])
+    assert spelt.spec == PointMazeDomain().spec
+    assert spelt.domain_id == PointMazeDomain().domain_id  # its shipped memories are found
 
 
 def test_sparse_reward_and_termination(domain: PointMazeDomain) -> None:

@@ -332,8 +332,11 @@ class MiniGridDomain(Domain):
 
     def _parse_cell(self, cell: Sequence[int], what: str) -> tuple[int, int]:
         try:
-            x, y = (int(c) for c in cell)
-        except (TypeError, ValueError):
+            values = [float(c) for c in cell]
+            if len(values) != 2 or not all(v.is_integer() for v in values):
+                raise ValueError  # 1.9 is no cell: int() would take it for 1
+            x, y = (int(v) for v in values)
+        except (TypeError, ValueError, OverflowError):
             raise ValueError(f"{what} {cell!r} is not an [x, y] pair of ints") from None
         if not (1 <= x <= self._size - 2 and 1 <= y <= self._size - 2):
             raise ValueError(

@@ -463,6 +463,30 @@ class PointMazeTaskEnv(gym.Env):
             return obs
         return {"observation": obs, "desired_goal": np.asarray(self.goal, dtype=np.float32)}
 
+    def _goal_cell(self, cell: Any, random_start: bool) -> tuple[int, int]:
+        """``options["goal_cell"]`` as a cell of the maze an episode can head for.
+
+        Raises:
+            ValueError: For a cell that is not two integers, lies outside the
+                maze (a negative index would wrap), is a wall, or is the fixed
+                start (the episode would succeed at reset).
+        """
+        try:
+            values = [float(v) for v in cell]
+        except (TypeError, ValueError):
+            raise ValueError(f"goal_cell {cell!r} is not a cell (row, col)") from None
+        if len(values) != 2 or not all(math.isfinite(v) and v.is_integer() for v in values):
+            raise ValueError(f"goal_cell {cell!r} is not an integer cell (row, col)")
+        goal = (int(values[0]), int(values[1]))
+        rows, cols = self.planner.grid.shape
+        if not (0 <= goal[0] < rows and 0 <= goal[1] < cols):
+            raise ValueError(f"goal_cell {goal} is outside the {rows}x{cols} maze")
+        if self.planner.grid[goal] != 0:
+            raise ValueError(f"goal_cell {goal} is a wall")
+        if goal == tuple(self.start) and not random_start:
+            raise ValueError(f"goal_cell {goal} is the start cell")
+        return goal
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray | dict[str, np.ndarray], dict[str, Any]]:
@@ -480,10 +504,7 @@ class PointMazeTaskEnv(gym.Env):
         if self.fixed_goal is not None:
             self.goal = self.fixed_goal
         elif options is not None and options.get("goal_cell") is not None:
-            cell = options["goal_cell"]
-            self.goal = (int(cell[0]), int(cell[1]))
-            if self.planner.grid[self.goal] != 0:
-                raise ValueError(f"goal_cell {self.goal} is a wall")
+            self.goal = self._goal_cell(options["goal_cell"], bool(options.get("random_start")))
         else:
             self.goal = self.goals[index]
         start = self.start
@@ -563,6 +584,11 @@ class PointMazeDomain(Domain):
             self._maze_name = None
         self.planner = MazePlanner(grid)
         self.maze_map: list[list[int]] = self.planner.grid.astype(int).tolist()
+        if self._maze_name is None:
+            # A named map spelt out as its grid is that map: one spec, one
+            # domain id, so its shipped memories are found.
+            spelt = [name for name, rows in MAZES.items() if [*map(list, rows)] == self.maze_map]
+            self._maze_name = spelt[0] if spelt else None
         if len(start) != 2 or any(int(v) != v for v in start):
             raise ValueError(f"start must be a cell [row, col], got {start!r}")
         self.start = (int(start[0]), int(start[1]))
@@ -627,7 +653,9 @@ class PointMazeDomain(Domain):
                 coords = tuple(float(v) for v in goal)
             except (TypeError, ValueError):
                 raise ValueError(f"goal {goal!r} is not a cell (row, col)") from None
-        if len(coords) != 2 or any(float(v) != int(float(v)) for v in coords):
+        if len(coords) != 2 or not all(
+            math.isfinite(float(v)) and float(v).is_integer() for v in coords
+        ):
             raise ValueError(f"goal {goal!r} is not an integer cell (row, col)")
         cell = (int(coords[0]), int(coords[1]))
         name = f"{cell[0]}x{cell[1]}"
