@@ -99,6 +99,10 @@ class Registry(Generic[T]):
             raise ValueError(f"{self.kind} {name!r} is already registered")
         self._entries[name] = entry
 
+    def replace(self, name: str, entry: T | str) -> None:
+        """Register ``entry`` as ``name`` in place of what it held (or afresh)."""
+        self._entries[name] = entry
+
     def register(self, name: str) -> Callable[[T], T]:
         """Decorator form of :meth:`add`."""
 

@@ -388,3 +388,18 @@ def test_a_family_without_a_map_gets_plain_axes_and_a_line_for_one_coordinate() 
     assert plain.shape == mapped.shape == (400, 400, 3) and not np.array_equal(plain, mapped)
     line = problem_picture(lake, [Goal((1,)), Goal((8,))], np.asarray([[0.0], [2.0]]))
     assert line.shape == (400, 400, 3) and len(np.unique(line.reshape(-1, 3), axis=0)) > 2
+
+
+def test_a_class_defined_again_takes_its_family_over() -> None:
+    # A notebook cell rerun: the same module and name, a new class object.
+    def define() -> type:
+        class RerunLake(FrozenLakeDomain):
+            family = "rerun-lake"
+
+        return RerunLake
+
+    first, again = define(), define()
+    assert first is not again
+    assert register_domain(first) is first
+    assert register_domain(again) is again
+    assert type(make_domain({"family": "rerun-lake", "map_name": "4x4"})) is again

@@ -80,10 +80,17 @@ def _family_error(cls: object) -> str | None:
     return None
 
 
+def _same_definition(a: type, b: type) -> bool:
+    """Whether ``b`` is ``a`` defined again: the same module and qualified name."""
+    return (a.__module__, a.__qualname__) == (b.__module__, b.__qualname__)
+
+
 def register_domain(cls: type[Domain]) -> type[Domain]:
     """Add a domain family of your own under ``cls.family``; usable as a class decorator.
 
-    Registering the same class again (a notebook cell rerun) is a no-op. Run
+    Registering the same class again is a no-op, and a class of the same
+    module and name defined again (a notebook cell rerun) takes the family
+    over from the one this function registered before. Run
     :func:`check_domain` on one of its domains before you build suites on it.
     For the CLI and other processes, declare it as an entry point instead
     (module docstring); ``evaluate(..., workers=N)`` hands a suite's family,
@@ -106,7 +113,13 @@ def register_domain(cls: type[Domain]) -> type[Domain]:
         )
     _register_entry_points()  # an installed package's family of that name counts as registered
     if family in DOMAINS:
-        if domain_class(family) is cls:
+        held = domain_class(family)
+        if held is cls:
+            return cls
+        if _REGISTERED.get(family) is held and _same_definition(held, cls):
+            # The class defined again (a notebook cell rerun): the new one holds it.
+            DOMAINS.replace(family, cls)
+            _REGISTERED[family] = cls
             return cls
         raise ValueError(
             f"domain family {family!r} is already registered by another class "
