@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -206,3 +207,31 @@ def test_nested_config_override_round_trips_through_json():
     # The recognizer reseeds its TRPO config per goal; every other field round-trips.
     got = dataclasses.replace(rebuilt.config.trpo, seed=trpo.seed)
     assert got == trpo
+
+
+def test_config_values_take_their_fields_types():
+    from gdgr_bench.recognizers import _apply_overrides
+
+    rg = make_recognizer("rg", {"formulation": "2009"})  # a Literal's value from its text
+    assert rg.config.formulation == 2009
+    with pytest.raises(ValueError, match="takes one of 2009, 2010, got '2011'"):
+        make_recognizer("rg", {"formulation": "2011"})
+    # JSON values inside a nested object are checked as the CLI's strings are.
+    draco = make_recognizer("draco", {"trpo": '{"batch_episodes": 20.0}'})
+    assert draco.config.trpo.batch_episodes == 20 and type(draco.config.trpo.batch_episodes) is int
+    for bad, why in (
+        ('{"batch_episodes": 2.5}', "expects an integer"),
+        ('{"hidden": 32}', "expects a list"),
+        ('{"normalize_advantage": 0}', "expects true or false"),
+    ):
+        with pytest.raises(ValueError, match=why):
+            make_recognizer("draco", {"trpo": bad})
+
+    @dataclasses.dataclass
+    class Unresolvable:  # its hints cannot be resolved: the defaults' types stand in
+        window: int = 3
+        scale: float = 1.0
+        other: NoSuchType | None = None  # noqa: F821
+
+    odd = _apply_overrides(Unresolvable(), {"window": "5", "scale": "2"}, "odd")
+    assert (odd.window, odd.scale) == (5, 2.0) and type(odd.window) is int

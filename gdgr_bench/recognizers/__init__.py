@@ -124,8 +124,31 @@ def _json_object(value: str, name: str) -> dict[str, Any]:
     return parsed
 
 
+def _field_kind(annotation: Any, default: Any) -> tuple[Any, bool]:
+    """A field's type for coercion, from its hint or else its default; and whether None fits.
+
+    ``Optional[X]`` is ``X`` (with None); a union of several types is ``str``
+    (left as given). With no hint (``annotation`` None: the config's hints
+    could not be resolved) the default's type stands in.
+    """
+    optional = annotation is None and default is None
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        optional = len(args) < len(typing.get_args(annotation))
+        annotation = args[0] if len(args) == 1 else str
+    if annotation is None:
+        annotation = type(default) if default is not None else str
+    return annotation, optional
+
+
 def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
-    """Turn a CLI string into the field's type (bool, int, float, str, tuple, Optional).
+    """Turn a CLI string or a JSON value into the field's type.
+
+    A string becomes a bool, int, float, one of a ``Literal``'s values, a
+    tuple or list (comma-separated), or None for an Optional field. A JSON
+    value (a results file's, or inside a nested JSON object) is checked
+    against the type: an integral float becomes an int, and a number for a
+    flag, a fraction for an int, or a scalar for a sequence is refused.
 
     A dict for a field whose default is a dataclass (a nested config, as a
     results file records it) rebuilds that dataclass from the default, and
@@ -139,36 +162,63 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
         return _apply_overrides(default, value, f"config field {name!r}")
     if isinstance(value, str) and isinstance(default, dict):
         return _json_object(value, name)
-    if isinstance(value, list) and isinstance(default, tuple):
-        return tuple(value)  # JSON has no tuples
-    if not isinstance(value, str):
-        return value
-    hint = annotation
-    origin = typing.get_origin(hint)
-    if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(hint) if a is not type(None)]
-        if value.lower() in ("none", "null"):
+    kind, optional = _field_kind(annotation, default)
+    origin = typing.get_origin(kind)
+    sequence = origin in (tuple, list) or kind in (tuple, list)
+    if value is None or (optional and isinstance(value, str) and value.lower() in ("none", "null")):
+        if optional or value is not None:
             return None
-        hint = args[0] if len(args) == 1 else str
-    if hint is bool or isinstance(default, bool):
+        raise ValueError(f"config field {name!r} cannot be null")
+    if origin is typing.Literal:
+        choices = typing.get_args(kind)
+        for choice in choices:  # 2009 from "2009": a Literal's values are not strings only
+            if value == choice or (isinstance(value, str) and value == str(choice)):
+                return choice
+        listed = ", ".join(map(repr, choices))
+        raise ValueError(f"config field {name!r} takes one of {listed}, got {value!r}")
+    if not isinstance(value, str):
+        return _checked_json(value, kind, sequence, default, name)
+    if kind is bool:
         if value.lower() in ("1", "true", "yes", "on"):
             return True
         if value.lower() in ("0", "false", "no", "off"):
             return False
         raise ValueError(f"config field {name!r} expects true/false, got {value!r}")
     try:
-        if hint is int or (hint is default.__class__ and isinstance(default, int)):
+        if kind is int:
             return int(value)
-        if hint is float or isinstance(default, float):
+        if kind is float:
             return float(value)
-        if typing.get_origin(hint) in (tuple, list) or isinstance(default, tuple | list):
+        if sequence:
             items = [v.strip() for v in value.split(",") if v.strip()]
-            inner = typing.get_args(hint)
-            kind = inner[0] if inner else (type(default[0]) if default else str)
-            converted = [kind(v) if kind in (int, float, str) else v for v in items]
-            return tuple(converted) if isinstance(default, tuple) or origin is tuple else converted
+            inner = typing.get_args(kind)
+            item_kind = inner[0] if inner else (type(default[0]) if default else str)
+            converted = [item_kind(v) if item_kind in (int, float, str) else v for v in items]
+            as_tuple = isinstance(default, tuple) or origin is tuple or kind is tuple
+            return tuple(converted) if as_tuple else converted
     except (TypeError, ValueError):
         raise ValueError(f"config field {name!r} cannot take the value {value!r}") from None
+    return value
+
+
+def _checked_json(value: Any, kind: Any, sequence: bool, default: Any, name: str) -> Any:
+    """A JSON value for a field of type ``kind``, as that type, or a ValueError naming it."""
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    wrong = None
+    if kind is bool and not isinstance(value, bool):
+        wrong = "true or false"
+    elif kind is int and not (number and float(value).is_integer()):
+        wrong = "an integer"
+    elif kind is float and not number:
+        wrong = "a number"
+    elif sequence and not isinstance(value, list | tuple):
+        wrong = "a list"
+    if wrong is not None:
+        raise ValueError(f"config field {name!r} expects {wrong}, got {value!r}")
+    if kind is int:
+        return int(value)
+    if sequence and isinstance(default, tuple):
+        return tuple(value)  # JSON has no tuples
     return value
 
 
@@ -184,7 +234,7 @@ def _apply_overrides(config: Any, overrides: dict[str, Any], who: str) -> Any:
             valid = ", ".join(fields) or "(none)"
             hint = did_you_mean(key, fields)
             raise ValueError(f"{who} has no config field {key!r}.{hint} Fields: {valid}")
-        changes[key] = _coerce(value, hints.get(key, str), getattr(config, key), key)
+        changes[key] = _coerce(value, hints.get(key), getattr(config, key), key)
     return dataclasses.replace(config, **changes)
 
 
