@@ -710,3 +710,21 @@ def test_a_failed_adaptation_is_done_again_by_the_next_problem():
         ("domain", a),
         ("goals", goals_a),
     ]
+
+
+class BindFails(UniformRecognizer):
+    """A privileged recognizer whose bind_problem raises on problem 1."""
+
+    name = "bind-fails"
+    privileged = True
+
+    def bind_problem(self, problem) -> None:
+        if problem.index == 1:
+            raise RuntimeError("boom in bind_problem")
+
+
+def test_a_failing_bind_problem_is_a_failure_record_and_the_run_goes_on():
+    results = evaluate(BindFails, TINY, seeds=(0,), progress=False)
+    statuses = [(r["status"], (r["failure"] or {}).get("phase")) for r in results.records]
+    assert statuses == [("ok", None), ("failed", "bind_problem"), ("ok", None), ("ok", None)]
+    assert "boom in bind_problem" in results.records[1]["failure"]["message"]

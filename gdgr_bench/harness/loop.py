@@ -312,7 +312,10 @@ class SeedRunner:
                 # the GRProblem holds no true goal, so nothing leaks
                 bind = getattr(rec, "bind_problem", None)
                 if callable(bind):
-                    bind(problem)
+                    try:
+                        bind(problem)
+                    except Exception as exc:  # noqa: BLE001 - a failure record, as in a phase
+                        raise _PhaseError("bind_problem", "exception", _describe(exc)) from exc
             domain_id = problem.domain.domain_id
             domain_changed = domain_id != self.prev_domain_id
             if domain_changed:
