@@ -585,6 +585,9 @@ def test_a_fresh_run_refuses_to_lose_finished_work(tmp_path):
     assert load_results(out)["recognizer"]["name"] == "uniform"
     evaluate("proximity", TINY, out=out, progress=False, overwrite=True)
     assert load_results(out)["recognizer"]["name"] == "proximity"
+    with pytest.raises(ValueError, match="is a folder"):  # before the run, not after it
+        evaluate("proximity", TINY, out=tmp_path, progress=False, overwrite=True)
+    assert not journal_path(tmp_path).exists()
 
 
 def test_resume_refuses_a_different_run(tmp_path):

@@ -592,6 +592,8 @@ def evaluate(
     key = run_key(suite, split, seeds, probe, source)
     packages = [package_info()]  # read again at the end (module docstring)
     out_path = Path(out) if out is not None else None
+    if out_path is not None and out_path.is_dir():  # refused now, not after the whole run
+        raise ValueError(f"{out_path} is a folder: name the results file to write there")
     journal: _Journal | None = None
     records: dict[tuple[int, int], dict[str, Any]] = {}
     states: dict[int, dict[int, dict[str, Any]]] = {}
