@@ -176,6 +176,16 @@ def test_pddl_archives_are_planning_problems(tmp_path):
     assert "true_goal" not in blind["problems"][0]
 
 
+def test_a_replaced_pddl_dataset_leaves_none_of_the_earlier_archives(tmp_path):
+    folder = tmp_path / "ds"
+    write_pddl_dataset(TINY, [0, 1], folder, progress=False)
+    (folder / "notes.txt").write_text("mine")  # not an archive: kept
+    blind = json.loads(write_pddl_dataset(TINY, [2], folder, labels=False).read_text())
+    held = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*.tar.bz2"))
+    assert held == sorted(e["archive"] for e in blind["problems"])  # no labelled seed 0 or 1
+    assert sorted(p.name for p in folder.iterdir()) == ["index.json", "notes.txt", "seed2"]
+
+
 def test_pddl_refuses_a_domain_without_a_model_and_writes_nothing(tmp_path):
     with pytest.raises(ValueError, match=r"problem 0: domain pointmaze/.* has no PDDL model"):
         write_pddl_dataset("gdgr/pointmaze-aura-v0", [0], tmp_path / "pm", progress=False)

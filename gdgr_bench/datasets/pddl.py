@@ -242,4 +242,25 @@ def write_pddl_dataset(
     }
     path = folder / "index.json"
     atomic_write(path, (json.dumps(index, indent=1) + "\n").encode("utf-8"))
+    _remove_stale_archives(folder, set(archives))
     return path
+
+
+_ARCHIVE_NAME = re.compile(r"^seed\d+/problem\d+\.tar\.bz2$")
+
+
+def _remove_stale_archives(folder: Path, kept: set[str]) -> None:
+    """Delete the archives an earlier dataset left in ``folder`` (a replaced one).
+
+    Only files named as this module names archives go, after the new index
+    is written: a labelled archive left beside a blind dataset would hand
+    out its answers, and a tool that globs the folder would score problems
+    the dataset does not hold.
+    """
+    for archive in folder.glob("seed*/problem*.tar.bz2"):
+        name = archive.relative_to(folder).as_posix()
+        if _ARCHIVE_NAME.match(name) and name not in kept:
+            archive.unlink()
+    for seed_folder in folder.glob("seed*"):
+        if seed_folder.is_dir() and not any(seed_folder.iterdir()):
+            seed_folder.rmdir()
