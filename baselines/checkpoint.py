@@ -12,8 +12,8 @@ else carries over from one iteration to the next, and a resumed run is the
 uninterrupted run, bit for bit (``tests/test_checkpoint.py`` checks it).
 
 The file is torch, read with ``torch.load(weights_only=True)`` (tensors and
-plain values only), and written atomically (a temporary file, then
-``os.replace``): a kill mid-write leaves the previous checkpoint whole.
+plain values only), and written atomically (:func:`save_atomically`): a kill
+mid-write leaves the previous checkpoint whole.
 
 It records a fingerprint of what decides the run's course (the TRPO config
 with its seed, the domain, the goal, the training aids). A checkpoint with
@@ -24,8 +24,11 @@ target are not part of it: resumed with a larger cap, the same run goes on.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import shutil
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,10 +36,31 @@ from typing import Any
 
 import torch
 
-__all__ = ["CHECKPOINT_FORMAT", "TrainingCheckpoint"]
+__all__ = ["CHECKPOINT_FORMAT", "TrainingCheckpoint", "save_atomically"]
 
 #: The ``format`` field of a checkpoint file.
 CHECKPOINT_FORMAT = "gdgr_bench.train_checkpoint/1"
+
+
+def save_atomically(obj: Any, path: Path) -> str:
+    """``torch.save`` ``obj`` to ``path`` atomically; returns the file's SHA-256.
+
+    torch names an archive's records after its file, so the temporary copy
+    has the final name, in a private folder beside it: the bytes are those a
+    direct save would write (a shipped memory's digest stays reproducible),
+    ``os.replace`` stays on one file system, and two writers of one path
+    never share a temporary file. A kill mid-write leaves ``path`` as it was.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    private = Path(tempfile.mkdtemp(dir=path.parent, prefix=".tmp-"))
+    try:
+        staged = private / path.name
+        torch.save(obj, staged)
+        digest = hashlib.sha256(staged.read_bytes()).hexdigest()
+        os.replace(staged, path)
+    finally:
+        shutil.rmtree(private, ignore_errors=True)
+    return digest
 
 
 def _canonical(fingerprint: dict[str, Any]) -> dict[str, Any]:
@@ -87,16 +111,21 @@ class TrainingCheckpoint:
         if isinstance(self.every, bool) or int(self.every) < 1:
             raise ValueError(f"a checkpoint period must be >= 1 iteration, got {self.every!r}")
 
-    def load(self) -> dict[str, Any] | None:
+    def load(self, max_iterations: int | None = None) -> dict[str, Any] | None:
         """The stored checkpoint, or ``None`` if there is none.
+
+        Args:
+            max_iterations: The run's iteration cap. A checkpoint past it is
+                refused: resuming would hand the run a longer training than
+                it asked for (a larger cap goes on with the same run).
 
         Returns:
             ``{"trainer": TRPO.state_dict(), "progress": {...}}`` as saved.
 
         Raises:
-            ValueError: If the file cannot be read as a checkpoint, or is one of
-                another run (the message names the fields that differ). The
-                file is left in place either way.
+            ValueError: If the file cannot be read as a checkpoint, is one of
+                another run (the message names the fields that differ), or is
+                past ``max_iterations``. The file is left in place either way.
         """
         if not self.path.exists():
             return None
@@ -124,6 +153,12 @@ class TrainingCheckpoint:
                 "delete it to train this one from the start, or resume it with the "
                 "settings it records"
             )
+        done = data["trainer"].get("iteration") if isinstance(data["trainer"], dict) else None
+        if max_iterations is not None and isinstance(done, int) and done > max_iterations:
+            raise ValueError(
+                f"training checkpoint {self.path} holds {done} iterations, more than the "
+                f"{max_iterations} this run asks for; delete it, or ask for {done} or more"
+            )
         return {"trainer": data["trainer"], "progress": data["progress"]}
 
     def resumed(self, env_steps: int) -> None:
@@ -133,16 +168,13 @@ class TrainingCheckpoint:
 
     def save(self, trainer_state: dict[str, Any], progress: dict[str, Any]) -> None:
         """Write ``trainer_state`` and ``progress`` atomically over any earlier checkpoint."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         payload = {
             "format": CHECKPOINT_FORMAT,
             "fingerprint": json.dumps(self.fingerprint, sort_keys=True),
             "trainer": trainer_state,
             "progress": progress,
         }
-        partial = self.path.with_name(self.path.name + ".partial")
-        torch.save(payload, partial)
-        os.replace(partial, self.path)
+        save_atomically(payload, self.path)
 
     def discard(self) -> None:
         """Remove the checkpoint (once the trained policy is safely kept)."""

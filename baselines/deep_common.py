@@ -41,7 +41,7 @@ from typing import Any, Literal, SupportsFloat
 import gymnasium as gym
 import numpy as np
 import torch
-from gdgr_bench.baselines.checkpoint import TrainingCheckpoint
+from gdgr_bench.baselines.checkpoint import TrainingCheckpoint, save_atomically
 from gdgr_bench.baselines.distances import (
     kl_divergence,
     posterior_from_distances,
@@ -157,13 +157,16 @@ def save_memory(
     Returns:
         The path of the ``.pt`` file.
     """
+    from gdgr_bench.leaderboard.store import atomic_write
+
     folder = Path(directory)
-    folder.mkdir(parents=True, exist_ok=True)
     weights = folder / f"{stem}.pt"
-    torch.save(state, weights)
-    digest = hashlib.sha256(weights.read_bytes()).hexdigest()
+    # Each file whole or not at all; the sidecar last, with the digest of the
+    # bytes written (not of a file another writer may have replaced since).
+    digest = save_atomically(state, weights)
     sidecar = {"format": file_format, **meta, "weights": weights.name, "sha256": digest}
-    (folder / f"{stem}.json").write_text(json.dumps(sidecar, indent=1, sort_keys=True) + "\n")
+    text = json.dumps(sidecar, indent=1, sort_keys=True) + "\n"
+    atomic_write(folder / f"{stem}.json", text.encode("utf-8"))
     return weights
 
 
@@ -186,7 +189,15 @@ def load_memory(
     sidecar, weights = folder / f"{stem}.json", folder / f"{stem}.pt"
     if not (sidecar.is_file() and weights.is_file()):
         return None
-    meta = json.loads(sidecar.read_text())
+    try:
+        meta = json.loads(sidecar.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(
+            f"{sidecar} is not a memory sidecar (broken JSON: {exc}); delete it and "
+            f"{weights.name} to train again"
+        ) from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{sidecar} is not a memory sidecar (no JSON object)")
     if meta.get("format") != file_format:
         raise ValueError(f"{sidecar} has format {meta.get('format')!r}, expected {file_format}")
     if "sha256" not in meta:
@@ -484,9 +495,17 @@ CHECKPOINT_SUFFIX = ".checkpoint.pt"
 OPERATIONAL_FIELDS = ("memory_dir", "checkpoint_every")
 
 
-def checkpoint_path(folder: str | Path, domain_id: str, goal_name: str | None) -> Path:
-    """Where the training of ``(domain_id, goal_name)`` keeps its checkpoint in ``folder``."""
-    return Path(folder) / f"{memory_stem(domain_id, goal_name)}{CHECKPOINT_SUFFIX}"
+def checkpoint_path(
+    folder: str | Path, domain_id: str, goal_name: str | None, trpo_seed: int
+) -> Path:
+    """Where the training of ``(domain_id, goal_name)`` keeps its checkpoint in ``folder``.
+
+    ``<stem>.s<trpo_seed>.checkpoint.pt``: the runs of two suite seeds train
+    the same goal with other TRPO seeds, and side by side (``--workers``)
+    they must not overwrite each other's checkpoint.
+    """
+    stem = memory_stem(domain_id, goal_name)
+    return Path(folder) / f"{stem}.s{int(trpo_seed)}{CHECKPOINT_SUFFIX}"
 
 
 def sidecar_config(config: Any) -> dict[str, Any]:
@@ -799,7 +818,7 @@ def train_policy(
     """
     if checkpoint is not None and init_state is not None:
         raise ValueError("a checkpoint resumes a training from scratch, not a fine-tune")
-    saved = checkpoint.load() if checkpoint is not None else None
+    saved = checkpoint.load(int(iterations)) if checkpoint is not None else None
     successes: list[bool] = []
     trainer = TRPO(lambda: env_fn(successes), config)
     if init_state is not None:
@@ -1120,10 +1139,12 @@ class MemoryFiles:
         if self.memory_dir is not None:
             found = load_memory(self.memory_dir, stem)
             if found is not None:
+                self._check_owner(found[1], self.memory_dir / f"{stem}.pt", domain_id, goal_name)
                 return self._loaded(*found, self.memory_dir, stem)
         if self.mode == "shipped":
             found = load_memory(self.shipped_dir, stem)
             if found is not None:
+                self._check_owner(found[1], self.shipped_dir / f"{stem}.pt", domain_id, goal_name)
                 return self._loaded(*found, self.shipped_dir, stem)
             self._logger.warning(
                 "%s: no shipped memory for %s in %s (%s); training it instead",
@@ -1134,6 +1155,28 @@ class MemoryFiles:
             )
         return None
 
+    def _check_owner(
+        self, meta: dict[str, Any], weights: Path, domain_id: str, goal_name: str | None
+    ) -> None:
+        """Raise unless the sidecar says the memory is this recognizer's, for this goal.
+
+        DRACO's goal policies and GC-AURA's fine-tuned ones share a file name,
+        and two goal names can share a stem (``a,b`` and ``a_b``): a folder two
+        recognizers write must not hand one the other's policy.
+        """
+        owner = meta.get("recognizer")
+        if owner is not None and owner != self.recognizer:
+            raise ValueError(
+                f"{weights} is {owner}'s memory, not {self.recognizer}'s: give each "
+                "recognizer a memory_dir of its own"
+            )
+        for key, wanted in (("domain_id", domain_id), ("goal", goal_name)):
+            if key in meta and meta[key] != wanted:
+                raise ValueError(
+                    f"{weights} holds the memory of {key} {meta[key]!r}, not {wanted!r} "
+                    "(another name that maps to the same file)"
+                )
+
     def _loaded(
         self, state: dict[str, Any], meta: dict[str, Any], folder: Path, stem: str
     ) -> tuple[dict[str, Any], dict[str, Any], str]:
@@ -1142,17 +1185,22 @@ class MemoryFiles:
         return state, meta, source
 
     def keep(
-        self, domain_id: str, goal_name: str | None, state: dict[str, Any], meta: dict[str, Any]
+        self,
+        domain_id: str,
+        goal_name: str | None,
+        state: dict[str, Any],
+        meta: dict[str, Any],
+        trpo_seed: int,
     ) -> Path | None:
         """Write a trained memory to ``memory_dir`` (no-op without one).
 
-        The training's checkpoint (:meth:`checkpoint`), if any, goes once the
-        memory is written: it has nothing left to resume.
+        The training's checkpoint (:meth:`checkpoint`, the one of ``trpo_seed``),
+        if any, goes once the memory is written: it has nothing left to resume.
         """
         if self.memory_dir is None:
             return None
         weights = save_memory(self.memory_dir, memory_stem(domain_id, goal_name), state, meta)
-        checkpoint_path(self.memory_dir, domain_id, goal_name).unlink(missing_ok=True)
+        checkpoint_path(self.memory_dir, domain_id, goal_name, trpo_seed).unlink(missing_ok=True)
         return weights
 
     def checkpoint(
@@ -1160,7 +1208,7 @@ class MemoryFiles:
     ) -> TrainingCheckpoint | None:
         """Where the training of ``goal_name`` (``None``: the goal space) saves itself.
 
-        ``<memory_dir>/<stem>.checkpoint.pt`` beside the memory it will become,
+        ``<memory_dir>/<stem>.s<trpo seed>.checkpoint.pt`` beside the memory it will become,
         every ``config.checkpoint_every`` iterations, with the run's
         :func:`training_fingerprint`; a resume bills the domain. ``None`` (no
         checkpoint) when ``checkpoint_every`` is 0 or there is no ``memory_dir``.
@@ -1168,7 +1216,7 @@ class MemoryFiles:
         if config.checkpoint_every == 0 or self.memory_dir is None:
             return None
         return TrainingCheckpoint(
-            checkpoint_path(self.memory_dir, domain.domain_id, goal_name),
+            checkpoint_path(self.memory_dir, domain.domain_id, goal_name, trpo.seed),
             config.checkpoint_every,
             training_fingerprint(self.recognizer, domain, goal_name, trpo, config),
             bill=domain.bill_env_steps,

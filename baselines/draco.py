@@ -323,7 +323,7 @@ class DracoRecognizer(DistanceInference):
             "recognizer_config": sidecar_config(cfg),
             "training": summary.as_dict(),
         }
-        self._files.keep(domain.domain_id, goal.name, state, meta)
+        self._files.keep(domain.domain_id, goal.name, state, meta, trpo.seed)
         return self._scorer(state)
 
     def __repr__(self) -> str:

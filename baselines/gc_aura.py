@@ -360,7 +360,8 @@ class GCAuraRecognizer(DistanceInference):
         self.grad_updates += summary.iterations
         self.trained[(domain.domain_id, None)] = summary.as_dict()
         state = trimmed_state(trainer)
-        self._files.keep(domain.domain_id, None, state, self._meta(domain, None, trpo, summary))
+        meta = self._meta(domain, None, trpo, summary)
+        self._files.keep(domain.domain_id, None, state, meta, trpo.seed)
         return state
 
     def _recall_goal(self, goal: Goal) -> bool:
@@ -426,9 +427,8 @@ class GCAuraRecognizer(DistanceInference):
         self.grad_updates += summary.iterations
         self.trained[(domain.domain_id, goal.name)] = summary.as_dict()
         state = trimmed_state(trainer)
-        self._files.keep(
-            domain.domain_id, goal.name, state, self._meta(domain, goal, trpo, summary)
-        )
+        meta = self._meta(domain, goal, trpo, summary)
+        self._files.keep(domain.domain_id, goal.name, state, meta, trpo.seed)
         return self._scorer(state, domain)
 
     def __repr__(self) -> str:

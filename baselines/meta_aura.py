@@ -209,7 +209,7 @@ class MetaAuraConfig:
         seed: Seed of meta-training and of every fine-tune.
         checkpoint_every: A cold InitMemory saves its meta-training every this
             many meta-iterations and at its end, to
-            ``<memory_dir>/<family>.checkpoint.pt``, and resumes from it: an
+            ``<memory_dir>/<family>.s<seed>.checkpoint.pt``, and resumes from it: an
             interrupted one where it stopped, a finished one at its end
             (billing its env steps, not meta-training again), to the
             uninterrupted meta-policy bit for bit
@@ -496,7 +496,7 @@ def meta_training_checkpoint(
     every: int,
     bill: Callable[[int], None] | None = None,
 ) -> TrainingCheckpoint:
-    """The checkpoint ``<directory>/<family>.checkpoint.pt`` of one meta-training.
+    """The checkpoint ``<directory>/<family>.s<seed>.checkpoint.pt`` of one meta-training.
 
     Its fingerprint: the family, the prior's hash (:func:`prior_hash`), the
     MAML-TRPO config but its iteration cap (a larger cap goes on with the
@@ -512,7 +512,9 @@ def meta_training_checkpoint(
         "maml": maml,
         "training_aids": {name: float(getattr(config, name)) for name in META_TRAINING_AIDS},
     }
-    path = Path(directory) / f"{family}{CHECKPOINT_SUFFIX}"
+    # The seed in the name: the cold runs of two suite seeds meta-train
+    # apart, each to its own checkpoint, which stays once finished.
+    path = Path(directory) / f"{family}.s{maml_config.seed}{CHECKPOINT_SUFFIX}"
     return TrainingCheckpoint(path, every, fingerprint, bill=bill)
 
 
@@ -569,7 +571,7 @@ def meta_train(
         return lambda: make(goal)
 
     maml = MAMLTRPO(task_fn, maml_config)
-    saved = checkpoint.load() if checkpoint is not None else None
+    saved = checkpoint.load(maml_config.iterations) if checkpoint is not None else None
     if checkpoint is not None and saved is not None:
         maml.load_state_dict(saved["trainer"])
         checkpoint.resumed(maml.resumed_env_steps)

@@ -41,7 +41,12 @@ from typing import Any
 
 import torch
 from gdgr_bench.baselines.checkpoint import TrainingCheckpoint
-from gdgr_bench.baselines.deep_common import checkpoint_path, memory_stem, training_preset
+from gdgr_bench.baselines.deep_common import (
+    checkpoint_path,
+    goal_seed,
+    memory_stem,
+    training_preset,
+)
 from gdgr_bench.baselines.gc_aura import GCAuraConfig, GCAuraRecognizer
 
 from gdgr_bench.core import Budget
@@ -102,7 +107,7 @@ def checkpoint_iteration(path: Path) -> int:
 def kill_at(spec: dict[str, Any], folder: str, iterations: int, every: int, at: int) -> int:
     """Run the training in a child, SIGKILL it once its checkpoint holds ``at``; that iteration."""
     domain = make_domain(spec)
-    path = checkpoint_path(folder, domain.domain_id, None)
+    path = checkpoint_path(folder, domain.domain_id, None, goal_seed(0, domain.domain_id, None))
     args = [json.dumps(spec), folder, str(iterations), str(every)]
     here = str(Path(__file__).resolve().parent)
     child = subprocess.Popen(

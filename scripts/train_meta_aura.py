@@ -6,7 +6,7 @@ prior domains, and writes ``baselines/memories/meta-aura/<family>.pt`` (a torch
 state_dict) + ``<family>.json`` (config, suite id and hash, prior hash, seed,
 cost, per-iteration returns). The memory is rewritten every ``--checkpoint``
 iterations, so a run stopped early still leaves a usable meta-policy, and a
-training checkpoint beside it (``<family>.checkpoint.pt``) lets the same
+training checkpoint beside it (``<family>.s<seed>.checkpoint.pt``) lets the same
 command resume an interrupted run where it stopped, to the uninterrupted
 meta-policy bit for bit; it is removed once the run is done.
 

@@ -152,6 +152,39 @@ def test_a_memory_without_a_digest_or_with_other_weights_is_refused(tmp_path):
         load_memory(tmp_path, "m")
 
 
+def test_a_memory_is_written_whole_with_the_bytes_a_direct_save_writes(tmp_path):
+    state = {"w": torch.arange(6.0).reshape(2, 3)}
+    weights = save_memory(tmp_path / "m", "stem", state, {"note": "test"})
+    torch.save(state, tmp_path / "stem.pt")  # torch names the records after the file
+    assert weights.read_bytes() == (tmp_path / "stem.pt").read_bytes()
+    sidecar = json.loads((tmp_path / "m" / "stem.json").read_text())
+    assert sidecar["sha256"] == hashlib.sha256(weights.read_bytes()).hexdigest()
+    assert sorted(p.name for p in (tmp_path / "m").iterdir()) == ["stem.json", "stem.pt"]
+    (tmp_path / "m" / "stem.json").write_text('{"format": ')  # torn by a kill
+    with pytest.raises(ValueError, match=r"stem\.json is not a memory sidecar"):
+        load_memory(tmp_path / "m", "stem")
+
+
+def test_a_memory_of_another_recognizer_or_goal_is_named_not_loaded(tmp_path):
+    import logging
+
+    from gdgr_bench.baselines.deep_common import MemoryFiles, memory_stem
+
+    domain_id = "minigrid/dc495df68d"
+    stem = memory_stem(domain_id, "4x4")  # GC-AURA's fine-tune and DRACO's policy alike
+    meta = {"recognizer": "gc-aura", "domain_id": domain_id, "goal": "4x4"}
+    save_memory(tmp_path, stem, {"w": torch.ones(2)}, meta)
+    log = logging.getLogger("test")
+    assert MemoryFiles("gc-aura", "cold", str(tmp_path), log).find(domain_id, "4x4") is not None
+    with pytest.raises(ValueError, match="is gc-aura's memory, not draco's"):
+        MemoryFiles("draco", "cold", str(tmp_path), log).find(domain_id, "4x4")
+    save_memory(
+        tmp_path, memory_stem(domain_id, "a_b"), {"w": torch.ones(2)}, {**meta, "goal": "a,b"}
+    )  # two goal names, one file name
+    with pytest.raises(ValueError, match="holds the memory of goal 'a,b', not 'a_b'"):
+        MemoryFiles("gc-aura", "cold", str(tmp_path), log).find(domain_id, "a_b")
+
+
 def test_the_shipped_meta_policy_is_checked_and_named(tmp_path):
     _, meta = load_meta_memory(MEMORY_DIR, "minigrid")
     weights = (MEMORY_DIR / "minigrid.pt").read_bytes()

@@ -14,6 +14,8 @@ from gdgr_bench.baselines.checkpoint import TrainingCheckpoint
 from gdgr_bench.baselines.deep_common import (
     CHECKPOINT_SUFFIX,
     EpisodeMonitor,
+    checkpoint_path,
+    goal_seed,
     memory_stem,
     train_policy,
 )
@@ -84,9 +86,9 @@ def _train(rec: DracoRecognizer, domain) -> tuple[dict, int]:
 
 def test_a_killed_training_resumes_to_the_uninterrupted_weights(tmp_path):
     domain = make_domain({"family": "minigrid"})
-    stem = memory_stem(domain.domain_id, GOAL)
     killed = tmp_path / "killed"
-    checkpoint = killed / f"{stem}{CHECKPOINT_SUFFIX}"
+    trpo_seed = goal_seed(5, domain.domain_id, GOAL)  # DRACO's, at seed 5
+    checkpoint = checkpoint_path(killed, domain.domain_id, GOAL, trpo_seed)
     run = subprocess.run(
         [sys.executable, "-c", KILLED_RUN, str(killed), str(checkpoint), GOAL, json.dumps(CONFIG)],
         capture_output=True,
@@ -94,7 +96,9 @@ def test_a_killed_training_resumes_to_the_uninterrupted_weights(tmp_path):
         timeout=300,
     )
     assert run.returncode == 17, run.stderr[-2000:]
-    assert checkpoint.is_file() and not (killed / f"{stem}.pt").exists()
+    assert (
+        checkpoint.is_file() and not (killed / f"{memory_stem(domain.domain_id, GOAL)}.pt").exists()
+    )
 
     resumed, resumed_billed = _train(_draco(killed), domain)
     straight, straight_billed = _train(_draco(tmp_path / "straight"), domain)
@@ -132,7 +136,7 @@ def test_another_runs_checkpoint_is_refused_and_kept(tmp_path):
         memory_dir=str(tmp_path),
         checkpoint_every=1,
     )
-    path = tmp_path / f"{memory_stem(domain.domain_id, None)}{CHECKPOINT_SUFFIX}"
+    path = checkpoint_path(tmp_path, domain.domain_id, None, goal_seed(0, domain.domain_id, None))
     TrainingCheckpoint(path, 1, {"recognizer": "gc-aura", "goal": "7x7"}).save({}, {})
     with pytest.raises(ValueError, match=r"of another training run \(domain_spec: None -> "):
         GCAuraRecognizer(config, seed=0).adapt_domain(domain, Budget())
@@ -194,7 +198,7 @@ def _meta_train(folder, iterations: int) -> tuple[MetaAuraRecognizer, int]:
 
 def test_meta_training_resumes_to_the_uninterrupted_meta_policy(tmp_path):
     _meta_train(tmp_path / "resumed", 2)
-    checkpoint = tmp_path / "resumed" / f"minigrid{CHECKPOINT_SUFFIX}"
+    checkpoint = tmp_path / "resumed" / f"minigrid.s0{CHECKPOINT_SUFFIX}"
     assert checkpoint.is_file()
     resumed, resumed_billed = _meta_train(tmp_path / "resumed", 5)
     straight, straight_billed = _meta_train(tmp_path / "straight", 5)
@@ -213,3 +217,32 @@ def test_meta_training_resumes_to_the_uninterrupted_meta_policy(tmp_path):
         assert torch.equal(again.meta_policy_state[key], value), key
     with pytest.raises(ValueError, match="needs a memory_dir"):
         MetaAuraConfig(checkpoint_every=3)
+    # A run asking for fewer meta-iterations is not handed the longer meta-policy.
+    with pytest.raises(ValueError, match="holds 5 iterations, more than the 3 this run asks"):
+        _meta_train(tmp_path / "straight", 3)
+
+
+def test_the_cold_runs_of_two_seeds_meta_train_apart_beside_each_other(tmp_path):
+    # One memory_dir, as --seeds 0 1 --config memory_dir=D gives every seed.
+    for seed in (0, 1):
+        rec = MetaAuraRecognizer(
+            MetaAuraConfig(**META, meta_iterations=1, memory_dir=str(tmp_path)), seed=seed
+        )
+        rec.init_memory(META_PRIOR, Budget())
+        assert rec.stats["meta_iterations"] == 1
+    assert sorted(p.name for p in tmp_path.glob(f"*{CHECKPOINT_SUFFIX}")) == [
+        f"minigrid.s0{CHECKPOINT_SUFFIX}",
+        f"minigrid.s1{CHECKPOINT_SUFFIX}",
+    ]
+
+
+def test_a_checkpoint_past_the_runs_cap_is_refused_and_kept(tmp_path):
+    path = tmp_path / f"stem.s1{CHECKPOINT_SUFFIX}"
+    checkpoint = TrainingCheckpoint(path, 1, {"recognizer": "draco"})
+    checkpoint.save({"iteration": 5}, {})
+    assert checkpoint.load(max_iterations=5)["trainer"] == {"iteration": 5}  # its own end
+    assert checkpoint.load(max_iterations=8) is not None  # a larger cap goes on
+    with pytest.raises(ValueError, match="holds 5 iterations, more than the 4 this run asks"):
+        checkpoint.load(max_iterations=4)
+    assert path.is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # no temporary left
