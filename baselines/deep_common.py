@@ -157,7 +157,7 @@ def save_memory(
     Returns:
         The path of the ``.pt`` file.
     """
-    from gdgr_bench.leaderboard.store import atomic_write
+    from gdgr_bench.files import atomic_write
 
     folder = Path(directory)
     weights = folder / f"{stem}.pt"

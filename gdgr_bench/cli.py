@@ -197,12 +197,17 @@ def check_domain_cmd(
     import json
 
     from gdgr_bench.domains import DomainCheckError, check_domain, make_domain
+    from gdgr_bench.harness.evaluate import check_seeds
 
     try:
         spec = json.loads(domain) if domain.lstrip().startswith("{") else {"family": domain}
         built = make_domain(spec)
     except (KeyError, ValueError, TypeError) as exc:  # JSON's errors are ValueErrors
         raise _fail(f"cannot build the domain {domain!r}: {_reason(exc)}") from None
+    try:
+        check_seeds([seed])
+    except ValueError as exc:
+        raise _fail(_reason(exc)) from None
     try:
         check_domain(built, seed=seed)
     except DomainCheckError as exc:
@@ -378,7 +383,9 @@ def run(
             import dataclasses
 
             probe = make_recognizer(recognizer)
-            fields = {f.name for f in dataclasses.fields(probe.config)}
+            own: Any = getattr(probe, "config", None)  # a dataclass, or whatever a user's is
+            is_config = dataclasses.is_dataclass(own) and not isinstance(own, type)
+            fields = {f.name for f in dataclasses.fields(own)} if is_config else set()
             if "memory" in fields:
                 overrides["memory"] = memory
             else:

@@ -66,6 +66,12 @@ def load_target(target: str) -> object:
     module_name, sep, attr = target.partition(":")
     if not sep or not module_name or not attr:
         raise ValueError(f"{target!r} is not an import path of the form 'module:attr'")
+    if module_name.startswith(".") or "/" in module_name or "\\" in module_name:
+        stem = module_name.replace("\\", "/").rsplit("/", 1)[-1].removesuffix(".py")
+        raise ValueError(
+            f"{target!r} names a file path; name the module as Python imports it "
+            f"('{stem or 'my_module'}:{attr}' for ./{stem or 'my_module'}.py)"
+        )
     try:
         obj: object = _import_module(module_name)
     except ImportError as exc:

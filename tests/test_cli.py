@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 import pytest
@@ -600,3 +601,23 @@ def test_check_recognizer_passes_a_floor_and_fails_a_broken_one_naming_why(tmp_p
     assert result.exit_code == 1 and "sums to" in " ".join(result.output.split())
     result = runner.invoke(app, ["check-recognizer", "nope"])
     assert result.exit_code == 2 and "unknown recognizer 'nope'" in result.output
+    for args, why in (
+        (["./lopsided.py:Lopsided"], "('lopsided:Lopsided' for ./lopsided.py)"),
+        (["proximity", "--problems", "0"], "max_problems must be an integer of at least 1"),
+        (["proximity", "--seed", "-1"], "seeds must be integers from 0"),
+    ):
+        result = runner.invoke(app, ["check-recognizer", *args])
+        assert result.exit_code == 2 and why in " ".join(result.output.split()), result.output
+    result = runner.invoke(app, ["check-domain", "minigrid", "--seed", "-1"])
+    assert result.exit_code == 2 and "seeds must be integers from 0" in result.output
+
+
+def test_a_results_file_is_readable_as_the_files_beside_it(tmp_path):
+    out = tmp_path / "r.json"
+    result = runner.invoke(
+        app, ["run", "--recognizer", "uniform", "--suite", TINY, "--out", str(out), "--no-progress"]
+    )
+    assert result.exit_code == 0, result.output
+    mask = os.umask(0)
+    os.umask(mask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~mask  # mkstemp alone made it 0600

@@ -194,8 +194,8 @@ def write_pddl_dataset(
         ValueError: For bad seeds (:func:`~gdgr_bench.harness.evaluate.check_seeds`),
             or a problem whose domain has no PDDL model (naming it).
     """
+    from gdgr_bench.files import atomic_write
     from gdgr_bench.harness.results import package_info
-    from gdgr_bench.leaderboard.store import atomic_write
 
     suite, checked, sequences = suite_sequences(suite, seeds, split, progress)
     archives: dict[str, bytes] = {}

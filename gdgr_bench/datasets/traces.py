@@ -158,7 +158,7 @@ def write_traces(
         KeyError: For an unknown suite id or split.
         ValueError: For bad ``seeds`` (:func:`~gdgr_bench.harness.evaluate.check_seeds`).
     """
-    from gdgr_bench.leaderboard.store import atomic_write
+    from gdgr_bench.files import atomic_write
 
     _, _, sequences = suite_sequences(suite, seeds, split, progress)
     lines: list[str] = []

@@ -17,13 +17,13 @@ import os
 import platform
 import re
 import subprocess
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any, cast
 
 from gdgr_bench.core import plain_data
+from gdgr_bench.files import atomic_write
 from gdgr_bench.harness import metrics as M
 from gdgr_bench.harness.aggregates import compute_aggregates, guess_label
 from gdgr_bench.harness.numerics import cpuinfo_field, numerics_info, torch_threads
@@ -387,18 +387,8 @@ class Results:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the file atomically (temp file in the same folder, fsync, ``os.replace``)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         text = json.dumps(self.data, indent=1, allow_nan=False)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write(path, text.encode("utf-8"))  # readable by others, as its journal is
         return path
 
     @classmethod

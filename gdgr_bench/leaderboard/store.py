@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import os
 import re
-import tempfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gdgr_bench.files import atomic_write
 from gdgr_bench.leaderboard.checks import (
     MAX_BYTES,
     SubmissionError,
@@ -40,15 +39,6 @@ __all__ = [
 ]
 
 
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _current_umask()
-
-
 def find_root(start: Path | None = None) -> Path:
     """Find the repository's ``leaderboard/`` directory from ``start`` (default: cwd) upward.
 
@@ -63,36 +53,6 @@ def find_root(start: Path | None = None) -> Path:
         f"no leaderboard/ directory found above {here}; run inside the gdgr_bench "
         "repository or pass --root"
     )
-
-
-def atomic_write(path: Path, data: bytes, *, overwrite: bool = True) -> None:
-    """Write ``data`` to ``path`` atomically.
-
-    Args:
-        path: Destination.
-        data: Bytes to write.
-        overwrite: If false, fail instead of replacing an existing file.
-
-    Raises:
-        FileExistsError: If ``overwrite`` is false and ``path`` exists.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
-    try:
-        # mkstemp makes 0600 files; published files should be world-readable.
-        os.fchmod(fd, 0o666 & ~_UMASK)
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        if overwrite:
-            os.replace(tmp, path)
-        else:
-            # link() fails if the name exists: no window where two writers race.
-            os.link(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _slug(text: str) -> str:

@@ -139,7 +139,14 @@ def check_recognizer(
 
     Raises:
         RecognizerCheckError: Listing every problem found.
+        ValueError: For ``max_problems`` below 1 (nothing would be checked) or
+            a seed outside 0 to 2**32 - 1.
     """
+    from gdgr_bench.harness.evaluate import check_seeds
+
+    if isinstance(max_problems, bool) or not isinstance(max_problems, int) or max_problems < 1:
+        raise ValueError(f"max_problems must be an integer of at least 1, got {max_problems!r}")
+    check_seeds([seed])
     factory: Callable[[], Any] | None = None
     if isinstance(recognizer, str):
         from gdgr_bench.recognizers import make_recognizer

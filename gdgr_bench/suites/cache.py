@@ -10,11 +10,12 @@ from __future__ import annotations
 import hashlib
 import io
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
+
+from gdgr_bench.files import atomic_write
 
 __all__ = ["cache_dir", "cache_path", "load_arrays", "save_arrays"]
 
@@ -56,16 +57,7 @@ def save_arrays(path: Path, arrays: dict[str, np.ndarray], stamp: str) -> None:
     buffer = io.BytesIO()
     # numpy's stubs read **payload as if it could fill savez's allow_pickle.
     np.savez(buffer, **payload)  # type: ignore[arg-type]
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(buffer.getvalue())
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, buffer.getvalue())
 
 
 def load_arrays(path: Path, stamp: str) -> dict[str, np.ndarray] | None:
