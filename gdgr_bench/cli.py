@@ -702,6 +702,8 @@ def plot(
             paths = plot_results(_load_all(files), out)
         except KeyError as exc:
             raise _lacks_field(exc) from None
+        except ValueError as exc:  # runs of several suites
+            raise _fail(_reason(exc)) from None
         except OSError as exc:
             raise _write_failed(out, exc) from None
     for path in paths:

@@ -108,6 +108,10 @@ def test_a_policy_giving_probabilities_or_bad_guesses() -> None:
     wrong = evaluate(PolicyRecognizer(lambda obs: 7, suite), suite, progress=False)
     assert wrong.aggregates["n_failed"] == len(wrong.records)
     assert "the policy guessed 7, not a goal index below" in wrong.records[0]["failure"]["message"]
+    fraction = evaluate(PolicyRecognizer(lambda obs: 0.7, suite), suite, progress=False)
+    assert fraction.aggregates["n_failed"] == len(fraction.records)  # as the env refuses it
+    held = evaluate(PolicyRecognizer(lambda obs: np.array([1]), suite), suite, progress=False)
+    assert held.aggregates["n_failed"] == 0  # a one-element array is a guess, as in the env
     with pytest.raises(ValueError, match="action_mode must be"):
         PolicyRecognizer(spread, suite, "argmax")  # type: ignore[arg-type]
 

@@ -621,3 +621,20 @@ def test_a_results_file_is_readable_as_the_files_beside_it(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert out.stat().st_mode & 0o777 == 0o666 & ~mask  # mkstemp alone made it 0600
+
+
+def test_report_tables_a_split_apart_and_plot_refuses_several_suites(runs, tmp_path):
+    from gdgr_bench.harness import evaluate
+
+    stream = "gdgr/minigrid-dynamic-v0"
+    files = []
+    for split in ("test", "train"):
+        files.append(tmp_path / f"{split}.json")
+        evaluate("uniform", stream, split=split, out=files[-1], progress=False)
+    said = " ".join(runner.invoke(app, ["report", *map(str, files)]).output.split())
+    assert f"{stream} [test]:" in said and f"{stream} [train]:" in said
+    result = runner.invoke(
+        app, ["plot", str(files[0]), str(runs["uniform"]), "--out", str(tmp_path / "fig")]
+    )
+    assert result.exit_code == 2 and "plot each suite's files" in " ".join(result.output.split())
+    assert not (tmp_path / "fig").exists()

@@ -29,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome, validate_posterior
-from gdgr_bench.envs.observer import ObserverEnv, goal_slots
+from gdgr_bench.envs.observer import ObserverEnv, goal_index, goal_slots
 
 __all__ = [
     "PolicyRecognizer",
@@ -160,9 +160,15 @@ class PolicyRecognizer:
         action = self.policy(observation_from_step(step, self._goals, self.max_goals))
         count = len(self._goals)
         if self.config.action_mode == "index":
-            index = int(np.asarray(action).reshape(-1)[0]) if np.size(action) == 1 else -1
-            if not 0 <= index < count:
-                raise ValueError(f"the policy guessed {action!r}, not a goal index below {count}")
+            # The env's own check: a guess it refuses (1.7, a vector) is refused here,
+            # where int() would have taken 1.7 for 1.
+            scalar = np.asarray(action).reshape(-1)[0] if np.size(action) == 1 else action
+            try:
+                index = goal_index(scalar, tuple(g.name for g in self._goals))
+            except ValueError:
+                raise ValueError(
+                    f"the policy guessed {action!r}, not a goal index below {count}"
+                ) from None
             self._posterior = np.eye(count)[index]
             return
         probs = np.asarray(action, dtype=np.float64).reshape(-1)

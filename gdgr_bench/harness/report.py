@@ -84,24 +84,39 @@ def _suite_metric(results: Sequence[Results]) -> M.Metric:
 
 
 def _by_suite(results: Sequence[Results]) -> list[tuple[str, list[Results], M.Metric]]:
-    """``(suite_id, runs in report order, headline score)`` per suite, in first-seen order."""
-    by_suite: dict[str, list[Results]] = {}
+    """``(title, runs in report order, headline score)`` per suite, in first-seen order.
+
+    One table per suite split and version (content hash), as ``compare``
+    pairs them: a train-split run beside a test-split one would read as a
+    second recognizer. The title is the suite id and split, with the hash
+    where two versions of one suite are reported.
+    """
+    groups: dict[tuple[str, str, str], list[Results]] = {}
     for r in results:
-        by_suite.setdefault(r.data["suite"]["id"], []).append(r)
-    return [(sid, order_results(runs), M.ranking_metric(sid)) for sid, runs in by_suite.items()]
+        suite = r.data["suite"]
+        groups.setdefault((suite["id"], suite["split"], suite["content_hash"]), []).append(r)
+    versions: dict[str, set[str]] = {}
+    for suite_id, _, content_hash in groups:
+        versions.setdefault(suite_id, set()).add(content_hash)
+    out = []
+    for (suite_id, split, content_hash), runs in groups.items():
+        version = f" {content_hash}" if len(versions[suite_id]) > 1 else ""
+        title = f"{suite_id} [{split}]{version}"
+        out.append((title, order_results(runs), M.ranking_metric(suite_id)))
+    return out
 
 
 def _suite_table(
-    suite_id: str, runs: Sequence[Results], metric: M.Metric, what: str, keys: Sequence[str]
+    title: str, runs: Sequence[Results], metric: M.Metric, what: str, keys: Sequence[str]
 ) -> Any:
-    """An empty table: title, the ``keys`` columns, then one column per run."""
+    """An empty table: title (:func:`_by_suite`'s), the ``keys`` columns, then one column a run."""
     from rich.markup import escape
     from rich.table import Table
 
     names = [M.METRIC_NAMES[m] for m in (metric, _OTHER[metric])]
     # Escaped, like every name from a file: rich reads a bare "[test]" as a
     # markup tag and drops it.
-    head = escape(f"{suite_id} [{runs[0].data['suite']['split']}]{what}")
+    head = escape(f"{title}{what}")
     table = Table(title=f"{head}: {names[0]} and {names[1]}, mean ± 95% CI half-width")
     for key in keys:
         table.add_column(key, justify="left" if key == "domain" else "right")
@@ -142,8 +157,8 @@ def _stored_memories(results: Results) -> str:
 def report_tables(results: Sequence[Results]) -> list[Any]:
     """One :class:`rich.table.Table` per suite."""
     tables = []
-    for suite_id, runs, metric in _by_suite(results):
-        table = _suite_table(suite_id, runs, metric, "", ("observability", "goals", "noise"))
+    for title, runs, metric in _by_suite(results):
+        table = _suite_table(title, runs, metric, "", ("observability", "goals", "noise"))
         keys: list[str] = []
         for r in runs:
             keys += [k for k in r.aggregates["groups"] if k not in keys]
@@ -245,14 +260,14 @@ def domain_tables(results: Sequence[Results]) -> list[Any]:
     from rich.markup import escape
 
     tables = []
-    for suite_id, runs, metric in _by_suite(results):
+    for title, runs, metric in _by_suite(results):
         columns = ("domain", "observability", "problems")
-        table = _suite_table(suite_id, runs, metric, " per domain", columns)
+        table = _suite_table(title, runs, metric, " per domain", columns)
         scores = [domain_scores(r.records, r.aggregates["bootstrap"]["seed"]) for r in runs]
         keys: list[tuple[str, str]] = []
         for part in scores:
             keys += [k for k in part if k not in keys]
-        labels = domain_labels(suite_id)
+        labels = domain_labels(runs[0].data["suite"]["id"])
         for key in keys:
             domain_id, obs = key
             label = labels.get(domain_id)
@@ -332,7 +347,17 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
       whose cost was not measured).
 
     The file names stay the same whichever score is plotted.
+
+    Raises:
+        ValueError: For runs of more than one suite split or version: their
+            lines would share axes and a score, under labels alike.
     """
+    suites = [title for title, _, _ in _by_suite(results)]
+    if len(suites) > 1:
+        raise ValueError(
+            f"the files hold runs of {len(suites)} suites ({'; '.join(suites)}); "
+            "plot each suite's files into a folder of its own"
+        )
     import matplotlib
 
     matplotlib.use("Agg")

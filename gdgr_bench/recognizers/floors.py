@@ -3,8 +3,9 @@
 * ``uniform``: the same probability for every candidate goal, always.
 * ``proximity``: the goal nearest the last observed state wins; the posterior
   is a softmax of ``-goal_distance(last_step, goal) / temperature`` using the
-  domain's own metric (shortest-path actions in MiniGrid, Euclidean distance
-  in continuous domains). It uses no model of the actor and no training.
+  domain's own metric (shortest-path actions in MiniGrid, the shortest path
+  around the walls in PointMaze's cells, Euclidean distance in PandaReach).
+  It uses no model of the actor and no training.
 """
 
 from __future__ import annotations
