@@ -615,6 +615,21 @@ def test_tampered_aggregate_is_named(uniform_file):
     assert any('groups["obs=0.3|goals=2|noise=0"].accuracy.low' in e for e in errors), errors
 
 
+def test_the_quick_check_catches_every_point_value_a_table_shows(uniform_file, tmp_path):
+    data = load_results(uniform_file)
+    assert quick_check(data) == []
+    data["aggregates"]["overall"]["f1"]["mean"] = 0.999  # the grid suites' headline
+    assert quick_check(data)[0].startswith("aggregates.overall.f1.mean: recorded 0.999")
+    data = load_results(uniform_file)
+    cell = next(iter(data["aggregates"]["groups"]))
+    data["aggregates"]["groups"][cell]["accuracy"]["mean"] = 0.999
+    assert quick_check(data)[0].startswith(f'aggregates.groups["{cell}"].accuracy.mean')
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 5000 + "]" * 5000)
+    with pytest.raises(ValueError, match="nested too deeply"):
+        load_results(deep)
+
+
 def test_tampered_record_and_schema_errors(uniform_file):
     data = load_results(uniform_file)
     data["records"][0]["guess"] = 1 - data["records"][0]["guess"]

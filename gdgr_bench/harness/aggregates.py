@@ -129,6 +129,26 @@ class _Table:
         return np.column_stack([accuracy, M.macro_prf_codes_batch(t, g, self.num_labels)])
 
 
+SCORE_NAMES = ("accuracy", "precision", "recall", "f1")
+
+
+def point_scores(records: Sequence[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """The point values of :data:`SCORE_NAMES`, ``"overall"`` and per group, without a bootstrap.
+
+    The means :func:`compute_aggregates` reports, from the same function, in
+    milliseconds: what a quick check of a file's table compares.
+    """
+    table = _Table(records)
+    blocks = {
+        "overall": np.arange(table.n),
+        **{k: np.asarray(v) for k, v in group_records(records).items()},
+    }
+    return {
+        key: dict(zip(SCORE_NAMES, map(float, table.scores(rows[None, :])[0]), strict=True))
+        for key, rows in blocks.items()
+    }
+
+
 def _scores_block(table: _Table, rows: np.ndarray, seed: int) -> dict[str, Any]:
     point, low, high = M.stratified_bootstrap_ci(
         lambda local: table.scores(rows[local]),  # bootstrap indices are local to ``rows``
@@ -140,7 +160,7 @@ def _scores_block(table: _Table, rows: np.ndarray, seed: int) -> dict[str, Any]:
         batched=True,
     )
     out: dict[str, Any] = {"n": int(rows.size), "n_failed": int(np.sum(~table.ok[rows]))}
-    for i, name in enumerate(("accuracy", "precision", "recall", "f1")):
+    for i, name in enumerate(SCORE_NAMES):
         out[name] = _interval(point[i], low[i], high[i])
     out["top2_accuracy"] = _num(M.top_k_accuracy(table.post[rows], table.true_index[rows], 2))
     out["log_loss"] = _num(M.log_loss(table.p_true[rows]))

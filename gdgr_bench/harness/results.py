@@ -24,8 +24,7 @@ from typing import Any, cast
 
 from gdgr_bench.core import plain_data
 from gdgr_bench.files import atomic_write
-from gdgr_bench.harness import metrics as M
-from gdgr_bench.harness.aggregates import compute_aggregates, guess_label
+from gdgr_bench.harness.aggregates import compute_aggregates, point_scores
 from gdgr_bench.harness.numerics import cpuinfo_field, numerics_info, torch_threads
 
 __all__ = [
@@ -465,6 +464,8 @@ def load_results(path: str | os.PathLike[str]) -> dict[str, Any]:
         data = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path} is not a JSON results file: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"{path} is not a results file: its JSON is nested too deeply") from None
     if not isinstance(data, dict):
         raise ValueError(f"{path} holds a JSON {type(data).__name__}, not a results object")
     return data
@@ -685,10 +686,11 @@ def quick_check(data: dict[str, Any]) -> list[str]:
 
     ``report``, ``plot`` and ``compare`` run it on every file. It checks the
     format and schema version, the top-level fields and their JSON types, each
-    record's order, true goal and guess, and that the stored headline
-    (``aggregates.overall``: problem count and accuracy) is the records'. It
-    takes milliseconds where the full schema and the recomputed bootstrap
-    intervals take seconds on a big file.
+    record's order, true goal and guess, and that every point value a table
+    or a figure shows (problem count; accuracy, precision, recall and F1,
+    overall and per cell) is the records'. It takes milliseconds where the
+    full schema and the recomputed bootstrap intervals take seconds on a big
+    file.
 
     Returns:
         Messages that start with the JSON path of the field at fault; empty
@@ -726,13 +728,20 @@ def quick_check(data: dict[str, Any]) -> list[str]:
     overall = data["aggregates"].get("overall", {})
     if overall.get("n") != len(records):
         return [f"aggregates.overall.n: {overall.get('n')!r}, but {len(records)} records"]
-    # The aggregates' own definition of a right guess (a failed problem is wrong).
-    derived = M.accuracy([r["true_goal"] for r in records], [guess_label(r) for r in records])
-    stored = (overall.get("accuracy") or {}).get("mean")
-    if not isinstance(stored, int | float) or abs(stored - derived) > 1e-9:
-        return [
-            f"aggregates.overall.accuracy.mean: recorded {stored!r}, the records give {derived}"
-        ]
+    # Every point value a table or a figure shows (the intervals are validate's).
+    groups = data["aggregates"].get("groups") or {}
+    for key, scores in point_scores(records).items():
+        block = overall if key == "overall" else groups.get(key)
+        where = (
+            "aggregates.overall" if key == "overall" else f"aggregates.groups[{json.dumps(key)}]"
+        )
+        if not isinstance(block, dict):
+            return [f"{where}: missing (the records give it)"]
+        for name, derived in scores.items():
+            entry = block.get(name)
+            stored = entry.get("mean") if isinstance(entry, dict) else None
+            if not isinstance(stored, int | float) or abs(stored - derived) > 1e-9:
+                return [f"{where}.{name}.mean: recorded {stored!r}, the records give {derived}"]
     return []
 
 
