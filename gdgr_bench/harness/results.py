@@ -678,6 +678,7 @@ _QUICK_FIELDS = (
     "guesses",
     "posteriors",
     "n_observations",
+    "tags",
 )
 
 
@@ -730,7 +731,11 @@ def quick_check(data: dict[str, Any]) -> list[str]:
         return [f"aggregates.overall.n: {overall.get('n')!r}, but {len(records)} records"]
     # Every point value a table or a figure shows (the intervals are validate's).
     groups = data["aggregates"].get("groups") or {}
-    for key, scores in point_scores(records).items():
+    try:
+        points = point_scores(records)
+    except (TypeError, AttributeError, ValueError) as exc:  # a field of the wrong JSON type
+        return [f"records: {type(exc).__name__}: {exc}"]
+    for key, scores in points.items():
         block = overall if key == "overall" else groups.get(key)
         where = (
             "aggregates.overall" if key == "overall" else f"aggregates.groups[{json.dumps(key)}]"
