@@ -281,6 +281,10 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
     path.write_text(text[: len(text) // 2])
     with pytest.raises(PredictionsError, match="not a readable JSON file"):
         load_predictions(path)
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())  # a byte-order mark, as Windows writes
+    with pytest.raises(PredictionsError, match="no answer for 1 of its 4") as read:
+        load_predictions(path)  # read: what it says is the answers' own faults
+    assert "not a readable JSON file" not in str(read.value)
 
 
 def test_a_changed_or_misaligned_file_is_not_replayed(tmp_path):

@@ -5,8 +5,11 @@ import json
 import subprocess
 import sys
 import sysconfig
+import typing
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 import pytest
@@ -235,3 +238,28 @@ def test_config_values_take_their_fields_types():
 
     odd = _apply_overrides(Unresolvable(), {"window": "5", "scale": "2"}, "odd")
     assert (odd.window, odd.scale) == (5, 2.0) and type(odd.window) is int
+
+
+def test_config_values_of_undeclared_or_loose_types_are_taken_as_before():
+    from gdgr_bench.recognizers import _apply_overrides
+
+    @dataclasses.dataclass
+    class Loose:  # declared, in types that are no plain one
+        extra: Any = None
+        mode: Literal["fast", "slow", None] = None
+        scale: float | int = 1.0
+        sizes: Sequence[int] = (64, 64)
+
+    assert typing.get_type_hints(Loose)  # resolved: the declared types are read
+    loose = _apply_overrides(Loose(), {"extra": None, "mode": "none", "scale": "2.5"}, "loose")
+    assert (loose.extra, loose.mode, loose.scale) == (None, None, 2.5)
+    assert _apply_overrides(Loose(), {"sizes": "32,32"}, "loose").sizes == (32, 32)
+    assert _apply_overrides(Loose(), {"sizes": [32, 32]}, "loose").sizes == (32, 32)
+
+    @dataclasses.dataclass
+    class Unresolved:  # its hints cannot be resolved: JSON values pass as given
+        temperature: float = 1
+        other: NoSuchType | None = None  # noqa: F821
+
+    assert _apply_overrides(Unresolved(), {"temperature": 0.5}, "u").temperature == 0.5
+    assert _apply_overrides(Unresolved(), {"temperature": "0.5"}, "u").temperature == 0.5

@@ -270,7 +270,7 @@ def load_predictions(
         # A duplicated key would keep one of two answers, silently; a NaN is
         # left to the answer's check, which names its problem.
         raw = Path(path).read_bytes()
-        doc = strict_json(raw.decode("utf-8"), allow_nan=True)
+        doc = strict_json(raw.decode("utf-8-sig"), allow_nan=True)  # a BOM, as Windows writes
     except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise PredictionsError(where, [f"not a readable JSON file: {exc}"]) from None
     if not isinstance(doc, dict):

@@ -11,6 +11,7 @@ user's class may take either, both or neither (:func:`construct`).
 
 from __future__ import annotations
 
+import collections.abc
 import copy
 import dataclasses
 import inspect
@@ -124,21 +125,34 @@ def _json_object(value: str, name: str) -> dict[str, Any]:
     return parsed
 
 
-def _field_kind(annotation: Any, default: Any) -> tuple[Any, bool]:
-    """A field's type for coercion, from its hint or else its default; and whether None fits.
+def _field_kind(annotation: Any, default: Any) -> tuple[Any, bool, bool]:
+    """``(kind, optional, hinted)``: the type a field's value is coerced to.
 
-    ``Optional[X]`` is ``X`` (with None); a union of several types is ``str``
-    (left as given). With no hint (``annotation`` None: the config's hints
-    could not be resolved) the default's type stands in.
+    ``Optional[X]`` is ``X`` with None allowed; a ``Literal`` stands as it is
+    (None allowed where it lists None). A hint that is no plain type (``Any``,
+    ``float | int``) or none at all (the config's hints could not be
+    resolved) gives way to the default's type, and ``hinted`` is then false:
+    a JSON value is checked against a type the config declared, never one
+    guessed from its default.
     """
-    optional = annotation is None and default is None
-    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+    optional = default is None
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(annotation) if a is not type(None)]
-        optional = len(args) < len(typing.get_args(annotation))
-        annotation = args[0] if len(args) == 1 else str
-    if annotation is None:
-        annotation = type(default) if default is not None else str
-    return annotation, optional
+        optional = optional or len(args) < len(typing.get_args(annotation))
+        annotation = args[0] if len(args) == 1 else None
+        origin = typing.get_origin(annotation)
+    if origin is typing.Literal:
+        return annotation, optional or None in typing.get_args(annotation), True
+    plain = annotation in (bool, int, float, str, tuple, list) or origin in (
+        tuple,
+        list,
+        collections.abc.Sequence,
+    )
+    if plain:
+        return annotation, optional, True
+    guessed = type(default) if isinstance(default, bool | int | float | tuple | list) else None
+    return guessed, optional, False
 
 
 def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
@@ -147,8 +161,9 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
     A string becomes a bool, int, float, one of a ``Literal``'s values, a
     tuple or list (comma-separated), or None for an Optional field. A JSON
     value (a results file's, or inside a nested JSON object) is checked
-    against the type: an integral float becomes an int, and a number for a
-    flag, a fraction for an int, or a scalar for a sequence is refused.
+    against the declared type: an integral float becomes an int, and a number
+    for a flag, a fraction for an int, or a scalar for a sequence is refused.
+    None is left to the config's own checks.
 
     A dict for a field whose default is a dataclass (a nested config, as a
     results file records it) rebuilds that dataclass from the default, and
@@ -162,13 +177,13 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
         return _apply_overrides(default, value, f"config field {name!r}")
     if isinstance(value, str) and isinstance(default, dict):
         return _json_object(value, name)
-    kind, optional = _field_kind(annotation, default)
+    if value is None:
+        return None
+    kind, optional, hinted = _field_kind(annotation, default)
+    if optional and isinstance(value, str) and value.lower() in ("none", "null"):
+        return None
     origin = typing.get_origin(kind)
-    sequence = origin in (tuple, list) or kind in (tuple, list)
-    if value is None or (optional and isinstance(value, str) and value.lower() in ("none", "null")):
-        if optional or value is not None:
-            return None
-        raise ValueError(f"config field {name!r} cannot be null")
+    sequence = origin in (tuple, list, collections.abc.Sequence) or kind in (tuple, list)
     if origin is typing.Literal:
         choices = typing.get_args(kind)
         for choice in choices:  # 2009 from "2009": a Literal's values are not strings only
@@ -177,7 +192,9 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
         listed = ", ".join(map(repr, choices))
         raise ValueError(f"config field {name!r} takes one of {listed}, got {value!r}")
     if not isinstance(value, str):
-        return _checked_json(value, kind, sequence, default, name)
+        if hinted:
+            return _checked_json(value, kind, sequence, default, name)
+        return tuple(value) if isinstance(value, list) and isinstance(default, tuple) else value
     if kind is bool:
         if value.lower() in ("1", "true", "yes", "on"):
             return True
@@ -186,7 +203,8 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
         raise ValueError(f"config field {name!r} expects true/false, got {value!r}")
     try:
         if kind is int:
-            return int(value)
+            # An int default of an undeclared field may stand for a float one (T = 1).
+            return int(value) if hinted or value.lstrip("+-").isdigit() else float(value)
         if kind is float:
             return float(value)
         if sequence:
@@ -202,7 +220,7 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
 
 
 def _checked_json(value: Any, kind: Any, sequence: bool, default: Any, name: str) -> Any:
-    """A JSON value for a field of type ``kind``, as that type, or a ValueError naming it."""
+    """A JSON value for a field declared ``kind``, as that type, or a ValueError naming it."""
     number = isinstance(value, int | float) and not isinstance(value, bool)
     wrong = None
     if kind is bool and not isinstance(value, bool):

@@ -12,6 +12,8 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any, get_args
 
+import numpy as np
+
 from gdgr_bench.core import ProblemKey
 from gdgr_bench.recognizers.protocol import REQUIRED_METHODS, RecognizerView
 from gdgr_bench.suites.base import GDGRSequence
@@ -144,8 +146,11 @@ def check_recognizer(
     """
     from gdgr_bench.harness.evaluate import check_seeds
 
-    if isinstance(max_problems, bool) or not isinstance(max_problems, int) or max_problems < 1:
+    if isinstance(max_problems, bool) or not isinstance(max_problems, int | np.integer):
         raise ValueError(f"max_problems must be an integer of at least 1, got {max_problems!r}")
+    if max_problems < 1:
+        raise ValueError(f"max_problems must be an integer of at least 1, got {max_problems!r}")
+    max_problems = int(max_problems)
     check_seeds([seed])
     factory: Callable[[], Any] | None = None
     if isinstance(recognizer, str):
