@@ -117,6 +117,9 @@ def test_bad_input_is_named(files, tmp_path):
         parse_condition("noise")
     with pytest.raises(ValueError, match="not a number"):
         parse_condition("noise<high")
+    with pytest.raises(ValueError, match="compares noise, a number, with 'O.5'"):
+        parse_condition("noise!=O.5")  # a typo that kept every problem
+    assert parse_condition("episode!=2-0")({"tags": {"episode": "1-0"}})  # text tags compare
     other = json.loads(files["uniform"].read_text())
     other["suite"]["id"] = "gdgr/minigrid-aura-v0"
     with pytest.raises(ValueError, match="other suites"):

@@ -78,6 +78,8 @@ _TAG_NAMES = {
     "noise": "noise",
     "episode": "episode",
 }
+#: The tags whose values are always numbers (the harness writes them).
+_NUMERIC_TAGS = ("observability", "goal_count", "noise")
 _OPERATORS: dict[str, Callable[[Any, Any], bool]] = {
     "<=": operator.le,
     ">=": operator.ge,
@@ -97,7 +99,8 @@ def parse_condition(text: str) -> Condition:
 
     Tags: ``observability`` (or ``obs``), ``goals`` (or ``goal_count``),
     ``noise``, ``episode``; operators ``< <= = == != >= >``. Numbers compare
-    as numbers, anything else as text (``=`` and ``!=`` only).
+    as numbers, anything else as text (``=`` and ``!=`` only, and only for
+    ``episode``: the other tags are numbers).
 
     Raises:
         ValueError: For a condition that is not of that form, naming it.
@@ -117,6 +120,10 @@ def parse_condition(text: str) -> Condition:
     except ValueError:
         if op not in ("=", "==", "!="):
             raise ValueError(f"condition {text!r} orders {raw!r}, which is not a number") from None
+        if tag in _NUMERIC_TAGS:  # 'noise!=O.5' would keep every problem, silently
+            raise ValueError(
+                f"condition {text!r} compares {name}, a number, with {raw!r}, which is not one"
+            ) from None
         value = raw
 
     def holds(record: dict[str, Any]) -> bool:
