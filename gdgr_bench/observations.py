@@ -8,6 +8,7 @@ its seed.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from fractions import Fraction
@@ -31,8 +32,15 @@ __all__ = [
 SAMPLING_VERSION = 2
 
 
+@functools.cache
+def _decimal_ratio(observability: float) -> tuple[int, int]:
+    """``p`` as the exact fraction of its shortest decimal: 0.7 is (7, 10)."""
+    exact = Fraction(str(observability))
+    return exact.numerator, exact.denominator
+
+
 def observed_count(length: int, observability: float) -> int:
-    """Number of steps kept: ``max(1, round(p * length))``, at most ``length``.
+    """Number of steps kept: ``max(1, floor(p * length + 1/2))``, at most ``length``.
 
     Raises:
         ValueError: If ``length < 1`` or ``observability`` is not in ``(0, 1]``.
@@ -44,8 +52,10 @@ def observed_count(length: int, observability: float) -> int:
     # Python's round() is banker's rounding; the paper's "p% of the steps" reads
     # as half-up, which also keeps 5% of 30 steps at 2 rather than 1. In exact
     # decimals: in floats 0.7 * 45 is 31.499999999999996, which rounds to 31.
-    exact = Fraction(str(float(observability))) * length
-    return int(min(length, max(1, math.floor(exact + Fraction(1, 2)))))
+    # Integers only (the oracle's length evidence asks once a candidate length).
+    numerator, denominator = _decimal_ratio(float(observability))
+    half_up = (2 * numerator * length + denominator) // (2 * denominator)
+    return min(length, max(1, half_up))
 
 
 def observed_indices(
