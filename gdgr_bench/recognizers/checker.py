@@ -146,9 +146,8 @@ def check_recognizer(
     """
     from gdgr_bench.harness.evaluate import check_seeds
 
-    if isinstance(max_problems, bool) or not isinstance(max_problems, int | np.integer):
-        raise ValueError(f"max_problems must be an integer of at least 1, got {max_problems!r}")
-    if max_problems < 1:
+    integer = isinstance(max_problems, int | np.integer) and not isinstance(max_problems, bool)
+    if not integer or max_problems < 1:
         raise ValueError(f"max_problems must be an integer of at least 1, got {max_problems!r}")
     max_problems = int(max_problems)
     check_seeds([seed])
