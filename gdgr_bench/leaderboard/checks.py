@@ -267,6 +267,12 @@ def check_document(doc: dict[str, Any]) -> list[str]:
     return errors
 
 
+def _suite_field(doc: Any, key: str) -> Any:
+    """``doc["suite"][key]``, or None where the document lacks it (the schema says so)."""
+    meta = doc.get("suite") if isinstance(doc, dict) else None
+    return meta.get(key) if isinstance(meta, dict) else None
+
+
 def _released_suite_errors(doc: dict[str, Any]) -> list[str]:
     """An error unless the suite is one of the package's own (``gdgr/``).
 
@@ -274,8 +280,7 @@ def _released_suite_errors(doc: dict[str, Any]) -> list[str]:
     """
     from gdgr_bench.suites import RESERVED_NAMESPACE, is_package_suite
 
-    meta = doc.get("suite") if isinstance(doc, dict) else None
-    suite_id = meta.get("id") if isinstance(meta, dict) else None
+    suite_id = _suite_field(doc, "id")
     if isinstance(suite_id, str) and not is_package_suite(suite_id):
         return [
             f"suite.id: {suite_id!r} is not a released gdgr_bench suite; the leaderboard "
@@ -293,8 +298,7 @@ def _split_errors(doc: dict[str, Any]) -> list[str]:
     """
     from gdgr_bench.suites import get_suite
 
-    meta = doc.get("suite")
-    suite, split = (meta.get("id"), meta.get("split")) if isinstance(meta, dict) else (None, None)
+    suite, split = _suite_field(doc, "id"), _suite_field(doc, "split")
     if not isinstance(suite, str):
         return []  # the schema names what is missing
     try:
@@ -317,14 +321,15 @@ def _privileged_errors(doc: dict[str, Any]) -> list[str]:
     submitter's to choose: a registered recognizer's is its class's, and a
     recognizer the package does not register cannot be a ceiling here.
     """
-    from gdgr_bench.recognizers import RECOGNIZERS
+    from gdgr_bench.recognizers import registered_target
 
     meta = doc.get("recognizer")
     if not isinstance(meta, dict) or not isinstance(meta.get("name"), str):
         return []  # the schema names what is missing
     name, flag = meta["name"], meta.get("privileged")
-    if name in RECOGNIZERS and meta.get("target", name) == name:
-        registered = bool(getattr(RECOGNIZERS.get(name), "privileged", False))
+    target = registered_target(meta)
+    if target is not None:
+        registered = bool(getattr(target, "privileged", False))
         if flag != registered:
             return [
                 f"recognizer.privileged: {flag!r}, but the registered recognizer {name!r} is "

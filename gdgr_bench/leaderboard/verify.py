@@ -249,7 +249,7 @@ def verify_submission(
     """
     from gdgr_bench.harness.progress import CountingBar
     from gdgr_bench.harness.results import combined_package, hardware_info, package_info
-    from gdgr_bench.recognizers import RECOGNIZERS, make_recognizer
+    from gdgr_bench.recognizers import make_recognizer, registered_target
     from gdgr_bench.suites import get_suite
 
     if workers < 1:
@@ -260,7 +260,7 @@ def verify_submission(
     threads = (doc.get("hardware") or {}).get("torch_threads")
     _match_torch_threads(threads)
     name = rec_meta["name"]
-    if name not in RECOGNIZERS or rec_meta.get("target", name) != name:
+    if registered_target(rec_meta) is None:
         raise ValueError(
             f"recognizer.name: {name!r} (target {rec_meta.get('target')!r}) is not a registered "
             "recognizer, so it cannot be rerun here; the submission stays self-reported"

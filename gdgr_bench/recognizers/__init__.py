@@ -33,6 +33,7 @@ __all__ = [
     "check_recognizer",
     "construct",
     "make_recognizer",
+    "registered_target",
     "over_preset",
     "parse_overrides",
     "training_preset",
@@ -102,6 +103,20 @@ def over_preset(preset: dict[str, Any], overrides: dict[str, Any] | None) -> dic
             value = {**nested, **(_json_object(value, key) if isinstance(value, str) else value)}
         merged[key] = value
     return merged
+
+
+def registered_target(meta: Any) -> Any | None:
+    """The registered recognizer a results file's ``recognizer`` block ran, or None.
+
+    It ran one when its name is registered and its target is that name: a
+    class of a user's under a registered name is not the registered one.
+    """
+    if not isinstance(meta, dict) or not isinstance(meta.get("name"), str):
+        return None
+    name = meta["name"]
+    if name not in RECOGNIZERS or meta.get("target", name) != name:
+        return None
+    return RECOGNIZERS.get(name)
 
 
 def _resolve(name_or_path: str) -> Any:
