@@ -972,12 +972,19 @@ class PolicyScorer:
             dist = trainer.action_distribution(np.asarray(inputs, np.float32))
         out = np.empty(len(actions))
         if trainer.discrete:
-            probs = dist.probs.double().numpy()
+            if self.kl_direction == "observed_to_policy":
+                # This KL takes log p: in float32 a logit gap over ~103 rounds
+                # p to exactly 0, an infinite distance however sure the policy
+                # was of the observed action, so the softmax runs in float64.
+                probs = torch.softmax(dist.logits.double(), dim=-1).numpy()
+            else:
+                probs = dist.probs.double().numpy()
             probs = probs / probs.sum(axis=1, keepdims=True)
             for i, a in enumerate(actions):
                 out[i] = kl_divergence(
                     probs[i : i + 1],
-                    np.asarray([int(a)]),
+                    # The policy's columns count from the action space's start.
+                    np.asarray([int(a) - trainer.action_start]),
                     smoothing=self.kl_smoothing,
                     direction=self.kl_direction,
                 )

@@ -299,6 +299,8 @@ class TRPO:
         action_dim: Number of actions (Discrete) or action dimension (Box).
         action_low / action_high: Box bounds as float32 arrays ``(action_dim,)``
             (``None`` for Discrete).
+        action_start: The Discrete space's first label, the policy's column 0
+            (0 for Box).
         iteration: Iterations trained so far.
         total_frames: Env steps taken by training so far.
     """
@@ -317,13 +319,13 @@ class TRPO:
             self.discrete = True
             self.action_dim = int(self.action_space.n)
             self.action_low = self.action_high = None
-            self._action_start = int(self.action_space.start)
+            self.action_start = int(self.action_space.start)
         elif isinstance(self.action_space, gym.spaces.Box) and len(self.action_space.shape) == 1:
             self.discrete = False
             self.action_dim = int(self.action_space.shape[0])
             self.action_low = self.action_space.low.astype(np.float32)
             self.action_high = self.action_space.high.astype(np.float32)
-            self._action_start = 0
+            self.action_start = 0
         else:
             raise ValueError(
                 f"unsupported action space {self.action_space!r}: expected Discrete or 1-D Box"
@@ -471,7 +473,7 @@ class TRPO:
         dist = self.action_distribution(obs)
         a = torch.as_tensor(np.asarray(actions) if not torch.is_tensor(actions) else actions)
         if self.discrete:
-            a = a.long().reshape(-1) - self._action_start
+            a = a.long().reshape(-1) - self.action_start
         else:
             a = a.to(torch.float32).reshape(-1, self.action_dim)
         if a.shape[0] != dist.batch_shape[0]:
@@ -581,7 +583,7 @@ class TRPO:
             active.append(i)
 
         discrete = self.discrete
-        low, high, offset = self.action_low, self.action_high, self._action_start
+        low, high, offset = self.action_low, self.action_high, self.action_start
         grad_was_enabled = torch.is_grad_enabled()
         torch.set_grad_enabled(False)  # once per batch: the context manager costs per step
         try:

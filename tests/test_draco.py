@@ -155,6 +155,34 @@ def test_continuous_distance_is_the_closed_form_wasserstein():
         assert got[i] != pytest.approx(np.abs(actions[i] - np.clip(loc[i], -1, 1)).sum())
 
 
+def _sure_discrete_scorer(direction: str) -> tuple[PolicyScorer, TRPO]:
+    # A categorical policy on Discrete(3, start=1) whose logits are (200, 0, 0)
+    # everywhere: in float32 the other two probabilities round to exactly 0.
+    spaces = _SpacesEnv(gym.spaces.Box(-1, 1, (4,)), gym.spaces.Discrete(3, start=1))
+    trainer = TRPO(lambda: spaces, TRPOConfig(num_envs=1, seed=1))
+    last = [m for m in trainer._policy_net if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([200.0, 0.0, 0.0]))
+    return PolicyScorer(trainer, kl_direction=direction), trainer  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("direction", ["policy_to_observed", "observed_to_policy"])
+def test_discrete_distance_of_a_sure_policy_uses_the_env_labels(direction):
+    scorer, _ = _sure_discrete_scorer(direction)
+    obs = np.zeros((3, 4), np.float32)
+    # Label 1 is the policy's column 0, the action it is sure of.
+    got = scorer.distances(obs, [1, 2, 3])
+    assert np.all(np.isfinite(got)), got
+    assert got[0] < got[1] and got[1] == pytest.approx(got[2])
+    if direction == "observed_to_policy":
+        # KL(q || p) with log p from the logits in float64: p = (1, e^-200, e^-200).
+        s = 1e-3
+        q = np.array([1 - s + s / 3, s / 3, s / 3])
+        log_p = np.array([0.0, -200.0, -200.0]) - np.log1p(2 * np.exp(-200.0))
+        assert got[0] == pytest.approx(float(np.sum(q * (np.log(q) - log_p))), rel=1e-9)
+
+
 def test_passes_check_recognizer():
     from gdgr_bench.recognizers import check_recognizer
 
