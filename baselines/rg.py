@@ -131,6 +131,17 @@ def embeds(plan_steps: Sequence[str], observed: Sequence[str]) -> bool:
     return k == len(observed)
 
 
+def canonical_action(grounded_action: str) -> str:
+    """A grounded PDDL action spelled as the planner's plan steps are.
+
+    PDDL is case-insensitive and reads any whitespace as one space, so a domain
+    may ground ``"(MOVE-FORWARD  c1x1 c2x1 east)"``; :func:`embeds` compares the
+    observed actions with plan steps character by character, which needs one
+    spelling: ``"(move-forward c1x1 c2x1 east)"``.
+    """
+    return f"({sas.operator_name(grounded_action)})"
+
+
 @dataclass
 class _GoalCosts:
     """What is known of one (domain, goal): base task, its cost and every plan seen."""
@@ -274,7 +285,7 @@ class RamirezGeffnerRecognizer:
         if grounded is None:
             self.stats["skipped_observations"] += 1
             return
-        self._observed.append(grounded)
+        self._observed.append(canonical_action(grounded))
         self._posterior = None
 
     def costs(self, goal: Goal, observed: Sequence[str] | None = None) -> tuple[float, float]:
@@ -285,7 +296,9 @@ class RamirezGeffnerRecognizer:
         Raises:
             PlannerError: If the planner fails or times out.
         """
-        obs = tuple(self._observed if observed is None else observed)
+        obs = tuple(
+            self._observed if observed is None else (canonical_action(a) for a in observed)
+        )
         known = self._goal_costs(goal)
         if not obs:
             return known.base_cost, known.base_cost

@@ -86,6 +86,26 @@ def test_costs_are_the_planners_and_witnesses_change_no_cost():
     assert c_obs == 6 and c_not > 6
 
 
+def test_observed_actions_are_read_as_pddl_reads_them():
+    # PDDL is case-insensitive and spacing-blind: a domain may ground an
+    # observation as "(MOVE-FORWARD  c1x1 ...)". The costs must be those of the
+    # canonical spelling, the plan-witness shortcut included (it compares the
+    # observed actions with the planner's plan steps).
+    domain = MiniGridDomain(size=5, start=(1, 1), start_dir=0)
+    goals = [Goal((3, 1)), Goal((1, 3))]
+    costs = {}
+    for spelling in ("(move-forward c1x1 c2x1 east)", "( MOVE-FORWARD  c1x1 c2x1 EAST )"):
+        clear_cache()
+        rec = RamirezGeffnerRecognizer()
+        rec.adapt_domain(domain, Budget())
+        rec.adapt_goals(goals, Budget())
+        costs[spelling] = [rec.costs(g, [spelling]) for g in goals]
+    canonical, shouted = costs.values()
+    assert canonical == shouted
+    # The only optimal plan to 3x1 takes the observed step first.
+    assert canonical[0][0] == 2 and canonical[0][1] > 2
+
+
 def test_inference_translates_each_goal_once(monkeypatch):
     # Inference time is the translator's: grounding a compiled PDDL task costs
     # 0.1-0.3 s of Python, its search about 0.03 s. The observations are compiled
