@@ -305,14 +305,26 @@ class RamirezGeffnerRecognizer:
         return self._prefix_costs(known, obs)
 
     def _prefix_costs(self, known: _GoalCosts, obs: tuple[str, ...]) -> tuple[float, float]:
-        cached = known.by_prefix.get(obs)
-        if cached is not None:
+        # Each prefix's costs bound the next one's, so they are found shortest
+        # first from the longest prefix already costed (usually obs[:-1]): in a
+        # loop, so a posterior first asked after thousands of observations does
+        # not recurse once an observation.
+        done = len(obs)
+        while done and obs[:done] not in known.by_prefix:
+            done -= 1
+        if done:
             self.stats["cache_hits"] += 1
-            return cached
-        if len(obs) > 1:
-            previous = self._prefix_costs(known, obs[:-1])
+            costs = known.by_prefix[obs[:done]]
         else:
-            previous = (known.base_cost, known.base_cost)
+            costs = (known.base_cost, known.base_cost)
+        for end in range(done + 1, len(obs) + 1):
+            costs = self._next_prefix_costs(known, costs, obs[:end])
+        return costs
+
+    def _next_prefix_costs(
+        self, known: _GoalCosts, previous: tuple[float, float], obs: tuple[str, ...]
+    ) -> tuple[float, float]:
+        """The costs of ``obs``, given those of ``obs[:-1]`` (``previous``); cached."""
         base = known.base_cost
         # c(G, O_k): infeasible once a prefix is; else bounded below by c(G, O_{k-1}).
         c_obs: float | None
