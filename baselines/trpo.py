@@ -85,9 +85,13 @@ _ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh}
 class TRPOConfig:
     """Every parameter of :class:`TRPO`; defaults follow the paper's appendix.
 
-    The paper's ``lr`` (0.01 / 0.001) and soft-update ``tau`` (1.0) are
-    learn2learn knobs with no role in plain TRPO (the step size is set by
-    ``max_kl``), so they have no field here.
+    The paper's ``lr`` (0.01 / 0.001) is a learn2learn knob with no role in
+    plain TRPO (the step size is set by ``max_kl``), so it has no field here.
+    Its "soft update coefficient" ``tau`` (1.0) is, in learn2learn's
+    ``maml_trpo`` whose table the paper's follows, the GAE lambda: Meta-AURA
+    uses 1.0 (``MAMLConfig.tau``, ``MetaAuraConfig.finetune_tau``), while
+    ``gae_lambda`` here keeps 0.95 for DRACO and GC-AURA, a departure from the
+    paper that their shipped memories were trained with.
     """
 
     batch_episodes: int = 20
@@ -95,7 +99,8 @@ class TRPOConfig:
     gamma: float = 0.99
     """Discount factor (paper: 0.99 for TRPO in every domain)."""
     gae_lambda: float = 0.95
-    """GAE lambda (``tau`` in learn2learn's ``generalized_advantage``; paper: 1.0)."""
+    """GAE lambda (``tau`` in learn2learn's ``generalized_advantage``; paper: 1.0,
+    see above)."""
     max_kl: float = 0.01
     """Trust region: largest accepted mean ``KL(old || new)`` over the batch."""
     cg_iterations: int = 10
