@@ -549,8 +549,7 @@ def _demo_stream(
     )
     typer.echo(
         f"domain {info['domain'].domain_id}, candidate goals {list(info['goal_names'])}, "
-        f"observability {info['observability']:.0%}, noise {info['noise']}: "
-        f"{_count(info['num_observations'], 'actor step')} observed"
+        f"observability {info['observability']:.0%}, noise {info['noise']}"
     )
     agent = RecognizerAgent(make_recognizer(recognizer, seed=seed), seed=seed)
     agent.begin(info, observer.problem)
@@ -570,7 +569,8 @@ def _demo_stream(
     verdict = "right" if step_info["correct"] else "wrong"
     typer.echo(
         f"  true goal {step_info['true_goal']} after "
-        f"{_count(step_info['trajectory_length'], 'actor step')}: the final guess was {verdict}"
+        f"{_count(step_info['trajectory_length'], 'actor step')}, "
+        f"{step_info['num_observations']} of them observed: the final guess was {verdict}"
     )
     if pictures is not None:
         frames.append(env.render())  # the last: the true goal starred

@@ -40,11 +40,13 @@ def test_shipped_actor_reaches_goal_and_observer_scores() -> None:
 
 def test_bad_actions_raise() -> None:
     env = actor_observer.parallel_env()
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before state\(\)"):
+        env.state()
     env.reset(seed=0)
     for guess in (7, -1, 1.7):
         with pytest.raises(ValueError, match="not a goal index"):
             env.step({"actor": 0, "observer": guess})
-    for guess in (None, np.array([1]), "a"):
+    for guess in (None, np.array([1]), "a", float("inf")):
         with pytest.raises(ValueError, match="goal index"):
             env.step({"actor": 0, "observer": guess})
     with pytest.raises(ValueError, match="actor action"):

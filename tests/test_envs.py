@@ -76,14 +76,14 @@ def test_rgb_array_frames_star_the_true_goal_only_once_the_episode_ends(env_id: 
 
 def test_ansi_counts_the_observations_shown() -> None:
     env = gym.make("GDGR-MiniGrid-v0", render_mode="ansi")
-    _, info = env.reset(seed=0)
-    n = info["num_observations"]
+    env.reset(seed=0)
     lines = [env.render()]
     done = False
     while not done:
-        _, _, done, _, _ = env.step(0)
+        _, _, done, _, final = env.step(0)
         lines.append(env.render())
     env.close()
+    n = final["num_observations"]
     counts = [line.split(" obs ", 1)[1].split(" ", 1)[0] for line in lines]
     shown = [min(k, n - 1) + 1 for k in range(len(lines))]  # the last stays shown at the end
     assert counts == [f"{k}/{n}" for k in shown]
@@ -180,6 +180,8 @@ def test_episode_is_one_problem_and_info_walks_sequence(env_id: str) -> None:
     obs, info = env.reset(seed=0)
     assert info["problem_index"] == 0 and info["domain_changed"] and info["goals_changed"]
     assert "true_goal" not in info and "prior_domains" in info
+    # How many steps will be shown hints at the goal's distance, as the length does.
+    assert "num_observations" not in info and "trajectory_length" not in info
     steps = 0
     done = False
     while not done:
@@ -188,7 +190,7 @@ def test_episode_is_one_problem_and_info_walks_sequence(env_id: str) -> None:
         assert reward in (0.0, 1.0)
         if not done:
             assert "true_goal" not in step_info
-    assert steps == info["num_observations"]
+    assert steps == step_info["num_observations"]
     assert step_info["true_goal"] in info["goal_names"]
     _, info2 = env.reset()
     assert info2["problem_index"] == 1 and not info2["domain_changed"]
@@ -223,6 +225,9 @@ def test_invalid_guess_raises() -> None:
         env.step(count)
     with pytest.raises(ValueError, match="not a goal index"):
         env.step(-1)
+    for bad in (np.inf, float("-inf")):  # int() raises OverflowError on these
+        with pytest.raises(ValueError, match="must be a goal index"):
+            env.step(bad)
 
 
 def test_sample_is_always_a_legal_guess() -> None:
@@ -262,7 +267,7 @@ def test_kwargs_select_conditions() -> None:
     while not done:
         obs, _, done, _, final = env.step(0)
         t.append(int(obs["t"][0]))
-    assert info["num_observations"] == final["trajectory_length"]
+    assert final["num_observations"] == final["trajectory_length"]
     with pytest.raises(KeyError, match="Valid suites"):
         ObserverEnv(suite="gdgr/nope-v0")
     with pytest.raises(KeyError, match="valid splits"):

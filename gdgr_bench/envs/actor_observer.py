@@ -316,7 +316,13 @@ class ActorObserverEnv(ParallelEnv):
             self._env = None
 
     def state(self) -> np.ndarray:
-        """Global state: the actor's observation and goal, concatenated."""
+        """Global state: the actor's observation and goal, concatenated.
+
+        Raises:
+            RuntimeError: Before ``reset()``.
+        """
+        if self._env is None:
+            raise RuntimeError("call reset() before state()")
         return np.concatenate([self._current, self.goals[self.true_index].as_array()])
 
 

@@ -95,7 +95,7 @@ def goal_index(action: Any, goal_names: tuple[str, ...], hint: str = "") -> int:
         return int(action)  # the fast path: a plain legal index
     try:
         guess = int(action)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: int(inf)
         raise ValueError(f"action must be a goal index, got {action!r}") from None
     if not 0 <= guess < count or guess != np.asarray(action).item():
         raise ValueError(
@@ -279,7 +279,6 @@ class ObserverEnv(gym.Env):
                 "observability": problem.observability,
                 "noise": problem.noise,
                 "consecutive": problem.consecutive,
-                "num_observations": len(problem.observations),
                 "sequence_seed": self._sequence.seed,  # type: ignore[union-attr]
             },
             "trajectory_length": problem.trajectory_length,
@@ -434,7 +433,10 @@ class ObserverEnv(gym.Env):
                 "correct": bool(guess == key.true_index),
                 "guesses": tuple(self._guesses),
                 "actor_success": key.actor_success,
-                # The full length hints at the goal's distance: shown only at the end.
+                # Both lengths hint at the goal's distance (the count is about
+                # p times the full length): shown only at the end, as the
+                # harness's recognizers learn the count only by being shown.
+                "num_observations": count,
                 "trajectory_length": card["trajectory_length"],
             }
         else:
