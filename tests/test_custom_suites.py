@@ -95,6 +95,34 @@ def test_a_faulty_suite_is_refused_naming_its_fault(changes: dict, message: str)
     assert suite_id not in list_suites()
 
 
+def test_a_suite_whose_domains_change_shape_is_refused() -> None:
+    # FrozenLake observes one entry per cell: a 4x4 and an 8x8 lake cannot share
+    # the observer env's spaces or the trajectory cache's arrays.
+    import gdgr_bench.examples.frozen_lake  # noqa: F401  (registers the family)
+
+    small = {"family": "frozen-lake", "map_name": "4x4"}
+    large = {"family": "frozen-lake", "map_name": "8x8"}
+    spec = SuiteSpec(
+        suite_id="tester/two-lakes-v0",
+        description="A 4x4 lake, then an 8x8 one.",
+        family="frozen-lake",
+        prior_domains=(small,),
+        splits={
+            "test": (
+                ProblemSpec(small, ("3x0", "2x3"), "2x3", 1.0),
+                ProblemSpec(large, ("7x0", "3x3"), "3x3", 1.0),
+            )
+        },
+    )
+    with pytest.raises(
+        ValueError,
+        match=r"problem 1: its domain has observation shape \(64,\), prior_domains\[0\]'s "
+        r"\(16,\): a suite's domains must share",
+    ):
+        register_suite(spec)
+    assert "tester/two-lakes-v0" not in list_suites()
+
+
 def test_an_installed_packages_suite_reaches_the_cli(tmp_path):
     env = install_plugin(
         tmp_path,

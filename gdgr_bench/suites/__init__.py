@@ -398,7 +398,8 @@ def check_suite_spec(spec: SuiteSpec) -> None:
     the family is a registered domain family; every split holds problems and
     the default split is one of them; every problem's domain builds and is of
     the suite's family, its goals (at least two, distinct) are goals of that
-    domain; so are the prior's domains.
+    domain; so are the prior's domains. All the domains share their
+    observation shape, action space, goal dimension and symbolic state size.
 
     Raises:
         ValueError: Naming the first fault (the problem's split and index).
@@ -427,6 +428,7 @@ def check_suite_spec(spec: SuiteSpec) -> None:
         )
     prefix = f"suite {spec.suite_id}: "
     pool = _DomainPool()  # each distinct domain built once
+    first: list[tuple[str, Domain]] = []  # the first domain built, which the others match
 
     def domain_of(domain_spec: Any, where: str) -> Domain:
         try:
@@ -438,6 +440,10 @@ def check_suite_spec(spec: SuiteSpec) -> None:
             raise ValueError(
                 f"suite {spec.suite_id}: {where}: a {domain.family} domain in a {spec.family} suite"
             )
+        if not first:
+            first.append((where, domain))
+        else:
+            _check_same_shapes(first[0], (where, domain), prefix)
         return domain
 
     for i, domain_spec in enumerate(spec.prior_domains):
@@ -454,6 +460,31 @@ def check_suite_spec(spec: SuiteSpec) -> None:
             if not isinstance(problem, ProblemSpec):
                 raise ValueError(f"suite {spec.suite_id}: {where} is not a ProblemSpec")
             _check_goals(problem.goals, domain_of(problem.domain, where), f"{prefix}{where}")
+
+
+def _check_same_shapes(
+    first: tuple[str, Domain], other: tuple[str, Domain], prefix: str
+) -> None:
+    """``other``'s domain observes, acts and names goals in ``first``'s shapes.
+
+    The observer envs' spaces, the trajectory cache's arrays and a
+    recognizer's networks are built once for a suite, so its domains may
+    change their layout, not their shapes (a FrozenLake 4x4 and 8x8 observe
+    16 and 64 cells).
+    """
+    (first_where, a), (where, b) = first, other
+    for what, shape_a, shape_b in (
+        ("observation shape", a.observation_shape, b.observation_shape),
+        ("action space", a.action_space, b.action_space),
+        ("goal dimension", a.goal_dim, b.goal_dim),
+        ("symbolic state size", a.state_size, b.state_size),
+    ):
+        if shape_a != shape_b:
+            raise ValueError(
+                f"{prefix}{where}: its domain has {what} {shape_b}, {first_where}'s "
+                f"{shape_a}: a suite's domains must share their observation, action and goal "
+                "shapes"
+            )
 
 
 def _check_goals(goals: Sequence[str], domain: Domain, where: str) -> None:
