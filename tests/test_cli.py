@@ -248,7 +248,7 @@ def test_export_scores_a_failed_problem_as_the_aggregates_do(runs):
     _, rows = table_rows([doc])
     (row,) = [r for r in rows if (r["seed"], r["index"]) == (record["seed"], record["index"])]
     assert (row["correct"], row["converged_at"], row["status"]) == (0, "", "failed")
-    assert row["online_accuracy"] == pytest.approx(1 / (record["n_observations"] + 1))
+    assert row["online_accuracy"] == 0.0  # its right first guess earns a crash nothing
 
 
 def test_continuous_goal_suite_reports_and_plots_accuracy(tmp_path):

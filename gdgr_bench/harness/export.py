@@ -108,9 +108,13 @@ def _problem(record: dict[str, Any]) -> dict[str, Any]:
         "p_true": posterior[record["true_index"]] if ok and posterior else "",
         "top_goals": len(top) if top else "",
         "true_in_top": int(record["true_index"] in top) if top else "",
-        # Over every step the problem had: a failed one's missing guesses are
-        # wrong, and its last guess is no final one (the aggregates' reading).
-        "online_accuracy": sum(g == record["true_index"] for g in guesses) / steps,
+        # Over every step the problem had. A failed one is wrong at every
+        # step, the guesses it recorded before it failed included, and its last
+        # guess is no final one: the aggregates' reading (their online curve
+        # gives a crash no credit).
+        "online_accuracy": (
+            sum(g == record["true_index"] for g in guesses) / steps if ok else 0.0
+        ),
         "converged_at": (
             "" if not ok or (at := converged_at(guesses, record["true_index"])) is None else at
         ),
