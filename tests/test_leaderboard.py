@@ -632,3 +632,29 @@ def test_a_verification_passed_below_full_agreement_says_how_many_differed(real)
     assert row.status_label == f"verified (8 of {n} rerun, 1 differing)"
     row = score_submission("uniform", doc, content_hash(doc), {**report, "agreed": 8})
     assert row.status_label == f"verified (8 of {n} rerun)"
+
+
+def test_adaptation_cost_is_every_phase_but_inference():
+    # A recognizer that trains in reset_problem pays for it on the board, as in
+    # `gdgr-bench report`; what observe spends is inference's.
+    from gdgr_bench.leaderboard.fields import records
+
+    cost = {"env_steps": 10, "wall_s": 0.5, "cpu_s": 0.5}
+    phases = {
+        name: dict(cost)
+        for name in ("init_memory", "adapt_domain", "adapt_goals", "reset_problem", "update_memory")
+    }
+    phases["inference"] = {"env_steps": 1000, "wall_s": 9.0, "cpu_s": 9.0}
+    record = {
+        "seed": 0,
+        "index": 0,
+        "tags": {"observability": 0.5},
+        "status": "ok",
+        "guess": 0,
+        "true_index": 0,
+        "goals": ["1x1", "2x2"],
+        "final_posterior": [1.0, 0.0],
+        "phases": phases,
+    }
+    (row,) = records({"records": [record]})
+    assert (row.adapt_env_steps, row.adapt_seconds) == (50, 2.5)

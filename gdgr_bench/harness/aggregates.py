@@ -36,6 +36,9 @@ PHASES: tuple[str, ...] = (
     "inference",
     "update_memory",
 )
+#: Phases whose cost is adaptation's: every one but inference. A recognizer
+#: that trains in ``reset_problem`` pays there too.
+ADAPTATION_PHASES: tuple[str, ...] = tuple(p for p in PHASES if p != "inference")
 
 #: Bootstrap replicates per interval.
 BOOTSTRAP_SAMPLES = 1000

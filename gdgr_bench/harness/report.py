@@ -20,7 +20,12 @@ from typing import Any
 import numpy as np
 
 from gdgr_bench.harness import metrics as M
-from gdgr_bench.harness.aggregates import PHASES, domain_scores, group_tags, guess_label
+from gdgr_bench.harness.aggregates import (
+    ADAPTATION_PHASES,
+    domain_scores,
+    group_tags,
+    guess_label,
+)
 from gdgr_bench.harness.results import Results, stored_files
 
 __all__ = [
@@ -140,7 +145,7 @@ def _adaptation_wall(results: Results) -> float | None:
     if results.replayed:
         return None
     cost = results.aggregates["cost"]
-    return float(sum(cost[p]["wall_s"] for p in PHASES if p != "inference"))
+    return float(sum(cost[p]["wall_s"] for p in ADAPTATION_PHASES))
 
 
 def _stored_memories(results: Results) -> str:

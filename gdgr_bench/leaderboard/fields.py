@@ -10,18 +10,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from gdgr_bench.harness.aggregates import ADAPTATION_PHASES
 from gdgr_bench.harness.results import Results, stored_files
 
 __all__ = [
-    "PHASES_ADAPT",
     "Provenance",
     "Record",
     "provenance",
     "records",
 ]
 
-#: Phases whose cost counts as adaptation (everything but inference).
-PHASES_ADAPT = ("init_memory", "adapt_domain", "adapt_goals", "update_memory")
 
 
 @dataclass(frozen=True)
@@ -120,7 +118,7 @@ def provenance(doc: dict[str, Any]) -> Provenance:
 
 
 def _phase_cost(phases: dict[str, Any], key: str) -> float:
-    return float(sum(float((phases.get(p) or {}).get(key, 0) or 0) for p in PHASES_ADAPT))
+    return float(sum(float((phases.get(p) or {}).get(key, 0) or 0) for p in ADAPTATION_PHASES))
 
 
 def records(doc: dict[str, Any]) -> list[Record]:
