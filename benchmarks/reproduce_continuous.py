@@ -1,13 +1,13 @@
 """Reproduce the AURA paper's deep-RL recognition results through the harness.
 
 Runs GC-AURA, DRACO and the floors/ceiling (``uniform``, ``proximity``,
-``oracle``) on the paper's suites and prints our scores beside the paper's,
-each suite's headline score first (the leaderboard's):
+``oracle``) on the paper's suites and prints our scores beside the paper's:
+top-1 accuracy first, the like of the paper's per-problem F-score, and macro
+F1 in brackets:
 
-* ``gdgr/panda-reach-aura-v0`` -- accuracy (the paper's per-problem F-score;
-  macro F1 in brackets) per noise level 0.0-0.9 and the mean over 0.0-0.5
-  (paper: GC-AURA perfect F-score);
-* ``gdgr/pointmaze-aura-v0`` -- macro F1 at 1% / 3% observability by goal count
+* ``gdgr/panda-reach-aura-v0`` -- per noise level 0.0-0.9 and the mean over
+  0.0-0.5 (paper: GC-AURA perfect F-score);
+* ``gdgr/pointmaze-aura-v0`` -- at 1% / 3% observability by goal count
   (paper Table 3: DRACO 0.40 / 0.90 for 2 and 3 goals);
 * ``gdgr/minigrid-aura-v0`` -- DRACO and GC-AURA on the image view, 10% / 30%
   (paper Table 2: DRACO 1.00 / 0.90 at 10%, 1.00 / 1.00 at 30%; the paper
@@ -41,8 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import submit_reference  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
-from gdgr_bench.harness.aggregates import group_tags  # noqa: E402
-from gdgr_bench.harness.metrics import METRIC_NAMES, ranking_metric  # noqa: E402
+from gdgr_bench.harness.aggregates import ADAPTATION_PHASES, group_tags  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SUITES = {
@@ -55,7 +54,10 @@ RECOGNIZERS = {
     "pointmaze": ["gc-aura", "draco", "oracle", "proximity", "uniform"],
     "minigrid": ["draco", "gc-aura", "oracle", "proximity", "uniform"],
 }
-#: The paper's F1 (Table 2, Table 3, PandaReach figure) keyed like our groups.
+#: The paper's F-score (Table 2, Table 3, PandaReach figure) keyed like our
+#: groups: one score a problem, 1 if its guess is right, so top-1 accuracy is
+#: its like (its Table 3 gives DRACO's 3-goal F-score 0.40 beside an accuracy
+#: of 0.60, one-vs-rest: 0.40 + 0.60 / 3).
 PAPER = {
     ("pointmaze", "draco"): {
         "obs=0.01|goals=2": 0.40,
@@ -73,13 +75,13 @@ PAPER = {
 }
 
 
-def _group_f1(results, keep) -> dict[str, tuple[float, float]]:
-    """``label -> (f1, accuracy)`` over the groups selected and relabelled by ``keep``."""
+def _group_scores(results, keep) -> dict[str, tuple[float, float]]:
+    """``label -> (accuracy, macro F1)`` over the groups selected and relabelled by ``keep``."""
     out = {}
     for key, block in results.aggregates["groups"].items():
         label = keep(group_tags(key))
         if label is not None:
-            out[label] = (block["f1"]["mean"], block["accuracy"]["mean"])
+            out[label] = (block["accuracy"]["mean"], block["f1"]["mean"])
     return out
 
 
@@ -110,40 +112,34 @@ def run(suite_key: str, name: str, memory: str, seeds: list[int], submit: bool) 
             except SubmissionError as exc:  # a rejection must not stop the run
                 print(f"  (not submitted: {exc})")
     if suite_key == "panda":
-        groups = _group_f1(results, lambda t: f"noise={t['noise']}")
+        groups = _group_scores(results, lambda t: f"noise={t['noise']}")
     else:
-        groups = _group_f1(results, lambda t: f"obs={t['obs']}|goals={t['goals']}")
+        groups = _group_scores(results, lambda t: f"obs={t['obs']}|goals={t['goals']}")
     cost = results.aggregates["cost"]
     return {
         "groups": groups,
         "overall": {m: results.aggregates["overall"][m]["mean"] for m in ("f1", "accuracy")},
         "failed": results.aggregates["n_failed"],
         "minutes": minutes,
-        "adapt_env_steps": cost["adapt_domain"]["env_steps"] + cost["adapt_goals"]["env_steps"],
+        "adapt_env_steps": sum(cost[p]["env_steps"] for p in ADAPTATION_PHASES),
         "stored": stored,
     }
 
 
 def print_table(suite_key: str, rows: dict[str, dict]) -> None:
-    """Per group: the suite's headline score, the other in brackets, the paper after '|'.
+    """Per group: top-1 accuracy, macro F1 in brackets, the paper's F-score after '|'.
 
-    The headline is the leaderboard's (:func:`ranking_metric`): macro F1 for grid
-    goals, accuracy for PandaReach's continuous goals, where the paper's
-    F-score (one guess per problem) is accuracy and macro F1 over per-problem
-    goal labels says little.
+    Accuracy comes first because it is the paper's F-score's like (:data:`PAPER`);
+    the leaderboard ranks the grid suites by macro F1, which is stricter.
     """
     suite_id = SUITES[suite_key]
-    headline = ranking_metric(suite_id)
-    pair_order = ("f1", "accuracy")  # how the groups store their two scores
-    first = pair_order.index(headline)
-    names = [METRIC_NAMES[pair_order[first]], METRIC_NAMES[pair_order[1 - first]]]
     labels = sorted({g for r in rows.values() for g in r["groups"]}, key=_label_order)
-    print(f"\n== {suite_id}  ({names[0]}, {names[1]} in brackets; paper F-score after '|')")
+    print(f"\n== {suite_id}  (accuracy, macro F1 in brackets; paper F-score after '|')")
     head = f"{'group':22s}" + "".join(f"{n:>22s}" for n in rows)
     print(head)
 
     def cell(pair: tuple[float, float]) -> str:
-        return f"{pair[first]:.2f} ({pair[1 - first]:.2f})"
+        return f"{pair[0]:.2f} ({pair[1]:.2f})"
 
     for label in labels:
         line = f"{label:22s}"
@@ -164,8 +160,8 @@ def print_table(suite_key: str, rows: dict[str, dict]) -> None:
                 text = cell(tuple(sum(v[i] for v in low) / len(low) for i in (0, 1)))
             line += f"{text + paper_text:>22s}"
         print(line)
-    line = f"{'overall ' + names[0]:22s}" + "".join(
-        f"{r['overall'][headline]:>22.2f}" for r in rows.values()
+    line = f"{'overall accuracy':22s}" + "".join(
+        f"{r['overall']['accuracy']:>22.2f}" for r in rows.values()
     )
     print(line)
     line = f"{'adaptation env steps':22s}" + "".join(

@@ -59,6 +59,7 @@ from gdgr_bench.baselines.meta_aura import MEMORY_DIR, MetaAuraConfig, load_memo
 from gdgr_bench.baselines.trpo import TRPOConfig  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
+from gdgr_bench.harness.aggregates import ADAPTATION_PHASES, guess_label  # noqa: E402
 from gdgr_bench.harness.compare import compare_results  # noqa: E402
 from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
 from gdgr_bench.suites import get_suite  # noqa: E402
@@ -69,9 +70,9 @@ SUITES = {
     "pointmaze-aura": ("gdgr/pointmaze-aura-v0", "test"),
     "pointmaze-dynamic": ("gdgr/pointmaze-dynamic-v0", "test"),
 }
-#: The paper's Meta-AURA F1 per observability (Tables 2 and 3).
+#: The paper's Meta-AURA F-score per observability (Tables 2 and 3): one score
+#: a problem, 1 if its guess is right, so top-1 accuracy is its like.
 PAPER = {"minigrid": {0.1: 0.90, 0.3: 1.00}, "pointmaze": {0.01: 0.90, 0.03: 1.00}}
-PHASES = ("init_memory", "adapt_domain", "adapt_goals", "update_memory")
 #: The recognizers compared, in table order.
 ARMS = ("meta-aura", "draco", "gc-aura", "oracle")
 #: ``--until-success``'s window, Meta-AURA's default; DRACO gets the same window
@@ -79,21 +80,31 @@ ARMS = ("meta-aura", "draco", "gc-aura", "oracle")
 SUCCESS_WINDOW = MetaAuraConfig().finetune_success_window
 
 
-def f1_by_observability(records: list[dict]) -> dict[float, float]:
-    """Macro F1 of the final guesses per observability level (failed problems count wrong)."""
-    levels: dict[float, tuple[list[str], list[str]]] = {}
+def scores_by_observability(records: list[dict]) -> dict[float, tuple[float, float]]:
+    """Top-1 accuracy and macro F1 of the final guesses per observability level.
+
+    A failed problem counts wrong, against its true goal's recall alone (the
+    harness's rule: no guess is no goal's false positive).
+    """
+    levels: dict[float, tuple[list[str], list[str | None]]] = {}
     for r in records:
         p = float(r["tags"]["observability"])
-        guess = r["goals"][r["guess"]] if r.get("guess") is not None else "<failed>"
         levels.setdefault(p, ([], []))
         levels[p][0].append(r["true_goal"])
-        levels[p][1].append(guess)
-    return {p: macro_prf(t, g)[2] for p, (t, g) in sorted(levels.items())}
+        levels[p][1].append(guess_label(r))
+    return {
+        p: (
+            sum(g == t for t, g in zip(true, guesses, strict=True)) / len(true),
+            macro_prf(true, guesses)[2],
+        )
+        for p, (true, guesses) in sorted(levels.items())
+    }
 
 
 def total_env_steps(aggregates: dict) -> float:
+    """Env steps a seed of every phase but inference."""
     cost = aggregates["cost"]
-    return float(sum(cost[p]["env_steps"] for p in PHASES if p in cost))
+    return float(sum(cost[p]["env_steps"] for p in ADAPTATION_PHASES if p in cost))
 
 
 def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path, workers: int = 1):
@@ -115,11 +126,12 @@ def run_one(name: str, overrides: dict, suite: str, split: str, seeds, out: Path
         preset=True,
     )
     data = results.to_dict()
-    records = data["records"]
+    by_level = scores_by_observability(data["records"])
     return {
         "recognizer": name,
         "suite": suite,
-        "f1": f1_by_observability(records),
+        "accuracy": {p: acc for p, (acc, _) in by_level.items()},
+        "f1": {p: f1 for p, (_, f1) in by_level.items()},
         "f1_overall": data["aggregates"]["overall"]["f1"]["mean"],
         "env_steps": total_env_steps(data["aggregates"]),
         "adapt_goals_iterations": data["aggregates"]["cost"]["adapt_goals"]["grad_updates"],
@@ -286,7 +298,10 @@ def main() -> None:
         f"(memory {args.draco_memory}); GC-AURA: cold, one goal-conditioned policy per "
         f"domain, goals zero-shot; seeds {args.seeds}"
     )
-    header = f"{'suite':28} {'recognizer':10} {'obs':>5} {'F1':>6} {'paper':>6} {'env steps':>11}"
+    header = (
+        f"{'suite':28} {'recognizer':10} {'obs':>5} {'acc':>6} {'paper':>6} {'F1':>6} "
+        f"{'env steps':>11}"
+    )
     print(header)
     print("-" * len(header))
     for row in rows:
@@ -296,9 +311,13 @@ def main() -> None:
             steps = f"{row['env_steps']:11.0f}" if i == 0 else " " * 11
             print(
                 f"{row['suite'] if i == 0 else '':28} {row['recognizer'] if i == 0 else '':10} "
-                f"{p:5.2f} {f1:6.3f} {'' if paper is None else f'{paper:.2f}':>6} {steps}"
+                f"{p:5.2f} {row['accuracy'][p]:6.3f} {'' if paper is None else f'{paper:.2f}':>6} "
+                f"{f1:6.3f} {steps}"
             )
-    print("(paper column: Meta-AURA's published F1 at that observability, where it has one)")
+    print(
+        "(acc: top-1 accuracy; paper: Meta-AURA's published F-score at that observability, "
+        "one score a problem, so accuracy's like; F1: macro F1 over the goals)"
+    )
     for line in paired_lines(rows):
         print(line)
     if until is not None:
