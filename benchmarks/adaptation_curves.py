@@ -210,6 +210,9 @@ def run_curve(
         "lengths": lengths,
         "seconds": time.perf_counter() - start,
         "meta_iterations": meta.get("meta_iterations"),
+        # Which meta-policy the meta arm started from (its weights' sha256):
+        # a rerun with another --memory-dir must not reuse these curves.
+        "meta_policy": meta.get("sha256") if arm == "meta" else None,
         "reward_shaping": shaping,
         "init_temperature": init_temperature,
         "max_episode_steps": cfg.max_episode_steps,
@@ -223,11 +226,13 @@ def fine_tune_horizon(memory_dir: Path, family: str) -> int | None:
     return finetune_config(MetaAuraConfig(), maml, seed=0).max_episode_steps
 
 
-def _curve_key(run: dict) -> tuple[str, str, int, float | None, int | None, float]:
-    """``(goal, arm, seed, reward_shaping, max_episode_steps, init_temperature)``: one curve.
+def _curve_key(run: dict) -> tuple[str, str, int, float | None, int | None, float, str | None]:
+    """One curve: ``(goal, arm, seed, reward_shaping, max_episode_steps,
+    init_temperature, meta_policy)``.
 
     Curves recorded before ``init_temperature`` existed started from the
-    meta-policy as is (1).
+    meta-policy as is (1); a meta curve recorded before ``meta_policy`` names
+    no meta-policy and matches none (it is made again).
     """
     return (
         run["goal"],
@@ -236,6 +241,7 @@ def _curve_key(run: dict) -> tuple[str, str, int, float | None, int | None, floa
         run.get("reward_shaping"),
         run.get("max_episode_steps"),
         run.get("init_temperature", 1.0),
+        run.get("meta_policy"),
     )
 
 
@@ -261,6 +267,7 @@ def summarize(runs: list[dict], family: str, floor: float) -> list[str]:
         f"{'it90_own':>8} {'it90_meta':>9} {'steps90_meta':>12} {'frames':>10}"
     ]
     ratios = []
+    bounds = set()  # "<=" / ">=": which ratios entered the median as bounds
     for goal in SETTINGS[family]["goals"]:
         row: dict[str, dict] = {}
         for arm in ("meta", "scratch"):
@@ -291,10 +298,22 @@ def summarize(runs: list[dict], family: str, floor: float) -> list[str]:
             n_iter = len(row["scratch"]["mean"])
             ratio_own = (s_own / m_own) if (s_own and m_own) else float("nan")
             ratio_common = ((s_common or n_iter) / m_common) if m_common else float("nan")
-            if m_common is None:
-                more = " (the meta curve never rose above the floor: no common target)"
+            if m_common is None and s_own:
+                # The meta arm never left the floor where scratch learned: it
+                # needs more than n_iter iterations for scratch's 90%, so the
+                # ratio is at most s_own / (n_iter + 1). Left out, the median
+                # would leave out exactly the goals that go against the meta arm.
+                ratio_common = s_own / (n_iter + 1)
+                more = (
+                    f" (the meta curve never rose above the floor; scratch reached its own 90% "
+                    f"at {s_own}: ratio <=)"
+                )
+                bounds.add("<=")
+            elif m_common is None:
+                more = " (neither curve rose above the floor: no ratio)"
             elif s_common is None:
                 more = f" (scratch never reached it in {n_iter}: ratio >=)"
+                bounds.add(">=")
             else:
                 more = ""
             lines.append(
@@ -303,7 +322,11 @@ def summarize(runs: list[dict], family: str, floor: float) -> list[str]:
             )
             ratios.append(ratio_common)
     if ratios:
-        lines.append(f"median ratio (meta-final target): {np.nanmedian(ratios):.1f}x")
+        # A median of upper bounds is an upper bound (of lower bounds, a lower
+        # one); with both kinds it is neither.
+        kind = {frozenset({"<="}): "<= ", frozenset({">="}): ">= "}.get(frozenset(bounds), "")
+        note = " (bounds of both kinds entered it: neither bound)" if len(bounds) == 2 else ""
+        lines.append(f"median ratio (meta-final target): {kind}{np.nanmedian(ratios):.1f}x{note}")
     return lines
 
 
@@ -470,6 +493,9 @@ def main() -> None:
     if shaping is None:
         shaping = preset.reward_shaping
     horizon = fine_tune_horizon(Path(args.memory_dir), family)
+    meta_policy = load_memory(Path(args.memory_dir), SETTINGS[family]["domain"]["family"])[1].get(
+        "sha256"
+    )
     temperature = args.init_temperature
     if temperature is None:
         temperature = preset.finetune_init_temperature
@@ -480,7 +506,8 @@ def main() -> None:
         for goal in goals:
             for seed in args.seeds:
                 for arm in args.arms:
-                    key = (goal, arm, seed, shaping, horizon, temperature)
+                    started = meta_policy if arm == "meta" else None
+                    key = (goal, arm, seed, shaping, horizon, temperature, started)
                     same = [r for r in runs if _curve_key(r) == key]
                     if any(len(r["returns"]) >= args.iterations for r in same):
                         continue
@@ -508,9 +535,14 @@ def main() -> None:
         if more.exists():
             seen = {_curve_key(r) for r in runs}
             runs += [r for r in json.loads(more.read_text()) if _curve_key(r) not in seen]
-    # Curves of another shaping, episode length or init temperature stay in
-    # the raw file but are not compared.
-    runs = [r for r in runs if _curve_key(r)[3:] == (shaping, horizon, temperature)]
+    # Curves of another shaping, episode length, init temperature or
+    # meta-policy stay in the raw file but are not compared.
+    runs = [
+        r
+        for r in runs
+        if _curve_key(r)[3:6] == (shaping, horizon, temperature)
+        and _curve_key(r)[6] == (meta_policy if r["arm"] == "meta" else None)
+    ]
     floor = SETTINGS[family]["floor"]
     if floor is None:  # -1 per step over a whole episode (PointMaze's reward)
         maze = make_domain(SETTINGS[family]["domain"])
