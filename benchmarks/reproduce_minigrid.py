@@ -73,6 +73,8 @@ def action_consistent(problem: Any) -> list[bool]:
 def action_optimality_ceiling(seeds: list[int]) -> dict[tuple[float, int], list[float]]:
     """Per (observability, goal count): ``1/|C|`` per problem if the true goal is in ``C``.
 
+    (``1/|G|`` where ``C`` is empty: the rule then guesses among all goals.)
+
     ``C`` holds the candidate goals for which every observed action is on a
     shortest path (the domain's BFS distance table), so this is what an
     unbiased scorer of action optimality can reach.
@@ -81,7 +83,10 @@ def action_optimality_ceiling(seeds: list[int]) -> dict[tuple[float, int], list[
     for seed in seeds:
         for problem, key, _ in get_suite(SUITE).sequence(seed=seed):
             consistent = action_consistent(problem)
-            score = 1.0 / sum(consistent) if consistent[key.true_index] else 0.0
+            if not any(consistent):  # noise fits no goal: the rule can only guess
+                score = 1.0 / len(consistent)
+            else:
+                score = 1.0 / sum(consistent) if consistent[key.true_index] else 0.0
             cell = (problem.observability, len(problem.goals))
             ceiling.setdefault(cell, []).append(score)
     return ceiling
