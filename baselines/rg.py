@@ -296,9 +296,7 @@ class RamirezGeffnerRecognizer:
         Raises:
             PlannerError: If the planner fails or times out.
         """
-        obs = tuple(
-            self._observed if observed is None else (canonical_action(a) for a in observed)
-        )
+        obs = tuple(self._observed if observed is None else (canonical_action(a) for a in observed))
         known = self._goal_costs(goal)
         if not obs:
             return known.base_cost, known.base_cost

@@ -112,9 +112,7 @@ def _problem(record: dict[str, Any]) -> dict[str, Any]:
         # step, the guesses it recorded before it failed included, and its last
         # guess is no final one: the aggregates' reading (their online curve
         # gives a crash no credit).
-        "online_accuracy": (
-            sum(g == record["true_index"] for g in guesses) / steps if ok else 0.0
-        ),
+        "online_accuracy": (sum(g == record["true_index"] for g in guesses) / steps if ok else 0.0),
         "converged_at": (
             "" if not ok or (at := converged_at(guesses, record["true_index"])) is None else at
         ),

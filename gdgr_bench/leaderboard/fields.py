@@ -21,7 +21,6 @@ __all__ = [
 ]
 
 
-
 @dataclass(frozen=True)
 class Provenance:
     """Who produced a results file, with what.

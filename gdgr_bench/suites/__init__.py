@@ -462,9 +462,7 @@ def check_suite_spec(spec: SuiteSpec) -> None:
             _check_goals(problem.goals, domain_of(problem.domain, where), f"{prefix}{where}")
 
 
-def _check_same_shapes(
-    first: tuple[str, Domain], other: tuple[str, Domain], prefix: str
-) -> None:
+def _check_same_shapes(first: tuple[str, Domain], other: tuple[str, Domain], prefix: str) -> None:
     """``other``'s domain observes, acts and names goals in ``first``'s shapes.
 
     The observer envs' spaces, the trajectory cache's arrays and a
