@@ -153,7 +153,9 @@ class ObserverEnv(gym.Env):
 
     ## Episode End
     Terminates after the guess that follows the last observed step; that step's
-    ``info`` holds ``true_goal``, ``true_index``, ``correct`` and ``guesses``.
+    ``info`` holds ``true_goal``, ``true_index``, ``correct`` and ``guesses``,
+    and the lengths held back until then because they hint at the goal's
+    distance: ``num_observations`` (the steps shown) and ``trajectory_length``.
 
     ## Arguments
     ``suite`` (id), ``split``, ``observability`` / ``noise`` / ``consecutive``
