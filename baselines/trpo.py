@@ -91,7 +91,9 @@ class TRPOConfig:
     ``maml_trpo`` whose table the paper's follows, the GAE lambda: Meta-AURA
     uses 1.0 (``MAMLConfig.tau``, ``MetaAuraConfig.finetune_tau``), while
     ``gae_lambda`` here keeps 0.95 for DRACO and GC-AURA, a departure from the
-    paper that their shipped memories were trained with.
+    paper that their shipped memories were trained with: at 1.0 DRACO's first
+    two PointMaze goals took 136 iterations to 95% success against 61
+    (docs/results.md, "DRACO and GC-AURA on PointMaze").
     """
 
     batch_episodes: int = 20
