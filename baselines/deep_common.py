@@ -888,6 +888,18 @@ def train_policy(
                 checkpoint.save(trainer.state_dict(), progress)
     finally:
         trainer.close()
+    if summary.stopped == "seconds":
+        # A warning, silent logger or not: where the wall clock stopped it, the
+        # policy depends on how fast this machine ran, not on the seed alone.
+        logging.getLogger(__name__).warning(
+            "%s stopped by its %.0f s wall-clock cap after %d iterations (success %.2f): "
+            "the policy depends on this machine's speed and load; raise the cap "
+            "(max_minutes) for a run that reproduces",
+            label or "training",
+            max_seconds,
+            summary.iterations,
+            summary.success,
+        )
     if logger is not None:
         logger.info(
             "%s done: %d iterations, %d env steps, %.0fs, success %.2f (stopped on %s)",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import subprocess
 import sys
 import textwrap
@@ -126,6 +127,20 @@ def test_a_larger_cap_goes_on_with_the_same_run(tmp_path):
     assert summary.resumed_at == 2 and summary.env_steps == straight_summary.env_steps
     for key, value in straight.policy.state_dict().items():
         assert torch.equal(longer.policy.state_dict()[key], value), key
+
+
+def test_a_training_the_wall_clock_stopped_says_so(caplog):
+    domain = make_domain({"family": "minigrid", "size": 6})
+    trpo = TRPOConfig(batch_episodes=2, num_envs=2, max_episode_steps=20, seed=9)
+
+    def env_fn(log):
+        return EpisodeMonitor(domain.make_env(domain.validate_goal(GOAL)), log)
+
+    with caplog.at_level(logging.WARNING, logger="gdgr_bench.baselines.deep_common"):
+        _, summary = train_policy(env_fn, trpo, 50, max_seconds=0.0, label="draco 4x4")
+    assert summary.stopped == "seconds" and summary.iterations == 1
+    assert "draco 4x4 stopped by its 0 s wall-clock cap after 1 iterations" in caplog.text
+    assert "depends on this machine's speed" in caplog.text
 
 
 def test_another_runs_checkpoint_is_refused_and_kept(tmp_path):
