@@ -245,6 +245,12 @@ def _curve_key(run: dict) -> tuple[str, str, int, float | None, int | None, floa
     )
 
 
+def _first_iterations(run: dict, iterations: int) -> dict:
+    """``run`` cut to its first ``iterations`` fine-tune iterations."""
+    cut = {key: run[key][:iterations] for key in ("returns", "frames", "lengths") if key in run}
+    return {**run, **cut}
+
+
 def reach_iteration(curve: np.ndarray, floor: float, target: float) -> int | None:
     """First 1-based iteration whose value is >= 90% of the way from ``floor`` to ``target``."""
     if target - floor <= 1e-9:  # the curve never rose above the floor: nothing reached
@@ -543,6 +549,9 @@ def main() -> None:
         if _curve_key(r)[3:6] == (shaping, horizon, temperature)
         and _curve_key(r)[6] == (meta_policy if r["arm"] == "meta" else None)
     ]
+    # A stored curve longer than asked is compared over the iterations asked,
+    # so each arm's "final" reward is that of their last five.
+    runs = [_first_iterations(r, args.iterations) for r in runs]
     floor = SETTINGS[family]["floor"]
     if floor is None:  # -1 per step over a whole episode (PointMaze's reward)
         maze = make_domain(SETTINGS[family]["domain"])

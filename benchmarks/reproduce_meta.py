@@ -16,12 +16,12 @@ Runs, through the harness (``gdgr_bench.harness.evaluate``), on
   (about 1 min), and every goal is zero-shot;
 * ``oracle``, the privileged Bayes ceiling (exact actor likelihood).
 
-Prints one table: F1 (macro, final guess) per observability level, the total
-adaptation cost (env steps over init_memory + adapt_domain + adapt_goals +
-update_memory, mean over seeds) and the paper's Meta-AURA values beside
-(MiniGrid 0.90 at 10%, 1.00 at 30%; PointMaze 0.90 at 1%, 1.00 at 3% -- the
-dynamic PointMaze suite observes 3% and 10%, so its paper column is only a
-reference). Results files are written to ``--out`` (journaled: a rerun resumes
+Prints one table: top-1 accuracy and macro F1 (final guess) per
+observability level, the total adaptation cost (env steps of every phase but
+inference, mean over seeds) and, on the paper's two suites, the paper's
+Meta-AURA F-score beside the accuracy (MiniGrid 0.90 at 10%, 1.00 at 30%;
+PointMaze 0.90 at 1%, 1.00 at 3%; the dynamic suites are not the paper's and
+get none). Results files are written to ``--out`` (journaled: a rerun resumes
 or reuses them, and stops with an error naming the difference if they belong to
 a run with other settings) and then submitted to the leaderboard store
 (``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated),
@@ -72,7 +72,10 @@ SUITES = {
 }
 #: The paper's Meta-AURA F-score per observability (Tables 2 and 3): one score
 #: a problem, 1 if its guess is right, so top-1 accuracy is its like.
-PAPER = {"minigrid": {0.1: 0.90, 0.3: 1.00}, "pointmaze": {0.01: 0.90, 0.03: 1.00}}
+PAPER = {
+    "gdgr/minigrid-aura-v0": {0.1: 0.90, 0.3: 1.00},
+    "gdgr/pointmaze-aura-v0": {0.01: 0.90, 0.03: 1.00},
+}
 #: The recognizers compared, in table order.
 ARMS = ("meta-aura", "draco", "gc-aura", "oracle")
 #: ``--until-success``'s window, Meta-AURA's default; DRACO gets the same window
@@ -305,9 +308,9 @@ def main() -> None:
     print(header)
     print("-" * len(header))
     for row in rows:
-        family = get_suite(row["suite"]).spec.family
         for i, (p, f1) in enumerate(row["f1"].items()):
-            paper = PAPER[family].get(p) if row["recognizer"] == "meta-aura" else None
+            on_paper = row["recognizer"] == "meta-aura" and row["suite"] in PAPER
+            paper = PAPER[row["suite"]].get(p) if on_paper else None
             steps = f"{row['env_steps']:11.0f}" if i == 0 else " " * 11
             print(
                 f"{row['suite'] if i == 0 else '':28} {row['recognizer'] if i == 0 else '':10} "
