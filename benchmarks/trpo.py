@@ -3,7 +3,9 @@
 For each env this measures, in one process on one thread:
 
 * raw env steps/s: the env stepped with pre-drawn uniformly random actions,
-  resetting on episode end (the ceiling for collection), best of 3 runs;
+  resetting on episode end (the ceiling for collection), best of 3 runs
+  before the training and 3 after it (the VM runs in slow spells: a ceiling
+  timed in one could read below the collection timed outside it);
 * TRPO collection frames/s: env frames / seconds spent in ``TRPO.collect``;
 * TRPO total frames/s: env frames / seconds of whole iterations (collection,
   GAE, natural-gradient step with line search, critic fit);
@@ -247,8 +249,10 @@ def main() -> None:
     rows = []
     for name in args.envs:
         factory, share = ENVS[name]
-        raw = raw_steps_per_second(factory(), max(100, int(args.raw_steps * share)))
+        raw_steps = max(100, int(args.raw_steps * share))
+        raw = raw_steps_per_second(factory(), raw_steps)
         rates = trpo_rates(factory(), args.iterations, args.num_envs)
+        raw = max(raw, raw_steps_per_second(factory(), raw_steps))
         rows.append((name, raw, rates))
 
     header = (
