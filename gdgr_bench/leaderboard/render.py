@@ -15,6 +15,7 @@ import math
 import re
 from importlib import resources
 
+from gdgr_bench.harness.aggregates import ADAPTATION_PHASES
 from gdgr_bench.harness.metrics import METRIC_NAMES
 from gdgr_bench.leaderboard.scoring import Interval, Row, SuiteBoard
 
@@ -92,8 +93,9 @@ def render_markdown(boards: list[SuiteBoard]) -> str:
         "stratified bootstrap interval (seeds as strata): macro F1 over goals where goals are "
         "grid cells, accuracy (the paper's F-score) where the goal space is continuous and "
         "nearly every goal is a label of its own. Adaptation cost is the mean over seeds of "
-        "the env steps and wall seconds spent in init_memory, adapt_domain, adapt_goals and "
-        "update_memory over the whole sequence; a row that read stored memories (trained "
+        "the env steps and wall seconds spent in every phase but inference "
+        f"({', '.join(ADAPTATION_PHASES)}) over the whole sequence; a row that read stored "
+        "memories (trained "
         "beforehand, such as the shipped ones) says how many, and their training is not in "
         "that cost; a row scored from a predictions file (answers computed outside the "
         "harness, `gdgr-bench score`) has no measured cost and is left off the plot. "
