@@ -160,10 +160,11 @@ def print_table(suite_key: str, rows: dict[str, dict]) -> None:
                 text = cell(tuple(sum(v[i] for v in low) / len(low) for i in (0, 1)))
             line += f"{text + paper_text:>22s}"
         print(line)
-    line = f"{'overall accuracy':22s}" + "".join(
-        f"{r['overall']['accuracy']:>22.2f}" for r in rows.values()
-    )
-    print(line)
+    for metric, name in (("accuracy", "accuracy"), ("f1", "macro F1")):
+        line = f"{'overall ' + name:22s}" + "".join(
+            f"{r['overall'][metric]:>22.2f}" for r in rows.values()
+        )
+        print(line)
     line = f"{'adaptation env steps':22s}" + "".join(
         f"{r['adapt_env_steps']:>22.0f}" for r in rows.values()
     )

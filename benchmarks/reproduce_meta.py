@@ -25,8 +25,8 @@ get none). Results files are written to ``--out`` (journaled: a rerun resumes
 or reuses them, and stops with an error naming the difference if they belong to
 a run with other settings) and then submitted to the leaderboard store
 (``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated),
-replacing the earlier reference row of that suite and recognizer unless that
-row covers more seeds. Only the rows this script makes are submitted: every
+replacing the earlier reference row of that suite and recognizer unless the
+run lacks one of that row's seeds. Only the rows this script makes are submitted: every
 Meta-AURA row, and DRACO, GC-AURA and the oracle on the dynamic suites
 (:func:`owns_row`); on the paper's suites their rows come from
 ``reproduce_continuous.py`` and ``reproduce_minigrid.py``.

@@ -2,8 +2,10 @@
 
 Runs graql, rg, oracle (ceiling), proximity and uniform (floors) on
 ``gdgr/minigrid-aura-v0`` for seeds 0 1 2 through the harness, prints the
-paper's value beside ours (macro F1 per seed, mean ± std) per observability and
-goal count, plus adaptation and inference times, writes the results files into
+paper's F-score beside ours (one score a problem, so top-1 accuracy; mean ±
+sample std over problems) per observability and goal count, then the stricter
+macro F1 over goals (per seed, mean ± std, with no paper column: the paper
+has none), plus adaptation and inference times, writes the results files into
 ``leaderboard/submissions/`` and saves the figures (``gdgr-bench plot``).
 
 It also prints the *action-optimality ceiling* of each cell: the expected
@@ -45,7 +47,7 @@ from gdgr_bench.suites import get_suite  # noqa: E402
 torch.set_num_threads(1)
 SUITE = "gdgr/minigrid-aura-v0"
 RECOGNIZERS = ["graql", "rg", "oracle", "proximity", "uniform"]
-#: Table 2 of the paper: (observability, goal count) -> F1.
+#: Table 2 of the paper: (observability, goal count) -> F-score (top-1 accuracy's like).
 PAPER = {
     "graql": {(0.1, 2): 0.75, (0.1, 3): 0.64, (0.3, 2): 1.00, (0.3, 3): 1.00},
     "rg": {(0.1, 2): 0.67, (0.1, 3): 0.52, (0.3, 2): 0.83, (0.3, 3): 0.77},
@@ -115,11 +117,13 @@ def main() -> None:
     def key(record):
         return (float(record["tags"]["observability"]), int(record["tags"]["goal_count"]))
 
-    def table(title: str, scores: dict[str, dict]) -> None:
+    def table(title: str, scores: dict[str, dict], paper: bool = True) -> None:
+        """One row a cell; the paper's columns beside GRAQL's and R&G's if ``paper``."""
+        beside = PAPER if paper else {}
         cells = sorted(next(iter(scores.values())))
         print(f"\n{title}")
         header = f"{'obs':>4s} {'goals':>5s} | " + " | ".join(
-            f"{n + ' (paper)':>14s} {n:>12s}" if n in PAPER else f"{n:>12s}" for n in RECOGNIZERS
+            f"{n + ' (paper)':>14s} {n:>12s}" if n in beside else f"{n:>12s}" for n in RECOGNIZERS
         )
         print(header)
         print("-" * len(header))
@@ -128,7 +132,7 @@ def main() -> None:
             for name in RECOGNIZERS:
                 ours = mean_std(scores[name][cell])
                 parts.append(
-                    f"{PAPER[name][cell]:>14.2f} {ours:>12s}" if name in PAPER else f"{ours:>12s}"
+                    f"{beside[name][cell]:>14.2f} {ours:>12s}" if name in beside else f"{ours:>12s}"
                 )
             print(f"{cell[0]:4.0%} {cell[1]:5d} | " + " | ".join(parts))
 
@@ -144,6 +148,7 @@ def main() -> None:
     table(
         "Stricter: macro F1 over goals per seed (mean ± std over seeds)",
         {name: f1_per_seed(results, key) for name, results in runs.items()},
+        paper=False,
     )
 
     print("\nCost per recognizer (seeds averaged):")

@@ -20,7 +20,7 @@ def test_a_reference_row_replaces_the_earlier_one_and_keeps_a_wider_one(tmp_path
     (root / "submissions").mkdir(parents=True)
     store = Store(root)
     runs = {}
-    for label, seeds in (("first", (0, 1)), ("again", (0, 1)), ("narrow", (0,))):
+    for label, seeds in (("first", (0, 1)), ("again", (0, 1)), ("narrow", (0,)), ("other", (5,))):
         runs[label] = tmp_path / f"{label}.json"
         evaluate("uniform", TINY, seeds=seeds, out=runs[label], progress=False)
     first = reference.submit_reference(runs["first"], root=root)
@@ -30,8 +30,17 @@ def test_a_reference_row_replaces_the_earlier_one_and_keeps_a_wider_one(tmp_path
     again = reference.submit_reference(runs["again"], root=root)
     assert store.submission_paths() == [again] and again != first
     assert not (store.verifications_dir / first.name).exists()
-    # One over fewer seeds is refused, and the wider row stays.
-    with pytest.raises(SubmissionError, match="the earlier reference row is kept"):
-        reference.submit_reference(runs["narrow"], root=root)
+    # One that lacks a seed of the row is refused, fewer or others, and the row stays.
+    for label in ("narrow", "other"):
+        with pytest.raises(SubmissionError, match="the earlier reference row is kept"):
+            reference.submit_reference(runs[label], root=root)
     assert store.submission_paths() == [again]
     assert Path(again).read_bytes() == runs["again"].read_bytes()
+
+
+def test_mean_std_is_the_papers_sample_std():
+    reference = load_module("benchmarks/_reference.py")
+    # The paper's Table 3: 4 of 10 problems right is 0.40 ± 0.52 (population: 0.49).
+    assert reference.mean_std([1.0] * 4 + [0.0] * 6) == "0.40 ± 0.52"
+    assert reference.mean_std([1.0] * 9 + [0.0]) == "0.90 ± 0.32"
+    assert reference.mean_std([1.0]) == "1.00 ± 0.00" and reference.mean_std([]) == "-"
