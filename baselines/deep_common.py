@@ -893,8 +893,8 @@ def train_policy(
         # policy depends on how fast this machine ran, not on the seed alone.
         logging.getLogger(__name__).warning(
             "%s stopped by its %.0f s wall-clock cap after %d iterations (success %.2f): "
-            "the policy depends on this machine's speed and load; raise the cap "
-            "(max_minutes) for a run that reproduces",
+            "the policy depends on this machine's speed and load; raise the cap (the "
+            "config's max_minutes, or the phase's time budget) for a run that reproduces",
             label or "training",
             max_seconds,
             summary.iterations,
