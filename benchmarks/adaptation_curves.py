@@ -541,6 +541,12 @@ def main() -> None:
         if more.exists():
             seen = {_curve_key(r) for r in runs}
             runs += [r for r in json.loads(more.read_text()) if _curve_key(r) not in seen]
+    unnamed = sum(1 for r in runs if r["arm"] == "meta" and "meta_policy" not in r)
+    if unnamed:
+        print(
+            f"{unnamed} stored meta-arm curves name no meta-policy (recorded before curves "
+            "said which) and are left out: run without --plot-only to make them again"
+        )
     # Curves of another shaping, episode length, init temperature or
     # meta-policy stay in the raw file but are not compared.
     runs = [
