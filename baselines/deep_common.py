@@ -112,7 +112,7 @@ def goal_seed(seed: int, domain_id: str, goal_name: str | None) -> int:
 
 # ---------------------------------------------------------------- memory files
 def memory_stem(domain_id: str, goal_name: str | None) -> str:
-    """File stem of a memory: ``"<family>-<hash>__<goal>"`` (``__gc`` for goal-conditioned).
+    """File stem of a memory: ``"<family>_<hash>__g<goal>"`` (``__gc`` for goal-conditioned).
 
     Characters outside ``[A-Za-z0-9._-]`` become ``_`` (``"0.10,-0.05,0.12"`` ->
     ``"0.10_-0.05_0.12"``), so the stem is a portable file name.

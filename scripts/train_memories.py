@@ -17,8 +17,8 @@ installed with ``pip install -e .`` (see ``_checkout.py``)::
     nohup python3 scripts/train_memories.py --stage all \
         > logs/train_memories.log 2>&1 &
 
-``--minutes-scale 0.01`` shrinks every time cap (a smoke run; GC-AURA PointMaze
-has none: its preset fixes the iterations); existing
+``--minutes-scale 0.01`` shrinks every time cap (a smoke run; GC-AURA on
+PointMaze and on MiniGrid has none: their presets fix the iterations); existing
 memory files of a stage are deleted first unless ``--keep`` is given.
 ``--checkpoint-every N`` saves each training every N iterations
 (``checkpoint_every``), so the same command resumes a killed stage where it
