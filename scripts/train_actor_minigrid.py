@@ -4,15 +4,19 @@ The expert is stochastic: uniform over the actions that start a shortest path
 (BFS over (x, y, direction), walls and lava respected). Data: every state x
 goal of the empty 9x9 room and of random layouts with 0-4 lava tiles (the
 paper's meta-training distribution). Loss: cross-entropy to the expert's
-distribution. Prints held-out accuracy and rollout quality, then saves
-``gdgr_bench/actors/weights/minigrid.pt``.
+distribution. Prints held-out accuracy and rollout quality, then saves the
+weights to ``--out PATH``, or over the shipped
+``gdgr_bench/actors/weights/minigrid.pt`` with ``--write-shipped``.
 
-Run: ``PYTHONPATH=. python3 scripts/train_actor_minigrid.py`` (about a minute on one core).
+Run: ``PYTHONPATH=. python3 scripts/train_actor_minigrid.py --out minigrid.pt``
+(about a minute on one core).
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -20,6 +24,11 @@ import torch
 from gdgr_bench.actors import WEIGHTS_DIR
 from gdgr_bench.actors.minigrid import MiniGridActor, actor_features, evaluate_actor
 from gdgr_bench.domains.minigrid import MiniGridDomain
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _checkout import actor_weights_out  # noqa: E402
+
+OUT = actor_weights_out(WEIGHTS_DIR / "minigrid.pt", __doc__)
 
 SEED = 0
 SIZE = 9
@@ -115,7 +124,5 @@ for domain in test_domains[:3]:
     print(f"lava {domain.lava}: {evaluate_actor(domain, seeds, actor=actor)}")
 
 # ---------------------------------------------------------------- save
-WEIGHTS_DIR.mkdir(parents=True, exist_ok=True)
-path = WEIGHTS_DIR / "minigrid.pt"
-torch.save(actor.weights(), path)
-print(f"saved {path} ({path.stat().st_size} bytes) in {time.perf_counter() - t0:.1f}s total")
+torch.save(actor.weights(), OUT)
+print(f"saved {OUT} ({OUT.stat().st_size} bytes) in {time.perf_counter() - t0:.1f}s total")

@@ -11,13 +11,15 @@ actions say something about its goal without being deterministic.
 Round 0 collects states under the expert with random-action exploration;
 each DAgger round rolls the current learner out (with some uniform noise, as
 the benchmark's noisy actors do) and relabels the visited states with the
-expert. Run from the repository root:
+expert. Run from the repository root, writing to ``--out PATH`` (or over the
+shipped ``gdgr_bench/actors/weights/panda.pt`` with ``--write-shipped``):
 
-    PYTHONPATH=. python3 scripts/train_actor_panda.py
+    PYTHONPATH=. python3 scripts/train_actor_panda.py --out panda.pt
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -27,6 +29,11 @@ import torch
 from gdgr_bench.actors.panda import WEIGHTS_PATH, PandaActor, PandaActorNet, evaluate_actor
 from gdgr_bench.actors.panda import expert_loc as expert
 from gdgr_bench.domains.panda import PandaReachDomain, PandaReachGoalEnv
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _checkout import actor_weights_out  # noqa: E402
+
+OUT = actor_weights_out(Path(WEIGHTS_PATH), __doc__)
 
 SEED = 0
 EXPERT_STD = 0.3  # std of the expert's pre-squash action
@@ -103,10 +110,9 @@ for round_index in range(1, DAGGER_ROUNDS + 1):
 env.close()
 
 state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-Path(WEIGHTS_PATH).parent.mkdir(parents=True, exist_ok=True)
-torch.save(state, WEIGHTS_PATH)
+torch.save(state, OUT)
 scale = net.log_std.exp().tolist()
-print(f"saved {WEIGHTS_PATH} ({WEIGHTS_PATH.stat().st_size} bytes), scale {scale}")
+print(f"saved {OUT} ({OUT.stat().st_size} bytes), scale {scale}")
 print(f"training took {time.perf_counter() - start:.1f} s")
 
 report = evaluate_actor(PandaReachDomain(), n_goals=100, seed=1)

@@ -4,14 +4,16 @@ Reads top to bottom: collect expert rollouts on Four-Rooms and random 6x6-11x11
 mazes (random starts and goals, some uniform-random actions so that off-path states
 are covered), fit the TanhNormal actor by maximum likelihood of the expert's action,
 then run DAgger rounds (roll out the clone, label its states with the expert, refit
-on everything). Writes ``gdgr_bench/actors/weights/pointmaze.pt`` and prints the
-actor's quality on Four-Rooms.
+on everything). Writes the weights to ``--out PATH`` (or over the shipped
+``gdgr_bench/actors/weights/pointmaze.pt`` with ``--write-shipped``) and prints
+the actor's quality on Four-Rooms.
 
-    PYTHONPATH=. python3 scripts/train_actor_pointmaze.py      # about 3 minutes, 1 core
+    PYTHONPATH=. python3 scripts/train_actor_pointmaze.py --out pointmaze.pt   # ~3 min, 1 core
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +29,9 @@ from gdgr_bench.actors.pointmaze import (
     expert_action,
 )
 from gdgr_bench.domains.pointmaze import PointMazeDomain, random_maze
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _checkout import actor_weights_out  # noqa: E402
 
 
 @dataclass
@@ -47,7 +52,7 @@ class Args:
     out: Path = WEIGHTS_PATH
 
 
-args = Args()
+args = Args(out=actor_weights_out(Path(WEIGHTS_PATH), __doc__))
 torch.set_num_threads(1)
 torch.manual_seed(args.seed)
 rng = np.random.default_rng(args.seed)
