@@ -65,3 +65,22 @@ def test_random_priors_never_overwrite_the_shipped_meta_policy(suite, flag, fami
     )
     assert run.returncode == 2 and f"{flag} is an experiment" in run.stderr
     assert weights.read_bytes() == shipped
+
+
+def test_an_actor_script_trains_nothing_unless_told_where_to_write(tmp_path, monkeypatch):
+    guard = _checkout_module()
+    shipped = ROOT / "gdgr_bench" / "actors" / "weights" / "minigrid.pt"
+    monkeypatch.setattr(sys, "argv", ["train_actor_minigrid.py", "--out", str(tmp_path / "a.pt")])
+    assert guard.actor_weights_out(shipped, "Train.") == tmp_path / "a.pt"
+    monkeypatch.setattr(sys, "argv", ["train_actor_minigrid.py", "--write-shipped"])
+    assert guard.actor_weights_out(shipped, "Train.") == shipped.resolve()
+    # Neither: argparse refuses before the script's training code runs.
+    before = shipped.read_bytes()
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "train_actor_minigrid.py")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 2 and "--out --write-shipped is required" in run.stderr
+    assert shipped.read_bytes() == before
