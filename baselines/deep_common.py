@@ -50,6 +50,7 @@ from gdgr_bench.baselines.distances import (
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
 
 from gdgr_bench.core import Goal, ObservationStep, ProblemOutcome
+from gdgr_bench.files import atomic_write
 from gdgr_bench.status import report_status
 
 __all__ = [
@@ -157,8 +158,6 @@ def save_memory(
     Returns:
         The path of the ``.pt`` file.
     """
-    from gdgr_bench.files import atomic_write
-
     folder = Path(directory)
     weights = folder / f"{stem}.pt"
     # Each file whole or not at all; the sidecar last, with the digest of the
@@ -1156,15 +1155,13 @@ class MemoryFiles:
         stem = memory_stem(domain_id, goal_name)
         what = "goal-conditioned policy" if goal_name is None else f"goal {goal_name!r}"
         if self.memory_dir is not None:
-            found = load_memory(self.memory_dir, stem)
+            found = self._load(self.memory_dir, stem, domain_id, goal_name)
             if found is not None:
-                self._check_owner(found[1], self.memory_dir / f"{stem}.pt", domain_id, goal_name)
-                return self._loaded(*found, self.memory_dir, stem)
+                return found
         if self.mode == "shipped":
-            found = load_memory(self.shipped_dir, stem)
+            found = self._load(self.shipped_dir, stem, domain_id, goal_name)
             if found is not None:
-                self._check_owner(found[1], self.shipped_dir / f"{stem}.pt", domain_id, goal_name)
-                return self._loaded(*found, self.shipped_dir, stem)
+                return found
             self._logger.warning(
                 "%s: no shipped memory for %s in %s (%s); training it instead",
                 self.recognizer,
@@ -1174,15 +1171,23 @@ class MemoryFiles:
             )
         return None
 
-    def _check_owner(
-        self, meta: dict[str, Any], weights: Path, domain_id: str, goal_name: str | None
-    ) -> None:
-        """Raise unless the sidecar says the memory is this recognizer's, for this goal.
+    def _load(
+        self, folder: Path, stem: str, domain_id: str, goal_name: str | None
+    ) -> tuple[dict[str, Any], dict[str, Any], str] | None:
+        """``(state, meta, source)`` of ``folder``'s memory ``stem``, checked and recorded.
 
-        DRACO's goal policies and GC-AURA's fine-tuned ones share a file name,
-        and two goal names can share a stem (``a,b`` and ``a_b``): a folder two
-        recognizers write must not hand one the other's policy.
+        Raises:
+            ValueError: If the memory is another recognizer's, domain's or
+                goal's (DRACO's goal policies and GC-AURA's fine-tuned ones
+                share a file name, and two goal names can share a stem, ``a,b``
+                and ``a_b``: a folder two recognizers write must not hand one
+                the other's policy).
         """
+        found = load_memory(folder, stem)
+        if found is None:
+            return None
+        state, meta = found
+        weights = folder / f"{stem}.pt"
         owner = meta.get("recognizer")
         if owner is not None and owner != self.recognizer:
             raise ValueError(
@@ -1195,10 +1200,6 @@ class MemoryFiles:
                     f"{weights} holds the memory of {key} {meta[key]!r}, not {wanted!r} "
                     "(another name that maps to the same file)"
                 )
-
-    def _loaded(
-        self, state: dict[str, Any], meta: dict[str, Any], folder: Path, stem: str
-    ) -> tuple[dict[str, Any], dict[str, Any], str]:
         source = memory_source(self.recognizer, folder, stem)
         self.loaded.append(loaded_file(source, meta))
         return state, meta, source
