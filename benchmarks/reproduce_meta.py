@@ -59,9 +59,8 @@ from gdgr_bench.baselines.meta_aura import MEMORY_DIR, MetaAuraConfig, load_memo
 from gdgr_bench.baselines.trpo import TRPOConfig  # noqa: E402
 
 from gdgr_bench.harness import evaluate  # noqa: E402
-from gdgr_bench.harness.aggregates import ADAPTATION_PHASES, guess_label  # noqa: E402
+from gdgr_bench.harness.aggregates import ADAPTATION_PHASES, point_scores  # noqa: E402
 from gdgr_bench.harness.compare import compare_results  # noqa: E402
-from gdgr_bench.harness.metrics import macro_prf  # noqa: E402
 from gdgr_bench.suites import get_suite  # noqa: E402
 
 SUITES = {
@@ -86,22 +85,14 @@ SUCCESS_WINDOW = MetaAuraConfig().finetune_success_window
 def scores_by_observability(records: list[dict]) -> dict[float, tuple[float, float]]:
     """Top-1 accuracy and macro F1 of the final guesses per observability level.
 
-    A failed problem counts wrong, against its true goal's recall alone (the
-    harness's rule: no guess is no goal's false positive).
+    The harness's point values (:func:`point_scores`) of each level's records:
+    a failed problem counts wrong, against its true goal's recall alone.
     """
-    levels: dict[float, tuple[list[str], list[str | None]]] = {}
+    levels: dict[float, list[dict]] = {}
     for r in records:
-        p = float(r["tags"]["observability"])
-        levels.setdefault(p, ([], []))
-        levels[p][0].append(r["true_goal"])
-        levels[p][1].append(guess_label(r))
-    return {
-        p: (
-            sum(g == t for t, g in zip(true, guesses, strict=True)) / len(true),
-            macro_prf(true, guesses)[2],
-        )
-        for p, (true, guesses) in sorted(levels.items())
-    }
+        levels.setdefault(float(r["tags"]["observability"]), []).append(r)
+    scores = {p: point_scores(rows)["overall"] for p, rows in sorted(levels.items())}
+    return {p: (block["accuracy"], block["f1"]) for p, block in scores.items()}
 
 
 def total_env_steps(aggregates: dict) -> float:
