@@ -219,9 +219,12 @@ def run_curve(
     }
 
 
-def fine_tune_horizon(memory_dir: Path, family: str) -> int | None:
-    """Episode cut of both arms: the meta-training's, as Meta-AURA fine-tunes (``None``: the env's)."""
-    meta = load_memory(memory_dir, SETTINGS[family]["domain"]["family"])[1]
+def fine_tune_horizon(meta: dict) -> int | None:
+    """Episode cut of both arms: the meta-training's, as Meta-AURA fine-tunes (``None``: the env's).
+
+    Args:
+        meta: The meta-policy's sidecar (:func:`load_memory`).
+    """
     maml = MAMLConfig.from_dict(meta["maml_config"])
     return finetune_config(MetaAuraConfig(), maml, seed=0).max_episode_steps
 
@@ -498,10 +501,9 @@ def main() -> None:
     shaping = args.reward_shaping
     if shaping is None:
         shaping = preset.reward_shaping
-    horizon = fine_tune_horizon(Path(args.memory_dir), family)
-    meta_policy = load_memory(Path(args.memory_dir), SETTINGS[family]["domain"]["family"])[1].get(
-        "sha256"
-    )
+    _, sidecar = load_memory(Path(args.memory_dir), SETTINGS[family]["domain"]["family"])
+    horizon = fine_tune_horizon(sidecar)
+    meta_policy = sidecar.get("sha256")
     temperature = args.init_temperature
     if temperature is None:
         temperature = preset.finetune_init_temperature
@@ -552,8 +554,8 @@ def main() -> None:
     runs = [
         r
         for r in runs
-        if _curve_key(r)[3:6] == (shaping, horizon, temperature)
-        and _curve_key(r)[6] == (meta_policy if r["arm"] == "meta" else None)
+        if _curve_key(r)[3:]
+        == (shaping, horizon, temperature, meta_policy if r["arm"] == "meta" else None)
     ]
     # A stored curve longer than asked is compared over the iterations asked,
     # so each arm's "final" reward is that of their last five.
