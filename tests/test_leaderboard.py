@@ -466,7 +466,8 @@ def test_verify_replays_under_the_submissions_floating_point_settings(
     monkeypatch.delenv("MKL_CBWR", raising=False)
     monkeypatch.setenv("OPENBLAS_CORETYPE", "Haswell")
     doc = json.loads(real["uniform"].read_text())
-    assert doc["hardware"]["numerics"]["env"]["OPENBLAS_CORETYPE"] is None
+    # A submission made without it, whatever the machine running the tests sets.
+    doc["hardware"]["numerics"]["env"]["OPENBLAS_CORETYPE"] = None
     doc["hardware"]["numerics"]["env"]["MKL_CBWR"] = "COMPATIBLE"
     report = verify_submission(doc, sample=2)
     assert report["verified"]
