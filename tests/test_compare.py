@@ -124,6 +124,12 @@ def test_bad_input_is_named(files, tmp_path):
     other["suite"]["id"] = "gdgr/minigrid-aura-v0"
     with pytest.raises(ValueError, match="other suites"):
         compare_results(files["uniform"], other)
+    other_actor = json.loads(files["uniform"].read_text())
+    other_actor["suite"]["actor"] = "another-actor"
+    with pytest.raises(ValueError, match="observed other actors: '[0-9a-f]{16}' and 'another"):
+        compare_results(files["uniform"], other_actor)
+    del other_actor["suite"]["actor"]  # older files do not record it: compared as before
+    assert compare_results(files["uniform"], other_actor) is not None
     disjoint = json.loads(files["uniform"].read_text())
     for record in disjoint["records"]:
         record["seed"] += 100

@@ -599,6 +599,16 @@ def test_resume_refuses_a_different_run(tmp_path):
         evaluate("uniform", TINY, out=out, resume=True, progress=False)
 
 
+def test_resume_refuses_another_actors_run(tmp_path):
+    out = tmp_path / "r.json"
+    evaluate("uniform", TINY, out=out, progress=False)
+    data = load_results(out)
+    data["suite"]["actor"] = "another-actor"  # the same suite spec, other trajectories
+    out.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="different run: actor is 'another-actor'"):
+        evaluate("uniform", TINY, out=out, resume=True, progress=False)
+
+
 @pytest.fixture(scope="module")
 def uniform_file(tmp_path_factory):
     out = tmp_path_factory.mktemp("res") / "uniform.json"
@@ -647,6 +657,17 @@ def test_tampered_record_and_schema_errors(uniform_file):
     data = load_results(uniform_file)
     data["suite"]["content_hash"] = "0" * 16
     assert any(e.startswith("suite.content_hash") for e in validate_results(data))
+    data = load_results(uniform_file)
+    assert data["suite"]["actor"] == get_suite(data["suite"]["id"]).actor_fingerprint
+    data["suite"]["actor"] = "another-actor"  # the same spec, other trajectories
+    assert [e for e in validate_results(data) if e.startswith("suite.actor")] == [
+        f"suite.actor: the records were observed from actor 'another-actor', but the "
+        f"installed suite {data['suite']['id']!r} rolls its trajectories out with "
+        f"{get_suite(data['suite']['id']).actor_fingerprint!r}: other observations, so not "
+        "the installed suite's problems"
+    ]
+    del data["suite"]["actor"]  # a file made before the field was recorded
+    assert validate_results(data) == []
     data = load_results(uniform_file)
     data["records"] = []  # the aggregates could not even be recomputed
     assert (

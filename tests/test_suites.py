@@ -31,6 +31,17 @@ STANDARD_HASHES = {
 }
 
 
+# What rolled out the trajectories of every row above: a suite's content hash
+# does not cover the shipped actor weights, so new weights are a new suite
+# version (v1), not these suites with other observations.
+SHIPPED_ACTOR = "51cdc9ef38dd6906"
+
+
+def test_the_shipped_actors_are_the_ones_the_rows_observed() -> None:
+    for suite_id in STANDARD_HASHES:
+        assert get_suite(suite_id).actor_fingerprint == SHIPPED_ACTOR, suite_id
+
+
 def test_content_hashes_are_stable() -> None:
     import hashlib
     import json

@@ -230,6 +230,12 @@ def _pair_records(
                 f"the files are of other {what}: {suite_a.get(key)!r} and {suite_b.get(key)!r}; "
                 "a paired comparison needs the same problems"
             )
+    actors = suite_a.get("actor"), suite_b.get("actor")
+    if None not in actors and actors[0] != actors[1]:  # older files do not record it
+        raise ValueError(
+            f"the files observed other actors: {actors[0]!r} and {actors[1]!r}; a paired "
+            "comparison needs the same trajectories"
+        )
     by_key = {(r["seed"], r["index"]): r for r in b.records}
     first, second = [], []
     for record in a.records:

@@ -725,6 +725,7 @@ def run_key_of(results: Results) -> dict[str, Any]:
     return {
         "suite_id": data["suite"]["id"],
         "suite_hash": data["suite"]["content_hash"],
+        "actor": data["suite"].get("actor"),  # absent from files made before it was recorded
         "split": data["suite"]["split"],
         "seeds": data["seeds"],
         "recognizer": {

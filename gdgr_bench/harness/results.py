@@ -269,6 +269,7 @@ def run_key(
     return {
         "suite_id": suite.suite_id,
         "suite_hash": suite.content_hash,
+        "actor": suite.actor_fingerprint,
         "split": split,
         "seeds": [int(s) for s in seeds],
         "recognizer": {
@@ -308,7 +309,13 @@ def build_meta(
         "format": FORMAT,
         "schema_version": SCHEMA_VERSION,
         "package": dict(package) if package is not None else package_info(),
-        "suite": {"id": suite.suite_id, "content_hash": suite.content_hash, "split": split},
+        "suite": {
+            "id": suite.suite_id,
+            "content_hash": suite.content_hash,
+            "split": split,
+            # The spec's hash does not cover what rolled the trajectories out.
+            "actor": key["actor"],
+        },
         "recognizer": {
             **key["recognizer"],
             "view": str(getattr(recognizer, "view", "")),
@@ -839,6 +846,16 @@ def validate_results(
                     f"installed suite {suite.suite_id!r} ({suite.content_hash!r})"
                 )
                 suite = None  # another suite's problems: nothing to check the records against
+            elif "actor" in data["suite"] and data["suite"]["actor"] != suite.actor_fingerprint:
+                # Files from before the field was recorded lack it (the shipped actor
+                # weights have not changed since the package's first commit).
+                errors.append(
+                    f"suite.actor: the records were observed from actor "
+                    f"{data['suite']['actor']!r}, but the installed suite {suite.suite_id!r} "
+                    f"rolls its trajectories out with {suite.actor_fingerprint!r}: other "
+                    "observations, so not the installed suite's problems"
+                )
+                suite = None
     seeds = data["seeds"]
     if "merged_from" in data:
         part_seeds = [s for part in data["merged_from"] for s in part["seeds"]]
