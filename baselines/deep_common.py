@@ -48,6 +48,7 @@ from gdgr_bench.baselines.distances import (
     wasserstein_l1,
 )
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
+from gdgr_bench.baselines.wall_clock import warn_wall_clock_stop
 
 from gdgr_bench.core import Goal, ObservationStep, ProblemOutcome
 from gdgr_bench.files import atomic_write
@@ -888,16 +889,13 @@ def train_policy(
     finally:
         trainer.close()
     if summary.stopped == "seconds":
-        # A warning, silent logger or not: where the wall clock stopped it, the
-        # policy depends on how fast this machine ran, not on the seed alone.
-        logging.getLogger(__name__).warning(
-            "%s stopped by its %.0f s wall-clock cap after %d iterations (success %.2f): "
-            "the policy depends on this machine's speed and load; raise the cap (the "
-            "config's max_minutes, or the phase's time budget) for a run that reproduces",
+        assert max_seconds is not None
+        warn_wall_clock_stop(
+            logging.getLogger(__name__),
             label or "training",
             max_seconds,
-            summary.iterations,
-            summary.success,
+            f"{summary.iterations} iterations (success {summary.success:.2f})",
+            "the config's max_minutes, or the phase's time budget",
         )
     if logger is not None:
         logger.info(

@@ -70,6 +70,7 @@ alone supports (``benchmarks/reproduce_minigrid.py`` prints that ceiling,
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 import zlib
@@ -79,6 +80,7 @@ from typing import Any, Literal
 
 import numpy as np
 from gdgr_bench.baselines.distances import kl_divergence
+from gdgr_bench.baselines.wall_clock import warn_wall_clock_stop
 
 from gdgr_bench.core import Budget, Goal, ObservationStep, ProblemOutcome
 
@@ -227,6 +229,13 @@ def q_learning(
             randoms = rng.integers(num_actions, size=block).tolist()
             ties = rng.random(block).tolist()
         if seconds is not None and step % 1000 == 0 and time.perf_counter() - start > seconds:
+            warn_wall_clock_stop(
+                logging.getLogger(__name__),
+                "Q-learning",
+                seconds,
+                f"{taken} of {steps} env steps",
+                "GoalsAdaptation's time budget",
+            )
             break
         eps = eps0 + (eps1 - eps0) * min(1.0, step / decay)
         row = q[state]

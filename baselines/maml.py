@@ -39,6 +39,7 @@ Determinism: task draws, per-task seeds and collection all derive from
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Callable
@@ -49,6 +50,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig, conjugate_gradient
+from gdgr_bench.baselines.wall_clock import warn_wall_clock_stop
 from tensordict import TensorDict
 from torch import nn
 from torch.func import functional_call
@@ -576,9 +578,17 @@ class MAMLTRPO:
         n = self.config.iterations if iterations is None else int(iterations)
         if n < 0:
             raise ValueError(f"iterations must be >= 0, got {n}")
-        start, frames0, out = time.perf_counter(), self.total_frames, []
+        start, frames0 = time.perf_counter(), self.total_frames
+        out: list[dict[str, float]] = []
         for _ in range(n):
             if seconds is not None and time.perf_counter() - start >= seconds:
+                warn_wall_clock_stop(
+                    logging.getLogger(__name__),
+                    "MAML meta-training",
+                    seconds,
+                    f"{len(out)} of {n} meta-iterations",
+                    "meta_seconds, or InitMemory's time budget",
+                )
                 break
             if env_steps is not None and self.total_frames - frames0 >= env_steps:
                 break

@@ -63,6 +63,7 @@ from gdgr_bench.baselines.deep_common import load_memory as load_memory_file
 from gdgr_bench.baselines.deep_common import save_memory as save_memory_file
 from gdgr_bench.baselines.maml import MAMLTRPO, MAMLConfig
 from gdgr_bench.baselines.trpo import TRPO, TRPOConfig
+from gdgr_bench.baselines.wall_clock import warn_wall_clock_stop
 
 from gdgr_bench.core import Budget, Goal, ObservationStep
 from gdgr_bench.domains.minigrid import random_lava_domains
@@ -1031,6 +1032,13 @@ class MetaAuraRecognizer(DistanceInference):
             if env_steps is not None and trainer.total_frames >= env_steps:
                 break
             if seconds is not None and time.perf_counter() - start >= seconds:
+                warn_wall_clock_stop(
+                    _LOG,
+                    f"meta-aura fine-tune of {key[1]}",
+                    seconds,
+                    f"{len(history)} of {cfg.iterations} iterations",
+                    "GoalsAdaptation's time budget",
+                )
                 break
             before = len(successes)
             stats = trainer.train_iteration()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import pytest
 
@@ -43,6 +45,16 @@ def test_protocol_attributes():
     assert isinstance(rec, Recognizer)
     assert (rec.name, rec.view, rec.privileged) == ("graql", "symbolic", False)
     assert GRAQLRecognizer(seed=3).config.seed == 3
+
+
+def test_a_table_the_wall_clock_stopped_says_so(caplog):
+    rec = GRAQLRecognizer(GRAQLConfig(env_steps=STEPS))
+    domain = MiniGridDomain()
+    rec.adapt_domain(domain, Budget())
+    with caplog.at_level(logging.WARNING, logger="gdgr_bench.baselines.graql"):
+        rec.adapt_goals([EAST], Budget(seconds=1e-9))
+    assert domain.env_steps == 0
+    assert f"Q-learning stopped by its 0 s wall-clock cap after 0 of {STEPS} env" in caplog.text
 
 
 def test_ranks_true_goal_first():

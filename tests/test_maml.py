@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 
 import numpy as np
 import pytest
@@ -113,6 +114,13 @@ def test_same_seed_same_meta_iteration_bit_for_bit():
     assert runs[0][0] == runs[1][0]
     for key, value in runs[0][1].items():
         assert torch.equal(value, runs[1][1][key])
+
+
+def test_meta_training_the_wall_clock_stopped_says_so(caplog):
+    maml = MAMLTRPO(task_fn_for(tiny_domains()), tiny_config())
+    with caplog.at_level(logging.WARNING, logger="gdgr_bench.baselines.maml"):
+        assert maml.train(iterations=3, seconds=0.0) == []
+    assert "MAML meta-training stopped by its 0 s wall-clock cap after 0 of 3" in caplog.text
 
 
 def test_meta_policy_loads_into_trpo_policy():

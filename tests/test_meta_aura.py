@@ -9,6 +9,7 @@ the lava -- a behaviour a fresh policy must still find.
 from __future__ import annotations
 
 import json
+import logging
 import warnings
 from dataclasses import replace
 
@@ -394,6 +395,21 @@ def test_finetune_stops_on_success_like_draco(trained, tmp_path):
         MetaAuraConfig(finetune_success_target=0.0)
     with pytest.raises(ValueError, match="finetune_success_window"):
         MetaAuraConfig(finetune_success_window=0)
+
+
+def test_a_fine_tune_the_wall_clock_stopped_says_so(trained, tmp_path, caplog):
+    trained.save_meta_policy(tmp_path)
+    rec = MetaAuraRecognizer(replace(CONFIG, memory="shipped", memory_dir=str(tmp_path)))
+    rec.init_memory(PRIOR, Budget())
+    rec.adapt_domain(HELD_OUT, Budget())
+    with caplog.at_level(logging.WARNING, logger="gdgr_bench.baselines.meta_aura"):
+        rec.adapt_goals((HELD_OUT.validate_goal("5x1"),), Budget(seconds=1e-9))
+    assert rec.finetune_histories[(HELD_OUT.domain_id, "5x1")] == []
+    assert (
+        "meta-aura fine-tune of 5x1 stopped by its 0 s wall-clock cap after 0 of 2 iterations"
+        in caplog.text
+    )
+    assert "depends on this machine's speed and load" in caplog.text
 
 
 def test_continuous_domain_uses_wasserstein():
