@@ -12,7 +12,13 @@ For each env this measures, in one process on one thread:
 * collect share: the part of those seconds spent collecting (what is left is
   the update: whether collection is the bottleneck);
 * f/call and call us: frames a policy call serves during collection (the
-  running episodes), and microseconds a call takes (forward pass and draw).
+  running episodes), and microseconds a call takes (forward pass and draw);
+* free x raw: what collection would reach with a policy that costs nothing.
+  After the training, one batch is collected again from the same reset
+  seeds, with the policy call replaced by a replay of the actions it drew
+  there (best of 3): the same episodes, the same frames, only the env steps
+  and the collector's own bookkeeping. A row whose free x raw is below the
+  target cannot meet it by any speed-up of the policy call.
 
 The envs: CartPole-v1 and PointMaze_UMaze-v3 (plain Gymnasium ids), and the
 goal envs the recognizers train in, ``domain.make_env(goal)`` of gdgr_bench's
@@ -39,13 +45,14 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import importlib.util
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -130,6 +137,7 @@ def trpo_rates(make_env: EnvFn, iterations: int, num_envs: int) -> dict[str, flo
 
     trainer._sample = timed_draw  # type: ignore[method-assign]
     history = trainer.train(iterations)
+    free_fps = _replayed_collect_fps(trainer, draw)
     trainer.close()
     frames = sum(h["frames"] for h in history)
     collect = sum(h["collect_seconds"] for h in history)
@@ -142,7 +150,40 @@ def trpo_rates(make_env: EnvFn, iterations: int, num_envs: int) -> dict[str, flo
         "frames_per_call": frames / calls["n"],
         "call_us": calls["seconds"] / calls["n"] * 1e6,
         "last_return": history[-1]["mean_return"],
+        "free_fps": free_fps,
     }
+
+
+def _next_of(replay: Iterator[np.ndarray], x: torch.Tensor) -> np.ndarray:
+    return next(replay)
+
+
+def _replayed_collect_fps(trainer: TRPO, draw: Callable[[torch.Tensor], np.ndarray]) -> float:
+    """Frames/s of ``trainer.collect`` with the policy's draws replayed at no cost.
+
+    Collects one batch with ``draw`` (the policy) and records its actions,
+    then collects again from the same reset seeds (the trainer's generator is
+    rewound) with a call that hands back those actions in order: the same
+    episodes, without a forward pass or a draw. Best of 3 replays.
+    """
+    rng_state = trainer._np_rng.bit_generator.state
+    drawn: list[np.ndarray] = []
+
+    def recording(x: torch.Tensor) -> np.ndarray:
+        drawn.append(draw(x))
+        return drawn[-1]
+
+    trainer._sample = recording  # type: ignore[method-assign]
+    trainer.collect()
+    best = 0.0
+    for _ in range(3):
+        trainer._sample = functools.partial(_next_of, iter(drawn))  # type: ignore[method-assign]
+        trainer._np_rng.bit_generator.state = rng_state
+        t0 = time.perf_counter()
+        batch, _, _ = trainer.collect()
+        best = max(best, batch.batch_size[0] / (time.perf_counter() - t0))
+    trainer._sample = draw  # type: ignore[method-assign]
+    return best
 
 
 def trainer_at_revision(rev: str) -> ModuleType:
@@ -258,7 +299,7 @@ def main() -> None:
     header = (
         f"{'env':<20} {'raw steps/s':>12} {'collect f/s':>12} {'x raw':>6} "
         f"{'total f/s':>10} {'x raw':>6} {'collect share':>13} {'f/call':>6} {'call us':>7} "
-        f"{'frames':>7} {'last return':>12}"
+        f"{'frames':>7} {'last return':>12} {'free x raw':>10}"
     )
     print(
         f"TRPO, {args.iterations} iterations x 20 episodes, {args.num_envs} env copies, "
@@ -272,7 +313,8 @@ def main() -> None:
             f"{name:<20} {raw:>12.0f} {r['collect_fps']:>12.0f} {ratio:>6.2f} "
             f"{r['total_fps']:>10.0f} {r['total_fps'] / raw:>6.2f} {r['collect_share']:>13.2f} "
             f"{r['frames_per_call']:>6.1f} {r['call_us']:>7.0f} {int(r['frames']):>7d} "
-            f"{r['last_return']:>12.2f}  {'PASS' if ratio >= 0.5 else 'FAIL'} (collect >= 0.5x raw)"
+            f"{r['last_return']:>12.2f} {r['free_fps'] / raw:>10.2f}  "
+            f"{'PASS' if ratio >= 0.5 else 'FAIL'} (collect >= 0.5x raw)"
         )
 
 

@@ -21,6 +21,8 @@ def test_the_table_says_what_a_frame_pays_for(monkeypatch, capsys):
     share, frames_per_call, call_us = float(row[6]), float(row[7]), float(row[8])
     assert 0 < share < 1 and 1 <= frames_per_call <= 20 and call_us > 0
     assert row[-5] in {"PASS", "FAIL"}
+    # A free policy's collection, on the same episodes, is faster than the policy's.
+    assert "free x raw" in lines[1] and float(row[-6]) > float(row[3]) > 0
 
 
 def test_against_head_trains_the_same_weights(capsys):
