@@ -27,6 +27,7 @@
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import logging
 import math
@@ -209,7 +210,8 @@ def load_memory(
     blob = weights.read_bytes()
     if hashlib.sha256(blob).hexdigest() != meta["sha256"]:
         raise ValueError(f"{weights} does not match the SHA-256 recorded in {sidecar.name}")
-    state = torch.load(weights, map_location="cpu", weights_only=True)
+    # From the bytes just checked: reading the file again could load other ones.
+    state = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
     return state, meta
 
 
