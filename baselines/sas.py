@@ -37,8 +37,24 @@ __all__ = ["SASTask", "compile_observations_sas", "operator_name"]
 
 
 def operator_name(grounded_action: str) -> str:
-    """The SAS+ operator name of a grounded PDDL action: ``(a x y)`` -> ``a x y``."""
-    return " ".join(grounded_action.strip().lstrip("(").rstrip(")").lower().split())
+    """The SAS+ operator name of a grounded PDDL action: ``(a x y)`` -> ``a x y``.
+
+    Lower case, with single spaces; the parentheses are optional, as in a
+    SAS+ file's operator names.
+
+    Raises:
+        ValueError: If it is not one action, ``(name arg ...)``: an empty
+            one, unbalanced parentheses or nested ones.
+    """
+    text = grounded_action.strip()
+    inner = text[1:-1] if text.startswith("(") and text.endswith(")") else text
+    words = inner.lower().split()
+    if not words or "(" in inner or ")" in inner:
+        raise ValueError(
+            f"{grounded_action!r} is not a grounded PDDL action, '(name arg ...)' with "
+            "one pair of parentheses"
+        )
+    return " ".join(words)
 
 
 @dataclass

@@ -12,11 +12,15 @@ from gdgr_bench.domains.minigrid_pddl import compile_observations, ground_observ
 try:
     from gdgr_bench.baselines import planner
     from gdgr_bench.baselines.rg import RamirezGeffnerRecognizer, RGConfig
-    from gdgr_bench.baselines.sas import SASTask, compile_observations_sas
+    from gdgr_bench.baselines.sas import SASTask, compile_observations_sas, operator_name
 except ImportError:  # source checkout, package not installed
     from baselines import planner  # type: ignore[no-redef]
     from baselines.rg import RamirezGeffnerRecognizer, RGConfig  # type: ignore[no-redef]
-    from baselines.sas import SASTask, compile_observations_sas  # type: ignore[no-redef]
+    from baselines.sas import (  # type: ignore[no-redef]
+        SASTask,
+        compile_observations_sas,
+        operator_name,
+    )
 
 
 def observed_sequences(domain, goals, count, seed):
@@ -37,6 +41,14 @@ def observed_sequences(domain, goals, count, seed):
         ]
         out.append([g for g in grounded if g is not None])
     return [o for o in out if o]
+
+
+def test_an_operator_name_is_one_well_formed_action():
+    assert operator_name("(MOVE-FORWARD  c1x1\tc2x1 east)") == "move-forward c1x1 c2x1 east"
+    assert operator_name("turn-left c1x1") == "turn-left c1x1"  # a SAS+ file's spelling
+    for bad in ("(a b))", "((a b))", "(a (b))", "(a b", "a b)", "()", "  "):
+        with pytest.raises(ValueError, match="is not a grounded PDDL action"):
+            operator_name(bad)
 
 
 def test_sas_compilation_gives_the_pddl_compilations_costs():
