@@ -1,8 +1,9 @@
-"""The built wheel: what a ``pip install gdgr-bench`` user gets.
+"""The built wheel and sdist: what a ``pip install gdgr-bench`` user gets.
 
 The editable install the tests run on reads every file from the checkout, so
 a shipped memory or actor missing from ``[tool.setuptools.package-data]``
-would pass every other test and still be absent from the wheel.
+would pass every other test and still be absent from the wheel. The sdist is
+the source release: every tracked file, so its tests run (``MANIFEST.in``).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import importlib.metadata
 import shutil
 import subprocess
 import sys
+import tarfile
 import zipfile
 from pathlib import Path
 
@@ -42,16 +44,37 @@ def _build_wheel(source: Path, out: Path) -> Path:
     return wheel
 
 
-def test_the_wheel_holds_every_tracked_package_file_and_nothing_else(tmp_path):
+def _copy_of_the_checkout(tmp_path: Path) -> tuple[Path, list[str]]:
+    """A copy of the tracked files, and their names: what a clean checkout holds.
+
+    Built from there, the build's own by-products stay out of this checkout.
+    """
     if not (ROOT / ".git").exists():
-        pytest.skip("needs a git checkout: the wheel is compared with the tracked files")
-    # Build from a copy of the tracked files: what a clean checkout holds, and
-    # the build's own by-products stay out of this one.
+        pytest.skip("needs a git checkout: the build is compared with the tracked files")
     source = tmp_path / "source"
     tracked = _tracked_files()
     for name in tracked:
         (source / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(ROOT / name, source / name)
+    return source, tracked
+
+
+def test_the_sdist_holds_every_tracked_file(tmp_path):
+    source, tracked = _copy_of_the_checkout(tmp_path)
+    out = tmp_path / "dist"
+    build = "import sys; from setuptools import build_meta; build_meta.build_sdist(sys.argv[1])"
+    subprocess.run(
+        [sys.executable, "-c", build, str(out)], cwd=source, check=True, capture_output=True
+    )
+    (sdist,) = out.glob("gdgr_bench-*.tar.gz")
+    with tarfile.open(sdist) as archive:
+        names = {name.split("/", 1)[1] for name in archive.getnames() if "/" in name}
+    missing = sorted(set(tracked) - names)
+    assert not missing, f"tracked files missing from the sdist: {missing}"
+
+
+def test_the_wheel_holds_every_tracked_package_file_and_nothing_else(tmp_path):
+    source, tracked = _copy_of_the_checkout(tmp_path)
     wheel = _build_wheel(source, tmp_path / "dist")
 
     with zipfile.ZipFile(wheel) as archive:
