@@ -669,6 +669,13 @@ def test_tampered_record_and_schema_errors(uniform_file):
     del data["suite"]["actor"]  # a file made before the field was recorded
     assert validate_results(data) == []
     data = load_results(uniform_file)
+    data["records"][1]["index"] = float(data["records"][1]["index"])  # JSON Schema's integer
+    data["hardware"]["torch_threads"] = 1.0
+    assert validate_results(data) == [
+        "hardware.torch_threads: 1.0 is not an integer (a float)",
+        "records[1].index: 1.0 is not an integer (a float)",
+    ]
+    data = load_results(uniform_file)
     data["records"] = []  # the aggregates could not even be recomputed
     assert (
         validate_results(data)

@@ -782,13 +782,13 @@ def schema_errors(data: Any) -> list[str]:
     takes seconds (most of a leaderboard build). Only an invalid document, or
     one holding a value the Rust side cannot take (a NaN), goes through
     jsonschema, whose messages are the ones reported. A test holds the two to
-    the same verdict on valid and broken files.
+    the same verdict on valid and broken files. Then :func:`_float_integer_errors`.
     """
     fast = _fast_schema_check()
     if fast is not None:
         try:
             if fast(data):
-                return []
+                return _float_integer_errors(data)
         except Exception:  # noqa: BLE001 - jsonschema decides what the Rust side cannot read
             pass
     return [
@@ -796,7 +796,78 @@ def schema_errors(data: Any) -> list[str]:
         for err in sorted(
             _schema_validator().iter_errors(data), key=lambda e: list(map(str, e.path))
         )
-    ]
+    ] + _float_integer_errors(data)
+
+
+def _float_integer_errors(data: Any) -> list[str]:
+    """Where ``data`` holds a float, such as ``1.0``, that the schema types as an integer.
+
+    JSON Schema counts ``1.0`` as an integer, but every reader of a results
+    file takes a seed, an index or a count as a Python ``int``: ``1.0`` there
+    would pass the schema and fail later with a ``TypeError``. Walks only the
+    parts of the schema that hold an integer somewhere.
+    """
+    schema = results_schema()
+    errors: list[str] = []
+    holds: dict[int, bool] = {}  # id of a schema node -> _holds_integers, per record
+
+    def descend(node: Any) -> bool:
+        if id(node) not in holds:
+            holds[id(node)] = _holds_integers(schema, node)
+        return holds[id(node)]
+
+    def walk(value: Any, node: Any, path: list[Any]) -> None:
+        node = _resolved(schema, node)
+        if not isinstance(node, dict):
+            return
+        kind = node.get("type")
+        kinds = kind if isinstance(kind, list) else [kind]
+        if isinstance(value, float) and "integer" in kinds and "number" not in kinds:
+            errors.append(f"{_json_path(path)}: {value!r} is not an integer (a float)")
+            return
+        for branch in node.get("oneOf", ()):
+            walk(value, branch, path)
+        if isinstance(value, dict):
+            properties = node.get("properties", {})
+            others = node.get("additionalProperties")
+            for key, item in value.items():
+                sub = properties.get(key, others)
+                if descend(sub):
+                    walk(item, sub, [*path, key])
+        elif isinstance(value, list) and descend(node.get("items")):
+            for i, item in enumerate(value):
+                walk(item, node["items"], [*path, i])
+
+    walk(data, schema, [])
+    return errors
+
+
+def _resolved(schema: dict[str, Any], node: Any) -> Any:
+    """``node``, or what its ``$ref`` (a pointer into ``schema``, ``#/a/b``) names."""
+    ref = node.get("$ref") if isinstance(node, dict) else None
+    if not isinstance(ref, str):
+        return node
+    target: Any = schema
+    for part in ref.removeprefix("#/").split("/"):
+        target = target[part]
+    return target
+
+
+def _holds_integers(schema: dict[str, Any], node: Any, seen: frozenset[str] = frozenset()) -> bool:
+    """Whether a schema node types anything under it as an integer."""
+    if isinstance(node, dict):
+        ref = node.get("$ref")
+        if isinstance(ref, str):
+            return ref not in seen and _holds_integers(
+                schema, _resolved(schema, node), seen | {ref}
+            )
+        kind = node.get("type")
+        if kind == "integer" or (isinstance(kind, list) and "integer" in kind):
+            return True
+        return any(_holds_integers(schema, v, seen) for v in node.values())
+    if isinstance(node, list):
+        return any(_holds_integers(schema, v, seen) for v in node)
+    return False
 
 
 def validate_results(
