@@ -98,6 +98,16 @@ def test_sequence_deterministic_and_cached() -> None:
     assert suite.content_hash == get_suite("gdgr/minigrid-tiny-v0").content_hash
 
 
+def test_the_domains_handed_out_did_not_roll_out_the_true_goals() -> None:
+    # The rollouts cache each true goal's policy in the domain that made them: a
+    # handle holding them would say the answer (and a cached sequence would not).
+    for use_cache in (False, True):
+        sequence = get_suite("gdgr/minigrid-tiny-v0").sequence(seed=5, use_cache=use_cache)
+        for problem in sequence.problems:
+            assert problem.domain._policy_cache == problem.domain._dist_cache == {}, use_cache
+            assert problem.domain._rollout_env is None, use_cache
+
+
 def test_a_seed_is_its_value_whatever_its_integer_type() -> None:
     suite = get_suite("gdgr/minigrid-tiny-v0")
     plain = suite.sequence(seed=5, use_cache=False)

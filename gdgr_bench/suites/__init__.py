@@ -214,7 +214,9 @@ class Suite:
         path = cache_path(self.suite_id, content_hash, f"{split}-{variant:x}", seed)
         arrays = load_arrays(path, stamp) if use_cache else None
         if arrays is None:
-            arrays = _generate(specs, seed, domains, progress)
+            # Domains of their own: a domain that rolled out the true goals keeps
+            # their policies cached, and the ones handed out must not know them.
+            arrays = _generate(specs, seed, _DomainPool(), progress)
             if use_cache:
                 save_arrays(path, arrays, stamp)
         problems, keys = _decode(specs, arrays, domains)
