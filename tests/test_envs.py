@@ -74,7 +74,7 @@ def test_rgb_array_frames_star_the_true_goal_only_once_the_episode_ends(env_id: 
         ObserverEnv(render_mode="video")  # (gym.make wraps "human" around rgb_array)
 
 
-def test_ansi_counts_the_observations_shown() -> None:
+def test_ansi_counts_the_observations_shown_and_their_total_at_the_end() -> None:
     env = gym.make("GDGR-MiniGrid-v0", render_mode="ansi")
     env.reset(seed=0)
     lines = [env.render()]
@@ -86,7 +86,8 @@ def test_ansi_counts_the_observations_shown() -> None:
     n = final["num_observations"]
     counts = [line.split(" obs ", 1)[1].split(" ", 1)[0] for line in lines]
     shown = [min(k, n - 1) + 1 for k in range(len(lines))]  # the last stays shown at the end
-    assert counts == [f"{k}/{n}" for k in shown]
+    # The total only once the problem ended: how many steps are left hints at the goal.
+    assert counts == [str(k) for k in shown[:-1]] + [f"{n}/{n}"]
 
 
 def test_an_id_refuses_a_suite_of_another_family() -> None:
