@@ -263,6 +263,10 @@ def test_a_row_without_every_problem_of_the_ceiling_is_shown_unranked(real):
     assert all(by_name[k].unranked is None for k in ("uniform", "proximity", "oracle"))
     md = render_markdown([board])
     assert "| – | lucky (unranked: holds " in md
+    # Without the ceiling nothing says which problems a ranked row must hold.
+    (alone,) = build_boards([r for r in board.rows if r.kind != "ceiling"])
+    assert {r.rank for r in alone.rows} == {None}
+    assert all(r.unranked.startswith("unranked: the suite has no ceiling row") for r in alone.rows)
 
 
 def test_a_row_says_which_stored_memories_it_read(synthetic, store, tmp_path):
@@ -274,7 +278,12 @@ def test_a_row_says_which_stored_memories_it_read(synthetic, store, tmp_path):
     (board,) = build(store).boards
     (row,) = board.rows
     assert row.provenance.stored_files == tuple((f["name"], f["sha256"]) for f in files)
-    assert "| 1 | graql · 2 stored memories read |" in (store.root / "LEADERBOARD.md").read_text()
+    # Alone on the board, with no ceiling row: shown, not ranked.
+    assert (
+        "| – | graql (unranked: the suite has no ceiling row (oracle) yet, whose "
+        in (store.root / "LEADERBOARD.md").read_text()
+    )
+    assert "· 2 stored memories read |" in (store.root / "LEADERBOARD.md").read_text()
     page = (store.root / "site" / "index.html").read_text()
     assert '<span class="tag">2 stored memories read</span>' in page
     assert f"shipped:graql/g1 (SHA-256 {11:064x})" in page
@@ -415,6 +424,9 @@ def test_verify_agrees_with_honest_and_catches_forged(real, store, tmp_path):
     assert validate_results(doc) == []
     report = verify_submission(doc, sample=8)
     assert not report["verified"] and report["agreement"] < 1.0 and report["mismatches"]
+    # No agreement needed is not no agreement at all: a row none reproduces fails.
+    lax = verify_submission(doc, sample=8, min_agreement=0.0)
+    assert lax["agreed"] == 0 and not lax["verified"]
 
     board = build(store).boards[0]
     assert {r.provenance.recognizer: r.status for r in board.rows} == {"uniform": "verified"}
@@ -488,6 +500,67 @@ def test_verify_replays_under_the_submissions_floating_point_settings(
     monkeypatch.setenv("MKL_CBWR", "COMPATIBLE")
     monkeypatch.delenv("OPENBLAS_CORETYPE")
     assert verify_submission(doc, sample=2)["rerun_matched_settings"] == {}
+
+
+def test_a_report_no_rerun_could_write_is_refused_and_the_row_self_reported(real, store):
+    sub = store.submit(real["uniform"])
+    n = len(sub.doc["records"])
+    report = store.verifications_dir / f"{sub.name}.json"
+    report.parent.mkdir(exist_ok=True)
+    for forged, error in (
+        ({"verified": "false"}, "verified: 'false' is not true or false"),
+        ({"verified": True, "sampled": "12"}, "sampled: '12' is not a whole number"),
+        ({"verified": True, "sampled": n + 1}, f"sampled: {n + 1} problems of a submission"),
+        ({"verified": True, "sampled": 4, "agreed": 5}, "agreed: 5 of 4 sampled"),
+        ({"verified": True, "sampled": 4, "agreed": 0}, "none of the problems rerun agrees"),
+        ({"verified": True, "record_count": n - 1}, f"the submission holds {n}"),
+    ):
+        report.write_text(json.dumps({"content_hash": sub.content_hash, **forged}))
+        result = build(store)
+        assert any(error in message for message in result.rejected), result.rejected
+        assert [r.status for r in result.boards[0].rows] == ["self-reported"]
+    # A real report is recorded over the forged one.
+    assert store.record_verification(sub, verify_submission(sub.doc, sample=2)) is not None
+    assert build(store).rejected == []
+
+
+def test_a_registered_name_or_the_replayed_flag_is_only_its_own(real, store):
+    doc = json.loads(real["uniform"].read_text())
+    doc["recognizer"]["target"] = "mypkg.fake:Perfect"  # would stand as the board's floor
+    assert check_document(doc) == [
+        "recognizer.name: 'uniform' is a registered recognizer's name, but this file ran "
+        "'mypkg.fake:Perfect'; give your recognizer a name of its own"
+    ]
+    doc = json.loads(real["oracle"].read_text())
+    doc["recognizer"]["replayed"] = True  # its cost would read "not measured"
+    (error,) = check_document(doc)
+    assert error.startswith("recognizer.replayed: true, but this file ran 'oracle', not the")
+
+
+def test_validate_checks_a_stored_file_in_place_and_a_replacement(real, store, tmp_path):
+    sub = store.submit(real["uniform"])
+    assert store.check(sub.path)[2] == sub.content_hash  # not its own duplicate
+    rerun = tmp_path / "rerun.json"
+    evaluate("uniform", TINY, seeds=(0, 1), out=rerun, progress=False)
+    with pytest.raises(SubmissionError, match="one row per recognizer and suite"):
+        store.check(rerun)
+    args = ["validate", str(sub.path), str(rerun), "--root", str(store.root), "--replace"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert result.output.count(": valid (uniform on gdgr/minigrid-tiny-v0") == 2
+
+
+def test_a_file_no_check_can_read_is_refused_alone(real, store):
+    doc = json.loads(real["proximity"].read_text())
+    doc["hardware"]["cpu_model"] = "\ud800"  # a lone surrogate: no UTF-8 text
+    bad = store.submissions_dir / "gdgr-minigrid-tiny-v0__proximity__000000000000.json"
+    bad.write_text(json.dumps(doc))  # escaped as \ud800, as JSON allows
+    with pytest.raises(SubmissionError, match="lone UTF-16 surrogate"):
+        store.check(bad)
+    store.submit(real["uniform"])
+    good, refused = store.load_all()  # the other files are still checked
+    assert [s.doc["recognizer"]["name"] for s in good] == ["uniform"]
+    assert len(refused) == 1 and "lone UTF-16 surrogate" in str(refused[0])
 
 
 def test_a_report_that_fails_is_not_written_over_one_that_verified(real, store):

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from gdgr_bench.leaderboard.render import render_html, render_markdown
 from gdgr_bench.leaderboard.scoring import SuiteBoard, build_boards, score_submission
-from gdgr_bench.leaderboard.store import Store, atomic_write
+from gdgr_bench.leaderboard.store import Store, SubmissionError, atomic_write
 
 __all__ = ["BuildResult", "build", "render", "work_steps"]
 
@@ -48,7 +48,12 @@ def render(
     count(len(bad))
     rows = []
     for s in submissions:
-        rows.append(score_submission(s.name, s.doc, s.content_hash, store.verification(s)))
+        try:
+            report = store.verification(s)
+        except SubmissionError as exc:  # the row stands, self-reported; the report is refused
+            bad.append(exc)
+            report = None
+        rows.append(score_submission(s.name, s.doc, s.content_hash, report))
         count(1)
     boards = build_boards(rows)
     rejected = [str(e) for e in bad]

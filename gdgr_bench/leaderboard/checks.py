@@ -117,7 +117,8 @@ def parse_submission(raw: bytes, source: str = "submission") -> dict[str, Any]:
 
     Raises:
         SubmissionError: If the file is too large, not UTF-8, not strict JSON
-            (NaN, duplicate keys, excessive nesting) or not a JSON object.
+            (NaN, duplicate keys, excessive nesting), not a JSON object, or
+            holds a string that is no text (a lone surrogate escape).
     """
     if len(raw) > MAX_BYTES:
         raise SubmissionError(
@@ -141,6 +142,13 @@ def parse_submission(raw: bytes, source: str = "submission") -> dict[str, Any]:
         raise SubmissionError(source, [f"(root): invalid JSON: {exc}"]) from None
     if not isinstance(doc, dict):
         raise SubmissionError(source, [f"(root): expected a JSON object, got {type(doc).__name__}"])
+    try:  # what content_hash encodes: JSON's \ud800 escapes decode to no UTF-8 text
+        json.dumps(doc, ensure_ascii=False).encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise SubmissionError(
+            source,
+            [f"(root): a string holds a lone UTF-16 surrogate ({exc.object[exc.start]!r})"],
+        ) from None
     return doc
 
 
@@ -343,6 +351,37 @@ def _privileged_errors(doc: dict[str, Any]) -> list[str]:
     return []
 
 
+def _name_errors(doc: dict[str, Any]) -> list[str]:
+    """A registered recognizer's name is only its own; ``replayed`` only a predictions replay's.
+
+    The board keeps one row per name and shows the ``uniform`` and
+    ``proximity`` rows as its floors: a user's class under a registered name
+    would take the reference row's place (``submit --replace``), and a floor
+    forged so would set the page's reference. A replayed row's cost reads
+    "not measured": a run of anything but the replay of a predictions file
+    must not hide its cost under the flag.
+    """
+    from gdgr_bench.datasets.predictions import PredictionsReplay
+    from gdgr_bench.recognizers import RECOGNIZERS, registered_target
+
+    meta = doc.get("recognizer")
+    if not isinstance(meta, dict) or not isinstance(meta.get("name"), str):
+        return []  # the schema names what is missing
+    name, errors = meta["name"], []
+    if name in RECOGNIZERS and registered_target(meta) is None:
+        errors.append(
+            f"recognizer.name: {name!r} is a registered recognizer's name, but this file "
+            f"ran {meta.get('target')!r}; give your recognizer a name of its own"
+        )
+    replay = f"{PredictionsReplay.__module__}:{PredictionsReplay.__name__}"
+    if meta.get("replayed") and meta.get("target") != replay:
+        errors.append(
+            f"recognizer.replayed: true, but this file ran {meta.get('target')!r}, not the "
+            f"replay of a predictions file ({replay}): its cost was measured"
+        )
+    return errors
+
+
 def _check_uncached(doc: dict[str, Any]) -> list[str]:
     from gdgr_bench.harness.results import validate_results
 
@@ -351,6 +390,7 @@ def _check_uncached(doc: dict[str, Any]) -> list[str]:
     errors += _released_suite_errors(doc)
     errors += _split_errors(doc)
     errors += _privileged_errors(doc)
+    errors += _name_errors(doc)
     errors += validate_results(doc, check_suite=True)
     # Provenance checks repeat what the schema already says for missing fields;
     # keep only those about fields the harness did not complain about.

@@ -50,8 +50,18 @@ def validate(
         typer.Argument(help="Results files to check (default: every stored submission)."),
     ] = None,
     root: RootOption = None,
+    replace: Annotated[
+        bool,
+        typer.Option(
+            help="Check the files as `submit --replace` would: a stored row of the same "
+            "recognizer name and suite is the one they replace."
+        ),
+    ] = False,
 ) -> None:
-    """Check results files as submit would, without storing anything."""
+    """Check results files as submit would, without storing anything.
+
+    A stored submission checked in place is valid if it still passes.
+    """
     store = _store(root)
     if not files:
         good, bad = store.load_all()
@@ -64,7 +74,7 @@ def validate(
     failed = 0
     for path in files:
         try:
-            _, doc, digest = store.check(path)
+            _, doc, digest = store.check(path, replace=replace)
         except SubmissionError as exc:
             typer.echo(str(exc), err=True)
             failed += 1

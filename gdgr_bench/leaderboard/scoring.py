@@ -285,13 +285,22 @@ def _rank(rows: list[Row]) -> list[Row]:
         return (-r.score.point, -r.score.low, r.name)
 
     others = sorted((r for r in rows if r.kind != "ceiling" and r.unranked is None), key=by_score)
-    left_out = sorted((r for r in rows if r.kind != "ceiling" and r.unranked), key=by_score)
+    left_out = [
+        replace(r, rank=None)
+        for r in sorted((r for r in rows if r.kind != "ceiling" and r.unranked), key=by_score)
+    ]
     ranked: list[Row] = []
     for i, row in enumerate(others):
         same = ranked and ranked[-1].score.point == row.score.point
         rank = ranked[-1].rank if same else i + 1
         ranked.append(replace(row, rank=rank))
     return ceilings + ranked + left_out
+
+
+#: Why no row of a suite without a ceiling row is ranked (see :func:`_coverage`).
+_NO_CEILING = (
+    "unranked: the suite has no ceiling row (oracle) yet, whose problems a ranked row must hold"
+)
 
 
 def _problem_keys(recs: Sequence[Record]) -> dict[tuple[int, int], tuple[tuple[str, ...], int]]:
@@ -361,7 +370,8 @@ def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
     """Group scored rows by suite (id and hash), rank each group, pair each row with the ceiling.
 
     Where a suite has a ceiling, a row that lacks some of its problems is
-    shown but not ranked (:func:`_coverage`).
+    shown but not ranked (:func:`_coverage`). Where it has none, no row is
+    ranked: nothing says which problems a ranked row must hold.
     """
     groups: dict[tuple[str, str], list[Row]] = {}
     for row in rows:
@@ -382,5 +392,7 @@ def build_boards(rows: Sequence[Row]) -> list[SuiteBoard]:
                 )
                 for row in group
             ]
+        else:
+            group = [replace(row, unranked=_NO_CEILING) for row in group]
         boards.append(SuiteBoard(suite_id, suite_hash, tuple(levels), tuple(_rank(group))))
     return boards

@@ -129,6 +129,41 @@ def _same_row_error(doc: dict[str, Any], stored: Path) -> str:
     )
 
 
+def report_errors(report: dict[str, Any], record_count: int) -> list[str]:
+    """What is wrong with a verification report of a submission of ``record_count`` records.
+
+    ``verified`` must be a bool, and the counts the page shows whole numbers
+    that a rerun of that submission could give: ``1 <= sampled <=
+    record_count``, ``0 <= agreed <= sampled``, at least one agreeing where it
+    says verified. ``record_count``, where recorded, must be the submission's.
+    """
+    errors = []
+    if not isinstance(report.get("verified"), bool):
+        errors.append(f"verified: {report.get('verified')!r} is not true or false")
+    counts = {}
+    for key in ("sampled", "agreed", "record_count"):
+        if key not in report:
+            continue
+        value = report[key]
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            errors.append(f"{key}: {value!r} is not a whole number")
+        else:
+            counts[key] = value
+    if counts.get("record_count", record_count) != record_count:
+        errors.append(
+            f"record_count: {counts['record_count']}, the submission holds {record_count}"
+        )
+    sampled = counts.get("sampled")
+    if sampled is not None and not 1 <= sampled <= record_count:
+        errors.append(f"sampled: {sampled} problems of a submission of {record_count}")
+    agreed = counts.get("agreed")
+    if agreed is not None and sampled is not None and agreed > sampled:
+        errors.append(f"agreed: {agreed} of {sampled} sampled")
+    if report.get("verified") is True and agreed == 0:
+        errors.append("verified: true, but none of the problems rerun agrees")
+    return errors
+
+
 class Store:
     """A leaderboard root directory.
 
@@ -179,6 +214,12 @@ class Store:
                     raise SubmissionError(source, errors)
             except SubmissionError as exc:
                 bad.append(SubmissionError(source, exc.errors))
+            except Exception as exc:  # noqa: BLE001 - a check's own bug stays this file's
+                bad.append(
+                    SubmissionError(
+                        source, [f"(root): cannot be checked: {type(exc).__name__}: {exc}"]
+                    )
+                )
             else:
                 good.append(Submission(path.stem, path, doc, content_hash(doc)))
             if advance is not None:
@@ -218,8 +259,16 @@ class Store:
             return Submission(stored.stem, stored, doc, digest, stored=True)
         return Submission(stable_name(doc, digest), Path(path), doc, digest, stored=False)
 
-    def check(self, path: Path) -> tuple[bytes, dict[str, Any], str]:
-        """Validate a results file for submission without storing it.
+    def check(self, path: Path, *, replace: bool = False) -> tuple[bytes, dict[str, Any], str]:
+        """Validate a results file as :meth:`submit` would, without storing it.
+
+        A stored submission checked in place is not its own duplicate, nor a
+        second file of its own row.
+
+        Args:
+            path: The results file.
+            replace: As :meth:`submit`'s: a stored submission of the same row
+                is the one it would replace, not a reason to refuse it.
 
         Returns:
             Its bytes, parsed document and content hash.
@@ -227,15 +276,18 @@ class Store:
         Raises:
             SubmissionError: With every problem found (field paths included),
                 if an identical submission is already stored, or if a stored
-                submission makes the same row (see :meth:`submit`).
+                submission makes the same row (unless ``replace``).
         """
-        raw, doc, digest, _ = self._check(Path(path), replace=False)
+        raw, doc, digest, _ = self._check(Path(path), replace=replace, in_place=True)
         return raw, doc, digest
 
     def _check(
-        self, path: Path, *, replace: bool
+        self, path: Path, *, replace: bool, in_place: bool = False
     ) -> tuple[bytes, dict[str, Any], str, Path | None]:
-        """:meth:`check`, and the stored file of the same row (refused unless ``replace``)."""
+        """:meth:`check`, and the stored file of the same row (refused unless ``replace``).
+
+        ``in_place``: the file itself, where it is stored, is skipped.
+        """
         raw, doc = read_submission(path)
         errors = check_document(doc)
         if errors:
@@ -243,8 +295,11 @@ class Store:
         digest = content_hash(doc)
         key = _row_key(doc)
         same_row: Path | None = None
+        itself = path.resolve() if in_place else None
         # One pass over the stored files for both: each is parsed once.
         for stored_path, stored in self._stored():
+            if stored_path.resolve() == itself:
+                continue
             if content_hash(stored) == digest:
                 raise SubmissionError(
                     str(path),
@@ -300,7 +355,13 @@ class Store:
         return Submission(name, target, doc, digest, stored=True, replaced=same_row)
 
     def verification(self, submission: Submission) -> dict[str, Any] | None:
-        """The recorded verification of a submission, if it matches its content hash."""
+        """The recorded verification of a submission, if it matches its content hash.
+
+        Raises:
+            SubmissionError: If the report of this very submission says what no
+                rerun could (see :func:`report_errors`): it is a file anyone
+                can write, and the page reads it.
+        """
         path = self.verifications_dir / f"{submission.name}.json"
         if not path.is_file():
             return None
@@ -310,6 +371,9 @@ class Store:
             return None
         if not isinstance(record, dict) or record.get("content_hash") != submission.content_hash:
             return None
+        errors = report_errors(record, len(submission.doc["records"]))
+        if errors:
+            raise SubmissionError(str(path.relative_to(self.root)), errors)
         return record
 
     def record_verification(
@@ -324,7 +388,10 @@ class Store:
         Returns:
             The report's path, or ``None`` where the stored report was kept.
         """
-        kept = self.verification(submission)
+        try:
+            kept = self.verification(submission)
+        except SubmissionError:  # a report no rerun could write is no report to keep
+            kept = None
         if kept is not None and kept.get("verified") and not report["verified"] and not replace:
             return None
         path = self.verifications_dir / f"{submission.name}.json"

@@ -357,7 +357,8 @@ def verify_submission(
     if rerun_numerics is not None:
         hardware["numerics"] = rerun_numerics
     return {
-        "verified": bool(chosen) and agreement >= min_agreement,
+        # At least one agreeing: --min-agreement 0 must not verify a row none reproduces.
+        "verified": agreed > 0 and agreement >= min_agreement,
         "agreement": agreement,
         "agreed": agreed,
         "sampled": len(chosen),
