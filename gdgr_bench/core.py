@@ -235,7 +235,8 @@ def validate_posterior(posterior: Any, num_goals: int) -> np.ndarray:
         raise ValueError("posterior is None, not a vector of probabilities")
     try:
         array = np.asarray(posterior, dtype=np.float64)
-    except (TypeError, ValueError, RuntimeError) as exc:  # RuntimeError: a tensor with grad
+    # RuntimeError: a tensor with grad; OverflowError: an integer past float64's range.
+    except (TypeError, ValueError, RuntimeError, OverflowError) as exc:
         raise ValueError(f"posterior is not a numeric vector: {exc}") from None
     if array.ndim != 1:
         raise ValueError(

@@ -272,6 +272,17 @@ def test_predictions_that_cannot_be_scored_are_refused_with_every_reason(tmp_pat
     spaced = _predictions(problems, name="my recognizer")
     with pytest.raises(PredictionsError, match="'my recognizer' is not a plain name"):
         load_predictions(_write(path, spaced))
+    impostor = _predictions(problems, name="uniform")  # a floor of every board
+    with pytest.raises(PredictionsError, match="'uniform' is a registered recognizer's"):
+        load_predictions(_write(path, impostor))
+    for split in (["test"], "", False):  # a split is a name; none given is the default
+        with pytest.raises(PredictionsError, match=r"split: .* is not a split's name"):
+            load_predictions(_write(path, _predictions(problems) | {"split": split}))
+    n = len(first.goals)
+    for odd in (["0.5"] * n, [True] + [False] * (n - 1), [10**400] + [0] * (n - 1)):
+        strings = _predictions([{"seed": 0, "index": 0, "posterior": odd}])
+        with pytest.raises(PredictionsError, match=r"problems\[0\]\.posterior: .*not a"):
+            load_predictions(_write(path, strings))
     with pytest.raises(PredictionsError, match="not a readable JSON file"):
         load_predictions(tmp_path / "missing.json")
     text = json.dumps(_predictions(problems))  # two answers to one key: which one counts?

@@ -138,6 +138,11 @@ def _vector(value: Any, goals: Sequence[str], where: str, found: list[str]) -> l
     if not isinstance(value, list):
         found.append(f"{where}: expected a list in goal order or {{goal name: probability}}")
         return None
+    # JSON numbers only, as the schema says: numpy would read "0.5" and true as numbers.
+    odd = [v for v in value if isinstance(v, bool) or not isinstance(v, int | float)]
+    if odd:
+        found.append(f"{where}: {odd[0]!r} is not a number (goals {list(goals)})")
+        return None
     try:  # the harness's own check of a recognizer's posterior
         return validate_posterior(value, len(goals)).tolist()
     except ValueError as exc:
@@ -189,6 +194,8 @@ def _online(
 
 def _header(doc: dict[str, Any], found: list[str]) -> tuple[str, str, Any, list[Any]]:
     """The file's recognizer name, suite id, suite hash and answers, or reasons in ``found``."""
+    from gdgr_bench.recognizers import RECOGNIZERS
+
     if doc.get("format") != PREDICTIONS_FORMAT:
         found.append(f"format: expected {PREDICTIONS_FORMAT!r}, got {doc.get('format')!r}")
     recognizer = doc.get("recognizer")
@@ -197,8 +204,13 @@ def _header(doc: dict[str, Any], found: list[str]) -> tuple[str, str, Any, list[
         found.append("recognizer.name: the name to show for these answers is missing")
         name = ""
     elif not NAME_PATTERN.match(name):
-        # The leaderboard's rule, checked here so that a row is not refused later.
+        # The leaderboard's rules, checked here so that a row is not refused later.
         found.append(f"recognizer.name: {not_a_plain_name(name)}")
+    elif name in RECOGNIZERS:
+        found.append(
+            f"recognizer.name: {name!r} is a registered recognizer's; answers computed "
+            f"elsewhere need a name of their own (e.g. {name + '-outside'!r})"
+        )
     suite_doc = doc.get("suite")
     suite_doc = suite_doc if isinstance(suite_doc, dict) else {}
     suite_id = suite_doc.get("id")
@@ -294,8 +306,10 @@ def load_predictions(
             f"actor: {actor!r} is not the actor this package rolls {suite_id} out with "
             f"({suite.actor_fingerprint!r}): the answers are to other trajectories"
         )
-    split = doc.get("split") or suite.spec.default_split
-    if split not in suite.spec.splits:
+    split = doc.get("split", suite.spec.default_split)
+    if not isinstance(split, str) or not split:
+        found.append(f"split: {split!r} is not a split's name (a non-empty string)")
+    elif split not in suite.spec.splits:
         found.append(f"split: {suite_id} has no split {split!r}; its splits: {suite.split_names}")
     answers, seeds = _keyed(entries, found)
     if found:
