@@ -197,7 +197,9 @@ def test_a_long_phase_says_where_it_is_in_the_bar():
     goals = statuses[0][2].split()[1]
     assert bar.tasks[0].description == "seed 0 problem 0: adapt_goals"
     assert bar.tasks[0].fields["status"] == f"learning {goals} goals"
-    run.handle(messages[first + 1])  # the next phase: the line goes
+    following = messages.index(next(m for m in messages[first:] if m[0] == "phase"), first)
+    for message in messages[first + 1 : following + 1]:  # the phase's cost, the next phase
+        run.handle(message)  # the line goes with the next phase
     assert bar.tasks[0].fields["status"] == ""
     report_status("nobody listens")  # outside a run: a no-op
 
@@ -461,8 +463,79 @@ def test_faults_are_recorded_and_the_run_finishes(tmp_path):
     # no problem index in the message: one wording per kind, so the run's
     # summary groups the time-outs of many problems on one line
     assert results.records[3]["failure"]["message"].startswith("ran past problem_timeout=4 s")
+    # Its cost: the phases that ended as the process metered them, the one it was
+    # killed in with the wall seconds the parent saw (the process's meters are gone).
+    killed = results.records[3]["phases"]
+    phase = results.records[3]["failure"]["phase"]
+    assert killed[phase]["wall_s"] >= 4.0 and killed[phase]["env_steps"] == 0
+    assert "reset_problem" in killed and phase != "reset_problem"
     assert results.aggregates["n_failed"] == 3
     assert validate_results(tmp_path / "f.json") == []
+
+
+class SlowWhenAsked(UniformRecognizer):
+    """``uniform``, but every problem hangs while ``GDGR_TEST_HANG`` is set (children see it)."""
+
+    name = "slow-when-asked"
+
+    def reset_problem(self) -> None:
+        super().reset_problem()
+        if os.environ.get("GDGR_TEST_HANG"):
+            time.sleep(600)
+
+
+def test_a_resume_whose_replay_fails_stops_and_keeps_the_journal(tmp_path, monkeypatch):
+    # Replaying finished problems rebuilds the recognizer's memory; where one
+    # fails, the next problems would run with another memory than the run's.
+    out = tmp_path / "r.json"
+    finished = evaluate(SlowWhenAsked, TINY, seeds=(0,), out=out, progress=False)
+    out.unlink()
+    header = {"type": "header", "run_key": run_key_of(finished), "package": package_info()}
+    kept = [{"type": "record", "record": r} for r in finished.records[:2]]
+    journal_path(out).write_text("".join(json.dumps(line) + "\n" for line in [header, *kept]))
+    before = journal_path(out).read_text()
+    monkeypatch.setenv("GDGR_TEST_HANG", "1")
+    with pytest.raises(RuntimeError, match="seed 0: replaying problem 0 to restore the recogn"):
+        evaluate(SlowWhenAsked, TINY, (0,), out=out, resume=True, problem_timeout=2, progress=False)
+    assert journal_path(out).read_text().startswith(before)  # nothing finished is lost
+    monkeypatch.delenv("GDGR_TEST_HANG")
+    resumed = evaluate(
+        SlowWhenAsked, TINY, (0,), out=out, resume=True, problem_timeout=60, progress=False
+    )
+    assert resumed.comparable()["records"] == finished.comparable()["records"]
+
+
+class ExitsOnce(UniformRecognizer):
+    """``uniform`` that calls ``sys.exit(0)`` in its second problem, and keeps an inf state."""
+
+    name = "exits-once"
+
+    def __init__(self, config=None, seed: int = 0) -> None:
+        super().__init__(config, seed)
+        self.problems = 0
+
+    def reset_problem(self) -> None:
+        super().reset_problem()
+        self.problems += 1
+
+    def observe(self, step) -> None:
+        if self.problems == 2:
+            sys.exit(0)
+
+    def get_state(self):
+        return {"problems": self.problems, "bound": float("inf")}  # no JSON for the journal
+
+    def set_state(self, state) -> None:
+        self.problems = state["problems"]
+
+
+def test_sys_exit_fails_its_problem_and_an_unsavable_state_is_replayed(tmp_path):
+    results = evaluate(ExitsOnce, TINY, seeds=(0,), out=tmp_path / "x.json", progress=False)
+    kinds = [(r["status"], (r["failure"] or {}).get("message", "")[:16]) for r in results.records]
+    assert kinds == [("ok", ""), ("failed", "at observation 1"), ("ok", ""), ("ok", "")]
+    assert "SystemExit: 0" in results.records[1]["failure"]["message"]
+    # The journal took no inf state (the run would have stopped): a resume replays.
+    assert validate_results(tmp_path / "x.json") == []
 
 
 def test_dying_process_is_a_crash_record():
@@ -668,6 +741,9 @@ def test_tampered_record_and_schema_errors(uniform_file):
     ]
     del data["suite"]["actor"]  # a file made before the field was recorded
     assert validate_results(data) == []
+    data = load_results(uniform_file)
+    data["records"][0]["failure"] = {"phase": "inference", "kind": "exception", "message": "x"}
+    assert validate_results(data)[0].startswith("records[0].failure: {'phase': 'inference'")
     data = load_results(uniform_file)
     data["records"][1]["index"] = float(data["records"][1]["index"])  # JSON Schema's integer
     data["hardware"]["torch_threads"] = 1.0

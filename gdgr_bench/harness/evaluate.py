@@ -73,7 +73,7 @@ import numpy as np
 
 from gdgr_bench.domains import register_domain, user_domain_classes
 from gdgr_bench.harness.aggregates import compute_aggregates
-from gdgr_bench.harness.loop import SeedRunner, failed_record
+from gdgr_bench.harness.loop import SeedRunner, failed_record, killed_phases
 from gdgr_bench.harness.numerics import torch_threads
 from gdgr_bench.harness.results import (
     Results,
@@ -341,6 +341,10 @@ class _Run:
         self.records: dict[tuple[int, int], dict[str, Any]] = {}
         self.states: dict[int, dict[int, dict[str, Any]]] = {}
         self.current: dict[int, tuple[int, float, dict[str, Any], str]] = {}
+        # Of each seed's running problem: the costs of its ended phases, and
+        # when its running phase began (what a killed problem's record keeps).
+        self.costs: dict[int, dict[str, dict[str, Any]]] = {}
+        self.phase_began: dict[int, float] = {}
         self.progress = progress
         self.task_id = task_id
 
@@ -349,13 +353,18 @@ class _Run:
         if kind == "start":
             _, _, index, replay, stub = msg
             self.current[seed] = (index, time.monotonic(), stub, "start")
+            self.costs[seed] = {}
             self._show(seed, index, "replay" if replay else "start")
         elif kind == "phase":
             index, phase = msg[2], msg[3]
             if seed in self.current:
                 i, t0, stub, _ = self.current[seed]
                 self.current[seed] = (i, t0, stub, phase)
+            self.phase_began[seed] = time.monotonic()
             self._show(seed, index, phase)
+        elif kind == "cost":
+            _, _, _, phase, cost = msg
+            self.costs.setdefault(seed, {})[phase] = cost
         elif kind == "status":
             self._show_status(seed, msg[2])
         elif kind == "record":
@@ -822,9 +831,19 @@ def _run_children(
                 f"seed {seed}: the recognizer process died before its first problem "
                 f"(exit code {worker.process.exitcode}): {reason}"
             )
-        index, _, stub, phase = current
-        if (seed, index) not in run.records:
-            run.add_record(failed_record(stub, phase, kind, reason))
+        index, began, stub, phase = current
+        if (seed, index) in run.records:
+            # A replay rebuilding the recognizer's memory (resume) failed: the
+            # problems after it would run with another memory than the run's.
+            raise RuntimeError(
+                f"seed {seed}: replaying problem {index} to restore the recognizer's memory "
+                f"failed ({reason}), so the problems after it cannot continue the same run; "
+                "its finished problems stay in the journal. Resume again (with a larger "
+                "problem_timeout if it timed out), or start the run afresh (--force)"
+            )
+        seconds = time.monotonic() - run.phase_began.get(seed, began)
+        phases = killed_phases(run.costs.get(seed, {}), phase, seconds)
+        run.add_record(failed_record(stub, phase, kind, reason, phases))
         if index + 1 < num_problems:
             pending.appendleft(
                 dataclasses.replace(task, start=index + 1, replay_from=index + 1, state=None)

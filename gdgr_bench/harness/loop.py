@@ -21,6 +21,7 @@ to it.
 
 from __future__ import annotations
 
+import json
 import re
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -30,6 +31,7 @@ import numpy as np
 
 from gdgr_bench.core import Budget, GRProblem, ProblemKey, ProblemOutcome, validate_posterior
 from gdgr_bench.domains.base import process_env_steps
+from gdgr_bench.harness.aggregates import PHASES
 from gdgr_bench.suites.base import GDGRSequence, ProblemSpec
 
 try:
@@ -247,9 +249,11 @@ class SeedRunner:
         if not self.can_save_state:
             return None
         try:
-            return {"state": to_jsonable(self.recognizer.get_state()), "markers": self.markers()}
+            payload = {"state": to_jsonable(self.recognizer.get_state()), "markers": self.markers()}
+            json.dumps(payload, allow_nan=False)  # as the journal writes it: no inf, no NaN
         except Exception:  # noqa: BLE001 - an unsavable state falls back to replay
             return None
+        return payload
 
     def _env_steps(self) -> int:
         # Process-wide, not summed over the sequence's domains: steps in a
@@ -266,7 +270,8 @@ class SeedRunner:
         wall0, cpu0 = time.perf_counter(), _cpu_seconds()
         try:
             call()
-        except Exception as exc:  # noqa: BLE001 - any recognizer error is a failure record
+        # SystemExit too: a recognizer's sys.exit() fails its problem, not the run.
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - a failure record
             raise _PhaseError(name, "exception", _describe(exc)) from exc
         finally:
             grads1 = self._grad_updates()
@@ -276,6 +281,8 @@ class SeedRunner:
                 "env_steps": self._env_steps() - steps0,
                 "grad_updates": None if grads1 is None or grads0 is None else grads1 - grads0,
             }
+            # To the parent as each phase ends: a problem killed later keeps them.
+            self.emit(("cost", self.seed, index, name, costs[name]))
 
     # ------------------------------------------------------------------ running
     def run_problem(
@@ -314,7 +321,7 @@ class SeedRunner:
                 if callable(bind):
                     try:
                         bind(problem)
-                    except Exception as exc:  # noqa: BLE001 - a failure record, as in a phase
+                    except (Exception, SystemExit) as exc:  # noqa: BLE001 - as in a phase
                         raise _PhaseError("bind_problem", "exception", _describe(exc)) from exc
             domain_id = problem.domain.domain_id
             domain_changed = domain_id != self.prev_domain_id
@@ -391,7 +398,7 @@ class SeedRunner:
         try:
             try:
                 raw = rec.posterior()  # the prior: not timed as an inference step
-            except Exception as exc:  # noqa: BLE001
+            except (Exception, SystemExit) as exc:  # noqa: BLE001 - as in a phase
                 raise _PhaseError("inference", "exception", _describe(exc)) from exc
             self._take(raw, num_goals, index, 0, guesses, posteriors)
             for j, step in enumerate(problem.observations, start=1):
@@ -400,7 +407,7 @@ class SeedRunner:
                     rec.observe(step)
                     raw = rec.posterior()
                     latencies.append(perf() - t0)
-                except Exception as exc:  # noqa: BLE001
+                except (Exception, SystemExit) as exc:  # noqa: BLE001 - as in a phase
                     raise _PhaseError(
                         "inference", "exception", f"at observation {j}: {_describe(exc)}"
                     ) from exc
@@ -451,8 +458,17 @@ def problem_stub(
     }
 
 
-def failed_record(stub: dict[str, Any], phase: str, kind: str, message: str) -> dict[str, Any]:
-    """A failure record for a problem whose process was killed or died."""
+def failed_record(
+    stub: dict[str, Any],
+    phase: str,
+    kind: str,
+    message: str,
+    phases: dict[str, dict[str, Any]] | None = None,
+) -> dict[str, Any]:
+    """A failure record for a problem whose process was killed or died.
+
+    ``phases``: the costs known of it (see :func:`killed_phases`).
+    """
     return {
         **stub,
         "status": "failed",
@@ -462,8 +478,28 @@ def failed_record(stub: dict[str, Any], phase: str, kind: str, message: str) -> 
         "guesses": [],
         "posteriors": [],
         "latency_s": [],
-        "phases": {},
+        "phases": dict(phases or {}),
     }
+
+
+def killed_phases(
+    finished: dict[str, dict[str, Any]], phase: str, seconds: float
+) -> dict[str, dict[str, Any]]:
+    """The costs of a problem whose process was killed in ``phase`` after ``seconds`` there.
+
+    The phases that ended are as the process metered them; the one it was
+    killed in has the wall seconds the parent saw, and no CPU seconds or env
+    steps (metered in the process that is gone): a lower bound of its cost.
+    """
+    phases = dict(finished)
+    if phase in PHASES and phase not in phases:
+        phases[phase] = {
+            "wall_s": max(float(seconds), 0.0),
+            "cpu_s": 0.0,
+            "env_steps": 0,
+            "grad_updates": None,
+        }
+    return phases
 
 
 def problem_tags(spec: ProblemSpec) -> dict[str, str]:

@@ -550,6 +550,12 @@ def _record_errors(records: Sequence[dict[str, Any]], seeds: Sequence[int]) -> l
             or goals.index(record["true_goal"]) != record["true_index"]
         ):
             errors.append(f"records[{i}].true_index: does not point at true_goal in goals")
+        # The status and the failure say one thing: reports count failures by either.
+        if (record["status"] == "ok") != (record["failure"] is None):
+            errors.append(
+                f"records[{i}].failure: {record['failure']!r} for a problem of status "
+                f"{record['status']!r}"
+            )
         guesses, posteriors = record["guesses"], record["posteriors"]
         steps = record["n_observations"] + 1  # the guess before any observation, then one each
         if len(guesses) != len(posteriors):
