@@ -39,6 +39,24 @@ def test_merge_equals_the_joint_run(per_seed):
     assert [p["seeds"] for p in merged.data["merged_from"]] == [[0], [1], [2]]
 
 
+def test_merge_takes_the_parts_of_a_recognizer_that_seeds_itself_from_the_run(tmp_path):
+    # GRAQL copies the run seed into config.seed: each part records its own.
+    overrides = {"env_steps": 2000}
+    parts = [
+        evaluate("graql", TINY, seeds=(s,), config_overrides=overrides, progress=False)
+        for s in (1, 0)
+    ]
+    assert [p.data["recognizer"]["config"]["seed"] for p in parts] == [1, 0]
+    joint = evaluate("graql", TINY, seeds=(0, 1), config_overrides=overrides, progress=False)
+    merged = merge_results(parts)
+    assert merged.data["recognizer"]["config"]["seed"] == 0  # as the joint run records it
+    assert _without_provenance(merged.comparable()) == _without_provenance(joint.comparable())
+    other = copy.deepcopy(parts[0].data)
+    other["recognizer"]["config"]["seed"] = 5  # not its run seed: another config
+    with pytest.raises(ValueError, match=r"^recognizer: part 1 differs from"):
+        merge_results([parts[1], other])
+
+
 def test_merge_refuses_what_is_not_one_run(per_seed, tmp_path):
     with pytest.raises(ValueError, match=r"seed 0 is in both"):
         merge_results([per_seed[0], per_seed[0]])

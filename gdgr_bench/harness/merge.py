@@ -18,7 +18,8 @@ parts come from git revisions that hold different files (those under
 
 A merge is refused, with the reason, unless every part is a valid results
 file of the same suite (id, content hash, split), the same recognizer (name,
-target, config, overrides, view) and package version, the same hardware
+target, config, overrides, view; a config ``seed`` that is each part's own run
+seed aside) and package version, the same hardware
 (costs are read against one hardware record, and the thread count and
 floating-point settings, ``hardware.numerics``, decide bit-for-bit
 reproducibility) and problem time-out, with no seed in two parts.
@@ -56,7 +57,23 @@ def _get(doc: dict[str, Any], dotted: str) -> Any:
     value: Any = doc
     for key in dotted.split("."):
         value = value[key]
+    if dotted == "recognizer":
+        return _without_run_seed(value, doc["seeds"])
     return value
+
+
+def _without_run_seed(recognizer: dict[str, Any], seeds: Sequence[int]) -> dict[str, Any]:
+    """The recognizer block, less a config ``seed`` that is the part's first run seed.
+
+    A results file records the config as built for its first seed, and
+    recognizers that seed themselves from the run (GRAQL, R&G, Meta-AURA)
+    copy it into ``config.seed``: one job a seed gives each part another.
+    The merged file keeps the lowest seed's, as a joint run would record.
+    """
+    config = recognizer.get("config")
+    if isinstance(config, dict) and seeds and config.get("seed") == seeds[0]:
+        return {**recognizer, "config": {k: v for k, v in config.items() if k != "seed"}}
+    return recognizer
 
 
 def _load_part(part: Part, label: str, check_suite: bool) -> dict[str, Any]:
