@@ -70,6 +70,9 @@ def test_bad_actions_raise() -> None:
         ({"num_goals": 2.5}, "integer of at least 2"),
         ({"noise": 2.0}, "noise must be a probability"),
         ({"render_mode": "human"}, "render_mode"),
+        ({"observability": None}, r"observability must be a number in \(0, 1\], got None"),
+        ({"legibility": None}, "legibility must be a finite number, got None"),
+        ({"legibility": float("nan")}, "legibility must be a finite number, got nan"),
     ],
 )
 def test_bad_arguments_raise_at_construction(kwargs: dict, message: str) -> None:

@@ -201,7 +201,9 @@ def test_bad_conditions_are_refused_at_make_naming_them() -> None:
     for kwargs, message in [
         ({"observability": 1.5}, r"observability must be in \(0, 1\], got 1.5"),
         ({"noise": -0.1}, r"noise must be in \[0, 1\], got -0.1"),
-        ({"noise": "x"}, r"noise must be a number or a sequence of numbers, got 'x'"),
+        ({"noise": "x"}, r"noise must be a number or a non-empty sequence of numbers, got 'x'"),
+        ({"observability": []}, r"observability must be a number or a non-empty sequence"),
+        ({"consecutive": "false"}, r"consecutive must be True, False or None, got 'false'"),
     ]:
         with pytest.raises(ValueError, match=message):
             gym.make("GDGR-MiniGrid-v0", **kwargs)  # not at the first reset
@@ -254,6 +256,10 @@ def test_probability_mode() -> None:
         with pytest.raises(ValueError, match="not a posterior"):
             env.step(padded)
     assert all(env.action_space.contains(env.action_space.sample()) for _ in range(20))
+    import torch
+
+    with pytest.raises(ValueError, match="must be a vector of"):  # a tensor with grad
+        env.step(torch.full((env.unwrapped.max_goals,), 0.5, requires_grad=True))
     probs = np.zeros(env.unwrapped.max_goals, dtype=np.float32)
     probs[count - 1] = 1.0
     _, reward, _, _, info = env.step(probs)

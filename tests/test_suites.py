@@ -118,6 +118,8 @@ def test_a_seed_is_its_value_whatever_its_integer_type() -> None:
     for bad in (1.5, True, "5"):
         with pytest.raises(TypeError, match="seed must be an integer"):
             suite.sequence(seed=bad, use_cache=False)
+    with pytest.raises(ValueError, match="seed must be a non-negative integer, got -1"):
+        suite.sequence(seed=-1, use_cache=False)
 
 
 def test_generation_progress_bar_shows_on_a_terminal_unless_hidden(

@@ -12,6 +12,7 @@ API and ``raw_env`` for the unwrapped AEC class.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -96,9 +97,22 @@ class ActorObserverEnv(ParallelEnv):
             raise ValueError(
                 f"actor_control must be 'external' or 'shipped', got {actor_control!r}"
             )
+        try:
+            observability = float(observability)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"observability must be a number in (0, 1], got {observability!r}"
+            ) from None
         if not 0.0 < observability <= 1.0:
             raise ValueError(f"observability must be in (0, 1], got {observability}")
         noise = check_noise(noise)
+        try:  # a weight of the actor's reward: any finite number
+            weight = float(legibility)
+        except (TypeError, ValueError):
+            weight = math.nan
+        if not math.isfinite(weight):
+            raise ValueError(f"legibility must be a finite number, got {legibility!r}")
+        legibility = weight
         if (
             isinstance(num_goals, bool)
             or not isinstance(num_goals, int | np.integer)

@@ -391,7 +391,7 @@ class ObserverEnv(gym.Env):
         count = len(self._card["goal_names"])
         try:
             probs = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, RuntimeError):  # RuntimeError: a tensor with grad
             probs = np.empty(0)
         if probs.shape != (self.max_goals,):
             raise ValueError(

@@ -169,12 +169,16 @@ class Suite:
             try:
                 values = [float(v) for v in np.atleast_1d(value)]  # a scalar or a sequence
             except (TypeError, ValueError):
+                values = []
+            if not values:
                 raise ValueError(
-                    f"{name} must be a number or a sequence of numbers, got {value!r}"
-                ) from None
+                    f"{name} must be a number or a non-empty sequence of numbers, got {value!r}"
+                )
             changes: list[dict[str, Any]] = [{name: v} for v in values]
             specs = [replace(s, **change) for s in specs for change in changes]
         if consecutive is not None:
+            if not isinstance(consecutive, bool | np.bool_):  # bool("false") is True
+                raise ValueError(f"consecutive must be True, False or None, got {consecutive!r}")
             specs = [replace(s, consecutive=bool(consecutive)) for s in specs]
         return tuple(specs)
 
@@ -203,6 +207,8 @@ class Suite:
             seed = operator.index(seed)
         except TypeError:
             raise TypeError(f"seed must be an integer, got {seed!r}") from None
+        if seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed}")
         split = split or self.spec.default_split
         specs = self.problem_specs(split, observability, noise, consecutive)
         domains = _DomainPool()

@@ -34,7 +34,9 @@ class ProblemSpec:
         observability: Fraction ``p`` of the trajectory observed.
         noise: Action noise ``eps`` of the actor.
         consecutive: Observe a prefix instead of a sorted random subset.
-        tags: Free-form labels for reports (``{"goal_count": "2"}``).
+        tags: Labels for reports (``{"goal_count": "2"}``). One is more:
+            problems with the same domain, true goal, noise and
+            ``tags["episode"]`` (``"0"`` when absent) observe one rollout.
     """
 
     domain: dict[str, Any]
