@@ -197,6 +197,29 @@ def test_episode_is_one_problem_and_info_walks_sequence(env_id: str) -> None:
     assert info2["problem_index"] == 1 and not info2["domain_changed"]
 
 
+def test_without_feedback_an_episode_says_nothing_of_its_answer() -> None:
+    from gdgr_bench.envs.adapter import play
+    from gdgr_bench.recognizers import make_recognizer
+
+    env = gym.make("GDGR-MiniGrid-v0", feedback=False, render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=True)
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        rewards, done = [], False
+        while not done:
+            _, reward, done, _, final = env.step(0)
+            rewards.append(reward)
+        assert set(rewards) == {0.0}
+        assert not {"true_goal", "true_index", "correct", "actor_success"} & set(final)
+        assert final["num_observations"] == len(rewards)
+    starred = np.all(env.render() == (44, 160, 44), axis=-1).any()  # the true goal's star
+    assert not starred
+    with pytest.raises(ValueError, match="make the env with feedback=True"):
+        play(env, make_recognizer("proximity"))
+    with pytest.raises(ValueError, match="feedback must be True or False, got 'no'"):
+        gym.make("GDGR-MiniGrid-v0", feedback="no")
+
+
 def test_bad_conditions_are_refused_at_make_naming_them() -> None:
     for kwargs, message in [
         ({"observability": 1.5}, r"observability must be in \(0, 1\], got 1.5"),

@@ -299,12 +299,21 @@ def play(
 ) -> list[dict[str, Any]]:
     """Play ``episodes`` problems (default: the whole sequence) with a recognizer.
 
+    The recognizer sees only what the harness gives it (no reward, no true
+    goal), so ``feedback`` may stay on; the outcomes read the true goal from it.
+
     Returns:
         One dict per problem: ``problem_index``, ``guess``, ``true_goal``,
         ``correct`` and ``guesses`` (one per observed step).
+
+    Raises:
+        ValueError: For an env made with ``feedback=False``: nothing says
+            whether a guess was right.
     """
     agent = RecognizerAgent(recognizer, seed=seed)
     observer = cast(ObserverEnv, env.unwrapped)
+    if not observer.feedback:
+        raise ValueError("play scores each guess by the true goal: make the env with feedback=True")
     obs, info = env.reset(seed=seed)
     total = observer.num_problems if episodes is None else episodes
     outcomes = []

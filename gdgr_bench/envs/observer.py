@@ -149,13 +149,24 @@ class ObserverEnv(gym.Env):
     ``noise`` each action was uniformly random.
 
     ## Rewards
-    1 for a correct guess, else 0, at every step.
+    1 for a correct guess, else 0, at every step (``feedback=True``, the
+    default); always 0 with ``feedback=False``.
 
     ## Episode End
     Terminates after the guess that follows the last observed step; that step's
-    ``info`` holds ``true_goal``, ``true_index``, ``correct`` and ``guesses``,
-    and the lengths held back until then because they hint at the goal's
-    distance: ``num_observations`` (the steps shown) and ``trajectory_length``.
+    ``info`` holds ``guesses`` and the lengths held back until then because
+    they hint at the goal's distance: ``num_observations`` (the steps shown)
+    and ``trajectory_length``; with ``feedback=True`` also ``true_goal``,
+    ``true_index``, ``correct`` and ``actor_success``.
+
+    ## Feedback
+    The reward and the revealed true goal are a training signal. The suites
+    pair their problems (an observability level's problem and the next share
+    goals, true goal and often the trajectory), so an observer that remembers
+    one episode's answer scores the next: its returns are not the harness's
+    scores, where a recognizer is never told a true goal. ``feedback=False``
+    withholds both (no reward, no true goal in ``info`` or in the picture),
+    for an observer evaluated in the env by its own loop.
 
     ## Arguments
     ``suite`` (id), ``split``, ``observability`` / ``noise`` / ``consecutive``
@@ -184,7 +195,11 @@ class ObserverEnv(gym.Env):
         action_mode: ActionMode = "index",
         render_mode: str | None = None,
         family: str | None = None,
+        feedback: bool = True,
     ) -> None:
+        if not isinstance(feedback, bool | np.bool_):
+            raise ValueError(f"feedback must be True or False, got {feedback!r}")
+        self.feedback = bool(feedback)
         if action_mode not in ("index", "probabilities"):
             raise ValueError(f"action_mode must be 'index' or 'probabilities', got {action_mode!r}")
         if render_mode not in (None, "ansi", "rgb_array"):
@@ -421,7 +436,7 @@ class ObserverEnv(gym.Env):
             guess = self._posterior_guess(action)
         self._guesses.append(guess)
         key = card["key"]
-        reward = float(guess == key.true_index)
+        reward = float(guess == key.true_index) if self.feedback else 0.0
         self._cursor += 1
         terminated = self._cursor >= count
         # After the last step the last observation stays on show, from the
@@ -430,17 +445,18 @@ class ObserverEnv(gym.Env):
         if terminated:
             info: dict[str, Any] = {
                 "guess": guess,
-                "true_goal": card["true_name"],
-                "true_index": key.true_index,
-                "correct": bool(guess == key.true_index),
                 "guesses": tuple(self._guesses),
-                "actor_success": key.actor_success,
                 # Both lengths hint at the goal's distance (the count is about
                 # p times the full length): shown only at the end, as the
                 # harness's recognizers learn the count only by being shown.
                 "num_observations": count,
                 "trajectory_length": card["trajectory_length"],
             }
+            if self.feedback:
+                info["true_goal"] = card["true_name"]
+                info["true_index"] = key.true_index
+                info["correct"] = bool(guess == key.true_index)
+                info["actor_success"] = key.actor_success
         else:
             info = {"guess": guess}
         return observation, reward, terminated, False, info
@@ -487,7 +503,7 @@ class ObserverEnv(gym.Env):
             problem.goals,
             np.stack([domain.state_position(o) for o in seen]),
             guess=guess,
-            true_index=self._card["key"].true_index if ended else None,
+            true_index=self._card["key"].true_index if ended and self.feedback else None,
             title=(
                 f"{self.suite.suite_id} problem {problem.index}: "
                 f"observed {self._observed_so_far(problem, shown).replace('/', ' of ')}{guessed}"
