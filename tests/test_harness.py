@@ -538,6 +538,33 @@ def test_sys_exit_fails_its_problem_and_an_unsavable_state_is_replayed(tmp_path)
     assert validate_results(tmp_path / "x.json") == []
 
 
+class StartsASearchAndHangs(UniformRecognizer):
+    """``uniform`` whose first problem starts a long subprocess (a planner, say) and hangs."""
+
+    name = "starts-a-search"
+
+    def reset_problem(self) -> None:
+        super().reset_problem()
+        pid_file = os.environ.get("GDGR_TEST_PID_FILE")
+        if pid_file and not Path(pid_file).exists():
+            search = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+            Path(pid_file).write_text(str(search.pid))
+            time.sleep(600)
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="reads /proc to find the process")
+def test_a_timed_out_problem_takes_the_processes_it_started_with_it(tmp_path, monkeypatch):
+    pid_file = tmp_path / "search.pid"
+    monkeypatch.setenv("GDGR_TEST_PID_FILE", str(pid_file))
+    results = evaluate(StartsASearchAndHangs, TINY, (0,), problem_timeout=2, progress=False)
+    assert results.records[0]["failure"]["kind"] == "timeout"
+    search = int(pid_file.read_text())
+    deadline = time.monotonic() + 5
+    while Path(f"/proc/{search}").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)  # killed, then reaped by init
+    assert not Path(f"/proc/{search}").exists(), "the recognizer's subprocess outlived its problem"
+
+
 def test_dying_process_is_a_crash_record():
     seq = get_suite(TINY).sequence(seed=0)
     config = FaultyConfig(("ok",), exit_on_goal=seq.problems[1].goal_names[0])

@@ -60,6 +60,7 @@ import dataclasses
 import json
 import multiprocessing as mp
 import os
+import signal
 import time
 import warnings
 from collections import deque
@@ -309,8 +310,12 @@ def _child_main(conn: Connection) -> None:
     """Entry point of a worker process: run tasks sent by the parent until ``None``.
 
     A worker is reused for several seeds so that its start-up (imports, torch)
-    is paid once per worker, not once per seed.
+    is paid once per worker, not once per seed. It leads a process group of
+    its own, so that a kill on a time-out takes the processes its recognizer
+    started too (a planner's search), not the worker alone.
     """
+    if hasattr(os, "setpgid"):
+        os.setpgid(0, 0)
     try:
         while True:
             task = conn.recv()
@@ -779,6 +784,20 @@ def _check_key(found: dict[str, Any], expected: dict[str, Any], path: Path) -> N
             )
 
 
+def _kill_group(process: Any) -> None:
+    """SIGKILL a worker and every process of its group (see :func:`_child_main`).
+
+    A worker that has not made its group yet is killed alone.
+    """
+    if hasattr(os, "killpg"):
+        try:
+            os.killpg(process.pid, signal.SIGKILL)
+            return
+        except (ProcessLookupError, PermissionError):
+            pass
+    process.kill()
+
+
 @dataclass
 class _Worker:
     process: Any
@@ -814,7 +833,7 @@ def _run_children(
         worker.conn.send(task)
 
     def retire(worker: _Worker) -> None:
-        worker.process.kill()
+        _kill_group(worker.process)
         worker.process.join()
         worker.conn.close()
         pool.remove(worker)
@@ -906,6 +925,6 @@ def _run_children(
         for worker in pool:
             worker.process.join(2)
             if worker.process.is_alive():
-                worker.process.kill()
+                _kill_group(worker.process)
                 worker.process.join()
             worker.conn.close()
