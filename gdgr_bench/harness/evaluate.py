@@ -845,10 +845,18 @@ def _run_children(
         current = run.current.pop(seed, None)
         started = worker.started
         retire(worker)
-        if current is None or not started:
+        if not started:
             raise RuntimeError(
                 f"seed {seed}: the recognizer process died before its first problem "
                 f"(exit code {worker.process.exitcode}): {reason}"
+            )
+        if current is None:  # after a record, before the next start: no problem to fail
+            done = sorted(i for s, i in run.records if s == seed)
+            raise RuntimeError(
+                f"seed {seed}: the recognizer process died between problems, after problem "
+                f"{done[-1] if done else '-'} (in get_state, or building the next seed's "
+                f"recognizer; exit code {worker.process.exitcode}): {reason}. Its finished "
+                "problems are kept: a resume (--resume) goes on from them"
             )
         index, began, stub, phase = current
         if (seed, index) in run.records:
