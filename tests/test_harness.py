@@ -565,6 +565,26 @@ def test_a_timed_out_problem_takes_the_processes_it_started_with_it(tmp_path, mo
     assert not Path(f"/proc/{search}").exists(), "the recognizer's subprocess outlived its problem"
 
 
+class DiesInGetState(UniformRecognizer):
+    """``uniform`` whose process dies saving its state after the first problem."""
+
+    name = "dies-in-get-state"
+
+    def get_state(self):
+        os._exit(9)
+
+    def set_state(self, state) -> None:
+        pass
+
+
+def test_a_worker_dying_between_problems_is_named_so(tmp_path):
+    out = tmp_path / "d.json"
+    with pytest.raises(RuntimeError, match="died between problems, after problem 0 .*exit code 9"):
+        evaluate(DiesInGetState, TINY, (0,), out=out, problem_timeout=30, progress=False)
+    journal = journal_path(out).read_text()
+    assert '"type":"record"' in journal  # the finished problem is kept for a resume
+
+
 def test_dying_process_is_a_crash_record():
     seq = get_suite(TINY).sequence(seed=0)
     config = FaultyConfig(("ok",), exit_on_goal=seq.problems[1].goal_names[0])
