@@ -550,6 +550,11 @@ def test_validate_checks_a_stored_file_in_place_and_a_replacement(real, store, t
     assert result.output.count(": valid (uniform on gdgr/minigrid-tiny-v0") == 2
 
 
+def test_a_mistyped_root_is_an_error_not_an_empty_board(tmp_path):
+    result = runner.invoke(app, ["validate", "--root", str(tmp_path / "leaderbaord")])
+    assert result.exit_code == 2 and "no such directory" in result.output
+
+
 def test_a_file_no_check_can_read_is_refused_alone(real, store):
     doc = json.loads(real["proximity"].read_text())
     doc["hardware"]["cpu_model"] = "\ud800"  # a lone surrogate: no UTF-8 text

@@ -31,6 +31,9 @@ RootOption = Annotated[
 
 
 def _store(root: Path | None) -> Store:
+    if root is not None and not root.is_dir():  # a typo must not read as an empty board
+        typer.echo(f"error: --root {root}: no such directory", err=True)
+        raise typer.Exit(2)
     try:
         return Store(root if root is not None else find_root())
     except ValueError as exc:
