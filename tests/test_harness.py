@@ -719,6 +719,14 @@ def test_resume_refuses_a_different_run(tmp_path):
         evaluate("uniform", TINY, out=out, resume=True, progress=False)
 
 
+def test_a_damaged_journal_line_is_named(tmp_path):
+    out = tmp_path / "r.json"
+    header = {"type": "header", "run_key": {"suite_id": TINY}}
+    journal_path(out).write_text(json.dumps(header) + '\n{"type": "rec\n')
+    with pytest.raises(ValueError, match=r"r\.json\.journal\.jsonl, line 2: not a journal entry"):
+        evaluate("uniform", TINY, out=out, resume=True, progress=False)
+
+
 def test_resume_refuses_another_actors_run(tmp_path):
     out = tmp_path / "r.json"
     evaluate("uniform", TINY, out=out, progress=False)

@@ -210,9 +210,16 @@ def _read_journal(path: Path) -> list[dict[str, Any]]:
         with open(path, "r+b") as fh:
             fh.truncate(good)
     entries = []
-    for line in data[:good].decode("utf-8").splitlines():
-        if line.strip():
+    for number, line in enumerate(data[:good].decode("utf-8", "replace").splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
             entries.append(json.loads(line))
+        except json.JSONDecodeError as exc:
+            raise ValueError(
+                f"{path}, line {number}: not a journal entry ({exc.msg}); the journal was "
+                "edited or damaged: fix or remove that line, or start afresh with --force"
+            ) from None
     return entries
 
 
