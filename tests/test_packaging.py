@@ -66,7 +66,7 @@ def test_the_sdist_holds_every_tracked_file(tmp_path):
     subprocess.run(
         [sys.executable, "-c", build, str(out)], cwd=source, check=True, capture_output=True
     )
-    (sdist,) = out.glob("gdgr_bench-*.tar.gz")
+    (sdist,) = out.glob("gdgr[-_]bench-*.tar.gz")  # older setuptools keep the hyphen
     with tarfile.open(sdist) as archive:
         names = {name.split("/", 1)[1] for name in archive.getnames() if "/" in name}
     missing = sorted(set(tracked) - names)
