@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -423,13 +424,20 @@ def _default_out(suite: str, recognizer: str) -> Path:
 
 
 def _print_run(results: Any, out: Path) -> None:
-    """The report of a finished run, its failures (one line per kind) and where it went."""
+    """The report of a finished run, its failures (one line per kind) and where it went.
+
+    Exits 1 (the file written) where every problem failed: a script must not
+    read a recognizer that never ran as a run.
+    """
     from gdgr_bench.harness.report import render_report
 
     typer.echo(render_report([results]))
     for i, line in enumerate(failure_summary(results.records)):
         _err.print(("[yellow]warning:[/yellow] " if i == 0 else "") + escape(line), highlight=False)
     _console.print(escape(f"wrote {out}"))
+    if results.records and all(r.get("failure") for r in results.records):
+        _err.print("[red]error:[/red] every problem failed", highlight=False)
+        raise typer.Exit(1)
 
 
 def _show_warning(fallback: Any, *mine: type[Warning]) -> Any:
@@ -670,6 +678,12 @@ def compare(
     """A - B on the problems both files hold: paired differences with bootstrap intervals."""
     from gdgr_bench.harness.compare import compare_results, plot_comparison, render_comparison
 
+    if within is not None and not (math.isfinite(within) and within >= 0):
+        raise _fail(f"--within {within}: the margin must be a finite number >= 0")
+    if plot is not None and plot.suffix.lower() not in ("", ".png"):
+        raise _fail(f"--plot {plot}: the forest plot is a PNG (name it .png)")
+    if plot is not None and not plot.suffix:
+        plot = plot.with_suffix(".png")  # what matplotlib writes, and so what is said
     with _folder_for(None if plot is None else plot.parent, "the forest plot"):
         try:
             comparison = compare_results(a, b, where=where or (), resample=cast(Any, resample))

@@ -424,6 +424,13 @@ def test_run_says_why_problems_failed(tmp_path):
     assert f"warning: {failed} of {len(records)} problems failed" in result.output
     assert f"{failed} x inference (exception)" in result.output
     assert "RuntimeError: boom in observe" in result.output
+    # Every problem failed: the file is written, and the exit code says so.
+    every = ["--config", "faults=raise", "--out", str(out), "--no-progress", "--force"]
+    result = runner.invoke(
+        app, ["run", "--suite", TINY, "--recognizer", "test_harness:FaultyRecognizer", *every]
+    )
+    assert result.exit_code == 1 and "error: every problem failed" in result.output
+    assert all(r["failure"] for r in json.loads(out.read_text())["records"])
 
 
 def test_a_nested_override_changes_only_the_preset_fields_it_names():

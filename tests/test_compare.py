@@ -153,3 +153,14 @@ def test_the_cli_prints_the_table_and_names_a_bad_file(files, tmp_path):
     missing = tmp_path / "missing.json"
     result = runner.invoke(app, ["compare", str(files["proximity"]), str(missing)])
     assert result.exit_code != 0 and "missing.json" in result.output.replace("\n", "")
+    pair = [str(files["proximity"]), str(files["oracle"])]
+    for bad, message in (
+        (["--within", "-0.05"], "the margin must be a finite number >= 0"),
+        (["--within", "nan"], "the margin must be a finite number >= 0"),
+        (["--plot", str(tmp_path / "gap.json")], "the forest plot is a PNG"),
+    ):
+        result = runner.invoke(app, ["compare", *pair, *bad])
+        assert result.exit_code == 2 and message in " ".join(result.output.split()), bad
+    bare = tmp_path / "noext"
+    result = runner.invoke(app, ["compare", *pair, "--plot", str(bare)])
+    assert result.exit_code == 0 and f"wrote {bare}.png" in result.output.replace("\n", "")

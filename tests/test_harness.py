@@ -710,6 +710,12 @@ def test_a_fresh_run_refuses_to_lose_finished_work(tmp_path):
     assert not journal_path(tmp_path).exists()
 
 
+def test_a_problem_timeout_is_a_finite_positive_number():
+    for bad in (0, -1.0, float("inf"), float("nan")):  # inf: the results file could not hold it
+        with pytest.raises(ValueError, match="problem_timeout must be a finite number > 0"):
+            evaluate("uniform", TINY, problem_timeout=bad, progress=False)
+
+
 def test_resume_refuses_a_different_run(tmp_path):
     out = tmp_path / "r.json"
     journal_path(out).write_text(

@@ -586,6 +586,8 @@ def test_the_run_seed_sets_the_config_seed_zero_included():
     from gdgr_bench.recognizers import make_recognizer
 
     for run_seed in (0, 3):
-        rec = make_recognizer("meta-aura", {"seed": "7"}, seed=run_seed)
-        assert rec.config.seed == run_seed
+        assert make_recognizer("meta-aura", seed=run_seed).config.seed == run_seed
+        # An override would be recorded for every seed and run for none but its own.
+        with pytest.raises(ValueError, match="takes its seed from the run's"):
+            make_recognizer("meta-aura", {"seed": "7"}, seed=run_seed)
     assert MetaAuraRecognizer(MetaAuraConfig(seed=7)).config.seed == 7

@@ -58,6 +58,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import math
 import multiprocessing as mp
 import os
 import signal
@@ -586,8 +587,8 @@ def evaluate(
     seeds = check_seeds(seeds)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    if problem_timeout is not None and problem_timeout <= 0:
-        raise ValueError(f"problem_timeout must be positive, got {problem_timeout}")
+    if problem_timeout is not None and not (math.isfinite(problem_timeout) and problem_timeout > 0):
+        raise ValueError(f"problem_timeout must be a finite number > 0, got {problem_timeout}")
     if resume and out is None:
         raise ValueError("resume=True needs out= (the journal lives next to the results file)")
     source = RecognizerSource.of(recognizer, config_overrides)

@@ -16,6 +16,7 @@ import copy
 import dataclasses
 import inspect
 import json
+import math
 import types
 import typing
 from typing import Any
@@ -221,7 +222,9 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
             # An int default of an undeclared field may stand for a float one (T = 1).
             return int(value) if hinted or value.lstrip("+-").isdigit() else float(value)
         if kind is float:
-            return float(value)
+            number = float(value)
+            if math.isfinite(number):  # a results file cannot hold inf (strict JSON)
+                return number
         if sequence:
             items = [v.strip() for v in value.split(",") if v.strip()]
             inner = typing.get_args(kind)
@@ -231,6 +234,8 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
             return tuple(converted) if as_tuple else converted
     except (TypeError, ValueError):
         raise ValueError(f"config field {name!r} cannot take the value {value!r}") from None
+    if kind is float:
+        raise ValueError(f"config field {name!r} takes a finite number, got {value!r}")
     return value
 
 
@@ -242,8 +247,8 @@ def _checked_json(value: Any, kind: Any, sequence: bool, default: Any, name: str
         wrong = "true or false"
     elif kind is int and not (number and float(value).is_integer()):
         wrong = "an integer"
-    elif kind is float and not number:
-        wrong = "a number"
+    elif kind is float and not (number and math.isfinite(value)):
+        wrong = "a finite number"
     elif sequence and not isinstance(value, list | tuple):
         wrong = "a list"
     if wrong is not None:
@@ -355,4 +360,14 @@ def make_recognizer(
             raise ValueError(f"{name_or_path!r} has no dataclass config to override")
         config = _apply_overrides(config, dict(config_overrides), repr(name_or_path))
         recognizer = construct(target, config, seed, label=repr(name_or_path))
+        if "seed" in config_overrides:
+            # GRAQL, R&G and Meta-AURA take config.seed from the run's seed: the
+            # override would run for no seed but its own, and be recorded for all.
+            other = construct(target, config, seed + 1, label=repr(name_or_path))
+            if getattr(other.config, "seed", None) == seed + 1:
+                raise ValueError(
+                    f"config field 'seed': {name_or_path!r} takes its seed from the run's, "
+                    "not from the config; choose the run's seeds instead (--seeds, "
+                    "evaluate(seeds=...))"
+                )
     return recognizer
