@@ -1289,6 +1289,12 @@ def validate_training_config(config: Any, extra: Sequence[tuple[str, bool]] = ()
             f"{type(config).__name__}.checkpoint_every={config.checkpoint_every} needs a "
             "memory_dir to keep the checkpoint in"
         )
+    if config.trpo.iterations != TRPOConfig.iterations:
+        # train_policy runs the config's own iterations: this one would be ignored.
+        raise ValueError(
+            f"{type(config).__name__}.trpo.iterations={config.trpo.iterations} is not used: "
+            f"set {type(config).__name__}.iterations (now {config.iterations}) instead"
+        )
     config.trpo.validate()
 
 

@@ -153,6 +153,8 @@ class GRAQLConfig:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         if not 0.0 < self.kl_smoothing <= 1.0:
             raise ValueError(f"kl_smoothing must be in (0, 1], got {self.kl_smoothing}")
+        if not math.isfinite(self.q_init):  # NaN would leave no greedy action
+            raise ValueError(f"q_init must be a finite number, got {self.q_init}")
         if self.policy_scale not in ("value", "log"):
             raise ValueError(f"policy_scale {self.policy_scale!r} is not 'value' or 'log'")
         if self.kl_direction not in ("policy_to_observed", "observed_to_policy"):

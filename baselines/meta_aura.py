@@ -273,7 +273,7 @@ class MetaAuraConfig:
             )
         if self.meta_iterations is not None and self.meta_iterations < 0:
             raise ValueError(f"meta_iterations must be >= 0, got {self.meta_iterations}")
-        if self.meta_seconds is not None and self.meta_seconds <= 0:
+        if self.meta_seconds is not None and not self.meta_seconds > 0:  # NaN too
             raise ValueError(f"meta_seconds must be positive, got {self.meta_seconds}")
         for name in ("finetune_iterations", "finetune_min_iterations"):
             if getattr(self, name) < 0:
@@ -286,7 +286,7 @@ class MetaAuraConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not 0.0 <= self.finetune_gamma <= 1.0 or not 0.0 <= self.finetune_tau <= 1.0:
             raise ValueError("finetune_gamma and finetune_tau must lie in [0, 1]")
-        if self.finetune_max_kl <= 0:
+        if not self.finetune_max_kl > 0:  # NaN too
             raise ValueError(f"finetune_max_kl must be positive, got {self.finetune_max_kl}")
         if not self.finetune_entropy_coeff >= 0:
             raise ValueError(
@@ -967,7 +967,10 @@ class MetaAuraRecognizer(DistanceInference):
         if self.config.goal_conditioned:
             key = (domain_id, "gc:" + "|".join(sorted(g.name for g in goals)))
             if not (self.config.recall and key in self._memory):
-                self._memory[key] = self._finetune(key, goals, budget.env_steps, budget.seconds)
+                # In the key's order: the env draws goals by position, and a goal
+                # set given in another order is the same fine-tune (and recall).
+                ordered = tuple(sorted(goals, key=lambda g: g.name))
+                self._memory[key] = self._finetune(key, ordered, budget.env_steps, budget.seconds)
             else:
                 self.stats["goals_recalled"] += len(goals)
             self._gc_policy = self._memory[key]

@@ -152,7 +152,10 @@ class Budget:
     """Limits handed to an adaptation phase.
 
     A recognizer should stay within them; the harness measures what it really
-    spent (env steps through the domain's envs, wall and CPU seconds).
+    spent (env steps through the domain's envs, wall and CPU seconds). The
+    harness's own runs pass none (``Budget()``). The shipped deep-RL
+    recognizers check them between TRPO iterations, so a phase can pass a
+    budget by up to one iteration's batch (GRAQL checks its steps exactly).
 
     Attributes:
         env_steps: Environment steps the phase may take (``None``: its default).
