@@ -19,6 +19,7 @@ from gdgr_bench.core import ObservationStep
 
 __all__ = [
     "SAMPLING_VERSION",
+    "Sampling",
     "length_evidence",
     "observed_count",
     "observed_indices",
@@ -30,6 +31,12 @@ __all__ = [
 #: released suite (2: counts rounded half-up exactly, where ``p * length`` in
 #: floats took 31.5 for 31.4999...), so that a cache made before is rolled out again.
 SAMPLING_VERSION = 2
+
+#: How a problem's steps were kept, for a domain's exact likelihood:
+#: ``(observability, consecutive)``, or ``(observability, consecutive, count)``
+#: with the problem's number of observed steps, of which the steps scored are
+#: the first (:func:`length_evidence`).
+Sampling = tuple[float, bool] | tuple[float, bool, int]
 
 
 @functools.cache
@@ -94,6 +101,7 @@ def length_evidence(
     times: Sequence[int],
     observability: float,
     consecutive: bool,
+    count: int | None = None,
 ) -> float:
     """``log sum_l P(L = l | O) P(indices | l)``: which steps were kept, as evidence.
 
@@ -108,6 +116,12 @@ def length_evidence(
     are observed, else 0. Episodes still running at ``max_steps`` are
     truncated there.
 
+    Online, after the first ``j`` of ``count = k`` observed steps (the
+    oracle knows ``k``), the evidence is that the first ``j`` kept indices
+    are ``times``: ``C(l - t_j - 1, k - j) / C(l, k)`` for a random subset
+    (the other ``k - j`` lie after ``t_j``), ``1`` for the prefix; at
+    ``j = k`` both are the complete sequence's.
+
     Args:
         belief: The mass still running at time ``t``.
         t: The time after the last observed step.
@@ -116,13 +130,19 @@ def length_evidence(
         times: The observed steps' times, sorted.
         observability: The problem's observability.
         consecutive: Whether the prefix was kept.
+        count: How many steps the problem observes in all, ``times`` its
+            first (``None``: ``len(times)``, the complete sequence).
 
     Returns:
         The log-evidence (``-inf`` where no length fits the observed count).
     """
-    k = len(times)
-    if consecutive and list(times) != list(range(k)):
+    seen = len(times)
+    k = seen if count is None else int(count)
+    if not 1 <= seen <= k:
+        raise ValueError(f"{seen} observed steps of a problem that observes {count}")
+    if consecutive and list(times) != list(range(seen)):
         return float("-inf")
+    later = k - seen  # kept steps still to come, all after the last seen one
     total = 0.0
     running = float(belief.sum())
     ended_now = 1.0 - running  # the last observed action ended the episode: L = t
@@ -130,7 +150,13 @@ def length_evidence(
         if length == max_steps:
             ended_now += running  # truncation
         if ended_now > 0.0 and observed_count(length, observability) == k:
-            total += ended_now * (1.0 if consecutive else 1.0 / math.comb(length, k))
+            if consecutive:
+                total += ended_now
+            elif later == 0:  # the complete sequence: its own expression, bit for bit
+                total += ended_now * (1.0 / math.comb(length, k))
+            else:
+                room = math.comb(length - times[-1] - 1, later)  # 0 where they cannot fit
+                total += ended_now * (room / math.comb(length, k))
         if length == max_steps or running < 1e-15:
             break
         belief = propagate(belief)

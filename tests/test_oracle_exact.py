@@ -62,3 +62,39 @@ def test_sampling_evidence_matches_the_suite_process() -> None:
             )
         )
     assert abs(hits / n - exact) < 4 * np.sqrt(exact * (1 - exact) / n)
+
+
+def test_the_online_sampling_evidence_matches_the_suite_process() -> None:
+    # After the first j of the problem's k observed steps, what was kept so far
+    # is evidence too: the other k - j kept steps lie after the last one seen.
+    from gdgr_bench.observations import observed_indices
+
+    domain = make_domain("minigrid")
+    goal = domain.validate_goal("3x2")
+    noise, p = 0.3, 0.4
+    reference = domain.generate_trajectory(goal, noise, seed=1)
+    kept = observed_indices(len(reference), p, False, np.random.default_rng(0))
+    k = len(kept)
+    first = [reference.steps[kept[0]]]  # the first of k
+    sampling = (p, False, k)
+    exact = float(np.exp(domain.observation_log_likelihood(first, goal, noise, sampling)))
+    n = 6000
+    hits = 0
+    for seed in range(n):
+        steps = domain.generate_trajectory(goal, noise, seed=200_000 + seed).steps
+        idx = observed_indices(len(steps), p, False, np.random.default_rng(seed))
+        hits += bool(
+            len(idx) == k
+            and idx[0] == kept[0]
+            and all(
+                steps[i].state == o.state and steps[i].action == o.action
+                for i, o in zip(idx[:1], first, strict=True)
+            )
+        )
+    assert k > 1 and exact > 0.01
+    assert abs(hits / n - exact) < 4 * np.sqrt(exact * (1 - exact) / n)
+    # With every step in, the count adds nothing: the complete sequence's evidence.
+    whole = [reference.steps[i] for i in kept]
+    assert domain.observation_log_likelihood(
+        whole, goal, noise, (p, False, k)
+    ) == domain.observation_log_likelihood(whole, goal, noise, (p, False))

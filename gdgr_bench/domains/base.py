@@ -28,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from gdgr_bench.core import Goal, ObservationStep
+from gdgr_bench.observations import Sampling
 from gdgr_bench.registry import did_you_mean
 
 __all__ = [
@@ -351,7 +352,7 @@ class Domain(ABC):
         steps: Sequence[ObservationStep],
         goal: Goal,
         noise: float,
-        sampling: tuple[float, bool] | None = None,
+        sampling: Sampling | None = None,
     ) -> float:
         """``log P(O | goal)`` of the observed sequence under the shipped actor.
 
@@ -360,7 +361,10 @@ class Domain(ABC):
         density of continuous states is intractable. Domains with a tractable
         model (MiniGrid) override it to include the probability of being in
         each observed state at its time step and, with ``sampling=
-        (observability, consecutive)``, the evidence in which steps were kept.
+        (observability, consecutive)``, the evidence in which steps were kept
+        (``(observability, consecutive, count)``: ``steps`` are the first of
+        the problem's ``count``; pass it on to
+        :func:`~gdgr_bench.observations.length_evidence`).
         """
         return float(np.sum(self.actor_log_likelihood(steps, goal, noise)))
 

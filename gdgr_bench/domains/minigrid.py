@@ -66,7 +66,7 @@ from minigrid.minigrid_env import MiniGridEnv
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains.base import Domain, Trajectory, View, check_noise
 from gdgr_bench.domains.layouts import random_lava_layout
-from gdgr_bench.observations import length_evidence
+from gdgr_bench.observations import Sampling, length_evidence
 
 __all__ = ["MiniGridDomain", "MiniGridGoalEnv", "DIR_TO_VEC", "random_lava_domains"]
 
@@ -736,7 +736,7 @@ class MiniGridDomain(Domain):
         steps: Sequence[ObservationStep],
         goal: Goal | str,
         noise: float,
-        sampling: tuple[float, bool] | None = None,
+        sampling: Sampling | None = None,
     ) -> float:
         """Exact ``log P(O | goal)``: observed states *and* actions, at their times.
 
@@ -753,7 +753,9 @@ class MiniGridDomain(Domain):
         were chosen is evidence too: the trajectory length ``L`` is summed out,
         ``P(O, L = l) * P(indices | l)``, where ``P(indices | l)`` is
         ``1 / C(l, k)`` for a random subset (``1`` for the prefix) when
-        ``k = max(1, round(p * l))`` steps are observed, else 0.
+        ``k = max(1, round(p * l))`` steps are observed, else 0. With
+        ``sampling=(observability, consecutive, count)`` the steps are the
+        first of the problem's ``count`` (the online posterior after each).
 
         Returns:
             The log-likelihood (``-inf`` when the observations are impossible).

@@ -45,7 +45,7 @@ from gymnasium.envs.toy_text.frozen_lake import MAPS, FrozenLakeEnv
 from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains.base import Domain, Trajectory, View, check_noise
 from gdgr_bench.domains.minigrid_pddl import cell_name  # "c3x4", the cells' PDDL names
-from gdgr_bench.observations import length_evidence
+from gdgr_bench.observations import Sampling, length_evidence
 from gdgr_bench.suites.base import ProblemSpec, SuiteSpec
 
 __all__ = ["PRIOR_LAKES", "FrozenLakeDomain", "frozen_lake_suite"]
@@ -399,14 +399,16 @@ class FrozenLakeDomain(Domain):
         steps: Sequence[ObservationStep],
         goal: Goal,
         noise: float,
-        sampling: tuple[float, bool] | None = None,
+        sampling: Sampling | None = None,
     ) -> float:
         """``log P(O | goal)``: the observed cells at their times and the actions there.
 
         The forward algorithm over the actor's Markov chain on the lake, from
         the start (the ``oracle``'s model, as MiniGrid's is). With
         ``sampling=(observability, consecutive)`` which steps were kept is
-        evidence too (:func:`~gdgr_bench.observations.length_evidence`).
+        evidence too, and with ``(observability, consecutive, count)`` which
+        steps were kept first of ``count``
+        (:func:`~gdgr_bench.observations.length_evidence`).
         """
         goal = self.validate_goal(goal)
         noise = check_noise(noise)

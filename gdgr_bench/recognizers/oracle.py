@@ -7,10 +7,13 @@ noise level (:meth:`~gdgr_bench.domains.Domain.observation_log_likelihood`):
 
 * MiniGrid: the forward algorithm over the actor's Markov chain, so the
   observed *states* at their time steps count as evidence as well as the
-  actions, and, once all observations are in, so does which steps were kept
-  (the suite keeps ``max(1, round(p * L))`` of ``L`` steps, so their number
-  and times speak for the trajectory length): the Bayes-optimal recognizer
-  for the suite. (Scoring the actions alone, ``prod_t pi_eps(a_t | s_t, g)``,
+  actions, and so does which steps were kept (the suite keeps
+  ``max(1, round(p * L))`` of ``L`` steps, so their number and times speak
+  for the trajectory length): the Bayes-optimal recognizer for the suite,
+  online too. After the first ``j`` of the problem's ``k`` observed steps,
+  the other ``k - j`` must lie after the last one seen; the oracle knows
+  ``k`` (it is privileged), so its online posterior bounds every observer's,
+  which learns ``k`` only at the end. (Scoring the actions alone, ``prod_t pi_eps(a_t | s_t, g)``,
   is beaten by planners such as R&G, which read where the actor is.)
 * PointMaze and Panda: the observed actions, ``prod_t pi_eps(a_t | s_t, g)``;
   the density of visiting the observed continuous states is intractable, so
@@ -64,7 +67,7 @@ class OracleRecognizer:
         self._noise: float | None = None
         self._log_like = np.zeros(1)
         self._steps: list[ObservationStep] = []
-        self._sampling: tuple[float, bool] | None = None
+        self._sampling: tuple[float, bool] | None = None  # (observability, consecutive)
         self._count = -1
 
     def bind_problem(self, problem: GRProblem) -> None:
@@ -102,8 +105,9 @@ class OracleRecognizer:
                 "before its observations (it needs the problem's noise level)"
             )
         self._steps.append(step)
-        # Once every observation is in, which steps were kept is evidence too.
-        sampling = self._sampling if len(self._steps) == self._count else None
+        # Which steps were kept is evidence at every step: the first j of the
+        # problem's k observed steps leave k - j to fit after the last seen.
+        sampling = None if self._sampling is None else (*self._sampling, self._count)
         for i, goal in enumerate(self._goals):
             self._log_like[i] = self._domain.observation_log_likelihood(
                 self._steps, goal, self._noise, sampling
