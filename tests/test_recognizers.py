@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 import sysconfig
+import threading
 import typing
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,7 +23,12 @@ from gdgr_bench.recognizers import (
     make_recognizer,
     parse_overrides,
 )
-from gdgr_bench.recognizers.floors import ProximityRecognizer, UniformRecognizer, softmax_neg
+from gdgr_bench.recognizers.floors import (
+    ProximityConfig,
+    ProximityRecognizer,
+    UniformRecognizer,
+    softmax_neg,
+)
 from gdgr_bench.recognizers.oracle import OracleRecognizer
 from gdgr_bench.registry import load_target
 from gdgr_bench.suites import get_suite
@@ -181,6 +187,33 @@ def test_checker_catches_broken_recognizers():
     with pytest.raises(RecognizerCheckError) as info:
         check_recognizer(bad, TINY)
     assert len(info.value.problems) == 2
+    # What evaluate() could not take: a config no results file can hold, an
+    # instance it cannot deep-copy for a seed.
+    unwritable = ProximityRecognizer()
+    unwritable.config = _KeyedConfig()
+    with pytest.raises(RecognizerCheckError, match="cannot be written to a results file"):
+        check_recognizer(unwritable, TINY, max_problems=1)
+    locked = UniformRecognizer()
+    locked.lock = threading.Lock()
+    with pytest.raises(RecognizerCheckError, match="cannot be deep-copied"):
+        check_recognizer(locked, TINY, max_problems=1)
+
+
+@dataclass
+class _KeyedConfig:
+    weights: dict = dataclasses.field(default_factory=lambda: {("7x1", "1x7"): 0.5})
+
+
+def test_overrides_refuse_what_the_config_cannot_take():
+    with pytest.raises(ValueError, match="'temperature' takes a finite number, got 'inf'"):
+        make_recognizer("proximity", {"temperature": "inf"})
+    with pytest.raises(ValueError, match="temperature must be a positive number, got inf"):
+        ProximityRecognizer(ProximityConfig(temperature=float("inf")))
+    with pytest.raises(ValueError, match="'gamma' does not take null"):
+        make_recognizer("graql", {"gamma": None})
+    with pytest.raises(ValueError, match="'hidden' expects an integer, got 1.5"):
+        make_recognizer("draco", {"trpo": '{"hidden": [1.5]}'})
+    assert make_recognizer("draco", {"trpo": '{"hidden": [64]}'}).config.trpo.hidden == (64,)
 
 
 def test_oracle_beats_proximity_beats_uniform():

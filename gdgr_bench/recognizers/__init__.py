@@ -193,9 +193,11 @@ def _coerce(value: Any, annotation: Any, default: Any, name: str) -> Any:
         return _apply_overrides(default, value, f"config field {name!r}")
     if isinstance(value, str) and isinstance(default, dict):
         return _json_object(value, name)
-    if value is None:
-        return None
     kind, optional, hinted = _field_kind(annotation, default)
+    if value is None:
+        if hinted and not optional:  # the config's own checks would fail with a TypeError
+            raise ValueError(f"config field {name!r} does not take null")
+        return None
     if optional and isinstance(value, str) and value.lower() in ("none", "null"):
         return None
     origin = typing.get_origin(kind)
@@ -255,8 +257,13 @@ def _checked_json(value: Any, kind: Any, sequence: bool, default: Any, name: str
         raise ValueError(f"config field {name!r} expects {wrong}, got {value!r}")
     if kind is int:
         return int(value)
-    if sequence and isinstance(default, tuple):
-        return tuple(value)  # JSON has no tuples
+    if sequence:
+        inner = [k for k in typing.get_args(kind) if k is not Ellipsis]
+        for item in value:
+            if inner and inner[0] in (int, float, str, bool):
+                _checked_json(item, inner[0], False, None, name)
+        if isinstance(default, tuple):
+            return tuple(int(v) if inner and inner[0] is int else v for v in value)
     return value
 
 

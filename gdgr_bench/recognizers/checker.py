@@ -8,7 +8,9 @@ Run it on your own recognizer before evaluating it::
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import json
 from collections.abc import Callable
 from typing import Any, get_args
 
@@ -44,10 +46,12 @@ def _static_problems(rec: Any) -> list[str]:
     if not dataclasses.is_dataclass(config) or isinstance(config, type):
         problems.append(f"'config' must be a dataclass instance, got {config!r}")
     else:
-        try:
-            dataclasses.asdict(config)
+        from gdgr_bench.harness.results import json_value
+
+        try:  # as a results file writes it: strict JSON, no inf, string keys
+            json.dumps(json_value(config), allow_nan=False)
         except Exception as exc:  # noqa: BLE001
-            problems.append(f"dataclasses.asdict(config) fails: {exc}")
+            problems.append(f"the config cannot be written to a results file: {exc}")
     privileged = getattr(rec, "privileged", False)
     if not isinstance(privileged, bool):
         problems.append(f"'privileged' must be a bool, got {privileged!r}")
@@ -172,7 +176,16 @@ def check_recognizer(
             # runs there too.
             return construct(target, seed=seed)
 
-    first = factory() if factory is not None else recognizer
+    if factory is not None:
+        first = factory()
+    else:
+        try:  # evaluate() runs each seed on its own deep copy of an instance
+            first = copy.deepcopy(recognizer)
+        except Exception as exc:  # noqa: BLE001
+            label = str(getattr(recognizer, "name", type(recognizer).__name__))
+            raise RecognizerCheckError(
+                label, [f"the instance cannot be deep-copied, as evaluate() does: {exc}"]
+            ) from None
     label = str(getattr(first, "name", type(first).__name__))
     problems = _static_problems(first)
     if problems:

@@ -101,8 +101,8 @@ class ProximityConfig:
     temperature: float = 1.0
 
     def __post_init__(self) -> None:
-        if not self.temperature > 0:
-            raise ValueError(f"temperature must be positive, got {self.temperature}")
+        if not 0 < self.temperature < float("inf"):  # NaN too
+            raise ValueError(f"temperature must be a positive number, got {self.temperature}")
 
 
 class ProximityRecognizer:
