@@ -174,6 +174,27 @@ def _lake_oracle_by_enumeration(
     return out
 
 
+def test_the_example_refuses_goals_and_specs_it_cannot_take() -> None:
+    from gdgr_bench.examples.frozen_lake import FrozenLakeDomain
+
+    walled = FrozenLakeDomain(desc=["SFFF", "FFHH", "FFHF"])  # 3x2: holes all round
+    assert "3x2" not in {g.name for g in walled.all_goals()}
+    for goal, message in (
+        ("3x2", "walled in by holes"),
+        ((1.9, 0), "integers"),
+        (5, "is not a cell"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            walled.validate_goal(goal)
+    for spec, message in (
+        ({"slippery": "false"}, "slippery must be true or false"),
+        ({"rationality": float("inf")}, "rationality must be a positive number"),
+        ({"desc": "SFFF"}, "desc is a list of rows"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            FrozenLakeDomain(**spec)
+
+
 def test_the_examples_oracle_model_is_exact_with_the_length_evidence() -> None:
     # A 1x3 lake: 6 steps at most, 4^6 action sequences summed by brute force.
     domain = FrozenLakeDomain(desc=["SFF"], rationality=1.0)

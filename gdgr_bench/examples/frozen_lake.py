@@ -215,15 +215,21 @@ class FrozenLakeDomain(Domain):
             if map_name not in MAPS:
                 raise ValueError(f"unknown map_name {map_name!r}; Gymnasium's maps: {list(MAPS)}")
             desc = MAPS[map_name]
-        rows = [str(row).replace("G", "F") for row in desc]
+        if isinstance(desc, str) or not all(isinstance(row, str) for row in desc):
+            raise ValueError(f"desc is a list of rows, each a string, got {desc!r}")
+        if not isinstance(slippery, bool | np.bool_):  # bool("false") is True
+            raise ValueError(f"slippery must be true or false, got {slippery!r}")
+        if isinstance(rationality, bool) or not isinstance(rationality, int | float):
+            raise ValueError(f"rationality must be a number, got {rationality!r}")
+        rows = [row.replace("G", "F") for row in desc]
         if not rows or len({len(row) for row in rows}) != 1:
             raise ValueError(f"a lake is rows of equal length, got {list(desc)!r}")
         if set("".join(rows)) - set("SFH"):
             raise ValueError(f"a lake's cells are S, F, H (G reads as F), got {list(desc)!r}")
         if "".join(rows).count("S") != 1:
             raise ValueError(f"a lake has exactly one start S, got {list(desc)!r}")
-        if not rationality > 0:
-            raise ValueError(f"rationality must be > 0, got {rationality!r}")
+        if not 0 < rationality < float("inf"):  # NaN too; inf makes the policy NaN
+            raise ValueError(f"rationality must be a positive number, got {rationality!r}")
         self.desc = tuple(rows)
         self.slippery = bool(slippery)
         self.rationality = float(rationality)
@@ -251,13 +257,30 @@ class FrozenLakeDomain(Domain):
         return self.desc[y][x]
 
     def all_goals(self) -> tuple[Goal, ...]:
-        """Every frozen cell but the start, row by row."""
+        """Every frozen cell the actor can reach but the start, row by row.
+
+        A cell walled in by holes is no goal: no actor reaches it, and its
+        policy would be uniform (as MiniGrid leaves out cells walled in by lava).
+        """
+        reachable = self._reachable()
         return tuple(
             Goal((x, y))
             for y in range(len(self.desc))
             for x in range(len(self.desc[0]))
-            if self.desc[y][x] == "F"
+            if self.desc[y][x] == "F" and (x, y) in reachable
         )
+
+    def _reachable(self) -> set[tuple[int, int]]:
+        """The cells a walk from the start over ice (no hole) reaches."""
+        seen, frontier = {self._start}, [self._start]
+        while frontier:
+            x, y = frontier.pop()
+            for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+                inside = 0 <= nx < self.cols and 0 <= ny < self.rows
+                if inside and (nx, ny) not in seen and self._cell(nx, ny) != "H":
+                    seen.add((nx, ny))
+                    frontier.append((nx, ny))
+        return seen
 
     def validate_goal(self, goal: Goal | str | Sequence[float]) -> Goal:
         """``goal`` as a cell ``(x, y)`` of frozen ice (not a hole, not the start).
@@ -268,7 +291,13 @@ class FrozenLakeDomain(Domain):
         if isinstance(goal, str):
             goal = Goal.from_name(goal)
         elif not isinstance(goal, Goal):
-            goal = Goal(tuple(int(c) for c in goal))
+            try:
+                coords = [float(c) for c in goal]
+            except (TypeError, ValueError):
+                raise ValueError(f"goal {goal!r} is not a cell (x, y) of the lake") from None
+            if len(coords) != 2 or not all(c.is_integer() for c in coords):
+                raise ValueError(f"goal {goal!r} is not a cell (x, y) of the lake (integers)")
+            goal = Goal(tuple(int(c) for c in coords))
         if not goal.discrete or len(goal.coords) != 2:
             raise ValueError(f"goal {goal.name!r} is not a cell 'XxY' of the lake")
         x, y = (int(c) for c in goal.coords)
@@ -277,6 +306,8 @@ class FrozenLakeDomain(Domain):
         kind = {"H": "a hole", "S": "the start"}.get(self._cell(x, y))
         if kind is not None:
             raise ValueError(f"goal {goal.name!r} is {kind}, not a goal")
+        if (x, y) not in self._reachable():
+            raise ValueError(f"goal {goal.name!r} is walled in by holes: no actor reaches it")
         return Goal((x, y))
 
     def sample_goal(self, rng: np.random.Generator) -> Goal:
