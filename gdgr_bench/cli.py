@@ -175,12 +175,12 @@ def check_recognizer_cmd(
     from gdgr_bench.recognizers import RecognizerCheckError, check_recognizer
 
     try:
-        check_recognizer(recognizer, suite, seed=seed, max_problems=problems)
+        played = check_recognizer(recognizer, suite, seed=seed, max_problems=problems)
     except RecognizerCheckError as exc:
         raise _fail(str(exc), code=1) from None
     except (KeyError, ValueError) as exc:  # an unknown name, path or suite
         raise _fail(_reason(exc)) from None
-    typer.echo(f"{recognizer} passes check_recognizer on {problems} problems of {suite}")
+    typer.echo(f"{recognizer} passes check_recognizer on {played} problems of {suite}")
 
 
 @app.command("check-domain")
@@ -318,7 +318,8 @@ def run(
         typer.Option(help="Results JSON to write (default: results/<suite>__<recognizer>.json)."),
     ] = None,
     seeds: Annotated[
-        str | None, typer.Option(help="Seeds: --seeds 0 1 2 (or 0,1,2). Default: 0.")
+        list[str] | None,
+        typer.Option(help="Seeds: --seeds 0 1 2 (or 0,1,2; repeated, all count). Default: 0."),
     ] = None,
     workers: Annotated[int, typer.Option(help="Seeds run in parallel processes.")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
@@ -367,7 +368,7 @@ def run(
     if out is None:
         out = _default_out(suite, recognizer)
     try:
-        seed_list, items = _split_extras(list(ctx.args), seeds, config)
+        seed_list, items = _split_extras(list(ctx.args), _joined(seeds), config)
         overrides = parse_overrides(items)
         if preset:
             base = preset_overrides(recognizer, suite)
@@ -421,6 +422,11 @@ def _default_out(suite: str, recognizer: str) -> Path:
     """``results/<suite>__<recognizer>.json``, path separators made dashes."""
     stem = f"{suite.replace('/', '-')}__{recognizer.replace(':', '-').replace('/', '-')}"
     return Path("results") / f"{stem}.json"
+
+
+def _joined(seeds: list[str] | None) -> str | None:
+    """Every ``--seeds`` given, as one: a repeated option keeps them all."""
+    return " ".join(seeds) if seeds else None
 
 
 def _print_run(results: Any, out: Path) -> None:
@@ -756,7 +762,8 @@ def dataset(
         typer.Option(help="A .jsonl file (--format traces) or a folder (--format pddl)."),
     ],
     seeds: Annotated[
-        str | None, typer.Option(help="Seeds: --seeds 0 1 2 (or 0,1,2). Default: 0.")
+        list[str] | None,
+        typer.Option(help="Seeds: --seeds 0 1 2 (or 0,1,2; repeated, all count). Default: 0."),
     ] = None,
     split: Annotated[str | None, typer.Option(help="Split (default: the suite's).")] = None,
     format: Annotated[
@@ -789,7 +796,7 @@ def dataset(
     if format == "pddl" and out.exists() and not out.is_dir():
         raise _fail(f"{out} is a file; --format pddl writes a folder")
     try:
-        seed_list, _ = _split_extras(list(ctx.args), seeds, None)
+        seed_list, _ = _split_extras(list(ctx.args), _joined(seeds), None)
         write = write_pddl_dataset if format == "pddl" else write_traces
         with _folder_for(out if format == "pddl" else out.parent, "the dataset"):
             path = write(suite, seed_list, out, split=split, labels=labels, progress=progress)

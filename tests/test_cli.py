@@ -410,6 +410,16 @@ def test_domain_labels_read_the_suite_and_fall_back_to_ids():
     assert domain_labels("gdgr/no-such-suite-v0") == {}  # a user's own suite: ids shown
 
 
+def test_repeated_seeds_all_count_and_the_checker_counts_what_it_played(tmp_path):
+    out = tmp_path / "r.json"
+    args = ["run", "--suite", TINY, "--recognizer", "uniform", "--no-progress"]
+    result = runner.invoke(app, [*args, "--seeds", "0", "--seeds", "1", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert json.loads(out.read_text())["seeds"] == [0, 1]
+    result = runner.invoke(app, ["check-recognizer", "uniform", "--problems", "100"])
+    assert result.exit_code == 0 and f"on 4 problems of {TINY}" in result.output
+
+
 def test_run_says_why_problems_failed(tmp_path):
     out = tmp_path / "faulty.json"
     result = runner.invoke(

@@ -121,7 +121,7 @@ def check_recognizer(
     seed: int = 0,
     max_problems: int = 4,
     split: str | None = None,
-) -> None:
+) -> int:
     """Check that a recognizer honours the Protocol on real problems.
 
     Checks the attributes (``name``, ``view``, ``config`` a dataclass,
@@ -142,6 +142,10 @@ def check_recognizer(
         seed: Sequence seed.
         max_problems: How many problems of the sequence to play.
         split: Split name (the suite's default when ``None``).
+
+    Returns:
+        How many problems it played (``max_problems``, or the sequence's
+        length where it is shorter).
 
     Raises:
         RecognizerCheckError: Listing every problem found.
@@ -213,3 +217,4 @@ def check_recognizer(
                 break
     if problems:
         raise RecognizerCheckError(label, problems)
+    return len(records)
