@@ -8,6 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from gdgr_bench.cli import app
+from gdgr_bench.harness.results import Results
 
 TINY = "gdgr/minigrid-tiny-v0"
 runner = CliRunner()
@@ -418,6 +419,22 @@ def test_repeated_seeds_all_count_and_the_checker_counts_what_it_played(tmp_path
     assert json.loads(out.read_text())["seeds"] == [0, 1]
     result = runner.invoke(app, ["check-recognizer", "uniform", "--problems", "100"])
     assert result.exit_code == 0 and f"on 4 problems of {TINY}" in result.output
+
+
+def test_runs_of_one_name_are_told_apart(runs, tmp_path):
+    from gdgr_bench.harness import load_results
+    from gdgr_bench.harness.report import run_labels
+
+    base = load_results(runs["uniform"])
+    other = json.loads(json.dumps(base))
+    other["recognizer"]["config_overrides"] = {"x": "1"}
+    labels = run_labels([Results(base), Results(other), Results(base)])
+    assert labels == ["uniform (floor) #1", "uniform (floor) [x=1]", "uniform (floor) #2"]
+    out = tmp_path / "t.csv"
+    assert runner.invoke(app, ["export", str(runs["proximity"]), "--out", str(out)]).exit_code == 0
+    header, first = out.read_text().splitlines()[:2]
+    assert header.startswith("recognizer,config_overrides,privileged,")
+    assert first.startswith('proximity,"{""temperature"": ""0.5""}",0,')
 
 
 def test_run_says_why_problems_failed(tmp_path):

@@ -342,7 +342,9 @@ def compare_results(
         left_out["not meeting the conditions"] = len(rec_a) - len(kept)
         rec_a, rec_b = [rec_a[i] for i in kept], [rec_b[i] for i in kept]
         pairs = _Pairs(rec_a, rec_b)
-        names = (first.recognizer_name, second.recognizer_name)
+        from gdgr_bench.harness.report import run_labels
+
+        names = run_labels([first, second], roles=False)
     except KeyError as exc:
         raise ValueError(f"a results file lacks the field {exc}; run 'validate' on it") from None
 

@@ -4,9 +4,10 @@
 >>> write_csv(["out/graql.json", "out/oracle.json"], "out/problems.csv")  # doctest: +SKIP
 
 Each row is one record of one results file, with the run it came from
-(recognizer, suite, split, seed), the problem's conditions (every tag, as
-``tag_<name>``), the answer and the guess, the probability the final
-posterior gave the true goal, how many goals it ranks first (ties: the
+(recognizer, its config overrides as JSON, suite, split, seed), the
+problem's conditions (every tag, as ``tag_<name>``), the answer and the
+guess, the probability the final posterior gave the true goal, how many
+goals it ranks first (ties: the
 *spread* of planning-based GR, :func:`~gdgr_bench.harness.loop.top_goals`)
 and whether the true goal is among them, how often the online guesses were
 right and when they turned right for good (:func:`converged_at`), and each
@@ -20,6 +21,7 @@ that the records do not hold.
 from __future__ import annotations
 
 import csv
+import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,7 +42,7 @@ __all__ = [
 ]
 
 #: What a row says of the run it came from.
-RUN_COLUMNS = ("recognizer", "privileged", "suite", "split", "seed")
+RUN_COLUMNS = ("recognizer", "config_overrides", "privileged", "suite", "split", "seed")
 #: What a row says of its problem and the guesses (tags and costs follow them).
 PROBLEM_COLUMNS = (
     "index",
@@ -138,6 +140,10 @@ def table_rows(sources: Sequence[Source]) -> tuple[list[str], list[dict[str, Any
         replayed = Results(doc).replayed
         run = {
             "recognizer": doc["recognizer"]["name"],
+            # Runs of one recognizer with other configs tell apart by it (JSON).
+            "config_overrides": json.dumps(
+                doc["recognizer"].get("config_overrides") or {}, sort_keys=True
+            ),
             "privileged": int(bool(doc["recognizer"].get("privileged"))),
             "suite": doc["suite"]["id"],
             "split": doc["suite"]["split"],

@@ -125,8 +125,8 @@ def _suite_table(
     table = Table(title=f"{head}: {names[0]} and {names[1]}, mean ± 95% CI half-width")
     for key in keys:
         table.add_column(key, justify="left" if key == "domain" else "right")
-    for r in runs:
-        table.add_column(escape(_label(r)), justify="center")
+    for label in run_labels(runs):
+        table.add_column(escape(label), justify="center")
     return table
 
 
@@ -134,6 +134,40 @@ def _label(results: Results) -> str:
     role = _role(results)
     suffix = {"floor": " (floor)", "ceiling": " (ceiling, privileged)", "method": ""}[role]
     return results.recognizer_name + suffix
+
+
+def run_labels(runs: Sequence[Results], roles: bool = True) -> list[str]:
+    """Each run's name in a table or legend (with its role: floor, ceiling); repeats told apart.
+
+    Two runs of a recognizer (other configs, say) would read as one column
+    twice: where names repeat, each gets its config overrides
+    (``graql [env_steps=5000]``), or its place among them (``#2``) where
+    those repeat too.
+    """
+    labels = [_label(r) if roles else r.recognizer_name for r in runs]
+    overrides = [
+        ", ".join(
+            f"{k}={v}"
+            for k, v in sorted((r.data["recognizer"].get("config_overrides") or {}).items())
+        )
+        for r in runs
+    ]
+    out = []
+    for i, label in enumerate(labels):
+        twins = [j for j, other in enumerate(labels) if other == label]
+        named = [
+            j
+            for j in twins
+            if overrides[j] and sum(overrides[t] == overrides[j] for t in twins) == 1
+        ]
+        if len(twins) == 1:
+            out.append(label)
+        elif i in named:
+            out.append(f"{label} [{overrides[i]}]")
+        else:
+            numbered = [j for j in twins if j not in named]
+            out.append(f"{label} #{numbered.index(i) + 1}")
+    return out
 
 
 def _adaptation_wall(results: Results) -> float | None:
@@ -380,10 +414,10 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
         tags.append("noise")
     for tag in tags:
         fig, ax = plt.subplots(figsize=(6, 4))
-        for r in runs:
+        for r, label in zip(runs, run_labels(runs), strict=True):
             xs, ys = _score_by(r.records, tag, metric)
             style = "--" if _role(r) != "method" else "-"
-            ax.plot(xs, ys, marker="o", label=_label(r), linestyle=style)
+            ax.plot(xs, ys, marker="o", label=label, linestyle=style)
         ax.set_xlabel(tag)
         ax.set_ylabel(M.METRIC_NAMES[metric])
         ax.set_ylim(-0.02, 1.02)
@@ -392,10 +426,10 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
         paths.append(save_figure(fig, out / f"f1_vs_{tag}.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for r in runs:
+    for r, label in zip(runs, run_labels(runs), strict=True):
         fractions = r.aggregates["online_fractions"]
         acc = [np.nan if v is None else v for v in r.aggregates["overall"]["online_accuracy"]]
-        ax.plot(fractions, acc, marker=".", label=_label(r))
+        ax.plot(fractions, acc, marker=".", label=label)
     ax.set_xlabel("fraction of the observation sequence seen")
     ax.set_ylabel("accuracy")
     ax.set_ylim(-0.02, 1.02)
@@ -404,13 +438,13 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     paths.append(save_figure(fig, out / "online_accuracy.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for r in runs:
+    for r, label in zip(runs, run_labels(runs), strict=True):
         wall = _adaptation_wall(r)
         if wall is None:
             continue
         score = r.aggregates["overall"][metric]["mean"] or 0.0
         ax.scatter([max(wall, 1e-4)], [score])
-        ax.annotate(_label(r), (max(wall, 1e-4), score), fontsize=8)
+        ax.annotate(label, (max(wall, 1e-4), score), fontsize=8)
     ax.set_xscale("log")
     ax.set_xlabel("adaptation wall seconds per seed (log)")
     ax.set_ylabel(M.METRIC_NAMES[metric])
