@@ -7,12 +7,12 @@ Each row is one record of one results file, with the run it came from
 (recognizer, its config overrides as JSON, suite, split, seed), the
 problem's conditions (every tag, as ``tag_<name>``), the answer and the
 guess, the probability the final posterior gave the true goal, how many
-goals it ranks first (ties: the
-*spread* of planning-based GR, :func:`~gdgr_bench.harness.loop.top_goals`)
-and whether the true goal is among them, how often the online guesses were
-right and when they turned right for good (:func:`converged_at`), and each
-adaptation phase's cost (empty, as the latency, for a run replayed from a
-predictions file: the harness measured none of its cost). The scores a
+goals it ranks first (ties: the *spread* of planning-based GR,
+:func:`~gdgr_bench.harness.loop.top_goals`) and whether the true goal is
+among them, how often the online guesses were right and when they turned
+right for good (:func:`converged_at`), and each adaptation phase's cost
+(empty, as the latency, for a run replayed from a predictions file: the
+harness measured none of its cost). The scores a
 paper reports are in the results file's aggregates (with their intervals);
 this table is for analyses of one's own, and nothing in it is computed
 that the records do not hold.
