@@ -774,6 +774,16 @@ def test_the_quick_check_catches_every_point_value_a_table_shows(uniform_file, t
         load_results(deep)
 
 
+def test_quick_check_names_a_wrong_type_a_table_reads(uniform_file):
+    data = load_results(uniform_file)
+    data["aggregates"]["cost"] = None  # report and plot read it: a TypeError there
+    data["recognizer"]["name"] = 5
+    assert quick_check(data) == [
+        "recognizer.name: is not a JSON string",
+        "aggregates.cost: is not a JSON object",
+    ]
+
+
 def test_tampered_record_and_schema_errors(uniform_file):
     data = load_results(uniform_file)
     data["records"][0]["guess"] = 1 - data["records"][0]["guess"]
