@@ -727,10 +727,29 @@ def test_resume_refuses_a_different_run(tmp_path):
 
 def test_a_damaged_journal_line_is_named(tmp_path):
     out = tmp_path / "r.json"
-    header = {"type": "header", "run_key": {"suite_id": TINY}}
-    journal_path(out).write_text(json.dumps(header) + '\n{"type": "rec\n')
-    with pytest.raises(ValueError, match=r"r\.json\.journal\.jsonl, line 2: not a journal entry"):
-        evaluate("uniform", TINY, out=out, resume=True, progress=False)
+    header = json.dumps({"type": "header", "run_key": {"suite_id": TINY}}).encode()
+    for damage in (b'{"type": "rec', b"7", b"{}", b'{"type": "record"}', b'{"type": "\xff"}'):
+        journal_path(out).write_bytes(header + b"\n" + damage + b"\n")
+        with pytest.raises(ValueError, match=r"\.journal\.jsonl, line 2: not a journal entry"):
+            evaluate("uniform", TINY, out=out, resume=True, progress=False)
+
+
+def test_a_run_from_before_the_actor_was_recorded_resumes_and_reruns(tmp_path):
+    out = tmp_path / "r.json"
+    finished = evaluate("uniform", TINY, seeds=(0,), out=out, progress=False)
+    old = load_results(out)
+    del old["suite"]["actor"]
+    out.write_text(json.dumps(old))
+    assert evaluate("uniform", TINY, seeds=(0,), out=out, resume=True, progress=False)
+    evaluate("uniform", TINY, seeds=(0,), out=out, progress=False)  # remade, not refused
+    out.unlink()
+    key = {k: v for k, v in run_key_of(finished).items() if k != "actor"}
+    lines = [{"type": "header", "run_key": key, "package": package_info()}]
+    lines += [{"type": "record", "record": r} for r in finished.records[:2]]
+    journal_path(out).write_text("".join(json.dumps(line) + "\n" for line in lines))
+    resumed = evaluate("uniform", TINY, seeds=(0,), out=out, resume=True, progress=False)
+    assert resumed.comparable()["records"] == finished.comparable()["records"]
+    assert resumed.data["suite"]["actor"] == get_suite(TINY).actor_fingerprint
 
 
 def test_resume_refuses_another_actors_run(tmp_path):

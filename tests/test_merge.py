@@ -57,6 +57,17 @@ def test_merge_takes_the_parts_of_a_recognizer_that_seeds_itself_from_the_run(tm
         merge_results([parts[1], other])
 
 
+def test_a_part_from_before_the_actor_was_recorded_merges(per_seed):
+    old = load_results(per_seed[1])
+    del old["suite"]["actor"]
+    merged = merge_results([load_results(per_seed[0]), old])
+    assert merged.data["suite"]["actor"] == load_results(per_seed[0])["suite"]["actor"]
+    other = load_results(per_seed[1])
+    other["suite"]["actor"] = "another-actor"
+    with pytest.raises(ValueError, match="suite.actor: the parts observed other actors"):
+        merge_results([load_results(per_seed[0]), other], check_suite=False)
+
+
 def test_merge_refuses_what_is_not_one_run(per_seed, tmp_path):
     with pytest.raises(ValueError, match=r"seed 0 is in both"):
         merge_results([per_seed[0], per_seed[0]])

@@ -204,6 +204,44 @@ class _KeyedConfig:
     weights: dict = dataclasses.field(default_factory=lambda: {("7x1", "1x7"): 0.5})
 
 
+@dataclass
+class _SeededConfig:
+    seed: int = 0
+
+
+class _Seeded(UniformRecognizer):
+    """Runs the config's seed as given (not the run's)."""
+
+    name = "seeded"
+
+    def __init__(self, config=None, seed: int = 0) -> None:
+        super().__init__(None, seed)
+        self.config = config or _SeededConfig()
+
+
+def test_a_seed_override_is_refused_only_where_the_run_sets_the_seed():
+    for value in (1, 2, 7):  # the run's seed + 1 too: one probe could meet it by chance
+        built = make_recognizer("test_recognizers:_Seeded", {"seed": str(value)})
+        assert built.config.seed == value
+    with pytest.raises(ValueError, match="takes its seed from the run's"):
+        make_recognizer("graql", {"seed": "1"})
+
+
+def test_the_oracle_asks_a_family_of_the_count_only_if_it_takes_it():
+    from gdgr_bench.domains import make_domain
+
+    oracle = OracleRecognizer()
+    oracle._sampling, oracle._count = (0.5, False), 3
+    oracle._domain = object()  # a family of one's own, written before the count existed
+    oracle._steps = [None]
+    assert oracle._sampling_now() is None
+    oracle._steps = [None] * 3
+    assert oracle._sampling_now() == (0.5, False)
+    oracle._domain = make_domain("minigrid")  # online_sampling_evidence
+    oracle._steps = [None]
+    assert oracle._sampling_now() == (0.5, False, 3)
+
+
 def test_overrides_refuse_what_the_config_cannot_take():
     with pytest.raises(ValueError, match="'temperature' takes a finite number, got 'inf'"):
         make_recognizer("proximity", {"temperature": "inf"})

@@ -145,6 +145,12 @@ class Domain(ABC):
             ``reset(options={"random_start": True})``: the episode then starts
             from a uniformly random state other than the goal (*exploring
             starts*, so a learner sees the states an actor may pass through).
+        online_sampling_evidence: Whether :meth:`observation_log_likelihood`
+            takes ``sampling=(observability, consecutive, count)`` for the
+            first of a problem's ``count`` observed steps (passing it on to
+            :func:`~gdgr_bench.observations.length_evidence`). The ``oracle``
+            then asks it at every observation; a family without it is asked
+            ``(observability, consecutive)`` once all are in, as before.
         actor_version: The version of the family's actor. The suites' on-disk
             cache of rolled-out trajectories is keyed by it (the package's
             own families also by their shipped weights): a family of your
@@ -171,6 +177,7 @@ class Domain(ABC):
     state_size: int = 0
     supports_pddl: bool = False
     supports_random_start: bool = False
+    online_sampling_evidence: bool = False
     actor_version: str = "1"
     training_presets: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
 

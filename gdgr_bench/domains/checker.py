@@ -355,6 +355,27 @@ def _actor(domain: Domain, goals: tuple[Goal, Goal], seed: int, found: _Findings
     )
     if total is not None and not np.isfinite(total):
         found.add(f"observation_log_likelihood of the actor's own steps is {total}")
+    if domain.online_sampling_evidence:  # the oracle asks it at every observation
+        own = runs[0.0].steps
+        whole = found.run(
+            "observation_log_likelihood(..., sampling=(1.0, True))",
+            lambda: domain.observation_log_likelihood(own, goal, 0.0, (1.0, True)),
+        )
+        counted = found.run(
+            "observation_log_likelihood(..., sampling=(1.0, True, count))",
+            lambda: domain.observation_log_likelihood(own, goal, 0.0, (1.0, True, len(own))),
+        )
+        first = found.run(
+            "observation_log_likelihood(first step, sampling=(1.0, True, count))",
+            lambda: domain.observation_log_likelihood(own[:1], goal, 0.0, (1.0, True, len(own))),
+        )
+        if whole is not None and counted is not None and whole != counted:
+            found.add(
+                "online_sampling_evidence: with every step in, the count must change nothing "
+                f"(sampling without it gives {whole}, with it {counted})"
+            )
+        if first is not None and not np.isfinite(first):
+            found.add(f"online_sampling_evidence: the first of the actor's steps scores {first}")
     rng = np.random.default_rng(seed)
     action = found.run("actor_action", lambda: domain.actor_action(steps[0], goal, 0.0, rng))
     if action is not None and not domain.action_space.contains(

@@ -259,6 +259,7 @@ class MiniGridDomain(Domain):
     state_size = 3
     supports_pddl = True
     supports_random_start = True
+    online_sampling_evidence = True
 
     def __init__(
         self,

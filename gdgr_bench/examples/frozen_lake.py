@@ -191,6 +191,7 @@ class FrozenLakeDomain(Domain):
     discrete_goals = True
     has_symbolic_state = True
     state_size = 2
+    online_sampling_evidence = True  # its likelihood passes sampling on to length_evidence
     actor_version = "1"
     # The lake pays only for arriving, and from its one start DRACO's TRPO
     # policies never got there (training success 0.00 on every goal of suite

@@ -62,6 +62,7 @@ import math
 import multiprocessing as mp
 import os
 import signal
+import sys
 import time
 import warnings
 from collections import deque
@@ -211,17 +212,45 @@ def _read_journal(path: Path) -> list[dict[str, Any]]:
         with open(path, "r+b") as fh:
             fh.truncate(good)
     entries = []
-    for number, line in enumerate(data[:good].decode("utf-8", "replace").splitlines(), 1):
-        if not line.strip():
+    for number, raw in enumerate(data[:good].splitlines(), 1):
+        if not raw.strip():
             continue
         try:
-            entries.append(json.loads(line))
-        except json.JSONDecodeError as exc:
+            entry = json.loads(raw.decode("utf-8"))  # written ASCII: any other byte is damage
+            why = _entry_fault(entry)
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            why = str(exc)
+        if why:
             raise ValueError(
-                f"{path}, line {number}: not a journal entry ({exc.msg}); the journal was "
+                f"{path}, line {number}: not a journal entry ({why}); the journal was "
                 "edited or damaged: fix or remove that line, or start afresh with --force"
-            ) from None
+            )
+        entries.append(entry)
     return entries
+
+
+#: What each kind of journal entry holds (see :class:`_Journal`'s writers).
+_ENTRY_FIELDS = {
+    "header": ("run_key",),
+    "record": ("record",),
+    "state": ("seed", "index", "payload"),
+    "resumed": ("package",),
+}
+
+
+def _entry_fault(entry: Any) -> str:
+    """What is wrong with one parsed journal line, or ``""``."""
+    if not isinstance(entry, dict) or entry.get("type") not in _ENTRY_FIELDS:
+        return f"no entry of a known type: {str(entry)[:80]}"
+    lacking = [k for k in _ENTRY_FIELDS[entry["type"]] if k not in entry]
+    if lacking:
+        return f"a {entry['type']} entry without {', '.join(lacking)}"
+    record = entry.get("record")
+    if entry["type"] == "record" and not (
+        isinstance(record, dict) and all(k in record for k in ("seed", "index"))
+    ):
+        return "a record entry whose record has no seed and index"
+    return ""
 
 
 # ------------------------------------------------------------------------ tasks
@@ -324,6 +353,7 @@ def _child_main(conn: Connection) -> None:
     """
     if hasattr(os, "setpgid"):
         os.setpgid(0, 0)
+        _die_with_parent()
     try:
         while True:
             task = conn.recv()
@@ -773,7 +803,7 @@ def _refuse_to_lose(out: Path, journal: Path, key: dict[str, Any]) -> None:
             )
     if out.exists():
         try:
-            same = run_key_of(Results.load(out)) == key
+            same = not _key_differences(run_key_of(Results.load(out)), key)
         except (OSError, ValueError, KeyError, TypeError):
             same = False
         if not same:
@@ -783,13 +813,45 @@ def _refuse_to_lose(out: Path, journal: Path, key: dict[str, Any]) -> None:
             )
 
 
+def _key_differences(found: dict[str, Any], expected: dict[str, Any]) -> list[str]:
+    """The run-key fields in which ``found`` is another run than ``expected``.
+
+    A journal or results file made before runs recorded their actor has none:
+    it is taken as this run's (the shipped actors have not changed since).
+    """
+    return [
+        name
+        for name in expected
+        if found.get(name) != expected[name] and not (name == "actor" and found.get(name) is None)
+    ]
+
+
 def _check_key(found: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
-    for name in expected:
-        if found.get(name) != expected[name]:
-            raise ValueError(
-                f"{path} belongs to a different run: {name} is {found.get(name)!r}, "
-                f"this run has {expected[name]!r}; use another --out or drop --resume"
-            )
+    for name in _key_differences(found, expected):
+        raise ValueError(
+            f"{path} belongs to a different run: {name} is {found.get(name)!r}, "
+            f"this run has {expected[name]!r}; use another --out or drop --resume"
+        )
+
+
+def _die_with_parent() -> None:
+    """On Linux, have the kernel kill this worker when the run's process dies.
+
+    A worker in a process group of its own no longer gets the signals a
+    terminal sends the run's group (a hang-up): without this, one killed
+    that way would leave its workers computing.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the run died before the line above
+        os._exit(1)
 
 
 def _kill_group(process: Any) -> None:
@@ -825,6 +887,7 @@ def _run_children(
     ctx = mp.get_context("spawn")
     pending: deque[_Task] = deque(tasks)
     pool: list[_Worker] = []
+    stopped: list[str] = []  # seeds that cannot go on (a failed replay), why
 
     def spawn() -> _Worker:
         parent_conn, child_conn = ctx.Pipe(duplex=True)
@@ -870,12 +933,14 @@ def _run_children(
         if (seed, index) in run.records:
             # A replay rebuilding the recognizer's memory (resume) failed: the
             # problems after it would run with another memory than the run's.
-            raise RuntimeError(
+            # The seed stops; the others go on, and the run fails at the end.
+            stopped.append(
                 f"seed {seed}: replaying problem {index} to restore the recognizer's memory "
                 f"failed ({reason}), so the problems after it cannot continue the same run; "
                 "its finished problems stay in the journal. Resume again (with a larger "
                 "problem_timeout if it timed out), or start the run afresh (--force)"
             )
+            return
         seconds = time.monotonic() - run.phase_began.get(seed, began)
         phases = killed_phases(run.costs.get(seed, {}), phase, seconds)
         run.add_record(failed_record(stub, phase, kind, reason, phases))
@@ -944,3 +1009,5 @@ def _run_children(
                 _kill_group(worker.process)
                 worker.process.join()
             worker.conn.close()
+    if stopped:
+        raise RuntimeError("; ".join(stopped))

@@ -420,6 +420,7 @@ class SeedRunner:
                 "env_steps": self._env_steps() - steps0,
                 "grad_updates": None if grads1 is None or grads0 is None else grads1 - grads0,
             }
+            self.emit(("cost", seed, index, "inference", costs["inference"]))  # as _phase's
 
     def _take(
         self,

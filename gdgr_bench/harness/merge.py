@@ -59,6 +59,8 @@ def _get(doc: dict[str, Any], dotted: str) -> Any:
         value = value[key]
     if dotted == "recognizer":
         return _without_run_seed(value, doc["seeds"])
+    if dotted == "suite":  # a part made before files recorded the actor has none
+        return {k: v for k, v in value.items() if k != "actor"}
     return value
 
 
@@ -136,6 +138,12 @@ def merge_results(parts: Sequence[Part], *, check_suite: bool = True) -> Results
                     f"{dotted}: {label} differs from {labels[0]} ({why}); only parts of "
                     "one run, split over seeds, can be merged"
                 )
+    actors = {doc["suite"]["actor"] for doc in docs if "actor" in doc["suite"]}
+    if len(actors) > 1:
+        raise ValueError(
+            f"suite.actor: the parts observed other actors ({', '.join(sorted(actors))}); "
+            "only parts of one run, split over seeds, can be merged"
+        )
     owner: dict[int, str] = {}
     for doc, label in zip(docs, labels, strict=True):
         for seed in doc["seeds"]:
@@ -154,7 +162,7 @@ def merge_results(parts: Sequence[Part], *, check_suite: bool = True) -> Results
         "format": docs[0]["format"],
         "schema_version": docs[0]["schema_version"],
         "package": combined_package([d["package"] for d in docs]),
-        "suite": docs[0]["suite"],
+        "suite": {**docs[0]["suite"], **({"actor": actors.pop()} if actors else {})},
         "recognizer": docs[0]["recognizer"],
         "seeds": seeds,
         "hardware": docs[0]["hardware"],

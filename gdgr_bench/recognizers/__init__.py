@@ -370,8 +370,9 @@ def make_recognizer(
         if "seed" in config_overrides:
             # GRAQL, R&G and Meta-AURA take config.seed from the run's seed: the
             # override would run for no seed but its own, and be recorded for all.
-            other = construct(target, config, seed + 1, label=repr(name_or_path))
-            if getattr(other.config, "seed", None) == seed + 1:
+            # Two probes: one could meet the override by chance, not both.
+            probes = [construct(target, config, seed + d, label=repr(name_or_path)) for d in (1, 2)]
+            if [getattr(r.config, "seed", None) for r in probes] == [seed + 1, seed + 2]:
                 raise ValueError(
                     f"config field 'seed': {name_or_path!r} takes its seed from the run's, "
                     "not from the config; choose the run's seeds instead (--seeds, "

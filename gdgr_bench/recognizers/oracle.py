@@ -105,13 +105,25 @@ class OracleRecognizer:
                 "before its observations (it needs the problem's noise level)"
             )
         self._steps.append(step)
-        # Which steps were kept is evidence at every step: the first j of the
-        # problem's k observed steps leave k - j to fit after the last seen.
-        sampling = None if self._sampling is None else (*self._sampling, self._count)
+        sampling = self._sampling_now()
         for i, goal in enumerate(self._goals):
             self._log_like[i] = self._domain.observation_log_likelihood(
                 self._steps, goal, self._noise, sampling
             )
+
+    def _sampling_now(self) -> tuple[Any, ...] | None:
+        """What the domain's likelihood is told of which steps were kept, now.
+
+        Which steps were kept is evidence at every step: the first ``j`` of
+        the problem's ``k`` leave ``k - j`` to fit after the last one seen.
+        A family that does not take the count
+        (``Domain.online_sampling_evidence``) is told once all are in.
+        """
+        if self._sampling is None:
+            return None
+        if getattr(self._domain, "online_sampling_evidence", False):
+            return (*self._sampling, self._count)
+        return self._sampling if len(self._steps) == self._count else None
 
     def posterior(self) -> np.ndarray:
         """Bayes posterior, shape ``(len(goals),)``; uniform if every goal is impossible."""
