@@ -54,7 +54,7 @@ from gdgr_bench.harness.aggregates import (
     group_tags,
     guess_label,
 )
-from gdgr_bench.harness.results import Results, quick_check
+from gdgr_bench.harness.results import Results, actors_agree, quick_check
 
 __all__ = [
     "Comparison",
@@ -230,11 +230,10 @@ def _pair_records(
                 f"the files are of other {what}: {suite_a.get(key)!r} and {suite_b.get(key)!r}; "
                 "a paired comparison needs the same problems"
             )
-    actors = suite_a.get("actor"), suite_b.get("actor")
-    if None not in actors and actors[0] != actors[1]:  # older files do not record it
+    if not actors_agree(suite_a.get("actor"), suite_b.get("actor")):
         raise ValueError(
-            f"the files observed other actors: {actors[0]!r} and {actors[1]!r}; a paired "
-            "comparison needs the same trajectories"
+            f"the files observed other actors: {suite_a['actor']!r} and {suite_b['actor']!r}; "
+            "a paired comparison needs the same trajectories"
         )
     by_key = {(r["seed"], r["index"]): r for r in b.records}
     first, second = [], []

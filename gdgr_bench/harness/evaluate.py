@@ -80,6 +80,7 @@ from gdgr_bench.harness.loop import SeedRunner, failed_record, killed_phases
 from gdgr_bench.harness.numerics import torch_threads
 from gdgr_bench.harness.results import (
     Results,
+    actors_agree,
     build_meta,
     combined_package,
     package_info,
@@ -816,18 +817,24 @@ def _refuse_to_lose(out: Path, journal: Path, key: dict[str, Any]) -> None:
 def _key_differences(found: dict[str, Any], expected: dict[str, Any]) -> list[str]:
     """The run-key fields in which ``found`` is another run than ``expected``.
 
-    A journal or results file made before runs recorded their actor has none:
-    it is taken as this run's (the shipped actors have not changed since).
+    A journal or results file made before runs recorded their actor agrees
+    with any (:func:`~gdgr_bench.harness.results.actors_agree`).
     """
     return [
         name
         for name in expected
-        if found.get(name) != expected[name] and not (name == "actor" and found.get(name) is None)
+        if not (
+            actors_agree(found.get(name), expected[name])
+            if name == "actor"
+            else found.get(name) == expected[name]
+        )
     ]
 
 
 def _check_key(found: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
-    for name in _key_differences(found, expected):
+    differences = _key_differences(found, expected)
+    if differences:
+        name = differences[0]
         raise ValueError(
             f"{path} belongs to a different run: {name} is {found.get(name)!r}, "
             f"this run has {expected[name]!r}; use another --out or drop --resume"

@@ -33,6 +33,7 @@ __all__ = [
     "SCHEMA_PATH",
     "SCHEMA_VERSION",
     "Results",
+    "actors_agree",
     "build_meta",
     "combined_package",
     "hardware_info",
@@ -236,6 +237,16 @@ def combined_package(
     else:
         package["git_dirty"] = None
     return package
+
+
+def actors_agree(recorded: str | None, other: str | None) -> bool:
+    """Whether two recorded actors (``suite.actor``) can be one.
+
+    A results file, journal or part made before runs recorded their actor has
+    none (``None``), and agrees with any: the shipped actor weights have not
+    changed since the package's first commit.
+    """
+    return recorded is None or other is None or recorded == other
 
 
 def json_value(value: Any) -> Any:
@@ -935,9 +946,7 @@ def validate_results(
                     f"installed suite {suite.suite_id!r} ({suite.content_hash!r})"
                 )
                 suite = None  # another suite's problems: nothing to check the records against
-            elif "actor" in data["suite"] and data["suite"]["actor"] != suite.actor_fingerprint:
-                # Files from before the field was recorded lack it (the shipped actor
-                # weights have not changed since the package's first commit).
+            elif not actors_agree(data["suite"].get("actor"), suite.actor_fingerprint):
                 errors.append(
                     f"suite.actor: the records were observed from actor "
                     f"{data['suite']['actor']!r}, but the installed suite {suite.suite_id!r} "
