@@ -237,6 +237,7 @@ class FrozenLakeDomain(Domain):
         self.rows, self.cols = len(rows), len(rows[0])
         row, col = divmod("".join(rows).index("S"), self.cols)
         self._start = (col, row)
+        self._reachable = self._walk_from_start()  # the lake is fixed: once, not per goal
         self.supports_pddl = not self.slippery  # STRIPS says deterministic moves only
         self._models: dict[Goal, tuple[np.ndarray, np.ndarray]] = {}  # goal -> (pi, moves)
         if not self.all_goals():
@@ -263,15 +264,14 @@ class FrozenLakeDomain(Domain):
         A cell walled in by holes is no goal: no actor reaches it, and its
         policy would be uniform (as MiniGrid leaves out cells walled in by lava).
         """
-        reachable = self._reachable()
         return tuple(
             Goal((x, y))
             for y in range(len(self.desc))
             for x in range(len(self.desc[0]))
-            if self.desc[y][x] == "F" and (x, y) in reachable
+            if self.desc[y][x] == "F" and (x, y) in self._reachable
         )
 
-    def _reachable(self) -> set[tuple[int, int]]:
+    def _walk_from_start(self) -> frozenset[tuple[int, int]]:
         """The cells a walk from the start over ice (no hole) reaches."""
         seen, frontier = {self._start}, [self._start]
         while frontier:
@@ -281,7 +281,7 @@ class FrozenLakeDomain(Domain):
                 if inside and (nx, ny) not in seen and self._cell(nx, ny) != "H":
                     seen.add((nx, ny))
                     frontier.append((nx, ny))
-        return seen
+        return frozenset(seen)
 
     def validate_goal(self, goal: Goal | str | Sequence[float]) -> Goal:
         """``goal`` as a cell ``(x, y)`` of frozen ice (not a hole, not the start).
@@ -307,7 +307,7 @@ class FrozenLakeDomain(Domain):
         kind = {"H": "a hole", "S": "the start"}.get(self._cell(x, y))
         if kind is not None:
             raise ValueError(f"goal {goal.name!r} is {kind}, not a goal")
-        if (x, y) not in self._reachable():
+        if (x, y) not in self._reachable:
             raise ValueError(f"goal {goal.name!r} is walled in by holes: no actor reaches it")
         return Goal((x, y))
 
