@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import os
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -145,28 +146,20 @@ def run_labels(runs: Sequence[Results], roles: bool = True) -> list[str]:
     those repeat too.
     """
     labels = [_label(r) if roles else r.recognizer_name for r in runs]
-    overrides = [
-        ", ".join(
-            f"{k}={v}"
-            for k, v in sorted((r.data["recognizer"].get("config_overrides") or {}).items())
-        )
-        for r in runs
-    ]
-    out = []
-    for i, label in enumerate(labels):
-        twins = [j for j, other in enumerate(labels) if other == label]
-        named = [
-            j
-            for j in twins
-            if overrides[j] and sum(overrides[t] == overrides[j] for t in twins) == 1
-        ]
+    overrides = []
+    for r in runs:
+        given = r.data["recognizer"].get("config_overrides") or {}
+        overrides.append(", ".join(f"{k}={v}" for k, v in sorted(given.items())))
+    out = list(labels)
+    for label in set(labels):
+        twins = [i for i, other in enumerate(labels) if other == label]
         if len(twins) == 1:
-            out.append(label)
-        elif i in named:
-            out.append(f"{label} [{overrides[i]}]")
-        else:
-            numbered = [j for j in twins if j not in named]
-            out.append(f"{label} #{numbered.index(i) + 1}")
+            continue
+        own = Counter(overrides[i] for i in twins)
+        numbered = [i for i in twins if not (overrides[i] and own[overrides[i]] == 1)]
+        for i in twins:
+            mark = f"#{numbered.index(i) + 1}" if i in numbered else f"[{overrides[i]}]"
+            out[i] = f"{label} {mark}"
     return out
 
 
@@ -405,6 +398,7 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     runs = order_results(results)
+    labels = run_labels(runs)  # one name a run, the same in every figure
     metric = _suite_metric(runs)
     paths = []
 
@@ -414,7 +408,7 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
         tags.append("noise")
     for tag in tags:
         fig, ax = plt.subplots(figsize=(6, 4))
-        for r, label in zip(runs, run_labels(runs), strict=True):
+        for r, label in zip(runs, labels, strict=True):
             xs, ys = _score_by(r.records, tag, metric)
             style = "--" if _role(r) != "method" else "-"
             ax.plot(xs, ys, marker="o", label=label, linestyle=style)
@@ -426,7 +420,7 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
         paths.append(save_figure(fig, out / f"f1_vs_{tag}.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for r, label in zip(runs, run_labels(runs), strict=True):
+    for r, label in zip(runs, labels, strict=True):
         fractions = r.aggregates["online_fractions"]
         acc = [np.nan if v is None else v for v in r.aggregates["overall"]["online_accuracy"]]
         ax.plot(fractions, acc, marker=".", label=label)
@@ -438,7 +432,7 @@ def plot_results(results: Sequence[Results], out_dir: str | os.PathLike[str]) ->
     paths.append(save_figure(fig, out / "online_accuracy.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for r, label in zip(runs, run_labels(runs), strict=True):
+    for r, label in zip(runs, labels, strict=True):
         wall = _adaptation_wall(r)
         if wall is None:
             continue
