@@ -476,18 +476,18 @@ class ObserverEnv(gym.Env):
             return self._picture(problem, shown)
         return (
             f"problem {problem.index} goals={list(problem.goal_names)} "
-            f"obs {self._observed_so_far(problem, shown)} t={step.t} "
+            f"obs {self._observed_so_far(problem, shown, '/')} t={step.t} "
             f"state={step.state} action={step.action}"
         )
 
-    def _observed_so_far(self, problem: GRProblem, shown: int) -> str:
-        """``"3"`` while the problem runs, ``"3/12"`` after its last step.
+    def _observed_so_far(self, problem: GRProblem, shown: int, of: str) -> str:
+        """``"3"`` while the problem runs, ``"3<of>12"`` after its last step.
 
         The count is held back as ``info["num_observations"]`` is: how many
         steps are left hints at how far the goal is.
         """
         if self._cursor >= len(problem.observations):
-            return f"{shown + 1}/{len(problem.observations)}"
+            return f"{shown + 1}{of}{len(problem.observations)}"
         return f"{shown + 1}"
 
     def _picture(self, problem: GRProblem, shown: int) -> np.ndarray:
@@ -506,6 +506,6 @@ class ObserverEnv(gym.Env):
             true_index=self._card["key"].true_index if ended and self.feedback else None,
             title=(
                 f"{self.suite.suite_id} problem {problem.index}: "
-                f"observed {self._observed_so_far(problem, shown).replace('/', ' of ')}{guessed}"
+                f"observed {self._observed_so_far(problem, shown, ' of ')}{guessed}"
             ),
         )
