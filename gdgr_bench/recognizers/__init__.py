@@ -259,11 +259,12 @@ def _checked_json(value: Any, kind: Any, sequence: bool, default: Any, name: str
         return int(value)
     if sequence:
         inner = [k for k in typing.get_args(kind) if k is not Ellipsis]
-        for item in value:
-            if inner and inner[0] in (int, float, str, bool):
-                _checked_json(item, inner[0], False, None, name)
+        if inner and inner[0] in (int, float, str, bool):  # each item checked as a field
+            items = [_checked_json(item, inner[0], False, None, name) for item in value]
+        else:
+            items = list(value)
         if isinstance(default, tuple):
-            return tuple(int(v) if inner and inner[0] is int else v for v in value)
+            return tuple(items)  # JSON has no tuples
     return value
 
 
