@@ -618,7 +618,7 @@ def evaluate(
     seeds = check_seeds(seeds)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    if problem_timeout is not None and not (math.isfinite(problem_timeout) and problem_timeout > 0):
+    if problem_timeout is not None and not 0 < problem_timeout < math.inf:  # NaN too
         raise ValueError(f"problem_timeout must be a finite number > 0, got {problem_timeout}")
     if resume and out is None:
         raise ValueError("resume=True needs out= (the journal lives next to the results file)")
@@ -929,10 +929,10 @@ def _run_children(
                 f"(exit code {worker.process.exitcode}): {reason}"
             )
         if current is None:  # after a record, before the next start: no problem to fail
-            done = sorted(i for s, i in run.records if s == seed)
+            last = max((i for s, i in run.records if s == seed), default="-")
             raise RuntimeError(
                 f"seed {seed}: the recognizer process died between problems, after problem "
-                f"{done[-1] if done else '-'} (in get_state, or building the next seed's "
+                f"{last} (in get_state, or building the next seed's "
                 f"recognizer; exit code {worker.process.exitcode}): {reason}. Its finished "
                 "problems are kept: a resume (--resume) goes on from them"
             )

@@ -722,7 +722,7 @@ def quick_check(data: dict[str, Any]) -> list[str]:
         when the file passes.
     """
     schema = results_schema()
-    kinds = {"object": dict, "array": list}
+    kinds = {"object": dict, "array": list, "string": str}
     missing = [key for key in schema["required"] if key not in data]
     errors = [f"(file): lacks {', '.join(missing)}"] if missing else []
     errors += [
@@ -733,17 +733,14 @@ def quick_check(data: dict[str, Any]) -> list[str]:
         and not isinstance(data[key], kinds[spec["type"]])
     ]
     # One level down too (aggregates.cost, recognizer.name, ...): a table reads them.
-    nested = {"object": dict, "array": list, "string": str}
     for key, spec in schema["properties"].items():
         if key not in data or not isinstance(data[key], dict):
             continue
         for name, inner in spec.get("properties", {}).items():
-            kind = _resolved(schema, inner).get("type")
-            value = data[key].get(name)
-            if not isinstance(kind, str):  # a choice of types ("integer", "null"): validate's
-                continue
-            if name in data[key] and kind in nested and not isinstance(value, nested[kind]):
-                errors.append(f"{key}.{name}: is not a JSON {kind}")
+            kind = _resolved(schema, inner).get("type")  # a list of types: validate's
+            if isinstance(kind, str) and kind in kinds and name in data[key]:
+                if not isinstance(data[key][name], kinds[kind]):
+                    errors.append(f"{key}.{name}: is not a JSON {kind}")
     if errors:
         return errors
     if data["format"] != FORMAT or data["schema_version"] != SCHEMA_VERSION:
