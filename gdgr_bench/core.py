@@ -13,6 +13,7 @@ in :class:`ProblemKey`, which no recognizer ever receives.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any
@@ -53,6 +54,12 @@ def plain_data(value: Any) -> Any:
     return value
 
 
+#: A cell's name: integers joined by ``x`` (``"7x1"``).
+_CELL_NAME = re.compile(r"-?[0-9]+(?:x-?[0-9]+)*")
+#: One coordinate of a continuous goal's name: a finite decimal number.
+_DECIMAL = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
+
+
 def goal_name(coords: Sequence[float], discrete: bool) -> str:
     """Return the stable string name of a goal.
 
@@ -87,19 +94,27 @@ class Goal:
     def from_name(cls, name: str) -> Goal:
         """Parse a name produced by :attr:`name`.
 
+        Only those two spellings are taken (around optional surrounding
+        whitespace): integers joined by ``x``, or finite decimal numbers
+        joined by commas. Python's own number syntax is wider (``" 7 x 7"``,
+        ``"1_000"``, ``"nan"``), and a goal spelled so would be another
+        string than its :attr:`name`, which results files key goals by.
+
         Raises:
             ValueError: If the text is neither ``"AxB"`` nor comma-separated floats.
         """
         text = name.strip()
-        try:
-            if "," in text:
-                return cls(tuple(float(p) for p in text.split(",")), discrete=False)
+        if _CELL_NAME.fullmatch(text):
             return cls(tuple(int(p) for p in text.split("x")), discrete=True)
-        except ValueError:
-            raise ValueError(
-                f"cannot parse goal name {name!r}: expected 'AxB' (cell) or "
-                "comma-separated coordinates like '0.10,-0.05,0.12'"
-            ) from None
+        parts = text.split(",")
+        if len(parts) > 1 and all(_DECIMAL.fullmatch(p.strip()) for p in parts):
+            coords = tuple(float(p) for p in parts)
+            if all(math.isfinite(c) for c in coords):  # "1e999" overflows to inf
+                return cls(coords, discrete=False)
+        raise ValueError(
+            f"cannot parse goal name {name!r}: expected 'AxB' (cell) or "
+            "comma-separated coordinates like '0.10,-0.05,0.12'"
+        )
 
     def as_array(self) -> np.ndarray:
         """Coordinates as a float32 array of shape ``(goal_dim,)``."""

@@ -68,6 +68,29 @@ def test_goal_forms_and_order(lava: MiniGridDomain) -> None:
     assert lava.sample_goal(np.random.default_rng(0)) in goals
 
 
+@pytest.mark.parametrize(
+    ("text", "coords"),
+    [
+        ("7x1", (7, 1)),
+        (" 7x1 ", (7, 1)),
+        ("-1x3", (-1, 3)),
+        ("0.10,-0.05,0.12", (0.1, -0.05, 0.12)),
+    ],
+)
+def test_goal_names_parse_to_their_coordinates(text: str, coords: tuple) -> None:
+    assert Goal.from_name(text).coords == coords
+
+
+@pytest.mark.parametrize(
+    "text", [" 7 x 1", "1_000x2", "7x", "1.5", "nan,1", "1e999,2", "7x1,2", ""]
+)
+def test_goal_names_out_of_the_two_spellings_are_refused(text: str) -> None:
+    # Python's int() and float() take these; a goal keyed by such a string
+    # would not be the goal its canonical name keys in a results file.
+    with pytest.raises(ValueError, match="cannot parse goal name"):
+        Goal.from_name(text)
+
+
 def test_walled_in_cell_is_not_a_goal() -> None:
     domain = MiniGridDomain(lava=[[6, 7], [7, 6]])
     assert Goal((7, 7)) not in domain.all_goals()
