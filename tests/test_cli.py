@@ -67,6 +67,11 @@ def test_run_writes_results_and_report(runs):
     assert result.exit_code == 0, result.output
     assert "uniform (floor)" in result.output and "oracle (ceiling" in result.output
     assert "obs" in result.output or "observability" in result.output
+    # each score as mean [low, high], the interval's own bounds (a basic
+    # bootstrap's are not symmetric about the mean)
+    overall = json.loads(runs["oracle"].read_text())["aggregates"]["overall"]["accuracy"]
+    bounds = f"[{overall['low']:.2f}, {overall['high']:.2f}]"
+    assert f"Acc {overall['mean']:.2f} {bounds}" in result.output.replace("\n", " ")
 
 
 def test_validate_ok_and_tampered(runs, tmp_path):

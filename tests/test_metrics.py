@@ -129,6 +129,18 @@ def test_compute_aggregates_groups_and_counts():
     assert compute_aggregates(records) == agg  # fixed bootstrap seed
 
 
+def test_a_group_a_seed_never_ran_is_left_out_of_the_iqm_not_scored_zero() -> None:
+    # Seed 1 has no problem of the 30% group (a partial or merged run, or a
+    # suite whose goal counts vary by seed): its cell is missing, not all wrong.
+    right = [_record(s, i, ["a", "b"], i % 2, i % 2) for s in (0, 1) for i in range(2)]
+    records = [*right, _record(0, 2, ["a", "b"], 0, 0, obs="0.3")]
+    agg = compute_aggregates(records)
+    assert agg["iqm_f1"] == {"mean": 1.0, "low": 1.0, "high": 1.0}
+    x = np.array([[1.0, np.nan], [0.5, 0.5]])
+    point, low, high = M.bootstrap_iqm_ci(x, n_boot=200, seed=3)
+    assert point == M.iqm(x) and 0.5 <= low <= high <= 1.0
+
+
 def test_basic_bootstrap_reflects_percentile_around_the_point() -> None:
     from gdgr_bench.harness.metrics import stratified_bootstrap_ci
 

@@ -121,6 +121,8 @@ class _Table:
         padded = []
         for r in records:
             m = int(r["n_observations"])
+            # a failed problem is wrong at every fraction, the guesses it made
+            # before it failed included, as it is wrong in the final scores
             seq = list(r["guesses"]) if r["status"] == "ok" else []
             padded.append(seq + [M.FAILED] * (m + 1 - len(seq)))
         self.at_fractions = M.guesses_at_fractions(padded, M.ONLINE_FRACTIONS)
@@ -252,9 +254,9 @@ def compute_aggregates(
             if sel.size:
                 matrix[i, j] = table.scores(sel[None, :])[0, 3]
     if matrix.size and not np.all(np.isnan(matrix)):
-        point, low, high = M.bootstrap_iqm_ci(
-            np.nan_to_num(matrix, nan=0.0), n_boot=BOOTSTRAP_SAMPLES, seed=bootstrap_seed
-        )
+        # A (seed, group) cell with no problems stays NaN, which the IQM leaves
+        # out: as 0 it would count a group a seed never ran as all wrong.
+        point, low, high = M.bootstrap_iqm_ci(matrix, n_boot=BOOTSTRAP_SAMPLES, seed=bootstrap_seed)
         out["iqm_f1"] = _interval(point, low, high)
     else:
         out["iqm_f1"] = _interval(float("nan"), float("nan"), float("nan"))

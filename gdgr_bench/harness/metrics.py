@@ -250,7 +250,9 @@ def macro_prf(true: Sequence[Any], guess: Sequence[Any]) -> tuple[float, float, 
     and the macro scores are the plain means over ``L`` (every goal weighs the
     same, whatever its number of problems). A failed problem counts against the
     recall of its true goal only. This equals scikit-learn's
-    ``precision_recall_fscore_support(average="macro", zero_division=0)``.
+    ``precision_recall_fscore_support(average="macro", zero_division=0)``
+    given ``labels=L``: without it scikit-learn would count the failures'
+    marker as a label of its own.
 
     Args:
         true: True goal labels, shape ``(n,)``.
@@ -553,7 +555,8 @@ def bootstrap_iqm_ci(
     for every task (column), like rliable's ``StratifiedBootstrap``.
 
     Args:
-        scores: Array of shape ``(runs, tasks)``.
+        scores: Array of shape ``(runs, tasks)``; NaN where a run has no
+            score for a task (left out, as :func:`iqm` leaves it).
         n_boot: Number of replicates.
         confidence: Interval coverage.
         seed: Seed of the replicate RNG.
@@ -573,5 +576,7 @@ def bootstrap_iqm_ci(
     rows = np.stack([rng.integers(0, runs, size=(runs, tasks)) for _ in range(n_boot)])
     values = _iqm_rows(x[rows, np.arange(tasks)].reshape(n_boot, runs * tasks))
     alpha = (1.0 - confidence) / 2.0
-    low, high = np.quantile(values, [alpha, 1.0 - alpha])
+    # A replicate that drew only missing (NaN) cells has no IQM; the others
+    # make the interval (nanquantile equals quantile where none is NaN).
+    low, high = np.nanquantile(values, [alpha, 1.0 - alpha])
     return iqm(x), float(low), float(high)

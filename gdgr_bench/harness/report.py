@@ -1,7 +1,7 @@
 """Paper-style tables and figures from results files.
 
 Tables: one per suite, rows observability x goal count (x noise), one column
-per recognizer with ``mean ± half-width`` of the 95% intervals of macro F1 and
+per recognizer with ``mean [low, high]`` of the 95% intervals of macro F1 and
 accuracy, the suite's headline score first (:func:`~gdgr_bench.harness.metrics.ranking_metric`:
 accuracy where goals are continuous, as on the leaderboard). Floors
 (``uniform``, ``proximity``) come first and privileged ceilings (``oracle``)
@@ -63,13 +63,19 @@ def order_results(results: Sequence[Results]) -> list[Results]:
 
 
 def _fmt(interval: dict[str, Any] | None) -> str:
-    """``"0.83 ± 0.05"`` (mean ± half-width of the interval)."""
+    """``"0.75 [0.57, 0.87]"``: the mean and its interval's bounds.
+
+    Not ``mean ± half-width``: the basic bootstrap intervals of macro F1 are
+    skewed (one of 0.75 runs from 0.57 to 0.87), and where the replicates are
+    biased the interval can even lie wholly on one side of the point (the
+    README's "Metrics"); a half-width would place it elsewhere.
+    """
     if not interval or interval.get("mean") is None:
         return "n/a"
     mean, low, high = interval["mean"], interval.get("low"), interval.get("high")
     if low is None or high is None:
         return f"{mean:.2f}"
-    return f"{mean:.2f} ± {(high - low) / 2:.2f}"
+    return f"{mean:.2f} \\[{low:.2f}, {high:.2f}]"
 
 
 _SHORT = {"f1": "F1", "accuracy": "Acc"}
@@ -123,7 +129,7 @@ def _suite_table(
     # Escaped, like every name from a file: rich reads a bare "[test]" as a
     # markup tag and drops it.
     head = escape(f"{title}{what}")
-    table = Table(title=f"{head}: {names[0]} and {names[1]}, mean ± 95% CI half-width")
+    table = Table(title=f"{head}: {names[0]} and {names[1]}, mean \\[95% CI]")
     for key in keys:
         table.add_column(key, justify="left" if key == "domain" else "right")
     for label in run_labels(runs):
