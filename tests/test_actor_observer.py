@@ -27,15 +27,37 @@ def test_shipped_actor_reaches_goal_and_observer_scores() -> None:
     assert "desired_goal" not in obs["observer"]
     total = {"actor": 0.0, "observer": 0.0}
     steps = 0
-    while env.agents:
+    while "actor" in env.agents:
         actions = {"actor": 0, "observer": 0}
         obs, rewards, terms, truncs, infos = env.step(actions)
         for agent, reward in rewards.items():
             total[agent] += reward
         steps += 1
     assert terms["actor"] and not truncs["actor"], "the shipped actor reaches its goal"
-    assert infos["observer"]["true_goal"] in ("0",) or infos["observer"]["true_goal"]
     assert steps < 40
+    # the observer stays one cycle: its final guess, after the last step
+    assert env.agents == ["observer"] and not terms["observer"] and not infos["observer"]
+    assert obs["observer"]["observed"][0] == 1  # observability 1: the last step is seen
+    with pytest.raises(ValueError, match="observer makes its final guess"):
+        env.step({"actor": 0})
+    obs, rewards, terms, truncs, infos = env.step({"observer": env.true_index})
+    assert rewards == {"observer": 1.0} and terms == {"observer": True}
+    assert truncs == {"observer": False} and env.agents == []
+    assert infos["observer"]["true_goal"] == env.goals[env.true_index].name
+    assert obs["observer"]["observed"][0] == 0  # nothing new after it
+
+
+def test_without_feedback_the_observer_is_told_nothing_of_the_goal() -> None:
+    env = actor_observer.parallel_env(actor_control="shipped", feedback=False)
+    env.reset(seed=3)
+    rewards_seen, infos_seen = [], []
+    while env.agents:
+        _, rewards, _, _, infos = env.step({"observer": env.true_index})  # always right
+        rewards_seen.append(rewards["observer"])
+        infos_seen.append(infos["observer"])
+    assert set(rewards_seen) == {0.0} and all("true_goal" not in i for i in infos_seen)
+    with pytest.raises(ValueError, match="feedback must be True or False"):
+        actor_observer.parallel_env(feedback=1)
 
 
 def test_bad_actions_raise() -> None:
@@ -43,10 +65,11 @@ def test_bad_actions_raise() -> None:
     with pytest.raises(RuntimeError, match=r"call reset\(\) before state\(\)"):
         env.state()
     env.reset(seed=0)
-    for guess in (7, -1, 1.7):
+    for guess in (7, -1):
         with pytest.raises(ValueError, match="not a goal index"):
             env.step({"actor": 0, "observer": guess})
-    for guess in (None, np.array([1]), "a", float("inf")):
+    # not integers, as Discrete.contains has it: int() would take 1.0 and True
+    for guess in (None, np.array([1]), "a", float("inf"), 1.7, 1.0, True, np.float32(2.0)):
         with pytest.raises(ValueError, match="goal index"):
             env.step({"actor": 0, "observer": guess})
     with pytest.raises(ValueError, match="actor action"):

@@ -251,7 +251,7 @@ def test_invalid_guess_raises() -> None:
         env.step(count)
     with pytest.raises(ValueError, match="not a goal index"):
         env.step(-1)
-    for bad in (np.inf, float("-inf")):  # int() raises OverflowError on these
+    for bad in (np.inf, float("-inf"), 1.0, True):  # int() takes 1.0 and True
         with pytest.raises(ValueError, match="must be a goal index"):
             env.step(bad)
 

@@ -53,23 +53,39 @@ class ActorObserverEnv(ParallelEnv):
     ## Observability
     Online, the trajectory length is unknown, so each actor step is observed
     independently with probability ``observability`` (the offline suites keep
-    exactly ``max(1, round(p * len))`` steps instead).
+    exactly ``max(1, floor(p * len + 1/2))`` steps instead).
 
     ## Rewards
-    observer: 1 for a correct guess, else 0. actor: the domain's task reward plus
-    ``legibility * (1[observer correct] - 1/num_goals)`` — positive
-    ``legibility`` rewards being recognized (legible), negative rewards being
-    misrecognized (deceptive).
+    observer: 1 for a correct guess, else 0 (``feedback=True``, the default);
+    always 0 with ``feedback=False``. actor: the domain's task reward plus
+    ``legibility * (1[observer correct] - 1/num_goals)`` for the guess made in
+    the same cycle — positive ``legibility`` rewards being recognized
+    (legible), negative rewards being misrecognized (deceptive).
+
+    A reward every cycle tells the true goal to an observer that probes: guess
+    goal 0, then 1, until the reward is 1, and keep that guess, without
+    looking at a step. An observer that sees its past rewards, as a
+    recurrent or RL^2 policy does, learns that, so its return then measures
+    probing, not recognition.
+    ``feedback=False`` withholds the reward and the true goal, for an observer
+    scored by its own loop; hand it only its own entries of each dict (the
+    actor's reward holds its correctness when ``legibility`` is not 0).
 
     ## Episode End
-    Both agents terminate when the actor's episode ends (goal reached, failure)
-    and truncate at the domain's step limit.
+    The actor terminates when its episode ends (goal reached, failure) and
+    truncates at the domain's step limit. The observer stays for one cycle
+    more, which only it acts in: it has seen the last step then, and that
+    cycle's guess is its final one, scored as every other. It then
+    terminates (or truncates) as the actor did, with ``true_goal`` in its
+    info when ``feedback`` is on. So every observed step, the last
+    included, is followed by a scored guess; the first guess is made before
+    any step.
 
     ## Arguments
     ``domain`` (spec dict or family name), ``num_goals`` (at least 2, at most
     the domain's goal count), ``observability``, ``noise`` (probability in
     ``[0, 1]`` of a uniformly random shipped-actor action), ``actor_control``,
-    ``legibility``, ``render_mode`` (``None``, ``"ansi"`` or ``"rgb_array"``: a
+    ``legibility``, ``feedback``, ``render_mode`` (``None``, ``"ansi"`` or ``"rgb_array"``: a
     top-down picture of everything, as PettingZoo renders, the actor's path
     and true goal included; :mod:`gdgr_bench.envs.picture`).
 
@@ -92,6 +108,7 @@ class ActorObserverEnv(ParallelEnv):
         actor_control: ActorControl = "external",
         legibility: float = 0.0,
         render_mode: str | None = None,
+        feedback: bool = True,
     ) -> None:
         if actor_control not in ("external", "shipped"):
             raise ValueError(
@@ -119,6 +136,8 @@ class ActorObserverEnv(ParallelEnv):
             or num_goals < 2
         ):
             raise ValueError(f"num_goals must be an integer of at least 2, got {num_goals!r}")
+        if not isinstance(feedback, bool | np.bool_):
+            raise ValueError(f"feedback must be True or False, got {feedback!r}")
         if render_mode not in (None, "ansi", "rgb_array"):
             raise ValueError(
                 f"render_mode must be None, 'ansi' or 'rgb_array', got {render_mode!r}"
@@ -137,6 +156,7 @@ class ActorObserverEnv(ParallelEnv):
         self.noise = noise
         self.actor_control = actor_control
         self.legibility = legibility
+        self.feedback = bool(feedback)
         self.render_mode = render_mode
         self.possible_agents = ["actor", "observer"]
         self.agents: list[str] = []
@@ -228,6 +248,9 @@ class ActorObserverEnv(ParallelEnv):
         self._state = self.domain.env_state(self._env)
         self._t = 0
         self._last_seen: ObservationStep | None = None
+        # (terminated, truncated) of the actor's episode once it ended: the
+        # observer's final cycle is left
+        self._ended: tuple[bool, bool] | None = None
         # What an rgb_array picture draws: every position, the observed ones, the guess.
         self._trail: list[np.ndarray] = []
         self._seen: list[np.ndarray] = []
@@ -251,6 +274,8 @@ class ActorObserverEnv(ParallelEnv):
             raise RuntimeError("call reset() before step()")
         if not self.agents:
             raise RuntimeError("the episode has ended: call reset()")
+        if self._ended is not None:
+            return self._final_guess(actions)
         needed = ("observer",) if self.actor_control == "shipped" else ("actor", "observer")
         missing = [agent for agent in needed if agent not in actions]
         if missing:
@@ -285,16 +310,42 @@ class ActorObserverEnv(ParallelEnv):
             self._note_position()
         rewards = {
             "actor": float(task_reward) + self.legibility * (correct - 1.0 / self.num_goals),
-            "observer": correct,
+            "observer": correct if self.feedback else 0.0,
         }
         observations = self._observations()
-        terminations = {a: bool(terminated) for a in self.agents}
-        truncations = {a: bool(truncated) for a in self.agents}
+        terminations = {"actor": bool(terminated), "observer": False}
+        truncations = {"actor": bool(truncated), "observer": False}
         infos: dict[str, dict[str, Any]] = {a: {} for a in self.agents}
         if terminated or truncated:
-            infos["observer"]["true_goal"] = self.goals[self.true_index].name
-            self.agents = []
+            self._ended = (bool(terminated), bool(truncated))
+            self.agents = ["observer"]
         return observations, rewards, terminations, truncations, infos
+
+    def _final_guess(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        """The observer's cycle after the actor's last step: its final guess, scored."""
+        assert self._ended is not None
+        if "observer" not in actions:
+            raise ValueError(
+                "actions lack ['observer']: the actor's episode has ended, the observer "
+                "makes its final guess"
+            )
+        guess = goal_index(actions["observer"], self._goal_names)
+        correct = float(guess == self.true_index)
+        if self.render_mode == "rgb_array":
+            self._guess = guess
+        self._last_seen = None  # nothing new to see after the final guess
+        terminated, truncated = self._ended
+        infos: dict[str, dict[str, Any]] = {"observer": {}}
+        if self.feedback:
+            infos["observer"]["true_goal"] = self.goals[self.true_index].name
+        self.agents = []
+        return (
+            {"observer": self._observer_obs()},
+            {"observer": correct if self.feedback else 0.0},
+            {"observer": terminated},
+            {"observer": truncated},
+            infos,
+        )
 
     def _note_position(self) -> None:
         now = ObservationStep(self._t, self._current, 0, self._state)

@@ -86,18 +86,23 @@ def goal_slots(goals: Sequence[Goal], max_goals: int) -> tuple[np.ndarray, np.nd
 def goal_index(action: Any, goal_names: tuple[str, ...], hint: str = "") -> int:
     """``action`` as the index of one of ``goal_names``; ``hint`` ends the error message.
 
+    An integer is a scalar of integer type, as ``Discrete.contains`` has it:
+    a Python or NumPy int or a 0-d integer array. ``True`` and ``1.0`` are
+    not (a bool or a float guess is a caller's slip that ``int()`` would
+    hide).
+
     Raises:
-        ValueError: If it is not an integer (``1.5``, ``None``, a vector) or
-            not an index into ``goal_names``.
+        ValueError: If it is not an integer (``1.5``, ``1.0``, ``True``,
+            ``None``, a vector) or not an index into ``goal_names``.
     """
     count = len(goal_names)
-    if isinstance(action, _INDEX_TYPES) and 0 <= action < count:
+    if isinstance(action, _INDEX_TYPES) and not isinstance(action, bool) and 0 <= action < count:
         return int(action)  # the fast path: a plain legal index
-    try:
-        guess = int(action)
-    except (TypeError, ValueError, OverflowError):  # OverflowError: int(inf)
-        raise ValueError(f"action must be a goal index, got {action!r}") from None
-    if not 0 <= guess < count or guess != np.asarray(action).item():
+    array = np.asarray(action)
+    if array.ndim != 0 or array.dtype.kind not in "iu":
+        raise ValueError(f"action must be a goal index, got {action!r}")
+    guess = int(array)
+    if not 0 <= guess < count:
         raise ValueError(
             f"guess {action!r} is not a goal index: this problem has {count} "
             f"goals {goal_names} (indices 0..{count - 1}){hint}"
