@@ -15,7 +15,7 @@ from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils.env_checker import check_env
 from tensordict import TensorDict
 
-from gdgr_bench.actors.panda import PandaActor, evaluate_actor
+from gdgr_bench.actors.panda import PandaActor, PandaActorNet, evaluate_actor
 from gdgr_bench.core import Goal
 from gdgr_bench.domains import make_domain
 from gdgr_bench.domains.panda import PandaReachDomain, PandaReachGoalEnv
@@ -277,3 +277,38 @@ def test_actor_action_acts_as_the_suites_actor(domain: PandaReachDomain) -> None
         np.testing.assert_array_equal(domain.actor_action(step, GOAL, 0.3, rng), step.action)
     with pytest.raises(ValueError, match="noise"):
         domain.actor_action(traj.steps[0], GOAL, 1.5, rng)
+
+
+class _Payload:
+    """An object whose unpickling would run code: a weights file must not hold one."""
+
+    def __reduce__(self):
+        return (os.system, ("echo should-never-run",))
+
+
+@pytest.mark.parametrize(
+    ("content", "why"),
+    [
+        (None, "no actor weights file"),
+        ("truncated", "cannot be read"),
+        (b"not a torch file" * 8, "not a weights-only torch file"),
+        ({"x": _Payload()}, "not a weights-only torch file"),
+        ({"a": torch.zeros(2)}, r"do not fit PandaActorNet: .*Missing key"),
+    ],
+)
+def test_a_bad_actor_weights_file_is_named_and_never_unpickled(tmp_path, content, why) -> None:
+    from gdgr_bench.actors.pointmaze import PointMazeActor
+
+    path = tmp_path / "weights.pt"
+    if content == "truncated":
+        torch.save(PandaActorNet().state_dict(), path)
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    elif isinstance(content, bytes):
+        path.write_bytes(content)
+    elif content is not None:
+        torch.save(content, path)
+    with pytest.raises(ValueError, match=why) as info:
+        PandaActor.from_file(path)
+    assert str(path) in str(info.value) and "weights_only=False" not in str(info.value)
+    with pytest.raises(ValueError, match=str(path).replace(".", r"\.")):
+        PointMazeActor.from_shipped(path)

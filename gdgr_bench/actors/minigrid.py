@@ -24,7 +24,7 @@ from torch import nn
 from torchrl.data import Categorical as CategoricalSpec
 from torchrl.modules import MLP, ProbabilisticActor
 
-from gdgr_bench.actors import load_weights
+from gdgr_bench.actors import WEIGHTS_DIR, load_into, load_weights
 from gdgr_bench.core import Goal
 
 if TYPE_CHECKING:
@@ -136,8 +136,17 @@ class MiniGridActor:
     def from_shipped(cls) -> MiniGridActor:
         """The actor with the shipped weights (``weights/minigrid.pt``)."""
         data = load_weights(WEIGHTS_NAME)
-        actor = cls(hidden=[int(h) for h in data["hidden"]])
-        actor.net.load_state_dict(data["state_dict"])
+        source = WEIGHTS_DIR / f"{WEIGHTS_NAME}.pt"
+        try:
+            hidden = [int(h) for h in data["hidden"]]
+            state = data["state_dict"]
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(
+                f"actor weights {source} hold no 'hidden' sizes and 'state_dict' "
+                f"(keys: {sorted(map(str, data))})"
+            ) from None
+        actor = cls(hidden=hidden)
+        load_into(actor.net, state, source)
         actor.net.eval()
         return actor
 

@@ -22,6 +22,8 @@ from tensordict.nn import InteractionType, TensorDictModule
 from torch import nn
 from torchrl.modules import ProbabilisticActor, TanhNormal
 
+from gdgr_bench.actors import load_into, read_weights
+
 __all__ = [
     "EXPERT_GAIN",
     "EXPERT_LOC_BOUND",
@@ -127,9 +129,14 @@ class PandaActor:
 
     @classmethod
     def from_file(cls, path: str | Path) -> PandaActor:
-        """Load a ``PandaActorNet`` state dict (``weights_only=True``)."""
+        """Load a ``PandaActorNet`` state dict (``weights_only=True``).
+
+        Raises:
+            ValueError: Naming the file, if it is missing, damaged or another
+                network's (:func:`~gdgr_bench.actors.read_weights`).
+        """
         net = PandaActorNet()
-        net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+        load_into(net, read_weights(path), path)
         return cls(net)
 
     def action_distribution(

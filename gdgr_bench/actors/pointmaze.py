@@ -26,7 +26,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import ProbabilisticActor, TanhNormal
 
-from gdgr_bench.actors import load_weights
+from gdgr_bench.actors import load_into, load_weights, read_weights
 from gdgr_bench.core import Goal
 
 if TYPE_CHECKING:
@@ -146,11 +146,8 @@ class PointMazeActor:
     def from_shipped(cls, path: str | Path | None = None) -> PointMazeActor:
         """Load the shipped weights (or a file at ``path``; ``weights_only=True``)."""
         net = PointMazePolicyNet()
-        if path is None:
-            state = load_weights("pointmaze")
-        else:
-            state = torch.load(Path(path), map_location="cpu", weights_only=True)
-        net.load_state_dict(state)
+        state = load_weights("pointmaze") if path is None else read_weights(path)
+        load_into(net, state, WEIGHTS_PATH if path is None else path)
         return cls(net)
 
     @classmethod
