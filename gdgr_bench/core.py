@@ -38,6 +38,13 @@ def _format_coord(value: float) -> str:
     return "0.00" if text == "-0.00" else text
 
 
+def is_real_number(value: object) -> bool:
+    """Whether ``value`` is a real number: an int or float, Python's or NumPy's, not a bool."""
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
+
+
 def plain_data(value: Any) -> Any:
     """``value`` with its dataclasses as dicts and its tuples as lists, for JSON.
 

@@ -15,12 +15,13 @@ from fractions import Fraction
 
 import numpy as np
 
-from gdgr_bench.core import ObservationStep
+from gdgr_bench.core import ObservationStep, is_real_number
 
 __all__ = [
     "SAMPLING_VERSION",
     "Sampling",
     "length_evidence",
+    "check_observability",
     "observed_count",
     "observed_indices",
     "observe",
@@ -40,27 +41,54 @@ Sampling = tuple[float, bool] | tuple[float, bool, int]
 
 
 @functools.cache
-def _decimal_ratio(observability: float) -> tuple[int, int]:
-    """``p`` as the exact fraction of its shortest decimal: 0.7 is (7, 10)."""
-    exact = Fraction(str(observability))
+def _decimal_ratio(decimal: str) -> tuple[int, int]:
+    """A decimal's exact fraction: ``"0.7"`` is (7, 10)."""
+    exact = Fraction(decimal)
     return exact.numerator, exact.denominator
+
+
+def _shortest_decimal(observability: float) -> str:
+    """The shortest decimal that reads back as ``observability`` in its own precision.
+
+    ``str()`` of a Python float; for a NumPy float32 the float32's own
+    shortest form, so that ``np.float32(0.45)`` is 0.45, not the
+    0.449999988... its float64 widening spells.
+    """
+    if isinstance(observability, np.floating) and not isinstance(observability, np.float64):
+        return np.format_float_positional(observability, unique=True, trim="0")
+    return str(float(observability))
+
+
+def check_observability(observability: float) -> float:
+    """``observability`` as a float, the share ``p`` of a trajectory's steps observed.
+
+    Raises:
+        ValueError: If it is not a number in ``(0, 1]`` (a bool or a string is
+            none: ``float()`` would take ``True`` and ``"0.5"``).
+    """
+    value = float(observability) if is_real_number(observability) else math.nan
+    if not 0.0 < value <= 1.0:
+        raise ValueError(f"observability must be a number in (0, 1], got {observability!r}")
+    return value
 
 
 def observed_count(length: int, observability: float) -> int:
     """Number of steps kept: ``max(1, floor(p * length + 1/2))``, at most ``length``.
 
+    ``p`` is taken as the shortest decimal of its float (0.7, not
+    0.6999999999999999556), and half-up is exact in it.
+
     Raises:
-        ValueError: If ``length < 1`` or ``observability`` is not in ``(0, 1]``.
+        ValueError: If ``length < 1`` or ``observability`` is not a number in ``(0, 1]``.
     """
     if length < 1:
         raise ValueError(f"a trajectory needs at least one step, got length {length}")
-    if not 0.0 < observability <= 1.0:
-        raise ValueError(f"observability must be in (0, 1], got {observability}")
+    check_observability(observability)
     # Python's round() is banker's rounding; the paper's "p% of the steps" reads
     # as half-up, which also keeps 5% of 30 steps at 2 rather than 1. In exact
     # decimals: in floats 0.7 * 45 is 31.499999999999996, which rounds to 31.
     # Integers only (the oracle's length evidence asks once a candidate length).
-    numerator, denominator = _decimal_ratio(float(observability))
+    numerator, denominator = _decimal_ratio(_shortest_decimal(observability))
     half_up = (2 * numerator * length + denominator) // (2 * denominator)
     return min(length, max(1, half_up))
 

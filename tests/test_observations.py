@@ -31,6 +31,18 @@ def test_observed_count_rejects_bad_input() -> None:
         observed_count(10, 0.0)
     with pytest.raises(ValueError, match="at least one step"):
         observed_count(0, 0.5)
+    # float() takes these; none is an observability (a TypeError came of the
+    # string and None before)
+    for bad in ("0.5", None, True, float("nan")):
+        with pytest.raises(ValueError, match="observability must be a number"):
+            observed_count(10, bad)
+
+
+def test_a_float32_observability_counts_as_its_own_decimal() -> None:
+    # float32 0.45 widens to 0.449999988..., whose exact half-up count of 10
+    # steps is 4; it stands for 0.45, as the float 0.45 does
+    assert observed_count(10, np.float32(0.45)) == observed_count(10, 0.45) == 5
+    assert observed_count(45, np.float32(0.7)) == observed_count(45, 0.7) == 32
 
 
 def test_indices_sorted_unique_and_seeded() -> None:

@@ -27,7 +27,7 @@ from typing import Any, ClassVar, Literal, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-from gdgr_bench.core import Goal, ObservationStep
+from gdgr_bench.core import Goal, ObservationStep, is_real_number
 from gdgr_bench.observations import Sampling
 from gdgr_bench.registry import did_you_mean
 
@@ -50,12 +50,10 @@ def check_noise(noise: float) -> float:
     """``noise`` as a float, the probability of a uniformly random actor action.
 
     Raises:
-        ValueError: If it is not a number in ``[0, 1]``.
+        ValueError: If it is not a number in ``[0, 1]`` (a bool or a string is
+            none: ``float()`` would take ``True`` and ``"0.5"``).
     """
-    try:
-        value = float(noise)
-    except (TypeError, ValueError):
-        value = math.nan
+    value = float(noise) if is_real_number(noise) else math.nan
     if not 0.0 <= value <= 1.0:
         raise ValueError(f"noise must be a probability in [0, 1], got {noise!r}")
     return value

@@ -24,6 +24,7 @@ from gdgr_bench.core import Goal, ObservationStep
 from gdgr_bench.domains import Domain, make_domain
 from gdgr_bench.domains.base import check_noise
 from gdgr_bench.envs.observer import goal_index
+from gdgr_bench.observations import check_observability
 
 __all__ = ["ActorObserverEnv", "env", "parallel_env", "raw_env"]
 
@@ -114,14 +115,7 @@ class ActorObserverEnv(ParallelEnv):
             raise ValueError(
                 f"actor_control must be 'external' or 'shipped', got {actor_control!r}"
             )
-        try:
-            observability = float(observability)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"observability must be a number in (0, 1], got {observability!r}"
-            ) from None
-        if not 0.0 < observability <= 1.0:
-            raise ValueError(f"observability must be in (0, 1], got {observability}")
+        observability = check_observability(observability)
         noise = check_noise(noise)
         try:  # a weight of the actor's reward: any finite number
             weight = float(legibility)
