@@ -3,7 +3,7 @@
 Usage::
 
     PYTHONPATH=. python benchmarks/harness.py            # everything
-    PYTHONPATH=. python benchmarks/harness.py --part overhead|speedup|rss
+    PYTHONPATH=. python benchmarks/harness.py --part {overhead,speedup,rss}
 
 Targets: overhead <= 20 us per observation beyond the recognizer's own time
 (``uniform``); workers=2 at least 1.7x faster than workers=1 (on a machine

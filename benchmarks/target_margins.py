@@ -24,7 +24,7 @@ targets by 0.2 to 0.45, far outside any interval.
 The default seeds, 30-49, are used by no figure of docs/results.md and no
 choice of a preset (the rows use 0-2; presets were chosen on 10-21).
 
-    python benchmarks/target_margins.py [--seeds 30 31 ... 49] [--workers 2] \\
+    python benchmarks/target_margins.py [--seeds $(seq 30 49)] [--workers 2] \\
         [--targets graql rg draco-minigrid gc-aura-pointmaze gc-aura-panda] [--out DIR]
 
 Results files go to ``--out`` (default ``out/target_margins``), one per
