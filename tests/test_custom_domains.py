@@ -117,6 +117,49 @@ def test_check_domain_finds_episodes_that_never_end() -> None:
         check_domain({"family": "endless-lake", "map_name": "4x4"})
 
 
+class _ElsewhereLake(FrozenLakeDomain):
+    """A family whose goal-directed env pursues one fixed corner, whatever it is asked."""
+
+    family = "elsewhere-lake"
+
+    def goal_env(self, goal, view):
+        return super().goal_env(Goal((0, self.rows - 1)), view)
+
+
+class _TellingLake(FrozenLakeDomain):
+    """A family whose trajectories mark the goal's cell in every observation after the first."""
+
+    family = "telling-lake"
+
+    def generate_trajectory(self, goal: Goal, noise: float, seed: int) -> Trajectory:
+        run = super().generate_trajectory(goal, noise, seed)
+        x, y = (int(c) for c in self.validate_goal(goal).coords)
+        steps = []
+        for s in run.steps:
+            observation = s.observation.copy()
+            if s.t > 0:
+                observation[y * self.cols + x] = 0.5
+            steps.append(ObservationStep(s.t, observation, s.action, s.state))
+        return Trajectory(run.goal, tuple(steps), run.success)
+
+    def validate_goal(self, goal):
+        if isinstance(goal, tuple) and any(c != c for c in goal):  # NaN taken as a goal
+            return Goal((3, 3))
+        return super().validate_goal(goal)
+
+
+def test_check_domain_finds_an_env_of_another_goal_and_a_goal_in_the_observations() -> None:
+    register_domain(_ElsewhereLake)
+    register_domain(_TellingLake)
+    with pytest.raises(DomainCheckError, match="the env does not end where the actor's goal is"):
+        check_domain({"family": "elsewhere-lake", "map_name": "4x4"})
+    with pytest.raises(DomainCheckError) as caught:
+        check_domain({"family": "telling-lake", "map_name": "4x4"})
+    found = "\n".join(caught.value.problems)
+    assert "observe otherwise: the trajectory's observation holds the goal" in found
+    assert "validate_goal((nan, nan)) accepted it" in found
+
+
 def test_register_domain_refuses_what_is_not_a_family() -> None:
     class Taken(FrozenLakeDomain):
         family = "minigrid"

@@ -7,11 +7,16 @@ Run it on a domain of your own before you build suites on it::
     check_domain({"family": "frozen-lake"})
 
 It checks what the harness, the recognizers and the observer envs rely on:
-the spec rebuilds the domain, goals validate and name themselves, the envs it
-builds pass Gymnasium's checker and count their steps, the actor's
-trajectories are deterministic in the seed and hold no goal, and the actor's
-model (the ``oracle``'s) is a distribution over the actions. Every finding is
-listed at once, as :func:`~gdgr_bench.recognizers.check_recognizer` does.
+the spec rebuilds the domain, goals validate and name themselves (and
+malformed ones, NaN among them, are refused), the envs it builds pass
+Gymnasium's checker, count their steps and end where the shipped actor
+heads (the goal asked for), their observations and the actor's trajectories
+are deterministic in the seed and hold no goal at any step, and the actor's
+model (the ``oracle``'s) is a distribution over the actions. Every finding
+is listed at once, as :func:`~gdgr_bench.recognizers.check_recognizer` does.
+What it cannot see: whether a continuous actor's density is the one its
+sampler draws from (only that it is finite), and what a domain does outside
+the calls it makes.
 """
 
 from __future__ import annotations
@@ -153,13 +158,15 @@ def _goals(domain: Domain, rng: np.random.Generator, found: _Findings) -> tuple[
         valid = found.run(f"validate_goal({form!r})", partial(domain.validate_goal, form))
         if valid is not None and valid != first:
             found.add(f"validate_goal({form!r}) returned {valid!r}, not the goal itself")
-    try:
-        domain.validate_goal("not-a-goal")
-        found.add("validate_goal('not-a-goal') accepted it: an invalid goal must raise ValueError")
-    except ValueError:
-        pass
-    except Exception as exc:  # noqa: BLE001
-        found.add(f"validate_goal('not-a-goal') raised {type(exc).__name__}, not ValueError")
+    nan_goal = (float("nan"),) * domain.goal_dim
+    for bad in ("not-a-goal", nan_goal):
+        try:
+            domain.validate_goal(bad)
+            found.add(f"validate_goal({bad!r}) accepted it: an invalid goal must raise ValueError")
+        except ValueError:
+            pass
+        except Exception as exc:  # noqa: BLE001
+            found.add(f"validate_goal({bad!r}) raised {type(exc).__name__}, not ValueError")
     if domain.discrete_goals:
         every = found.run("all_goals()", domain.all_goals)
         if every is not None:
@@ -211,6 +218,7 @@ def _env(domain: Domain, goal: Goal, found: _Findings) -> None:
             )
         _check_episodes_end(env, f"make_env({goal.name!r})", found)
         env.close()
+    _check_actor_ends_the_episode(domain, goal, found)
     conditioned = checked("make_goal_conditioned_env()", domain.make_goal_conditioned_env)
     if conditioned is not None:
         space = conditioned.observation_space
@@ -248,6 +256,8 @@ def _env(domain: Domain, goal: Goal, found: _Findings) -> None:
 
 #: Steps within which an episode must end, whatever the policy.
 EPISODE_STEP_BOUND = 10_000
+#: Episodes in which the shipped actor must reach an end of ``make_env(goal)``.
+ACTOR_EPISODES = 8
 
 
 def _check_episodes_end(env: gym.Env, label: str, found: _Findings) -> None:
@@ -268,6 +278,115 @@ def _check_episodes_end(env: gym.Env, label: str, found: _Findings) -> None:
         f"{EPISODE_STEP_BOUND} steps: give the env a step limit "
         "(gymnasium.wrappers.TimeLimit), or a learner's collection never returns"
     )
+
+
+def _check_actor_ends_the_episode(domain: Domain, goal: Goal, found: _Findings) -> None:
+    """The shipped actor, acting in ``make_env(goal)`` without noise, ends an episode.
+
+    The actor heads for ``goal``; an env that pursues another goal (or none)
+    does not end there, and the actor is truncated at the step limit. A
+    recognizer trained in such an env learns a goal nobody asked for. A
+    stochastic env (slippery ice) can keep even a good actor from its goal
+    for a whole episode, so one episode of :data:`ACTOR_EPISODES` that
+    terminates is enough.
+    """
+    label = f"make_env({goal.name!r})"
+
+    def terminates() -> bool:
+        env = domain.make_env(goal)
+        rng = np.random.default_rng(0)
+        try:
+            for episode in range(ACTOR_EPISODES):
+                observation, _ = env.reset(seed=episode)
+                for t in range(EPISODE_STEP_BOUND):
+                    step = ObservationStep(t, observation, 0, domain.env_state(env))
+                    action = domain.actor_action(step, goal, 0.0, rng)
+                    observation, _, terminated, truncated, _ = env.step(action)
+                    if terminated:
+                        return True
+                    if truncated:
+                        break
+            return False
+        finally:
+            env.close()
+
+    if found.run(f"the actor's episodes in {label}", terminates) is False:
+        found.add(
+            f"the shipped actor, heading for {goal.name} in {label} without noise, was "
+            f"terminated in none of {ACTOR_EPISODES} episodes (each truncated): the env "
+            "does not end where the actor's goal is, so it pursues another goal"
+        )
+
+
+def _check_observations_hold_no_goal(
+    domain: Domain, goals: tuple[Goal, Goal], found: _Findings
+) -> None:
+    """``make_env`` of two goals gives one observation stream under one seed and actions.
+
+    The observation must not hold the goal at any step, not only the first:
+    the observer sees the actor's observations, and the harness's records
+    and the suites' traces carry them.
+    """
+    goal, other = goals
+
+    def observations(target: Goal) -> list[np.ndarray]:
+        env = domain.make_env(target)
+        env.action_space.seed(0)
+        observation, _ = env.reset(seed=0)
+        seen = [np.asarray(observation)]
+        for _ in range(30):
+            observation, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:  # the last observation may show the goal reached
+                break
+            seen.append(np.asarray(observation))
+        env.close()
+        return seen
+
+    streams = found.run(
+        f"make_env({goal.name!r}) and make_env({other.name!r}) under one seed",
+        lambda: (observations(goal), observations(other)),
+    )
+    if streams is None:
+        return
+    for t, (a, b) in enumerate(zip(*streams, strict=False)):
+        if not np.array_equal(a, b):
+            found.add(
+                f"make_env({goal.name!r}) and make_env({other.name!r}) observe otherwise at "
+                f"step {t} under one seed and the same actions: the observation holds the goal"
+            )
+            return
+
+
+def _check_random_actors_observe_alike(
+    domain: Domain, goal: Goal, other: Goal, seed: int, found: _Findings
+) -> None:
+    """With noise 1 the actor ignores its goal: the observations must too.
+
+    Toward either goal, under one seed, every action is uniformly random.
+    Where the actions so far were the same, so must each next observation be
+    (until either trajectory ends): one that differs holds the goal. Where a
+    domain's random stream depends on the goal the actions part, and the
+    comparison stops there, saying nothing.
+    """
+    runs = found.run(
+        f"generate_trajectory(..., noise=1.0, seed={seed}) toward {goal.name} and {other.name}",
+        lambda: (
+            domain.generate_trajectory(goal, 1.0, seed),
+            domain.generate_trajectory(other, 1.0, seed),
+        ),
+    )
+    if runs is None:
+        return
+    for a, b in zip(runs[0].steps, runs[1].steps, strict=False):
+        if not (np.array_equal(a.observation, b.observation) and a.state == b.state):
+            found.add(
+                f"with noise 1 (random actions, the same toward either goal so far), step {a.t} "
+                f"toward {goal.name} and toward {other.name} observe otherwise: the "
+                "trajectory's observation holds the goal"
+            )
+            return
+        if not np.array_equal(np.asarray(a.action), np.asarray(b.action)):
+            return
 
 
 def _step_problems(domain: Domain, steps: Sequence[ObservationStep]) -> list[str]:
@@ -330,6 +449,8 @@ def _actor(domain: Domain, goals: tuple[Goal, Goal], seed: int, found: _Findings
                 f"the first step toward {goal.name} and toward {other.name} differ under one "
                 "seed: the start must not depend on the goal, nor the observation hold it"
             )
+        else:
+            _check_random_actors_observe_alike(domain, goal, other, seed, found)
     steps = runs[0.0].steps[:20]
     for noise in (0.0, 0.5):
         raw = found.run(
@@ -457,6 +578,7 @@ def check_domain(domain: Domain | dict[str, Any] | str, seed: int = 0) -> None:
     goals = _goals(domain, np.random.default_rng(seed), found)
     if goals is not None:
         _env(domain, goals[0], found)
+        _check_observations_hold_no_goal(domain, goals, found)
         _actor(domain, goals, seed, found)
     if found.problems:
         raise DomainCheckError(repr(domain), found.problems)
