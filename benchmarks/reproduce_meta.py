@@ -26,7 +26,7 @@ or reuses them, and stops with an error naming the difference if they belong to
 a run with other settings) and then submitted to the leaderboard store
 (``leaderboard/submissions/<suite>__<recognizer>__<hash12>.json``, validated),
 replacing the earlier reference row of that suite and recognizer unless the
-run lacks one of that row's seeds. Only the rows this script makes are submitted: every
+run lacks one of that row's seeds (``--no-submit`` to skip). Only the rows this script makes are submitted: every
 Meta-AURA row, and DRACO, GC-AURA and the oracle on the dynamic suites
 (:func:`owns_row`); on the paper's suites their rows come from
 ``reproduce_continuous.py`` and ``reproduce_minigrid.py``.
@@ -214,7 +214,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1, help="seeds run in parallel")
     parser.add_argument("--out", default="out/reproduce_meta")
     parser.add_argument("--leaderboard", default="leaderboard", help="'' to skip submitting")
+    parser.add_argument(
+        "--no-submit", action="store_true", help="do not touch leaderboard/ (as --leaderboard '')"
+    )
     args = parser.parse_args()
+    if args.no_submit:
+        args.leaderboard = ""
     torch.set_num_threads(1)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
