@@ -136,6 +136,9 @@ def test_a_goal_cell_option_must_be_a_cell_to_head_for(
         env.reset(seed=0, options={"goal_cell": cell})
     obs, _ = env.reset(seed=0, options={"goal_cell": (1, 9)})
     assert obs["desired_goal"].tolist() == [1.0, 9.0]
+    # an env of one goal refuses another, as PandaReach's does, where it ignored it
+    with pytest.raises(ValueError, match="only for the goal-conditioned env"):
+        domain.make_env("9x9").reset(seed=0, options={"goal_cell": (1, 9)})
 
 
 def test_a_named_map_spelt_out_is_the_named_map() -> None:

@@ -495,7 +495,18 @@ class PointMazeTaskEnv(gym.Env):
         ``options["goal_cell"]`` picks a goal-conditioned env's goal;
         ``options["random_start"]`` starts from a random open cell other than
         the goal instead of ``start``.
+
+        Raises:
+            ValueError: For a ``goal_cell`` given to an env of one fixed goal
+                (it would be ignored: the episode would pursue another goal
+                than the caller's), or one that is no open cell.
         """
+        if options is not None and options.get("goal_cell") is not None:
+            if self.fixed_goal is not None:
+                raise ValueError(
+                    "options['goal_cell'] is only for the goal-conditioned env: this env's "
+                    f"goal is fixed at {self.fixed_goal}"
+                )
         super().reset(seed=seed)
         # Both draws happen whatever the goal, so that the start state depends on the
         # seed alone: trajectories toward different goals share their first state.
