@@ -15,6 +15,7 @@ from gdgr_bench.core import Goal
 from gdgr_bench.domains import make_domain
 from gdgr_bench.domains.pointmaze import (
     FOUR_ROOMS_11X11,
+    FOUR_ROOMS_11X11_GRENVS,
     PointMazeDomain,
     random_maze,
     random_maze_domains,
@@ -286,3 +287,20 @@ def test_actor_action_acts_as_the_suites_actor(domain: PointMazeDomain) -> None:
         np.testing.assert_array_equal(domain.actor_action(step, goal, 0.3, rng), step.action)
     with pytest.raises(ValueError, match="noise"):
         domain.actor_action(traj.steps[0], goal, -0.1, rng)
+
+
+def test_the_authors_four_rooms_map_is_named_and_the_actor_reaches_the_papers_goals() -> None:
+    # The authors' generator: border walls, a wall cross through the middle
+    # row and column, doorways a quarter and three quarters along each wall.
+    n = 11
+    walls = {(r, c) for r in range(n) for c in range(n) if r in (0, n - 1) or c in (0, n - 1)}
+    walls |= {(r, n // 2) for r in range(1, n - 1) if r not in (n // 4, 3 * n // 4)}
+    walls |= {(n // 2, c) for c in range(1, n - 1) if c not in (n // 4, 3 * n // 4)}
+    expected = [[int((r, c) in walls) for c in range(n)] for r in range(n)]
+    assert [list(row) for row in FOUR_ROOMS_11X11_GRENVS] == expected
+    grid = np.array(expected)
+    assert (grid == grid.T).all() and not (np.array(FOUR_ROOMS_11X11) == grid).all()
+    domain = PointMazeDomain(maze="four-rooms-11x11-grenvs")
+    assert domain.spec == PointMazeDomain(maze_map=expected).spec
+    for goal in ("1x9", "1x6", "4x9", "9x1", "9x9"):
+        assert domain.generate_trajectory(domain.validate_goal(goal), 0.0, seed=0).success

@@ -3,9 +3,10 @@
 Description:
     The real gymnasium-robotics ``PointMazeEnv`` (MuJoCo, 100 Hz control) with an
     episodic task (``continuing_task=False``, ``reset_target=False``). The default map
-    is the paper's Four-Rooms 11x11 (``"four-rooms-11x11"``); any 0/1 grid with border
-    walls works, e.g. the random 6x6-9x9 obstacle mazes of :func:`random_maze` that
-    the paper meta-trains on.
+    is a Four-Rooms 11x11 (``"four-rooms-11x11"``, the suites'); the paper's authors'
+    own generator makes another (``"four-rooms-11x11-grenvs"``, see
+    :data:`FOUR_ROOMS_11X11_GRENVS`). Any 0/1 grid with border walls works, e.g. the
+    random 6x6-9x9 obstacle mazes of :func:`random_maze` that the paper meta-trains on.
 
 Goal Space:
     Every open cell except the start cell, as ``Goal(coords=(row, col), discrete=True)``
@@ -73,6 +74,7 @@ from gdgr_bench.domains.base import Domain, Trajectory, View, check_noise, noisy
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "FOUR_ROOMS_11X11",
+    "FOUR_ROOMS_11X11_GRENVS",
     "MAZES",
     "SUCCESS_RADIUS",
     "MazePlanner",
@@ -106,8 +108,27 @@ FOUR_ROOMS_11X11: tuple[tuple[int, ...], ...] = (
     (1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1),
 )
 
+# The paper does not draw its Four-Rooms map. Its authors' environment package
+# (GREnvs, gen_four_rooms_env) builds the 11x11 one with the doorways at a quarter and
+# three quarters of each wall: 2x5 and 8x5 in the vertical wall where the map above
+# has 3x5 and 7x5 (the horizontal wall's, 5x2 and 5x8, agree). So that map is the
+# same under transposition, and its top-right room is nearer the start: path lengths
+# from 1x1 to 1x9 / 1x6 are 8.8 / 6.4 cells against 9.7 / 7.8 above (4x9, 9x1 and
+# 9x9 are as far in both). The suites of v0 keep the map above, which every shipped
+# PointMaze memory and row was made on; a suite on this one takes a new version.
+FOUR_ROOMS_11X11_GRENVS: tuple[tuple[int, ...], ...] = tuple(
+    tuple(
+        0 if (r, c) in ((2, 5), (8, 5)) else 1 if (r, c) in ((3, 5), (7, 5)) else v
+        for c, v in enumerate(row)
+    )
+    for r, row in enumerate(FOUR_ROOMS_11X11)
+)
+
 #: Named maps accepted by ``PointMazeDomain(maze=...)``.
-MAZES: dict[str, tuple[tuple[int, ...], ...]] = {"four-rooms-11x11": FOUR_ROOMS_11X11}
+MAZES: dict[str, tuple[tuple[int, ...], ...]] = {
+    "four-rooms-11x11": FOUR_ROOMS_11X11,
+    "four-rooms-11x11-grenvs": FOUR_ROOMS_11X11_GRENVS,
+}
 
 _NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
 
