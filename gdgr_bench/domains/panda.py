@@ -24,6 +24,14 @@ The domain is panda-gym's ``PandaReach`` task (end-effector control, PyBullet in
   float32 ``(6,)``.
 
 Nothing in panda-gym is patched globally.
+
+The goal space is panda-gym's whole workspace, as its task draws goals: it
+keeps the points within the 5 cm success distance of the arm's start
+(about (0.04, 0.00, 0.20)), where an episode succeeds at reset with one
+step: 27 of 2000 goal-conditioned resets (seeds 0-1999) start solved. One candidate of
+``gdgr/panda-reach-aura-v0`` lies there (``0.01,-0.03,0.19``, 4.2 cm off)
+and is never a true goal. A suite of one's own that wants no such goal
+leaves them out of its problems.
 """
 
 from __future__ import annotations
