@@ -4,12 +4,14 @@
 and its cost. Backends:
 
 * ``"fd"`` (default): Fast Downward's own translator, imported in this process
-  from the ``up_fast_downward`` package (no interpreter start-up per call),
-  then Fast Downward's search binary as a subprocess with a wall-clock limit.
-  This is the planner the driver script would run, minus two Python start-ups
-  (about 0.2 s of every call on a small grid).
-* ``"fd-driver"``: the full ``fast-downward.py`` driver in a subprocess
-  (``--overall-time-limit``), for checking the fast path.
+  from the ``up_fast_downward`` package (no interpreter start-up per call) and
+  interrupted at the time limit, then Fast Downward's search binary as a
+  subprocess with a wall-clock limit. This is the planner the driver script
+  would run, minus two Python start-ups (about 0.2 s of every call on a small
+  grid). The limit holds for each of the two stages.
+* ``"fd-driver"``: the full ``fast-downward.py`` driver in a subprocess, killed
+  with the processes it started once the call's wall-clock limit passes, for
+  checking the fast path.
 * ``"pyperplan"``: breadth-first search in pyperplan, used by ``"auto"`` only
   when Fast Downward cannot be found. It handles plain STRIPS only (no
   conditional effects, so no compiled observations).
@@ -39,11 +41,13 @@ import io
 import math
 import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -340,13 +344,54 @@ def _translator_main():  # noqa: ANN202 - returns Fast Downward's modules
     return fd_main, fd_options, pddl_parser
 
 
+class _TranslatorTimeout(Exception):
+    """Raised into the in-process translator when its time limit passes."""
+
+
+@contextlib.contextmanager
+def _interrupt_after(seconds: float) -> Iterator[bool]:
+    """Raise :class:`_TranslatorTimeout` in this thread once ``seconds`` have passed.
+
+    By ``SIGALRM`` (a real-time interval timer), so only in the main thread of
+    a process whose ``SIGALRM`` nobody else handles; elsewhere nothing is
+    armed, and the context yields ``False``: the caller checks the time
+    after the fact.
+    """
+    usable = (
+        hasattr(signal, "setitimer")
+        and threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, signal.SIG_IGN, None)
+    )
+    if not usable:
+        yield False
+        return
+
+    def expire(signum: int, frame: object) -> None:
+        raise _TranslatorTimeout
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield True
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 def _translate_inprocess(work: Path, time_limit: float) -> float:
-    """Translate ``work/domain.pddl`` + ``problem.pddl`` to ``work/output.sas``; its seconds."""
+    """Translate ``work/domain.pddl`` + ``problem.pddl`` to ``work/output.sas``; its seconds.
+
+    The translator is Fast Downward's own Python, run in this process (no
+    interpreter start-up a call). A timer interrupts it at ``time_limit``
+    where one can be armed (:func:`_interrupt_after`); elsewhere the limit
+    is checked once it returns.
+    """
     fd_main, fd_options, pddl_parser = _translator_main()
     start = time.perf_counter()
     log = io.StringIO()
     try:
-        with contextlib.redirect_stdout(log):
+        # The timer inside: it is disarmed before stdout is given back.
+        with contextlib.redirect_stdout(log), _interrupt_after(time_limit):
             fd_options.set_options(
                 [
                     str(work / "domain.pddl"),
@@ -356,6 +401,10 @@ def _translate_inprocess(work: Path, time_limit: float) -> float:
                 ]
             )
             fd_main.main()
+    except _TranslatorTimeout:
+        raise PlannerError(
+            f"Fast Downward translator exceeded the time limit of {time_limit} s (interrupted)"
+        ) from None
     except pddl_parser.ParseError as exc:
         raise PlannerError(f"Fast Downward translator input error: {exc}") from None
     except (Exception, SystemExit) as exc:  # the translator may sys.exit or assert
@@ -363,9 +412,7 @@ def _translate_inprocess(work: Path, time_limit: float) -> float:
             f"Fast Downward translator failed: {type(exc).__name__}: {exc}\n{_tail(log.getvalue())}"
         ) from None
     elapsed = time.perf_counter() - start
-    # The translator runs in this process and cannot be interrupted; a grid task
-    # translates in tens of milliseconds, so the limit is checked after the fact.
-    if elapsed > time_limit:
+    if elapsed > time_limit:  # where no timer could be armed
         raise PlannerError(
             f"Fast Downward translator exceeded the time limit of {time_limit} s ({elapsed:.2f} s)"
         )
@@ -407,12 +454,13 @@ def _run_fd_driver(work: Path, time_limit: float, search: str) -> tuple[float, t
     root = fast_downward_root()
     if root is None:
         raise PlannerError("Fast Downward not found (package up-fast-downward)")
-    limit = max(1, math.ceil(time_limit))
+    # The limit is the wall clock of the whole call, kept here: the driver's own
+    # --overall-time-limit takes whole seconds of CPU and leaves the translator
+    # what its start-up has not spent (0 s of a 1 s limit, a kill it reports as
+    # exit code 232).
     cmd = [
         sys.executable,
         str(root / "fast-downward.py"),
-        "--overall-time-limit",
-        f"{limit}s",
         "--plan-file",
         str(work / "sas_plan"),
         str(work / "domain.pddl"),
@@ -420,18 +468,27 @@ def _run_fd_driver(work: Path, time_limit: float, search: str) -> tuple[float, t
         "--search",
         search,
     ]
-    try:
-        proc = subprocess.run(
-            cmd,
-            capture_output=True,
-            text=True,
-            timeout=limit + 5.0,
-            check=False,
-            cwd=work,
-            env={**os.environ, "PYTHONHASHSEED": "0"},
-        )
-    except subprocess.TimeoutExpired:
-        raise PlannerError(f"Fast Downward driver exceeded the time limit of {limit} s") from None
+    # A session of its own, so that a time-out kills the translator and the search
+    # the driver started too, not the driver alone.
+    with subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=work,
+        env={**os.environ, "PYTHONHASHSEED": "0"},
+        start_new_session=True,
+    ) as driver:
+        try:
+            stdout, stderr = driver.communicate(timeout=time_limit)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(driver.pid, signal.SIGKILL)
+            driver.communicate()
+            raise PlannerError(
+                f"Fast Downward driver exceeded the time limit of {time_limit} s"
+            ) from None
+    proc = subprocess.CompletedProcess(cmd, driver.returncode, stdout, stderr)
     if proc.returncode == 0:
         return _read_plan(work / "sas_plan")
     if proc.returncode in _UNSOLVABLE_CODES:

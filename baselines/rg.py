@@ -86,7 +86,10 @@ class RGConfig:
         planner_time_limit: Wall seconds per planner call.
         search: Fast Downward search configuration (optimal; must support
             conditional effects, which ``lmcut`` does not).
-        backend: Planner backend (see :func:`gdgr_bench.baselines.planner.plan`).
+        backend: Planner backend (see :func:`gdgr_bench.baselines.planner.plan`):
+            Fast Downward's (``"fd"``, ``"fd-driver"``; ``"auto"`` is ``"fd"``).
+            pyperplan, the planner module's fallback, plans no compiled task
+            and is refused.
         use_plan_witnesses: Skip a planner call when a plan already returned
             proves the cost (exact; see the module docstring).
         compile_into: ``"sas"``: compile the observations into each goal's
@@ -116,6 +119,17 @@ class RGConfig:
             raise ValueError(f"planner_time_limit must be positive, got {self.planner_time_limit}")
         if self.compile_into not in ("sas", "pddl"):
             raise ValueError(f"compile_into must be 'sas' or 'pddl', got {self.compile_into!r}")
+        if self.backend == "pyperplan":
+            raise ValueError(_NO_PYPERPLAN)
+
+
+#: Why R&G cannot plan with pyperplan, the planner module's fallback.
+_NO_PYPERPLAN = (
+    "R&G cannot plan with pyperplan: the observations are compiled with conditional "
+    "effects (and 2010's other task has a negated goal), which pyperplan's plain STRIPS "
+    "does not take. Use backend 'auto', 'fd' or 'fd-driver': Fast Downward comes with "
+    "up-fast-downward, a dependency of gdgr_bench"
+)
 
 
 def embeds(plan_steps: Sequence[str], observed: Sequence[str]) -> bool:
@@ -181,6 +195,8 @@ class RamirezGeffnerRecognizer:
         config = config if config is not None else RGConfig()
         if seed is not None:
             config = replace(config, seed=int(seed))
+        if config.backend == "auto" and planner.available_backend() == "pyperplan":
+            raise ValueError(f"Fast Downward is not installed. {_NO_PYPERPLAN}")
         self.config = config
         self.stats: dict[str, float] = {
             "planner_calls": 0,

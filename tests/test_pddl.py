@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 
 import pytest
@@ -137,6 +138,32 @@ def test_planner_errors_and_time_limit():
         planner.plan(domain, problem + " ", time_limit=1e-4)
     with pytest.raises(ValueError, match="time_limit"):
         planner.plan(domain, problem, time_limit=0)
+
+
+def test_a_long_translation_is_interrupted_at_its_limit_and_the_next_call_is_sound():
+    # A 40x40 grid takes the translator about 3 s here; a 0.3 s limit stopped
+    # it only once it had finished, before the translator was interrupted.
+    big_domain, big_problem = minigrid_pddl(40, [], [], (1, 1), 0, (30, 30))
+    start = time.perf_counter()
+    with pytest.raises(planner.PlannerError, match=r"translator exceeded .* \(interrupted\)"):
+        planner.translate(big_domain, big_problem, time_limit=0.3)
+    assert time.perf_counter() - start < 2.0
+    domain, problem = minigrid_pddl(SIZE, [], LAVA, (1, 1), 0, (4, 6))
+    assert planner.plan(domain, problem + "  ").cost == bfs_cost(SIZE, LAVA, (1, 1), 0, (4, 6))
+
+
+def test_the_driver_takes_a_limit_of_a_second_and_is_killed_past_it():
+    # The driver's own --overall-time-limit took whole CPU seconds and left the
+    # translator none of a 1 s limit (exit code 232); the call's wall clock is
+    # kept outside it now, the driver's processes killed with it.
+    domain, problem = minigrid_pddl(SIZE, [], LAVA, (1, 1), 0, (6, 6))
+    fast = planner.plan(domain, problem + "   ", time_limit=1, backend="fd-driver")
+    assert fast.cost == bfs_cost(SIZE, LAVA, (1, 1), 0, (6, 6))
+    big_domain, big_problem = minigrid_pddl(40, [], [], (1, 1), 0, (30, 30))
+    start = time.perf_counter()
+    with pytest.raises(planner.PlannerError, match="driver exceeded the time limit of 0.5 s"):
+        planner.plan(big_domain, big_problem, time_limit=0.5, backend="fd-driver")
+    assert time.perf_counter() - start < 2.0
 
 
 def test_cache_returns_same_result_without_a_call():

@@ -160,6 +160,9 @@ def test_bad_config_and_domain():
         RGConfig(formulation=2011)
     with pytest.raises(ValueError, match="beta"):
         RGConfig(beta=0)
+    # pyperplan plans plain STRIPS, and every compiled task has conditional effects
+    with pytest.raises(ValueError, match="cannot plan with pyperplan: .* conditional effects"):
+        RGConfig(backend="pyperplan")
 
     class NoPddl:
         supports_pddl = False
