@@ -93,7 +93,7 @@ __all__ = [
     "trimmed_state",
     "trpo_config_from_state",
     "MemoryMismatchWarning",
-    "warn_training_aid_mismatches",
+    "warn_training_mismatches",
     "MemoryFiles",
     "PRESET_MINUTES",
     "TRAINING_AIDS",
@@ -532,28 +532,54 @@ class MemoryMismatchWarning(UserWarning):
     """
 
 
-def warn_training_aid_mismatches(meta: dict[str, Any], config: Any, source: str, who: str) -> None:
-    """Warn (:class:`MemoryMismatchWarning`) where a stored policy's training aids differ.
+#: Config fields besides the training aids that decide how a memory was trained:
+#: the stopping rules (the iteration budgets are the caller's ``budget_fields``).
+STOPPING_FIELDS = ("success_target", "success_window", "min_iterations")
 
-    A policy loaded from memory is used whatever the config's training aids,
-    since they change how a policy is trained, not what it reads. The results
-    file records the config, so a mismatch is worth a warning: the scores come
-    from a policy trained otherwise. A sidecar written before a field existed
-    counts as that field's default.
+
+def warn_training_mismatches(
+    meta: dict[str, Any],
+    config: Any,
+    source: str,
+    who: str,
+    budget_fields: Sequence[str] = ("iterations",),
+) -> None:
+    """Warn (:class:`MemoryMismatchWarning`) where a stored policy was trained otherwise.
+
+    A policy loaded from memory is used whatever the config asks of its
+    training: the training aids (:data:`TRAINING_AIDS`), the iteration
+    budgets (``budget_fields``: ``"iterations"``, and for a fine-tune also
+    ``"fine_tune_iterations"``), the stopping rules (:data:`STOPPING_FIELDS`)
+    and the TRPO settings, its seed aside (a folder serves every seed of a
+    run). The results file records the config, so a mismatch is worth a
+    warning: the scores come from a policy trained otherwise. Inference
+    settings (temperature, KL smoothing) are not compared: they apply to the
+    loaded policy as to a trained one. A sidecar written before a field
+    existed counts as that field's default.
     """
     stored = meta.get("recognizer_config", {})
     defaults = type(config)()
     mismatches = []
-    for name in TRAINING_AIDS:
+    for name in (*TRAINING_AIDS, *budget_fields, *STOPPING_FIELDS):
         if not hasattr(config, name):
             continue
         was = stored.get(name, getattr(defaults, name))
         if was != getattr(config, name):
             mismatches.append(f"{name}: {was!r} -> {getattr(config, name)!r}")
+    if hasattr(config, "trpo"):
+        asked = asdict(config.trpo)
+        kept = {**asdict(type(config.trpo)()), **stored.get("trpo", {})}
+        for name in sorted(set(asked) - {"seed"}):
+            was = kept.get(name)
+            now = asked[name]
+            if name == "hidden":  # a JSON list against the config's tuple
+                was, now = list(was or ()), list(now)
+            if was != now:
+                mismatches.append(f"trpo.{name}: {was!r} -> {now!r}")
     if mismatches:
         warnings.warn(
-            f"{who}: the policy in {source} was trained with other training aids "
-            f"({'; '.join(mismatches)})",
+            f"{who}: the policy in {source} was trained otherwise than this config asks "
+            f"({'; '.join(mismatches)}); it is used as trained",
             MemoryMismatchWarning,
             stacklevel=2,
         )

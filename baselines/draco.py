@@ -63,7 +63,7 @@ from gdgr_bench.baselines.deep_common import (
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
-    warn_training_aid_mismatches,
+    warn_training_mismatches,
 )
 from gdgr_bench.baselines.trpo import TRPOConfig
 
@@ -271,7 +271,7 @@ class DracoRecognizer(DistanceInference):
         if found is None:
             return False
         state, meta, source = found
-        warn_training_aid_mismatches(meta, self.config, source, "draco")
+        warn_training_mismatches(meta, self.config, source, "draco")
         self._memory[key] = self._scorer(state)
         _LOG.info("draco: goal %s of %s loaded from %s", goal.name, key[0], source)
         return True

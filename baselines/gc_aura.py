@@ -59,7 +59,7 @@ from gdgr_bench.baselines.deep_common import (
     trimmed_state,
     trpo_config_from_state,
     validate_training_config,
-    warn_training_aid_mismatches,
+    warn_training_mismatches,
 )
 from gdgr_bench.baselines.trpo import TRPOConfig
 
@@ -372,17 +372,20 @@ class GCAuraRecognizer(DistanceInference):
         if found is None:
             return False
         state, meta, source = found
-        self._check_goal_input(meta, source)
+        self._check_goal_input(meta, source, ("iterations", "fine_tune_iterations"))
         self._goal_memory[key] = self._scorer(state, self._domain)
         _LOG.info("gc-aura: fine-tuned goal %s of %s loaded from %s", goal.name, key[0], source)
         return True
 
-    def _check_goal_input(self, meta: dict[str, Any], source: str) -> None:
+    def _check_goal_input(
+        self, meta: dict[str, Any], source: str, budgets: Sequence[str] = ("iterations",)
+    ) -> None:
         """Raise ValueError if a stored policy reads another goal input than the config.
 
-        Training aids that differ are only warned of (:func:`warn_training_aid_mismatches`).
+        Other training settings are only warned of (:func:`warn_training_mismatches`,
+        with the iteration ``budgets`` that trained it: a fine-tune's its own too).
         """
-        warn_training_aid_mismatches(meta, self.config, source, "gc-aura")
+        warn_training_mismatches(meta, self.config, source, "gc-aura", budgets)
         stored = bool(meta.get("recognizer_config", {}).get("relative_goal", False))
         if stored != self.config.relative_goal:
             raise ValueError(

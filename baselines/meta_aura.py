@@ -415,7 +415,7 @@ def memory_config_differences(
     and its meta-training shaping, exploring starts and control cost. A
     sidecar without one of these predates the field (the shipped PointMaze
     memory records none of them): its memory was meta-trained at the field's
-    default, as :func:`~gdgr_bench.baselines.deep_common.warn_training_aid_mismatches`
+    default, as :func:`~gdgr_bench.baselines.deep_common.warn_training_mismatches`
     reads DRACO's and GC-AURA's sidecars.
 
     Returns:

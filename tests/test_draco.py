@@ -3,6 +3,7 @@ from __future__ import annotations
 import json
 import logging
 import warnings
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -117,7 +118,18 @@ def test_a_stored_policy_trained_with_other_aids_is_used_with_a_warning(trained,
         again.adapt_goals([minigrid.validate_goal("7x1")], Budget())
     assert minigrid.env_steps == before  # loaded, not retrained
     messages = " ".join(str(w.message) for w in caught)
-    assert "trained with other training aids (reward_shaping: 0.0 -> 1.0)" in messages
+    assert "trained otherwise than this config asks (reward_shaping: 0.0 -> 1.0)" in messages
+    # the budget, the stopping rules and TRPO's settings too, its seed aside
+    # (they were not compared: a 12-iteration policy served a 300-iteration run)
+    longer = tiny(memory_dir=str(folder), iterations=300, success_target=0.9)
+    longer.trpo = replace(longer.trpo, max_kl=0.02)
+    other = DracoRecognizer(longer, seed=4)
+    other.adapt_domain(minigrid, Budget())
+    with pytest.warns(MemoryMismatchWarning) as caught:
+        other.adapt_goals([minigrid.validate_goal("7x1")], Budget())
+    message = str(caught[0].message)
+    assert "iterations: 12 -> 300; success_target: None -> 0.9; trpo.max_kl" in message
+    assert "trpo.seed" not in message
     same = DracoRecognizer(tiny(memory_dir=str(folder)), seed=3)
     same.adapt_domain(minigrid, Budget())
     with warnings.catch_warnings():
