@@ -53,7 +53,7 @@ from gdgr_bench.baselines.wall_clock import warn_wall_clock_stop
 
 from gdgr_bench.core import Goal, ObservationStep, ProblemOutcome
 from gdgr_bench.files import atomic_write
-from gdgr_bench.status import report_status
+from gdgr_bench.status import current_problem, report_status
 
 __all__ = [
     "ActionCost",
@@ -1175,14 +1175,28 @@ class MemoryFiles:
         self._logger = logger
 
     def find(
-        self, domain_id: str, goal_name: str | None
+        self,
+        domain_id: str,
+        goal_name: str | None,
+        bill: Callable[[int], None] | None = None,
     ) -> tuple[dict[str, Any], dict[str, Any], str] | None:
-        """``(state, meta, source)`` of a stored memory, or ``None``."""
+        """``(state, meta, source)`` of a stored memory, or ``None``.
+
+        A memory loaded costs nothing, but for one that this same run trained
+        in this same problem (its sidecar's ``trained_in`` is the harness's
+        :func:`~gdgr_bench.status.current_problem`): the problem was killed
+        after it was saved, and is being run again. Its training's env steps
+        are then billed (``bill``, the domain's
+        :meth:`~gdgr_bench.domains.base.Domain.bill_env_steps`), so the
+        problem's record bills what an uninterrupted run's does; its seconds
+        cannot be, and a WARNING log line says so.
+        """
         stem = memory_stem(domain_id, goal_name)
         what = "goal-conditioned policy" if goal_name is None else f"goal {goal_name!r}"
         if self.memory_dir is not None:
             found = self._load(self.memory_dir, stem, domain_id, goal_name)
             if found is not None:
+                self._bill_if_trained_here(found[1], found[2], bill)
                 return found
         if self.mode == "shipped":
             found = self._load(self.shipped_dir, stem, domain_id, goal_name)
@@ -1230,6 +1244,26 @@ class MemoryFiles:
         self.loaded.append(loaded_file(source, meta))
         return state, meta, source
 
+    def _bill_if_trained_here(
+        self, meta: dict[str, Any], source: str, bill: Callable[[int], None] | None
+    ) -> None:
+        """Bill a memory this run trained in this problem (see :meth:`find`)."""
+        stamp = current_problem()
+        if bill is None or stamp is None or meta.get("trained_in") != stamp.as_dict():
+            return
+        training = meta.get("training", {})
+        steps = int(training.get("env_steps", 0))
+        bill(steps)
+        # A warning, as a resumed checkpoint's: the metered wall time leaves it out.
+        self._logger.warning(
+            "%s: %s was trained in this problem before the run was interrupted; its %d "
+            "env steps are billed again, its %.0f s of training are not in the metered seconds",
+            self.recognizer,
+            source,
+            steps,
+            float(training.get("seconds", 0.0)),
+        )
+
     def keep(
         self,
         domain_id: str,
@@ -1240,11 +1274,17 @@ class MemoryFiles:
     ) -> Path | None:
         """Write a trained memory to ``memory_dir`` (no-op without one).
 
-        The training's checkpoint (:meth:`checkpoint`, the one of ``trpo_seed``),
-        if any, goes once the memory is written: it has nothing left to resume.
+        In a harness run the sidecar records where it was trained
+        (``trained_in``: :func:`~gdgr_bench.status.current_problem`), for
+        :meth:`find`. The training's checkpoint (:meth:`checkpoint`, the one of
+        ``trpo_seed``), if any, goes once the memory is written: it has nothing
+        left to resume.
         """
         if self.memory_dir is None:
             return None
+        stamp = current_problem()
+        if stamp is not None:
+            meta = {**meta, "trained_in": stamp.as_dict()}
         weights = save_memory(self.memory_dir, memory_stem(domain_id, goal_name), state, meta)
         checkpoint_path(self.memory_dir, domain_id, goal_name, trpo_seed).unlink(missing_ok=True)
         return weights

@@ -267,7 +267,7 @@ class DracoRecognizer(DistanceInference):
         key = (self._domain.domain_id, goal.name)
         if self.config.recall and key in self._memory:
             return True
-        found = self._files.find(*key)
+        found = self._files.find(*key, bill=self._domain.bill_env_steps)
         if found is None:
             return False
         state, meta, source = found

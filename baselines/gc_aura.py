@@ -206,7 +206,7 @@ class GCAuraRecognizer(DistanceInference):
         check_relative_goal(domain, self.config.relative_goal, self.name)
         key = domain.domain_id
         if key not in self._domain_memory:
-            found = self._files.find(key, None)
+            found = self._files.find(key, None, bill=domain.bill_env_steps)
             if found is not None:
                 state, meta, source = found
                 self._check_goal_input(meta, source)
@@ -368,7 +368,7 @@ class GCAuraRecognizer(DistanceInference):
         key = (self._domain.domain_id, goal.name)
         if self.config.recall and key in self._goal_memory:
             return True
-        found = self._files.find(*key)
+        found = self._files.find(*key, bill=self._domain.bill_env_steps)
         if found is None:
             return False
         state, meta, source = found

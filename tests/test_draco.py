@@ -365,3 +365,58 @@ def test_exploring_starts_training_is_deterministic(minigrid):
         states.append(rec.scorer("4x4").trainer.policy.state_dict())
     assert states[0].keys() == states[1].keys()
     assert all(torch.equal(states[0][k], states[1][k]) for k in states[0])
+
+
+def test_a_resumed_problem_bills_the_memories_its_killed_run_had_saved(tmp_path) -> None:
+    from gdgr_bench.harness import evaluate
+    from gdgr_bench.harness.evaluate import journal_path, run_key_of
+
+    overrides = {
+        "iterations": 2,
+        "trpo": {"num_envs": 4, "batch_episodes": 4, "hidden": [16, 16]},
+        "memory_dir": str(tmp_path / "memory"),
+    }
+
+    def run(out, resume=False):
+        return evaluate(
+            "draco",
+            "gdgr/minigrid-tiny-v0",
+            seeds=[0],
+            out=out,
+            resume=resume,
+            config_overrides=overrides,
+            preset=False,
+            progress=False,
+        )
+
+    out = tmp_path / "run.json"
+    straight = run(out)
+    # As a run killed in problem 1 once its goals' memories were saved leaves
+    # it: the journal holds problem 0's record only, the memory folder all.
+    lines = [{"type": "header", "run_key": run_key_of(straight)}]
+    lines.append({"type": "record", "record": straight.records[0]})
+    journal_path(out).write_text("".join(json.dumps(line) + "\n" for line in lines))
+    out.unlink()
+    resumed = run(out, resume=True)
+
+    def steps(results):
+        return [{k: v["env_steps"] for k, v in r["phases"].items()} for r in results.records]
+
+    assert steps(straight)[1]["adapt_goals"] > 0  # problem 1 trains goals of its own
+    # each problem bills what the straight run billed: loaded at no cost, the
+    # goals problem 1 had trained cost it nothing before
+    assert steps(resumed) == steps(straight)
+    assert [r["final_posterior"] for r in resumed.records] == [
+        r["final_posterior"] for r in straight.records
+    ]
+    # a memory trained in another run, or another problem, still costs nothing
+    overrides["kl_smoothing"] = 0.002  # another config: another run
+    other = evaluate(
+        "draco",
+        "gdgr/minigrid-tiny-v0",
+        seeds=[0],
+        config_overrides=overrides,
+        preset=False,
+        progress=False,
+    )
+    assert sum(s["adapt_goals"] for s in steps(other)) == 0

@@ -84,6 +84,7 @@ from gdgr_bench.harness.results import (
     build_meta,
     combined_package,
     package_info,
+    run_digest,
     run_key,
 )
 from gdgr_bench.status import status_sink
@@ -271,6 +272,8 @@ class _Task:
     #: The suite's family where the parent's :func:`~gdgr_bench.domains.register_domain`
     #: added it: a spawned worker imports the package afresh and would not know it.
     domains: dict[str, type] = field(default_factory=dict)
+    #: The run's digest, each problem's stamp (:func:`~gdgr_bench.status.current_problem`).
+    run: str | None = None
 
 
 def _worker_domains(suite: Any) -> dict[str, type]:
@@ -311,7 +314,7 @@ def _run_task(task: _Task, emit: Callable[[tuple[Any, ...]], None]) -> None:
         torch.set_num_threads(task.torch_threads)
     sequence = task.suite.sequence(seed=task.seed, split=task.split, progress=task.progress)
     recognizer = task.source.build(task.seed)
-    runner = SeedRunner(recognizer, sequence, emit)
+    runner = SeedRunner(recognizer, sequence, emit, run=task.run)
     if task.state is not None:
         runner.restore(task.state)
     items = list(sequence)
@@ -721,6 +724,7 @@ def evaluate(
                         threads,
                         progress,
                         domains,
+                        run_digest(key),
                     )
                 )
         if not use_children:

@@ -32,6 +32,7 @@ import numpy as np
 from gdgr_bench.core import Budget, GRProblem, ProblemKey, ProblemOutcome, validate_posterior
 from gdgr_bench.domains.base import process_env_steps
 from gdgr_bench.harness.aggregates import PHASES
+from gdgr_bench.status import ProblemStamp, problem_context
 from gdgr_bench.suites.base import GDGRSequence, ProblemSpec
 
 try:
@@ -211,10 +212,16 @@ class SeedRunner:
         recognizer: A fresh recognizer instance.
         sequence: The seed's GDGR sequence.
         emit: Message sink (see the module docstring).
+        run: The run's digest (:func:`~gdgr_bench.harness.results.run_digest`):
+            each problem's phases then run under its
+            :func:`~gdgr_bench.status.current_problem` stamp.
     """
 
-    def __init__(self, recognizer: Any, sequence: GDGRSequence, emit: Emit) -> None:
+    def __init__(
+        self, recognizer: Any, sequence: GDGRSequence, emit: Emit, run: str | None = None
+    ) -> None:
         self.recognizer = recognizer
+        self.run = run
         self.sequence = sequence
         self.seed = sequence.seed
         self.emit = emit
@@ -293,6 +300,14 @@ class SeedRunner:
         ``replay=True`` (resume without saved state) runs the same calls to
         rebuild the recognizer's memory; the record is then not emitted.
         """
+        if self.run is None:
+            return self._run_problem(problem, key, spec, replay)
+        with problem_context(ProblemStamp(self.run, self.seed, problem.index)):
+            return self._run_problem(problem, key, spec, replay)
+
+    def _run_problem(
+        self, problem: GRProblem, key: ProblemKey, spec: ProblemSpec, replay: bool
+    ) -> dict[str, Any]:
         rec = self.recognizer
         index = problem.index
         stub = problem_stub(self.seed, problem, key, spec)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import hashlib
 import json
 import math
 import os
@@ -290,6 +291,15 @@ def run_key(
             "privileged": bool(getattr(recognizer, "privileged", False)),
         },
     }
+
+
+def run_digest(key: Mapping[str, Any]) -> str:
+    """A short digest of a :func:`run_key`: the same for a run and its resumes.
+
+    The harness stamps each problem with it (:func:`~gdgr_bench.status.current_problem`).
+    """
+    text = json.dumps(key, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _iso(ts: float) -> str:
