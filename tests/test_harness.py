@@ -940,3 +940,33 @@ def test_a_failing_bind_problem_is_a_failure_record_and_the_run_goes_on():
     statuses = [(r["status"], (r["failure"] or {}).get("phase")) for r in results.records]
     assert statuses == [("ok", None), ("failed", "bind_problem"), ("ok", None), ("ok", None)]
     assert "boom in bind_problem" in results.records[1]["failure"]["message"]
+
+
+def test_a_saved_state_comes_back_with_its_types_or_is_not_saved():
+    from collections import OrderedDict
+
+    from gdgr_bench.harness.loop import SeedRunner, from_jsonable, same_state, to_jsonable
+
+    # a float32 that came back a Python float computed otherwise after a resume
+    state = {"w": np.float32(0.1), "n": np.int64(3), "cells": ((1, 2), (3, 4)), "a": np.ones(2)}
+    back = from_jsonable(json.loads(json.dumps(to_jsonable(state))))
+    assert same_state(back, state) and type(back["w"]) is np.float32
+    assert back["cells"] == ((1, 2), (3, 4)) and not same_state([1, 2], (1, 2))
+
+    class Holding:
+        name = "holding"
+
+        def __init__(self, state):
+            self.state = state
+
+        def get_state(self):
+            return self.state
+
+        def set_state(self, state):
+            self.state = state
+
+    sequence = get_suite(TINY).sequence(seed=0, progress=False)
+    assert SeedRunner(Holding(state), sequence, lambda m: None).save_state() is not None
+    # an OrderedDict would come back a dict: the resume replays instead
+    lossy = OrderedDict(w=1.0)
+    assert SeedRunner(Holding(lossy), sequence, lambda m: None).save_state() is None

@@ -22,6 +22,7 @@ to it.
 from __future__ import annotations
 
 import json
+import math
 import re
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -103,7 +104,11 @@ def tie_break(num_ties: int, seed: int, index: int, step: int) -> int:
 
 
 def to_jsonable(obj: Any) -> Any:
-    """Encode a recognizer state (dicts, lists, numbers, strings, numpy) as JSON data.
+    """Encode a recognizer state (dicts, lists, tuples, numbers, strings, numpy) as JSON data.
+
+    NumPy arrays and scalars keep their dtype and tuples stay tuples
+    (:func:`from_jsonable` restores them): a float32 that came back as a
+    Python float would compute otherwise after a resume.
 
     Raises:
         ValueError: For anything else (the state is then not journaled).
@@ -113,8 +118,10 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return {"__ndarray__": obj.tolist(), "dtype": str(obj.dtype), "shape": list(obj.shape)}
     if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, list | tuple):
+        return {"__npscalar__": obj.item(), "dtype": str(obj.dtype)}
+    if isinstance(obj, tuple):
+        return {"__tuple__": [to_jsonable(x) for x in obj]}
+    if isinstance(obj, list):
         return [to_jsonable(x) for x in obj]
     if isinstance(obj, dict):
         out = {}
@@ -127,14 +134,39 @@ def to_jsonable(obj: Any) -> Any:
 
 
 def from_jsonable(obj: Any) -> Any:
-    """Inverse of :func:`to_jsonable` (tuples come back as lists)."""
+    """Inverse of :func:`to_jsonable`."""
     if isinstance(obj, dict):
         if "__ndarray__" in obj:
             return np.asarray(obj["__ndarray__"], dtype=obj["dtype"]).reshape(obj["shape"])
+        if "__npscalar__" in obj:
+            return np.dtype(obj["dtype"]).type(obj["__npscalar__"])
+        if "__tuple__" in obj:
+            return tuple(from_jsonable(x) for x in obj["__tuple__"])
         return {k: from_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list):
         return [from_jsonable(x) for x in obj]
     return obj
+
+
+def same_state(a: Any, b: Any) -> bool:
+    """Whether two states are equal in value and in type, all the way down.
+
+    A state that a JSON round trip does not give back so (a subclass, an
+    object array, a float key) is not journaled: the resume replays instead.
+    """
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    if isinstance(a, np.generic):
+        return a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    if isinstance(a, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(same_state(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(same_state(a[k], b[k]) for k in a)
+    return bool(a == b)
 
 
 class _PhaseError(Exception):
@@ -256,8 +288,11 @@ class SeedRunner:
         if not self.can_save_state:
             return None
         try:
-            payload = {"state": to_jsonable(self.recognizer.get_state()), "markers": self.markers()}
-            json.dumps(payload, allow_nan=False)  # as the journal writes it: no inf, no NaN
+            state = self.recognizer.get_state()
+            payload = {"state": to_jsonable(state), "markers": self.markers()}
+            text = json.dumps(payload, allow_nan=False)  # as the journal writes it: no inf, no NaN
+            if not same_state(from_jsonable(json.loads(text)["state"]), state):
+                return None  # it would not come back as it was: replay instead
         except Exception:  # noqa: BLE001 - an unsavable state falls back to replay
             return None
         return payload
