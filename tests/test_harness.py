@@ -970,3 +970,19 @@ def test_a_saved_state_comes_back_with_its_types_or_is_not_saved():
     # an OrderedDict would come back a dict: the resume replays instead
     lossy = OrderedDict(w=1.0)
     assert SeedRunner(Holding(lossy), sequence, lambda m: None).save_state() is None
+
+
+def test_a_second_run_on_the_same_out_is_refused_while_the_first_holds_it(tmp_path):
+    import fcntl
+
+    out = tmp_path / "r.json"
+    lock = tmp_path / "r.json.lock"
+    # Two runs on one --out emptied each other's journal and the last to end
+    # wrote its file over the other's; a run holds <out>.lock while it runs.
+    with open(lock, "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        with pytest.raises(ValueError, match="another run is writing .*r.json"):
+            evaluate("uniform", TINY, out=out, progress=False)
+        assert not out.exists() and not journal_path(out).exists()
+    evaluate("uniform", TINY, out=out, progress=False)  # the lock dies with its holder
+    assert out.exists() and not lock.exists()

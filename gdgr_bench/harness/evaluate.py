@@ -55,6 +55,7 @@ Privileged recognizers
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import json
@@ -66,7 +67,7 @@ import sys
 import time
 import warnings
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
@@ -650,118 +651,124 @@ def evaluate(
     out_path = Path(out) if out is not None else None
     if out_path is not None and out_path.is_dir():  # refused now, not after the whole run
         raise ValueError(f"{out_path} is a folder: name the results file to write there")
-    journal: _Journal | None = None
-    records: dict[tuple[int, int], dict[str, Any]] = {}
-    states: dict[int, dict[int, dict[str, Any]]] = {}
-    resumed = False
-    started_at = time.time()
-    if out_path is not None:
-        jpath = journal_path(out_path)
-        if resume and jpath.exists():
-            entries = _read_journal(jpath)
-            if not entries or entries[0].get("type") != "header":
-                raise ValueError(f"{jpath} is not a gdgr_bench journal (no header line)")
-            _check_key(entries[0]["run_key"], key, jpath)
-            started_at = float(entries[0].get("started_at", started_at))
-            earlier = [entries[0].get("package") or _UNKNOWN_PACKAGE]
-            for entry in entries[1:]:
-                if entry["type"] == "record":
-                    r = entry["record"]
-                    records[(r["seed"], r["index"])] = r
-                elif entry["type"] == "state":
-                    states.setdefault(entry["seed"], {})[entry["index"]] = entry["payload"]
-                elif entry["type"] == "resumed":  # an earlier resume's checkout
-                    earlier.append(entry["package"])
-            packages[:0] = earlier
-            resumed = True
-            journal = _Journal(jpath)
-            journal.write({"type": "resumed", "package": packages[-1]})
-        elif resume and out_path.exists():
-            finished = Results.load(out_path)
-            _check_key(run_key_of(finished), key, out_path)
-            return finished
-        else:
-            if not overwrite:
-                _refuse_to_lose(out_path, jpath, key)
-            out_path.parent.mkdir(parents=True, exist_ok=True)
-            jpath.write_text("")
-            journal = _Journal(jpath)
-            journal.write(
-                {"type": "header", "run_key": key, "started_at": started_at, "package": packages[0]}
-            )
-
-    bar = None
-    task_id = None
-    if progress:
-        from gdgr_bench.harness.progress import problem_bar
-
-        bar = problem_bar()
-        task_id = bar.add_task(
-            f"{key['recognizer']['name']} on {suite.suite_id}",
-            total=num_problems * len(seeds),
-            completed=len(records),
-        )
-        bar.start()
-    run = _Run(journal, bar, task_id)
-    run.records = records
-    run.states = states
-    threads = torch_threads()
-    try:
-        tasks = []
-        for seed in seeds:
-            plan = _plan(seed, num_problems, records, states)
-            if plan is not None:
-                start, replay_from, state = plan
-                tasks.append(
-                    _Task(
-                        source,
-                        suite,
-                        split,
-                        seed,
-                        start,
-                        replay_from,
-                        state,
-                        threads,
-                        progress,
-                        domains,
-                        run_digest(key),
-                    )
+    with _out_lock(out_path):
+        journal: _Journal | None = None
+        records: dict[tuple[int, int], dict[str, Any]] = {}
+        states: dict[int, dict[int, dict[str, Any]]] = {}
+        resumed = False
+        started_at = time.time()
+        if out_path is not None:
+            jpath = journal_path(out_path)
+            if resume and jpath.exists():
+                entries = _read_journal(jpath)
+                if not entries or entries[0].get("type") != "header":
+                    raise ValueError(f"{jpath} is not a gdgr_bench journal (no header line)")
+                _check_key(entries[0]["run_key"], key, jpath)
+                started_at = float(entries[0].get("started_at", started_at))
+                earlier = [entries[0].get("package") or _UNKNOWN_PACKAGE]
+                for entry in entries[1:]:
+                    if entry["type"] == "record":
+                        r = entry["record"]
+                        records[(r["seed"], r["index"])] = r
+                    elif entry["type"] == "state":
+                        states.setdefault(entry["seed"], {})[entry["index"]] = entry["payload"]
+                    elif entry["type"] == "resumed":  # an earlier resume's checkout
+                        earlier.append(entry["package"])
+                packages[:0] = earlier
+                resumed = True
+                journal = _Journal(jpath)
+                journal.write({"type": "resumed", "package": packages[-1]})
+            elif resume and out_path.exists():
+                finished = Results.load(out_path)
+                _check_key(run_key_of(finished), key, out_path)
+                return finished
+            else:
+                if not overwrite:
+                    _refuse_to_lose(out_path, jpath, key)
+                out_path.parent.mkdir(parents=True, exist_ok=True)
+                jpath.write_text("")
+                journal = _Journal(jpath)
+                journal.write(
+                    {
+                        "type": "header",
+                        "run_key": key,
+                        "started_at": started_at,
+                        "package": packages[0],
+                    }
                 )
-        if not use_children:
-            for i, task in enumerate(tasks):
-                if i == 0 and task.seed == seeds[0] and source.instance is None:
-                    task.source = _Prebuilt(source, probe)  # type: ignore[assignment]
-                _run_task(task, run.handle)
-        else:
-            _run_children(tasks, run, workers, problem_timeout, num_problems)
-    finally:
-        if bar is not None:
-            bar.stop()
-        if journal is not None:
-            journal.close()
 
-    ordered = [run.records[(s, i)] for s in seeds for i in range(num_problems)]
-    packages.append(package_info())
-    package = combined_package(packages)
-    _warn_if_checkout_changed(packages, package)
-    meta = build_meta(
-        suite,
-        split,
-        seeds,
-        probe,
-        source,
-        started_at=started_at,
-        finished_at=time.time(),
-        workers=workers,
-        problem_timeout=problem_timeout,
-        resumed=resumed,
-        package=package,
-    )
-    results = Results({**meta, "records": ordered, "aggregates": compute_aggregates(ordered)})
-    if out_path is not None:
-        results.save(out_path)
-        journal_path(out_path).unlink(missing_ok=True)
-    return results
+        bar = None
+        task_id = None
+        if progress:
+            from gdgr_bench.harness.progress import problem_bar
+
+            bar = problem_bar()
+            task_id = bar.add_task(
+                f"{key['recognizer']['name']} on {suite.suite_id}",
+                total=num_problems * len(seeds),
+                completed=len(records),
+            )
+            bar.start()
+        run = _Run(journal, bar, task_id)
+        run.records = records
+        run.states = states
+        threads = torch_threads()
+        try:
+            tasks = []
+            for seed in seeds:
+                plan = _plan(seed, num_problems, records, states)
+                if plan is not None:
+                    start, replay_from, state = plan
+                    tasks.append(
+                        _Task(
+                            source,
+                            suite,
+                            split,
+                            seed,
+                            start,
+                            replay_from,
+                            state,
+                            threads,
+                            progress,
+                            domains,
+                            run_digest(key),
+                        )
+                    )
+            if not use_children:
+                for i, task in enumerate(tasks):
+                    if i == 0 and task.seed == seeds[0] and source.instance is None:
+                        task.source = _Prebuilt(source, probe)  # type: ignore[assignment]
+                    _run_task(task, run.handle)
+            else:
+                _run_children(tasks, run, workers, problem_timeout, num_problems)
+        finally:
+            if bar is not None:
+                bar.stop()
+            if journal is not None:
+                journal.close()
+
+        ordered = [run.records[(s, i)] for s in seeds for i in range(num_problems)]
+        packages.append(package_info())
+        package = combined_package(packages)
+        _warn_if_checkout_changed(packages, package)
+        meta = build_meta(
+            suite,
+            split,
+            seeds,
+            probe,
+            source,
+            started_at=started_at,
+            finished_at=time.time(),
+            workers=workers,
+            problem_timeout=problem_timeout,
+            resumed=resumed,
+            package=package,
+        )
+        results = Results({**meta, "records": ordered, "aggregates": compute_aggregates(ordered)})
+        if out_path is not None:
+            results.save(out_path)
+            journal_path(out_path).unlink(missing_ok=True)
+        return results
 
 
 class _Prebuilt:
@@ -774,6 +781,47 @@ class _Prebuilt:
     def build(self, seed: int) -> Any:
         instance, self._instance = self._instance, None
         return instance if instance is not None else self._source.build(seed)
+
+
+@contextlib.contextmanager
+def _out_lock(out_path: Path | None) -> Iterator[None]:
+    """Hold ``<out>.lock`` for the whole run: a second run on the same ``--out`` is refused.
+
+    Two runs writing one journal and one results file would each empty the
+    other's journal or interleave their records, and the last to end would
+    write its file over the other's. An advisory ``flock``, so a lock left by
+    a killed run is free again (the kernel drops it with the process); the
+    file is removed at the end. Where ``fcntl`` is missing (Windows) no lock
+    is taken.
+
+    Raises:
+        ValueError: If another run holds the lock.
+    """
+    if out_path is None:
+        yield
+        return
+    try:
+        import fcntl
+    except ImportError:  # not on this platform: unguarded, as before
+        yield
+        return
+    lock_path = out_path.with_name(out_path.name + ".lock")
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(
+                f"another run is writing {out_path} (it holds {lock_path.name}): wait for "
+                "it to end, or give this run another out path"
+            ) from None
+        try:
+            yield
+        finally:
+            lock_path.unlink(missing_ok=True)
+    finally:
+        os.close(fd)
 
 
 def run_key_of(results: Results) -> dict[str, Any]:
