@@ -138,6 +138,34 @@ class StatefulRecognizer(MemoryRecognizer):
         self._posterior = np.asarray(state["posterior"])
 
 
+class LeavingRecognizer(UniformRecognizer):
+    """Starts a process it never waits for, as a careless planner call does."""
+
+    name = "leaving"
+
+    def adapt_goals(self, goals, budget) -> None:
+        super().adapt_goals(goals, budget)
+        subprocess.Popen(["sleep", LEFT_BEHIND], start_new_session=False)
+
+
+#: The sleeping child's argument, to find it by.
+LEFT_BEHIND = "4321.123"
+
+
+def _running(pid: int) -> bool:
+    """Whether a process is alive (a zombie, dead but not yet reaped, is not)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def _left_behind() -> list[str]:
+    found = subprocess.run(["pgrep", "-f", f"sleep {LEFT_BEHIND}"], capture_output=True, text=True)
+    return found.stdout.split()
+
+
 class PractisingRecognizer(UniformRecognizer):
     """Takes 7 env steps per goal set: 3 in the domain it is given, 4 in a copy it builds."""
 
@@ -986,3 +1014,33 @@ def test_a_second_run_on_the_same_out_is_refused_while_the_first_holds_it(tmp_pa
         assert not out.exists() and not journal_path(out).exists()
     evaluate("uniform", TINY, out=out, progress=False)  # the lock dies with its holder
     assert out.exists() and not lock.exists()
+
+
+def test_the_processes_a_workers_recognizer_left_are_gone_when_the_run_ends(tmp_path):
+    # They lived on, reparented to init, after a normal end of a run with workers.
+    evaluate(LeavingRecognizer, TINY, seeds=(0, 1), workers=2, progress=False)
+    time.sleep(0.5)
+    assert _left_behind() == []
+
+
+def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_path):
+    out = tmp_path / "run.json"
+    env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"}
+    cmd = [sys.executable, "-m", "gdgr_bench.cli", "run", "--suite", TINY, "--recognizer"]
+    cmd += ["test_harness:MemoryRecognizer", "--seeds", "0", "1", "--workers", "2"]
+    cmd += ["--out", str(out), "--config", "sleep=0.2", "--no-progress"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    journal = journal_path(out)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and '"type":"record"' not in (
+        journal.read_text() if journal.exists() else ""
+    ):
+        time.sleep(0.05)
+    workers = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
+    children = [int(pid) for pid in workers.stdout.split()]
+    assert children, "the run has worker processes"
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 128 + signal.SIGTERM
+    time.sleep(0.5)
+    assert [pid for pid in children if _running(pid)] == [], "SIGTERM left the workers running"
+    assert journal.exists() and not out.exists()  # the finished problems kept, to resume

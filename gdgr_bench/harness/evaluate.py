@@ -64,6 +64,7 @@ import multiprocessing as mp
 import os
 import signal
 import sys
+import threading
 import time
 import warnings
 from collections import deque
@@ -713,39 +714,40 @@ def evaluate(
         run.records = records
         run.states = states
         threads = torch_threads()
-        try:
-            tasks = []
-            for seed in seeds:
-                plan = _plan(seed, num_problems, records, states)
-                if plan is not None:
-                    start, replay_from, state = plan
-                    tasks.append(
-                        _Task(
-                            source,
-                            suite,
-                            split,
-                            seed,
-                            start,
-                            replay_from,
-                            state,
-                            threads,
-                            progress,
-                            domains,
-                            run_digest(key),
+        with _sigterm_unwinds():
+            try:
+                tasks = []
+                for seed in seeds:
+                    plan = _plan(seed, num_problems, records, states)
+                    if plan is not None:
+                        start, replay_from, state = plan
+                        tasks.append(
+                            _Task(
+                                source,
+                                suite,
+                                split,
+                                seed,
+                                start,
+                                replay_from,
+                                state,
+                                threads,
+                                progress,
+                                domains,
+                                run_digest(key),
+                            )
                         )
-                    )
-            if not use_children:
-                for i, task in enumerate(tasks):
-                    if i == 0 and task.seed == seeds[0] and source.instance is None:
-                        task.source = _Prebuilt(source, probe)  # type: ignore[assignment]
-                    _run_task(task, run.handle)
-            else:
-                _run_children(tasks, run, workers, problem_timeout, num_problems)
-        finally:
-            if bar is not None:
-                bar.stop()
-            if journal is not None:
-                journal.close()
+                if not use_children:
+                    for i, task in enumerate(tasks):
+                        if i == 0 and task.seed == seeds[0] and source.instance is None:
+                            task.source = _Prebuilt(source, probe)  # type: ignore[assignment]
+                        _run_task(task, run.handle)
+                else:
+                    _run_children(tasks, run, workers, problem_timeout, num_problems)
+            finally:
+                if bar is not None:
+                    bar.stop()
+                if journal is not None:
+                    journal.close()
 
         ordered = [run.records[(s, i)] for s in seeds for i in range(num_problems)]
         packages.append(package_info())
@@ -781,6 +783,31 @@ class _Prebuilt:
     def build(self, seed: int) -> Any:
         instance, self._instance = self._instance, None
         return instance if instance is not None else self._source.build(seed)
+
+
+@contextlib.contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    """Make SIGTERM end the run as Ctrl-C does: by an exception, its cleanup run.
+
+    A batch scheduler's stop, ``timeout`` and ``docker stop`` send SIGTERM,
+    whose default kills the process at once, so the workers' process groups
+    (and what their recognizers started) outlived it. Only in the main thread,
+    and only where nobody else handles SIGTERM.
+    """
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(
+        signal.SIGTERM
+    ) not in (signal.SIG_DFL, None):
+        yield
+        return
+
+    def unwind(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)  # the shell's exit status for a signal
+
+    previous = signal.signal(signal.SIGTERM, unwind)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @contextlib.contextmanager
@@ -1064,9 +1091,10 @@ def _run_children(
                 pass
         for worker in pool:
             worker.process.join(2)
-            if worker.process.is_alive():
-                _kill_group(worker.process)
-                worker.process.join()
+            # The group goes whether the worker ended or not: processes its
+            # recognizer started and left behind are in it.
+            _kill_group(worker.process)
+            worker.process.join()
             worker.conn.close()
     if stopped:
         raise RuntimeError("; ".join(stopped))
