@@ -1044,3 +1044,31 @@ def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_pat
     time.sleep(0.5)
     assert [pid for pid in children if _running(pid)] == [], "SIGTERM left the workers running"
     assert journal.exists() and not out.exists()  # the finished problems kept, to resume
+
+
+def test_a_slow_parent_times_no_problem_out(tmp_path, monkeypatch):
+    import importlib
+
+    evaluate_module = importlib.import_module("gdgr_bench.harness.evaluate")  # the module
+
+    # A journal on a slow disk: each record's write takes longer than the
+    # time-out. The records the workers sent meanwhile waited unread in the
+    # pipe, and the problem after them was judged timed out and killed.
+    write = evaluate_module._Journal.write
+
+    def slow(self, entry):
+        write(self, entry)
+        if entry.get("type") == "record":
+            time.sleep(0.6)
+
+    monkeypatch.setattr(evaluate_module._Journal, "write", slow)
+    results = evaluate(
+        "uniform",
+        TINY,
+        seeds=(0, 1),
+        workers=2,
+        problem_timeout=0.5,
+        out=tmp_path / "r.json",
+        progress=False,
+    )
+    assert [r["status"] for r in results.records] == ["ok"] * len(results.records)

@@ -1035,6 +1035,28 @@ def _run_children(
                 dataclasses.replace(task, start=index + 1, replay_from=index + 1, state=None)
             )
 
+    def take(sender: _Worker) -> bool:
+        """Handle one message of ``sender``; ``False`` once it is done or died."""
+        try:
+            msg = sender.conn.recv()
+        except (EOFError, OSError):
+            sender.process.join(5)
+            code = sender.process.exitcode
+            restart_after(sender, "crash", f"the recognizer process died (exit code {code})")
+            return False
+        if msg[0] == "start":
+            sender.started = True
+        run.handle(msg)
+        if msg[0] == "done":
+            sender.task = None
+            return False
+        return True
+
+    def drain(sender: _Worker) -> None:
+        """Handle every message ``sender`` has sent so far (at least one if it is ready)."""
+        while sender.task is not None and sender.conn.poll() and take(sender):
+            pass
+
     try:
         while pending or any(w.task is not None for w in pool):
             for worker in pool:
@@ -1053,26 +1075,18 @@ def _run_children(
             ready = wait([w.conn for w in busy], timeout=timeout)
             for conn in ready:
                 sender = next((w for w in pool if w.conn is conn), None)
-                if sender is None or sender.task is None:
-                    continue
-                try:
-                    msg = sender.conn.recv()
-                except (EOFError, OSError):
-                    sender.process.join(5)
-                    code = sender.process.exitcode
-                    reason = f"the recognizer process died (exit code {code})"
-                    restart_after(sender, "crash", reason)
-                    continue
-                if msg[0] == "start":
-                    sender.started = True
-                run.handle(msg)
-                if msg[0] == "done":
-                    sender.task = None
+                if sender is not None and sender.task is not None:
+                    drain(sender)
             if problem_timeout is not None:
-                now = time.monotonic()
                 for worker in list(pool):
                     if worker.task is None:
                         continue
+                    # What it sent and the parent has not read yet counts: a slow
+                    # parent (a journal on a slow disk) is no problem's time-out.
+                    drain(worker)
+                    if worker.task is None or worker not in pool:
+                        continue
+                    now = time.monotonic()
                     current = run.current.get(worker.task.seed)
                     if current is not None and now - current[1] > problem_timeout:
                         restart_after(
