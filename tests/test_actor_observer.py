@@ -25,14 +25,15 @@ def test_shipped_actor_reaches_goal_and_observer_scores() -> None:
     env = actor_observer.parallel_env(actor_control="shipped", num_goals=2, legibility=0.5)
     obs, infos = env.reset(seed=3)
     assert "desired_goal" not in obs["observer"]
-    total = {"actor": 0.0, "observer": 0.0}
     steps = 0
     while "actor" in env.agents:
-        actions = {"actor": 0, "observer": 0}
-        obs, rewards, terms, truncs, infos = env.step(actions)
-        for agent, reward in rewards.items():
-            total[agent] += reward
+        obs, rewards, terms, truncs, infos = env.step({"actor": 0, "observer": 0})
         steps += 1
+        if "actor" in env.agents:  # MiniGrid pays the task reward at the goal only
+            # the legibility term: 0.5 * (1[observer right] - 1 / num_goals)
+            assert rewards["actor"] == 0.5 * (rewards["observer"] - 0.5)
+    # at the goal: the task's positive reward on top of it
+    assert rewards["actor"] > 0.5 * (rewards["observer"] - 0.5)
     assert terms["actor"] and not truncs["actor"], "the shipped actor reaches its goal"
     assert steps < 40
     # the observer stays one cycle: its final guess, after the last step

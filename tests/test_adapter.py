@@ -116,6 +116,31 @@ def test_a_policy_giving_probabilities_or_bad_guesses() -> None:
         PolicyRecognizer(spread, suite, "argmax")  # type: ignore[arg-type]
 
 
+def test_a_policy_with_a_reset_is_reset_at_every_problem() -> None:
+    from gdgr_bench.envs.adapter import PolicyRecognizer
+
+    suite = "gdgr/minigrid-tiny-v0"
+
+    class Counting:
+        """Guesses the number of observations it saw since its last reset, modulo 2."""
+
+        def __init__(self) -> None:
+            self.seen = 0
+
+        def reset(self) -> None:
+            self.seen = 0
+
+        def __call__(self, obs: dict) -> int:
+            self.seen += 1
+            return (self.seen - 1) % 2
+
+    scored = evaluate(PolicyRecognizer(Counting(), suite), suite, progress=False)
+    # every problem's first guess after an observation is 0: a memory carried
+    # over from the problem before would start elsewhere
+    assert len(scored.records) > 1
+    assert all(r["guesses"][1:3] == [0, 1][: len(r["guesses"]) - 1] for r in scored.records)
+
+
 def test_a_torchrl_actor_is_scored_with_the_guesses_of_its_torchrl_rollouts() -> None:
     import torch
     from tensordict.nn import TensorDictModule

@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+import shutil
 from dataclasses import replace
 from pathlib import Path
 
@@ -68,8 +69,20 @@ def test_records_name_every_memory_read_with_its_digest(draco_runs):
     assert "memories" not in render_report([cold])
 
 
-def test_verify_names_the_memory_whose_weights_changed(draco_runs):
+def test_verify_names_the_memory_whose_weights_changed(draco_runs, tmp_path):
     _, warm, out, memory = draco_runs
+    # The rerun reads the run's own memory folder, which this test rewrites:
+    # it is put back after, for the module's other tests.
+    backup = tmp_path / "memory"
+    shutil.copytree(memory, backup)
+    try:
+        _verify_names_the_changed_memory(out, memory)
+    finally:
+        shutil.rmtree(memory)
+        shutil.copytree(backup, memory)
+
+
+def _verify_names_the_changed_memory(out: Path, memory: Path) -> None:
     doc = json.loads(out.read_text())
     report = verify_submission(doc, sample=4)
     assert report["verified"] and report["stored_file_differences"] == []

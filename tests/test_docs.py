@@ -77,17 +77,23 @@ def test_readme_points_at_the_results_page() -> None:
     assert (ROOT / "docs" / "results.md").exists()
 
 
-def test_readme_python_examples_run() -> None:
-    # The README's examples are what a new user runs first: run them, in
-    # order and in one namespace, as a reader pasting them into one session.
+def test_readme_python_examples_run(tmp_path, monkeypatch) -> None:
+    # The README's examples are what a new user runs first: run each on its
+    # own, as a reader pasting one into a fresh session (one that needed an
+    # earlier one's imports failed so). Their temporary folders go to tmp_path.
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     blocks = re.findall(r"^```python\n(.*?)^```", readme, re.DOTALL | re.MULTILINE)
     runnable = [block for block in blocks if not any(mark in block for mark in SKETCHES)]
     assert len(runnable) >= 3, "the README's Python examples were not found"
-    namespace: dict = {}
+    namespaces = []
     for number, block in enumerate(runnable, 1):
+        namespace: dict = {}
         exec(compile(block, f"README.md python example {number}", "exec"), namespace)
+        namespaces.append(namespace)
     # The envs ran to the end of a problem, and the adapter played the recognizer.
-    assert namespace["done"] is True
-    assert "true_goal" in namespace["info"]
-    assert namespace["outcomes"]
+    assert namespaces[0]["done"] is True
+    assert "true_goal" in namespaces[0]["info"]
+    assert namespaces[1]["outcomes"]

@@ -46,6 +46,8 @@ def trained(minigrid, tmp_path_factory):
     rec.adapt_domain(minigrid, Budget())
     before = minigrid.env_steps
     rec.adapt_goals([minigrid.validate_goal("7x1"), minigrid.validate_goal("1x7")], Budget())
+    # for the count test: the module's later tests adapt this instance further
+    rec.grad_updates_of_training = rec.grad_updates
     return rec, minigrid.env_steps - before, folder
 
 
@@ -58,7 +60,7 @@ def _play(rec, steps):
 
 def test_ranks_true_goal_first_on_full_observation(trained, minigrid):
     rec, spent, _ = trained
-    assert spent > 0 and rec.grad_updates == 24
+    assert spent > 0 and rec.grad_updates_of_training == 24
     for index, name in enumerate(("7x1", "1x7")):
         trajectory = minigrid.generate_trajectory(minigrid.validate_goal(name), 0.0, seed=5)
         posterior = _play(rec, trajectory.steps)

@@ -289,15 +289,30 @@ def test_probability_mode() -> None:
     assert info["guess"] == count - 1
 
 
-def test_kwargs_select_conditions() -> None:
-    env = gym.make("GDGR-MiniGrid-v0", observability=1.0, consecutive=True)
-    _, info = env.reset(seed=0)
+def _observed_times(env: gym.Env, seed: int) -> tuple[list[int], dict]:
+    """The times of a problem's observed steps (the reset shows the first), and the last info."""
+    obs, info = env.reset(seed=seed)
     assert "trajectory_length" not in info  # it would hint at the goal's distance
-    done, t = False, []
-    while not done:
+    done, t = False, [int(obs["t"][0])]
+    while True:
         obs, _, done, _, final = env.step(0)
+        if done:  # the last guess's step shows the last observation again
+            return t, final
         t.append(int(obs["t"][0]))
-    assert final["num_observations"] == final["trajectory_length"]
+
+
+def test_kwargs_select_conditions() -> None:
+    t, final = _observed_times(gym.make("GDGR-MiniGrid-v0", observability=1.0), 0)
+    assert final["num_observations"] == final["trajectory_length"] == len(t)
+    # consecutive: the first 30% of the steps, where the default draws them anywhere
+    prefix = gym.make("GDGR-MiniGrid-v0", observability=0.3, consecutive=True)
+    spread = gym.make("GDGR-MiniGrid-v0", observability=0.3)
+    drawn = []
+    for seed in range(3):
+        t, final = _observed_times(prefix, seed)
+        assert t == list(range(final["num_observations"]))
+        drawn.append(_observed_times(spread, seed)[0])
+    assert any(t != list(range(len(t))) for t in drawn)
     with pytest.raises(KeyError, match="Valid suites"):
         ObserverEnv(suite="gdgr/nope-v0")
     with pytest.raises(KeyError, match="valid splits"):

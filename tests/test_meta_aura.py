@@ -76,6 +76,8 @@ CONFIG = MetaAuraConfig(
 def trained():
     rec = MetaAuraRecognizer(CONFIG)
     rec.init_memory(PRIOR, Budget())
+    # for the count test: the module's later tests fine-tune this instance
+    rec.grad_updates_of_init = rec.grad_updates
     return rec
 
 
@@ -95,7 +97,7 @@ def forward_steps(domain, goal, n):
 
 def test_init_memory_counts_meta_training(trained):
     assert trained.stats["meta_iterations"] == 5
-    assert trained.grad_updates == 5
+    assert trained.grad_updates_of_init == 5
     assert trained.stats["meta_env_steps"] > 0
     assert len(trained.meta_history) == 5
 

@@ -159,3 +159,48 @@ def test_problem_has_no_true_goal() -> None:
     assert not hasattr(problem, "true_goal")
     assert "true" not in " ".join(vars(problem))
     assert np.isclose(problem.observability, 0.3)
+
+
+def _sequence_fingerprint(suite_id: str, seed: int) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    for problem, _, _ in get_suite(suite_id).sequence(seed=seed, use_cache=False, progress=False):
+        digest.update(repr((problem.index, problem.goal_names, problem.trajectory_length)).encode())
+        for step in problem.observations:
+            digest.update(np.asarray(step.observation).tobytes())
+            digest.update(np.asarray(step.action).tobytes())
+            digest.update(repr((step.t, step.state)).encode())
+    return digest.hexdigest()[:16]
+
+
+@pytest.mark.parametrize(
+    ("suite_id", "expected"),
+    [("gdgr/minigrid-aura-v0", "46c1a2e8b546fca0"), ("gdgr/pointmaze-aura-v0", "e2fdf84fb43d184a")],
+)
+def test_the_generated_problems_are_the_ones_every_shipped_row_was_scored_on(suite_id, expected):
+    # The content hash pins the spec, not what the actor and the sampling make
+    # of it: a change there would leave every leaderboard row and shipped
+    # memory scored on other observations, with every other test passing. A
+    # change meant to make other problems takes a new SAMPLING_VERSION or
+    # actor_version, and new rows.
+    assert _sequence_fingerprint(suite_id, 0) == expected
+
+
+def test_paired_problems_observe_one_trajectory():
+    from gdgr_bench.suites import _trajectory_key
+
+    groups: dict[str, list] = {}
+    sequence = get_suite("gdgr/minigrid-aura-v0").sequence(seed=0, progress=False)
+    for problem, _, spec in sequence:
+        groups.setdefault(_trajectory_key(spec), []).append(problem)
+    paired = [g for g in groups.values() if len(g) > 1]
+    assert paired, "the suite pairs its observability levels on one rollout"
+    for group in paired:
+        assert len({p.trajectory_length for p in group}) == 1
+        seen: dict[int, bytes] = {}
+        for problem in group:
+            for step in problem.observations:
+                data = np.asarray(step.observation).tobytes() + repr(step.action).encode()
+                assert seen.setdefault(step.t, data) == data  # one step, whichever problem
+    assert len(groups) < len(sequence)
