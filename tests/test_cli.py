@@ -376,6 +376,26 @@ def test_run_starts_from_the_family_training_preset():
         preset_overrides("draco", "gdgr/no-such-suite-v0")
 
 
+def test_run_starts_from_the_preset_and_no_preset_from_the_config_defaults(tmp_path):
+    from gdgr_bench.baselines.draco import DracoConfig
+
+    from gdgr_bench.recognizers import training_preset
+
+    preset = training_preset("draco", "minigrid")
+    assert preset["exploring_starts"] != DracoConfig().exploring_starts
+    configs = {}
+    for flag in ("--preset", "--no-preset"):
+        out = tmp_path / f"{flag}.json"
+        command = ["run", "--recognizer", "draco", "--suite", TINY, "--memory", "shipped"]
+        result = runner.invoke(app, [*command, flag, "--out", str(out), "--no-progress"])
+        assert result.exit_code == 0, result.output
+        configs[flag] = json.loads(out.read_text())["recognizer"]["config"]
+    assert configs["--preset"]["exploring_starts"] == preset["exploring_starts"]
+    assert configs["--preset"]["iterations"] == preset["iterations"]
+    assert configs["--no-preset"]["exploring_starts"] == DracoConfig().exploring_starts
+    assert configs["--no-preset"]["iterations"] == DracoConfig().iterations
+
+
 def test_report_by_domain_splits_a_stream_by_domain():
     """``report --by-domain``: a row per (domain, observability), labelled, scored from records."""
     from pathlib import Path

@@ -103,6 +103,14 @@ def test_traces_of_continuous_domains_follow_the_schema(tmp_path):
         rows = _read(write_traces(suite, [0], tmp_path / "c.jsonl", progress=False))
         assert _schema_errors(TRACES_SCHEMA_PATH, rows[0]) == []
         assert isinstance(rows[0]["observations"][0]["action"], list)  # a force, not an index
+        # the float32 observations and forces read back bit for bit (MiniGrid's are whole)
+        sequence = get_suite(suite).sequence(seed=0, progress=False)
+        for row, (problem, _, _) in zip(rows, sequence, strict=True):
+            for written, step in zip(row["observations"], problem.observations, strict=True):
+                for name, value in (("observation", step.observation), ("action", step.action)):
+                    original = np.asarray(value, dtype=np.float32)
+                    back = np.asarray(written[name], dtype=np.float32)
+                    assert back.tobytes() == original.tobytes(), (suite, name)
 
 
 def test_traces_refuse_bad_arguments(tmp_path):
