@@ -1072,3 +1072,48 @@ def test_a_slow_parent_times_no_problem_out(tmp_path, monkeypatch):
         progress=False,
     )
     assert [r["status"] for r in results.records] == ["ok"] * len(results.records)
+
+
+class _Unreadable:
+    """A posterior whose array conversion raises: not a ValueError."""
+
+    def __array__(self, dtype=None, copy=None):
+        raise ZeroDivisionError("no array here")
+
+
+class OddPosteriorRecognizer(UniformRecognizer):
+    name = "odd-posterior"
+
+    def posterior(self):
+        return _Unreadable()
+
+
+class RaisingCountRecognizer(UniformRecognizer):
+    name = "raising-count"
+
+    @property
+    def grad_updates(self) -> int:
+        raise RuntimeError("no count")
+
+
+class NoResetRecognizer(UniformRecognizer):
+    name = "no-reset"
+
+    def __getattribute__(self, name):
+        if name == "reset_problem":
+            raise AttributeError(name)
+        return super().__getattribute__(name)
+
+
+def test_faults_outside_the_calls_fail_their_problem_not_the_run():
+    # Each ended the whole run with a traceback: a posterior whose conversion
+    # raised other than ValueError, a grad_updates that raised (read in every
+    # phase's cleanup), a recognizer without reset_problem.
+    odd = evaluate(OddPosteriorRecognizer, TINY, progress=False)
+    assert {r["failure"]["kind"] for r in odd.records} == {"invalid_posterior"}
+    assert "ZeroDivisionError: no array here" in odd.records[0]["failure"]["message"]
+    counted = evaluate(RaisingCountRecognizer, TINY, progress=False)
+    assert counted.aggregates["n_failed"] == 0
+    assert all(p["grad_updates"] is None for r in counted.records for p in r["phases"].values())
+    unreset = evaluate(NoResetRecognizer, TINY, progress=False)
+    assert {r["failure"]["phase"] for r in unreset.records} == {"reset_problem"}

@@ -303,7 +303,15 @@ class SeedRunner:
         return process_env_steps()
 
     def _grad_updates(self) -> int | None:
-        value = getattr(self.recognizer, "grad_updates", None)
+        """The recognizer's ``grad_updates`` count, or ``None`` (none, or one that raised).
+
+        Read in each phase's ``finally``: a property that raised there would
+        end the run, not fail a problem.
+        """
+        try:
+            value = getattr(self.recognizer, "grad_updates", None)
+        except Exception:  # noqa: BLE001 - an optional attribute: not counted
+            return None
         return int(value) if isinstance(value, int | np.integer) else None
 
     def _phase(self, index: int, name: str, call: Callable[[], Any], costs: dict[str, Any]) -> None:
@@ -391,7 +399,8 @@ class SeedRunner:
                     index, "adapt_goals", lambda: rec.adapt_goals(problem.goals, Budget()), costs
                 )
                 self.prev_goals = goal_names
-            self._phase(index, "reset_problem", rec.reset_problem, costs)
+            # A lambda: a recognizer without the method fails its problem, not the run.
+            self._phase(index, "reset_problem", lambda: rec.reset_problem(), costs)
             self._infer(problem, guesses, posteriors, latencies, costs)
             final = np.asarray(posteriors[-1], dtype=np.float64)
             outcome = ProblemOutcome(problem=problem, posterior=final, guess=guesses[-1])
@@ -483,9 +492,10 @@ class SeedRunner:
     ) -> None:
         try:
             post = validate_posterior(raw, num_goals)
-        except ValueError as exc:
+        except Exception as exc:  # noqa: BLE001 - an object whose __array__ raises, too
             where = "before the first observation" if j == 0 else f"after observation {j}"
-            raise _PhaseError("inference", "invalid_posterior", f"{where}: {exc}") from None
+            message = str(exc) if isinstance(exc, ValueError) else _describe(exc)
+            raise _PhaseError("inference", "invalid_posterior", f"{where}: {message}") from None
         values = post.tolist()
         guesses.append(pick_guess(values, self.seed, index, j))
         posteriors.append(values)
