@@ -415,6 +415,11 @@ def run(
             )
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
+    except RuntimeError as exc:
+        # The harness's own word on a run that could not finish (a worker that
+        # died between problems, a failed replay, a fatal error): said as it is,
+        # where a traceback panel buried it. Exit 1: the run failed, not its command.
+        raise _fail(str(exc), code=1) from None
     _print_run(results, out)
 
 
@@ -841,6 +846,11 @@ def score(
             )
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
+    except RuntimeError as exc:
+        # The harness's own word on a run that could not finish (a worker that
+        # died between problems, a failed replay, a fatal error): said as it is,
+        # where a traceback panel buried it. Exit 1: the run failed, not its command.
+        raise _fail(str(exc), code=1) from None
     _print_run(results, out)
 
 

@@ -611,6 +611,14 @@ def test_a_worker_dying_between_problems_is_named_so(tmp_path):
         evaluate(DiesInGetState, TINY, (0,), out=out, problem_timeout=30, progress=False)
     journal = journal_path(out).read_text()
     assert '"type":"record"' in journal  # the finished problem is kept for a resume
+    # From the shell, the same words as an error line, exit 1, no traceback
+    env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"}
+    cmd = [sys.executable, "-m", "gdgr_bench.cli", "run", "--suite", TINY, "--recognizer"]
+    cmd += ["test_harness:DiesInGetState", "--seeds", "0", "--problem-timeout", "30"]
+    cmd += ["--out", str(tmp_path / "cli.json"), "--no-progress"]
+    shell = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert shell.returncode == 1 and "Traceback" not in shell.stderr
+    assert "died between problems" in " ".join(shell.stderr.split())
 
 
 def test_dying_process_is_a_crash_record():
