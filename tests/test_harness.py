@@ -277,6 +277,17 @@ def test_a_log_gets_progress_lines_not_one_line_per_iteration():
     assert isinstance(problem_bar(plain=True), LineProgress)
 
 
+def test_a_progress_reader_that_goes_away_does_not_end_the_run():
+    class Gone(io.StringIO):
+        def write(self, text: str) -> int:
+            raise BrokenPipeError(32, "Broken pipe")  # `gdgr-bench run ... 2>&1 | head -1`
+
+    lines = LineProgress(Gone(), every=0.0)
+    task = lines.add_task("seed 0 problem 0: inference", total=2)
+    lines.advance(task)  # raised BrokenPipeError through the run, before its file was written
+    lines.advance(task)
+
+
 def test_steps_in_a_domain_the_recognizer_built_are_billed_too():
     # A recognizer cannot escape the cost accounting by practising in a domain
     # of its own making: the harness counts every env a domain built.

@@ -94,6 +94,7 @@ class LineProgress:
         self._tasks: list[dict[str, Any]] = []
         self._start = time.monotonic()
         self._last = -math.inf
+        self._closed = False  # its reader went away: it writes no more
 
     def add_task(self, description: str, total: float | None = None, completed: int = 0) -> int:
         """A counter of ``total`` problems, ``completed`` of them done already; its id."""
@@ -138,8 +139,15 @@ class LineProgress:
         total = "?" if task["total"] is None else f"{task['total']:g}"
         status = f" · {task['status']}" if task["status"] else ""
         line = f"[{clock}] {task['completed']:g}/{total} {task['description']}{status}"
-        print(line, file=self._stream or sys.stderr, flush=True)
         self._last = time.monotonic()
+        if self._closed:
+            return
+        try:
+            print(line, file=self._stream or sys.stderr, flush=True)
+        except (BrokenPipeError, OSError):
+            # The reader went away (``2>&1 | head -1``): a progress line is not
+            # worth the run, whose results file is still to be written.
+            self._closed = True
 
 
 class CountingBar:
