@@ -415,6 +415,8 @@ def run(
             )
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
+    except typer.Exit:  # a RuntimeError too: this command's own, already said
+        raise
     except RuntimeError as exc:
         # The harness's own word on a run that could not finish (a worker that
         # died between problems, a failed replay, a fatal error): said as it is,
@@ -846,6 +848,8 @@ def score(
             )
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
+    except typer.Exit:  # a RuntimeError too: this command's own, already said
+        raise
     except RuntimeError as exc:
         # The harness's own word on a run that could not finish (a worker that
         # died between problems, a failed replay, a fatal error): said as it is,

@@ -770,6 +770,36 @@ def test_resume_refuses_a_different_run(tmp_path):
     )
     with pytest.raises(ValueError, match="different run"):
         evaluate("uniform", TINY, out=out, resume=True, progress=False)
+    # the field that differs, by its path, not two whole configs to compare by eye
+    evaluate("proximity", TINY, out=out, progress=False, overwrite=True)
+    header = {"type": "header", "run_key": _run_key_of_file(out), "problem_timeout": None}
+    header["run_key"]["recognizer"]["config"]["temperature"] = 0.25
+    journal_path(out).write_text(json.dumps(header) + "\n")
+    with pytest.raises(
+        ValueError, match=r"recognizer\.config\.temperature: 0\.25 there, 1\.0 here"
+    ):
+        evaluate("proximity", TINY, out=out, resume=True, progress=False)
+
+
+def _run_key_of_file(out: Path) -> dict:
+    from gdgr_bench.harness.evaluate import run_key_of
+    from gdgr_bench.harness.results import Results
+
+    return run_key_of(Results.load(out))
+
+
+def test_a_resume_keeps_the_interrupted_runs_time_out_and_an_empty_journal_starts_afresh(tmp_path):
+    out = tmp_path / "r.json"
+    evaluate("uniform", TINY, out=out, progress=False, problem_timeout=30)
+    header = {"type": "header", "run_key": _run_key_of_file(out), "problem_timeout": 30}
+    out.unlink()
+    journal_path(out).write_text(json.dumps(header) + "\n")
+    with pytest.raises(ValueError, match="problem_timeout=30, and this one has None"):
+        evaluate("uniform", TINY, out=out, resume=True, progress=False)
+    # killed while its header was written: a torn line, cut off, leaves nothing
+    journal_path(out).write_text('{"type": "hea')
+    resumed = evaluate("uniform", TINY, out=out, resume=True, progress=False)
+    assert resumed.aggregates["n_problems"] == 4 and not journal_path(out).exists()
 
 
 def test_a_damaged_journal_line_is_named(tmp_path):
@@ -805,7 +835,7 @@ def test_resume_refuses_another_actors_run(tmp_path):
     data = load_results(out)
     data["suite"]["actor"] = "another-actor"  # the same suite spec, other trajectories
     out.write_text(json.dumps(data))
-    with pytest.raises(ValueError, match="different run: actor is 'another-actor'"):
+    with pytest.raises(ValueError, match="different run \\(actor: 'another-actor' there"):
         evaluate("uniform", TINY, out=out, resume=True, progress=False)
 
 

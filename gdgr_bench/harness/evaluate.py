@@ -660,11 +660,21 @@ def evaluate(
         started_at = time.time()
         if out_path is not None:
             jpath = journal_path(out_path)
-            if resume and jpath.exists():
-                entries = _read_journal(jpath)
-                if not entries or entries[0].get("type") != "header":
+            # A run killed before its header line was whole left an empty journal
+            # (its torn line is cut off): nothing finished, so it starts afresh.
+            entries = _read_journal(jpath) if resume and jpath.exists() else []
+            if entries:
+                if entries[0].get("type") != "header":
                     raise ValueError(f"{jpath} is not a gdgr_bench journal (no header line)")
                 _check_key(entries[0]["run_key"], key, jpath)
+                # Not part of the run key (a merge compares it), but a resume under
+                # another time-out would record this one beside the other's failures.
+                if entries[0].get("problem_timeout", problem_timeout) != problem_timeout:
+                    raise ValueError(
+                        f"{jpath} is of a run with problem_timeout="
+                        f"{entries[0]['problem_timeout']}, and this one has {problem_timeout}: "
+                        "resume it with the same --problem-timeout"
+                    )
                 started_at = float(entries[0].get("started_at", started_at))
                 earlier = [entries[0].get("package") or _UNKNOWN_PACKAGE]
                 for entry in entries[1:]:
@@ -695,6 +705,7 @@ def evaluate(
                         "run_key": key,
                         "started_at": started_at,
                         "package": packages[0],
+                        "problem_timeout": problem_timeout,
                     }
                 )
 
@@ -910,13 +921,33 @@ def _key_differences(found: dict[str, Any], expected: dict[str, Any]) -> list[st
     ]
 
 
+def _leaf_differences(found: Any, expected: Any, path: str) -> list[str]:
+    """``"path: found -> expected"`` for each leaf where two run keys part (dicts walked)."""
+    if isinstance(found, dict) and isinstance(expected, dict):
+        return [
+            line
+            for name in sorted(set(found) | set(expected), key=str)
+            for line in _leaf_differences(
+                found.get(name), expected.get(name), f"{path}.{name}" if path else str(name)
+            )
+        ]
+    return [] if found == expected else [f"{path}: {found!r} there, {expected!r} here"]
+
+
 def _check_key(found: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
     differences = _key_differences(found, expected)
     if differences:
-        name = differences[0]
+        # Each differing leaf by its path: two whole config dicts left the reader
+        # to find the one field that differs by eye.
+        leaves = [
+            line
+            for name in differences
+            for line in _leaf_differences(found.get(name), expected[name], name)
+        ] or differences
+        shown = "; ".join(leaves[:5]) + (f"; and {len(leaves) - 5} more" if len(leaves) > 5 else "")
         raise ValueError(
-            f"{path} belongs to a different run: {name} is {found.get(name)!r}, "
-            f"this run has {expected[name]!r}; use another --out or drop --resume"
+            f"{path} belongs to a different run ({shown}); run with another out path, "
+            "or --force (overwrite=True) to start over"
         )
 
 
