@@ -1251,13 +1251,16 @@ class MemoryFiles:
         stamp = current_problem()
         if bill is None or stamp is None or meta.get("trained_in") != stamp.as_dict():
             return
+        if stamp.replay:  # a resume's replay: its costs are not kept, nothing to bill
+            return
         training = meta.get("training", {})
         steps = int(training.get("env_steps", 0))
         bill(steps)
         # A warning, as a resumed checkpoint's: the metered wall time leaves it out.
         self._logger.warning(
-            "%s: %s was trained in this problem before the run was interrupted; its %d "
-            "env steps are billed again, its %.0f s of training are not in the metered seconds",
+            "%s: %s was trained in this problem of this same run before (a run resumed "
+            "after a kill, or the same command run again); its %d env steps are billed, "
+            "its %.0f s of training are not in the metered seconds",
             self.recognizer,
             source,
             steps,

@@ -344,8 +344,16 @@ def _translator_main():  # noqa: ANN202 - returns Fast Downward's modules
     return fd_main, fd_options, pddl_parser
 
 
-class _TranslatorTimeout(Exception):
-    """Raised into the in-process translator when its time limit passes."""
+#: The longest limit a timer is armed for (a day): beyond, it is checked after the fact.
+_LONGEST_TIMER = 86_400.0
+
+
+class _TranslatorTimeout(BaseException):
+    """Raised into the in-process translator when its time limit passes.
+
+    A ``BaseException``: an ``except Exception`` inside the translator must not
+    take it for one of its own errors and go on.
+    """
 
 
 @contextlib.contextmanager
@@ -361,6 +369,7 @@ def _interrupt_after(seconds: float) -> Iterator[bool]:
         hasattr(signal, "setitimer")
         and threading.current_thread() is threading.main_thread()
         and signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, signal.SIG_IGN, None)
+        and 0 < seconds <= _LONGEST_TIMER  # setitimer refuses inf and ~1e10 s
     )
     if not usable:
         yield False
@@ -369,13 +378,16 @@ def _interrupt_after(seconds: float) -> Iterator[bool]:
     def expire(signum: int, frame: object) -> None:
         raise _TranslatorTimeout
 
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    previous = signal.getsignal(signal.SIGALRM)
     try:
+        signal.signal(signal.SIGALRM, expire)
+        signal.setitimer(signal.ITIMER_REAL, seconds)
         yield True
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        try:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        finally:  # restored even if the timer fired in the line above
+            signal.signal(signal.SIGALRM, previous)
 
 
 def _translate_inprocess(work: Path, time_limit: float) -> float:
@@ -457,10 +469,16 @@ def _run_fd_driver(work: Path, time_limit: float, search: str) -> tuple[float, t
     # The limit is the wall clock of the whole call, kept here: the driver's own
     # --overall-time-limit takes whole seconds of CPU and leaves the translator
     # what its start-up has not spent (0 s of a 1 s limit, a kill it reports as
-    # exit code 232).
+    # exit code 232). It is kept as a backstop, twice the limit and a few
+    # seconds more: the driver runs in a session of its own, which the worker's
+    # process group does not hold, so a worker killed at once (SIGKILL) would
+    # leave it running without one.
+    backstop = math.ceil(2 * time_limit) + 5
     cmd = [
         sys.executable,
         str(root / "fast-downward.py"),
+        "--overall-time-limit",
+        f"{backstop}s",
         "--plan-file",
         str(work / "sas_plan"),
         str(work / "domain.pddl"),
@@ -482,18 +500,26 @@ def _run_fd_driver(work: Path, time_limit: float, search: str) -> tuple[float, t
         try:
             stdout, stderr = driver.communicate(timeout=time_limit)
         except subprocess.TimeoutExpired:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(driver.pid, signal.SIGKILL)
-            driver.communicate()
+            _kill_session(driver)
             raise PlannerError(
                 f"Fast Downward driver exceeded the time limit of {time_limit} s"
             ) from None
+        except BaseException:  # Ctrl-C, a terminated run: the session goes too
+            _kill_session(driver)
+            raise
     proc = subprocess.CompletedProcess(cmd, driver.returncode, stdout, stderr)
     if proc.returncode == 0:
         return _read_plan(work / "sas_plan")
     if proc.returncode in _UNSOLVABLE_CODES:
         return math.inf, ()
     raise _fail(proc.returncode, proc.stdout + proc.stderr)
+
+
+def _kill_session(driver: subprocess.Popen[str]) -> None:
+    """SIGKILL the driver's session (the translator and search it started) and reap it."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(driver.pid, signal.SIGKILL)
+    driver.communicate()
 
 
 # -------------------------------------------------------------------- pyperplan

@@ -367,7 +367,7 @@ def run(
 
     if out is None:
         out = _default_out(suite, recognizer)
-    try:
+    with _harness_errors(resumable=True):
         seed_list, items = _split_extras(list(ctx.args), _joined(seeds), config)
         overrides = parse_overrides(items)
         if preset:
@@ -413,16 +413,34 @@ def run(
                 preset=preset,
                 overwrite=force,
             )
+    _print_run(results, out)
+
+
+@contextlib.contextmanager
+def _harness_errors(resumable: bool) -> Iterator[None]:
+    """A harness run's errors as ``run`` and ``score`` say them.
+
+    Bad input (``KeyError``, ``ValueError``) exits 2. A run the harness could
+    not finish (a worker that died between problems, a failed replay, a fatal
+    error: ``RuntimeError``) is said in the harness's own words, exit 1, where
+    a traceback panel buried them; a terminated one (SIGTERM) exits 143.
+    """
+    from gdgr_bench.harness.evaluate import RunTerminated
+
+    try:
+        yield
     except (KeyError, ValueError) as exc:
         raise _fail(_reason(exc)) from None
-    except typer.Exit:  # a RuntimeError too: this command's own, already said
+    except typer.Exit:  # a RuntimeError too: the command's own, already said
         raise
+    except RunTerminated as exc:
+        then = " the same command with --resume goes on from them" if resumable else ""
+        raise _fail(
+            f"the run was {exc}; its finished problems are kept in its journal.{then}",
+            code=RunTerminated.exit_code,
+        ) from None
     except RuntimeError as exc:
-        # The harness's own word on a run that could not finish (a worker that
-        # died between problems, a failed replay, a fatal error): said as it is,
-        # where a traceback panel buried it. Exit 1: the run failed, not its command.
         raise _fail(str(exc), code=1) from None
-    _print_run(results, out)
 
 
 def _default_out(suite: str, recognizer: str) -> Path:
@@ -838,7 +856,7 @@ def score(
     """
     from gdgr_bench.datasets import load_predictions, score_predictions
 
-    try:
+    with _harness_errors(resumable=False):
         checked = load_predictions(predictions)
         if out is None:
             out = _default_out(checked.suite_id, checked.name)
@@ -846,15 +864,6 @@ def score(
             results = score_predictions(
                 checked, out=out, workers=workers, progress=progress, overwrite=force
             )
-    except (KeyError, ValueError) as exc:
-        raise _fail(_reason(exc)) from None
-    except typer.Exit:  # a RuntimeError too: this command's own, already said
-        raise
-    except RuntimeError as exc:
-        # The harness's own word on a run that could not finish (a worker that
-        # died between problems, a failed replay, a fatal error): said as it is,
-        # where a traceback panel buried it. Exit 1: the run failed, not its command.
-        raise _fail(str(exc), code=1) from None
     _print_run(results, out)
 
 

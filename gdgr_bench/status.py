@@ -23,7 +23,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 __all__ = ["ProblemStamp", "current_problem", "problem_context", "report_status", "status_sink"]
 
@@ -39,15 +39,19 @@ class ProblemStamp:
             config): the same for a run and its resumes, other for another run.
         seed: The seed whose sequence the problem is of.
         index: The problem's index in that sequence.
+        replay: Whether the problem is replayed to rebuild the recognizer's
+            memory on a resume (its record, costs and all, is not kept). Not
+            part of :meth:`as_dict`: a replay is the problem it replays.
     """
 
     run: str
     seed: int
     index: int
+    replay: bool = False
 
     def as_dict(self) -> dict[str, str | int]:
-        """JSON-able copy (as a memory's sidecar records it)."""
-        return asdict(self)
+        """JSON-able copy of where (as a memory's sidecar records it)."""
+        return {"run": self.run, "seed": self.seed, "index": self.index}
 
 
 _PROBLEM: ContextVar[ProblemStamp | None] = ContextVar("gdgr_bench_problem", default=None)

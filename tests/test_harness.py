@@ -1026,8 +1026,10 @@ def test_a_saved_state_comes_back_with_its_types_or_is_not_saved():
 
     # a float32 that came back a Python float computed otherwise after a resume
     state = {"w": np.float32(0.1), "n": np.int64(3), "cells": ((1, 2), (3, 4)), "a": np.ones(2)}
+    state["mean"] = np.mean([1.0, 2.0])  # np.float64, a float subclass
     back = from_jsonable(json.loads(json.dumps(to_jsonable(state))))
     assert same_state(back, state) and type(back["w"]) is np.float32
+    assert type(back["mean"]) is np.float64
     assert back["cells"] == ((1, 2), (3, 4)) and not same_state([1, 2], (1, 2))
 
     class Holding:
@@ -1072,11 +1074,14 @@ def test_the_processes_a_workers_recognizer_left_are_gone_when_the_run_ends(tmp_
     assert _left_behind() == []
 
 
-def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_path, workers):
+    # In-process (workers 1, the default) the SystemExit it raised was caught
+    # by the phase it landed in: a failed problem, and the run went on.
     out = tmp_path / "run.json"
     env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"}
     cmd = [sys.executable, "-m", "gdgr_bench.cli", "run", "--suite", TINY, "--recognizer"]
-    cmd += ["test_harness:MemoryRecognizer", "--seeds", "0", "1", "--workers", "2"]
+    cmd += ["test_harness:MemoryRecognizer", "--seeds", "0", "1", "--workers", str(workers)]
     cmd += ["--out", str(out), "--config", "sleep=0.2", "--no-progress"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     journal = journal_path(out)
@@ -1085,14 +1090,15 @@ def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_pat
         journal.read_text() if journal.exists() else ""
     ):
         time.sleep(0.05)
-    workers = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
-    children = [int(pid) for pid in workers.stdout.split()]
-    assert children, "the run has worker processes"
+    found = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
+    children = [int(pid) for pid in found.stdout.split()]
+    assert bool(children) == (workers > 1), "the run's worker processes"
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=30) == 128 + signal.SIGTERM
     time.sleep(0.5)
     assert [pid for pid in children if _running(pid)] == [], "SIGTERM left the workers running"
     assert journal.exists() and not out.exists()  # the finished problems kept, to resume
+    assert '"status":"failed"' not in journal.read_text()  # no problem failed of it
 
 
 def test_a_slow_parent_times_no_problem_out(tmp_path, monkeypatch):

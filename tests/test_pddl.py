@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import signal
+import subprocess
 import time
 from collections import deque
 
@@ -148,8 +150,13 @@ def test_a_long_translation_is_interrupted_at_its_limit_and_the_next_call_is_sou
     with pytest.raises(planner.PlannerError, match=r"translator exceeded .* \(interrupted\)"):
         planner.translate(big_domain, big_problem, time_limit=0.3)
     assert time.perf_counter() - start < 2.0
+    assert signal.getsignal(signal.SIGALRM) == signal.SIG_DFL  # the timer's handler is gone
     domain, problem = minigrid_pddl(SIZE, [], LAVA, (1, 1), 0, (4, 6))
     assert planner.plan(domain, problem + "  ").cost == bfs_cost(SIZE, LAVA, (1, 1), 0, (4, 6))
+    # a limit no timer takes (inf): checked after the fact, nothing left installed
+    with planner._interrupt_after(math.inf) as armed:
+        assert not armed
+    assert signal.getsignal(signal.SIGALRM) == signal.SIG_DFL
 
 
 def test_the_driver_takes_a_limit_of_a_second_and_is_killed_past_it():
@@ -164,6 +171,34 @@ def test_the_driver_takes_a_limit_of_a_second_and_is_killed_past_it():
     with pytest.raises(planner.PlannerError, match="driver exceeded the time limit of 0.5 s"):
         planner.plan(big_domain, big_problem, time_limit=0.5, backend="fd-driver")
     assert time.perf_counter() - start < 2.0
+
+
+def test_an_interrupted_driver_call_takes_the_drivers_processes_with_it():
+    # The driver runs in a session of its own (so that a time-out kills what it
+    # started): a Ctrl-C or a terminated run must end that session too.
+    def running() -> int:
+        found = subprocess.run(["pgrep", "-f", "fast-downward.py"], capture_output=True, text=True)
+        return len(found.stdout.split())
+
+    before = running()
+    big_domain, big_problem = minigrid_pddl(40, [], [], (1, 1), 0, (30, 30))
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    signal.setitimer(signal.ITIMER_REAL, 0.5)
+    start = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            planner.plan(big_domain, big_problem + " ", time_limit=30, backend="fd-driver")
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    # at once: the subprocess context waited for the driver to finish on its own
+    assert time.perf_counter() - start < 2.0
+    time.sleep(0.3)
+    assert running() == before
 
 
 def test_cache_returns_same_result_without_a_call():

@@ -288,7 +288,9 @@ def _check_actor_ends_the_episode(domain: Domain, goal: Goal, found: _Findings) 
     recognizer trained in such an env learns a goal nobody asked for. A
     stochastic env (slippery ice) can keep even a good actor from its goal
     for a whole episode, so one episode of :data:`ACTOR_EPISODES` that
-    terminates is enough.
+    terminates is enough. Any end counts: where failures end episodes too (a
+    hole, lava), an env of another goal can pass by a failure, so the check
+    finds the env that never ends where the actor goes, not every wrong one.
     """
     label = f"make_env({goal.name!r})"
 
@@ -352,7 +354,8 @@ def _check_observations_hold_no_goal(
         if not np.array_equal(a, b):
             found.add(
                 f"make_env({goal.name!r}) and make_env({other.name!r}) observe otherwise at "
-                f"step {t} under one seed and the same actions: the observation holds the goal"
+                f"step {t} under one seed and the same actions: the observation holds the goal "
+                "(or the goal changes the dynamics, which the observer would then read)"
             )
             return
 

@@ -97,6 +97,7 @@ __all__ = [
     "MAX_SEED",
     "PresetWarning",
     "RecognizerSource",
+    "RunTerminated",
     "check_seeds",
     "evaluate",
     "journal_path",
@@ -796,14 +797,26 @@ class _Prebuilt:
         return instance if instance is not None else self._source.build(seed)
 
 
+class RunTerminated(BaseException):
+    """A run ended by SIGTERM, its cleanup done and its journal kept.
+
+    A ``BaseException``, as ``KeyboardInterrupt`` is: a recognizer phase turns
+    an ``Exception`` or ``SystemExit`` into its problem's failure record, and a
+    terminated run must end, not record a failed problem and go on.
+    """
+
+    exit_code = 128 + int(signal.SIGTERM)  # the shell's status for the signal
+
+
 @contextlib.contextmanager
 def _sigterm_unwinds() -> Iterator[None]:
     """Make SIGTERM end the run as Ctrl-C does: by an exception, its cleanup run.
 
     A batch scheduler's stop, ``timeout`` and ``docker stop`` send SIGTERM,
     whose default kills the process at once, so the workers' process groups
-    (and what their recognizers started) outlived it. Only in the main thread,
-    and only where nobody else handles SIGTERM.
+    (and what their recognizers started) outlived it. It raises
+    :class:`RunTerminated`. Only in the main thread, and only where nobody
+    else handles SIGTERM.
     """
     if threading.current_thread() is not threading.main_thread() or signal.getsignal(
         signal.SIGTERM
@@ -812,7 +825,7 @@ def _sigterm_unwinds() -> Iterator[None]:
         return
 
     def unwind(signum: int, frame: object) -> None:
-        raise SystemExit(128 + signum)  # the shell's exit status for a signal
+        raise RunTerminated(f"terminated by signal {signum}")
 
     previous = signal.signal(signal.SIGTERM, unwind)
     try:
@@ -845,20 +858,29 @@ def _out_lock(out_path: Path | None) -> Iterator[None]:
         return
     lock_path = out_path.with_name(out_path.name + ".lock")
     lock_path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
+    while True:
+        fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
+            os.close(fd)
             raise ValueError(
                 f"another run is writing {out_path} (it holds {lock_path.name}): wait for "
                 "it to end, or give this run another out path"
             ) from None
         try:
-            yield
-        finally:
-            lock_path.unlink(missing_ok=True)
+            same = os.stat(lock_path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        # The run before removed the file between our open and our lock: this
+        # lock is on a file nobody else will see. Take the path's own.
+        os.close(fd)
+    try:
+        yield
     finally:
+        lock_path.unlink(missing_ok=True)
         os.close(fd)
 
 
@@ -1134,8 +1156,12 @@ def _run_children(
                 worker.conn.send(None)
             except (BrokenPipeError, OSError):
                 pass
+        # Two seconds for all of them together, not each: eight busy workers
+        # would outlast docker stop's ten-second grace one by one.
+        deadline = time.monotonic() + 2.0
         for worker in pool:
-            worker.process.join(2)
+            worker.process.join(max(0.0, deadline - time.monotonic()))
+        for worker in pool:
             # The group goes whether the worker ended or not: processes its
             # recognizer started and left behind are in it.
             _kill_group(worker.process)

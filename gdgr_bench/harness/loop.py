@@ -113,12 +113,13 @@ def to_jsonable(obj: Any) -> Any:
     Raises:
         ValueError: For anything else (the state is then not journaled).
     """
+    # NumPy first: np.float64 is a float, and would come back a plain one
+    if isinstance(obj, np.generic):
+        return {"__npscalar__": obj.item(), "dtype": str(obj.dtype)}
     if obj is None or isinstance(obj, bool | int | float | str):
         return obj
     if isinstance(obj, np.ndarray):
         return {"__ndarray__": obj.tolist(), "dtype": str(obj.dtype), "shape": list(obj.shape)}
-    if isinstance(obj, np.generic):
-        return {"__npscalar__": obj.item(), "dtype": str(obj.dtype)}
     if isinstance(obj, tuple):
         return {"__tuple__": [to_jsonable(x) for x in obj]}
     if isinstance(obj, list):
@@ -345,7 +346,7 @@ class SeedRunner:
         """
         if self.run is None:
             return self._run_problem(problem, key, spec, replay)
-        with problem_context(ProblemStamp(self.run, self.seed, problem.index)):
+        with problem_context(ProblemStamp(self.run, self.seed, problem.index, replay)):
             return self._run_problem(problem, key, spec, replay)
 
     def _run_problem(
