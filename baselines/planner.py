@@ -177,8 +177,8 @@ def _digest(text: str) -> str:
 
 def _validate(time_limit: float, backend: str) -> str:
     """The resolved backend; raises on a bad time limit or backend."""
-    if not time_limit > 0:
-        raise ValueError(f"time_limit must be positive, got {time_limit}")
+    if not 0 < time_limit < math.inf:  # NaN too; an infinite one no timer can take
+        raise ValueError(f"time_limit must be a finite number > 0, got {time_limit}")
     if backend == "auto":
         backend = available_backend()
     if backend not in ("fd", "fd-driver", "pyperplan"):

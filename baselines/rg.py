@@ -115,8 +115,10 @@ class RGConfig:
             raise ValueError(f"beta must be positive, got {self.beta}")
         if self.formulation not in (2009, 2010):
             raise ValueError(f"formulation must be 2009 or 2010, got {self.formulation!r}")
-        if not self.planner_time_limit > 0:
-            raise ValueError(f"planner_time_limit must be positive, got {self.planner_time_limit}")
+        if not 0 < self.planner_time_limit < math.inf:
+            raise ValueError(
+                f"planner_time_limit must be a finite number > 0, got {self.planner_time_limit}"
+            )
         if self.compile_into not in ("sas", "pddl"):
             raise ValueError(f"compile_into must be 'sas' or 'pddl', got {self.compile_into!r}")
         if self.backend == "pyperplan":

@@ -433,10 +433,15 @@ def _harness_errors(resumable: bool) -> Iterator[None]:
         raise _fail(_reason(exc)) from None
     except typer.Exit:  # a RuntimeError too: the command's own, already said
         raise
-    except RunTerminated as exc:
-        then = " the same command with --resume goes on from them" if resumable else ""
+    except RunTerminated:
+        then = (
+            "the same command with --resume goes on from them"
+            if resumable
+            else "the same command with --force starts it over"
+        )
         raise _fail(
-            f"the run was {exc}; its finished problems are kept in its journal.{then}",
+            f"the run was terminated (SIGTERM); its finished problems are kept in its "
+            f"journal: {then}",
             code=RunTerminated.exit_code,
         ) from None
     except RuntimeError as exc:

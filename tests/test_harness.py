@@ -1074,16 +1074,24 @@ def test_the_processes_a_workers_recognizer_left_are_gone_when_the_run_ends(tmp_
     assert _left_behind() == []
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_path, workers):
+@pytest.mark.parametrize(("workers", "caller"), [(1, "cli"), (2, "cli"), (1, "python")])
+def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_path, workers, caller):
     # In-process (workers 1, the default) the SystemExit it raised was caught
     # by the phase it landed in: a failed problem, and the run went on.
     out = tmp_path / "run.json"
     env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"}
-    cmd = [sys.executable, "-m", "gdgr_bench.cli", "run", "--suite", TINY, "--recognizer"]
-    cmd += ["test_harness:MemoryRecognizer", "--seeds", "0", "1", "--workers", str(workers)]
-    cmd += ["--out", str(out), "--config", "sleep=0.2", "--no-progress"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    if caller == "cli":
+        cmd = [sys.executable, "-m", "gdgr_bench.cli", "run", "--suite", TINY, "--recognizer"]
+        cmd += ["test_harness:MemoryRecognizer", "--seeds", "0", "1", "--workers", str(workers)]
+        cmd += ["--out", str(out), "--config", "sleep=0.2", "--no-progress"]
+    else:  # a script of one's own: it exits as the signal would, no traceback
+        script = (
+            "from gdgr_bench.harness import evaluate\n"
+            f"evaluate('test_harness:MemoryRecognizer', {TINY!r}, seeds=(0, 1), out={str(out)!r},"
+            " config_overrides={'sleep': 0.2}, progress=False)\n"
+        )
+        cmd = [sys.executable, "-c", script]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     journal = journal_path(out)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and '"type":"record"' not in (
@@ -1095,6 +1103,10 @@ def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_pat
     assert bool(children) == (workers > 1), "the run's worker processes"
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=30) == 128 + signal.SIGTERM
+    said = proc.stderr.read().decode() if proc.stderr else ""
+    assert "Traceback" not in said, said
+    if caller == "cli":
+        assert "--resume goes on from them" in " ".join(said.split())
     time.sleep(0.5)
     assert [pid for pid in children if _running(pid)] == [], "SIGTERM left the workers running"
     assert journal.exists() and not out.exists()  # the finished problems kept, to resume
@@ -1172,3 +1184,22 @@ def test_faults_outside_the_calls_fail_their_problem_not_the_run():
     assert all(p["grad_updates"] is None for r in counted.records for p in r["phases"].values())
     unreset = evaluate(NoResetRecognizer, TINY, progress=False)
     assert {r["failure"]["phase"] for r in unreset.records} == {"reset_problem"}
+
+
+def test_the_lock_goes_with_its_run_even_when_its_file_cannot_be_removed(tmp_path, monkeypatch):
+    out = tmp_path / "r.json"
+    unlink = Path.unlink
+
+    def refuse(self, missing_ok=False):
+        if self.name.endswith(".lock"):
+            raise PermissionError(13, "Permission denied")
+        return unlink(self, missing_ok=missing_ok)
+
+    monkeypatch.setattr(Path, "unlink", refuse)
+    with pytest.raises(PermissionError):
+        evaluate("uniform", TINY, out=out, progress=False)
+    monkeypatch.undo()
+    # the descriptor, and the lock with it, was closed: a second run in this
+    # process (a notebook's) is not refused as "another run"
+    evaluate("uniform", TINY, out=out, progress=False, overwrite=True)
+    assert out.exists()

@@ -176,9 +176,21 @@ def test_the_driver_takes_a_limit_of_a_second_and_is_killed_past_it():
 def test_an_interrupted_driver_call_takes_the_drivers_processes_with_it():
     # The driver runs in a session of its own (so that a time-out kills what it
     # started): a Ctrl-C or a terminated run must end that session too.
-    def running() -> int:
+    def running() -> set[int]:
         found = subprocess.run(["pgrep", "-f", "fast-downward.py"], capture_output=True, text=True)
-        return len(found.stdout.split())
+        return {int(pid) for pid in found.stdout.split()}
+
+    def orphaned(pids: set[int]) -> set[int]:
+        """Those left to init: a driver of a test running beside this one has its parent."""
+        left = set()
+        for pid in pids:
+            try:
+                stat = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if stat[0] != "Z" and int(stat[1]) == 1:
+                left.add(pid)
+        return left
 
     before = running()
     big_domain, big_problem = minigrid_pddl(40, [], [], (1, 1), 0, (30, 30))
@@ -198,7 +210,7 @@ def test_an_interrupted_driver_call_takes_the_drivers_processes_with_it():
     # at once: the subprocess context waited for the driver to finish on its own
     assert time.perf_counter() - start < 2.0
     time.sleep(0.3)
-    assert running() == before
+    assert orphaned(running() - before) == set()
 
 
 def test_cache_returns_same_result_without_a_call():

@@ -14,6 +14,7 @@ from gdgr_bench.harness.evaluate import (
     CheckoutChangedWarning,
     PresetWarning,
     RecognizerSource,
+    RunTerminated,
     evaluate,
     journal_path,
 )
@@ -34,6 +35,7 @@ __all__ = [
     "SCHEMA_PATH",
     "RecognizerSource",
     "Results",
+    "RunTerminated",
     "compute_aggregates",
     "evaluate",
     "journal_path",

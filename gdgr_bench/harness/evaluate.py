@@ -605,9 +605,15 @@ def evaluate(
         The :class:`Results` (also written to ``out`` when given).
 
     Raises:
-        ValueError: For bad arguments, a journal of a different run, or (without
-            ``overwrite``) work of an earlier run that starting afresh would lose.
+        ValueError: For bad arguments, a journal of a different run, another
+            run writing the same ``out``, or (without ``overwrite``) work of an
+            earlier run that starting afresh would lose.
         KeyError: For an unknown suite, split or recognizer.
+        RuntimeError: For a run that could not finish (a worker that died
+            between problems, a failed replay); its finished problems are kept.
+        RunTerminated: A ``SystemExit`` (status 143) when SIGTERM ended the
+            run, after its cleanup (workers and what they started killed, the
+            journal kept for ``resume``).
     """
     if isinstance(suite, str):
         from gdgr_bench.suites import get_suite
@@ -797,15 +803,25 @@ class _Prebuilt:
         return instance if instance is not None else self._source.build(seed)
 
 
-class RunTerminated(BaseException):
-    """A run ended by SIGTERM, its cleanup done and its journal kept.
+class _Terminating(BaseException):
+    """SIGTERM arrived: raised where the run is, up to :func:`_sigterm_unwinds`.
 
-    A ``BaseException``, as ``KeyboardInterrupt`` is: a recognizer phase turns
-    an ``Exception`` or ``SystemExit`` into its problem's failure record, and a
-    terminated run must end, not record a failed problem and go on.
+    A ``BaseException`` and no ``SystemExit``, as ``KeyboardInterrupt`` is: a
+    recognizer phase turns an ``Exception`` or ``SystemExit`` into its
+    problem's failure record, and a terminated run must end, not record a
+    failed problem and go on.
     """
 
-    exit_code = 128 + int(signal.SIGTERM)  # the shell's status for the signal
+
+class RunTerminated(SystemExit):
+    """A run ended by SIGTERM, its cleanup done and its journal kept.
+
+    A ``SystemExit`` with the shell's status for the signal (143): uncaught, a
+    script that called :func:`evaluate` exits as the signal's default would
+    have, without a traceback; the CLI says where the finished problems are.
+    """
+
+    exit_code = 128 + int(signal.SIGTERM)
 
 
 @contextlib.contextmanager
@@ -814,9 +830,9 @@ def _sigterm_unwinds() -> Iterator[None]:
 
     A batch scheduler's stop, ``timeout`` and ``docker stop`` send SIGTERM,
     whose default kills the process at once, so the workers' process groups
-    (and what their recognizers started) outlived it. It raises
-    :class:`RunTerminated`. Only in the main thread, and only where nobody
-    else handles SIGTERM.
+    (and what their recognizers started) outlived it. The run unwinds, its
+    cleanup done, and :class:`RunTerminated` leaves the block. Only in the
+    main thread, and only where nobody else handles SIGTERM.
     """
     if threading.current_thread() is not threading.main_thread() or signal.getsignal(
         signal.SIGTERM
@@ -825,11 +841,13 @@ def _sigterm_unwinds() -> Iterator[None]:
         return
 
     def unwind(signum: int, frame: object) -> None:
-        raise RunTerminated(f"terminated by signal {signum}")
+        raise _Terminating
 
     previous = signal.signal(signal.SIGTERM, unwind)
     try:
         yield
+    except _Terminating:
+        raise RunTerminated(RunTerminated.exit_code) from None
     finally:
         signal.signal(signal.SIGTERM, previous)
 
@@ -862,16 +880,19 @@ def _out_lock(out_path: Path | None) -> Iterator[None]:
         fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            try:
+                same = os.stat(lock_path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
         except BlockingIOError:
             os.close(fd)
             raise ValueError(
                 f"another run is writing {out_path} (it holds {lock_path.name}): wait for "
                 "it to end, or give this run another out path"
             ) from None
-        try:
-            same = os.stat(lock_path).st_ino == os.fstat(fd).st_ino
-        except FileNotFoundError:
-            same = False
+        except BaseException:  # ENOLCK on a network disk, say: no descriptor left open
+            os.close(fd)
+            raise
         if same:
             break
         # The run before removed the file between our open and our lock: this
@@ -880,8 +901,10 @@ def _out_lock(out_path: Path | None) -> Iterator[None]:
     try:
         yield
     finally:
-        lock_path.unlink(missing_ok=True)
-        os.close(fd)
+        try:
+            lock_path.unlink(missing_ok=True)
+        finally:
+            os.close(fd)  # the lock goes with it, whatever the unlink did
 
 
 def run_key_of(results: Results) -> dict[str, Any]:
