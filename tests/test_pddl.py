@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import signal
 import subprocess
+import sys
 import time
 from collections import deque
 
@@ -142,21 +143,41 @@ def test_planner_errors_and_time_limit():
         planner.plan(domain, problem, time_limit=0)
 
 
+#: Run in a fresh interpreter: the timer is armed in a main thread only, and a
+#: test runner may run its tests in another.
+_INTERRUPT_SCRIPT = """
+import math, signal, sys, time
+from gdgr_bench.baselines import planner
+from gdgr_bench.domains.minigrid_pddl import minigrid_pddl
+big = minigrid_pddl(40, [], [], (1, 1), 0, (30, 30))
+start = time.perf_counter()
+try:
+    planner.translate(*big, time_limit=0.3)
+except planner.PlannerError as exc:
+    print("error:", exc)
+print("seconds:", round(time.perf_counter() - start, 2))
+print("handler restored:", signal.getsignal(signal.SIGALRM) == signal.SIG_DFL)
+small = minigrid_pddl(9, [], [(3, 3), (5, 5), (2, 4)], (1, 1), 0, (4, 6))
+print("cost after:", planner.plan(*small).cost)
+with planner._interrupt_after(math.inf) as armed:
+    print("armed for inf:", armed)
+print("handler after inf:", signal.getsignal(signal.SIGALRM) == signal.SIG_DFL)
+"""
+
+
 def test_a_long_translation_is_interrupted_at_its_limit_and_the_next_call_is_sound():
     # A 40x40 grid takes the translator about 3 s here; a 0.3 s limit stopped
     # it only once it had finished, before the translator was interrupted.
-    big_domain, big_problem = minigrid_pddl(40, [], [], (1, 1), 0, (30, 30))
-    start = time.perf_counter()
-    with pytest.raises(planner.PlannerError, match=r"translator exceeded .* \(interrupted\)"):
-        planner.translate(big_domain, big_problem, time_limit=0.3)
-    assert time.perf_counter() - start < 2.0
-    assert signal.getsignal(signal.SIGALRM) == signal.SIG_DFL  # the timer's handler is gone
-    domain, problem = minigrid_pddl(SIZE, [], LAVA, (1, 1), 0, (4, 6))
-    assert planner.plan(domain, problem + "  ").cost == bfs_cost(SIZE, LAVA, (1, 1), 0, (4, 6))
-    # a limit no timer takes (inf): checked after the fact, nothing left installed
-    with planner._interrupt_after(math.inf) as armed:
-        assert not armed
-    assert signal.getsignal(signal.SIGALRM) == signal.SIG_DFL
+    run = subprocess.run(
+        [sys.executable, "-c", _INTERRUPT_SCRIPT], capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0, run.stderr
+    said = dict(line.split(": ", 1) for line in run.stdout.splitlines())
+    assert said["error"].endswith("(interrupted)") and "0.3 s" in said["error"]
+    assert float(said["seconds"]) < 2.0
+    assert said["handler restored"] == "True" and said["handler after inf"] == "True"
+    assert said["cost after"] == str(float(bfs_cost(SIZE, LAVA, (1, 1), 0, (4, 6))))
+    assert said["armed for inf"] == "False"
 
 
 def test_the_driver_takes_a_limit_of_a_second_and_is_killed_past_it():
