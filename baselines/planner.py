@@ -53,6 +53,7 @@ from pathlib import Path
 from typing import Literal
 
 __all__ = [
+    "MAX_TIME_LIMIT",
     "PlanResult",
     "PlannerError",
     "Backend",
@@ -177,8 +178,12 @@ def _digest(text: str) -> str:
 
 def _validate(time_limit: float, backend: str) -> str:
     """The resolved backend; raises on a bad time limit or backend."""
-    if not 0 < time_limit < math.inf:  # NaN too; an infinite one no timer can take
-        raise ValueError(f"time_limit must be a finite number > 0, got {time_limit}")
+    # NaN too; at most a day, which every timer and subprocess wait here takes
+    # (subprocess's waits overflow past about 2e6 s)
+    if not 0 < time_limit <= MAX_TIME_LIMIT:
+        raise ValueError(
+            f"time_limit must be a number of seconds in (0, {MAX_TIME_LIMIT:g}], got {time_limit}"
+        )
     if backend == "auto":
         backend = available_backend()
     if backend not in ("fd", "fd-driver", "pyperplan"):
@@ -344,8 +349,9 @@ def _translator_main():  # noqa: ANN202 - returns Fast Downward's modules
     return fd_main, fd_options, pddl_parser
 
 
-#: The longest limit a timer is armed for (a day): beyond, it is checked after the fact.
-_LONGEST_TIMER = 86_400.0
+#: The longest time limit a call takes (a day), and so the longest a timer is armed for.
+MAX_TIME_LIMIT = 86_400.0
+_LONGEST_TIMER = MAX_TIME_LIMIT
 
 
 class _TranslatorTimeout(BaseException):

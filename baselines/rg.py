@@ -115,9 +115,10 @@ class RGConfig:
             raise ValueError(f"beta must be positive, got {self.beta}")
         if self.formulation not in (2009, 2010):
             raise ValueError(f"formulation must be 2009 or 2010, got {self.formulation!r}")
-        if not 0 < self.planner_time_limit < math.inf:
+        if not 0 < self.planner_time_limit <= planner.MAX_TIME_LIMIT:
             raise ValueError(
-                f"planner_time_limit must be a finite number > 0, got {self.planner_time_limit}"
+                f"planner_time_limit must be a number of seconds in "
+                f"(0, {planner.MAX_TIME_LIMIT:g}], got {self.planner_time_limit}"
             )
         if self.compile_into not in ("sas", "pddl"):
             raise ValueError(f"compile_into must be 'sas' or 'pddl', got {self.compile_into!r}")

@@ -148,6 +148,16 @@ class LeavingRecognizer(UniformRecognizer):
         subprocess.Popen(["sleep", LEFT_BEHIND], start_new_session=False)
 
 
+class LeavingSlowRecognizer(MemoryRecognizer):
+    """``memory`` (with its ``sleep``) that starts a process it never waits for."""
+
+    name = "leaving-slow"
+
+    def adapt_goals(self, goals, budget) -> None:
+        super().adapt_goals(goals, budget)
+        subprocess.Popen(["sleep", LEFT_BEHIND])
+
+
 #: The sleeping child's argument, to find it by.
 LEFT_BEHIND = "4321.123"
 
@@ -1102,8 +1112,9 @@ def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_pat
     children = [int(pid) for pid in found.stdout.split()]
     assert bool(children) == (workers > 1), "the run's worker processes"
     proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=30) == 128 + signal.SIGTERM
-    said = proc.stderr.read().decode() if proc.stderr else ""
+    # communicate, not read: a process left holding the pipe fails it, not hangs it
+    said = proc.communicate(timeout=30)[1].decode()
+    assert proc.returncode == 128 + signal.SIGTERM
     assert "Traceback" not in said, said
     if caller == "cli":
         assert "--resume goes on from them" in " ".join(said.split())
@@ -1196,10 +1207,32 @@ def test_the_lock_goes_with_its_run_even_when_its_file_cannot_be_removed(tmp_pat
         return unlink(self, missing_ok=missing_ok)
 
     monkeypatch.setattr(Path, "unlink", refuse)
-    with pytest.raises(PermissionError):
-        evaluate("uniform", TINY, out=out, progress=False)
+    evaluate("uniform", TINY, out=out, progress=False)  # its results written, it succeeds
     monkeypatch.undo()
+    assert out.exists() and out.with_name("r.json.lock").exists()  # harmless, left behind
     # the descriptor, and the lock with it, was closed: a second run in this
     # process (a notebook's) is not refused as "another run"
     evaluate("uniform", TINY, out=out, progress=False, overwrite=True)
-    assert out.exists()
+    assert not out.with_name("r.json.lock").exists()
+
+
+def test_a_second_sigterm_does_not_cut_the_cleanup_short(tmp_path):
+    # systemd, Slurm and `kill` run twice send another: it landed in the
+    # workers' two-second wait and skipped the kills of their groups.
+    out = tmp_path / "run.json"
+    env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"}
+    cmd = [sys.executable, "-m", "gdgr_bench.cli", "run", "--suite", TINY, "--recognizer"]
+    cmd += ["test_harness:LeavingSlowRecognizer", "--seeds", "0", "1", "--workers", "2"]
+    cmd += ["--out", str(out), "--config", "sleep=0.2", "--no-progress"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(_left_behind()) < 2:
+        time.sleep(0.05)
+    assert _left_behind(), "the recognizer started its processes"
+    proc.send_signal(signal.SIGTERM)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=30)
+    assert proc.returncode == 128 + signal.SIGTERM
+    time.sleep(0.5)
+    assert _left_behind() == []

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import os
 import signal
 import subprocess
 import sys
 import time
 from collections import deque
+from pathlib import Path
 
 import pytest
 
@@ -168,11 +170,17 @@ print("handler after inf:", signal.getsignal(signal.SIGALRM) == signal.SIG_DFL)
 def test_a_long_translation_is_interrupted_at_its_limit_and_the_next_call_is_sound():
     # A 40x40 grid takes the translator about 3 s here; a 0.3 s limit stopped
     # it only once it had finished, before the translator was interrupted.
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
     run = subprocess.run(
-        [sys.executable, "-c", _INTERRUPT_SCRIPT], capture_output=True, text=True, timeout=120
+        [sys.executable, "-c", _INTERRUPT_SCRIPT],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
     )
     assert run.returncode == 0, run.stderr
     said = dict(line.split(": ", 1) for line in run.stdout.splitlines())
+    assert "error" in said, f"the translation was not stopped: {run.stdout}"
     assert said["error"].endswith("(interrupted)") and "0.3 s" in said["error"]
     assert float(said["seconds"]) < 2.0
     assert said["handler restored"] == "True" and said["handler after inf"] == "True"
@@ -202,15 +210,15 @@ def test_an_interrupted_driver_call_takes_the_drivers_processes_with_it():
         return {int(pid) for pid in found.stdout.split()}
 
     def orphaned(pids: set[int]) -> set[int]:
-        """Those left to init: a driver of a test running beside this one has its parent."""
+        """Those left to init or to this test: a driver of a test beside it has another parent."""
         left = set()
         for pid in pids:
             try:
                 stat = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
             except OSError:
                 continue
-            if stat[0] != "Z" and int(stat[1]) == 1:
-                left.add(pid)
+            if stat[0] != "Z" and int(stat[1]) in (1, os.getpid()):
+                left.add(pid)  # orphaned, or this test's own driver still running
         return left
 
     before = running()

@@ -818,10 +818,24 @@ class RunTerminated(SystemExit):
 
     A ``SystemExit`` with the shell's status for the signal (143): uncaught, a
     script that called :func:`evaluate` exits as the signal's default would
-    have, without a traceback; the CLI says where the finished problems are.
+    have, without a traceback; ``gdgr-bench run`` says how to resume.
     """
 
     exit_code = 128 + int(signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def _terminated_as_exit() -> Iterator[None]:
+    """A :class:`_Terminating` past :func:`_sigterm_unwinds` leaves as :class:`RunTerminated`.
+
+    The handler can fire in the microseconds between that block's own
+    handlers (as it installs or restores them): the run still ends as a
+    terminated one, not with a private exception.
+    """
+    try:
+        yield
+    except _Terminating:
+        raise RunTerminated(RunTerminated.exit_code) from None
 
 
 @contextlib.contextmanager
@@ -841,10 +855,15 @@ def _sigterm_unwinds() -> Iterator[None]:
         return
 
     def unwind(signum: int, frame: object) -> None:
+        # One is enough: a second (systemd, Slurm and `kill` twice send one)
+        # landing in the cleanup would cut it short before the workers' groups
+        # are killed. The handler before is put back when the block ends.
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         raise _Terminating
 
-    previous = signal.signal(signal.SIGTERM, unwind)
+    previous = signal.getsignal(signal.SIGTERM)
     try:
+        signal.signal(signal.SIGTERM, unwind)  # inside: a signal at once is converted too
         yield
     except _Terminating:
         raise RunTerminated(RunTerminated.exit_code) from None
@@ -867,12 +886,14 @@ def _out_lock(out_path: Path | None) -> Iterator[None]:
         ValueError: If another run holds the lock.
     """
     if out_path is None:
-        yield
+        with _terminated_as_exit():
+            yield
         return
     try:
         import fcntl
     except ImportError:  # not on this platform: unguarded, as before
-        yield
+        with _terminated_as_exit():
+            yield
         return
     lock_path = out_path.with_name(out_path.name + ".lock")
     lock_path.parent.mkdir(parents=True, exist_ok=True)
@@ -899,12 +920,16 @@ def _out_lock(out_path: Path | None) -> Iterator[None]:
         # lock is on a file nobody else will see. Take the path's own.
         os.close(fd)
     try:
-        yield
+        with _terminated_as_exit():
+            yield
     finally:
         try:
-            lock_path.unlink(missing_ok=True)
+            # A lock file left behind is harmless (the next run locks it anew):
+            # a run whose results are written does not fail for it.
+            with contextlib.suppress(OSError):
+                lock_path.unlink(missing_ok=True)
         finally:
-            os.close(fd)  # the lock goes with it, whatever the unlink did
+            os.close(fd)  # the lock goes with it
 
 
 def run_key_of(results: Results) -> dict[str, Any]:
@@ -1174,21 +1199,26 @@ def _run_children(
                             f"(in phase {current[3]}); the process was killed",
                         )
     finally:
-        for worker in pool:
-            try:
-                worker.conn.send(None)
-            except (BrokenPipeError, OSError):
-                pass
-        # Two seconds for all of them together, not each: eight busy workers
-        # would outlast docker stop's ten-second grace one by one.
-        deadline = time.monotonic() + 2.0
-        for worker in pool:
-            worker.process.join(max(0.0, deadline - time.monotonic()))
-        for worker in pool:
-            # The group goes whether the worker ended or not: processes its
-            # recognizer started and left behind are in it.
-            _kill_group(worker.process)
-            worker.process.join()
-            worker.conn.close()
+        _stop_workers(pool)
     if stopped:
         raise RuntimeError("; ".join(stopped))
+
+
+def _stop_workers(pool: list[_Worker]) -> None:
+    """Tell each worker to stop, wait two seconds for all, then kill their groups."""
+    for worker in pool:
+        try:
+            worker.conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+    # Two seconds for all of them together, not each: eight busy workers
+    # would outlast docker stop's ten-second grace one by one.
+    deadline = time.monotonic() + 2.0
+    for worker in pool:
+        worker.process.join(max(0.0, deadline - time.monotonic()))
+    for worker in pool:
+        # The group goes whether the worker ended or not: processes its
+        # recognizer started and left behind are in it.
+        _kill_group(worker.process)
+        worker.process.join()
+        worker.conn.close()
