@@ -12,6 +12,7 @@ import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import _procs
 import numpy as np
 import pytest
 from rich.console import Console
@@ -162,18 +163,8 @@ class LeavingSlowRecognizer(MemoryRecognizer):
 LEFT_BEHIND = "4321.123"
 
 
-def _running(pid: int) -> bool:
-    """Whether a process is alive (a zombie, dead but not yet reaped, is not)."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z"
-
-
-def _left_behind() -> list[str]:
-    found = subprocess.run(["pgrep", "-f", f"sleep {LEFT_BEHIND}"], capture_output=True, text=True)
-    return found.stdout.split()
+def _left_behind() -> list[int]:
+    return sorted(_procs.matching(f"sleep {LEFT_BEHIND}"))
 
 
 class PractisingRecognizer(UniformRecognizer):
@@ -1108,8 +1099,7 @@ def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_pat
         journal.read_text() if journal.exists() else ""
     ):
         time.sleep(0.05)
-    found = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
-    children = [int(pid) for pid in found.stdout.split()]
+    children = sorted(_procs.children(proc.pid))
     assert bool(children) == (workers > 1), "the run's worker processes"
     proc.send_signal(signal.SIGTERM)
     # communicate, not read: a process left holding the pipe fails it, not hangs it
@@ -1119,7 +1109,9 @@ def test_sigterm_ends_a_run_as_ctrl_c_does_and_takes_the_workers_with_it(tmp_pat
     if caller == "cli":
         assert "--resume goes on from them" in " ".join(said.split())
     time.sleep(0.5)
-    assert [pid for pid in children if _running(pid)] == [], "SIGTERM left the workers running"
+    assert [pid for pid in children if _procs.running(pid)] == [], (
+        "SIGTERM left the workers running"
+    )
     assert journal.exists() and not out.exists()  # the finished problems kept, to resume
     assert '"status":"failed"' not in journal.read_text()  # no problem failed of it
 

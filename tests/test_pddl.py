@@ -11,6 +11,7 @@ import time
 from collections import deque
 from pathlib import Path
 
+import _procs
 import pytest
 
 from gdgr_bench.domains.minigrid_pddl import (
@@ -206,20 +207,11 @@ def test_an_interrupted_driver_call_takes_the_drivers_processes_with_it():
     # The driver runs in a session of its own (so that a time-out kills what it
     # started): a Ctrl-C or a terminated run must end that session too.
     def running() -> set[int]:
-        found = subprocess.run(["pgrep", "-f", "fast-downward.py"], capture_output=True, text=True)
-        return {int(pid) for pid in found.stdout.split()}
+        return _procs.matching("fast-downward.py")
 
     def orphaned(pids: set[int]) -> set[int]:
         """Those left to init or to this test: a driver of a test beside it has another parent."""
-        left = set()
-        for pid in pids:
-            try:
-                stat = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if stat[0] != "Z" and int(stat[1]) in (1, os.getpid()):
-                left.add(pid)  # orphaned, or this test's own driver still running
-        return left
+        return {pid for pid in pids if _procs.parent(pid) in (1, os.getpid())}
 
     before = running()
     big_domain, big_problem = minigrid_pddl(40, [], [], (1, 1), 0, (30, 30))
