@@ -659,7 +659,9 @@ def evaluate(
     out_path = Path(out) if out is not None else None
     if out_path is not None and out_path.is_dir():  # refused now, not after the whole run
         raise ValueError(f"{out_path} is a folder: name the results file to write there")
-    with _out_lock(out_path):
+    # Outermost: a SIGTERM anywhere in the run, the lock's cleanup included,
+    # leaves as RunTerminated (see _sigterm_unwinds).
+    with _terminated_as_exit(), _out_lock(out_path):
         journal: _Journal | None = None
         records: dict[tuple[int, int], dict[str, Any]] = {}
         states: dict[int, dict[int, dict[str, Any]]] = {}
@@ -826,11 +828,11 @@ class RunTerminated(SystemExit):
 
 @contextlib.contextmanager
 def _terminated_as_exit() -> Iterator[None]:
-    """A :class:`_Terminating` past :func:`_sigterm_unwinds` leaves as :class:`RunTerminated`.
+    """A :class:`_Terminating` leaves the run as :class:`RunTerminated`.
 
-    The handler can fire in the microseconds between that block's own
-    handlers (as it installs or restores them): the run still ends as a
-    terminated one, not with a private exception.
+    One place, around the whole run: the handler of :func:`_sigterm_unwinds`
+    can fire anywhere inside it, even as that block installs or restores
+    itself, or in the out lock's cleanup.
     """
     try:
         yield
@@ -844,9 +846,11 @@ def _sigterm_unwinds() -> Iterator[None]:
 
     A batch scheduler's stop, ``timeout`` and ``docker stop`` send SIGTERM,
     whose default kills the process at once, so the workers' process groups
-    (and what their recognizers started) outlived it. The run unwinds, its
-    cleanup done, and :class:`RunTerminated` leaves the block. Only in the
-    main thread, and only where nobody else handles SIGTERM.
+    (and what their recognizers started) outlived it. The handler raises
+    :class:`_Terminating`, the run unwinds through its cleanup, and
+    :func:`_terminated_as_exit` around it turns that into
+    :class:`RunTerminated`. Only in the main thread, and only where nobody
+    else handles SIGTERM.
     """
     if threading.current_thread() is not threading.main_thread() or signal.getsignal(
         signal.SIGTERM
@@ -863,10 +867,8 @@ def _sigterm_unwinds() -> Iterator[None]:
 
     previous = signal.getsignal(signal.SIGTERM)
     try:
-        signal.signal(signal.SIGTERM, unwind)  # inside: a signal at once is converted too
+        signal.signal(signal.SIGTERM, unwind)
         yield
-    except _Terminating:
-        raise RunTerminated(RunTerminated.exit_code) from None
     finally:
         signal.signal(signal.SIGTERM, previous)
 
@@ -886,14 +888,12 @@ def _out_lock(out_path: Path | None) -> Iterator[None]:
         ValueError: If another run holds the lock.
     """
     if out_path is None:
-        with _terminated_as_exit():
-            yield
+        yield
         return
     try:
         import fcntl
     except ImportError:  # not on this platform: unguarded, as before
-        with _terminated_as_exit():
-            yield
+        yield
         return
     lock_path = out_path.with_name(out_path.name + ".lock")
     lock_path.parent.mkdir(parents=True, exist_ok=True)
@@ -920,8 +920,7 @@ def _out_lock(out_path: Path | None) -> Iterator[None]:
         # lock is on a file nobody else will see. Take the path's own.
         os.close(fd)
     try:
-        with _terminated_as_exit():
-            yield
+        yield
     finally:
         try:
             # A lock file left behind is harmless (the next run locks it anew):
