@@ -36,6 +36,8 @@ from typing import Any
 
 import torch
 
+from gdgr_bench.core import leaf_differences
+
 __all__ = ["CHECKPOINT_FORMAT", "TrainingCheckpoint", "save_atomically"]
 
 #: The ``format`` field of a checkpoint file.
@@ -74,16 +76,12 @@ def _short(value: Any, width: int = 60) -> str:
     return text if len(text) <= width else text[: width - 1] + "…"
 
 
-def _differences(stored: dict[str, Any], current: dict[str, Any], prefix: str = "") -> list[str]:
+def _differences(stored: dict[str, Any], current: dict[str, Any]) -> list[str]:
     """``"key: stored -> current"`` for every leaf that differs (nested dicts by dotted key)."""
-    out = []
-    for key in sorted(set(stored) | set(current)):
-        was, now = stored.get(key), current.get(key)
-        if isinstance(was, dict) and isinstance(now, dict):
-            out += _differences(was, now, f"{prefix}{key}.")
-        elif was != now:
-            out.append(f"{prefix}{key}: {_short(was)} -> {_short(now)}")
-    return out
+    return [
+        f"{key}: {_short(was)} -> {_short(now)}"
+        for key, was, now in leaf_differences(stored, current)
+    ]
 
 
 @dataclass(frozen=True)

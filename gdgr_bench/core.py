@@ -45,6 +45,24 @@ def is_real_number(value: object) -> bool:
     )
 
 
+def leaf_differences(a: Any, b: Any, path: str = "") -> list[tuple[str, Any, Any]]:
+    """``(dotted path, a's value, b's value)`` for each leaf where two values differ.
+
+    Dicts are walked (keys in sorted order, a key one side lacks read as
+    ``None``); anything else is a leaf, compared whole. For errors that name
+    the one setting two configs part on, not the two whole configs.
+    """
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [
+            difference
+            for key in sorted(set(a) | set(b), key=str)
+            for difference in leaf_differences(
+                a.get(key), b.get(key), f"{path}.{key}" if path else str(key)
+            )
+        ]
+    return [] if a == b else [(path, a, b)]
+
+
 def plain_data(value: Any) -> Any:
     """``value`` with its dataclasses as dicts and its tuples as lists, for JSON.
 

@@ -76,6 +76,7 @@ from typing import Any
 
 import numpy as np
 
+from gdgr_bench.core import leaf_differences
 from gdgr_bench.domains import register_domain, user_domain_classes
 from gdgr_bench.harness.aggregates import compute_aggregates
 from gdgr_bench.harness.loop import SeedRunner, failed_record, killed_phases
@@ -990,28 +991,15 @@ def _key_differences(found: dict[str, Any], expected: dict[str, Any]) -> list[st
     ]
 
 
-def _leaf_differences(found: Any, expected: Any, path: str) -> list[str]:
-    """``"path: found -> expected"`` for each leaf where two run keys part (dicts walked)."""
-    if isinstance(found, dict) and isinstance(expected, dict):
-        return [
-            line
-            for name in sorted(set(found) | set(expected), key=str)
-            for line in _leaf_differences(
-                found.get(name), expected.get(name), f"{path}.{name}" if path else str(name)
-            )
-        ]
-    return [] if found == expected else [f"{path}: {found!r} there, {expected!r} here"]
-
-
 def _check_key(found: dict[str, Any], expected: dict[str, Any], path: Path) -> None:
     differences = _key_differences(found, expected)
     if differences:
         # Each differing leaf by its path: two whole config dicts left the reader
         # to find the one field that differs by eye.
         leaves = [
-            line
+            f"{path}: {was!r} there, {now!r} here"
             for name in differences
-            for line in _leaf_differences(found.get(name), expected[name], name)
+            for path, was, now in leaf_differences(found.get(name), expected[name], name)
         ] or differences
         shown = "; ".join(leaves[:5]) + (f"; and {len(leaves) - 5} more" if len(leaves) > 5 else "")
         raise ValueError(
