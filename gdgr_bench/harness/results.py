@@ -79,8 +79,18 @@ def _jsonable_override(value: Any) -> Any:
 
 @cache
 def results_schema() -> dict[str, Any]:
-    """The results JSON Schema (draft 2020-12) as a dict."""
+    """The results JSON Schema (draft 2020-12) as a dict (a fresh one: the caller's)."""
     return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+
+
+@cache
+def _schema() -> dict[str, Any]:
+    """The schema read once, for this module's checks, which never change it.
+
+    Each results file checked read and parsed it again (twice: the quick check
+    and the integer walk), in a leaderboard build once a file.
+    """
+    return results_schema()
 
 
 # ------------------------------------------------------------------- metadata
@@ -731,7 +741,7 @@ def quick_check(data: dict[str, Any]) -> list[str]:
         Messages that start with the JSON path of the field at fault; empty
         when the file passes.
     """
-    schema = results_schema()
+    schema = _schema()
     kinds = {"object": dict, "array": list, "string": str}
     missing = [key for key in schema["required"] if key not in data]
     errors = [f"(file): lacks {', '.join(missing)}"] if missing else []
@@ -797,7 +807,7 @@ def quick_check(data: dict[str, Any]) -> list[str]:
 def _schema_validator() -> Any:
     import jsonschema
 
-    return jsonschema.Draft202012Validator(results_schema())
+    return jsonschema.Draft202012Validator(_schema())
 
 
 @cache
@@ -807,7 +817,7 @@ def _fast_schema_check() -> Callable[[Any], bool] | None:
         import jsonschema_rs
     except ImportError:  # an optional speed-up where it cannot install
         return None
-    return cast(Callable[[Any], bool], jsonschema_rs.validator_for(results_schema()).is_valid)
+    return cast(Callable[[Any], bool], jsonschema_rs.validator_for(_schema()).is_valid)
 
 
 def schema_errors(data: Any) -> list[str]:
@@ -835,6 +845,11 @@ def schema_errors(data: Any) -> list[str]:
     ] + _float_integer_errors(data)
 
 
+#: id of a node of :func:`_schema` -> whether it holds an integer below it. By id:
+#: the cached schema's nodes live as long as the process, so ids are not reused.
+_HOLDS_INTEGERS: dict[int, bool] = {}
+
+
 def _float_integer_errors(data: Any) -> list[str]:
     """Where ``data`` holds a float, such as ``1.0``, that the schema types as an integer.
 
@@ -843,14 +858,13 @@ def _float_integer_errors(data: Any) -> list[str]:
     would pass the schema and fail later with a ``TypeError``. Walks only the
     parts of the schema that hold an integer somewhere.
     """
-    schema = results_schema()
+    schema = _schema()
     errors: list[str] = []
-    holds: dict[int, bool] = {}  # id of a schema node -> _holds_integers, per record
 
     def descend(node: Any) -> bool:
-        if id(node) not in holds:
-            holds[id(node)] = _holds_integers(schema, node)
-        return holds[id(node)]
+        if id(node) not in _HOLDS_INTEGERS:
+            _HOLDS_INTEGERS[id(node)] = _holds_integers(schema, node)
+        return _HOLDS_INTEGERS[id(node)]
 
     def walk(value: Any, node: Any, path: list[Any]) -> None:
         node = _resolved(schema, node)
