@@ -41,9 +41,13 @@ Sampling = tuple[float, bool] | tuple[float, bool, int]
 
 
 @functools.cache
-def _decimal_ratio(decimal: str) -> tuple[int, int]:
-    """A decimal's exact fraction: ``"0.7"`` is (7, 10)."""
-    exact = Fraction(decimal)
+def _decimal_ratio(observability: float) -> tuple[int, int]:
+    """``p`` as the exact fraction of its shortest decimal: 0.7 is (7, 10).
+
+    Cached by the value itself: ``np.float32(0.45)`` and ``0.45`` are other
+    keys (they compare unequal), and each gets its own decimal.
+    """
+    exact = Fraction(_shortest_decimal(observability))
     return exact.numerator, exact.denominator
 
 
@@ -88,7 +92,7 @@ def observed_count(length: int, observability: float) -> int:
     # as half-up, which also keeps 5% of 30 steps at 2 rather than 1. In exact
     # decimals: in floats 0.7 * 45 is 31.499999999999996, which rounds to 31.
     # Integers only (the oracle's length evidence asks once a candidate length).
-    numerator, denominator = _decimal_ratio(_shortest_decimal(observability))
+    numerator, denominator = _decimal_ratio(observability)
     half_up = (2 * numerator * length + denominator) // (2 * denominator)
     return min(length, max(1, half_up))
 
