@@ -368,10 +368,11 @@ def make_recognizer(
             raise ValueError(f"{name_or_path!r} has no dataclass config to override")
         config = _apply_overrides(config, dict(config_overrides), repr(name_or_path))
         recognizer = construct(target, config, seed, label=repr(name_or_path))
-        if "seed" in config_overrides:
+        if "seed" in config_overrides and _accepts(target, "seed"):
             # GRAQL, R&G and Meta-AURA take config.seed from the run's seed: the
             # override would run for no seed but its own, and be recorded for all.
-            # Two probes: one could meet the override by chance, not both.
+            # Two probes: one could meet the override by chance, not both. (A
+            # target that takes no seed keeps the override's: nothing to probe.)
             probes = [construct(target, config, seed + d, label=repr(name_or_path)) for d in (1, 2)]
             if [getattr(r.config, "seed", None) for r in probes] == [seed + 1, seed + 2]:
                 raise ValueError(
