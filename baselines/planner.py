@@ -351,7 +351,6 @@ def _translator_main():  # noqa: ANN202 - returns Fast Downward's modules
 
 #: The longest time limit a call takes (a day), and so the longest a timer is armed for.
 MAX_TIME_LIMIT = 86_400.0
-_LONGEST_TIMER = MAX_TIME_LIMIT
 
 
 class _TranslatorTimeout(BaseException):
@@ -375,7 +374,7 @@ def _interrupt_after(seconds: float) -> Iterator[bool]:
         hasattr(signal, "setitimer")
         and threading.current_thread() is threading.main_thread()
         and signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, signal.SIG_IGN, None)
-        and 0 < seconds <= _LONGEST_TIMER  # setitimer refuses inf and ~1e10 s
+        and 0 < seconds <= MAX_TIME_LIMIT  # setitimer refuses inf and ~1e10 s
     )
     if not usable:
         yield False
