@@ -139,20 +139,11 @@ class StatefulRecognizer(MemoryRecognizer):
         self._posterior = np.asarray(state["posterior"])
 
 
-class LeavingRecognizer(UniformRecognizer):
-    """Starts a process it never waits for, as a careless planner call does."""
+class LeavingRecognizer(MemoryRecognizer):
+    """``memory`` (with its ``sleep``) that starts a process it never waits for, as a
+    careless planner call does."""
 
     name = "leaving"
-
-    def adapt_goals(self, goals, budget) -> None:
-        super().adapt_goals(goals, budget)
-        subprocess.Popen(["sleep", LEFT_BEHIND], start_new_session=False)
-
-
-class LeavingSlowRecognizer(MemoryRecognizer):
-    """``memory`` (with its ``sleep``) that starts a process it never waits for."""
-
-    name = "leaving-slow"
 
     def adapt_goals(self, goals, budget) -> None:
         super().adapt_goals(goals, budget)
@@ -1214,7 +1205,7 @@ def test_a_second_sigterm_does_not_cut_the_cleanup_short(tmp_path):
     out = tmp_path / "run.json"
     env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"}
     cmd = [sys.executable, "-m", "gdgr_bench.cli", "run", "--suite", TINY, "--recognizer"]
-    cmd += ["test_harness:LeavingSlowRecognizer", "--seeds", "0", "1", "--workers", "2"]
+    cmd += ["test_harness:LeavingRecognizer", "--seeds", "0", "1", "--workers", "2"]
     cmd += ["--out", str(out), "--config", "sleep=0.2", "--no-progress"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
