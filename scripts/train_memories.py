@@ -10,6 +10,8 @@ would train. Stages, in priority order::
     pointmaze-gc     GC-AURA, PointMaze Four-Rooms 11x11, all open cells
     pointmaze-draco  DRACO, PointMaze Four-Rooms, goals 1x9 1x6 4x9 9x1 9x9
     minigrid-gc      GC-AURA, MiniGrid Empty 9x9 (image view), all goals
+    grenvs-gc        GC-AURA, the authors' Four-Rooms (pointmaze-aura-v1), all open cells
+    grenvs-draco     DRACO, the authors' Four-Rooms, goals 1x9 1x6 4x9 9x1 9x9
 
 Usage (one core; progress goes to the log), from the root of a checkout
 installed with ``pip install -e .`` (see ``_checkout.py``)::
@@ -52,6 +54,7 @@ from gdgr_bench.suites.standard import FOUR_ROOMS_GOALS, MINIGRID_AURA_GOALS
 MINIGRID = {"family": "minigrid"}
 PANDA = {"family": "panda-reach"}
 FOUR_ROOMS = {"family": "pointmaze", "maze": "four-rooms-11x11"}
+FOUR_ROOMS_GRENVS = {"family": "pointmaze", "maze": "four-rooms-11x11-grenvs"}
 SEED = 0
 
 #: Per stage: (recognizer, domain spec, goals or None for goal-conditioned).
@@ -61,6 +64,8 @@ STAGES = {
     "pointmaze-gc": ("gc-aura", FOUR_ROOMS, None),
     "pointmaze-draco": ("draco", FOUR_ROOMS, FOUR_ROOMS_GOALS),
     "minigrid-gc": ("gc-aura", MINIGRID, None),
+    "grenvs-gc": ("gc-aura", FOUR_ROOMS_GRENVS, None),
+    "grenvs-draco": ("draco", FOUR_ROOMS_GRENVS, FOUR_ROOMS_GOALS),
 }
 
 

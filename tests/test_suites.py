@@ -28,6 +28,7 @@ STANDARD_HASHES = {
     "gdgr/panda-reach-aura-v0": "fc9bb4264d3622c5",
     "gdgr/pointmaze-aura-v0": "59e73bcdd0426a53",
     "gdgr/pointmaze-dynamic-v0": "22e01cb4756699cc",
+    "gdgr/pointmaze-aura-v1": "990cb993551f0054",
 }
 
 

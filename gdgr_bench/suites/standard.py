@@ -6,7 +6,10 @@ A change that alters a suite's content must bump its ``-vN``.
 
 Suites:
     * ``gdgr/minigrid-aura-v0`` — the paper's Table 2 protocol.
-    * ``gdgr/pointmaze-aura-v0`` — the paper's Table 3 protocol.
+    * ``gdgr/pointmaze-aura-v0`` — the paper's Table 3 protocol, on the suites'
+      Four-Rooms (doorways of the vertical wall at 3x5 and 7x5).
+    * ``gdgr/pointmaze-aura-v1`` — the same protocol on the paper's authors' own
+      Four-Rooms (GREnvs: doorways at 2x5 and 8x5).
     * ``gdgr/panda-reach-aura-v0`` — the paper's PandaReach protocol (noise sweep).
     * ``gdgr/minigrid-dynamic-v0`` / ``gdgr/pointmaze-dynamic-v0`` — real GDGR
       sequences: a prior over training domains, then a stream whose domain and
@@ -35,6 +38,7 @@ FOUR_ROOMS_GOALS = ("1x9", "1x6", "4x9", "9x1", "9x9")
 
 _MINIGRID_EMPTY: dict[str, Any] = {"family": "minigrid"}
 _FOUR_ROOMS: dict[str, Any] = {"family": "pointmaze", "maze": "four-rooms-11x11"}
+_FOUR_ROOMS_GRENVS: dict[str, Any] = {"family": "pointmaze", "maze": "four-rooms-11x11-grenvs"}
 _PANDA: dict[str, Any] = {"family": "panda-reach"}
 # panda-gym's Reach goal range (goal_range=0.3 around the origin, z from 0).
 _PANDA_LOW = np.array([-0.15, -0.15, 0.0])
@@ -121,20 +125,49 @@ def minigrid_tiny_v0() -> SuiteSpec:
     )
 
 
-def pointmaze_aura_v0() -> SuiteSpec:
-    """Table 3: Four-Rooms 11x11, 2- and 3-goal problems, observability 1% and 3%."""
+def _pointmaze_aura(suite_id: str, four_rooms: dict[str, Any], description: str) -> SuiteSpec:
+    """Table 3 on one Four-Rooms map: 2- and 3-goal problems, observability 1% and 3%.
+
+    Both versions draw their problems from the same seed, so problem ``i`` of
+    v0 and of v1 has the same goals, true goal and observability: only the map
+    (and so the actor's trajectories) differs.
+    """
     rng = np.random.default_rng(20240602)
-    problems = _goal_set_problems(_FOUR_ROOMS, FOUR_ROOMS_GOALS, (2, 3), 10, (0.01, 0.03), rng)
+    problems = _goal_set_problems(four_rooms, FOUR_ROOMS_GOALS, (2, 3), 10, (0.01, 0.03), rng)
     return SuiteSpec(
-        suite_id="gdgr/pointmaze-aura-v0",
-        description=(
-            "The AURA paper's PointMaze protocol (Table 3): Four-Rooms 11x11 (MuJoCo), "
-            "start 1x1, goals among 1x9, 1x6, 4x9, 9x1, 9x9, 10 two-goal and 10 "
-            "three-goal problems, observability 1% and 3%, no action noise."
-        ),
+        suite_id=suite_id,
+        description=description,
         family="pointmaze",
-        prior_domains=(_FOUR_ROOMS,),
+        prior_domains=(four_rooms,),
         splits={"test": tuple(problems)},
+    )
+
+
+def pointmaze_aura_v0() -> SuiteSpec:
+    """Table 3 on the suites' Four-Rooms (vertical wall's doorways at 3x5 and 7x5)."""
+    # The description is part of the content hash: v0's stays word for word.
+    return _pointmaze_aura(
+        "gdgr/pointmaze-aura-v0",
+        _FOUR_ROOMS,
+        "The AURA paper's PointMaze protocol (Table 3): Four-Rooms 11x11 (MuJoCo), "
+        "start 1x1, goals among 1x9, 1x6, 4x9, 9x1, 9x9, 10 two-goal and 10 "
+        "three-goal problems, observability 1% and 3%, no action noise.",
+    )
+
+
+def pointmaze_aura_v1() -> SuiteSpec:
+    """Table 3 on the paper's authors' Four-Rooms (GREnvs; doorways at 2x5 and 8x5).
+
+    The paper does not draw its map; its authors' environment package does, and
+    v0's differs from it (docs/results.md, "Which Four-Rooms").
+    """
+    return _pointmaze_aura(
+        "gdgr/pointmaze-aura-v1",
+        _FOUR_ROOMS_GRENVS,
+        "The AURA paper's PointMaze protocol (Table 3) on its authors' Four-Rooms 11x11 "
+        "(GREnvs' map: the vertical wall's doorways at 2x5 and 8x5; MuJoCo), start 1x1, "
+        "goals among 1x9, 1x6, 4x9, 9x1, 9x9, 10 two-goal and 10 three-goal problems, "
+        "observability 1% and 3%, no action noise.",
     )
 
 
@@ -322,5 +355,6 @@ BUILDERS: dict[str, Callable[[], SuiteSpec]] = {
     "gdgr/minigrid-tiny-v0": minigrid_tiny_v0,
     "gdgr/panda-reach-aura-v0": panda_reach_aura_v0,
     "gdgr/pointmaze-aura-v0": pointmaze_aura_v0,
+    "gdgr/pointmaze-aura-v1": pointmaze_aura_v1,
     "gdgr/pointmaze-dynamic-v0": pointmaze_dynamic_v0,
 }
