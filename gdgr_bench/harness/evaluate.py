@@ -405,6 +405,10 @@ class _Run:
             _, _, index, replay, stub = msg
             self.current[seed] = (index, time.monotonic(), stub, "start")
             self.costs[seed] = {}
+            # A problem killed before its first phase message bills no phase,
+            # so the time is not needed then; dropped so no later reader can
+            # take the previous problem's phase start for this one's.
+            self.phase_began.pop(seed, None)
             self._show(seed, index, "replay" if replay else "start")
         elif kind == "phase":
             index, phase = msg[2], msg[3]
