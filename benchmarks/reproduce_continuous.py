@@ -9,6 +9,8 @@ F1 in brackets:
   0.0-0.5 (paper: GC-AURA perfect F-score);
 * ``gdgr/pointmaze-aura-v0`` -- at 1% / 3% observability by goal count
   (paper Table 3: DRACO 0.40 / 0.90 for 2 and 3 goals);
+* ``gdgr/pointmaze-aura-v1`` (``--suites pointmaze-v1``) -- the same problems
+  on the paper's authors' Four-Rooms map (GREnvs'), the paper's values beside;
 * ``gdgr/minigrid-aura-v0`` -- DRACO and GC-AURA on the image view, 10% / 30%
   (paper Table 2: DRACO 1.00 / 0.90 at 10%, 1.00 / 1.00 at 30%; the paper
   has no GC-AURA on MiniGrid).
@@ -47,11 +49,13 @@ ROOT = Path(__file__).resolve().parent.parent
 SUITES = {
     "panda": "gdgr/panda-reach-aura-v0",
     "pointmaze": "gdgr/pointmaze-aura-v0",
+    "pointmaze-v1": "gdgr/pointmaze-aura-v1",
     "minigrid": "gdgr/minigrid-aura-v0",
 }
 RECOGNIZERS = {
     "panda": ["gc-aura", "oracle", "proximity", "uniform"],
     "pointmaze": ["gc-aura", "draco", "oracle", "proximity", "uniform"],
+    "pointmaze-v1": ["gc-aura", "draco", "oracle", "proximity", "uniform"],
     "minigrid": ["draco", "gc-aura", "oracle", "proximity", "uniform"],
 }
 #: The paper's F-score (Table 2, Table 3, PandaReach figure) keyed like our
@@ -60,6 +64,13 @@ RECOGNIZERS = {
 #: of 0.60, one-vs-rest: 0.40 + 0.60 / 3).
 PAPER = {
     ("pointmaze", "draco"): {
+        "obs=0.01|goals=2": 0.40,
+        "obs=0.01|goals=3": 0.40,
+        "obs=0.03|goals=2": 0.90,
+        "obs=0.03|goals=3": 0.90,
+    },
+    # The paper's Four-Rooms is its authors' map: v1's.
+    ("pointmaze-v1", "draco"): {
         "obs=0.01|goals=2": 0.40,
         "obs=0.01|goals=3": 0.40,
         "obs=0.03|goals=2": 0.90,
@@ -182,13 +193,18 @@ def _label_order(label: str) -> tuple:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--memory", choices=["shipped", "cold"], default="shipped")
-    parser.add_argument("--suites", default="panda,pointmaze,minigrid")
+    parser.add_argument(
+        "--suites", default="panda,pointmaze,minigrid", help=f"comma list of: {', '.join(SUITES)}"
+    )
     parser.add_argument("--recognizers", default=None, help="comma list (default: per suite)")
     parser.add_argument("--seeds", default="0")
     parser.add_argument("--with-draco-panda", action="store_true")
     parser.add_argument("--no-submit", action="store_true")
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
+    unknown = [k for k in args.suites.split(",") if k not in SUITES]
+    if unknown:
+        parser.error(f"unknown suite(s) {unknown}; choose from {', '.join(SUITES)}")
     for suite_key in args.suites.split(","):
         names = list(RECOGNIZERS[suite_key])
         if suite_key == "panda" and args.with_draco_panda:

@@ -1,8 +1,9 @@
 """Meta-AURA's recognition runs: meta-aura (shipped memory) vs draco and gc-aura vs the oracle.
 
 Runs, through the harness (``gdgr_bench.harness.evaluate``), on
-``gdgr/minigrid-aura-v0`` and the test splits of ``gdgr/minigrid-dynamic-v0`` and
-``gdgr/pointmaze-dynamic-v0``:
+``gdgr/minigrid-aura-v0``, ``gdgr/pointmaze-aura-v0`` and ``-v1`` (the
+authors' Four-Rooms map) and the test splits of ``gdgr/minigrid-dynamic-v0``
+and ``gdgr/pointmaze-dynamic-v0``:
 
 * ``meta-aura`` with ``memory="shipped"`` (the MAML-TRPO meta-policy of
   ``baselines/memories/meta-aura/``; InitMemory costs nothing) and
@@ -67,6 +68,7 @@ SUITES = {
     "minigrid-aura": ("gdgr/minigrid-aura-v0", "test"),
     "minigrid-dynamic": ("gdgr/minigrid-dynamic-v0", "test"),
     "pointmaze-aura": ("gdgr/pointmaze-aura-v0", "test"),
+    "pointmaze-aura-v1": ("gdgr/pointmaze-aura-v1", "test"),
     "pointmaze-dynamic": ("gdgr/pointmaze-dynamic-v0", "test"),
 }
 #: The paper's Meta-AURA F-score per observability (Tables 2 and 3): one score
@@ -74,6 +76,7 @@ SUITES = {
 PAPER = {
     "gdgr/minigrid-aura-v0": {0.1: 0.90, 0.3: 1.00},
     "gdgr/pointmaze-aura-v0": {0.01: 0.90, 0.03: 1.00},
+    "gdgr/pointmaze-aura-v1": {0.01: 0.90, 0.03: 1.00},  # on the paper's authors' map
 }
 #: The recognizers compared, in table order.
 ARMS = ("meta-aura", "draco", "gc-aura", "oracle")
