@@ -77,6 +77,20 @@ def test_paper_protocols() -> None:
     assert sorted({p.noise for p in panda}) == [round(0.1 * i, 1) for i in range(10)]
 
 
+def test_pointmaze_v1_is_v0s_problems_on_the_authors_map() -> None:
+    v0 = get_suite("gdgr/pointmaze-aura-v0").spec
+    v1 = get_suite("gdgr/pointmaze-aura-v1").spec
+    assert [p.domain["maze"] for p in v1.splits["test"]] == ["four-rooms-11x11-grenvs"] * 40
+    assert v1.prior_domains == ({"family": "pointmaze", "maze": "four-rooms-11x11-grenvs"},)
+
+    def without_map(problem):
+        return (problem.goals, problem.true_goal, problem.observability, problem.tags)
+
+    assert [without_map(p) for p in v1.splits["test"]] == [
+        without_map(p) for p in v0.splits["test"]
+    ]
+
+
 def test_dynamic_test_domains_are_held_out() -> None:
     for suite_id in ("gdgr/minigrid-dynamic-v0", "gdgr/pointmaze-dynamic-v0"):
         spec = get_suite(suite_id).spec
@@ -177,7 +191,11 @@ def _sequence_fingerprint(suite_id: str, seed: int) -> str:
 
 @pytest.mark.parametrize(
     ("suite_id", "expected"),
-    [("gdgr/minigrid-aura-v0", "46c1a2e8b546fca0"), ("gdgr/pointmaze-aura-v0", "e2fdf84fb43d184a")],
+    [
+        ("gdgr/minigrid-aura-v0", "46c1a2e8b546fca0"),
+        ("gdgr/pointmaze-aura-v0", "e2fdf84fb43d184a"),
+        ("gdgr/pointmaze-aura-v1", "8d7f812b03f9191a"),
+    ],
 )
 def test_the_generated_problems_are_the_ones_every_shipped_row_was_scored_on(suite_id, expected):
     # The content hash pins the spec, not what the actor and the sampling make
