@@ -568,9 +568,14 @@ def demo(
         except (KeyError, ValueError) as exc:
             raise _fail(_reason(exc)) from None
     else:
+        # One env a family: the first id registered for it (GDGR-PointMaze-v1
+        # holds v0's problems on another map).
+        first_of_family: dict[str, str] = {}
+        for env_id, kwargs in OBSERVER_ENV_IDS.items():
+            first_of_family.setdefault(str(kwargs["family"]), env_id)
         envs = {
             env_id: functools.partial(gym.make, env_id, render_mode=render_mode)
-            for env_id in OBSERVER_ENV_IDS
+            for env_id in first_of_family.values()
         }
     np.set_printoptions(precision=2, suppress=True, linewidth=120)
     with _folder_for(pictures, "the pictures"):
