@@ -1,7 +1,8 @@
 """How DRACO's, GC-AURA's and Meta-AURA's PointMaze policies push, beside the actor.
 
 The continuous counterpart of ``policy_agreement.py``. For each goal of
-``gdgr/pointmaze-aura-v0`` (Four-Rooms 11x11), the goal's policy is asked for
+``gdgr/pointmaze-aura-v0`` (Four-Rooms 11x11; ``--maze four-rooms-11x11-grenvs``:
+``-v1``'s, the paper's authors' map), the goal's policy is asked for
 its action distribution at every step of 10 actor trajectories toward that
 goal that no suite uses (``generate_trajectory`` seeds 10000-10009, no
 noise). Printed per goal, and as the mean over goals in the last row:
@@ -51,6 +52,12 @@ def main() -> None:
     parser.add_argument("--recognizer", choices=("draco", "gc-aura", "meta-aura"), default="draco")
     parser.add_argument("--memory-dir", default=None)
     parser.add_argument(
+        "--maze",
+        choices=("four-rooms-11x11", "four-rooms-11x11-grenvs"),
+        default="four-rooms-11x11",
+        help="the suites' Four-Rooms (pointmaze-aura-v0) or the authors' (-v1)",
+    )
+    parser.add_argument(
         "--config", nargs="*", default=[], metavar="KEY=VALUE", help="config fields to override"
     )
     args = parser.parse_args()
@@ -64,7 +71,7 @@ def main() -> None:
     if args.memory_dir is not None:
         fields["memory_dir"] = args.memory_dir
     recognizer = make_recognizer(args.recognizer, {**fields, **overrides}, seed=0)
-    domain = make_domain({"family": "pointmaze", "maze": "four-rooms-11x11"})
+    domain = make_domain({"family": "pointmaze", "maze": args.maze})
     goals = [domain.validate_goal(name) for name in FOUR_ROOMS_GOALS]
     # Meta-AURA's preset names its meta-training prior, which replaces this empty one.
     recognizer.init_memory((), Budget())
