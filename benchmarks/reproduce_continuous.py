@@ -24,7 +24,7 @@ suite seed, a policy each, none shipped) runs only with ``--with-draco-panda``
 the leaderboard store into ``leaderboard/submissions/`` (``--no-submit`` to skip).
 
     PYTHONPATH=. python3 benchmarks/reproduce_continuous.py [--memory shipped] \
-        [--suites panda,pointmaze,minigrid] [--seeds 0]
+        [--suites panda,pointmaze,pointmaze-v1,minigrid] [--seeds 0]
 """
 
 from __future__ import annotations
@@ -194,7 +194,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--memory", choices=["shipped", "cold"], default="shipped")
     parser.add_argument(
-        "--suites", default="panda,pointmaze,minigrid", help=f"comma list of: {', '.join(SUITES)}"
+        "--suites",
+        default="panda,pointmaze,pointmaze-v1,minigrid",
+        help=f"comma list of: {', '.join(SUITES)}",
     )
     parser.add_argument("--recognizers", default=None, help="comma list (default: per suite)")
     parser.add_argument("--seeds", default="0")
