@@ -11,7 +11,9 @@ one PNG per family. Settings (both held out of the meta-training prior):
   goals 7x7, 7x1, 4x7 (the paper's Figures 5 and 9);
 * ``minigrid-lava``: the same goals on a held-out test layout of
   ``gdgr/minigrid-dynamic-v0`` (lava 3x5, 6x1, 6x3, 7x4);
-* PointMaze: Four-Rooms 11x11, goals 1x9, 1x6, 4x9, 9x1, 9x9 (Figures 6, 10, 11).
+* PointMaze: Four-Rooms 11x11, goals 1x9, 1x6, 4x9, 9x1, 9x9 (Figures 6, 10, 11);
+* ``pointmaze-grenvs``: the same goals on the paper's authors' Four-Rooms
+  (GREnvs' map, ``gdgr/pointmaze-aura-v1``'s).
 
 The curves show the domain's own reward (MiniGrid ``1 - 0.9 t / T`` at the
 goal, PointMaze ``-1`` per step). Both arms are fine-tuned as Meta-AURA's
@@ -106,6 +108,12 @@ SETTINGS: dict[str, CurveSetting] = {
         "label": "PointMaze Four-Rooms 11x11",
         "goals": ("1x9", "1x6", "4x9", "9x1", "9x9"),
         "floor": None,  # minus the fine-tuning episodes' length
+    },
+    "pointmaze-grenvs": {
+        "domain": {"family": "pointmaze", "maze": "four-rooms-11x11-grenvs"},
+        "label": "PointMaze Four-Rooms 11x11 (authors' map)",
+        "goals": ("1x9", "1x6", "4x9", "9x1", "9x9"),
+        "floor": None,
     },
 }
 
