@@ -99,12 +99,14 @@ from gdgr_bench.suites import get_suite  # noqa: E402
 
 SUITES = {
     "pointmaze": "gdgr/pointmaze-aura-v0",
+    "pointmaze-v1": "gdgr/pointmaze-aura-v1",  # the paper's authors' Four-Rooms
     "panda": "gdgr/panda-reach-aura-v0",
     "minigrid": "gdgr/minigrid-aura-v0",
 }
 #: Shipped recognizers and floors run beside the privileged policies.
 BASELINES = {
     "pointmaze": ["oracle", "gc-aura", "draco", "proximity", "uniform"],
+    "pointmaze-v1": ["oracle", "gc-aura", "draco", "proximity", "uniform"],
     "panda": ["oracle", "gc-aura", "proximity", "uniform"],
     "minigrid": ["oracle", "draco", "gc-aura", "graql", "proximity", "uniform"],
 }
