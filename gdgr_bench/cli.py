@@ -568,8 +568,8 @@ def demo(
         except (KeyError, ValueError) as exc:
             raise _fail(_reason(exc)) from None
     else:
-        # One env a family: the first id registered for it (GDGR-PointMaze-v1
-        # holds v0's problems on another map).
+        # One env a family: the first id registered for it
+        # (GDGR-PointMaze-GREnvs-v0 holds GDGR-PointMaze-v0's problems on another map).
         first_of_family: dict[str, str] = {}
         for env_id, kwargs in OBSERVER_ENV_IDS.items():
             first_of_family.setdefault(str(kwargs["family"]), env_id)

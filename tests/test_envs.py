@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -40,6 +41,11 @@ def _equal(a: object, b: object) -> bool:
 def test_ids_registered() -> None:
     assert set(gdgr_bench.OBSERVER_ENV_IDS) <= set(ENV_IDS)
     assert {"GDGR-MiniGrid-v0", "GDGR-PointMaze-v0", "GDGR-PandaReach-v0"} <= set(ENV_IDS)
+    assert "GDGR-PointMaze-GREnvs-v0" in ENV_IDS
+    # The authors' map is another env name, not a v1: Gymnasium would call v0 out of date.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym.make("GDGR-PointMaze-v0").close()
 
 
 @pytest.mark.parametrize("action_mode", ["index", "probabilities"])

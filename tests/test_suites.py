@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 import numpy as np
@@ -13,6 +14,7 @@ def test_standard_suites_registered() -> None:
     for suite_id in (
         "gdgr/minigrid-aura-v0",
         "gdgr/pointmaze-aura-v0",
+        "gdgr/pointmaze-aura-v1",
         "gdgr/panda-reach-aura-v0",
         "gdgr/minigrid-dynamic-v0",
         "gdgr/pointmaze-dynamic-v0",
@@ -84,7 +86,7 @@ def test_pointmaze_v1_is_v0s_problems_on_the_authors_map() -> None:
     assert v1.prior_domains == ({"family": "pointmaze", "maze": "four-rooms-11x11-grenvs"},)
 
     def without_map(problem):
-        return (problem.goals, problem.true_goal, problem.observability, problem.tags)
+        return {**dataclasses.asdict(problem), "domain": None}
 
     assert [without_map(p) for p in v1.splits["test"]] == [
         without_map(p) for p in v0.splits["test"]

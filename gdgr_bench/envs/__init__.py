@@ -15,8 +15,9 @@ __all__ = ["OBSERVER_ENV_IDS", "register_envs"]
 OBSERVER_ENV_IDS: dict[str, dict[str, object]] = {
     "GDGR-MiniGrid-v0": {"suite": "gdgr/minigrid-aura-v0", "family": "minigrid"},
     "GDGR-PointMaze-v0": {"suite": "gdgr/pointmaze-aura-v0", "family": "pointmaze"},
-    # The same problems on the paper's authors' Four-Rooms (GREnvs' map).
-    "GDGR-PointMaze-v1": {"suite": "gdgr/pointmaze-aura-v1", "family": "pointmaze"},
+    # The same problems on the paper's authors' Four-Rooms (GREnvs' map). Not
+    # "GDGR-PointMaze-v1": Gymnasium would call v0 out of date, and v0 stays.
+    "GDGR-PointMaze-GREnvs-v0": {"suite": "gdgr/pointmaze-aura-v1", "family": "pointmaze"},
     "GDGR-PandaReach-v0": {"suite": "gdgr/panda-reach-aura-v0", "family": "panda-reach"},
 }
 

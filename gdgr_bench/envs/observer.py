@@ -1,8 +1,8 @@
 """The Gymnasium observer environment: a GDGR sequence streamed step by step.
 
-Registered as ``GDGR-MiniGrid-v0``, ``GDGR-PointMaze-v0`` (``-v1`` on the
-paper's authors' Four-Rooms) and ``GDGR-PandaReach-v0`` (see
-:mod:`gdgr_bench.envs`). The same semantics as the
+Registered as ``GDGR-MiniGrid-v0``, ``GDGR-PointMaze-v0``,
+``GDGR-PandaReach-v0`` and ``GDGR-PointMaze-GREnvs-v0`` (the paper's authors'
+Four-Rooms; see :mod:`gdgr_bench.envs`). The same semantics as the
 harness: one episode is one GR problem, successive resets walk the sequence.
 """
 
