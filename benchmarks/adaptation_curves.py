@@ -5,7 +5,7 @@ for both arms) is trained for ``--iterations`` iterations from the shipped
 MAML-TRPO meta-policy (``baselines/memories/meta-aura/<family>.pt``) and from a
 fresh initialisation, over ``--seeds``. The mean episode return of every
 iteration's batch is plotted per goal (mean over seeds, shaded +- one std),
-one PNG per family. Settings (both held out of the meta-training prior):
+one PNG per family. Settings (all held out of the meta-training prior):
 
 * MiniGrid: Empty 9x9 (no lava; the prior's layouts all have 1-4 lava tiles),
   goals 7x7, 7x1, 4x7 (the paper's Figures 5 and 9);
@@ -42,6 +42,8 @@ Usage::
     PYTHONPATH=. python3 benchmarks/adaptation_curves.py --family minigrid \
         --iterations 100 --seeds 0 1
     PYTHONPATH=. python3 benchmarks/adaptation_curves.py --family pointmaze \
+        --iterations 30 --seeds 0
+    PYTHONPATH=. python3 benchmarks/adaptation_curves.py --family pointmaze-grenvs \
         --iterations 30 --seeds 0
     PYTHONPATH=. python3 benchmarks/adaptation_curves.py --plot-only --family minigrid
 

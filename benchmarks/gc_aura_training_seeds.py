@@ -64,6 +64,7 @@ from gdgr_bench.suites import get_suite
 SUITES = {
     "panda": "gdgr/panda-reach-aura-v0",
     "pointmaze": "gdgr/pointmaze-aura-v0",
+    "pointmaze-v1": "gdgr/pointmaze-aura-v1",  # the paper's authors' Four-Rooms
     "minigrid": "gdgr/minigrid-aura-v0",
 }
 #: GCAuraConfig fields given as ``--<field>`` options over the preset, with their types.

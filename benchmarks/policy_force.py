@@ -41,6 +41,7 @@ import torch
 
 from gdgr_bench.core import Budget
 from gdgr_bench.domains import make_domain
+from gdgr_bench.domains.pointmaze import MAZES
 from gdgr_bench.recognizers import make_recognizer, parse_overrides, training_preset
 from gdgr_bench.suites.standard import FOUR_ROOMS_GOALS
 
@@ -53,7 +54,7 @@ def main() -> None:
     parser.add_argument("--memory-dir", default=None)
     parser.add_argument(
         "--maze",
-        choices=("four-rooms-11x11", "four-rooms-11x11-grenvs"),
+        choices=sorted(m for m in MAZES if m.startswith("four-rooms")),  # the goals' maps
         default="four-rooms-11x11",
         help="the suites' Four-Rooms (pointmaze-aura-v0) or the authors' (-v1)",
     )

@@ -62,20 +62,16 @@ RECOGNIZERS = {
 #: groups: one score a problem, 1 if its guess is right, so top-1 accuracy is
 #: its like (its Table 3 gives DRACO's 3-goal F-score 0.40 beside an accuracy
 #: of 0.60, one-vs-rest: 0.40 + 0.60 / 3).
+_TABLE_3_DRACO = {
+    "obs=0.01|goals=2": 0.40,
+    "obs=0.01|goals=3": 0.40,
+    "obs=0.03|goals=2": 0.90,
+    "obs=0.03|goals=3": 0.90,
+}
 PAPER = {
-    ("pointmaze", "draco"): {
-        "obs=0.01|goals=2": 0.40,
-        "obs=0.01|goals=3": 0.40,
-        "obs=0.03|goals=2": 0.90,
-        "obs=0.03|goals=3": 0.90,
-    },
+    ("pointmaze", "draco"): _TABLE_3_DRACO,
     # The paper's Four-Rooms is its authors' map: v1's.
-    ("pointmaze-v1", "draco"): {
-        "obs=0.01|goals=2": 0.40,
-        "obs=0.01|goals=3": 0.40,
-        "obs=0.03|goals=2": 0.90,
-        "obs=0.03|goals=3": 0.90,
-    },
+    ("pointmaze-v1", "draco"): _TABLE_3_DRACO,
     ("minigrid", "draco"): {
         "obs=0.1|goals=2": 1.00,
         "obs=0.1|goals=3": 0.90,

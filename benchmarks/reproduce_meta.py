@@ -19,7 +19,7 @@ and ``gdgr/pointmaze-dynamic-v0``:
 
 Prints one table: top-1 accuracy and macro F1 (final guess) per
 observability level, the total adaptation cost (env steps of every phase but
-inference, mean over seeds) and, on the paper's two suites, the paper's
+inference, mean over seeds) and, on the paper's suites, the paper's
 Meta-AURA F-score beside the accuracy (MiniGrid 0.90 at 10%, 1.00 at 30%;
 PointMaze 0.90 at 1%, 1.00 at 3%; the dynamic suites are not the paper's and
 get none). Results files are written to ``--out`` (journaled: a rerun resumes

@@ -36,7 +36,7 @@ STANDARD_HASHES = {
 
 # What rolled out the trajectories of every row above: a suite's content hash
 # does not cover the shipped actor weights, so new weights are a new suite
-# version (v1), not these suites with other observations.
+# version (-vN), not these suites with other observations.
 SHIPPED_ACTOR = "51cdc9ef38dd6906"
 
 
