@@ -34,16 +34,18 @@ preset's config fields.
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import torch
 
-from gdgr_bench.core import Budget
-from gdgr_bench.domains import make_domain
-from gdgr_bench.domains.pointmaze import MAZES
-from gdgr_bench.recognizers import make_recognizer, parse_overrides, training_preset
-from gdgr_bench.suites.standard import FOUR_ROOMS_GOALS
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _four_rooms import action_box, adapted_recognizer, add_policy_arguments, four_rooms  # noqa: E402
+
+from gdgr_bench.recognizers import parse_overrides  # noqa: E402
+from gdgr_bench.suites.standard import FOUR_ROOMS_GOALS  # noqa: E402
 
 SEEDS = range(10000, 10010)
 
@@ -51,13 +53,7 @@ SEEDS = range(10000, 10010)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--recognizer", choices=("draco", "gc-aura", "meta-aura"), default="draco")
-    parser.add_argument("--memory-dir", default=None)
-    parser.add_argument(
-        "--maze",
-        choices=sorted(m for m in MAZES if m.startswith("four-rooms")),  # the goals' maps
-        default="four-rooms-11x11",
-        help="the suites' Four-Rooms (pointmaze-aura-v0) or the authors' (-v1)",
-    )
+    add_policy_arguments(parser)
     parser.add_argument(
         "--config", nargs="*", default=[], metavar="KEY=VALUE", help="config fields to override"
     )
@@ -67,21 +63,10 @@ def main() -> None:
     except ValueError as exc:
         parser.error(str(exc))
     torch.set_num_threads(1)
-    fields = training_preset(args.recognizer, "pointmaze")
-    fields["memory"] = "shipped"
-    if args.memory_dir is not None:
-        fields["memory_dir"] = args.memory_dir
-    recognizer = make_recognizer(args.recognizer, {**fields, **overrides}, seed=0)
-    domain = make_domain({"family": "pointmaze", "maze": args.maze})
+    domain = four_rooms(args.maze)
     goals = [domain.validate_goal(name) for name in FOUR_ROOMS_GOALS]
-    # Meta-AURA's preset names its meta-training prior, which replaces this empty one.
-    recognizer.init_memory((), Budget())
-    recognizer.adapt_domain(domain, Budget())
-    recognizer.adapt_goals(goals, Budget())
-    space = domain.action_space
-    assert isinstance(space, gym.spaces.Box), space
-    low = np.asarray(space.low, np.float32)
-    high = np.asarray(space.high, np.float32)
+    recognizer = adapted_recognizer(args.recognizer, domain, goals, args.memory_dir, overrides)
+    low, high = action_box(domain)
 
     print(f"{'goal':>6} {'force':>6} {'actor':>6} {'std':>5} {'cos':>6}")
     rows = []

@@ -28,18 +28,21 @@ hold every goal's policy: nothing is trained). About 10 s per goal.
 from __future__ import annotations
 
 import argparse
+import sys
 from collections import Counter
 from collections.abc import Iterable
+from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import torch
 
-from gdgr_bench.core import Budget, Goal
-from gdgr_bench.domains import make_domain
-from gdgr_bench.domains.pointmaze import MAZES, PointMazeDomain
-from gdgr_bench.recognizers import make_recognizer, training_preset
-from gdgr_bench.suites.standard import FOUR_ROOMS_GOALS
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _four_rooms import action_box, adapted_recognizer, add_policy_arguments, four_rooms  # noqa: E402
+
+from gdgr_bench.core import Goal  # noqa: E402
+from gdgr_bench.domains.pointmaze import PointMazeDomain  # noqa: E402
+from gdgr_bench.suites.standard import FOUR_ROOMS_GOALS  # noqa: E402
 
 SEEDS = range(10000, 10010)
 #: Four-Rooms 11x11's inner walls run along row 5 and column 5.
@@ -91,13 +94,7 @@ def route_lengths(domain: PointMazeDomain, goal: Goal) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--recognizer", choices=("draco", "gc-aura"), default="draco")
-    parser.add_argument("--memory-dir", default=None)
-    parser.add_argument(
-        "--maze",
-        choices=sorted(m for m in MAZES if m.startswith("four-rooms")),  # the goals' maps
-        default="four-rooms-11x11",
-        help="the suites' Four-Rooms (pointmaze-aura-v0) or the authors' (-v1)",
-    )
+    add_policy_arguments(parser)
     parser.add_argument(
         "--goals",
         nargs="+",
@@ -106,24 +103,13 @@ def main() -> None:
     )
     args = parser.parse_args()
     torch.set_num_threads(1)
-    fields = training_preset(args.recognizer, "pointmaze")
-    fields["memory"] = "shipped"
-    if args.memory_dir is not None:
-        fields["memory_dir"] = args.memory_dir
-    recognizer = make_recognizer(args.recognizer, fields, seed=0)
-    domain = make_domain({"family": "pointmaze", "maze": args.maze})
-    assert isinstance(domain, PointMazeDomain), domain
+    domain = four_rooms(args.maze)
     try:
         goals = [domain.validate_goal(name) for name in args.goals]
     except ValueError as exc:
         parser.error(str(exc))
-    recognizer.init_memory((), Budget())
-    recognizer.adapt_domain(domain, Budget())
-    recognizer.adapt_goals(goals, Budget())
-    space = domain.action_space
-    assert isinstance(space, gym.spaces.Box), space
-    low = np.asarray(space.low, np.float32)
-    high = np.asarray(space.high, np.float32)
+    recognizer = adapted_recognizer(args.recognizer, domain, goals, args.memory_dir)
+    low, high = action_box(domain)
 
     print(f"{args.maze}, {args.recognizer}; routes as rooms visited, count of {len(SEEDS)}")
     for goal in goals:
