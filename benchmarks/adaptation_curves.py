@@ -450,7 +450,9 @@ def plot(
             x = np.arange(1, n + 1)
             mean, std = data.mean(axis=0), data.std(axis=0)
             label = "from meta-policy" if arm == "meta" else "from scratch"
-            ax.plot(x, mean, color=color, label=f"{label} ({len(curves)} seeds)")
+            ax.plot(
+                x, mean, color=color, label=f"{label} ({len(curves)} seed{'s' * (len(curves) > 1)})"
+            )
             ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.25)
         ax.set_title(f"{SETTINGS[family]['label']}, goal {goal}", fontsize=9)
         ax.set_xlabel("TRPO fine-tune iteration")
