@@ -4,8 +4,8 @@ From the start cell 1x1 a goal in another room can often be reached through
 either neighbouring room. Where the two routes are about as long, the shipped
 actor's fixed planner takes one, and a policy trained to the goal may learn the
 other. Its actions then point away from the actor's along the whole first half
-of the path, and the paper's distances score it far from an actor it would in
-fact recognize. This prints, per goal of ``gdgr/pointmaze-aura-v0``
+of the path, and the paper's distances put the goal far from an actor that
+pursues it. This prints, per goal of ``gdgr/pointmaze-aura-v0``
 (``--maze four-rooms-11x11-grenvs``: ``-v1``'s map, the paper's authors'):
 
 * the maze path length (cells) of the shortest route through each room
@@ -22,7 +22,7 @@ fact recognize. This prints, per goal of ``gdgr/pointmaze-aura-v0``
     python benchmarks/route_choice.py --recognizer gc-aura
 
 The policies are the shipped memories (``--memory-dir`` for others, which must
-hold every goal's policy: nothing is trained). About 10 s per goal.
+hold every goal's policy: nothing is trained). About 25 s for the five goals.
 """
 
 from __future__ import annotations
