@@ -67,12 +67,19 @@ def route(cells: Iterable[np.ndarray]) -> str:
     return ">".join(rooms)
 
 
+def has_two_ways(domain: PointMazeDomain, goal: Goal) -> bool:
+    """Whether ``goal`` is in a room other than the start's (not in it, not in a doorway)."""
+    goal_room = room(np.asarray(goal.coords, float))
+    return goal_room is not None and goal_room != room(np.asarray(domain.start, float))
+
+
 def route_lengths(domain: PointMazeDomain, goal: Goal) -> dict[str, float]:
     """Shortest path (cells) from the start to ``goal`` through each room beside the start's.
 
-    Through room ``R``: the least start-to-cell plus cell-to-goal path over the
-    cells of ``R`` (the maze's 8-connected metric); the direct path where the
-    goal is in ``R``.
+    Only the two rooms next to the start's are listed, so ``goal`` must lie in
+    another room than the start's (see :func:`has_two_ways`). Through room ``R``:
+    the least start-to-cell plus cell-to-goal path over the cells of ``R`` (the
+    maze's 8-connected metric); the direct path where the goal is in ``R``.
     """
     planner = domain.planner
     goal_cell = (int(goal.coords[0]), int(goal.coords[1]))
@@ -108,6 +115,11 @@ def main() -> None:
         goals = [domain.validate_goal(name) for name in args.goals]
     except ValueError as exc:
         parser.error(str(exc))
+    for goal in goals:
+        if not has_two_ways(domain, goal):
+            parser.error(
+                f"goal {goal.name} is in the start's room or a doorway: no route to choose"
+            )
     recognizer = adapted_recognizer(args.recognizer, domain, goals, args.memory_dir)
     low, high = action_box(domain)
 

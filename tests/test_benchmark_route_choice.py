@@ -40,8 +40,10 @@ def test_prints_the_routes_of_actor_and_policy(monkeypatch, capsys):
     assert lines[3].split()[0] == "policy" and "reaches the goal" in lines[3]
 
 
-def test_a_wall_goal_is_refused(monkeypatch):
+@pytest.mark.parametrize("goal", ["5x5", "2x2", "5x2"])  # a wall, the start's room, a doorway
+def test_a_goal_without_two_routes_is_refused(monkeypatch, capsys, goal):
     script = load_module("benchmarks/route_choice.py")
-    monkeypatch.setattr(sys, "argv", ["route_choice.py", "--goals", "5x5"])
+    monkeypatch.setattr(sys, "argv", ["route_choice.py", "--goals", goal])
     with pytest.raises(SystemExit):
         script.main()
+    assert goal in capsys.readouterr().err
