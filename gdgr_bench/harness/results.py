@@ -79,18 +79,12 @@ def _jsonable_override(value: Any) -> Any:
 
 @cache
 def results_schema() -> dict[str, Any]:
-    """The results JSON Schema (draft 2020-12) as a dict (a fresh one: the caller's)."""
-    return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+    """The results JSON Schema (draft 2020-12) as a dict, read once a process.
 
-
-@cache
-def _schema() -> dict[str, Any]:
-    """The schema read once, for this module's checks, which never change it.
-
-    Each results file checked read and parsed it again (twice: the quick check
-    and the integer walk), in a leaderboard build once a file.
+    The same dict every call, which this module's checks read too: not to be
+    changed in place.
     """
-    return results_schema()
+    return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
 
 
 # ------------------------------------------------------------------- metadata
@@ -741,7 +735,7 @@ def quick_check(data: dict[str, Any]) -> list[str]:
         Messages that start with the JSON path of the field at fault; empty
         when the file passes.
     """
-    schema = _schema()
+    schema = results_schema()
     kinds = {"object": dict, "array": list, "string": str}
     missing = [key for key in schema["required"] if key not in data]
     errors = [f"(file): lacks {', '.join(missing)}"] if missing else []
@@ -807,7 +801,7 @@ def quick_check(data: dict[str, Any]) -> list[str]:
 def _schema_validator() -> Any:
     import jsonschema
 
-    return jsonschema.Draft202012Validator(_schema())
+    return jsonschema.Draft202012Validator(results_schema())
 
 
 @cache
@@ -817,7 +811,7 @@ def _fast_schema_check() -> Callable[[Any], bool] | None:
         import jsonschema_rs
     except ImportError:  # an optional speed-up where it cannot install
         return None
-    return cast(Callable[[Any], bool], jsonschema_rs.validator_for(_schema()).is_valid)
+    return cast(Callable[[Any], bool], jsonschema_rs.validator_for(results_schema()).is_valid)
 
 
 def schema_errors(data: Any) -> list[str]:
@@ -845,7 +839,7 @@ def schema_errors(data: Any) -> list[str]:
     ] + _float_integer_errors(data)
 
 
-#: id of a node of :func:`_schema` -> whether it holds an integer below it. By id:
+#: id of a node of :func:`results_schema` -> whether it holds an integer below it. By id:
 #: the cached schema's nodes live as long as the process, so ids are not reused.
 _HOLDS_INTEGERS: dict[int, bool] = {}
 
@@ -858,7 +852,7 @@ def _float_integer_errors(data: Any) -> list[str]:
     would pass the schema and fail later with a ``TypeError``. Walks only the
     parts of the schema that hold an integer somewhere.
     """
-    schema = _schema()
+    schema = results_schema()
     errors: list[str] = []
 
     def descend(node: Any) -> bool:
