@@ -1001,9 +1001,9 @@ def _check_key(found: dict[str, Any], expected: dict[str, Any], path: Path) -> N
         # Each differing leaf by its path: two whole config dicts left the reader
         # to find the one field that differs by eye.
         leaves = [
-            f"{path}: {was!r} there, {now!r} here"
+            f"{field}: {was!r} there, {now!r} here"
             for name in differences
-            for path, was, now in leaf_differences(found.get(name), expected[name], name)
+            for field, was, now in leaf_differences(found.get(name), expected[name], name)
         ] or differences
         shown = "; ".join(leaves[:5]) + (f"; and {len(leaves) - 5} more" if len(leaves) > 5 else "")
         raise ValueError(
