@@ -45,8 +45,10 @@ def matching(text: str) -> set[int]:
 
 def children(pid: int) -> set[int]:
     """The live processes whose parent is ``pid``."""
-    return {
-        int(entry.name)
-        for entry in Path("/proc").iterdir()
-        if entry.name.isdigit() and parent(int(entry.name)) == pid and running(int(entry.name))
-    }
+    found = set()
+    for entry in Path("/proc").iterdir():
+        stat = _stat(int(entry.name)) if entry.name.isdigit() else None
+        # One read a process: its state (not a zombie) and its parent.
+        if stat is not None and stat[0] != "Z" and int(stat[1]) == pid:
+            found.add(int(entry.name))
+    return found
