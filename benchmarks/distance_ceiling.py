@@ -104,9 +104,10 @@ SUITES = {
     "minigrid": "gdgr/minigrid-aura-v0",
 }
 #: Shipped recognizers and floors run beside the privileged policies.
+_POINTMAZE = ("oracle", "gc-aura", "draco", "proximity", "uniform")
 BASELINES = {
-    "pointmaze": ["oracle", "gc-aura", "draco", "proximity", "uniform"],
-    "pointmaze-v1": ["oracle", "gc-aura", "draco", "proximity", "uniform"],
+    "pointmaze": list(_POINTMAZE),
+    "pointmaze-v1": list(_POINTMAZE),  # v0's problems on the authors' map
     "panda": ["oracle", "gc-aura", "proximity", "uniform"],
     "minigrid": ["oracle", "draco", "gc-aura", "graql", "proximity", "uniform"],
 }

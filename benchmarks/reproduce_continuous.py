@@ -52,10 +52,11 @@ SUITES = {
     "pointmaze-v1": "gdgr/pointmaze-aura-v1",
     "minigrid": "gdgr/minigrid-aura-v0",
 }
+_POINTMAZE = ("gc-aura", "draco", "oracle", "proximity", "uniform")
 RECOGNIZERS = {
     "panda": ["gc-aura", "oracle", "proximity", "uniform"],
-    "pointmaze": ["gc-aura", "draco", "oracle", "proximity", "uniform"],
-    "pointmaze-v1": ["gc-aura", "draco", "oracle", "proximity", "uniform"],
+    "pointmaze": list(_POINTMAZE),
+    "pointmaze-v1": list(_POINTMAZE),  # v0's problems on the authors' map: the same rows
     "minigrid": ["draco", "gc-aura", "oracle", "proximity", "uniform"],
 }
 #: The paper's F-score (Table 2, Table 3, PandaReach figure) keyed like our
@@ -200,10 +201,11 @@ def main() -> None:
     parser.add_argument("--no-submit", action="store_true")
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
-    unknown = [k for k in args.suites.split(",") if k not in SUITES]
+    suite_keys = args.suites.split(",")
+    unknown = [k for k in suite_keys if k not in SUITES]
     if unknown:
         parser.error(f"unknown suite(s) {unknown}; choose from {', '.join(SUITES)}")
-    for suite_key in args.suites.split(","):
+    for suite_key in suite_keys:
         names = list(RECOGNIZERS[suite_key])
         if suite_key == "panda" and args.with_draco_panda:
             names.insert(1, "draco")

@@ -73,10 +73,11 @@ SUITES = {
 }
 #: The paper's Meta-AURA F-score per observability (Tables 2 and 3): one score
 #: a problem, 1 if its guess is right, so top-1 accuracy is its like.
+_TABLE_3_META = {0.01: 0.90, 0.03: 1.00}
 PAPER = {
     "gdgr/minigrid-aura-v0": {0.1: 0.90, 0.3: 1.00},
-    "gdgr/pointmaze-aura-v0": {0.01: 0.90, 0.03: 1.00},
-    "gdgr/pointmaze-aura-v1": {0.01: 0.90, 0.03: 1.00},  # on the paper's authors' map
+    "gdgr/pointmaze-aura-v0": _TABLE_3_META,
+    "gdgr/pointmaze-aura-v1": _TABLE_3_META,  # the paper's Four-Rooms is its authors' map
 }
 #: The recognizers compared, in table order.
 ARMS = ("meta-aura", "draco", "gc-aura", "oracle")
